@@ -1,0 +1,1 @@
+"""Planner backends: one module per backend (only :mod:`.milp` imports cvxpy)."""

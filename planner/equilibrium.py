@@ -1,0 +1,146 @@
+"""Contacts of a configuration, the alpha LP and the grasp margin (SPEC section 3, rules 2 and 5).
+
+A *configuration* is the controls of every finger: ``{name: (u, v)}``. Its contacts are found
+geometrically with the same rule as the verifier; the force moduli are then an LP:
+
+    alpha in [0, 1],  sum alpha_c n_c = 0,  sum (p_c - C) x alpha_c n_c = 0,  max alpha = 1.
+
+Margin (objective ``max_margin``): the largest eps such that every disturbance force w applied
+at the object's centre, in the plane of the fingers, with |w|_inf <= eps (both components), can
+be balanced by the contacts with some alpha in [0, 1] (forces and moments). It is an
+L-infinity Ferrari-Canny epsilon on the force space; by convexity the four corners
+w = eps (+-1, +-1) suffice, so it is one LP. Two antipodal contacts balance nothing off their
+line: margin 0. No contacts: margin 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linprog
+
+from .geometry import foot_parameter, point_segment_distance
+from .kinematics import junctions
+from .schema import Problem
+
+Config = Mapping[str, tuple[Sequence[int], Sequence[int]]]
+
+
+@dataclass(frozen=True)
+class ContactCandidate:
+    finger: str
+    phalanx: int  # 1-based
+    point: np.ndarray  # 3-D
+    normal: np.ndarray  # 3-D, z = 0
+
+
+def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidate]:
+    """Every extended phalanx that touches the object within tolerance (SPEC section 3, rule 2)."""
+    tol = problem.tol
+    obj = problem.object
+    center = obj.center_c
+    out: list[ContactCandidate] = []
+    for f in problem.hand.fingers:
+        if f.name not in config or not problem.interacting(f):
+            continue
+        u, v = config[f.name]
+        x = junctions(f, u, v)
+        for k in range(f.phalanges):
+            if not u[k]:
+                continue
+            a, b = x[k], x[k + 1]
+            dist = float(point_segment_distance(center, a, b))
+            if abs(dist - obj.radius) > tol:
+                continue
+            length = abs(b - a)
+            t = float(foot_parameter(center, a, b))
+            if not (-tol <= t * length <= length + tol):
+                continue
+            p = a + t * (b - a)
+            n = (center - p) / abs(center - p)
+            out.append(
+                ContactCandidate(
+                    f.name, k + 1, np.array([p.real, p.imag, f.plane_z]), np.array([n.real, n.imag, 0.0])
+                )
+            )
+    return out
+
+
+def wrench_matrix(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray:
+    """Rows: force x, force y, and (cylinder only) moment x, moment y; one column per contact.
+
+    Frictionless normals lie in the planes and point at the axis, so the z-moment vanishes; for a
+    circle every moment vanishes (SPEC section 3).
+    """
+    c3 = np.array(problem.object.center_3d)
+    cols = []
+    for c in contacts:
+        f = c.normal
+        col = [f[0], f[1]]
+        if problem.object.shape == "cylinder":
+            m = np.cross(c.point - c3, f)
+            col += [m[0], m[1]]
+        cols.append(col)
+    if not cols:
+        return np.zeros((2 if problem.object.shape == "circle" else 4, 0))
+    return np.array(cols, dtype=float).T
+
+
+def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray | None:
+    """Alphas in [0, 1] with equilibrium and max alpha = 1, or None if only alpha = 0 balances."""
+    n = len(contacts)
+    if n < 2:
+        return None
+    a = wrench_matrix(problem, contacts)
+    res = linprog(
+        c=-np.ones(n), A_eq=a, b_eq=np.zeros(a.shape[0]), bounds=[(0.0, 1.0)] * n, method="highs"
+    )
+    if res.status != 0 or res.x is None:
+        return None
+    alpha = np.clip(res.x, 0.0, 1.0)
+    top = alpha.max()
+    if top < 1e-7:
+        return None
+    alpha = alpha / top
+    alpha[alpha < 1e-12] = 0.0
+    return alpha
+
+
+def grasp_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float:
+    """The L-infinity force-space margin defined in the module docstring."""
+    n = len(contacts)
+    if n == 0:
+        return 0.0
+    a = wrench_matrix(problem, contacts)
+    rows = a.shape[0]
+    corners = [(1, 1), (1, -1), (-1, 1), (-1, -1)]
+    # variables: eps, then one alpha block per corner
+    nv = 1 + 4 * n
+    a_eq = np.zeros((4 * rows, nv))
+    for i, (wx, wy) in enumerate(corners):
+        blk = slice(1 + i * n, 1 + (i + 1) * n)
+        a_eq[i * rows : (i + 1) * rows, blk] = a
+        a_eq[i * rows, 0] = wx
+        a_eq[i * rows + 1, 0] = wy
+    c = np.zeros(nv)
+    c[0] = -1.0
+    bounds = [(0.0, None)] + [(0.0, 1.0)] * (4 * n)
+    res = linprog(c=c, A_eq=a_eq, b_eq=np.zeros(4 * rows), bounds=bounds, method="highs")
+    if res.status != 0 or res.x is None:
+        return 0.0
+    eps = float(res.x[0])
+    return eps if eps > 1e-12 else 0.0
+
+
+def alphas_for(problem: Problem, config: Config) -> dict[str, list[float]] | None:
+    """Per-finger alpha lists for a configuration, or None when it cannot be in equilibrium."""
+    contacts = contact_candidates(problem, config)
+    alpha = solve_alphas(problem, contacts)
+    if alpha is None:
+        return None
+    out = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
+    for c, a in zip(contacts, alpha, strict=True):
+        out[c.finger][c.phalanx - 1] = float(a)
+    return out

@@ -1,0 +1,107 @@
+"""Plane geometry on complex numbers: segments, circles, intersections.
+
+Every function accepts numpy arrays and broadcasts, so the same code serves the verifier
+(one grasp) and the batch checks (all 4^K patterns at once).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _cross(a, b):
+    """z-component of the 2-D cross product of complex numbers a, b."""
+    return (np.conj(a) * b).imag
+
+
+def _dot(a, b):
+    return (np.conj(a) * b).real
+
+
+def foot_parameter(p, a, b):
+    """Parameter t of the foot of the perpendicular from p to the line a + t (b - a).
+
+    Unclamped: t in [0, 1] iff the foot lies on the segment. A degenerate segment gives t = 0.
+    """
+    d = np.asarray(b) - np.asarray(a)
+    dd = np.abs(d) ** 2
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(dd > 0, _dot(d, np.asarray(p) - np.asarray(a)) / np.where(dd > 0, dd, 1.0), 0.0)
+    return t
+
+
+def point_segment_distance(p, a, b):
+    """Distance from p to the segment [a, b]."""
+    t = np.clip(foot_parameter(p, a, b), 0.0, 1.0)
+    return np.abs(np.asarray(a) + t * (np.asarray(b) - np.asarray(a)) - np.asarray(p))
+
+
+def point_line_distance(p, a, b):
+    """Distance from p to the line through a and b (a != b)."""
+    d = np.asarray(b) - np.asarray(a)
+    return np.abs(_cross(d, np.asarray(p) - np.asarray(a))) / np.abs(d)
+
+
+def segments_intersect(a, b, c, d):
+    """Whether the closed segments [a, b] and [c, d] share a point, exactly, by orientation tests.
+
+    Includes collinear overlap and touching at an end point.
+    """
+    a, b, c, d = (np.asarray(x) for x in (a, b, c, d))
+    o1 = np.sign(_cross(b - a, c - a))
+    o2 = np.sign(_cross(b - a, d - a))
+    o3 = np.sign(_cross(d - c, a - c))
+    o4 = np.sign(_cross(d - c, b - c))
+    proper = (o1 * o2 < 0) & (o3 * o4 < 0)
+
+    def on_seg(p, q, r):  # r on [p, q], given collinear
+        return (np.minimum(p.real, q.real) <= r.real) & (r.real <= np.maximum(p.real, q.real)) & (
+            np.minimum(p.imag, q.imag) <= r.imag
+        ) & (r.imag <= np.maximum(p.imag, q.imag))
+
+    touching = (
+        ((o1 == 0) & on_seg(a, b, c))
+        | ((o2 == 0) & on_seg(a, b, d))
+        | ((o3 == 0) & on_seg(c, d, a))
+        | ((o4 == 0) & on_seg(c, d, b))
+    )
+    return proper | touching
+
+
+def segment_segment_distance(a, b, c, d):
+    """Euclidean distance between the closed segments [a, b] and [c, d] (0 when they meet)."""
+    dist = np.minimum(
+        np.minimum(point_segment_distance(a, c, d), point_segment_distance(b, c, d)),
+        np.minimum(point_segment_distance(c, a, b), point_segment_distance(d, a, b)),
+    )
+    return np.where(segments_intersect(a, b, c, d), 0.0, dist)
+
+
+def segment_overlap_length(a, b, c, d, eps):
+    """Length of the collinear overlap of [a, b] and [c, d] (0 if not collinear within eps)."""
+    a, b, c, d = (np.asarray(x) for x in (a, b, c, d))
+    ab = b - a
+    n = np.abs(ab)
+    safe = np.where(n > 0, n, 1.0)
+    unit = ab / safe
+    collinear = (np.abs(_cross(unit, c - a)) <= eps) & (np.abs(_cross(unit, d - a)) <= eps) & (n > 0)
+    tc = _dot(unit, c - a)
+    td = _dot(unit, d - a)
+    lo = np.maximum(0.0, np.minimum(tc, td))
+    hi = np.minimum(n, np.maximum(tc, td))
+    return np.where(collinear, np.maximum(hi - lo, 0.0), 0.0)
+
+
+def tangent_point(center, a, b):
+    """Foot p of the perpendicular from the centre to the line of [a, b], with its parameter t."""
+    t = foot_parameter(center, a, b)
+    return np.asarray(a) + t * (np.asarray(b) - np.asarray(a)), t
+
+
+def line_intersection(p1, d1, p2, d2):
+    """Intersection of the lines p1 + s d1 and p2 + t d2 (None if parallel)."""
+    den = _cross(d1, d2)
+    if abs(den) < 1e-300:
+        return None
+    s = _cross(p2 - p1, d2) / den
+    return p1 + s * d1

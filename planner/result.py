@@ -1,0 +1,123 @@
+"""Result values (SPEC section 5): returned by value, never written back onto the problem."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+from .schema import GraspSpec, Problem
+from .verify import Report
+
+#: statuses of SPEC section 5
+OPTIMAL = "optimal"
+FEASIBLE = "feasible"
+INFEASIBLE = "infeasible"
+TIMEOUT = "timeout"
+STATUSES = (OPTIMAL, FEASIBLE, INFEASIBLE, TIMEOUT)
+SOLUTION_PRESENT = (OPTIMAL, FEASIBLE)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """What a backend proposes: controls and alphas per finger, not yet trusted."""
+
+    fingers: Mapping[str, tuple[tuple[int, ...], tuple[int, ...], tuple[float, ...]]]
+
+    def spec(self, problem: Problem) -> GraspSpec:
+        return GraspSpec.model_validate(
+            {
+                "fingers": [
+                    {"name": f.name, "u": list(self.fingers[f.name][0]), "v": list(self.fingers[f.name][1]),
+                     "alpha": list(self.fingers[f.name][2])}
+                    for f in problem.hand.fingers
+                ]
+            }
+        )
+
+    def pattern(self) -> tuple:
+        """The control pattern (u, v of every finger), what makes two grasps distinct."""
+        return tuple(sorted((name, u, v) for name, (u, v, _a) in self.fingers.items()))
+
+    def extended(self) -> int:
+        return sum(sum(u) for (u, _v, _a) in self.fingers.values())
+
+
+def candidate_from(
+    problem: Problem, controls: Mapping[str, tuple[Sequence[int], Sequence[int]]], alphas: Mapping[str, Sequence[float]]
+) -> Candidate:
+    return Candidate(
+        {
+            f.name: (
+                tuple(int(b) for b in controls[f.name][0]),
+                tuple(int(b) for b in controls[f.name][1]),
+                tuple(float(a) for a in alphas[f.name]),
+            )
+            for f in problem.hand.fingers
+        }
+    )
+
+
+@dataclass(frozen=True)
+class PlannedGrasp:
+    """A verified grasp with its certificate and scores."""
+
+    candidate: Candidate
+    report: Report
+    margin: float
+    phalanges: int  # extended phalanges over the hand
+
+    def to_dict(self) -> dict[str, Any]:
+        rep = self.report
+        return {
+            "fingers": [
+                {
+                    "name": name,
+                    "u": list(u),
+                    "v": list(v),
+                    "alpha": list(a),
+                    "junctions": rep.junctions.get(name, []),
+                }
+                for name, (u, v, a) in self.candidate.fingers.items()
+            ],
+            "contacts": [c.to_dict() for c in rep.contacts],
+            "certificate": {
+                "valid": rep.valid,
+                "force_residual": rep.force_residual,
+                "moment_residual": rep.moment_residual,
+                "min_clearance": rep.min_clearance,
+                "max_alpha": rep.max_alpha,
+                "tolerance": rep.tolerance,
+                "violations": [v.to_dict() for v in rep.violations],
+            },
+            "margin": self.margin,
+            "extended_phalanges": self.phalanges,
+        }
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    status: str
+    method: str
+    solver: str
+    wall_time: float
+    grasps: tuple[PlannedGrasp, ...] = ()
+    fallback: dict[str, str] | None = None
+    message: str = ""
+    stats: dict[str, Any] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "status": self.status,
+            "method": self.method,
+            "solver": self.solver,
+            "wall_time": self.wall_time,
+            "fallback": self.fallback,
+            "grasps": [g.to_dict() for g in self.grasps],
+            "message": self.message,
+            "stats": self.stats,
+        }
+
+    def __str__(self) -> str:
+        return (f"{self.status} by {self.method}/{self.solver} in {self.wall_time:.3f} s, "
+                f"{len(self.grasps)} grasp(s){': ' + self.message if self.message else ''}")

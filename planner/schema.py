@@ -1,0 +1,225 @@
+"""The problem schema of SPEC sections 1, 2 and 5, validated once and immutable.
+
+Every model forbids unknown fields and non-finite numbers, so a typo or a NaN is rejected
+with the field's path and the rule it broke (see :func:`format_validation_error`).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    field_validator,
+    model_validator,
+)
+
+#: Hard limits, enforced by the schema and documented in the README.
+MAX_PHALANGES = 40
+MAX_FINGERS = 10
+MAX_TIME_LIMIT_S = 300.0
+MAX_SOLUTIONS = 50
+MAX_NAME_LENGTH = 64
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class _Frozen(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class Finger(_Frozen):
+    """One planar finger (SPEC section 1)."""
+
+    name: str = Field(min_length=1, max_length=MAX_NAME_LENGTH)
+    rho: Finite = Field(gt=1.0, description="scaling ratio between consecutive phalanges, > 1")
+    omega: Finite = Field(gt=0.0, lt=math.pi, description="fixed rotation angle (rad), 0 < omega < pi")
+    phalanges: int = Field(ge=1, le=MAX_PHALANGES, description="number K of phalanges, 1..40")
+    lengths: Literal["geometric", "fibonacci"] | list[Finite] = Field(
+        default="geometric",
+        description='"geometric" (scale*rho^-k), "fibonacci" (scale*F_k*rho^-k) or K positive lengths',
+    )
+    scale: Finite = Field(default=1.0, gt=0.0, description="length unit multiplying the law")
+    base: tuple[Finite, Finite, Finite] = Field(default=(0.0, 0.0, 0.0), description="first junction x_0")
+    heading: Finite = Field(default=0.0, description="angle of the un-rotated finger direction (rad)")
+    curl: Literal["cw", "ccw"] = Field(default="cw", description="cw: rotations by e^{-i omega}")
+
+    @field_validator("lengths")
+    @classmethod
+    def _positive_lengths(cls, value: Any) -> Any:
+        if isinstance(value, list):
+            for k, length in enumerate(value, start=1):
+                if not length > 0:
+                    raise ValueError(f"phalanx {k} length must be > 0 (got {length})")
+        return value
+
+    @model_validator(mode="after")
+    def _lengths_match_k(self) -> Finger:
+        if isinstance(self.lengths, list) and len(self.lengths) != self.phalanges:
+            raise ValueError(
+                f"lengths: an explicit list needs exactly phalanges = {self.phalanges} entries "
+                f"(got {len(self.lengths)})"
+            )
+        return self
+
+    @property
+    def sign(self) -> int:
+        """s = +1 for cw, -1 for ccw (SPEC section 1)."""
+        return 1 if self.curl == "cw" else -1
+
+    @property
+    def plane_z(self) -> float:
+        return self.base[2]
+
+    @property
+    def base_c(self) -> complex:
+        return complex(self.base[0], self.base[1])
+
+
+class Hand(_Frozen):
+    fingers: list[Finger] = Field(min_length=1, max_length=MAX_FINGERS)
+
+    @field_validator("fingers")
+    @classmethod
+    def _unique_names(cls, fingers: list[Finger]) -> list[Finger]:
+        seen: set[str] = set()
+        for finger in fingers:
+            if finger.name in seen:
+                raise ValueError(f"finger names must be unique: {finger.name!r} appears twice")
+            seen.add(finger.name)
+        return fingers
+
+    def finger(self, name: str) -> Finger:
+        for f in self.fingers:
+            if f.name == name:
+                return f
+        raise KeyError(name)
+
+
+class Circle(_Frozen):
+    """A disc in the plane z (SPEC section 2)."""
+
+    shape: Literal["circle"]
+    center: tuple[Finite, Finite]
+    radius: Finite = Field(gt=0.0)
+    z: Finite = 0.0
+
+    @property
+    def center_c(self) -> complex:
+        return complex(self.center[0], self.center[1])
+
+    @property
+    def center_3d(self) -> tuple[float, float, float]:
+        return (self.center[0], self.center[1], self.z)
+
+    def meets_plane(self, z: float, tol: float) -> bool:
+        return abs(z - self.z) <= tol
+
+
+class Cylinder(_Frozen):
+    """A solid right cylinder with axis parallel to z (SPEC section 2)."""
+
+    shape: Literal["cylinder"]
+    center: tuple[Finite, Finite]
+    radius: Finite = Field(gt=0.0)
+    z_min: Finite
+    z_max: Finite
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Cylinder:
+        if self.z_min > self.z_max:
+            raise ValueError(f"z_min must be <= z_max (got z_min={self.z_min}, z_max={self.z_max})")
+        return self
+
+    @property
+    def center_c(self) -> complex:
+        return complex(self.center[0], self.center[1])
+
+    @property
+    def center_3d(self) -> tuple[float, float, float]:
+        return (self.center[0], self.center[1], 0.5 * (self.z_min + self.z_max))
+
+    def meets_plane(self, z: float, tol: float) -> bool:
+        return self.z_min - tol <= z <= self.z_max + tol
+
+
+Object = Annotated[Circle | Cylinder, Field(discriminator="shape")]
+
+Method = Literal["auto", "milp", "enumeration", "minlp"]
+Objective = Literal["feasible", "min_phalanges", "max_margin"]
+
+
+class Options(_Frozen):
+    method: Method = "auto"
+    solver: Literal["highs", "scip"] | None = Field(default=None, description="MILP solver (default highs)")
+    objective: Objective = "feasible"
+    time_limit: Finite = Field(default=30.0, gt=0.0, le=MAX_TIME_LIMIT_S, description="seconds, whole call")
+    max_solutions: int = Field(default=1, ge=1, le=MAX_SOLUTIONS)
+    tolerance: Finite = Field(default=1e-6, ge=1e-9, le=1e-2, description="absolute, problem length units")
+
+
+class Problem(_Frozen):
+    """A hand, an object and options (SPEC section 5)."""
+
+    name: str = Field(default="problem", min_length=1, max_length=MAX_NAME_LENGTH)
+    description: str | None = Field(default=None, max_length=4000)
+    hand: Hand
+    object: Object
+    options: Options = Options()
+    expected: dict[str, Any] | None = Field(default=None, description="known answer (problem files)")
+
+    @property
+    def tol(self) -> float:
+        return self.options.tolerance
+
+    def interacting(self, finger: Finger) -> bool:
+        """Whether a finger's plane meets the object (SPEC section 2)."""
+        return self.object.meets_plane(finger.plane_z, self.tol)
+
+
+Bit = Literal[0, 1]
+
+
+class FingerControls(_Frozen):
+    """One finger of a grasp: binary controls and force moduli."""
+
+    name: str = Field(min_length=1, max_length=MAX_NAME_LENGTH)
+    u: list[Bit] = Field(max_length=MAX_PHALANGES)
+    v: list[Bit] = Field(max_length=MAX_PHALANGES)
+    alpha: list[Finite] = Field(max_length=MAX_PHALANGES)
+    junctions: list[Any] | None = Field(default=None, description="ignored: the verifier recomputes them")
+
+
+class GraspSpec(_Frozen):
+    """A grasp as the verifier reads it: one entry of a result's ``grasps``."""
+
+    model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
+    fingers: list[FingerControls] = Field(min_length=1, max_length=MAX_FINGERS)
+
+
+def format_validation_error(err: ValidationError) -> str:
+    """One line per problem: ``field.path: rule``."""
+    lines = []
+    for e in err.errors():
+        loc = ".".join(str(p) for p in e["loc"]) or "(root)"
+        msg = e["msg"]
+        if msg.startswith("Value error, "):
+            msg = msg[len("Value error, ") :]
+        lines.append(f"{loc}: {msg}")
+    return "\n".join(lines)
+
+
+def parse_problem(data: Problem | dict[str, Any]) -> Problem:
+    if isinstance(data, Problem):
+        return data
+    return Problem.model_validate(data)
+
+
+def parse_grasp(data: GraspSpec | dict[str, Any]) -> GraspSpec:
+    if isinstance(data, GraspSpec):
+        return data
+    return GraspSpec.model_validate(data)
