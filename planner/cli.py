@@ -1,0 +1,198 @@
+"""The ``grasp-planner`` command line.
+
+Exit codes: 0 success (``solve``: whatever the status; ``verify``: the grasp is valid),
+1 ``verify``: the grasp is invalid, 2 bad input (the message on stderr names the field).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+from pydantic import ValidationError
+
+from .schema import Finger, format_validation_error, parse_grasp, parse_problem
+
+
+class BadInput(Exception):
+    """Input the command cannot use: exit code 2."""
+
+
+def _read_json(path: str, what: str) -> Any:
+    p = Path(path)
+    if not p.exists():
+        try:
+            import problems
+
+            if path in problems.names():
+                return problems.load(path)
+        except ImportError:  # pragma: no cover
+            pass
+        raise BadInput(f"{what}: no such file {path!r}")
+    try:
+        return json.loads(p.read_text())
+    except json.JSONDecodeError as exc:
+        raise BadInput(f"{what}: {path} is not valid JSON ({exc})") from exc
+    except OSError as exc:
+        raise BadInput(f"{what}: cannot read {path} ({exc})") from exc
+
+
+def _validated(fn, data: Any, what: str):
+    try:
+        return fn(data)
+    except ValidationError as exc:
+        raise BadInput(f"{what}: invalid input\n{format_validation_error(exc)}") from exc
+    except (TypeError, ValueError) as exc:
+        raise BadInput(f"{what}: {exc}") from exc
+
+
+def _print(obj: Any) -> None:
+    json.dump(obj, sys.stdout, indent=2)
+    sys.stdout.write("\n")
+
+
+class _Progress:
+    """A line on stderr every few seconds while a long solve runs."""
+
+    def __init__(self, label: str, first_after: float = 2.0, every: float = 5.0) -> None:
+        self.label = label
+        self.first_after = first_after
+        self.every = every
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self) -> None:
+        t0 = time.monotonic()
+        if self._stop.wait(self.first_after):
+            return
+        while True:
+            sys.stderr.write(f"{self.label}: still solving, {time.monotonic() - t0:.0f} s elapsed\n")
+            sys.stderr.flush()
+            if self._stop.wait(self.every):
+                return
+
+    def __enter__(self) -> _Progress:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(timeout=1)
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from .plan import plan
+
+    data = _read_json(args.file, "problem")
+    if not isinstance(data, dict):
+        raise BadInput("problem: the file must hold a JSON object")
+    opts = dict(data.get("options") or {})
+    for key, val in (("method", args.method), ("solver", args.solver), ("objective", args.objective),
+                     ("time_limit", args.time_limit), ("max_solutions", args.max_solutions)):
+        if val is not None:
+            opts[key] = val
+    data = {**data, "options": opts}
+    problem = _validated(parse_problem, data, "problem")
+    with _Progress(f"solve {problem.name}"):
+        result = plan(problem)
+    _print(result.to_dict())
+    sys.stderr.write(f"{result}\n")
+    return 0
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    from .verify import verify
+
+    problem = _validated(parse_problem, _read_json(args.problem, "problem"), "problem")
+    gdata = _read_json(args.grasp, "grasp")
+    if isinstance(gdata, dict) and "fingers" not in gdata and isinstance(gdata.get("grasps"), list):
+        if not gdata["grasps"]:
+            raise BadInput("grasp: the result holds no grasp")
+        gdata = gdata["grasps"][0]  # a whole result: check its first grasp
+    grasp = _validated(parse_grasp, gdata, "grasp")
+    report = verify(problem, grasp)
+    _print(report.to_dict())
+    return 0 if report.valid else 1
+
+
+def cmd_primary(args: argparse.Namespace) -> int:
+    from .theory import primary_report
+
+    data = _read_json(args.finger, "finger")
+    if isinstance(data, dict) and "hand" in data:
+        data = data["hand"]["fingers"][0]
+    finger = _validated(Finger.model_validate, data, "finger")
+    _print(primary_report(finger))
+    return 0
+
+
+def cmd_problems(args: argparse.Namespace) -> int:
+    import problems
+
+    rows = []
+    for name in problems.names():
+        d = problems.load(name)
+        rows.append({"name": name, "description": d.get("description"),
+                     "expected": (d.get("expected") or {}).get("status")})
+    _print(rows)
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import uvicorn
+
+    uvicorn.run("api.app:create_app", factory=True, host=args.host, port=args.port, workers=args.workers,
+                log_level="info")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="grasp-planner", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    s = sub.add_parser("solve", help="plan a grasp for a problem file (prints the result JSON)")
+    s.add_argument("file", help="problem JSON file (SPEC section 5), or a bundled problem name")
+    s.add_argument("--method", choices=["auto", "milp", "enumeration", "minlp"])
+    s.add_argument("--solver", choices=["highs", "scip"])
+    s.add_argument("--objective", choices=["feasible", "min_phalanges", "max_margin"])
+    s.add_argument("--time-limit", type=float, dest="time_limit", metavar="SECONDS")
+    s.add_argument("--max-solutions", type=int, dest="max_solutions", metavar="N")
+    s.set_defaults(func=cmd_solve)
+
+    v = sub.add_parser("verify", help="check a grasp with the exact verifier (exit 0 valid, 1 not)")
+    v.add_argument("problem")
+    v.add_argument("grasp", help='one entry of a result\'s "grasps": {"fingers": [{"name","u","v","alpha"}]}')
+    v.set_defaults(func=cmd_verify)
+
+    pr = sub.add_parser("primary", help="the primary grasped circle of a finger (Theorem 15)")
+    pr.add_argument("finger", help="JSON file with one finger object (SPEC section 1)")
+    pr.set_defaults(func=cmd_primary)
+
+    ls = sub.add_parser("problems", help="list the bundled problem files")
+    ls.set_defaults(func=cmd_problems)
+
+    sv = sub.add_parser("serve", help="run the HTTP service (uvicorn)")
+    sv.add_argument("--host", default="127.0.0.1")
+    sv.add_argument("--port", type=int, default=8000)
+    sv.add_argument("--workers", type=int, default=1)
+    sv.set_defaults(func=cmd_serve)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except BadInput as exc:
+        sys.stderr.write(f"grasp-planner: {exc}\n")
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,118 @@
+"""Problem schema (SPEC sections 1, 2, 5): every rule is enforced and the error names the field."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from pydantic import ValidationError
+
+from planner.kinematics import phalanx_lengths
+from planner.schema import Finger, Problem, format_validation_error
+
+
+def base_problem(**finger_kw):
+    f = {"name": "f", "rho": 2.0, "omega": 2 * math.pi / 3, "phalanges": 3, **finger_kw}
+    return {"name": "p", "hand": {"fingers": [f]}, "object": {"shape": "circle", "center": [0, 0], "radius": 0.1}}
+
+
+def error_of(data) -> str:
+    with pytest.raises(ValidationError) as exc:
+        Problem.model_validate(data)
+    return format_validation_error(exc.value)
+
+
+@pytest.mark.parametrize(
+    "kw,field,rule",
+    [
+        ({"rho": 1.0}, "hand.fingers.0.rho", "greater than 1"),
+        ({"rho": 0.5}, "hand.fingers.0.rho", "greater than 1"),
+        ({"omega": 0.0}, "hand.fingers.0.omega", "greater than 0"),
+        ({"omega": math.pi}, "hand.fingers.0.omega", "less than 3.14159"),
+        ({"phalanges": 0}, "hand.fingers.0.phalanges", "greater than or equal to 1"),
+        ({"phalanges": 41}, "hand.fingers.0.phalanges", "less than or equal to 40"),
+        ({"rho": float("nan")}, "hand.fingers.0.rho", "finite"),
+        ({"heading": float("inf")}, "hand.fingers.0.heading", "finite"),
+        ({"scale": 0.0}, "hand.fingers.0.scale", "greater than 0"),
+        ({"curl": "left"}, "hand.fingers.0.curl", "'cw' or 'ccw'"),
+        ({"lengths": [1.0, 2.0]}, "hand.fingers.0", "exactly phalanges = 3"),
+        ({"lengths": [1.0, -2.0, 1.0]}, "hand.fingers.0.lengths", "phalanx 2 length must be > 0"),
+        ({"lengths": "cubic"}, "hand.fingers.0.lengths", "geometric"),
+        ({"base": [0.0, 0.0]}, "hand.fingers.0.base", ""),
+        ({"colour": "red"}, "hand.fingers.0.colour", "Extra inputs are not permitted"),
+    ],
+)
+def test_finger_rules_name_the_field(kw, field, rule):
+    msg = error_of(base_problem(**kw))
+    assert field in msg and rule in msg, msg
+
+
+def test_duplicate_finger_names_are_rejected():
+    data = base_problem()
+    data["hand"]["fingers"].append(dict(data["hand"]["fingers"][0]))
+    assert "unique" in error_of(data) and "hand.fingers" in error_of(data)
+
+
+@pytest.mark.parametrize(
+    "obj,field,rule",
+    [
+        ({"shape": "circle", "center": [0, 0], "radius": 0.0}, "object.circle.radius", "greater than 0"),
+        ({"shape": "circle", "center": [0, 0], "radius": -1}, "object.circle.radius", "greater than 0"),
+        ({"shape": "cylinder", "center": [0, 0], "radius": 1, "z_min": 2, "z_max": 1}, "object.cylinder",
+         "z_min must be <= z_max"),
+        ({"shape": "sphere", "center": [0, 0], "radius": 1}, "object", "circle"),
+        ({"shape": "circle", "center": [0, float("nan")], "radius": 1}, "object.circle.center", "finite"),
+    ],
+)
+def test_object_rules_name_the_field(obj, field, rule):
+    data = base_problem()
+    data["object"] = obj
+    msg = error_of(data)
+    assert field in msg and rule in msg, msg
+
+
+@pytest.mark.parametrize(
+    "opts,field",
+    [
+        ({"time_limit": 0}, "options.time_limit"),
+        ({"time_limit": 1e9}, "options.time_limit"),
+        ({"method": "magic"}, "options.method"),
+        ({"objective": "fastest"}, "options.objective"),
+        ({"max_solutions": 0}, "options.max_solutions"),
+        ({"tolerance": 1.0}, "options.tolerance"),
+        ({"solver": "gurobi"}, "options.solver"),
+    ],
+)
+def test_option_rules_name_the_field(opts, field):
+    data = base_problem()
+    data["options"] = opts
+    assert field in error_of(data)
+
+
+def test_too_many_fingers_is_rejected():
+    data = base_problem()
+    data["hand"]["fingers"] = [dict(data["hand"]["fingers"][0], name=f"f{i}") for i in range(11)]
+    assert "hand.fingers" in error_of(data)
+
+
+def test_defaults_and_derived_values():
+    p = Problem.model_validate(base_problem())
+    f = p.hand.fingers[0]
+    assert f.lengths == "geometric" and f.scale == 1.0 and f.curl == "cw" and f.sign == 1
+    assert p.options.method == "auto" and p.options.tolerance == 1e-6
+    assert p.interacting(f)
+
+
+def test_length_laws():
+    f = Finger(name="f", rho=2.0, omega=1.0, phalanges=5, scale=3.0)
+    assert phalanx_lengths(f) == pytest.approx([3 / 2, 3 / 4, 3 / 8, 3 / 16, 3 / 32])
+    fib = Finger(name="f", rho=2.0, omega=1.0, phalanges=6, lengths="fibonacci")
+    assert phalanx_lengths(fib) == pytest.approx([1 / 2, 1 / 4, 2 / 8, 3 / 16, 5 / 32, 8 / 64])
+    ex = Finger(name="f", rho=2.0, omega=1.0, phalanges=2, lengths=[0.3, 0.7])
+    assert phalanx_lengths(ex) == pytest.approx([0.3, 0.7])
+
+
+def test_problem_is_immutable():
+    p = Problem.model_validate(base_problem())
+    with pytest.raises(ValidationError):
+        p.name = "other"
