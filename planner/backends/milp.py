@@ -159,12 +159,17 @@ class MilpBackend:
     proves_infeasibility = True
     exact = True
 
-    def __init__(self, solver: str = "highs", polygon_sides: int = 16, max_cuts: int = 200) -> None:
+    def __init__(self, solver: str = "highs", polygon_sides: int = 16, max_cuts: int = 200,
+                 nonpen: bool = True, highs_options: dict[str, Any] | None = None,
+                 deepening: int = 6) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {sorted(SOLVERS)} (got {solver!r})")
         self.solver = solver
         self.polygon_sides = polygon_sides
         self.max_cuts = max_cuts
+        self.nonpen = nonpen
+        self.deepening = deepening
+        self.highs_options = dict(highs_options or {})
         self.name = "milp"
 
     def available(self) -> tuple[bool, str]:
@@ -364,7 +369,7 @@ class MilpBackend:
                 lo_y = min(-bound_max(k - 1, -1j), -bound_max(k, -1j))
                 hi_y = max(bound_max(k - 1, 1j), bound_max(k, 1j))
                 gap = abs(complex(min(max(c.real, lo_x), hi_x), min(max(c.imag, lo_y), hi_y)) - c)
-                if gap >= rp:
+                if gap >= rp or not self.nonpen:
                     continue  # the phalanx can never reach the polygon
                 cover: dict[int, float] = {fm.u[k - 1]: -1.0}
                 for e_idx, ne in enumerate(edge_normals):
@@ -478,6 +483,7 @@ class MilpBackend:
                     mip_rel_gap=1e-6,
                     random_seed=0,
                     output_flag=False,
+                    **self.highs_options,
                 )
             else:
                 prob.solve(
@@ -512,6 +518,22 @@ class MilpBackend:
         ok, why = self.available()
         if not ok:
             raise BackendUnavailable(why)
+        if self.deepening and options.objective == "feasible" and options.max_solutions == 1:
+            kmax = max(f.phalanges for f in problem.hand.fingers)
+            for k_step in range(self.deepening, kmax, self.deepening):
+                sub = _truncated(problem, k_step)
+                if sub is None:
+                    break
+                out = self._solve_full(sub, options)
+                if out.candidates:
+                    out.candidates = [_padded(problem, c) for c in out.candidates]
+                    out.stats["deepening"] = k_step
+                    return out
+                if options.expired():
+                    return out
+        return self._solve_full(problem, options)
+
+    def _solve_full(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         t0 = time.monotonic()
         solver_name = self.solver
         inter = [f for f in problem.hand.fingers if problem.interacting(f)]
@@ -530,6 +552,8 @@ class MilpBackend:
             return BackendOutcome("infeasible", [], solver_name,
                                   "no contact set that geometry allows can be in equilibrium", stats)
         m.row({a: 1.0 for a in alpha_vars}, 1.0, np.inf)  # not trivial (non-empty by the check above)
+        # valid inequality: equilibrium of frictionless forces needs at least two contacts
+        m.row({cv: 1.0 for fm in fms for (cv, _a, _n) in fm.contacts.values()}, 2.0, np.inf)
 
         objective_vec = np.zeros(m.n + 0)
         if objective == "min_phalanges":
@@ -598,6 +622,29 @@ class MilpBackend:
         if proven:
             return BackendOutcome("infeasible", [], solver_name, "the MILP relaxation is infeasible", stats)
         return BackendOutcome("timeout", [], solver_name, "time limit reached before a grasp or a proof", stats)
+
+
+def _truncated(problem: Problem, k: int) -> Problem | None:
+    """The same problem with every finger cut to at most k phalanges (None if a length list
+    cannot be cut consistently: explicit lists are cut too, they are prefixes)."""
+    fingers = []
+    for f in problem.hand.fingers:
+        kk = min(k, f.phalanges)
+        upd: dict[str, Any] = {"phalanges": kk}
+        if isinstance(f.lengths, list):
+            upd["lengths"] = f.lengths[:kk]
+        fingers.append(f.model_copy(update=upd))
+    return problem.model_copy(update={"hand": problem.hand.model_copy(update={"fingers": fingers})})
+
+
+def _padded(problem: Problem, cand: Candidate) -> Candidate:
+    """A grasp of a truncated hand as a grasp of the full hand: extra phalanges retracted."""
+    out = {}
+    for f in problem.hand.fingers:
+        u, v, a = cand.fingers[f.name]
+        pad = f.phalanges - len(u)
+        out[f.name] = (u + (0,) * pad, v + (0,) * pad, a + (0.0,) * pad)
+    return Candidate(out)
 
 
 def _rows_of(ab, ac, xb, xc, mask):

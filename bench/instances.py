@@ -1,0 +1,134 @@
+"""A fixed, seeded instance set for the benchmark: graspable and ungraspable cases mixed.
+
+Per K (one finger, rho = 2, omega = 2 pi / 3, as in MILP-NOTES): the primary circle, its
+images under random prefix maps (Proposition 19), circles tangent to three phalanx lines of
+random configurations, near misses (radius +-2 %), the primary circle scaled by 0.9, and
+random circles. Two opposing fingers and the five-finger cylinder have their own builders.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.geometry import line_intersection, point_line_distance
+from planner.kinematics import junctions
+from planner.schema import Finger
+
+W = 2 * math.pi / 3
+PRIMARY_C = complex(-0.25, -0.28867513459481287)
+PRIMARY_R = 0.07216878364870324
+
+
+def finger_dict(k: int, name: str = "f", **kw) -> dict:
+    return {"name": name, "rho": 2.0, "omega": W, "phalanges": k, **kw}
+
+
+def circle_problem(name: str, fingers: list[dict], center: complex, radius: float, time_limit: float = 30.0) -> dict:
+    return {
+        "name": name,
+        "hand": {"fingers": fingers},
+        "object": {"shape": "circle", "center": [center.real, center.imag], "radius": radius},
+        "options": {"time_limit": time_limit},
+    }
+
+
+def _prepend(x: complex, u: int, v: int, rho: float = 2.0) -> complex:
+    return np.exp(-1j * v * W) * (u + x) / rho
+
+
+def _incircle(p: list[complex], d: list[complex]) -> tuple[complex, float] | None:
+    """Circle tangent to three lines (point, direction): the incircle of their triangle."""
+    a = line_intersection(p[0], d[0], p[1], d[1])
+    b = line_intersection(p[1], d[1], p[2], d[2])
+    c = line_intersection(p[2], d[2], p[0], d[0])
+    if a is None or b is None or c is None:
+        return None
+    la, lb, lc = abs(b - c), abs(c - a), abs(a - b)
+    s = la + lb + lc
+    if s < 1e-9:
+        return None
+    center = (la * a + lb * b + lc * c) / s
+    r = float(point_line_distance(center, p[0], p[0] + d[0]))
+    if r < 1e-4:
+        return None
+    return center, r
+
+
+def single_finger(k: int, per_kind: int = 2, seed: int = 0) -> list[dict]:
+    rng = np.random.default_rng(1000 * k + seed)
+    out: list[dict] = []
+    fd = finger_dict(k)
+    f = Finger.model_validate(fd)
+    if k >= 3:
+        out.append(circle_problem(f"K{k}-primary", [fd], PRIMARY_C, PRIMARY_R))
+        out.append(circle_problem(f"K{k}-primary-x0.9", [fd], PRIMARY_C, PRIMARY_R * 0.9))
+    for i in range(per_kind):
+        depth = int(rng.integers(1, max(2, k - 2)))
+        if k - depth >= 3:
+            c, r = PRIMARY_C, PRIMARY_R
+            for _ in range(depth):
+                u, v = int(rng.integers(0, 2)), int(rng.integers(0, 2))
+                c, r = _prepend(c, u, v), r / 2.0
+            out.append(circle_problem(f"K{k}-child{i}", [fd], c, r))
+    tries = 0
+    made = 0
+    while made < per_kind and tries < 200:
+        tries += 1
+        u = rng.integers(0, 2, k)
+        v = rng.integers(0, 2, k)
+        ext = np.flatnonzero(u)
+        if len(ext) < 3:
+            continue
+        pick = np.sort(rng.choice(ext, 3, replace=False))
+        x = junctions(f, u, v)
+        lines = [(x[j], x[j + 1] - x[j]) for j in pick]
+        circ = _incircle([p for p, _ in lines], [d for _, d in lines])
+        if circ is None:
+            continue
+        c, r = circ
+        out.append(circle_problem(f"K{k}-tangent{made}", [fd], c, r))
+        made += 1
+        if made <= 1:
+            out.append(circle_problem(f"K{k}-tangent{made - 1}+2%", [fd], c, r * 1.02))
+            out.append(circle_problem(f"K{k}-tangent{made - 1}-2%", [fd], c, r * 0.98))
+    for i in range(per_kind):
+        c = complex(rng.uniform(-0.6, 1.1), rng.uniform(-0.9, 0.4))
+        out.append(circle_problem(f"K{k}-random{i}", [fd], c, float(rng.uniform(0.02, 0.2))))
+    return out
+
+
+def two_fingers(k: int, count: int = 6, seed: int = 0) -> list[dict]:
+    """A thumb (ccw) and an index (cw) sharing their base in z = 0, a circle between them."""
+    rng = np.random.default_rng(77 + k + seed)
+    out = []
+    for i in range(count):
+        thumb = finger_dict(k, "thumb", curl="ccw", heading=math.pi / 2)
+        index = finger_dict(k, "index", curl="cw", heading=math.pi / 2)
+        c = complex(rng.uniform(-0.2, 0.2), rng.uniform(0.3, 0.8))
+        r = float(rng.uniform(0.05, 0.3))
+        out.append(circle_problem(f"two-K{k}-{i}", [thumb, index], c, r))
+    return out
+
+
+def five_finger_cylinder(k: int, delta: float = 0.25) -> list[dict]:
+    """Seed 000 Section 6.3: omega = pi/2, rho = 2, five fingers on z = delta (h - 1), the
+    cylinder with section f_3(O_omega), plus a slightly larger (ungraspable?) one."""
+    from planner.theory import primary_circle
+
+    fingers = [{"name": f"f{h}", "rho": 2.0, "omega": math.pi / 2, "phalanges": k, "base": [0.0, 0.0, delta * (h - 1)]}
+               for h in range(1, 6)]
+    pc = primary_circle(Finger.model_validate(dict(fingers[0], phalanges=max(k, 8))))
+    c = complex(*pc.center[:2]) if not isinstance(pc.center, complex) else pc.center
+    c3 = (1 + c) / 2.0
+    r3 = pc.radius / 2.0
+    out = []
+    for name, rr in (("cyl-f3", r3), ("cyl-f3+5%", r3 * 1.05)):
+        out.append({
+            "name": name, "hand": {"fingers": fingers},
+            "object": {"shape": "cylinder", "center": [c3.real, c3.imag], "radius": rr, "z_min": 0.0,
+                       "z_max": delta * 4},
+            "options": {"time_limit": 30.0},
+        })
+    return out

@@ -1,0 +1,42 @@
+"""Bundled problem files (SPEC section 5 format), read through importlib.resources.
+
+Each ``<name>.json`` is a problem accepted by :class:`planner.schema.Problem`, with an optional
+``description`` and an optional ``expected`` block: ``{"status": "optimal" | "infeasible",
+"grasp": {"fingers": [{"name", "u", "v", "alpha"}]}}``. ``tests/test_problems.py`` checks every
+expected grasp with the verifier and proves every expected infeasibility by enumeration.
+"""
+
+from __future__ import annotations
+
+import json
+from importlib.resources import files
+from importlib.resources.abc import Traversable
+from typing import Any
+
+__all__ = ["names", "path", "load"]
+
+
+def _root() -> Traversable:
+    return files(__name__)
+
+
+def _stem(name: str) -> str:
+    return name[: -len(".json")] if name.endswith(".json") else name
+
+
+def names() -> list[str]:
+    """Sorted names (file stems) of the bundled problems."""
+    return sorted(_stem(p.name) for p in _root().iterdir() if p.name.endswith(".json") and p.is_file())
+
+
+def path(name: str) -> Traversable:
+    """The resource of problem ``name`` (with or without ``.json``); KeyError if unknown."""
+    resource = _root() / f"{_stem(name)}.json"
+    if not resource.is_file():
+        raise KeyError(f"unknown problem {name!r}; known: {', '.join(names())}")
+    return resource
+
+
+def load(name: str) -> dict[str, Any]:
+    """The parsed JSON of problem ``name`` (a dict; validate it with planner.schema.Problem)."""
+    return json.loads(path(name).read_text(encoding="utf-8"))
