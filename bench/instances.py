@@ -21,8 +21,8 @@ PRIMARY_C = complex(-0.25, -0.28867513459481287)
 PRIMARY_R = 0.07216878364870324
 
 
-def finger_dict(k: int, name: str = "f", **kw) -> dict:
-    return {"name": name, "rho": 2.0, "omega": W, "phalanges": k, **kw}
+def finger_dict(k: int, name: str = "f", rho: float = 2.0, omega: float = W, **kw) -> dict:
+    return {"name": name, "rho": rho, "omega": omega, "phalanges": k, **kw}
 
 
 def circle_problem(name: str, fingers: list[dict], center: complex, radius: float, time_limit: float = 30.0) -> dict:
@@ -34,8 +34,8 @@ def circle_problem(name: str, fingers: list[dict], center: complex, radius: floa
     }
 
 
-def _prepend(x: complex, u: int, v: int, rho: float = 2.0) -> complex:
-    return np.exp(-1j * v * W) * (u + x) / rho
+def _prepend(x: complex, u: int, v: int, rho: float = 2.0, omega: float = W) -> complex:
+    return np.exp(-1j * v * omega) * (u + x) / rho
 
 
 def _incircle(p: list[complex], d: list[complex]) -> tuple[complex, float] | None:
@@ -56,22 +56,27 @@ def _incircle(p: list[complex], d: list[complex]) -> tuple[complex, float] | Non
     return center, r
 
 
-def single_finger(k: int, per_kind: int = 2, seed: int = 0) -> list[dict]:
+def single_finger(k: int, per_kind: int = 2, seed: int = 0, rho: float = 2.0, omega: float = W) -> list[dict]:
+    """One finger (geometric law, base 0, heading 0, cw) and circles of every kind above."""
+    from planner.theory import primary_circle
+
     rng = np.random.default_rng(1000 * k + seed)
     out: list[dict] = []
-    fd = finger_dict(k)
+    fd = finger_dict(k, rho=rho, omega=omega)
     f = Finger.model_validate(fd)
-    if k >= 3:
-        out.append(circle_problem(f"K{k}-primary", [fd], PRIMARY_C, PRIMARY_R))
-        out.append(circle_problem(f"K{k}-primary-x0.9", [fd], PRIMARY_C, PRIMARY_R * 0.9))
-    for i in range(per_kind):
-        depth = int(rng.integers(1, max(2, k - 2)))
-        if k - depth >= 3:
-            c, r = PRIMARY_C, PRIMARY_R
-            for _ in range(depth):
-                u, v = int(rng.integers(0, 2)), int(rng.integers(0, 2))
-                c, r = _prepend(c, u, v), r / 2.0
-            out.append(circle_problem(f"K{k}-child{i}", [fd], c, r))
+    pc = primary_circle(f)
+    if pc.exists and pc.center is not None:
+        pcc = complex(pc.center)
+        out.append(circle_problem(f"K{k}-primary", [fd], pcc, pc.radius))
+        out.append(circle_problem(f"K{k}-primary-x0.9", [fd], pcc, pc.radius * 0.9))
+        for i in range(per_kind):
+            depth = int(rng.integers(1, max(2, k - 2)))
+            if k - depth >= (pc.min_phalanges or k + 1):
+                c, r = pcc, pc.radius
+                for _ in range(depth):
+                    u, v = int(rng.integers(0, 2)), int(rng.integers(0, 2))
+                    c, r = _prepend(c, u, v, rho, omega), r / rho
+                out.append(circle_problem(f"K{k}-child{i}", [fd], c, r))
     tries = 0
     made = 0
     while made < per_kind and tries < 200:
@@ -120,7 +125,7 @@ def five_finger_cylinder(k: int, delta: float = 0.25) -> list[dict]:
     fingers = [{"name": f"f{h}", "rho": 2.0, "omega": math.pi / 2, "phalanges": k, "base": [0.0, 0.0, delta * (h - 1)]}
                for h in range(1, 6)]
     pc = primary_circle(Finger.model_validate(dict(fingers[0], phalanges=max(k, 8))))
-    c = complex(*pc.center[:2]) if not isinstance(pc.center, complex) else pc.center
+    c = complex(pc.center)
     c3 = (1 + c) / 2.0
     r3 = pc.radius / 2.0
     out = []

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -474,25 +475,10 @@ class MilpBackend:
         if self.solver == "highs":
             _silence_highs_banner()
         try:
-            if self.solver == "highs":
-                prob.solve(
-                    solver=cp.HIGHS,
-                    time_limit=t_lim,
-                    threads=1,
-                    mip_feasibility_tolerance=1e-7,
-                    mip_rel_gap=1e-6,
-                    random_seed=0,
-                    output_flag=False,
-                    **self.highs_options,
-                )
-            else:
-                prob.solve(
-                    solver=cp.SCIP,
-                    scip_params={"limits/time": t_lim, "numerics/feastol": 1e-7, "randomization/randomseedshift": 0},
-                )
+            self._call_solver(prob, t_lim)
         except cp.error.SolverError as exc:
             if "time" in str(exc).lower() or t_lim <= 0.05:
-                return "timeout", None
+                return "timeout", None  # SCIP raises when its limit hits with no incumbent
             raise
         status = prob.status
         if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
@@ -513,6 +499,29 @@ class MilpBackend:
         if status in (cp.INFEASIBLE_OR_UNBOUNDED,):
             return "infeasible", None
         raise MilpGarbage(f"solver status {status!r}")
+
+    def _call_solver(self, prob: Any, t_lim: float) -> None:
+        import cvxpy as cp
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "solution may be inaccurate": everything is verified
+            if self.solver == "highs":
+                prob.solve(
+                    solver=cp.HIGHS,
+                    time_limit=t_lim,
+                    threads=1,  # MILP-NOTES pitfall 5: pass it on every solve
+                    mip_feasibility_tolerance=1e-7,
+                    mip_rel_gap=1e-6,
+                    random_seed=0,
+                    output_flag=False,
+                    **self.highs_options,
+                )
+            else:
+                prob.solve(
+                    solver=cp.SCIP,
+                    scip_params={"limits/time": t_lim, "numerics/feastol": 1e-7,
+                                 "randomization/randomseedshift": 0},
+                )
 
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         ok, why = self.available()
