@@ -142,3 +142,22 @@ def iter_controls(k: int):
     """Generator over every (u, v) pair as tuples (any K; 4^K items)."""
     for bits in itertools.product((0, 1), repeat=2 * k):
         yield bits[:k], bits[k:]
+
+
+def canonical_controls(u: Sequence[int], v: Sequence[int]) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """The canonical pattern with the same junctions and segments (invisible rotations).
+
+    Within a block of retracted phalanges and the extended phalanx that ends it, only the number
+    of rotations matters: they are moved to the front; rotations after the last extended
+    phalanx change nothing and are dropped. The MILP's symmetry breaking admits exactly these.
+    """
+    u = tuple(int(b) for b in u)
+    v_out = [0] * len(u)
+    start = 0
+    for k, bit in enumerate(u):
+        if bit:
+            turns = sum(v[start : k + 1])
+            for j in range(start, start + turns):
+                v_out[j] = 1
+            start = k + 1
+    return u, tuple(v_out)

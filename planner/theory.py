@@ -246,8 +246,8 @@ def primary_circle(finger: Finger, tol: float | None = None) -> PrimaryCircle:
         tol = 1e-9 * float(lengths[0])
 
     def result(exists: bool, message: str, **kw: Any) -> PrimaryCircle:
-        base = dict(center=None, radius=None, tangent_lengths=None, min_phalanges=None, contacts=None,
-                    u=(), v=(), alpha=(), self_intersections=())
+        base = {"center": None, "radius": None, "tangent_lengths": None, "min_phalanges": None, "contacts": None,
+                    "u": (), "v": (), "alpha": (), "self_intersections": ()}
         base.update(kw)
         return PrimaryCircle(exists=exists, J=j, threshold_rho=thr, rhombus=rhombus, alphas=alphas,
                              message=message, **base)
@@ -269,7 +269,7 @@ def primary_circle(finger: Finger, tol: float | None = None) -> PrimaryCircle:
     radius = float(point_line_distance(center, x[0], x1))
     t1 = float(foot_parameter(center, x1, x1 - d1))  # distance from x_1 back along phalanx 1
     tj = float(foot_parameter(center, xj, xj + dc))  # distance along the chain from x_J
-    geo = dict(center=complex(center), radius=radius, tangent_lengths=(t1, tj))
+    geo = {"center": complex(center), "radius": radius, "tangent_lengths": (t1, tj)}
 
     if t1 > float(lengths[0]) + tol:
         return result(False, f"the tangent point on phalanx 1 lies {t1 - lengths[0]:.3g} beyond x_0", **geo)

@@ -164,3 +164,22 @@ def test_seed001_finger_is_fibonacci_with_scale_rho():
     f = Finger(name="f", rho=rho, omega=1.0, phalanges=8, lengths="fibonacci", scale=rho)
     f_seed = [1, 1, 2, 3, 5, 8, 13, 21]
     assert np.allclose(phalanx_lengths(f), [f_seed[j] / rho**j for j in range(8)], rtol=1e-12)
+
+
+def test_canonical_controls_keep_the_geometry():
+    import itertools
+    import math
+
+    from planner.kinematics import canonical_controls, junctions
+    from planner.schema import Finger
+
+    f = Finger(name="f", rho=2.0, omega=2 * math.pi / 3, phalanges=5)
+    for bits in itertools.product((0, 1), repeat=10):
+        u, v = bits[:5], bits[5:]
+        cu, cv = canonical_controls(u, v)
+        assert cu == tuple(u)
+        assert np.allclose(junctions(f, u, v), junctions(f, cu, cv), atol=1e-15)
+        # canonical patterns satisfy the MILP's symmetry breaking
+        assert all(cv[k + 1] <= cv[k] + cu[k] for k in range(4))
+        assert all(cv[k] <= sum(cu[k:]) for k in range(5))
+        assert canonical_controls(cu, cv) == (cu, cv)

@@ -111,7 +111,8 @@ def test_theorem15_matches_construction(omega):
         lj = rho ** -j
         eps = 1e-14 / rho  # absolute: the construction runs in the finger's frame, where l_1 = 1/rho
         assert t1 + tj == pytest.approx(lj, abs=eps)
-        assert tj == pytest.approx(lj * math.tan(omega / 2) / (math.tan(omega / 2) + math.tan((j - 1) * omega / 2)), abs=eps)
+        printed_final = lj * math.tan(omega / 2) / (math.tan(omega / 2) + math.tan((j - 1) * omega / 2))
+        assert tj == pytest.approx(printed_final, abs=eps)
         assert t1 == pytest.approx(pc.radius * math.tan((j - 1) * omega / 2), abs=eps)  # true: r cot(interior/2)
         assert tj == pytest.approx(pc.radius * math.tan(omega / 2), abs=eps)
         if abs((j - 1) * omega - math.pi / 2) > 1e-3 and lj > 1e-6:  # printed (27): r tan((pi - (J-1) w)/2)
@@ -405,7 +406,8 @@ def test_prop19_self_similar_family(rho):
         assert kid.radius == pytest.approx(pc.radius / rho**n, rel=1e-12)
         assert kid.finger.phalanges == pc.min_phalanges + n
         assert kid.alpha[:n] == (0.0,) * n
-        report = verify(T.circle_problem([kid.finger], kid.center, kid.radius), grasp_of(kid.finger, kid.u, kid.v, kid.alpha))
+        child_problem = T.circle_problem([kid.finger], kid.center, kid.radius)
+        report = verify(child_problem, grasp_of(kid.finger, kid.u, kid.v, kid.alpha))
         assert report.valid
         # the child's contact phalanges are the parent's, shifted by the prefix
         assert {c.phalanx for c in report.contacts if c.alpha > 0} == {n + c for c in pc.contacts}

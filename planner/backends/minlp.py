@@ -1,0 +1,170 @@
+"""A comparison method: the direct trigonometric MINLP solved by bonmin through casadi.
+
+Binary u, v and contact indicators c; the accumulated angle of phalanx k is linear in v, and
+junctions use its cos/sin, so the model is nonconvex:
+
+    x_k = x_{k-1} + u_k l_k (cos a_k, sin a_k),  a_k = heading - s omega (v_1 + ... + v_k)
+    c_k (cross(d_k, C - x_{k-1})^2 - r^2) = 0 (within tolerance), foot on the segment,
+    sum alpha_k (C - p_k)/r = 0 (and 3-D moments), sum alpha >= 1, alpha_k <= c_k <= u_k,
+    non-penetration sampled at five points of every extended phalanx.
+
+bonmin's branch and bound solves local NLPs, so its "no solution" is not a proof: this backend
+never returns "infeasible" (``proves_infeasibility = False``), and every grasp it finds goes
+through the exact verifier like any other. It exists to be measured in the benchmark.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from ..equilibrium import alphas_for
+from ..kinematics import canonical_controls, phalanx_lengths
+from ..result import candidate_from
+from ..schema import Problem
+from ..verify import verify
+from ._quiet import native_stdout_to_devnull
+from .base import BackendOutcome, BackendUnavailable, SolveOptions
+
+SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)
+#: bonmin's NLPs are local: a few starting points (all binaries and alphas at this value)
+STARTS = (1.0, 0.5, 0.0)
+
+
+class MinlpBackend:
+    name = "minlp"
+    proves_infeasibility = False
+    exact = False
+
+    def available(self) -> tuple[bool, str]:
+        try:
+            import casadi as ca
+
+            with native_stdout_to_devnull():
+                ca.nlpsol("probe", "bonmin", {"x": ca.SX.sym("x"), "f": 0})
+        except Exception as exc:  # noqa: BLE001 - any failure means "cannot run here"
+            return False, f"casadi with bonmin is not available: {exc}"
+        return True, ""
+
+    def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
+        import casadi as ca
+
+        ok, why = self.available()
+        if not ok:
+            raise BackendUnavailable(why)
+        t0 = time.monotonic()
+        obj = problem.object
+        tol = problem.tol
+        cx, cy = obj.center
+        r = obj.radius
+        zc = obj.center_3d[2]
+        fingers = [f for f in problem.hand.fingers if problem.interacting(f)]
+        if not fingers:
+            return BackendOutcome("timeout", [], "bonmin", "no finger lies in a plane of the object")
+        xs, lbx, ubx, discrete = [], [], [], []
+        g, lbg, ubg = [], [], []
+        fx = fy = mx = my = 0
+        alpha_sum = 0
+        n_ext = 0
+        handles: dict[str, tuple[list[Any], list[Any]]] = {}
+
+        def var(name: str, lo: float, hi: float, is_int: bool):
+            v = ca.SX.sym(name)
+            xs.append(v)
+            lbx.append(lo)
+            ubx.append(hi)
+            discrete.append(is_int)
+            return v
+
+        def cons(expr, lo: float, hi: float) -> None:
+            g.append(expr)
+            lbg.append(lo)
+            ubg.append(hi)
+
+        for f in fingers:
+            lengths = phalanx_lengths(f)
+            px, py = f.base[0], f.base[1]
+            m = 0
+            us, vs = [], []
+            for k in range(f.phalanges):
+                u = var(f"u_{f.name}_{k}", 0, 1, True)
+                v = var(f"v_{f.name}_{k}", 0, 1, True)
+                c = var(f"c_{f.name}_{k}", 0, 1, True)
+                a = var(f"a_{f.name}_{k}", 0, 1, False)
+                us.append(u)
+                vs.append(v)
+                m = m + v
+                ang = f.heading - f.sign * f.omega * m
+                dx, dy = ca.cos(ang), ca.sin(ang)
+                wx, wy = cx - px, cy - py
+                t = dx * wx + dy * wy
+                cr = dx * wy - dy * wx
+                cons(c - u, -ca.inf, 0)
+                cons(a - c, -ca.inf, 0)
+                cons(c * (cr * cr - r * r), -2 * tol * r, 2 * tol * r)
+                cons(c * t, -tol, ca.inf)
+                cons(c * (t - lengths[k]), -ca.inf, tol)
+                nx, ny = (wx - t * dx) / r, (wy - t * dy) / r
+                fx = fx + a * nx
+                fy = fy + a * ny
+                dz = f.plane_z - zc
+                mx = mx - dz * a * ny
+                my = my + dz * a * nx
+                alpha_sum = alpha_sum + a
+                for s in SAMPLES:
+                    qx = px + s * u * lengths[k] * dx
+                    qy = py + s * u * lengths[k] * dy
+                    cons(u * ((cx - qx) ** 2 + (cy - qy) ** 2 - r * r), -tol, ca.inf)
+                px = px + u * lengths[k] * dx
+                py = py + u * lengths[k] * dy
+                n_ext = n_ext + u
+            handles[f.name] = (us, vs)
+        cons(fx, -tol, tol)
+        cons(fy, -tol, tol)
+        if obj.shape == "cylinder":
+            cons(mx, -tol, tol)
+            cons(my, -tol, tol)
+        cons(alpha_sum, 1.0, ca.inf)
+        objective = n_ext if options.objective == "min_phalanges" else 0
+        nlp = {"x": ca.vertcat(*xs), "f": objective, "g": ca.vertcat(*g)}
+        index = {str(v): i for i, v in enumerate(xs)}
+        stats: dict[str, Any] = {"variables": len(xs), "starts": []}
+        for x_start in STARTS:
+            remaining = options.remaining()
+            if remaining <= 0.05:
+                break
+            opts = {
+                "discrete": discrete,
+                "print_time": False,
+                "bonmin": {"time_limit": remaining, "bb_log_level": 0, "nlp_log_level": 0, "print_level": 0,
+                           "sb": "yes"},
+            }
+            with native_stdout_to_devnull():
+                solver = ca.nlpsol("grasp", "bonmin", nlp, opts)
+                sol = solver(x0=[x_start] * len(xs), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            status = str(solver.stats().get("return_status", ""))
+            stats["starts"].append({"start": x_start, "return_status": status})
+            if "success" not in status.lower() and "optimal" not in status.lower():
+                continue
+            xval = np.array(sol["x"]).ravel()
+            controls = {}
+            for f in problem.hand.fingers:
+                if f.name in handles:
+                    us, vs = handles[f.name]
+                    controls[f.name] = canonical_controls([int(round(xval[index[str(u)]])) for u in us],
+                                                          [int(round(xval[index[str(v)]])) for v in vs])
+                else:
+                    controls[f.name] = ((0,) * f.phalanges, (0,) * f.phalanges)
+            alphas = alphas_for(problem, controls)
+            if alphas is None:
+                continue
+            cand = candidate_from(problem, controls, alphas)
+            if verify(problem, cand.spec(problem)).valid:
+                stats["solve_time"] = time.monotonic() - t0
+                # a local method proves neither optimality for an objective nor anything else
+                st = "optimal" if options.objective == "feasible" else "feasible"
+                return BackendOutcome(st, [cand], "bonmin", "", stats)
+        stats["solve_time"] = time.monotonic() - t0
+        return BackendOutcome("timeout", [], "bonmin", "bonmin found no verified grasp; that is not a proof", stats)
