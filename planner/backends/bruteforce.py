@@ -1,0 +1,192 @@
+"""Brute force over all 4^K control patterns of one finger: the benchmark baseline.
+
+Every pattern ``(u, v)`` is evaluated with numpy in chunks (seed 000 eq. 11, the same
+operations as kinematics.junctions_batch): penetration of the object, contacts (the verifier's rule: distance
+``r`` within ``tol``, foot of the perpendicular on the segment within ``tol``), the equilibrium
+condition and self-intersection (collision.self_intersecting_batch, only for the patterns that
+survived the cheaper tests). For a single finger the moment condition of a cylinder is the force
+condition times the plane's height offset, so in every case a nonzero ``alpha >= 0`` with
+``sum alpha n = 0`` exists iff the contact normals do not lie in an open half plane: the largest
+angular gap between the sorted normal angles is ``<= pi`` (with a small angular slack; the LP
+decides). Survivors get their alphas from equilibrium.solve_alphas and are verified.
+
+Only one finger may interact with the object, with K <= 14 (4^14 = 268 million patterns).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..collision import self_intersecting_batch
+from ..equilibrium import contact_candidates, grasp_margin, solve_alphas
+from ..geometry import foot_parameter
+from ..kinematics import direction_table, phalanx_lengths
+from ..result import Candidate, candidate_from
+from ..schema import Problem
+from ..verify import verify
+from .base import BackendOutcome, BackendUnavailable, SolveOptions
+from .enumeration import TWO_PI, balanced
+
+MAX_K = 14
+DEFAULT_CHUNK = 1 << 15
+
+
+class BruteForceBackend:
+    """Exhaustive evaluation of every pattern of the one interacting finger (K <= 14)."""
+
+    name = "bruteforce"
+    proves_infeasibility = True
+    exact = True
+
+    def __init__(self, chunk: int = DEFAULT_CHUNK) -> None:
+        self.chunk = chunk
+
+    def available(self) -> tuple[bool, str]:
+        return True, ""
+
+    def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
+        t0 = time.monotonic()
+        objective = options.objective
+        if objective not in ("feasible", "min_phalanges", "max_margin"):
+            raise ValueError(f"unknown objective {objective!r}")
+        nsol = max(1, int(options.max_solutions))
+        inter = [f for f in problem.hand.fingers if problem.interacting(f)]
+        if len(inter) > 1:
+            raise BackendUnavailable(
+                f"bruteforce handles one interacting finger; {len(inter)} fingers "
+                f"({', '.join(f.name for f in inter)}) meet the object"
+            )
+        stats: dict = {"patterns_total": 0, "patterns_checked": 0, "survivors": 0, "lp_calls": 0,
+                       "verified": 0, "rejected": 0}
+        if not inter:
+            stats["wall_time"] = time.monotonic() - t0
+            return BackendOutcome("infeasible", [], "bruteforce", "no finger meets the object", stats)
+        finger = inter[0]
+        k = finger.phalanges
+        if k > MAX_K:
+            raise BackendUnavailable(f"bruteforce enumerates 4^K patterns: K = {k} > {MAX_K} is too large")
+        total = 4**k
+        stats["patterns_total"] = total
+        obj = problem.object
+        center, r, tol = obj.center_c, float(obj.radius), problem.tol
+        shifts = 2 * np.arange(k, dtype=np.int64)[::-1]
+        lengths = phalanx_lengths(finger)
+        dirs = direction_table(finger, k)
+        survivors: list[tuple[int, int, int, np.ndarray]] = []  # (nphal, index, u, v) order
+        found: list[tuple[tuple, Candidate]] = []
+        seen_margin: dict[tuple, float] = {}
+        complete = True
+        stopped = ""
+
+        def accept(u: np.ndarray, v: np.ndarray) -> Candidate | None:
+            cfg = {f.name: ((0,) * f.phalanges, (0,) * f.phalanges) for f in problem.hand.fingers}
+            cfg[finger.name] = (tuple(int(b) for b in u), tuple(int(b) for b in v))
+            contacts = contact_candidates(problem, cfg)
+            stats["lp_calls"] += 1
+            alpha = solve_alphas(problem, contacts)
+            if alpha is None:
+                stats["rejected"] += 1
+                return None
+            alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
+            for c, a in zip(contacts, alpha, strict=True):
+                alphas[c.finger][c.phalanx - 1] = float(a)
+            cand = candidate_from(problem, cfg, alphas)
+            if not verify(problem, cand.spec(problem)).valid:
+                stats["rejected"] += 1
+                return None
+            stats["verified"] += 1
+            return cand
+
+        done = False
+        for start in range(0, total, self.chunk):
+            if options.expired():
+                complete = False
+                stopped = "time"
+                break
+            idx = np.arange(start, min(total, start + self.chunk), dtype=np.int64)
+            digits = (idx[:, None] >> shifts) & 3
+            uu = (digits >> 1).astype(np.int8)
+            vv = (digits & 1).astype(np.int8)
+            stats["patterns_checked"] += len(idx)
+            # kinematics.junctions_batch with the direction table (the same float operations)
+            steps = uu * lengths * dirs[np.cumsum(vv, axis=1, dtype=np.int64)]
+            x = np.empty((len(idx), k + 1), dtype=complex)
+            x[:, 0] = finger.base_c
+            x[:, 1:] = finger.base_c + np.cumsum(steps, axis=1)
+            a, b = x[:, :-1], x[:, 1:]
+            ext = uu.astype(bool)
+            # geometry.point_segment_distance, sharing the foot parameter
+            t = foot_parameter(center, a, b)
+            dist = np.abs(a + np.clip(t, 0.0, 1.0) * (b - a) - center)
+            pen = np.any(ext & (dist < r - tol), axis=1)
+            length = np.abs(b - a)
+            tl = t * length
+            contact = ext & (np.abs(dist - r) <= tol) & (tl >= -tol) & (tl <= length + tol)
+            ok = ~pen & (contact.sum(axis=1) >= 2)
+            sel = np.nonzero(ok)[0]
+            if sel.size:
+                foot = a[sel] + t[sel] * (b[sel] - a[sel])
+                ang = np.where(contact[sel], np.angle(center - foot), np.nan)
+                bal = balanced(ang)
+                sel = sel[bal]
+            if sel.size:
+                si = self_intersecting_batch(finger, uu[sel], vv[sel])
+                sel = sel[~si]
+            stats["survivors"] += int(sel.size)
+            for s in sel.tolist():
+                u, v = uu[s], vv[s]
+                if objective == "feasible":
+                    cand = accept(u, v)
+                    if cand is not None:
+                        found.append(((len(found),), cand))
+                        if len(found) >= nsol:
+                            done = True
+                            break
+                else:
+                    survivors.append((int(u.sum()), int(idx[s]), u.copy(), v.copy()))
+            if done:
+                break
+
+        if objective == "min_phalanges":
+            survivors.sort(key=lambda s: (s[0], s[1]))
+            for nph, i, u, v in survivors:
+                if len(found) >= nsol:
+                    break
+                cand = accept(u, v)
+                if cand is not None:
+                    found.append(((nph, i), cand))
+        elif objective == "max_margin":
+            scored = []
+            for nph, i, u, v in survivors:
+                cfg = {f.name: ((0,) * f.phalanges, (0,) * f.phalanges) for f in problem.hand.fingers}
+                cfg[finger.name] = (tuple(int(q) for q in u), tuple(int(q) for q in v))
+                contacts = contact_candidates(problem, cfg)
+                sig = tuple(sorted(round(float(np.mod(np.arctan2(c.normal[1], c.normal[0]), TWO_PI)), 9)
+                                   for c in contacts))
+                m = seen_margin.get(sig)
+                if m is None:
+                    stats["lp_calls"] += 1
+                    m = grasp_margin(problem, contacts)
+                    seen_margin[sig] = m
+                scored.append((-m, nph, i, u, v))
+            scored.sort(key=lambda s: s[:3])
+            for neg, nph, i, u, v in scored:
+                if len(found) >= nsol:
+                    break
+                cand = accept(u, v)
+                if cand is not None:
+                    found.append(((neg, nph, i), cand))
+        cands = [c for _k, c in found]
+        if cands:
+            status = "optimal" if (complete or objective == "feasible") else "feasible"
+        else:
+            status = "infeasible" if complete else "timeout"
+        stats["wall_time"] = time.monotonic() - t0
+        stats["stopped_by"] = stopped or None
+        msg = {"infeasible": f"no grasp among all {total} patterns",
+               "timeout": "time limit reached before every pattern was checked",
+               "feasible": "time limit reached: the best of the patterns checked so far"}.get(
+            status, f"{len(cands)} grasp(s)")
+        return BackendOutcome(status=status, candidates=cands, solver="bruteforce", message=msg, stats=stats)

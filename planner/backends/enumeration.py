@@ -1,0 +1,1026 @@
+"""Exact, complete enumeration of grasps (SPEC section 3) by a pruned, vectorised search.
+
+The search space of one finger is every control pattern ``(u, v) in {0,1}^K x {0,1}^K``
+(seed 000 eq. 11). It is explored breadth-first by *number of extended phalanges*: a node is a
+canonical pattern, given by the ordered list of its extended phalanges ``j_1 < j_2 < ...`` and
+their orientation counts ``m_{j_1} <= m_{j_2} <= ...``; its children extend one more phalanx
+``j > j_last`` with ``c`` more rotations. Every node is a complete pattern (all later ``u = 0``).
+A whole layer is expanded with numpy at once (chunked), so the per-node Python cost is nil.
+
+Reductions, each exact for the verifier's definition of a grasp (planner.verify):
+
+* **Canonical rotations.** Only the orientation counts of extended phalanges change the
+  geometry (a retracted phalanx is no segment, SPEC section 1), so the ``v`` of a block of
+  retracted phalanges and of the next extended one matter only through their sum ``c``: the
+  canonical pattern puts the rotations first (``v = 1`` on the first ``c`` of them). Rotations
+  after the last extended phalanx change nothing: canonical ``v = 0`` there.
+* **Rotations mod q.** When ``omega = 2 pi p / q`` the directions ``m`` and ``m + q`` coincide
+  (to rounding), so a block needs ``c <= q - 1`` only. Controls stay exact: the returned ``v``
+  has exactly the rotations that were counted, the geometry is computed with the exact ``m``.
+* **Permanent segments.** A new segment that enters the object (distance < r - tol) or meets an
+  earlier phalanx illegally (a fold-back onto the previous extended phalanx, any contact with
+  another) kills the node and its subtree: later controls never move earlier segments.
+* **Reach.** When the remaining reach ``R_j = l_{j+1} + ... + l_K`` cannot bring any later
+  segment within ``r + tol`` of the centre, every descendant has the node's contacts plus
+  segments that touch nothing: the node itself (canonical completion ``u = 0``) dominates them
+  (same contacts, fewer segments, fewer phalanges), so the subtree is cut. A child that adds a
+  segment without a contact is never itself a candidate (its parent dominates it), and is
+  dropped outright when it cannot reach the object any more.
+* **Equilibrium relaxation (one interacting finger).** The possible future contact normals of a
+  node all lie in the arc of directions of the circle points within ``R_j + tol`` of its tip.
+  If the node's normals together with that whole arc lie in an open half plane, no descendant
+  balances (frictionless forces ``alpha n`` with ``alpha >= 0`` balance iff the normals do not
+  lie in an open half plane); the subtree is cut. For a single finger on a cylinder the moment
+  condition is the force condition times the plane's height offset, so the same rule holds.
+* **Several fingers.** Every finger's candidate configurations (valid alone, ending with a
+  contact phalanx: any other configuration is dominated by dropping its trailing segments) are
+  enumerated, grouped by contact-normal signature, reduced to the cone their normals span, and
+  (for fingers with no coplanar partner) dominated cones are removed. Combinations are searched
+  depth-first over fingers with a half-plane relaxation (forces; for a cylinder also the moment
+  conditions ``sum (z_f - lambda) N_f = 0`` at every height split ``lambda``), and the joint
+  equilibrium LP (equilibrium.wrench_matrix) decides at the leaves. Coplanar fingers are checked
+  not to cross (the rule of collision.fingers_cross).
+
+Every returned candidate has its alphas from equilibrium.solve_alphas on the verifier's contact
+set (equilibrium.contact_candidates) and has passed planner.verify.verify.
+
+Distinct solutions (``max_solutions``) are distinct *canonical, non-dominated* patterns: the
+symmetric variants that the reductions above remove are not listed separately.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linprog
+
+from ..collision import meet_eps
+from ..equilibrium import ContactCandidate, contact_candidates, grasp_margin, solve_alphas
+from ..geometry import foot_parameter, point_segment_distance, segment_segment_distance
+from ..kinematics import direction_table, phalanx_lengths
+from ..result import Candidate, candidate_from
+from ..schema import Finger, Problem
+from ..verify import verify
+from .base import BackendOutcome, SolveOptions
+
+TWO_PI = 2.0 * math.pi
+#: angular slack (rad) of the half-plane test: normals whose largest gap is <= pi + GAP_EPS are
+#: handed to the LP, which decides; a filter, so it errs on the side of "maybe balanced"
+GAP_EPS = 1e-7
+#: slack (rad) added to the arc of possible future normals
+ARC_SLACK = 1e-9
+#: relative slack on reach comparisons (times the finger's size)
+REACH_RTOL = 1e-12
+
+DEFAULT_NODE_LIMIT = 200_000_000
+DEFAULT_CHUNK = 4096
+
+
+# ----------------------------------------------------------------------------------------------
+# half-plane test
+
+
+def balanced(angles: np.ndarray, arc_center: np.ndarray | None = None, arc_half: np.ndarray | None = None,
+             eps: float = GAP_EPS) -> np.ndarray:
+    """Row-wise: are the directions not contained in an open half plane?
+
+    ``angles`` has shape (T, n) (NaN = no direction). Optionally each row also owns the closed arc
+    of directions ``arc_center +- arc_half`` (NaN half = no arc, half >= pi = every direction).
+    A finite set of unit normals admits ``alpha >= 0``, not all 0, with ``sum alpha n = 0`` iff
+    it does not lie in an open half plane, i.e. iff the largest angular gap between consecutive
+    directions is <= pi. Gaps inside the arc are covered.
+    """
+    a = np.mod(np.asarray(angles, dtype=float), TWO_PI)
+    if a.ndim == 1:
+        a = a[None, :]
+    t = a.shape[0]
+    full = np.zeros(t, dtype=bool)
+    use_arc = arc_center is not None and arc_half is not None
+    if use_arc:
+        h = np.asarray(arc_half, dtype=float)
+        has = ~np.isnan(h)
+        full = has & (h >= math.pi)
+        part = has & ~full
+        c = np.where(part, arc_center, np.nan)
+        hh = np.where(part, h, np.nan)
+        e1 = np.mod(c - hh, TWO_PI)
+        e2 = np.mod(c + hh, TWO_PI)
+        a = np.concatenate([a, e1[:, None], e2[:, None]], axis=1)
+    n = a.shape[1]
+    if n == 0:
+        return full
+    p = np.sort(a, axis=1)
+    cnt = np.sum(~np.isnan(p), axis=1)
+    rows = np.arange(t)
+    last = p[rows, np.maximum(cnt - 1, 0)]
+    wrap = p[:, 0] + TWO_PI - last
+    if n > 1:
+        diffs = p[:, 1:] - p[:, :-1]
+        valid = np.arange(1, n)[None, :] < cnt[:, None]
+        diffs = np.where(valid, diffs, 0.0)
+    else:
+        diffs = np.zeros((t, 0))
+    if use_arc:
+        def covered(mid: np.ndarray, cc: np.ndarray, hw: np.ndarray) -> np.ndarray:
+            dist = np.abs(np.mod(mid - cc + math.pi, TWO_PI) - math.pi)
+            return dist < hw
+
+        if n > 1:
+            mids = p[:, :-1] + 0.5 * diffs
+            diffs = np.where(covered(mids, c[:, None], hh[:, None]), 0.0, diffs)
+        wrap = np.where(covered(last + 0.5 * wrap, c, hh), 0.0, wrap)
+    maxgap = np.maximum(diffs.max(axis=1) if n > 1 else 0.0, wrap)
+    return full | ((cnt >= 1) & (maxgap <= math.pi + eps))
+
+
+def sector_of(angles: np.ndarray) -> tuple[float, float, bool]:
+    """(lo, width, balanced) of a set of directions: the smallest arc ``[lo, lo + width]``
+    containing them (width < pi unless balanced)."""
+    a = np.sort(np.mod(np.asarray(angles, dtype=float), TWO_PI))
+    if a.size == 0:
+        return 0.0, 0.0, False
+    gaps = np.empty(a.size)
+    gaps[:-1] = a[1:] - a[:-1]
+    gaps[-1] = a[0] + TWO_PI - a[-1]
+    i = int(np.argmax(gaps))
+    lo = a[(i + 1) % a.size]
+    width = TWO_PI - gaps[i]
+    return float(lo), float(width), bool(gaps[i] <= math.pi + GAP_EPS)
+
+
+def rational_period(omega: float, max_q: int = 64) -> int | None:
+    """q when omega = 2 pi p / q (to 1e-12 relative), else None."""
+    x = omega / TWO_PI
+    for q in range(1, max_q + 1):
+        p = round(x * q)
+        if p > 0 and abs(x * q - p) <= 1e-12 * q:
+            return q
+    return None
+
+
+# ----------------------------------------------------------------------------------------------
+# one finger
+
+
+@dataclass
+class _Frontier:
+    """Nodes with the same number ``d`` of extended phalanges (one BFS layer)."""
+
+    d: int
+    last: np.ndarray  # (N,) index of the last extended phalanx, 1-based (0: none)
+    y: np.ndarray  # (N,) complex: tip minus base (the kinematics' cumulative sum)
+    m: np.ndarray  # (N,) orientation count at the last extended phalanx
+    sa: np.ndarray  # (N, d) complex segment starts
+    sb: np.ndarray  # (N, d) complex segment ends
+    idx: np.ndarray  # (N, d) extended phalanx indices, 1-based
+    ms: np.ndarray  # (N, d) their orientation counts
+    ang: np.ndarray  # (N, d) contact normal angle of each segment, NaN when no contact
+
+    def __len__(self) -> int:
+        return int(self.last.shape[0])
+
+    @staticmethod
+    def concat(parts: list[_Frontier], d: int) -> _Frontier:
+        if not parts:
+            return _Frontier.empty(d)
+        return _Frontier(d, *(np.concatenate([getattr(p, k) for p in parts]) for k in
+                              ("last", "y", "m", "sa", "sb", "idx", "ms", "ang")))
+
+    @staticmethod
+    def empty(d: int) -> _Frontier:
+        return _Frontier(d, np.zeros(0, np.int64), np.zeros(0, complex), np.zeros(0, np.int64),
+                         np.zeros((0, d), complex), np.zeros((0, d), complex), np.zeros((0, d), np.int64),
+                         np.zeros((0, d), np.int64), np.zeros((0, d)))
+
+
+@dataclass
+class _Records:
+    """Candidate configurations produced by one expansion (rows of the child layer)."""
+
+    idx: np.ndarray
+    ms: np.ndarray
+    ang: np.ndarray
+    sa: np.ndarray
+    sb: np.ndarray
+
+
+class _FingerModel:
+    """Precomputed tables of one finger against the object."""
+
+    def __init__(self, finger: Finger, problem: Problem) -> None:
+        self.finger = finger
+        self.k = k = finger.phalanges
+        lengths = phalanx_lengths(finger)
+        self.l1 = np.concatenate([[0.0], lengths])  # 1-based
+        self.reach = np.concatenate([np.cumsum(lengths[::-1])[::-1], [0.0]])  # reach[j] = l_{j+1}+..+l_K
+        self.dirs = direction_table(finger, k)
+        self.base = finger.base_c
+        self.eps = meet_eps(finger)
+        self.size = float(np.sum(lengths)) + abs(self.base)
+        obj = problem.object
+        self.center = obj.center_c
+        self.r = float(obj.radius)
+        self.tol = problem.tol
+        self.interacting = problem.interacting(finger)
+        self.q = rational_period(finger.omega)
+        opts: list[list[tuple[int, int]]] = []
+        for last in range(k + 1):
+            row = []
+            for j in range(last + 1, k + 1):
+                cmax = j - last if self.q is None else min(j - last, self.q - 1)
+                row.extend((j, c) for c in range(cmax + 1))
+            opts.append(row)
+        width = max(1, max(len(r) for r in opts))
+        self.nopt = np.array([len(r) for r in opts], dtype=np.int64)
+        self.opt_j = np.zeros((k + 1, width), dtype=np.int64)
+        self.opt_c = np.zeros((k + 1, width), dtype=np.int64)
+        for last, row in enumerate(opts):
+            for i, (j, c) in enumerate(row):
+                self.opt_j[last, i] = j
+                self.opt_c[last, i] = c
+
+    def root(self) -> _Frontier:
+        f = _Frontier.empty(0)
+        f.last = np.zeros(1, np.int64)
+        f.y = np.zeros(1, complex)
+        f.m = np.zeros(1, np.int64)
+        f.sa = np.zeros((1, 0), complex)
+        f.sb = np.zeros((1, 0), complex)
+        f.idx = np.zeros((1, 0), np.int64)
+        f.ms = np.zeros((1, 0), np.int64)
+        f.ang = np.zeros((1, 0))
+        return f
+
+    def normal_arc(self, tip: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centre and half width of the arc of normals of contacts within ``reach`` of ``tip``."""
+        r, tol = self.r, self.tol
+        rel = tip - self.center
+        d = np.abs(rel)
+        rp = reach + tol + REACH_RTOL * self.size
+        lo_r = r - tol
+        if lo_r <= 1e-300:
+            return np.angle(rel) + math.pi, np.full(tip.shape, math.pi)
+        hi_r = r + tol
+        safe_d = np.where(d > 1e-300, d, 1.0)
+        star = np.clip(np.sqrt(np.maximum(d * d - rp * rp, 0.0)), lo_r, hi_r)
+        g = np.full(tip.shape, np.inf)
+        for rho in (np.full(tip.shape, lo_r), np.full(tip.shape, hi_r), star):
+            g = np.minimum(g, (d * d + rho * rho - rp * rp) / (2.0 * safe_d * rho))
+        g = g - ARC_SLACK
+        half = np.arccos(np.clip(g, -1.0, 1.0)) + ARC_SLACK
+        half = np.where((g <= -1.0) | (d <= 1e-300), math.pi, half)
+        half = np.where(g > 1.0, np.nan, half)
+        return np.angle(rel) + math.pi, half
+
+    def expand(self, fr: _Frontier, lo: int, hi: int, single: bool, max_depth: int,
+               st: dict[str, int]) -> tuple[_Frontier, _Records]:
+        """Children of nodes ``lo:hi`` of the layer: the next layer's part and the candidates.
+
+        ``single``: equilibrium pruning (one interacting finger); candidates are the balanced
+        children. Otherwise candidates are all children that add a contact.
+        """
+        d = fr.d
+        last = fr.last[lo:hi]
+        nopt = self.nopt[last]
+        total = int(nopt.sum())
+        st["nodes"] += total
+        node = np.repeat(np.arange(lo, hi), nopt)
+        within = np.arange(total) - np.repeat(np.cumsum(nopt) - nopt, nopt)
+        lastn = fr.last[node]
+        j = self.opt_j[lastn, within]
+        mc = fr.m[node] + self.opt_c[lastn, within]
+        y0 = fr.y[node]
+        y1 = y0 + self.l1[j] * self.dirs[mc]
+        a = self.base + y0
+        b = self.base + y1
+        center, r, tol = self.center, self.r, self.tol
+
+        dist = point_segment_distance(center, a, b)
+        keep = dist >= r - tol
+        st["dead_penetration"] += int(total - keep.sum())
+        sel = np.nonzero(keep)[0]
+        node, j, mc, y1, a, b, dist = node[sel], j[sel], mc[sel], y1[sel], a[sel], b[sel], dist[sel]
+
+        if d >= 1 and node.size:
+            pa = fr.sa[node, d - 1]
+            pb = fr.sb[node, d - 1]
+            bad = np.minimum(point_segment_distance(b, pa, pb), point_segment_distance(pa, a, b)) < self.eps
+            if d >= 2:
+                sa = fr.sa[node, : d - 1]
+                sb = fr.sb[node, : d - 1]
+                e = self.eps
+                minx = np.minimum(a.real, b.real)[:, None]
+                maxx = np.maximum(a.real, b.real)[:, None]
+                miny = np.minimum(a.imag, b.imag)[:, None]
+                maxy = np.maximum(a.imag, b.imag)[:, None]
+                sx0, sx1 = np.minimum(sa.real, sb.real), np.maximum(sa.real, sb.real)
+                sy0, sy1 = np.minimum(sa.imag, sb.imag), np.maximum(sa.imag, sb.imag)
+                near = (np.maximum(minx, sx0) <= np.minimum(maxx, sx1) + e) & (
+                    np.maximum(miny, sy0) <= np.minimum(maxy, sy1) + e)
+                ii, kk = np.nonzero(near)
+                if ii.size:
+                    hit = segment_segment_distance(sa[ii, kk], sb[ii, kk], a[ii], b[ii]) < e
+                    bad[ii[hit]] = True
+            st["dead_self_intersection"] += int(bad.sum())
+            sel = np.nonzero(~bad)[0]
+            node, j, mc, y1, a, b, dist = node[sel], j[sel], mc[sel], y1[sel], a[sel], b[sel], dist[sel]
+
+        length = np.abs(b - a)
+        t = foot_parameter(center, a, b)
+        tl = t * length
+        contact = (np.abs(dist - r) <= tol) & (tl >= -tol) & (tl <= length + tol)
+        foot = a + t * (b - a)
+        new_ang = np.where(contact, np.angle(center - foot), np.nan)
+        reach = self.reach[j]
+        reach_ok = (np.abs(b - center) - reach <= r + tol + REACH_RTOL * self.size) & (j < self.k)
+        if d + 1 >= max_depth:
+            reach_ok[:] = False
+        alive = contact | reach_ok
+        st["dominated"] += int((~alive).sum())
+        ang = np.concatenate([fr.ang[node], new_ang[:, None]], axis=1)
+
+        if single and alive.any():
+            cen, half = self.normal_arc(b, reach)
+            half = np.where(reach_ok, half, np.nan)
+            possible = np.zeros(alive.shape, dtype=bool)
+            ai = np.nonzero(alive)[0]
+            possible[ai] = balanced(ang[ai], cen[ai], half[ai])
+            st["pruned_equilibrium"] += int((alive & ~possible).sum())
+            alive &= possible
+            reach_ok &= possible
+            cand = np.zeros(alive.shape, dtype=bool)
+            ci = np.nonzero(alive & contact)[0]
+            if ci.size:
+                cand[ci] = balanced(ang[ci]) & (np.sum(~np.isnan(ang[ci]), axis=1) >= 2)
+        else:
+            cand = contact.copy()
+        st["evaluated"] += int(contact.sum())
+        st["candidates"] += int(cand.sum())
+
+        idx = np.concatenate([fr.idx[node], j[:, None]], axis=1)
+        ms = np.concatenate([fr.ms[node], mc[:, None]], axis=1)
+        sa = np.concatenate([fr.sa[node], a[:, None]], axis=1)
+        sb = np.concatenate([fr.sb[node], b[:, None]], axis=1)
+        ci = np.nonzero(cand)[0]
+        recs = _Records(idx[ci], ms[ci], ang[ci], sa[ci], sb[ci])
+        ei = np.nonzero(reach_ok)[0]
+        child = _Frontier(d + 1, j[ei], y1[ei], mc[ei], sa[ei], sb[ei], idx[ei], ms[ei], ang[ei])
+        return child, recs
+
+    def controls(self, idx_row: np.ndarray, ms_row: np.ndarray) -> tuple[tuple[int, ...], tuple[int, ...]]:
+        """Canonical (u, v) of a node: rotations first in each block, none after the last."""
+        u = [0] * self.k
+        v = [0] * self.k
+        prev_j, prev_m = 0, 0
+        for j, m in zip(idx_row.tolist(), ms_row.tolist(), strict=True):
+            u[j - 1] = 1
+            for pos in range(prev_j + 1, prev_j + 1 + (m - prev_m)):
+                v[pos - 1] = 1
+            prev_j, prev_m = j, m
+        return tuple(u), tuple(v)
+
+
+# ----------------------------------------------------------------------------------------------
+# the backend
+
+
+class _Stop(Exception):
+    """A limit (time or nodes) was reached."""
+
+
+@dataclass
+class _Found:
+    """A verified grasp and its ranking key."""
+
+    candidate: Candidate
+    nphal: int
+    margin: float
+    order: int
+
+
+@dataclass
+class _Ctx:
+    problem: Problem
+    options: SolveOptions
+    objective: str
+    nsol: int
+    node_limit: int
+    chunk: int
+    stats: dict[str, Any] = field(default_factory=dict)
+    found: list[_Found] = field(default_factory=list)
+    seen: set = field(default_factory=set)
+    order: int = 0
+    margin_cache: dict = field(default_factory=dict)
+    pending: list = field(default_factory=list)
+    layer: tuple | None = None  # min_phalanges: the candidates of the unfinished layer
+
+    def check(self) -> None:
+        if self.options.expired():
+            self.stats["stopped_by"] = "time"
+            raise _Stop
+        if self.stats.get("nodes", 0) > self.node_limit:
+            self.stats["stopped_by"] = "nodes"
+            raise _Stop
+
+
+def _null(f: Finger) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    return (0,) * f.phalanges, (0,) * f.phalanges
+
+
+class EnumerationBackend:
+    """Exhaustive pruned enumeration: exact, complete, proves infeasibility.
+
+    Parameters
+    ----------
+    node_limit:
+        maximum number of generated search nodes (child patterns) before stopping.
+    chunk:
+        nodes of a layer expanded per numpy batch.
+    """
+
+    name = "enumeration"
+    proves_infeasibility = True
+    exact = True
+
+    def __init__(self, node_limit: int = DEFAULT_NODE_LIMIT, chunk: int = DEFAULT_CHUNK) -> None:
+        self.node_limit = node_limit
+        self.chunk = chunk
+
+    def available(self) -> tuple[bool, str]:
+        return True, ""
+
+    # -- public entry -----------------------------------------------------------------------
+
+    def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
+        t0 = time.monotonic()
+        objective = options.objective
+        if objective not in ("feasible", "min_phalanges", "max_margin"):
+            raise ValueError(f"unknown objective {objective!r}")
+        ctx = _Ctx(problem, options, objective, max(1, int(options.max_solutions)), self.node_limit, self.chunk)
+        st = ctx.stats
+        for key in ("nodes", "dead_penetration", "dead_self_intersection", "dominated", "pruned_equilibrium",
+                    "pruned_bound", "evaluated", "candidates", "lp_calls", "verified", "rejected"):
+            st[key] = 0
+        inter = [f for f in problem.hand.fingers if problem.interacting(f)]
+        st["interacting_fingers"] = len(inter)
+        st["patterns_total"] = int(sum(4 ** f.phalanges for f in inter)) if inter else 0
+        complete = False
+        try:
+            if len(inter) == 1:
+                complete = self._single(ctx, inter[0])
+            elif len(inter) >= 2:
+                complete = self._multi(ctx, inter)
+            else:
+                complete = True
+        except _Stop:
+            complete = False
+        if ctx.pending:
+            self._flush_pending(ctx)
+        if ctx.layer is not None and not complete:
+            fm_open, recs_open = ctx.layer  # stopped inside a layer: its grasps are still grasps
+            for recs in recs_open:
+                if self._take(ctx, fm_open, recs, limit=ctx.nsol):
+                    break
+        found = self._ranked(ctx)
+        st["patterns_visited"] = st["nodes"]
+        st["visited_fraction"] = (st["nodes"] / st["patterns_total"]) if st["patterns_total"] else 0.0
+        st["wall_time"] = time.monotonic() - t0
+        cands = [f.candidate for f in found]
+        if found:
+            status = "optimal" if (complete or objective == "feasible") else "feasible"
+        else:
+            status = "infeasible" if complete else "timeout"
+        if status == "infeasible":
+            msg = "exhaustive enumeration: no grasp exists"
+        elif status == "timeout":
+            msg = f"stopped by the {st.get('stopped_by', 'time')} limit before a grasp was found or excluded"
+        elif status == "feasible":
+            msg = f"stopped by the {st.get('stopped_by', 'time')} limit before optimality was proven"
+        else:
+            msg = f"{len(cands)} grasp(s)"
+        return BackendOutcome(status=status, candidates=cands, solver="enumeration", message=msg, stats=st)
+
+    # -- shared helpers ---------------------------------------------------------------------
+
+    def _ranked(self, ctx: _Ctx) -> list[_Found]:
+        if ctx.objective == "min_phalanges":
+            key = lambda f: (f.nphal, f.order)  # noqa: E731
+        elif ctx.objective == "max_margin":
+            key = lambda f: (-f.margin, f.nphal, f.order)  # noqa: E731
+        else:
+            key = lambda f: f.order  # noqa: E731
+        return sorted(ctx.found, key=key)[: ctx.nsol]
+
+    def _accept(self, ctx: _Ctx, config: dict[str, tuple[tuple[int, ...], tuple[int, ...]]]) -> _Found | None:
+        """LP alphas on the verifier's contact set, then the verifier itself."""
+        problem = ctx.problem
+        key = tuple(config[f.name] for f in problem.hand.fingers)
+        if key in ctx.seen:
+            return None
+        ctx.seen.add(key)
+        contacts = contact_candidates(problem, config)
+        ctx.stats["lp_calls"] += 1
+        alpha = solve_alphas(problem, contacts)
+        if alpha is None:
+            ctx.stats["rejected"] += 1
+            return None
+        alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
+        for c, a in zip(contacts, alpha, strict=True):
+            alphas[c.finger][c.phalanx - 1] = float(a)
+        cand = candidate_from(problem, config, alphas)
+        report = verify(problem, cand.spec(problem))
+        if not report.valid:
+            ctx.stats["rejected"] += 1
+            return None
+        ctx.stats["verified"] += 1
+        margin = 0.0
+        if ctx.objective == "max_margin":
+            margin = grasp_margin(problem, contacts)
+        found = _Found(cand, cand.extended(), margin, ctx.order)
+        ctx.order += 1
+        ctx.found.append(found)
+        return found
+
+    def _full_config(self, ctx: _Ctx, part: dict[str, tuple[tuple[int, ...], tuple[int, ...]]]):
+        return {f.name: part.get(f.name, _null(f)) for f in ctx.problem.hand.fingers}
+
+    # -- one interacting finger ---------------------------------------------------------------
+
+    def _single(self, ctx: _Ctx, finger: Finger) -> bool:
+        """BFS by extended phalanges with equilibrium pruning. Returns True when complete."""
+        fm = _FingerModel(finger, ctx.problem)
+        st = ctx.stats
+        frontier = fm.root()
+        objective, nsol = ctx.objective, ctx.nsol
+        layers = 0
+        for depth in range(fm.k):
+            if not len(frontier):
+                break
+            layers += 1
+            parts: list[_Frontier] = []
+            layer_recs: list[_Records] = []
+            ctx.layer = (fm, layer_recs)
+            max_depth = fm.k
+            if objective == "min_phalanges" and len(ctx.found) >= nsol:
+                break
+            for lo in range(0, len(frontier), ctx.chunk):
+                ctx.check()
+                hi = min(lo + ctx.chunk, len(frontier))
+                child, recs = fm.expand(frontier, lo, hi, True, max_depth, st)
+                parts.append(child)
+                if objective == "feasible":
+                    if self._take(ctx, fm, recs, limit=nsol):
+                        st["layers"] = layers
+                        return True
+                elif objective == "min_phalanges":
+                    layer_recs.append(recs)
+                else:
+                    self._pend(ctx, fm, recs)
+            if objective == "min_phalanges":
+                ctx.layer = None
+                for recs in layer_recs:
+                    if self._take(ctx, fm, recs, limit=nsol):
+                        break
+                if len(ctx.found) >= nsol:
+                    st["pruned_bound"] += int(sum(len(p) for p in parts))
+                    st["layers"] = layers
+                    return True
+            frontier = _Frontier.concat(parts, depth + 1)
+            del parts
+        st["layers"] = layers
+        return True
+
+    def _pend(self, ctx: _Ctx, fm: _FingerModel, recs: _Records) -> None:
+        """max_margin: score every balanced pattern (one margin LP per normal signature)."""
+        problem = ctx.problem
+        name = fm.finger.name
+        for i in range(recs.idx.shape[0]):
+            if i % 32 == 0:
+                ctx.check()
+            ang = recs.ang[i]
+            ang = ang[~np.isnan(ang)]
+            sig = tuple(sorted(np.round(np.mod(ang, TWO_PI), 9).tolist()))
+            u, v = fm.controls(recs.idx[i], recs.ms[i])
+            config = self._full_config(ctx, {name: (u, v)})
+            margin = ctx.margin_cache.get(sig)
+            if margin is None:
+                ctx.stats["lp_calls"] += 1
+                margin = grasp_margin(problem, contact_candidates(problem, config))
+                ctx.margin_cache[sig] = margin
+            ctx.pending.append((-margin, int(recs.idx.shape[1]), len(ctx.pending), config))
+
+    def _flush_pending(self, ctx: _Ctx) -> None:
+        """Verify the scored patterns best first until max_solutions grasps are held."""
+        ctx.pending.sort(key=lambda p: p[:3])
+        for neg_margin, _nph, _order, config in ctx.pending:
+            if len(ctx.found) >= ctx.nsol:
+                break
+            found = self._accept(ctx, config)
+            if found is not None:
+                found.margin = -neg_margin
+        ctx.pending.clear()
+
+    def _take(self, ctx: _Ctx, fm: _FingerModel, recs: _Records, limit: int | None) -> bool:
+        """Verify the candidate rows in order; True when ``limit`` grasps are held."""
+        name = fm.finger.name
+        for i in range(recs.idx.shape[0]):
+            if limit is not None and len(ctx.found) >= limit:
+                return True
+            if ctx.objective == "max_margin":
+                ctx.check()
+            u, v = fm.controls(recs.idx[i], recs.ms[i])
+            self._accept(ctx, self._full_config(ctx, {name: (u, v)}))
+        return limit is not None and len(ctx.found) >= limit
+
+    # -- several interacting fingers ------------------------------------------------------------
+
+    def _collect(self, ctx: _Ctx, fm: _FingerModel) -> list[dict[str, Any]]:
+        """Every valid configuration of one finger that ends with a contact phalanx."""
+        st = ctx.stats
+        frontier = fm.root()
+        out: list[dict[str, Any]] = []
+        for depth in range(fm.k):
+            if not len(frontier):
+                break
+            parts = []
+            for lo in range(0, len(frontier), ctx.chunk):
+                ctx.check()
+                hi = min(lo + ctx.chunk, len(frontier))
+                child, recs = fm.expand(frontier, lo, hi, False, fm.k, st)
+                parts.append(child)
+                for i in range(recs.idx.shape[0]):
+                    ang = recs.ang[i]
+                    ang = ang[~np.isnan(ang)]
+                    out.append({"idx": recs.idx[i], "ms": recs.ms[i], "ang": ang,
+                                "sa": recs.sa[i], "sb": recs.sb[i], "nphal": depth + 1})
+            frontier = _Frontier.concat(parts, depth + 1)
+        return out
+
+    def _multi(self, ctx: _Ctx, fingers: list[Finger]) -> bool:
+        problem = ctx.problem
+        st = ctx.stats
+        objective, nsol = ctx.objective, ctx.nsol
+        tol = problem.tol
+        cyl = problem.object.shape == "cylinder"
+        zc = problem.object.center_3d[2]
+        models = [_FingerModel(f, problem) for f in fingers]
+        coplanar = [[i2 for i2, g in enumerate(fingers) if i2 != i and abs(g.plane_z - f.plane_z) <= tol]
+                    for i, f in enumerate(fingers)]
+        dominate = nsol == 1 and objective in ("feasible", "min_phalanges")
+
+        # per-finger configurations, grouped by contact signature
+        opts: list[list[dict[str, Any]]] = []
+        configs: list[list[dict[str, Any]]] = []
+        per_finger_counts = []
+        for i, fm in enumerate(models):
+            cfgs = self._collect(ctx, fm)
+            configs.append(cfgs)
+            groups: dict[Any, dict[str, Any]] = {}
+            for ci, c in enumerate(cfgs):
+                sig = tuple(sorted((round(math.cos(x), 9) + 0.0, round(math.sin(x), 9) + 0.0) for x in c["ang"]))
+                key = (sig, c["nphal"]) if objective == "min_phalanges" else sig
+                g = groups.get(key)
+                if g is None:
+                    lo, width, bal = sector_of(c["ang"])
+                    g = {"finger": i, "members": [], "nphal": c["nphal"], "lo": lo, "width": width,
+                         "self": bal, "ang": c["ang"]}
+                    groups[key] = g
+                g["members"].append(ci)
+                g["nphal"] = min(g["nphal"], c["nphal"])
+            glist = sorted(groups.values(), key=lambda g: (g["nphal"], g["members"][0]))
+            for g in glist:
+                g["members"].sort(key=lambda ci: (cfgs[ci]["nphal"], ci))
+                g["gen"] = np.array(g["ang"] if (g["self"] or objective == "max_margin")
+                                    else [g["lo"], g["lo"] + g["width"]])
+            per_finger_counts.append((len(cfgs), len(glist)))
+            # a finger alone in equilibrium is a grasp with every other finger retracted
+            for g in (g for g in glist if g["self"] and objective != "max_margin"):
+                if objective == "feasible" and len(ctx.found) >= nsol:
+                    break
+                if g["nphal"] >= self._bound(ctx):
+                    break  # sorted by phalanges
+                accepted = 0
+                for n_try, ci in enumerate(g["members"]):
+                    if n_try % 64 == 63:
+                        ctx.check()
+                    u, v = fm.controls(cfgs[ci]["idx"], cfgs[ci]["ms"])
+                    if self._accept(ctx, self._full_config(ctx, {fm.finger.name: (u, v)})) is not None:
+                        accepted += 1
+                    if accepted >= nsol or (objective == "feasible" and len(ctx.found) >= nsol):
+                        break
+            if objective == "feasible" and len(ctx.found) >= nsol:
+                st["configs_per_finger"] = per_finger_counts
+                return True
+            if objective == "max_margin":
+                # most normals first (strong incumbents early); a group whose normals are a
+                # sub-multiset of another's (with no fewer phalanges) has no larger margin
+                keep = sorted(glist, key=lambda g: (-len(g["ang"]), g["nphal"], g["members"][0]))
+                if nsol == 1 and not coplanar[i]:
+                    keep = self._undominated_sets(keep)
+            else:
+                # a combination containing a self-balanced group is dominated by that finger alone
+                keep = [g for g in glist if not g["self"]]
+                if dominate and not coplanar[i] and keep:
+                    keep = self._undominated(keep, objective == "min_phalanges")
+            opts.append(keep)
+        st["configs_per_finger"] = per_finger_counts
+        st["options_per_finger"] = [len(o) for o in opts]
+
+        heights = [f.plane_z - zc for f in fingers] if cyl else [0.0] * len(fingers)
+        hs = sorted({round(h, 12) for h in heights})
+        lambdas = [-math.inf] + [0.5 * (hs[i] + hs[i + 1]) for i in range(len(hs) - 1)]
+        # relaxation of each finger: the cone of every normal it can produce
+        relax = []
+        for o in opts:
+            if not o:
+                relax.append(None)
+                continue
+            allang = np.concatenate([g["gen"] for g in o])
+            lo, width, bal = sector_of(allang)
+            relax.append({"bal": bal, "gen": np.array([lo, lo + width])})
+
+        nf = len(fingers)
+        self._combo_dfs(ctx, models, configs, opts, relax, heights, lambdas, coplanar, cyl, nf)
+        return True
+
+    @staticmethod
+    def _undominated(groups: list[dict[str, Any]], use_nphal: bool) -> list[dict[str, Any]]:
+        """Drop groups whose cone lies in another's (with no more phalanges for min_phalanges)."""
+        lo = np.array([g["lo"] for g in groups])
+        w = np.array([g["width"] for g in groups])
+        nph = np.array([g["nphal"] for g in groups])
+        n = len(groups)
+        keep = np.ones(n, dtype=bool)
+        etol = 1e-12
+        for s in range(0, n, 512):
+            e = min(n, s + 512)
+            # h (columns) contains g (rows)?
+            off = np.mod(lo[s:e, None] - lo[None, :] + etol, TWO_PI) - etol
+            contains = (off >= -etol) & (off + w[s:e, None] <= w[None, :] + etol)
+            if use_nphal:
+                contains &= nph[None, :] <= nph[s:e, None]
+            same = (np.abs(off) <= etol) & (np.abs(w[s:e, None] - w[None, :]) <= etol)
+            if use_nphal:
+                same &= nph[None, :] == nph[s:e, None]
+            idx = np.arange(n)[None, :]
+            rowi = np.arange(s, e)[:, None]
+            strict = contains & ~same
+            earlier_same = same & (idx < rowi)
+            keep[s:e] = ~np.any((strict | earlier_same) & (idx != rowi), axis=1)
+        return [g for g, k in zip(groups, keep, strict=True) if k]
+
+    @staticmethod
+    def _undominated_sets(groups: list[dict[str, Any]]) -> list[dict[str, Any]]:
+        """Drop groups whose rounded normal multiset is contained in an earlier-kept group's
+        (with no more phalanges): any completion's margin can only grow with the contacts."""
+        from collections import Counter
+
+        kept: list[tuple[Counter, int, dict[str, Any]]] = []
+        for g in groups:  # sorted by decreasing size: a superset comes first
+            cnt = Counter(np.round(np.mod(g["ang"], TWO_PI), 9).tolist())
+            if any(g["nphal"] >= nph and not (cnt - big) for big, nph, _g in kept):
+                continue
+            kept.append((cnt, g["nphal"], g))
+        return [g for _c, _n, g in kept]
+
+    def _relax_ok(self, chosen: list[tuple[int, np.ndarray]], rest: list[int], relax, heights, lambdas) -> bool:
+        """Necessary condition for a balanced completion (half-plane tests at every height split)."""
+        for lam in lambdas:
+            parts = []
+            free = False
+            for i, gen in chosen:
+                parts.append(gen if heights[i] > lam else gen + math.pi)
+            for i in rest:
+                rx = relax[i]
+                if rx is None:
+                    continue
+                if rx["bal"]:
+                    free = True
+                    break
+                parts.append(rx["gen"] if heights[i] > lam else rx["gen"] + math.pi)
+            if free:
+                continue
+            if not parts:
+                return False
+            if not balanced(np.concatenate(parts)[None, :])[0]:
+                return False
+        return True
+
+    def _exact_ok(self, gens: list[tuple[int, np.ndarray]], heights, cyl: bool) -> bool:
+        """Joint equilibrium of the cones spanned by the chosen generators (exact up to the LP)."""
+        ang = np.concatenate([g for _i, g in gens])
+        if not balanced(ang[None, :])[0]:
+            return False
+        if not cyl:
+            return True
+        cols = []
+        for i, g in gens:
+            for a in g:
+                nx, ny = math.cos(a), math.sin(a)
+                h = heights[i]
+                cols.append([nx, ny, -h * ny, h * nx])
+        w = np.array(cols).T
+        a_eq = np.vstack([w, np.ones((1, w.shape[1]))])
+        b_eq = np.zeros(a_eq.shape[0])
+        b_eq[-1] = 1.0
+        res = linprog(c=np.zeros(w.shape[1]), A_eq=a_eq, b_eq=b_eq, bounds=[(0.0, None)] * w.shape[1],
+                      method="highs")
+        return res.status == 0
+
+    def _combo_dfs(self, ctx: _Ctx, models, configs, opts, relax, heights, lambdas, coplanar, cyl, nf) -> None:
+        """Depth-first search over fingers: one group (or nothing) per finger.
+
+        feasible / min_phalanges: combinations of >= 2 fingers (a finger balanced alone was
+        handled before), pruned by the phalanx bound and the half-plane relaxation.
+        max_margin: any non-empty combination, pruned by the margin of the relaxation (the chosen
+        normals plus every normal the remaining fingers can produce: margins only grow with the
+        contact set).
+        """
+        st = ctx.stats
+        objective, nsol = ctx.objective, ctx.nsol
+        margin_mode = objective == "max_margin"
+        min_nonnull = 1 if margin_mode else 2
+        chosen: list[tuple[int, dict[str, Any]]] = []
+        counter = [0]
+        for key in ("combo_leaves", "combo_balanced", "pruned_relaxation", "pruned_margin"):
+            st.setdefault(key, 0)
+        fingers = [m.finger for m in models]
+        if margin_mode:
+            rest_normals = []
+            for o in opts:
+                rest_normals.append(np.concatenate([g["ang"] for g in o]) if o else np.zeros(0))
+
+        def done() -> bool:
+            return objective == "feasible" and len(ctx.found) >= nsol
+
+        def margin_threshold() -> float:
+            if len(ctx.found) < nsol:
+                return -math.inf
+            return sorted((f.margin for f in ctx.found), reverse=True)[nsol - 1]
+
+        global_ub = math.inf
+        if margin_mode:
+            global_ub = self._margin_of(ctx, fingers, [(k, rest_normals[k]) for k in range(nf)])
+
+        def margin_ok(i_next: int) -> bool:
+            """Upper bound of the margin of any completion beats the incumbent?"""
+            items = [(k, g["ang"]) for k, g in chosen] + [(k, rest_normals[k]) for k in range(i_next, nf)]
+            ub = self._margin_of(ctx, fingers, items)
+            if ub <= margin_threshold() + 1e-12:
+                st["pruned_margin"] += 1
+                return False
+            return True
+
+        def leaf() -> None:
+            gens = [(i, g["gen"]) for i, g in chosen]
+            st["combo_leaves"] += 1
+            if not self._exact_ok(gens, heights, cyl):
+                return
+            st["combo_balanced"] += 1
+            self._assign_members(ctx, models, configs, chosen, coplanar)
+
+        def rec(i: int, nph: int, nonnull: int) -> None:
+            if done():
+                return
+            if margin_mode and margin_threshold() >= global_ub - 1e-12:
+                return  # the incumbent attains the margin of every normal at once: optimal
+            counter[0] += 1
+            if counter[0] % 64 == 0:
+                ctx.check()
+            if margin_mode and chosen and not margin_ok(i):
+                return
+            if i == nf:
+                if nonnull >= min_nonnull:
+                    leaf()
+                return
+            rest = list(range(i + 1, nf))
+            for g in opts[i]:
+                if done():
+                    return
+                need = max(0, min_nonnull - (nonnull + 1))  # at least this many more phalanges
+                if nph + g["nphal"] + need >= self._bound(ctx):
+                    st["pruned_bound"] += 1
+                    break  # options are sorted by phalanges
+                chosen.append((i, g))
+                if self._relax_ok([(k, gg["gen"]) for k, gg in chosen], rest, relax, heights, lambdas):
+                    rec(i + 1, nph + g["nphal"], nonnull + 1)
+                else:
+                    st["pruned_relaxation"] += 1
+                chosen.pop()
+            # finger i retracted
+            if nonnull + len(rest) >= min_nonnull:
+                if not chosen or self._relax_ok([(k, gg["gen"]) for k, gg in chosen], rest, relax, heights,
+                                                lambdas):
+                    rec(i + 1, nph, nonnull)
+                else:
+                    st["pruned_relaxation"] += 1
+
+        rec(0, 0, 0)
+        st["combo_nodes"] = counter[0]
+
+    def _margin_of(self, ctx: _Ctx, fingers: list[Finger], items: list[tuple[int, np.ndarray]]) -> float:
+        """grasp_margin of contacts with the given normal angles (points on the circle)."""
+        key = tuple((i, tuple(np.round(np.sort(np.mod(a, TWO_PI)), 9).tolist())) for i, a in items if len(a))
+        hit = ctx.margin_cache.get(key)
+        if hit is not None:
+            return hit
+        obj = ctx.problem.object
+        cc = obj.center_c
+        contacts = []
+        for i, angs in items:
+            z = fingers[i].plane_z
+            for a in np.asarray(angs).tolist():
+                n = complex(math.cos(a), math.sin(a))
+                pt = cc - obj.radius * n
+                contacts.append(ContactCandidate(fingers[i].name, 0, np.array([pt.real, pt.imag, z]),
+                                                 np.array([n.real, n.imag, 0.0])))
+        ctx.stats["lp_calls"] += 1
+        m = grasp_margin(ctx.problem, contacts)
+        ctx.margin_cache[key] = m
+        return m
+
+    @staticmethod
+    def _bound(ctx: _Ctx) -> float:
+        """Phalanges a new grasp must beat (min_phalanges with enough grasps held), else inf."""
+        if ctx.objective != "min_phalanges" or len(ctx.found) < ctx.nsol:
+            return math.inf
+        return sorted(f.nphal for f in ctx.found)[ctx.nsol - 1]
+
+    def _assign_members(self, ctx: _Ctx, models, configs, chosen, coplanar) -> None:
+        """Pick one configuration per chosen group so that coplanar fingers do not cross.
+
+        Members of a group have the same contact normals (and, for min_phalanges, the same
+        number of phalanges), so any non-crossing assignment is as good as another; up to
+        ``max_solutions`` of them are accepted per group combination.
+        """
+        nsol = ctx.nsol
+        fingers_idx = [i for i, _g in chosen]
+        groups = [g for _i, g in chosen]
+        pick: list[int] = []
+        accepted = [0]
+        cache: dict[tuple[int, int, int, int], bool] = {}
+
+        def crosses(ia: int, ca: int, ib: int, cb: int) -> bool:
+            key = (ia, ca, ib, cb)
+            hit = cache.get(key)
+            if hit is None:
+                hit = _configs_cross(models[ia], configs[ia][ca], models[ib], configs[ib][cb])
+                cache[key] = hit
+            return hit
+
+        def enough() -> bool:
+            if ctx.objective == "feasible":
+                return len(ctx.found) >= nsol
+            return accepted[0] >= nsol
+
+        def rec(k: int) -> bool:
+            if k == len(groups):
+                part = {}
+                for i, ci in zip(fingers_idx, pick, strict=True):
+                    fm = models[i]
+                    part[fm.finger.name] = fm.controls(configs[i][ci]["idx"], configs[i][ci]["ms"])
+                if self._accept(ctx, self._full_config(ctx, part)) is not None:
+                    accepted[0] += 1
+                return enough()
+            i = fingers_idx[k]
+            partners = [(kk, fingers_idx[kk]) for kk in range(k) if fingers_idx[kk] in coplanar[i]]
+            for n_try, ci in enumerate(groups[k]["members"]):
+                if n_try % 64 == 63:
+                    ctx.check()
+                if any(crosses(i, ci, ib, pick[kk]) for kk, ib in partners):
+                    continue
+                pick.append(ci)
+                stop = rec(k + 1)
+                pick.pop()
+                if stop:
+                    return True
+            return False
+
+        rec(0)
+
+
+def _configs_cross(fa: _FingerModel, ca: dict[str, Any], fb: _FingerModel, cb: dict[str, Any]) -> bool:
+    """Whether two coplanar configurations meet (the rule of collision.fingers_cross)."""
+    a0, a1 = ca["sa"][:, None], ca["sb"][:, None]
+    b0, b1 = cb["sa"][None, :], cb["sb"][None, :]
+    eps = max(fa.eps, fb.eps)
+    dist = segment_segment_distance(a0, a1, b0, b1)
+    meet = dist < eps
+    if not meet.any():
+        return False
+    if abs(fa.base - fb.base) < eps:
+        base = fa.base
+        a_end0 = np.abs(a0 - base) < eps
+        a_end = np.minimum(np.abs(a0 - base), np.abs(a1 - base)) < eps
+        b_end0 = np.abs(b0 - base) < eps
+        b_end = np.minimum(np.abs(b0 - base), np.abs(b1 - base)) < eps
+        a_far = np.where(a_end0, a1, a0)
+        b_far = np.where(b_end0, b1, b0)
+        overlap = np.minimum(point_segment_distance(a_far, b0, b1), point_segment_distance(b_far, a0, a1))
+        legal = a_end & b_end & (overlap >= eps)
+        meet &= ~legal
+    return bool(meet.any())
