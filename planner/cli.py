@@ -127,7 +127,7 @@ def cmd_primary(args: argparse.Namespace) -> int:
     if isinstance(data, dict) and "hand" in data:
         data = data["hand"]["fingers"][0]
     finger = _validated(Finger.model_validate, data, "finger")
-    _print(primary_report(finger))
+    _print(_validated(primary_report, finger, "finger"))
     return 0
 
 
@@ -143,11 +143,38 @@ def cmd_problems(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_render(args: argparse.Namespace) -> int:
+    from .render import render_problem
+
+    problem = _validated(parse_problem, _read_json(args.file, "problem"), "problem")
+    title = None
+    if args.grasp is None:
+        expected = (problem.expected or {}).get("grasp")
+        grasps = [_validated(parse_grasp, expected, "problem: expected.grasp")] if expected is not None else []
+    else:
+        gdata = _read_json(args.grasp, "grasp")
+        if isinstance(gdata, dict) and "fingers" not in gdata and isinstance(gdata.get("grasps"), list):
+            title = f"{problem.name}: {gdata.get('status', 'result')}, {len(gdata['grasps'])} grasp(s)"
+            grasps = [_validated(parse_grasp, g, f"grasp {i + 1}") for i, g in enumerate(gdata["grasps"])]
+        else:
+            grasps = [_validated(parse_grasp, gdata, "grasp")]
+    svg = render_problem(problem, grasps, title=title)
+    if args.output is None or args.output == "-":
+        sys.stdout.write(svg)
+        return 0
+    try:
+        Path(args.output).write_text(svg, encoding="utf-8")
+    except OSError as exc:
+        raise BadInput(f"output: cannot write {args.output} ({exc})") from exc
+    return 0
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
+    # the app writes one JSON log line per request itself: no second access log
     uvicorn.run("api.app:create_app", factory=True, host=args.host, port=args.port, workers=args.workers,
-                log_level="info")
+                log_level="info", access_log=False)
     return 0
 
 
@@ -157,7 +184,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("solve", help="plan a grasp for a problem file (prints the result JSON)")
     s.add_argument("file", help="problem JSON file (SPEC section 5), or a bundled problem name")
-    s.add_argument("--method", choices=["auto", "milp", "enumeration", "minlp"])
+    s.add_argument("--method", choices=["auto", "milp", "enumeration", "minlp", "bruteforce"])
     s.add_argument("--solver", choices=["highs", "scip"])
     s.add_argument("--objective", choices=["feasible", "min_phalanges", "max_margin"])
     s.add_argument("--time-limit", type=float, dest="time_limit", metavar="SECONDS")
@@ -175,6 +202,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     ls = sub.add_parser("problems", help="list the bundled problem files")
     ls.set_defaults(func=cmd_problems)
+
+    rd = sub.add_parser("render", help="draw a problem and its grasps as SVG")
+    rd.add_argument("file", help="problem JSON file, or a bundled problem name")
+    rd.add_argument("grasp", nargs="?", default=None,
+                    help="one grasp JSON, or a result JSON (all its grasps are drawn); "
+                         "default: the problem's expected.grasp if any")
+    rd.add_argument("-o", "--output", metavar="OUT.svg", help="output file (default: stdout)")
+    rd.set_defaults(func=cmd_render)
 
     sv = sub.add_parser("serve", help="run the HTTP service (uvicorn)")
     sv.add_argument("--host", default="127.0.0.1")

@@ -149,7 +149,7 @@ class Cylinder(_Frozen):
 
 Object = Annotated[Circle | Cylinder, Field(discriminator="shape")]
 
-Method = Literal["auto", "milp", "enumeration", "minlp"]
+Method = Literal["auto", "milp", "enumeration", "minlp", "bruteforce"]
 Objective = Literal["feasible", "min_phalanges", "max_margin"]
 
 

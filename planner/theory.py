@@ -45,6 +45,11 @@ _ANGLE_EPS = 1e-9
 # --------------------------------------------------------------------------------------------
 
 
+#: J_omega beyond this is refused (no finger of <= 40 phalanges gets near it, and the
+#: constructions below would allocate J phalanges)
+MAX_J = 1_000_000
+
+
 def _check_omega(omega: float) -> float:
     omega = float(omega)
     if not 0.0 < omega < math.pi:
@@ -68,6 +73,8 @@ def j_omega(omega: float) -> int:
         ``pi/3 -> 3`` (not 4 from rounding), ``2 pi/3 -> 2`` (Example 14), ``2 pi/5 -> 3``.
     """
     x = math.pi / _check_omega(omega)
+    if x > MAX_J:
+        raise ValueError(f"omega = {omega:.3g} is too small: J_omega = pi/omega > {MAX_J} phalanges")
     n = round(x)
     if abs(x - n) <= _ANGLE_EPS * x:
         return int(n)

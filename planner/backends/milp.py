@@ -153,7 +153,7 @@ class MilpBackend:
 
     def __init__(self, solver: str = "highs", polygon_sides: int = 16, max_cuts: int = 200,
                  nonpen: bool = True, highs_options: dict[str, Any] | None = None,
-                 deepening: int = 6) -> None:
+                 deepening: int = 6, opposing_cuts: bool = True) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {sorted(SOLVERS)} (got {solver!r})")
         self.solver = solver
@@ -161,6 +161,7 @@ class MilpBackend:
         self.max_cuts = max_cuts
         self.nonpen = nonpen
         self.deepening = deepening
+        self.opposing_cuts = opposing_cuts
         self.highs_options = dict(highs_options or {})
         self.name = "milp"
 
@@ -468,11 +469,13 @@ class MilpBackend:
         t_lim = max(remaining, 0.01)
         if self.solver == "highs":
             _silence_highs_banner()
+        t_call = time.monotonic()
         try:
             self._call_solver(prob, t_lim)
         except cp.error.SolverError as exc:
-            if "time" in str(exc).lower() or t_lim <= 0.05:
-                return "timeout", None  # SCIP raises when its limit hits with no incumbent
+            # SCIP stopping at its time limit without an incumbent raises (MILP-NOTES pitfall 5)
+            if "time" in str(exc).lower() or time.monotonic() - t_call >= 0.95 * t_lim:
+                return "timeout", None
             raise
         status = prob.status
         if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
@@ -555,8 +558,14 @@ class MilpBackend:
             return BackendOutcome("infeasible", [], solver_name,
                                   "no contact set that geometry allows can be in equilibrium", stats)
         m.row(dict.fromkeys(alpha_vars, 1.0), 1.0, np.inf)  # not trivial (non-empty by the check above)
-        # valid inequality: equilibrium of frictionless forces needs at least two contacts
-        m.row({cv: 1.0 for fm in fms for (cv, _a, _n) in fm.contacts.values()}, 2.0, np.inf)
+        # valid inequalities: frictionless equilibrium needs at least two contacts, and every
+        # active contact needs another whose normal points against it (n_i . n_j < 0)
+        allc = [(cv, n) for fm in fms for (cv, _a, n) in fm.contacts.values()]
+        m.row({cv: 1.0 for cv, _n in allc}, 2.0, np.inf)
+        if self.opposing_cuts:
+            for cv, n in allc:
+                opp = {cj: -1.0 for cj, nj in allc if (np.conj(n) * nj).real < -1e-9}
+                m.row({cv: 1.0, **opp}, -np.inf, 0.0)
 
         objective_vec = np.zeros(m.n + 0)
         if objective == "min_phalanges":

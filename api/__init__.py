@@ -1,0 +1,9 @@
+"""The HTTP service of grasp-planner (FastAPI) and its Python client.
+
+* :func:`api.app.create_app` builds the app (``uvicorn api.app:create_app --factory``);
+* :class:`api.client.PlannerClient` talks to a running service;
+* :mod:`api.models` holds the request and response models both sides share.
+
+Library users who do not need a server call :func:`planner.plan` and :func:`planner.verify`
+directly. This module imports nothing heavy, so worker processes start fast.
+"""

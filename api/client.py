@@ -1,0 +1,175 @@
+"""A typed Python client for the grasp-planner service.
+
+    from api.client import PlannerClient
+
+    with PlannerClient("http://localhost:8000", token=None) as client:
+        problem = client.problem("primary_2pi3_rho2")
+        result = client.plan(problem, time_limit=10)
+        print(result.status, result.grasps[0].certificate.valid)
+
+Every method returns the response model of :mod:`api.models` and raises :class:`PlannerError`
+(HTTP status and the server's message) on a 4xx/5xx answer. Inputs may be the planner's models
+(:class:`planner.schema.Problem`, :class:`~planner.schema.Finger`, ...) or plain dicts.
+
+No server needed? Call :func:`planner.plan` and :func:`planner.verify` in-process instead.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from types import TracebackType
+from typing import Any, TypeVar
+from urllib.parse import quote
+
+import httpx
+from pydantic import BaseModel
+
+from planner.schema import Finger, GraspSpec, Problem
+
+from .models import (
+    FamilyResponse,
+    Health,
+    KinematicsResponse,
+    PlanResponse,
+    PrimaryResponse,
+    ProblemList,
+    ProblemSummary,
+    ReachableResponse,
+    Report,
+    VerifyResponse,
+    VersionInfo,
+)
+
+__all__ = ["PlannerClient", "PlannerError"]
+
+M = TypeVar("M", bound=BaseModel)
+Json = dict[str, Any]
+
+
+class PlannerError(Exception):
+    """A 4xx/5xx answer: ``status_code``, the server's ``message`` (``detail``), ``errors`` (the
+    offending fields, for a 422) and ``retry_after`` (seconds, for a 503)."""
+
+    def __init__(self, status_code: int, message: str, errors: Sequence[Mapping[str, str]] = (),
+                 retry_after: float | None = None) -> None:
+        super().__init__(f"HTTP {status_code}: {message}")
+        self.status_code = status_code
+        self.message = message
+        self.errors = [dict(e) for e in errors]
+        self.retry_after = retry_after
+
+
+def _json(value: BaseModel | Mapping[str, Any]) -> Json:
+    if isinstance(value, BaseModel):
+        return value.model_dump(mode="json", by_alias=True)
+    return dict(value)
+
+
+class PlannerClient:
+    """Client of one service. ``timeout`` (seconds) bounds each HTTP call; keep it above the
+    ``time_limit`` of your solves (the server caps those at its ``GRASP_PLANNER_MAX_TIME_LIMIT``)."""
+
+    def __init__(self, base_url: str, token: str | None = None, timeout: float = 90.0,
+                 transport: httpx.BaseTransport | None = None) -> None:
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        self._http = httpx.Client(base_url=base_url.rstrip("/"), headers=headers, timeout=timeout,
+                                  transport=transport)
+
+    # -- plumbing -------------------------------------------------------------------------------
+
+    def close(self) -> None:
+        self._http.close()
+
+    def __enter__(self) -> PlannerClient:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+    def _call(self, model: type[M], method: str, path: str, body: Json | None = None) -> M:
+        response = self._http.request(method, path, json=body)
+        if response.status_code >= 400:
+            raise self._error(response)
+        return model.model_validate(response.json())
+
+    @staticmethod
+    def _error(response: httpx.Response) -> PlannerError:
+        try:
+            data = response.json()
+        except ValueError:
+            data = None
+        if isinstance(data, dict) and isinstance(data.get("detail"), str):
+            message, errors = data["detail"], data.get("errors") or []
+        else:
+            message, errors = response.text or response.reason_phrase, []
+        retry = response.headers.get("Retry-After")
+        try:
+            retry_after = float(retry) if retry is not None else None
+        except ValueError:
+            retry_after = None
+        return PlannerError(response.status_code, message, errors, retry_after)
+
+    # -- endpoints ------------------------------------------------------------------------------
+
+    def health(self) -> Health:
+        """``GET /health``."""
+        return self._call(Health, "GET", "/health")
+
+    def version(self) -> VersionInfo:
+        """``GET /version``."""
+        return self._call(VersionInfo, "GET", "/version")
+
+    def problems(self) -> list[ProblemSummary]:
+        """``GET /v1/problems``: the bundled problems."""
+        return self._call(ProblemList, "GET", "/v1/problems").problems
+
+    def problem(self, name: str) -> Problem:
+        """``GET /v1/problems/{name}``: one bundled problem (PlannerError 404 if unknown)."""
+        return self._call(Problem, "GET", f"/v1/problems/{quote(name, safe='')}")
+
+    def plan(self, problem: Problem | Mapping[str, Any], *, method: str | None = None,
+             solver: str | None = None, objective: str | None = None, time_limit: float | None = None,
+             max_solutions: int | None = None) -> PlanResponse:
+        """``POST /v1/plan``; keyword arguments override ``problem.options``."""
+        body = _json(problem)
+        overrides = {"method": method, "solver": solver, "objective": objective, "time_limit": time_limit,
+                     "max_solutions": max_solutions}
+        options = {**(body.get("options") or {}), **{k: v for k, v in overrides.items() if v is not None}}
+        if options:
+            body["options"] = options
+        return self._call(PlanResponse, "POST", "/v1/plan", body)
+
+    def verify(self, problem: Problem | Mapping[str, Any],
+               grasps: Sequence[GraspSpec | Mapping[str, Any]]) -> list[Report]:
+        """``POST /v1/verify``: one report per grasp (entries of a result's ``grasps`` work as they are)."""
+        body = {"problem": _json(problem), "grasps": [_json(g) for g in grasps]}
+        return self._call(VerifyResponse, "POST", "/v1/verify", body).reports
+
+    def kinematics(self, finger: Finger | Mapping[str, Any], u: Sequence[int], v: Sequence[int]) -> KinematicsResponse:
+        """``POST /v1/kinematics``: junctions and self-intersecting pairs."""
+        return self._call(KinematicsResponse, "POST", "/v1/kinematics",
+                          {"finger": _json(finger), "u": list(u), "v": list(v)})
+
+    def primary(self, finger: Finger | Mapping[str, Any]) -> PrimaryResponse:
+        """``POST /v1/primary``: the primary grasped circle of the finger."""
+        return self._call(PrimaryResponse, "POST", "/v1/primary", {"finger": _json(finger)})
+
+    def family(self, finger: Finger | Mapping[str, Any], depth: int, base: Mapping[str, Any] | None = None,
+               tolerance: float | None = None) -> FamilyResponse:
+        """``POST /v1/family``: self-similar circles; ``base`` = {u, v, alpha, center, radius}
+        (default: the finger's primary grasp)."""
+        body: Json = {"finger": _json(finger), "depth": depth}
+        if base is not None:
+            body["base"] = dict(base)
+        if tolerance is not None:
+            body["tolerance"] = tolerance
+        return self._call(FamilyResponse, "POST", "/v1/family", body)
+
+    def reachable(self, finger: Finger | Mapping[str, Any], depth: int, max_points: int | None = None,
+                  hull: bool = True) -> ReachableResponse:
+        """``POST /v1/reachable``: the 4^depth endpoints (subsampled to ``max_points``) and the hull."""
+        body: Json = {"finger": _json(finger), "depth": depth, "hull": hull}
+        if max_points is not None:
+            body["max_points"] = max_points
+        return self._call(ReachableResponse, "POST", "/v1/reachable", body)

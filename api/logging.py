@@ -1,0 +1,83 @@
+"""Structured logs: one JSON object per line on stderr.
+
+Every request gives one line (``"event": "request"``) with the endpoint (the route's path
+template), the HTTP method, the status code, the planner method used (``null`` when no solve ran)
+and the wall time in seconds. Warnings and errors (a worker restarted, a 500) use the same format.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from datetime import UTC, datetime
+from typing import Any
+
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+LOGGER_NAME = "grasp_planner.api"
+log = logging.getLogger(LOGGER_NAME)
+
+
+class JsonFormatter(logging.Formatter):
+    def format(self, record: logging.LogRecord) -> str:
+        out: dict[str, Any] = {
+            "ts": datetime.fromtimestamp(record.created, UTC).isoformat(timespec="milliseconds"),
+            "level": record.levelname.lower(),
+            "logger": record.name,
+            "message": record.getMessage(),
+        }
+        out.update(getattr(record, "fields", {}))
+        if record.exc_info:
+            out["exception"] = self.formatException(record.exc_info)
+        return json.dumps(out, default=str)
+
+
+def configure() -> logging.Logger:
+    """Give the API logger a JSON handler on stderr (once; a handler set up by the host is kept)."""
+    if not log.handlers:
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(JsonFormatter())
+        log.addHandler(handler)
+        log.propagate = False
+    if log.level == logging.NOTSET:
+        log.setLevel(logging.INFO)
+    return log
+
+
+class RequestLog:
+    """ASGI middleware: one log line per HTTP request.
+
+    The endpoint stores the planner method it used in ``request.state.planner_method``.
+    """
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        t0 = time.monotonic()
+        status = 500  # if the app dies before answering
+
+        async def send_status(message: Message) -> None:
+            nonlocal status
+            if message["type"] == "http.response.start":
+                status = int(message["status"])
+            await send(message)
+
+        try:
+            await self.app(scope, receive, send_status)
+        finally:
+            route = scope.get("route")
+            state = scope.get("state") or {}
+            log.info("request", extra={"fields": {
+                "event": "request",
+                "http_method": scope.get("method"),
+                "endpoint": getattr(route, "path", None) or scope.get("path"),
+                "status": status,
+                "planner_method": state.get("planner_method"),
+                "wall_time": round(time.monotonic() - t0, 6),
+            }})

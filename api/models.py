@@ -1,0 +1,335 @@
+"""Request and response models of the HTTP API (shared by :mod:`api.app` and :mod:`api.client`).
+
+Problems, fingers and grasps are :mod:`planner.schema`'s own models, so the API accepts exactly
+what the library and the problem files accept (SPEC section 5). The response models mirror the
+``to_dict()`` of :class:`planner.result.PlanResult` and :class:`planner.verify.Report` and the
+dictionaries of :mod:`planner.theory`.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+
+from planner.schema import MAX_NAME_LENGTH, Bit, Finger, Finite, GraspSpec, Problem
+
+from .limits import DEFAULT_MAX_POINTS, MAX_FAMILY_DEPTH, MAX_GRASPS, MAX_POINTS, MAX_REACHABLE_DEPTH
+
+# lists of fixed length rather than tuples: some OpenAPI tools mishandle prefixItems in responses
+Point2 = Annotated[list[float], Field(min_length=2, max_length=2)]
+Point3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Pair = Annotated[list[int], Field(min_length=2, max_length=2)]
+
+
+class _Request(BaseModel):
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+
+class _Response(BaseModel):
+    # "ignore": a newer server's extra fields do not break an older client
+    model_config = ConfigDict(extra="ignore", populate_by_name=True)
+
+
+def _finger_k(info: ValidationInfo) -> int | None:
+    finger = info.data.get("finger")
+    return finger.phalanges if isinstance(finger, Finger) else None
+
+
+# ---------------------------------------------------------------------------------------------
+# requests
+# ---------------------------------------------------------------------------------------------
+
+
+class VerifyRequest(_Request):
+    """``POST /v1/verify``: a problem and the grasps to judge (entries of a result's ``grasps``)."""
+
+    problem: Problem
+    grasps: list[GraspSpec] = Field(min_length=1, max_length=MAX_GRASPS)
+
+
+class KinematicsRequest(_Request):
+    """``POST /v1/kinematics``: a finger and its controls (K entries each)."""
+
+    finger: Finger
+    u: list[Bit] = Field(description="1 extends phalanx k, 0 retracts it")
+    v: list[Bit] = Field(description="1 turns phalanx k by omega")
+
+    @field_validator("u", "v")
+    @classmethod
+    def _k_entries(cls, value: list[int], info: ValidationInfo) -> list[int]:
+        k = _finger_k(info)
+        if k is not None and len(value) != k:
+            raise ValueError(f"needs K = {k} entries, one per phalanx (got {len(value)})")
+        return value
+
+
+class FingerRequest(_Request):
+    """``POST /v1/primary``: one finger."""
+
+    finger: Finger
+
+
+class FamilyBase(_Request):
+    """A grasped circle of the finger and its grasp, the root of the self-similar family."""
+
+    u: list[Bit]
+    v: list[Bit]
+    alpha: list[Finite]
+    center: tuple[Finite, Finite]
+    radius: Finite = Field(gt=0.0)
+
+
+class FamilyRequest(_Request):
+    """``POST /v1/family``: Proposition 19 / Remark 20 (geometric law only)."""
+
+    finger: Finger
+    depth: int = Field(ge=1, le=MAX_FAMILY_DEPTH, description="prepended control pairs, 1..4")
+    base: FamilyBase | None = Field(
+        default=None, description="the grasp to start from; default: the finger's primary grasp")
+    tolerance: Finite = Field(default=1e-6, ge=1e-9, le=1e-2, description="verifier tolerance for the children")
+
+    @field_validator("finger")
+    @classmethod
+    def _geometric(cls, finger: Finger) -> Finger:
+        if finger.lengths != "geometric":
+            raise ValueError('the self-similar family needs lengths = "geometric"')
+        return finger
+
+    @field_validator("base")
+    @classmethod
+    def _base_k(cls, base: FamilyBase | None, info: ValidationInfo) -> FamilyBase | None:
+        k = _finger_k(info)
+        if base is not None and k is not None:
+            for key in ("u", "v", "alpha"):
+                if len(getattr(base, key)) != k:
+                    raise ValueError(f"{key} needs K = {k} entries (got {len(getattr(base, key))})")
+        return base
+
+
+class ReachableRequest(_Request):
+    """``POST /v1/reachable``: the reachable endpoints R_K and the hull of R_infinity."""
+
+    finger: Finger
+    depth: int = Field(ge=0, le=MAX_REACHABLE_DEPTH, description="K: 4^K control patterns, 0..12")
+    max_points: int = Field(default=DEFAULT_MAX_POINTS, ge=1, le=MAX_POINTS,
+                            description="endpoints returned at most (an even subsample beyond)")
+    hull: bool = Field(default=True, description="also compute the convex hull of R_infinity")
+
+    @field_validator("depth")
+    @classmethod
+    def _explicit_k(cls, depth: int, info: ValidationInfo) -> int:
+        finger = info.data.get("finger")
+        if isinstance(finger, Finger) and isinstance(finger.lengths, list) and depth > finger.phalanges:
+            raise ValueError(f"an explicit length list has K = {finger.phalanges} entries: depth must be <= "
+                             f"{finger.phalanges}")
+        return depth
+
+
+# ---------------------------------------------------------------------------------------------
+# responses
+# ---------------------------------------------------------------------------------------------
+
+
+class FieldError(_Response):
+    field: str = Field(description='dotted path of the offending field, e.g. "hand.fingers.0.rho"')
+    message: str
+
+
+class ErrorResponse(_Response):
+    """Every 4xx/5xx body: ``detail`` is one line per problem, ``field: rule``."""
+
+    detail: str
+    errors: list[FieldError] = Field(default_factory=list)
+
+
+class Health(_Response):
+    status: Literal["ok"]
+    workers: int = Field(description="solver worker processes")
+    idle: int = Field(description="workers ready for a request now (a replaced worker is not, until it is up)")
+    busy: int = Field(description="requests being computed")
+    waiting: int = Field(description="requests waiting for a worker")
+
+
+class VersionInfo(_Response):
+    name: str
+    version: str
+    api: str
+    python: str
+
+
+class ProblemSummary(_Response):
+    name: str
+    description: str | None
+    expected_status: str | None
+
+
+class ProblemList(_Response):
+    problems: list[ProblemSummary]
+
+
+class Fallback(_Response):
+    from_: str = Field(alias="from", description="the method that failed")
+    reason: str
+
+
+class FingerConfiguration(_Response):
+    name: str
+    u: list[int]
+    v: list[int]
+    alpha: list[float]
+    junctions: list[Point3] = Field(description="recomputed by the verifier from u, v")
+
+
+class ContactOut(_Response):
+    finger: str
+    phalanx: int = Field(description="1-based")
+    point: Point3
+    normal: Point3
+    alpha: float
+
+
+class ViolationOut(_Response):
+    kind: str
+    finger: str | None
+    phalanx: int | None
+    amount: float
+    message: str
+
+
+class Certificate(_Response):
+    valid: bool
+    force_residual: float
+    moment_residual: float
+    min_clearance: float | None
+    max_alpha: float
+    tolerance: float
+    violations: list[ViolationOut]
+
+
+class PlannedGraspOut(_Response):
+    fingers: list[FingerConfiguration]
+    contacts: list[ContactOut]
+    certificate: Certificate
+    margin: float
+    extended_phalanges: int
+
+
+class PlanResponse(_Response):
+    """SPEC section 5's result, plus ``time_limit``: the limit the server applied."""
+
+    status: Literal["optimal", "feasible", "infeasible", "timeout"]
+    method: str = Field(description='"milp" or "enumeration" (the requested method when no backend ran)')
+    solver: str
+    wall_time: float
+    time_limit: float = Field(description="seconds: the request's time_limit capped by the server maximum")
+    fallback: Fallback | None
+    grasps: list[PlannedGraspOut]
+    message: str
+    stats: dict[str, Any]
+
+
+class Report(_Response):
+    """The verifier's verdict on one grasp (SPEC section 3)."""
+
+    valid: bool
+    violations: list[ViolationOut]
+    contacts: list[ContactOut]
+    force_residual: float
+    moment_residual: float
+    min_clearance: float | None
+    max_alpha: float
+    tolerance: float
+    junctions: dict[str, list[Point3]]
+
+
+class VerifyResponse(_Response):
+    reports: list[Report] = Field(description="one per grasp, in the request's order")
+
+
+class KinematicsResponse(_Response):
+    finger: str
+    junctions: list[Point3] = Field(description="x_0 .. x_K")
+    endpoint: Point3 = Field(description="x_K")
+    self_intersections: list[Pair] = Field(description="1-based phalanx pairs that meet illegally")
+    self_intersects: bool
+
+
+class CircleOut(_Response):
+    center: Point2
+    radius: float
+    z: float
+
+
+class Controls(_Response):
+    name: str = Field(max_length=MAX_NAME_LENGTH)
+    u: list[int]
+    v: list[int]
+    alpha: list[float]
+
+
+class GraspControls(_Response):
+    """A grasp as the verifier reads it (POST it to /v1/verify with a problem holding the circle)."""
+
+    fingers: list[Controls]
+
+
+class PrimaryResponse(_Response):
+    """Theorem 15 / Proposition 17 for one finger (:func:`planner.theory.primary_report`)."""
+
+    finger: str
+    lengths: str
+    exists: bool
+    threshold_rho: float
+    J: int
+    rhombus: bool
+    min_phalanges: int | None
+    circle: CircleOut | None = None
+    contacts: list[int] | None = None
+    alphas: list[float] | None = None
+    self_intersects: bool | None = None
+    grasp: GraspControls | None
+    message: str
+
+
+class FamilyBaseOut(_Response):
+    source: Literal["primary", "request"]
+    u: list[int]
+    v: list[int]
+    alpha: list[float]
+    center: Point2
+    radius: float
+
+
+class FamilyCircle(_Response):
+    prefix: list[Pair] = Field(description="prepended (u, v) pairs, first phalanx first")
+    depth: int
+    phalanges: int = Field(description="K of the child finger: base K + depth")
+    circle: CircleOut
+    grasp: GraspControls
+
+
+class FamilyResponse(_Response):
+    finger: str
+    base: FamilyBaseOut
+    depth: int
+    count: int
+    circles: list[FamilyCircle] = Field(description="the verified children, depth 1 first")
+
+
+class HullOut(_Response):
+    vertices: list[Point2] = Field(description="counter-clockwise")
+    truncation: int
+    error_bound: float
+    edge_gap: float
+
+
+class ReachableResponse(_Response):
+    finger: str
+    depth: int
+    count: int = Field(description="4^depth control patterns")
+    returned: int
+    truncated: bool = Field(description="true when endpoints is an even subsample of the count")
+    endpoints: list[Point2]
+    hull: HullOut | None = Field(description="convex hull of the asymptotic reachable set R_infinity")
+    hull_message: str

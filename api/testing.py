@@ -1,0 +1,83 @@
+"""Run the real service on a free loopback port, for integration tests (yours and ours).
+
+    with serve({"GRASP_PLANNER_TOKEN": "s3cret"}) as server:
+        PlannerClient(server.url, token="s3cret").health()
+
+The server is a uvicorn subprocess (``python -m uvicorn api.app:create_app --factory``), so it
+has its own interpreter, event loop and worker pool, as in production.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import httpx
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@dataclass
+class Server:
+    url: str
+    process: subprocess.Popen[bytes]
+    log_path: Path
+
+    def log_lines(self) -> list[str]:
+        """What the server wrote to stdout and stderr so far."""
+        return self.log_path.read_text(errors="replace").splitlines()
+
+
+@contextmanager
+def serve(env: Mapping[str, str] | None = None, *, command: list[str] | None = None,
+          python: str = sys.executable, cwd: str | os.PathLike[str] | None = None,
+          startup_timeout: float = 90.0) -> Iterator[Server]:
+    """Start the service, wait until ``GET /health`` answers 200, yield it, stop it.
+
+    ``command`` replaces the default ``python -m uvicorn ...``; ``{port}`` in it is filled in.
+    """
+    port = free_port()
+    cmd = command or [python, "-m", "uvicorn", "api.app:create_app", "--factory", "--host", "127.0.0.1",
+                      "--port", "{port}", "--no-access-log"]
+    cmd = [part.replace("{port}", str(port)) for part in cmd]
+    url = f"http://127.0.0.1:{port}"
+    with tempfile.TemporaryDirectory(prefix="grasp-planner-serve-") as tmp:
+        log_path = Path(tmp) / "server.log"
+        with open(log_path, "wb") as log:
+            proc = subprocess.Popen(cmd, env={**os.environ, **(env or {})}, stdout=log, stderr=subprocess.STDOUT,
+                                    cwd=cwd, stdin=subprocess.DEVNULL)
+        server = Server(url, proc, log_path)
+        try:
+            deadline = time.monotonic() + startup_timeout
+            while True:
+                if proc.poll() is not None:
+                    raise RuntimeError(f"the server exited with {proc.returncode}:\n" + "\n".join(server.log_lines()))
+                try:
+                    if httpx.get(f"{url}/health", timeout=1.0).status_code == 200:
+                        break
+                except httpx.HTTPError:
+                    pass
+                if time.monotonic() > deadline:
+                    raise RuntimeError("the server did not answer /health in time:\n" + "\n".join(server.log_lines()))
+                time.sleep(0.1)
+            yield server
+        finally:
+            if proc.poll() is None:
+                proc.terminate()
+                try:
+                    proc.wait(15)
+                except subprocess.TimeoutExpired:
+                    proc.kill()
+                    proc.wait(5)

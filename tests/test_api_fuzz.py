@@ -1,0 +1,45 @@
+"""Property-based API fuzzing (schemathesis) against the app's own OpenAPI schema.
+
+Every operation gets its documented examples and bounded, derandomized generated cases, sent to
+a real uvicorn server: no answer may be a 5xx, and every answer must conform to the schema
+(status code, content type, headers, body). Plans are capped at 0.3 s by the server.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import pytest
+
+schemathesis = pytest.importorskip("schemathesis")
+
+from hypothesis import HealthCheck, settings  # noqa: E402
+from schemathesis.checks import not_a_server_error  # noqa: E402
+from schemathesis.specs.openapi.checks import (  # noqa: E402
+    content_type_conformance,
+    response_headers_conformance,
+    response_schema_conformance,
+    status_code_conformance,
+)
+
+from api.app import create_app  # noqa: E402
+from api.limits import Settings  # noqa: E402
+from api.testing import Server, serve  # noqa: E402
+
+SCHEMA = schemathesis.openapi.from_dict(create_app(Settings()).openapi())
+CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_headers_conformance,
+          response_schema_conformance]
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[Server]:
+    with serve({"GRASP_PLANNER_MAX_TIME_LIMIT": "0.3", "GRASP_PLANNER_WORKERS": "2",
+                "GRASP_PLANNER_QUEUE": "8"}) as s:
+        yield s
+
+
+@SCHEMA.parametrize()
+@settings(max_examples=30, derandomize=True, deadline=None, database=None,
+          suppress_health_check=list(HealthCheck))
+def test_no_server_error_and_conformance(case: schemathesis.Case, server: Server) -> None:
+    case.call_and_validate(base_url=server.url, checks=CHECKS, timeout=30)
