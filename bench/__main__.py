@@ -38,7 +38,7 @@ SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6"]
 
 def instances(size: str, per_kind: int) -> list[dict]:
     if size.startswith("two-K"):
-        return two_fingers(int(size[5:]), count=3 * per_kind)
+        return two_fingers(int(size[5:]), count=6 * per_kind)
     if size.startswith("cyl-K"):
         return five_finger_cylinder(int(size[5:]))
     return single_finger(int(size), per_kind=per_kind)

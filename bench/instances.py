@@ -104,17 +104,46 @@ def single_finger(k: int, per_kind: int = 2, seed: int = 0, rho: float = 2.0, om
     return out
 
 
-def two_fingers(k: int, count: int = 6, seed: int = 0) -> list[dict]:
-    """A thumb (ccw) and an index (cw) sharing their base in z = 0, a circle between them."""
+def two_fingers(k: int, count: int = 6, seed: int = 0, spread: float = math.pi / 3) -> list[dict]:
+    """A thumb (ccw) and an index (cw) sharing their base in z = 0, leaving it at +-spread from
+    the +y axis and curling towards it, so the thumb is the index's mirror image in the y axis. Circles centred on that axis and tangent to
+    the lines of two phalanges of a random index configuration (and so to their mirror images),
+    plus +-2 % near misses: graspable and ungraspable cases mixed."""
     rng = np.random.default_rng(77 + k + seed)
-    out = []
-    for i in range(count):
-        thumb = finger_dict(k, "thumb", curl="ccw", heading=math.pi / 2)
-        index = finger_dict(k, "index", curl="cw", heading=math.pi / 2)
-        c = complex(rng.uniform(-0.2, 0.2), rng.uniform(0.3, 0.8))
-        r = float(rng.uniform(0.05, 0.3))
-        out.append(circle_problem(f"two-K{k}-{i}", [thumb, index], c, r))
-    return out
+    thumb = finger_dict(k, "thumb", curl="ccw", heading=math.pi / 2 - spread)
+    index = finger_dict(k, "index", curl="cw", heading=math.pi / 2 + spread)
+    f = Finger.model_validate(index)
+    out: list[dict] = []
+    tries = 0
+    while len(out) < count and tries < 500:
+        tries += 1
+        u = rng.integers(0, 2, k)
+        v = rng.integers(0, 2, k)
+        ext = np.flatnonzero(u)
+        if len(ext) < 2:
+            continue
+        k1, k2 = np.sort(rng.choice(ext, 2, replace=False))
+        x = junctions(f, u, v)
+        # signed distance of c = i y to the line of phalanx j: cross(d, c - p) = a_j + b_j y
+        ab = []
+        for j in (k1, k2):
+            p, d = x[j], (x[j + 1] - x[j]) / abs(x[j + 1] - x[j])
+            ab.append(((np.conj(d) * (-p)).imag, (np.conj(d) * 1j).imag))
+        (a1, b1), (a2, b2) = ab
+        for sgn in (1.0, -1.0):
+            den = b1 - sgn * b2
+            if abs(den) < 1e-9:
+                continue
+            y = (sgn * a2 - a1) / den
+            r = abs(a1 + b1 * y)
+            if 1e-3 < r < 0.5 and y > 0:
+                c = complex(0.0, y)
+                i = len(out)
+                out.append(circle_problem(f"two-K{k}-{i}", [thumb, index], c, r))
+                if len(out) < count:
+                    out.append(circle_problem(f"two-K{k}-{i}-2%", [thumb, index], c, r * 0.98))
+                break
+    return out[:count]
 
 
 def five_finger_cylinder(k: int, delta: float = 0.25) -> list[dict]:

@@ -1,0 +1,75 @@
+"""Every README example marked ``<!-- example: ... -->`` runs as written."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from api.testing import serve
+
+ROOT = Path(__file__).resolve().parent.parent
+README = (ROOT / "README.md").read_text()
+BIN = str(Path(sys.executable).parent)
+
+
+def example(kind: str) -> str:
+    m = re.search(rf"<!-- example: {re.escape(kind)} -->\s*```\w+\n(.*?)```", README, re.S)
+    assert m, f"README has no example marked {kind!r}"
+    return m.group(1)
+
+
+def run_shell(script: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    env = {**os.environ, "PATH": BIN + os.pathsep + os.environ.get("PATH", "")}
+    return subprocess.run(["bash", "-e", "-o", "pipefail", "-c", script], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_the_two_commands_are_the_ci_command():
+    ci = (ROOT / ".ci" / "run").read_text().strip().splitlines()[-1]
+    assert ci in README
+    assert "grasp-planner serve --port 8000" in README
+
+
+def test_cli_examples(tmp_path):
+    shutil.copytree(ROOT / "problems", tmp_path / "problems")
+    proc = run_shell(example("cli"), tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "result.json").read_text())["status"] == "optimal"
+    svg = (tmp_path / "grasp.svg").read_text()
+    assert svg.startswith("<svg") and "class=\"finger\"" in svg
+    assert '"exists": true' in proc.stdout
+
+
+@pytest.fixture(scope="module")
+def server():
+    with serve(cwd=ROOT) as s:
+        yield s
+
+
+def test_curl_examples(server, tmp_path):
+    if shutil.which("curl") is None:
+        pytest.fail("curl is needed to run the README's curl examples (apt-get install curl)")
+    script = example("curl").replace("http://localhost:8000", server.url)
+    proc = run_shell(script, tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert '"status":"optimal"' in proc.stdout.replace(" ", "")
+    assert json.loads((tmp_path / "problem.json").read_text())["name"] == "primary_2pi3_rho2"
+
+
+def test_python_client_example(server, capsys):
+    code = example("python-client").replace("http://localhost:8000", server.url)
+    exec(compile(code, "README:python-client", "exec"), {})
+    out = capsys.readouterr().out
+    assert out.splitlines()[0] == "optimal milp True"
+
+
+def test_in_process_example(capsys):
+    exec(compile(example("python"), "README:python", "exec"), {})
+    assert capsys.readouterr().out.splitlines()[0] == "optimal milp True"
