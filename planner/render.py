@@ -875,12 +875,7 @@ def render_family(finger: Finger | dict[str, Any], depth: int) -> str:
         if not ok:
             attrs["stroke-dasharray"] = "3,2"
         _el(g, "circle", attrs)
-    bx, by = frame.c(finger.base_c)
-    _el(g, "rect", {"class": "base", "x": _f(bx - 4.5), "y": _f(by - 4.5), "width": "9", "height": "9",
-                    "fill": "#ffffff", "stroke": INK, "stroke-width": "2"})
-    _scale_bar(g, frame)
-    _legend(root, _GAP + frame.width + _GAP, _HEAD_H, entries)
-    return _serialise(root)
+    return _finish_single(root, g, frame, finger, entries)
 
 
 def render_reachable(finger: Finger | dict[str, Any], k: int, max_points: int = 20000) -> str:
@@ -960,6 +955,11 @@ def render_reachable(finger: Finger | dict[str, Any], k: int, max_points: int = 
         for p in hull:
             hx, hy = frame.c(p)
             _el(g, "circle", {"class": "hull-vertex", "cx": _f(hx), "cy": _f(hy), "r": "3", "fill": OBJECT_STROKE})
+    return _finish_single(root, g, frame, finger, entries)
+
+
+def _finish_single(root, g, frame, finger: Finger, entries) -> str:
+    """Base marker, scale bar and legend of a one-finger picture; the SVG text."""
     bx, by = frame.c(finger.base_c)
     _el(g, "rect", {"class": "base", "x": _f(bx - 4.5), "y": _f(by - 4.5), "width": "9", "height": "9",
                     "fill": "#ffffff", "stroke": INK, "stroke-width": "2"})
