@@ -203,195 +203,195 @@ class MilpBackend:
             return (np.conj(w) * z).real
 
         def add_finger(f: Finger) -> None:
-                k_max = f.phalanges
-                period = orientation_period(f.omega)
-                periodic = period is not None and period <= k_max
-                q = period if periodic else k_max + 1
-                states = np.arange(q)
-                dirs = np.exp(1j * (f.heading - f.sign * f.omega * states))
-                lengths = phalanx_lengths(f) / unit
-                base = f.base_c / unit
-                fm = _FingerModel(f, q, periodic, dirs, lengths)
-                fms.append(fm)
+            k_max = f.phalanges
+            period = orientation_period(f.omega)
+            periodic = period is not None and period <= k_max
+            q = period if periodic else k_max + 1
+            states = np.arange(q)
+            dirs = np.exp(1j * (f.heading - f.sign * f.omega * states))
+            lengths = phalanx_lengths(f) / unit
+            base = f.base_c / unit
+            fm = _FingerModel(f, q, periodic, dirs, lengths)
+            fms.append(fm)
 
-                # exact support functions of {x_k : m_k = s} for the directions the model needs
-                dir_list = [1, -1, 1j, -1j]
-                for d in dirs:
-                    dir_list += [d, -d, 1j * d, -1j * d]
-                dir_list += list(edge_normals) + list(-edge_normals)
-                D = np.array(dir_list, dtype=complex)
-                nd = len(D)
-                sup = np.full((k_max + 1, q, nd), -np.inf)
-                sup[0, 0] = proj(D, base)
-                for k in range(1, k_max + 1):
-                    gain = np.maximum(0.0, lengths[k - 1] * proj(D[None, :], dirs[:, None]))  # (q, nd)
-                    for s in range(q):
-                        if not np.isfinite(sup[k - 1, s, 0]):
+            # exact support functions of {x_k : m_k = s} for the directions the model needs
+            dir_list = [1, -1, 1j, -1j]
+            for d in dirs:
+                dir_list += [d, -d, 1j * d, -1j * d]
+            dir_list += list(edge_normals) + list(-edge_normals)
+            D = np.array(dir_list, dtype=complex)
+            nd = len(D)
+            sup = np.full((k_max + 1, q, nd), -np.inf)
+            sup[0, 0] = proj(D, base)
+            for k in range(1, k_max + 1):
+                gain = np.maximum(0.0, lengths[k - 1] * proj(D[None, :], dirs[:, None]))  # (q, nd)
+                for s in range(q):
+                    if not np.isfinite(sup[k - 1, s, 0]):
+                        continue
+                    for vv in (0, 1):
+                        s2 = (s + vv) % q if periodic else s + vv
+                        if s2 >= q:
                             continue
+                        np.maximum(sup[k, s2], sup[k - 1, s] + gain[s2], out=sup[k, s2])
+            dir_index = {complex(w): i for i, w in enumerate(D)}
+
+            def bound_max(k: int, w: complex, states_sel=None) -> float:
+                """max of proj_w(x_k) over reachable x_k (with state in states_sel)."""
+                i = dir_index[complex(w)]
+                col = sup[k, :, i] if states_sel is None else sup[k, list(states_sel), i]
+                return float(np.max(col))
+
+            # junction variables (x_0 fixed)
+            fm.X.append(m.var(base.real, base.real))
+            fm.Y.append(m.var(base.imag, base.imag))
+            for k in range(1, k_max + 1):
+                fm.X.append(m.var(-bound_max(k, -1), bound_max(k, 1)))
+                fm.Y.append(m.var(-bound_max(k, -1j), bound_max(k, 1j)))
+
+            # arcs, flow, u, v, e
+            arcs_prev_into: dict[int, list[int]] = {0: []}
+            reach_prev = {0}
+            e_terms: list[dict[int, dict[int, float]]] = []  # per k: state -> {arc: 1}
+            for k in range(1, k_max + 1):
+                uk = m.var(0, 1, True)
+                vk = m.var(0, 1, True)
+                fm.u.append(uk)
+                fm.v.append(vk)
+                u_sum: dict[int, float] = {}
+                v_sum: dict[int, float] = {}
+                into: dict[int, list[int]] = {}
+                e_k: dict[int, dict[int, float]] = {}
+                jx: dict[int, float] = {fm.X[k]: 1.0, fm.X[k - 1]: -1.0}
+                jy: dict[int, float] = {fm.Y[k]: 1.0, fm.Y[k - 1]: -1.0}
+                for s in sorted(reach_prev):
+                    out_arcs = []
+                    for uu in (0, 1):
                         for vv in (0, 1):
                             s2 = (s + vv) % q if periodic else s + vv
-                            if s2 >= q:
-                                continue
-                            np.maximum(sup[k, s2], sup[k - 1, s] + gain[s2], out=sup[k, s2])
-                dir_index = {complex(w): i for i, w in enumerate(D)}
+                            a = m.var(0, 1, True)
+                            out_arcs.append(a)
+                            into.setdefault(s2, []).append(a)
+                            if uu:
+                                u_sum[a] = 1.0
+                                e_k.setdefault(s2, {})[a] = 1.0
+                                step = lengths[k - 1] * dirs[s2]
+                                jx[a] = -step.real
+                                jy[a] = -step.imag
+                            if vv:
+                                v_sum[a] = 1.0
+                    inflow = dict.fromkeys(arcs_prev_into.get(s, []), -1.0)
+                    if k == 1:
+                        m.row(dict.fromkeys(out_arcs, 1.0), 1.0, 1.0)
+                    else:
+                        m.row(_merge(dict.fromkeys(out_arcs, 1.0), inflow), 0.0, 0.0)
+                m.row(_merge(u_sum, {uk: -1.0}), 0.0, 0.0)
+                m.row(_merge(v_sum, {vk: -1.0}), 0.0, 0.0)
+                m.row(jx, 0.0, 0.0)
+                m.row(jy, 0.0, 0.0)
+                e_terms.append(e_k)
+                arcs_prev_into = into
+                reach_prev = set(into)
 
-                def bound_max(k: int, w: complex, states_sel=None) -> float:
-                    """max of proj_w(x_k) over reachable x_k (with state in states_sel)."""
-                    i = dir_index[complex(w)]
-                    col = sup[k, :, i] if states_sel is None else sup[k, list(states_sel), i]
-                    return float(np.max(col))
+            # symmetry breaking
+            for k in range(k_max - 1):
+                m.row({fm.v[k + 1]: 1.0, fm.v[k]: -1.0, fm.u[k]: -1.0}, -np.inf, 0.0)
+            for k in range(k_max):
+                m.row(_merge({fm.v[k]: 1.0}, {fm.u[j]: -1.0 for j in range(k, k_max)}), -np.inf, 0.0)
 
-                # junction variables (x_0 fixed)
-                fm.X.append(m.var(base.real, base.real))
-                fm.Y.append(m.var(base.imag, base.imag))
-                for k in range(1, k_max + 1):
-                    fm.X.append(m.var(-bound_max(k, -1), bound_max(k, 1)))
-                    fm.Y.append(m.var(-bound_max(k, -1j), bound_max(k, 1j)))
+            def implication(b: int, coefs: dict[int, float], w: complex, k: int, const: float,
+                            rhs: float) -> bool:
+                """Add "b = 1 => const + sign * proj_w(x_k) <= rhs" where coefs = w's X/Y coefficients.
 
-                # arcs, flow, u, v, e
-                arcs_prev_into: dict[int, list[int]] = {0: []}
-                reach_prev = {0}
-                e_terms: list[dict[int, dict[int, float]]] = []  # per k: state -> {arc: 1}
-                for k in range(1, k_max + 1):
-                    uk = m.var(0, 1, True)
-                    vk = m.var(0, 1, True)
-                    fm.u.append(uk)
-                    fm.v.append(vk)
-                    u_sum: dict[int, float] = {}
-                    v_sum: dict[int, float] = {}
-                    into: dict[int, list[int]] = {}
-                    e_k: dict[int, dict[int, float]] = {}
-                    jx: dict[int, float] = {fm.X[k]: 1.0, fm.X[k - 1]: -1.0}
-                    jy: dict[int, float] = {fm.Y[k]: 1.0, fm.Y[k - 1]: -1.0}
-                    for s in sorted(reach_prev):
-                        out_arcs = []
-                        for uu in (0, 1):
-                            for vv in (0, 1):
-                                s2 = (s + vv) % q if periodic else s + vv
-                                a = m.var(0, 1, True)
-                                out_arcs.append(a)
-                                into.setdefault(s2, []).append(a)
-                                if uu:
-                                    u_sum[a] = 1.0
-                                    e_k.setdefault(s2, {})[a] = 1.0
-                                    step = lengths[k - 1] * dirs[s2]
-                                    jx[a] = -step.real
-                                    jy[a] = -step.imag
-                                if vv:
-                                    v_sum[a] = 1.0
-                        inflow = dict.fromkeys(arcs_prev_into.get(s, []), -1.0)
-                        if k == 1:
-                            m.row(dict.fromkeys(out_arcs, 1.0), 1.0, 1.0)
-                        else:
-                            m.row(_merge(dict.fromkeys(out_arcs, 1.0), inflow), 0.0, 0.0)
-                    m.row(_merge(u_sum, {uk: -1.0}), 0.0, 0.0)
-                    m.row(_merge(v_sum, {vk: -1.0}), 0.0, 0.0)
-                    m.row(jx, 0.0, 0.0)
-                    m.row(jy, 0.0, 0.0)
-                    e_terms.append(e_k)
-                    arcs_prev_into = into
-                    reach_prev = set(into)
-
-                # symmetry breaking
-                for k in range(k_max - 1):
-                    m.row({fm.v[k + 1]: 1.0, fm.v[k]: -1.0, fm.u[k]: -1.0}, -np.inf, 0.0)
-                for k in range(k_max):
-                    m.row(_merge({fm.v[k]: 1.0}, {fm.u[j]: -1.0 for j in range(k, k_max)}), -np.inf, 0.0)
-
-                def implication(b: int, coefs: dict[int, float], w: complex, k: int, const: float,
-                                rhs: float) -> bool:
-                    """Add "b = 1 => const + sign * proj_w(x_k) <= rhs" where coefs = w's X/Y coefficients.
-
-                    Returns False when the bound shows b can never be 1 (caller drops b)."""
-                    hi = const + bound_max(k, w)
-                    lo = const - bound_max(k, -w)
-                    if lo > rhs:
-                        return False
-                    if hi <= rhs:
-                        return True
-                    big = (hi - rhs) * BIG_M_INFLATE + BIG_M_ABS
-                    m.row(_merge(coefs, {b: big}), -np.inf, rhs - const + big)
+                Returns False when the bound shows b can never be 1 (caller drops b)."""
+                hi = const + bound_max(k, w)
+                lo = const - bound_max(k, -w)
+                if lo > rhs:
+                    return False
+                if hi <= rhs:
                     return True
+                big = (hi - rhs) * BIG_M_INFLATE + BIG_M_ABS
+                m.row(_merge(coefs, {b: big}), -np.inf, rhs - const + big)
+                return True
 
-                def xy(k: int, w: complex) -> dict[int, float]:
-                    return {fm.X[k]: w.real, fm.Y[k]: w.imag}
+            def xy(k: int, w: complex) -> dict[int, float]:
+                return {fm.X[k]: w.real, fm.Y[k]: w.imag}
 
-                dz = f.plane_z - zc
-                for k in range(1, k_max + 1):
-                    e_k = e_terms[k - 1]
-                    lk = lengths[k - 1]
-                    for s2, arcs in e_k.items():
-                        d = dirs[s2]
-                        prev = {s2, (s2 - 1) % q if periodic else s2 - 1} & set(range(q))
-                        for sigma in (1, -1):
-                            # g = sigma cross(d, C - x) = sigma cross(d, C) - proj_{sigma i d}(x)
-                            w = sigma * 1j * d
-                            gc = sigma * (np.conj(d) * c).imag
-                            g_hi = gc + bound_max(k - 1, -w, prev)
-                            g_lo = gc - bound_max(k - 1, w, prev)
-                            t_c = proj(d, c)
-                            t_hi = t_c + bound_max(k - 1, -d, prev)
-                            t_lo = t_c - bound_max(k - 1, d, prev)
-                            if g_hi < r - tol_c or g_lo > r + tol_c or t_hi < -tol_c or t_lo > lk + tol_c:
-                                continue
-                            cv = m.var(0, 1, True)
-                            ok = (
-                                implication(cv, xy(k - 1, -w), -w, k - 1, gc, r + tol_c)  # g <= r + tol
-                                and implication(cv, xy(k - 1, w), w, k - 1, -gc, -r + tol_c)  # -g <= -r + tol
-                                and implication(cv, xy(k - 1, -d), -d, k - 1, t_c, lk + tol_c)  # t <= l + tol
-                                and implication(cv, xy(k - 1, d), d, k - 1, -t_c, tol_c)  # -t <= tol
-                            )
-                            if not ok:
-                                m.ub[cv] = 0.0
-                                continue
-                            m.row(_merge({cv: 1.0}, dict.fromkeys(arcs, -1.0)), -np.inf, 0.0)
-                            av = m.var(0.0, 1.0)
-                            m.row({av: 1.0, cv: -1.0}, -np.inf, 0.0)
-                            n = sigma * 1j * d
-                            fm.contacts[(k, s2, sigma)] = (cv, av, complex(n))
-                            alpha_vars.append(av)
-                            force_terms[0][av] = n.real
-                            force_terms[1][av] = n.imag
-                            force_terms[2][av] = -dz * n.imag / unit
-                            force_terms[3][av] = dz * n.real / unit
-                            stats["contact_vars"] += 1
-
-                    # non-penetration of phalanx k (relaxed to the inscribed polygon)
-                    lo_x = min(-bound_max(k - 1, -1), -bound_max(k, -1))
-                    hi_x = max(bound_max(k - 1, 1), bound_max(k, 1))
-                    lo_y = min(-bound_max(k - 1, -1j), -bound_max(k, -1j))
-                    hi_y = max(bound_max(k - 1, 1j), bound_max(k, 1j))
-                    gap = abs(complex(min(max(c.real, lo_x), hi_x), min(max(c.imag, lo_y), hi_y)) - c)
-                    if gap >= rp or not self.nonpen:
-                        continue  # the phalanx can never reach the polygon
-                    cover: dict[int, float] = {fm.u[k - 1]: -1.0}
-                    for ne in edge_normals:
-                        # both endpoints beyond edge e: proj_ne(x) >= proj_ne(C) + h  <=>  -proj_ne(x) <= ...
-                        rhs = -(proj(ne, c) + edge_h) + 0.5 * tol_s
-                        if bound_max(k - 1, ne) < -rhs or bound_max(k, ne) < -rhs:
+            dz = f.plane_z - zc
+            for k in range(1, k_max + 1):
+                e_k = e_terms[k - 1]
+                lk = lengths[k - 1]
+                for s2, arcs in e_k.items():
+                    d = dirs[s2]
+                    prev = {s2, (s2 - 1) % q if periodic else s2 - 1} & set(range(q))
+                    for sigma in (1, -1):
+                        # g = sigma cross(d, C - x) = sigma cross(d, C) - proj_{sigma i d}(x)
+                        w = sigma * 1j * d
+                        gc = sigma * (np.conj(d) * c).imag
+                        g_hi = gc + bound_max(k - 1, -w, prev)
+                        g_lo = gc - bound_max(k - 1, w, prev)
+                        t_c = proj(d, c)
+                        t_hi = t_c + bound_max(k - 1, -d, prev)
+                        t_lo = t_c - bound_max(k - 1, d, prev)
+                        if g_hi < r - tol_c or g_lo > r + tol_c or t_hi < -tol_c or t_lo > lk + tol_c:
                             continue
-                        wv = m.var(0, 1, True)
-                        if implication(wv, xy(k - 1, -ne), -ne, k - 1, 0.0, rhs) and implication(
-                            wv, xy(k, -ne), -ne, k, 0.0, rhs
-                        ):
-                            cover[wv] = 1.0
-                            stats["nonpen_rows"] += 2
+                        cv = m.var(0, 1, True)
+                        ok = (
+                            implication(cv, xy(k - 1, -w), -w, k - 1, gc, r + tol_c)  # g <= r + tol
+                            and implication(cv, xy(k - 1, w), w, k - 1, -gc, -r + tol_c)  # -g <= -r + tol
+                            and implication(cv, xy(k - 1, -d), -d, k - 1, t_c, lk + tol_c)  # t <= l + tol
+                            and implication(cv, xy(k - 1, d), d, k - 1, -t_c, tol_c)  # -t <= tol
+                        )
+                        if not ok:
+                            m.ub[cv] = 0.0
+                            continue
+                        m.row(_merge({cv: 1.0}, dict.fromkeys(arcs, -1.0)), -np.inf, 0.0)
+                        av = m.var(0.0, 1.0)
+                        m.row({av: 1.0, cv: -1.0}, -np.inf, 0.0)
+                        n = sigma * 1j * d
+                        fm.contacts[(k, s2, sigma)] = (cv, av, complex(n))
+                        alpha_vars.append(av)
+                        force_terms[0][av] = n.real
+                        force_terms[1][av] = n.imag
+                        force_terms[2][av] = -dz * n.imag / unit
+                        force_terms[3][av] = dz * n.real / unit
+                        stats["contact_vars"] += 1
+
+                # non-penetration of phalanx k (relaxed to the inscribed polygon)
+                lo_x = min(-bound_max(k - 1, -1), -bound_max(k, -1))
+                hi_x = max(bound_max(k - 1, 1), bound_max(k, 1))
+                lo_y = min(-bound_max(k - 1, -1j), -bound_max(k, -1j))
+                hi_y = max(bound_max(k - 1, 1j), bound_max(k, 1j))
+                gap = abs(complex(min(max(c.real, lo_x), hi_x), min(max(c.imag, lo_y), hi_y)) - c)
+                if gap >= rp or not self.nonpen:
+                    continue  # the phalanx can never reach the polygon
+                cover: dict[int, float] = {fm.u[k - 1]: -1.0}
+                for ne in edge_normals:
+                    # both endpoints beyond edge e: proj_ne(x) >= proj_ne(C) + h  <=>  -proj_ne(x) <= ...
+                    rhs = -(proj(ne, c) + edge_h) + 0.5 * tol_s
+                    if bound_max(k - 1, ne) < -rhs or bound_max(k, ne) < -rhs:
+                        continue
+                    wv = m.var(0, 1, True)
+                    if implication(wv, xy(k - 1, -ne), -ne, k - 1, 0.0, rhs) and implication(
+                        wv, xy(k, -ne), -ne, k, 0.0, rhs
+                    ):
+                        cover[wv] = 1.0
+                        stats["nonpen_rows"] += 2
+                    else:
+                        m.ub[wv] = 0.0
+                for s2, arcs in e_k.items():
+                    d = dirs[s2]
+                    for sigma in (1, -1):
+                        nu = sigma * 1j * d
+                        h_poly = float(np.max((np.conj(-nu) * poly).real))
+                        # sigma cross(d, C - x) >= h_poly  <=>  proj_nu(x) - proj_nu(C) <= -h_poly
+                        zv = m.var(0, 1, True)
+                        if implication(zv, xy(k - 1, nu), nu, k - 1, -proj(nu, c), -h_poly + 0.5 * tol_s):
+                            m.row(_merge({zv: 1.0}, dict.fromkeys(arcs, -1.0)), -np.inf, 0.0)
+                            cover[zv] = 1.0
+                            stats["nonpen_rows"] += 1
                         else:
-                            m.ub[wv] = 0.0
-                    for s2, arcs in e_k.items():
-                        d = dirs[s2]
-                        for sigma in (1, -1):
-                            nu = sigma * 1j * d
-                            h_poly = float(np.max((np.conj(-nu) * poly).real))
-                            # sigma cross(d, C - x) >= h_poly  <=>  proj_nu(x) - proj_nu(C) <= -h_poly
-                            zv = m.var(0, 1, True)
-                            if implication(zv, xy(k - 1, nu), nu, k - 1, -proj(nu, c), -h_poly + 0.5 * tol_s):
-                                m.row(_merge({zv: 1.0}, dict.fromkeys(arcs, -1.0)), -np.inf, 0.0)
-                                cover[zv] = 1.0
-                                stats["nonpen_rows"] += 1
-                            else:
-                                m.ub[zv] = 0.0
-                    m.row(cover, 0.0, np.inf)
+                            m.ub[zv] = 0.0
+                m.row(cover, 0.0, np.inf)
 
         for f in fingers:
             add_finger(f)
