@@ -25,6 +25,7 @@ from planner.verify import verify
 from .instances import five_finger_cylinder, single_finger, two_fingers
 
 METHODS = {
+    "auto": ("auto", None),
     "milp-highs": ("milp", "highs"),
     "milp-scip": ("milp", "scip"),
     "enumeration": ("enumeration", None),
@@ -51,8 +52,11 @@ def size_k(size: str) -> int:
 def run_one(method: str, data: dict, time_limit: float) -> tuple[str, float, dict]:
     kind, solver = METHODS[method]
     problem = Problem.model_validate(data)
-    backend = make_backend(kind, solver)
     t0 = time.perf_counter()
+    if kind == "auto":  # the facade, fallback included
+        res = plan(problem, time_limit=time_limit)
+        return res.status, time.perf_counter() - t0, {"method": res.method}
+    backend = make_backend(kind, solver)
     try:
         out = backend.solve(problem, SolveOptions(time_limit_s=time_limit))
         for cand in out.candidates:

@@ -21,8 +21,10 @@ from .verify import verify
 
 log = logging.getLogger("grasp_planner")
 
-#: in method "auto", the MILP may use this share of the time limit; the fallback gets the rest
+#: in method "auto", the MILP may use this share of the time limit, and at most AUTO_FIRST_MAX_S
+#: seconds; the fallback gets the rest (the enumeration is exact too, and often much faster)
 AUTO_FIRST_SHARE = 0.75
+AUTO_FIRST_MAX_S = 5.0
 
 
 def make_backend(method: str, solver: str | None = None) -> Backend:
@@ -121,7 +123,7 @@ def plan(problem: Problem | dict[str, Any], **overrides: Any) -> PlanResult:
         step = options
         if i + 1 < len(chain):
             # keep a share of the time for the fallback
-            step = replace(options, deadline=t0 + AUTO_FIRST_SHARE * o.time_limit)
+            step = replace(options, deadline=t0 + min(AUTO_FIRST_SHARE * o.time_limit, AUTO_FIRST_MAX_S))
         try:
             outcome, planned = _run(problem, backend, step)
         except Exception as exc:  # noqa: BLE001 - the chain must go on, whatever the backend raised
