@@ -5,6 +5,7 @@ Endpoints (SPEC section 5; request and response models in :mod:`api.models`):
 =========================== ======================================================================
 ``POST /v1/plan``           problem -> result (status, method, grasps with certificates)
 ``POST /v1/verify``         ``{"problem", "grasps": [...]}`` -> ``{"reports": [...]}``, one per grasp
+``POST /v1/render``         ``{"problem", "grasps": [...]}`` -> the drawing, ``image/svg+xml``
 ``POST /v1/kinematics``     ``{"finger", "u", "v"}`` -> junctions and self-intersecting pairs
 ``POST /v1/primary``        ``{"finger"}`` -> the primary grasped circle (Theorem 15, Prop. 17)
 ``POST /v1/family``         ``{"finger", "depth", "base"?}`` -> self-similar circles and grasps
@@ -13,6 +14,7 @@ Endpoints (SPEC section 5; request and response models in :mod:`api.models`):
 ``GET /v1/problems/{name}`` one bundled problem (404 when unknown)
 ``GET /health``             liveness and pool load (never needs the token)
 ``GET /version``            package version
+``GET /``                   the viewer page (``api/static``; never needs the token, its calls do)
 =========================== ======================================================================
 
 Solves run in a bounded pool of worker processes (:mod:`api.pool`); settings and limits come
@@ -28,13 +30,15 @@ import secrets
 import time
 from collections.abc import AsyncIterator, Callable, Mapping, Sequence
 from contextlib import asynccontextmanager
+from pathlib import Path
 from typing import Annotated, Any, cast
 
 from fastapi import APIRouter, Body, FastAPI, Request, Security
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import FileResponse, JSONResponse, Response
 from fastapi.security import HTTPBearer
+from fastapi.staticfiles import StaticFiles
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -61,6 +65,7 @@ from .models import (
     ProblemSummary,
     ReachableRequest,
     ReachableResponse,
+    RenderRequest,
     VerifyRequest,
     VerifyResponse,
     VersionInfo,
@@ -68,6 +73,9 @@ from .models import (
 from .pool import Overloaded, TaskError, TaskTimeout, WorkerPool
 
 log = configure()
+
+#: the viewer page and its assets, served at ``/`` and ``/static/...``
+STATIC_DIR = Path(__file__).resolve().parent / "static"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -233,6 +241,12 @@ def _examples() -> dict[str, dict[str, dict[str, Any]]]:
     return {
         "plan": plan,
         "verify": verify,
+        "render": {
+            **{f"{n} (expected grasp)": {"summary": f"{n} with its expected grasp", "value": v["value"]}
+               for n, v in verify.items()},
+            **{f"{n} (no grasp)": {"summary": f"{n} alone: object, bases, fingers' reach",
+                                   "value": {"problem": loaded[n], "grasps": []}} for n in names[:1]},
+        },
         "kinematics": {grasped: {"summary": f"the expected grasp of {grasped}",
                                  "value": {"finger": finger, "u": grasp["u"], "v": grasp["v"]}}},
         "primary": {n: {"summary": f"first finger of {n}", "value": {"finger": first_finger(n)}} for n in names},
@@ -310,7 +324,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 raise _BadInput(exc.message) from None
             raise RuntimeError(f"worker task {getattr(fn, '__name__', fn)} failed:\n{exc.message}") from None
 
-    @v1.post("/plan", response_model=PlanResponse, summary="Plan a grasp (SPEC section 5)")
+    @v1.post("/plan", response_model=PlanResponse, summary="Plan a grasp: problem -> result")
     async def post_plan(
         request: Request, problem: Annotated[Problem, Body(openapi_examples=ex["plan"])]
     ) -> PlanResponse:
@@ -335,6 +349,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         grasps = [g.model_dump(mode="json") for g in body.grasps]
         reports = await compute(tasks.verify_task, (body.problem.model_dump(mode="json"), grasps))
         return VerifyResponse.model_validate({"reports": reports})
+
+    @v1.post("/render", response_class=Response, summary="Draw a problem and its grasps as SVG",
+             responses={200: {"description": "the SVG document (no XML declaration)",
+                              "content": {"image/svg+xml": {"schema": {"type": "string"}}}}})
+    async def post_render(body: Annotated[RenderRequest, Body(openapi_examples=ex["render"])]) -> Response:
+        """The object, each finger's extended phalanges and junctions, contacts, force arrows
+        scaled by alpha, bases, headings, a legend and a scale bar (:func:`planner.render.render_problem`):
+        one panel per grasp, or the problem alone without grasps. Every grasp is checked by the
+        exact verifier: contacts and forces are its, the panel title its verdict."""
+        grasps = [g.model_dump(mode="json") for g in body.grasps]
+        svg = await compute(tasks.render_task, (body.problem.model_dump(mode="json"), grasps))
+        return Response(content=svg, media_type="image/svg+xml")
 
     @v1.post("/kinematics", response_model=KinematicsResponse, summary="Junctions of a finger configuration")
     async def post_kinematics(
@@ -394,6 +420,13 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     @app.get("/version", response_model=VersionInfo, summary="Package version")
     async def get_version() -> VersionInfo:
         return VersionInfo(name="grasp-planner", version=__version__, api="v1", python=platform.python_version())
+
+    app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+
+    @app.get("/", include_in_schema=False)
+    async def get_index() -> FileResponse:
+        """The viewer: plan a bundled or edited problem and see the grasp drawn."""
+        return FileResponse(STATIC_DIR / "index.html", media_type="text/html", headers={"Cache-Control": "no-cache"})
 
     app.add_exception_handler(_BadInput, _on_bad_input)
     return app

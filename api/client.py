@@ -146,6 +146,16 @@ class PlannerClient:
         body = {"problem": _json(problem), "grasps": [_json(g) for g in grasps]}
         return self._call(VerifyResponse, "POST", "/v1/verify", body).reports
 
+    def render(self, problem: Problem | Mapping[str, Any],
+               grasps: Sequence[GraspSpec | Mapping[str, Any]] = ()) -> str:
+        """``POST /v1/render``: the SVG document of the problem and its grasps (a result's
+        ``grasps`` entries work as they are; none: the problem alone)."""
+        body = {"problem": _json(problem), "grasps": [_json(g) for g in grasps]}
+        response = self._http.post("/v1/render", json=body)
+        if response.status_code >= 400:
+            raise self._error(response)
+        return response.text
+
     def kinematics(self, finger: Finger | Mapping[str, Any], u: Sequence[int], v: Sequence[int]) -> KinematicsResponse:
         """``POST /v1/kinematics``: junctions and self-intersecting pairs."""
         return self._call(KinematicsResponse, "POST", "/v1/kinematics",

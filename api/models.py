@@ -48,6 +48,15 @@ class VerifyRequest(_Request):
     grasps: list[GraspSpec] = Field(min_length=1, max_length=MAX_GRASPS)
 
 
+class RenderRequest(_Request):
+    """``POST /v1/render``: a problem and zero or more grasps to draw (entries of a result's
+    ``grasps`` work as they are; the drawing recomputes junctions, contacts and forces)."""
+
+    problem: Problem
+    grasps: list[GraspSpec] = Field(default_factory=list, max_length=MAX_GRASPS,
+                                    description="the grasps to draw, one panel each; none: the problem alone")
+
+
 class KinematicsRequest(_Request):
     """``POST /v1/kinematics``: a finger and its controls (K entries each)."""
 

@@ -21,6 +21,7 @@ import numpy as np
 from planner.collision import self_intersections
 from planner.kinematics import junctions_3d
 from planner.plan import plan
+from planner.render import render_problem
 from planner.schema import Finger, parse_problem
 from planner.theory import (
     asymptotic_hull,
@@ -88,6 +89,11 @@ def plan_task(problem: dict[str, Any], time_limit: float, deadline: float) -> di
 def verify_task(problem: dict[str, Any], grasps: list[dict[str, Any]]) -> list[dict[str, Any]]:
     parsed = parse_problem(problem)
     return [json_ready(verify(parsed, grasp).to_dict()) for grasp in grasps]
+
+
+def render_task(problem: dict[str, Any], grasps: list[dict[str, Any]]) -> str:
+    """The SVG document of :func:`planner.render.render_problem` (every grasp verified anew)."""
+    return render_problem(problem, grasps)
 
 
 def kinematics_task(finger: dict[str, Any], u: Sequence[int], v: Sequence[int]) -> dict[str, Any]:

@@ -97,7 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"# grasp-planner benchmark, {time.strftime('%Y-%m-%d')}, {platform.machine()}, "
           f"{platform.python_implementation()} {platform.python_version()}, time limit {args.time_limit:g} s")
     print()
-    print("| method | size | instances | optimal | feasible | infeasible | timeout | other | median s | worst s | note |")
+    print("| method | size | instances | optimal | feasible | infeasible | timeout | other | median s | worst s "
+          "| note |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     disagreements = []
     for size in sizes:

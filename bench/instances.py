@@ -106,9 +106,10 @@ def single_finger(k: int, per_kind: int = 2, seed: int = 0, rho: float = 2.0, om
 
 def two_fingers(k: int, count: int = 6, seed: int = 0, spread: float = math.pi / 3) -> list[dict]:
     """A thumb (ccw) and an index (cw) sharing their base in z = 0, leaving it at +-spread from
-    the +y axis and curling towards it, so the thumb is the index's mirror image in the y axis. Circles centred on that axis and tangent to
-    the lines of two phalanges of a random index configuration (and so to their mirror images),
-    plus +-2 % near misses: graspable and ungraspable cases mixed."""
+    the +y axis and curling towards it, so the thumb is the index's mirror image in the y axis.
+    Circles centred on that axis and tangent to the lines of two phalanges of a random index
+    configuration (and so to their mirror images), plus -2 % near misses: graspable and
+    ungraspable cases mixed."""
     rng = np.random.default_rng(77 + k + seed)
     thumb = finger_dict(k, "thumb", curl="ccw", heading=math.pi / 2 - spread)
     index = finger_dict(k, "index", curl="cw", heading=math.pi / 2 + spread)

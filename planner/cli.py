@@ -1,7 +1,7 @@
-"""The ``grasp-planner`` command line.
+"""grasp-planner: plan, verify and draw grasps of discretely actuated robot hands.
 
-Exit codes: 0 success (``solve``: whatever the status; ``verify``: the grasp is valid),
-1 ``verify``: the grasp is invalid, 2 bad input (the message on stderr names the field).
+Exit codes: 0 success (solve: whatever the status; verify: the grasp is valid),
+1 verify: the grasp is invalid, 2 bad input (the message on stderr names the field).
 """
 
 from __future__ import annotations
@@ -33,7 +33,13 @@ def _read_json(path: str, what: str) -> Any:
                 return problems.load(path)
         except ImportError:  # pragma: no cover
             pass
-        raise BadInput(f"{what}: no such file {path!r}")
+        try:
+            import problems
+
+            known = ", ".join(problems.names())
+        except ImportError:  # pragma: no cover
+            known = "?"
+        raise BadInput(f"{what}: no such file {path!r} (nor a bundled problem: {known})")
     try:
         return json.loads(p.read_text())
     except json.JSONDecodeError as exc:
@@ -138,7 +144,7 @@ def cmd_problems(args: argparse.Namespace) -> int:
     for name in problems.names():
         d = problems.load(name)
         rows.append({"name": name, "description": d.get("description"),
-                     "expected": (d.get("expected") or {}).get("status")})
+                     "expected_status": (d.get("expected") or {}).get("status")})
     _print(rows)
     return 0
 
@@ -179,25 +185,33 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="grasp-planner", description=__doc__.splitlines()[0])
+    from . import __version__
+
+    p = argparse.ArgumentParser(prog="grasp-planner", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version", version=f"grasp-planner {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("solve", help="plan a grasp for a problem file (prints the result JSON)")
-    s.add_argument("file", help="problem JSON file (SPEC section 5), or a bundled problem name")
-    s.add_argument("--method", choices=["auto", "milp", "enumeration", "minlp", "bruteforce"])
-    s.add_argument("--solver", choices=["highs", "scip"])
-    s.add_argument("--objective", choices=["feasible", "min_phalanges", "max_margin"])
-    s.add_argument("--time-limit", type=float, dest="time_limit", metavar="SECONDS")
-    s.add_argument("--max-solutions", type=int, dest="max_solutions", metavar="N")
+    s.add_argument("file", help='problem JSON file (README, "Problem and result"), or a bundled problem name')
+    s.add_argument("--method", choices=["auto", "milp", "enumeration", "minlp", "bruteforce"],
+                   help="auto (default): MILP, then enumeration if it fails or stops with nothing")
+    s.add_argument("--solver", choices=["highs", "scip"], help="MILP solver (default highs)")
+    s.add_argument("--objective", choices=["feasible", "min_phalanges", "max_margin"],
+                   help="feasible (default), fewest extended phalanges, or largest force margin")
+    s.add_argument("--time-limit", type=float, dest="time_limit", metavar="SECONDS",
+                   help="limit for the whole call (default 30, at most 300)")
+    s.add_argument("--max-solutions", type=int, dest="max_solutions", metavar="N",
+                   help="up to N distinct grasps, ranked by the objective (default 1, at most 50)")
     s.set_defaults(func=cmd_solve)
 
-    v = sub.add_parser("verify", help="check a grasp with the exact verifier (exit 0 valid, 1 not)")
+    v = sub.add_parser("verify", help="check a grasp with the exact verifier (exit 0 valid, 1 not, 2 bad input)")
     v.add_argument("problem")
     v.add_argument("grasp", help='one entry of a result\'s "grasps": {"fingers": [{"name","u","v","alpha"}]}')
     v.set_defaults(func=cmd_verify)
 
     pr = sub.add_parser("primary", help="the primary grasped circle of a finger (Theorem 15)")
-    pr.add_argument("finger", help="JSON file with one finger object (SPEC section 1)")
+    pr.add_argument("finger", help="JSON file with one finger object (rho, omega, phalanges, ...; docs/conventions.md)")
     pr.set_defaults(func=cmd_primary)
 
     ls = sub.add_parser("problems", help="list the bundled problem files")
@@ -211,10 +225,14 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("-o", "--output", metavar="OUT.svg", help="output file (default: stdout)")
     rd.set_defaults(func=cmd_render)
 
-    sv = sub.add_parser("serve", help="run the HTTP service (uvicorn)")
+    sv = sub.add_parser("serve", help="run the HTTP service and viewer (uvicorn)",
+                        description="Run the HTTP service (API under /v1, docs at /docs, viewer at /). "
+                                    "Environment: GRASP_PLANNER_TOKEN, GRASP_PLANNER_WORKERS, GRASP_PLANNER_QUEUE, "
+                                    "GRASP_PLANNER_MAX_TIME_LIMIT, GRASP_PLANNER_MAX_BODY (see the README).")
     sv.add_argument("--host", default="127.0.0.1")
     sv.add_argument("--port", type=int, default=8000)
-    sv.add_argument("--workers", type=int, default=1)
+    sv.add_argument("--workers", type=int, default=1,
+                    help="uvicorn processes; each has its own pool of GRASP_PLANNER_WORKERS solver processes")
     sv.set_defaults(func=cmd_serve)
     return p
 

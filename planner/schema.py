@@ -24,6 +24,7 @@ MAX_FINGERS = 10
 MAX_TIME_LIMIT_S = 300.0
 MAX_SOLUTIONS = 50
 MAX_NAME_LENGTH = 64
+BRUTEFORCE_MAX_K = 14
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
@@ -171,6 +172,18 @@ class Problem(_Frozen):
     object: Object
     options: Options = Options()
     expected: dict[str, Any] | None = Field(default=None, description="known answer (problem files)")
+
+    @model_validator(mode="after")
+    def _method_fits(self) -> Problem:
+        if self.options.method == "bruteforce":
+            inter = [f for f in self.hand.fingers if self.interacting(f)]
+            if len(inter) > 1 or any(f.phalanges > BRUTEFORCE_MAX_K for f in inter):
+                raise ValueError(
+                    f"options.method: bruteforce enumerates the 4^K patterns of ONE finger with K <= "
+                    f"{BRUTEFORCE_MAX_K} (this problem has {len(inter)} finger(s) on the object, K = "
+                    f"{max((f.phalanges for f in inter), default=0)}); use enumeration or milp"
+                )
+        return self
 
     @property
     def tol(self) -> float:

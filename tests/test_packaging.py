@@ -63,6 +63,7 @@ def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
     names = zipfile.ZipFile(wheel).namelist()
     bundled = sorted(p.name for p in (ROOT / "problems").glob("*.json"))
     assert bundled and all(f"problems/{name}" in names for name in bundled)
+    assert {"api/static/index.html", "api/static/app.js", "api/static/style.css"} <= set(names)
     assert "api/app.py" in names and "planner/plan.py" in names
     assert not any(n.startswith("tests/") for n in names)
 
@@ -87,6 +88,7 @@ def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
                "--port", "{port}", "--no-access-log"]
     with serve({"GRASP_PLANNER_WORKERS": "1"}, command=command, cwd=app) as server:
         assert httpx.get(f"{server.url}/health", timeout=5).json()["status"] == "ok"
+        assert "<html" in httpx.get(f"{server.url}/", timeout=5).text.lower()  # the viewer ships
         problem = json.loads((app / "problems" / "primary_2pi3_rho2.json").read_text())
         planned = httpx.post(f"{server.url}/v1/plan", json=problem, timeout=60).json()
         assert planned["status"] == "optimal"

@@ -116,3 +116,17 @@ def test_problem_is_immutable():
     p = Problem.model_validate(base_problem())
     with pytest.raises(ValidationError):
         p.name = "other"
+
+
+def test_bruteforce_method_is_refused_where_it_cannot_run():
+    data = base_problem(phalanges=15)
+    data["options"] = {"method": "bruteforce"}
+    msg = error_of(data)
+    assert "options.method" in msg and "K <= 14" in msg
+    two = base_problem()
+    two["hand"]["fingers"].append(dict(two["hand"]["fingers"][0], name="g"))
+    two["options"] = {"method": "bruteforce"}
+    assert "ONE finger" in error_of(two)
+    ok = base_problem(phalanges=14)
+    ok["options"] = {"method": "bruteforce"}
+    Problem.model_validate(ok)

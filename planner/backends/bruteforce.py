@@ -24,12 +24,12 @@ from ..equilibrium import contact_candidates, grasp_margin, solve_alphas
 from ..geometry import foot_parameter
 from ..kinematics import direction_table, phalanx_lengths
 from ..result import Candidate, candidate_from
-from ..schema import Problem
+from ..schema import BRUTEFORCE_MAX_K, Problem
 from ..verify import verify
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
 from .enumeration import TWO_PI, balanced
 
-MAX_K = 14
+MAX_K = BRUTEFORCE_MAX_K
 DEFAULT_CHUNK = 1 << 15
 
 

@@ -1,0 +1,380 @@
+// grasp-planner viewer: plain script, no build step. Talks to the API of the server that serves it.
+"use strict";
+
+(function () {
+  const $ = (id) => document.getElementById(id);
+
+  // inputs holding a field of the problem: the server's error field -> the element showing it
+  const FIELD_INPUTS = {
+    "options.method": "method",
+    "options.objective": "objective",
+    "options.time_limit": "time-limit",
+  };
+
+  const el = {
+    form: $("plan-form"),
+    token: $("token"),
+    select: $("problem-select"),
+    load: $("load-problem"),
+    description: $("problem-description"),
+    method: $("method"),
+    objective: $("objective"),
+    timeLimit: $("time-limit"),
+    json: $("problem-json"),
+    plan: $("plan-button"),
+    status: $("status"),
+    generalError: $("general-error"),
+    summary: $("summary"),
+    message: $("summary-message"),
+    figure: $("drawing-figure"),
+    drawing: $("drawing"),
+    caption: $("drawing-caption"),
+    contacts: $("contacts"),
+  };
+
+  let listLoaded = false;
+
+  // ------------------------------------------------------------------------------------------
+  // HTTP
+  // ------------------------------------------------------------------------------------------
+
+  async function api(method, path, body) {
+    const headers = { Accept: "application/json, image/svg+xml" };
+    const token = el.token.value.trim();
+    if (token) headers.Authorization = "Bearer " + token;
+    if (body !== undefined) headers["Content-Type"] = "application/json";
+    let response;
+    try {
+      response = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+    } catch (err) {
+      return { ok: false, status: 0, data: { detail: "the server did not answer (" + err.message + ")", errors: [] } };
+    }
+    const type = response.headers.get("Content-Type") || "";
+    let data;
+    if (type.includes("json")) {
+      try {
+        data = await response.json();
+      } catch (err) {
+        data = { detail: "unreadable answer: " + err.message, errors: [] };
+      }
+    } else {
+      data = await response.text();
+    }
+    if (!response.ok && (typeof data !== "object" || data === null)) {
+      data = { detail: "HTTP " + response.status + ": " + String(data).slice(0, 300), errors: [] };
+    }
+    return { ok: response.ok, status: response.status, data };
+  }
+
+  // ------------------------------------------------------------------------------------------
+  // errors next to their fields
+  // ------------------------------------------------------------------------------------------
+
+  function clearErrors() {
+    document.querySelectorAll(".error").forEach((node) => {
+      node.hidden = true;
+      node.textContent = "";
+    });
+    document.querySelectorAll("[aria-invalid]").forEach((node) => node.removeAttribute("aria-invalid"));
+  }
+
+  function showAt(errorId, inputId, text) {
+    const node = $(errorId);
+    const line = document.createElement("span");
+    line.className = "error-line";
+    line.textContent = text;
+    if (node.childNodes.length) node.appendChild(document.createElement("br"));
+    node.appendChild(line);
+    node.hidden = false;
+    if (inputId) $(inputId).setAttribute("aria-invalid", "true");
+  }
+
+  function showJsonError(field, message) {
+    const node = $("problem-json-error");
+    let list = node.querySelector("ul");
+    if (!list) {
+      list = document.createElement("ul");
+      node.appendChild(list);
+    }
+    const item = document.createElement("li");
+    const code = document.createElement("code");
+    code.className = "field-path";
+    code.textContent = field;
+    item.appendChild(code);
+    item.appendChild(document.createTextNode(": " + message));
+    item.dataset.field = field;
+    list.appendChild(item);
+    node.hidden = false;
+    el.json.setAttribute("aria-invalid", "true");
+  }
+
+  function showGeneral(text) {
+    el.generalError.textContent = text;
+    el.generalError.hidden = false;
+  }
+
+  // a 4xx/5xx answer; prefix: the path of the problem in the request body ("" for /v1/plan)
+  function showServerError(result, prefix, what) {
+    const data = result.data || {};
+    const detail = typeof data.detail === "string" ? data.detail : "HTTP " + result.status;
+    if (result.status === 401) {
+      showAt("token-error", "token", detail);
+      setStatus(what + ": not authorised — type the server's token above", "error");
+      return;
+    }
+    const errors = Array.isArray(data.errors) ? data.errors : [];
+    if (result.status === 422 && errors.length) {
+      for (const e of errors) {
+        let field = String(e.field || "body");
+        const message = String(e.message || "");
+        if (prefix && field.startsWith(prefix)) field = field.slice(prefix.length);
+        else if (prefix && field !== "body") {
+          showGeneral(field + ": " + message); // e.g. grasps.0.fingers of a render request
+          continue;
+        }
+        const input = FIELD_INPUTS[field];
+        if (input) showAt(input + "-error", input, message);
+        else showJsonError(field === "body" ? "(JSON)" : field, message);
+      }
+      setStatus(what + ": the server rejected the input (see the marked fields)", "error");
+      return;
+    }
+    showGeneral(detail);
+    setStatus(what + " failed: HTTP " + result.status, "error");
+  }
+
+  function setStatus(text, kind) {
+    el.status.textContent = text;
+    el.status.dataset.kind = kind || "";
+  }
+
+  // ------------------------------------------------------------------------------------------
+  // bundled problems
+  // ------------------------------------------------------------------------------------------
+
+  async function loadList() {
+    clearErrors();
+    const result = await api("GET", "/v1/problems");
+    if (!result.ok) {
+      el.select.innerHTML = "";
+      el.select.appendChild(new Option("(not loaded)", ""));
+      if (result.status === 401) {
+        showAt("token-error", "token", result.data.detail + " — type the token, then press Load");
+      } else {
+        showAt("problem-select-error", "problem-select", result.data.detail);
+      }
+      return;
+    }
+    listLoaded = true;
+    const rows = result.data.problems || [];
+    el.select.innerHTML = "";
+    for (const row of rows) {
+      const label = row.expected_status ? row.name + " (" + row.expected_status + ")" : row.name;
+      const option = new Option(label, row.name);
+      option.title = row.description || "";
+      el.select.appendChild(option);
+    }
+    if (rows.length) await loadProblem(rows[0].name);
+  }
+
+  async function loadProblem(name) {
+    if (!name) return;
+    clearErrors();
+    const result = await api("GET", "/v1/problems/" + encodeURIComponent(name));
+    if (!result.ok) {
+      if (result.status === 401) showAt("token-error", "token", result.data.detail);
+      else showAt("problem-select-error", "problem-select", result.data.detail);
+      return;
+    }
+    const problem = result.data;
+    el.select.value = name;
+    el.description.textContent = problem.description || "";
+    const options = problem.options || {};
+    el.method.value = options.method || "auto";
+    el.objective.value = options.objective || "feasible";
+    el.timeLimit.value = options.time_limit != null ? String(options.time_limit) : "30";
+    const shown = Object.assign({}, problem);
+    delete shown.expected; // the known answer is for tests, not an input
+    delete shown.description;
+    el.json.value = JSON.stringify(shown, null, 2);
+    setStatus("Loaded " + name + ". Press Plan.", "");
+  }
+
+  // ------------------------------------------------------------------------------------------
+  // plan and draw
+  // ------------------------------------------------------------------------------------------
+
+  function problemFromForm() {
+    let problem;
+    try {
+      problem = JSON.parse(el.json.value);
+    } catch (err) {
+      showJsonError("(JSON)", "not valid JSON: " + err.message);
+      return null;
+    }
+    if (typeof problem !== "object" || problem === null || Array.isArray(problem)) {
+      showJsonError("(JSON)", "the problem must be a JSON object with hand and object");
+      return null;
+    }
+    const options = Object.assign({}, typeof problem.options === "object" && problem.options ? problem.options : {});
+    options.method = el.method.value;
+    options.objective = el.objective.value;
+    const raw = el.timeLimit.value.trim();
+    if (raw !== "") {
+      const value = Number(raw);
+      options.time_limit = Number.isFinite(value) ? value : raw; // the server names what is wrong
+    }
+    problem.options = options;
+    return problem;
+  }
+
+  function fmt(x, digits) {
+    if (x === null || x === undefined) return "—";
+    if (typeof x !== "number") return String(x);
+    if (x === 0) return "0";
+    const a = Math.abs(x);
+    if (a < 1e-3 || a >= 1e5) return x.toExponential((digits || 4) - 1);
+    return String(Number(x.toPrecision(digits || 4)));
+  }
+
+  function fmtVector(v) {
+    return "(" + v.map((x) => fmt(Math.abs(x) < 1e-12 ? 0 : x, 4)).join(", ") + ")";
+  }
+
+  function setValue(id, text, note) {
+    const node = $(id);
+    node.textContent = text;
+    if (note) {
+      const small = document.createElement("small");
+      small.textContent = note;
+      node.appendChild(small);
+    }
+  }
+
+  function showSummary(r) {
+    const first = r.grasps[0];
+    setValue("summary-status", r.status);
+    $("summary-status").dataset.status = r.status;
+    setValue("summary-method", r.method, r.fallback ? "fell back from " + r.fallback.from : "");
+    setValue("summary-solver", r.solver || "—");
+    setValue("summary-time", fmt(r.wall_time, 3) + " s", "limit " + fmt(r.time_limit, 3) + " s");
+    setValue("summary-margin", first ? fmt(first.margin, 4) : "—");
+    if (first) {
+      const c = first.certificate;
+      setValue("summary-certificate", c.valid ? "valid" : "INVALID",
+        "residuals: force " + fmt(c.force_residual, 2) + ", moment " + fmt(c.moment_residual, 2));
+    } else {
+      setValue("summary-certificate", "—");
+    }
+    el.summary.hidden = false;
+    el.message.textContent = r.message || "";
+    el.message.hidden = !r.message;
+  }
+
+  function showContacts(grasps) {
+    el.contacts.innerHTML = "";
+    grasps.forEach((grasp, i) => {
+      const table = document.createElement("table");
+      table.className = "contacts";
+      const caption = document.createElement("caption");
+      caption.textContent = (grasps.length > 1 ? "Grasp " + (i + 1) + ": " : "") + grasp.contacts.length
+        + " contact" + (grasp.contacts.length === 1 ? "" : "s") + ", margin " + fmt(grasp.margin, 4) + ", "
+        + grasp.extended_phalanges + " extended phalan" + (grasp.extended_phalanges === 1 ? "x" : "ges");
+      table.appendChild(caption);
+      const head = table.createTHead().insertRow();
+      for (const name of ["Finger", "Phalanx", "Point", "Normal", "Alpha"]) {
+        const th = document.createElement("th");
+        th.scope = "col";
+        th.textContent = name;
+        head.appendChild(th);
+      }
+      const body = table.createTBody();
+      for (const c of grasp.contacts) {
+        const row = body.insertRow();
+        row.insertCell().textContent = c.finger;
+        row.insertCell().textContent = String(c.phalanx);
+        row.insertCell().textContent = fmtVector(c.point);
+        row.insertCell().textContent = fmtVector(c.normal);
+        const alpha = row.insertCell();
+        alpha.textContent = fmt(c.alpha, 4);
+        alpha.className = "num";
+      }
+      if (!grasp.contacts.length) {
+        const cell = body.insertRow().insertCell();
+        cell.colSpan = 5;
+        cell.textContent = "no contacts";
+      }
+      el.contacts.appendChild(table);
+    });
+  }
+
+  function showDrawing(svgText, caption) {
+    const doc = new DOMParser().parseFromString(svgText, "image/svg+xml");
+    const svg = doc.documentElement;
+    if (!svg || svg.nodeName !== "svg" || doc.getElementsByTagName("parsererror").length) {
+      showGeneral("the drawing could not be read");
+      return;
+    }
+    const node = document.importNode(svg, true);
+    node.setAttribute("role", "img");
+    node.setAttribute("aria-label", caption);
+    node.removeAttribute("width");
+    node.removeAttribute("height");
+    el.drawing.replaceChildren(node);
+    el.caption.textContent = caption;
+    el.figure.hidden = false;
+  }
+
+  function resetResult() {
+    el.summary.hidden = true;
+    el.message.hidden = true;
+    el.figure.hidden = true;
+    el.drawing.replaceChildren();
+    el.contacts.innerHTML = "";
+  }
+
+  async function plan(event) {
+    event.preventDefault();
+    clearErrors();
+    const problem = problemFromForm();
+    if (!problem) {
+      setStatus("Fix the problem JSON first", "error");
+      return;
+    }
+    resetResult();
+    el.plan.disabled = true;
+    el.form.setAttribute("aria-busy", "true");
+    setStatus("Planning…", "busy");
+    try {
+      const result = await api("POST", "/v1/plan", problem);
+      if (!result.ok) {
+        showServerError(result, "", "Plan");
+        return;
+      }
+      const r = result.data;
+      showSummary(r);
+      const n = r.grasps.length;
+      setStatus(r.status + " — " + n + " grasp" + (n === 1 ? "" : "s") + " by " + r.method + " in "
+        + fmt(r.wall_time, 3) + " s", r.status);
+      showContacts(r.grasps);
+      const drawn = await api("POST", "/v1/render", { problem, grasps: r.grasps });
+      if (!drawn.ok) {
+        showServerError(drawn, "problem.", "Drawing");
+        return;
+      }
+      showDrawing(drawn.data, n ? (problem.name || "problem") + ": the planned grasp" + (n > 1 ? "s" : "")
+        : (problem.name || "problem") + ": no grasp found, the problem alone");
+    } finally {
+      el.plan.disabled = false;
+      el.form.removeAttribute("aria-busy");
+    }
+  }
+
+  el.form.addEventListener("submit", plan);
+  el.select.addEventListener("change", () => loadProblem(el.select.value));
+  el.load.addEventListener("click", () => (listLoaded ? loadProblem(el.select.value) : loadList()));
+  el.token.addEventListener("change", () => {
+    if (!listLoaded) loadList();
+  });
+  loadList();
+})();

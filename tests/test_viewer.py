@@ -1,0 +1,386 @@
+"""The drawing endpoint and the web viewer (issue 5).
+
+``POST /v1/render`` through the app (in-process, real worker pool), then the page at ``/`` driven
+end to end in headless Chromium (Debian's ``chromium`` with the Python ``playwright`` package as
+the driver; its own browser download is never used) against the real server of
+:func:`api.testing.serve`. What the browser test needs is installed when missing: Chromium with
+``apt-get`` (as root), the ``playwright`` package with pip; if that fails the test fails and says
+why, it never skips.
+
+``GRASP_PLANNER_SCREENSHOT=docs/screenshot.png python -m pytest tests/test_viewer.py`` regenerates
+the README's screenshot (otherwise the screenshot goes to a temporary directory).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import fcntl
+import importlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from fastapi.testclient import TestClient
+
+import problems
+from api.app import create_app
+from api.client import PlannerClient, PlannerError
+from api.limits import Settings
+from api.testing import Server, serve
+from planner.verify import verify
+
+NS = "{http://www.w3.org/2000/svg}"
+PRIMARY = "primary_2pi3_rho2"  # one finger, optimal in a few ms
+SHOWN = "primary_2pi5"  # the screenshot: three contacts with unequal forces
+CYLINDER = "cylinder_five_fingers"
+TOKEN = "viewer-token"
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+INSTALL_LOCK = Path(tempfile.gettempdir()) / "grasp-planner-browser-install.lock"
+
+
+def load(name: str = PRIMARY) -> dict[str, Any]:
+    return problems.load(name)
+
+
+def parse_svg(text: str) -> ET.Element:
+    root = ET.fromstring(text)
+    assert root.tag == f"{NS}svg"
+    return root
+
+
+def with_class(root: ET.Element, cls: str, tag: str) -> list[ET.Element]:
+    return [e for e in root.iter(f"{NS}{tag}") if cls in (e.get("class") or "").split()]
+
+
+# --------------------------------------------------------------------------------------------
+# POST /v1/render through the app
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def client() -> Iterator[TestClient]:
+    with TestClient(create_app(Settings(workers=1, queue=4, max_time_limit=20))) as c:
+        yield c
+
+
+def test_render_expected_grasp_is_well_formed_svg(client: TestClient) -> None:
+    data = load()
+    grasp = data["expected"]["grasp"]
+    response = client.post("/v1/render", json={"problem": data, "grasps": [grasp]})
+    assert response.status_code == 200, response.text
+    assert response.headers["content-type"] == "image/svg+xml"
+    root = parse_svg(response.text)
+    report = verify(data, grasp)
+    assert [p.get("data-finger") for p in with_class(root, "finger", "path")] == ["index"]
+    assert len(with_class(root, "contact", "circle")) == len(report.contacts) > 0
+    assert len(with_class(root, "force", "path")) == sum(1 for c in report.contacts if c.alpha > 1e-6)
+    (circle,) = with_class(root, "object", "circle")
+    assert float(circle.get("r")) == pytest.approx(data["object"]["radius"] * float(root.get("data-scale")))
+
+
+def test_render_a_plan_result_and_no_grasp(client: TestClient) -> None:
+    data = load(CYLINDER)
+    result = client.post("/v1/plan", json=data).json()
+    assert result["status"] == "optimal" and result["grasps"]
+    # the result's grasp entries (junctions, contacts, certificate, ...) are accepted as they are
+    drawn = client.post("/v1/render", json={"problem": data, "grasps": result["grasps"]})
+    assert drawn.status_code == 200, drawn.text
+    root = parse_svg(drawn.text)
+    contacts = result["grasps"][0]["contacts"]
+    assert len(with_class(root, "contact", "circle")) == len(contacts)
+    assert len(with_class(root, "force", "path")) == sum(1 for c in contacts if c["alpha"] > 1e-6)
+    alone = client.post("/v1/render", json={"problem": data})
+    assert alone.status_code == 200
+    root = parse_svg(alone.text)
+    assert not with_class(root, "contact", "circle") and with_class(root, "object", "circle")
+
+
+@pytest.mark.parametrize(("body", "field"), [
+    ({"problem": {**load(), "hand": {"fingers": [{**load()["hand"]["fingers"][0], "rho": 0.5}]}}},
+     "problem.hand.fingers.0.rho"),
+    ({"problem": {"hand": {"fingers": []}}}, "problem.hand.fingers"),
+    ({"grasps": []}, "problem"),
+    ({"problem": load(), "grasps": [{"fingers": []}]}, "grasps.0.fingers"),
+    ({"problem": load(), "grasps": [load()["expected"]["grasp"]] * 51}, "grasps"),
+    ({"problem": load(), "extra": 1}, "extra"),
+])
+def test_render_rejects_with_the_field(client: TestClient, body: dict[str, Any], field: str) -> None:
+    response = client.post("/v1/render", json=body)
+    assert response.status_code == 422, response.text
+    data = response.json()
+    assert set(data) == {"detail", "errors"}
+    assert field in [e["field"] for e in data["errors"]], data
+
+
+def test_render_needs_the_token_and_the_page_does_not() -> None:
+    body = {"problem": load(), "grasps": [load()["expected"]["grasp"]]}
+    with TestClient(create_app(Settings(token="s3cret", workers=1))) as c:
+        missing = c.post("/v1/render", json=body)
+        assert missing.status_code == 401 and missing.headers["www-authenticate"] == "Bearer"
+        assert "bearer token" in missing.json()["detail"]
+        assert c.post("/v1/render", json=body, headers={"Authorization": "Bearer nope"}).status_code == 401
+        ok = c.post("/v1/render", json=body, headers={"Authorization": "Bearer s3cret"})
+        assert ok.status_code == 200 and ok.headers["content-type"] == "image/svg+xml"
+        # the page and its assets are open; only its API calls carry the token
+        page = c.get("/")
+        assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
+        assert 'id="token"' in page.text and "/static/app.js" in page.text
+        script = c.get("/static/app.js")
+        assert script.status_code == 200 and "javascript" in script.headers["content-type"]
+        assert "Authorization" in script.text and "/v1/render" in script.text
+        assert c.get("/static/style.css").headers["content-type"].startswith("text/css")
+        assert c.get("/static/nothing.js").status_code == 404
+
+
+def test_render_is_documented(client: TestClient) -> None:
+    spec = client.get("/openapi.json").json()
+    op = spec["paths"]["/v1/render"]["post"]
+    assert list(op["responses"]["200"]["content"]) == ["image/svg+xml"]
+    examples = op["requestBody"]["content"]["application/json"]["examples"]
+    assert examples and all(set(e["value"]) == {"problem", "grasps"} for e in examples.values())
+    for example in examples.values():
+        assert client.post("/v1/render", json=example["value"]).status_code == 200
+    assert "/" not in spec["paths"] and not any(p.startswith("/static") for p in spec["paths"])
+
+
+def test_static_files_are_in_the_package_data() -> None:
+    import tomllib
+
+    root = Path(__file__).resolve().parents[1]
+    import fnmatch
+
+    config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert "api.static" in config["packages"]
+    patterns = config["package-data"]["api.static"]
+    files = {p.name for p in (root / "api" / "static").iterdir() if p.is_file()}
+    assert files >= {"index.html", "app.js", "style.css"}
+    assert all(any(fnmatch.fnmatch(name, pat) for pat in patterns) for name in files), (files, patterns)
+
+
+# --------------------------------------------------------------------------------------------
+# the browser: install what is missing, or fail saying so
+# --------------------------------------------------------------------------------------------
+
+
+@contextlib.contextmanager
+def _install_lock() -> Iterator[None]:
+    """One installer at a time (pytest-xdist workers may get here together)."""
+    with open(INSTALL_LOCK, "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def _run(cmd: list[str], timeout: float) -> str:
+    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive", "PIP_DISABLE_PIP_VERSION_CHECK": "1"}
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, stdin=subprocess.DEVNULL)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        return f"{' '.join(cmd)}: {exc}"
+    if done.returncode != 0:
+        return f"{' '.join(cmd)} exited {done.returncode}:\n{(done.stdout + done.stderr)[-2000:]}"
+    return ""
+
+
+def _find_chromium() -> str | None:
+    for name in ("chromium", "chromium-browser"):
+        found = shutil.which(name)
+        if found:
+            return found
+    return "/usr/bin/chromium" if os.access("/usr/bin/chromium", os.X_OK) else None
+
+
+def ensure_chromium() -> str:
+    """Debian's Chromium: found, or installed with apt-get when root; else the test fails."""
+    found = _find_chromium()
+    if found:
+        return found
+    with _install_lock():
+        found = _find_chromium()
+        if found:
+            return found
+        if os.geteuid() != 0 or shutil.which("apt-get") is None:
+            pytest.fail("the browser test needs Chromium and cannot install it: not root or no apt-get "
+                        "(install it: apt-get install -y chromium)")
+        problems_seen = _run(["apt-get", "update", "-qq"], 600)
+        problems_seen += _run(["apt-get", "install", "-y", "-qq", "--no-install-recommends", "chromium"], 900)
+        found = _find_chromium()
+    if not found:
+        pytest.fail(f"the browser test needs Chromium, and installing it failed:\n{problems_seen}")
+    return found
+
+
+def ensure_playwright() -> Any:
+    """``playwright.sync_api`` (the test extra has it; pip-installed here if missing)."""
+    try:
+        return importlib.import_module("playwright.sync_api")
+    except ImportError:
+        pass
+    with _install_lock():
+        error = _run([sys.executable, "-m", "pip", "install", "--quiet", "playwright>=1.40"], 600)
+    importlib.invalidate_caches()
+    try:
+        return importlib.import_module("playwright.sync_api")
+    except ImportError as exc:
+        pytest.fail(f"the browser test needs the Python package playwright, and installing it failed: {exc}\n{error}")
+
+
+@pytest.fixture(scope="module")
+def server() -> Iterator[Server]:
+    with serve({"GRASP_PLANNER_TOKEN": TOKEN, "GRASP_PLANNER_WORKERS": "1",
+                "GRASP_PLANNER_MAX_TIME_LIMIT": "20"}) as s:
+        yield s
+
+
+@pytest.fixture(scope="module")
+def browser() -> Iterator[Any]:
+    executable = ensure_chromium()
+    sync_api = ensure_playwright()
+    with sync_api.sync_playwright() as pw:
+        try:
+            chromium = pw.chromium.launch(executable_path=executable, headless=True, args=CHROMIUM_FLAGS,
+                                          timeout=60_000)
+        except Exception as exc:  # noqa: BLE001 - any launch failure is the message we want
+            pytest.fail(f"Chromium ({executable}) is installed but did not start under Playwright: {exc}")
+        try:
+            yield chromium
+        finally:
+            chromium.close()
+
+
+@pytest.fixture()
+def page(browser: Any, server: Server) -> Iterator[Any]:
+    context = browser.new_context(viewport={"width": 1360, "height": 1000}, device_scale_factor=1)
+    pg = context.new_page()
+    pg.set_default_timeout(30_000)
+    crashes: list[str] = []
+    pg.on("pageerror", lambda exc: crashes.append(str(exc)))
+    pg.goto(server.url + "/")
+    yield pg
+    context.close()
+    assert not crashes, f"the page's script threw: {crashes}"
+
+
+def _enter_token(page: Any) -> None:
+    # without the token the page says so next to the token field
+    token_error = page.locator("#token-error")
+    token_error.wait_for(state="visible")
+    assert "bearer token" in token_error.inner_text()
+    page.fill("#token", TOKEN)
+    page.click("#load-problem")
+    page.wait_for_function("document.querySelectorAll('#problem-select option[value]:not([value=\"\"])').length > 0")
+    assert page.locator("#token-error").is_hidden()
+
+
+def _plan(page: Any, name: str) -> None:
+    page.select_option("#problem-select", name)
+    page.wait_for_function(f"document.getElementById('problem-json').value.includes('\"{name}\"')")
+    page.click("#plan-button")
+
+
+def test_page_plans_a_bundled_problem_and_draws_it(page: Any, server: Server) -> None:
+    _enter_token(page)
+    names = page.eval_on_selector_all("#problem-select option", "els => els.map(e => e.value)")
+    assert names == problems.names()
+
+    _plan(page, PRIMARY)
+    page.wait_for_selector("#drawing svg path.finger", state="attached")
+    status = page.inner_text("#status")
+    assert status.startswith("optimal") and "1 grasp" in status and "milp" in status
+    assert page.inner_text("#summary-status") == "optimal"
+    assert page.inner_text("#summary-method") == "milp"
+    assert page.inner_text("#summary-certificate").startswith("valid")
+    float(page.inner_text("#summary-margin"))  # a number
+    assert page.locator("#drawing svg path.finger").count() == 1
+    report = verify(load(), load()["expected"]["grasp"])
+    expected_contacts = len(report.contacts)
+    assert page.locator("#drawing svg circle.contact").count() == expected_contacts
+    assert page.locator("#drawing svg path.force").count() == sum(1 for c in report.contacts if c.alpha > 1e-6)
+    assert page.locator("#drawing svg circle.object").count() == 1
+    rows = page.locator("table.contacts tbody tr")
+    assert rows.count() == expected_contacts
+    headers = page.eval_on_selector_all("table.contacts thead th", "els => els.map(e => e.textContent)")
+    assert headers == ["Finger", "Phalanx", "Point", "Normal", "Alpha"]
+    assert [rows.nth(i).locator("td").first.inner_text() for i in range(rows.count())] == ["index"] * expected_contacts
+
+    # the same drawing as the client's, the token sent by both
+    with PlannerClient(server.url, token=TOKEN) as planner:
+        result = planner.plan(load(), time_limit=10)
+        svg = planner.render(load(), [g.model_dump(by_alias=True) for g in result.grasps])
+        assert len(with_class(parse_svg(svg), "contact", "circle")) == expected_contacts
+    with PlannerClient(server.url) as anonymous, pytest.raises(PlannerError) as err:
+        anonymous.render(load())
+    assert err.value.status_code == 401
+
+
+def test_page_shows_the_servers_message_next_to_the_field(page: Any) -> None:
+    _enter_token(page)
+    _plan(page, PRIMARY)
+    page.wait_for_selector("#drawing svg path.finger", state="attached")
+
+    # rho = 0.5: the server's 422 names hand.fingers.0.rho, shown next to the JSON editor
+    edited = copy.deepcopy(load())
+    edited["hand"]["fingers"][0]["rho"] = 0.5
+    del edited["expected"]
+    page.fill("#problem-json", json.dumps(edited, indent=2))
+    page.click("#plan-button")
+    json_error = page.locator("#problem-json-error")
+    json_error.wait_for(state="visible")
+    text = json_error.inner_text()
+    assert "hand.fingers.0.rho" in text and "Input should be greater than 1" in text
+    assert page.get_attribute("#problem-json", "aria-invalid") == "true"
+    assert "rejected" in page.inner_text("#status")
+    assert page.locator("#drawing svg").count() == 0  # the old drawing is gone
+
+    # a bad time limit: the message sits next to the time limit input
+    edited["hand"]["fingers"][0]["rho"] = 2.0
+    page.fill("#problem-json", json.dumps(edited, indent=2))
+    page.fill("#time-limit", "-1")
+    page.click("#plan-button")
+    page.locator("#time-limit-error").wait_for(state="visible")
+    assert page.inner_text("#time-limit-error") == "Input should be greater than 0"
+    assert page.get_attribute("#time-limit", "aria-invalid") == "true"
+    assert page.locator("#problem-json-error").is_hidden()
+
+    # broken JSON never reaches the server
+    page.fill("#time-limit", "10")
+    page.fill("#problem-json", "{ not json")
+    page.click("#plan-button")
+    page.locator("#problem-json-error").wait_for(state="visible")
+    assert "not valid JSON" in page.inner_text("#problem-json-error")
+
+
+def test_page_screenshot(page: Any, tmp_path: Path) -> None:
+    """The README's picture: a planned grasp on the cylinder, its status and contacts."""
+    _enter_token(page)
+    _plan(page, SHOWN)
+    page.wait_for_selector("#drawing svg path.finger", state="attached")
+    assert page.inner_text("#status").startswith("optimal")
+    assert page.locator("table.contacts tbody tr").count() == 3
+    assert page.locator("#drawing svg path.force").count() == 3
+    target = Path(os.environ.get("GRASP_PLANNER_SCREENSHOT") or tmp_path / "screenshot.png")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    page.fill("#token", "")  # keep the token out of the picture (it is a password field anyway)
+    page.evaluate("document.activeElement.blur()")
+    page.screenshot(path=str(target), full_page=True)
+    assert target.stat().st_size > 20_000
+
+
+def test_missing_browser_fails_and_says_so(monkeypatch: pytest.MonkeyPatch) -> None:
+    """No Chromium and no way to install it: a failure naming the browser, never a skip."""
+    monkeypatch.setattr(sys.modules[__name__], "_find_chromium", lambda: None)
+    monkeypatch.setattr(os, "geteuid", lambda: 1000)
+    with pytest.raises(pytest.fail.Exception, match="needs Chromium and cannot install it"):
+        ensure_chromium()
