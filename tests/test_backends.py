@@ -156,3 +156,13 @@ def test_minlp_repeats_its_answer():
     assert a.status == b.status == "optimal"
     assert_all_valid(problem, a)
     assert_all_valid(problem, b)
+
+
+def test_minlp_respects_its_time_limit():
+    # bonmin's own limit does not bound its NLP solves; the backend stops the solve itself
+    problem = Problem.model_validate(problems.load("cylinder_five_fingers"))
+    t0 = time.monotonic()
+    out = solve("minlp", None, problem, time_limit_s=1.0)
+    assert time.monotonic() - t0 < 1.0 + 3.0
+    assert out.status in ("optimal", "timeout")
+    assert_all_valid(problem, out)

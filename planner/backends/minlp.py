@@ -15,6 +15,7 @@ through the exact verifier like any other. It exists to be measured in the bench
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import time
 from typing import Any
 
@@ -49,11 +50,34 @@ class MinlpBackend:
         return True, ""
 
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
-        import casadi as ca
-
+        """Run the solve in a forked child and stop it at the deadline: bonmin's own time limit
+        does not bound its NLP solves (seen: 56 s for a 10 s limit)."""
         ok, why = self.available()
         if not ok:
             raise BackendUnavailable(why)
+        ctx = mp.get_context("fork")
+        recv, send = ctx.Pipe(duplex=False)
+        child = ctx.Process(target=_child, args=(self, problem, options, send), daemon=True)
+        child.start()
+        send.close()
+        try:
+            if recv.poll(options.remaining() + 0.5):
+                kind, value = recv.recv()
+                if kind == "error":
+                    raise RuntimeError(value)
+                return value
+        except EOFError:
+            pass
+        finally:
+            if child.is_alive():
+                child.kill()
+            child.join(5)
+            recv.close()
+        return BackendOutcome("timeout", [], "bonmin", "bonmin did not finish within the time limit (stopped)", {})
+
+    def _solve_here(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
+        import casadi as ca
+
         t0 = time.monotonic()
         obj = problem.object
         tol = problem.tol
@@ -131,15 +155,16 @@ class MinlpBackend:
         nlp = {"x": ca.vertcat(*xs), "f": objective, "g": ca.vertcat(*g)}
         index = {str(v): i for i, v in enumerate(xs)}
         stats: dict[str, Any] = {"variables": len(xs), "starts": []}
-        for x_start in STARTS:
+        for i, x_start in enumerate(STARTS):
             remaining = options.remaining()
             if remaining <= 0.05:
                 break
+            budget = remaining / (len(STARTS) - i)  # bonmin overruns its limit: share it out
             opts = {
                 "discrete": discrete,
                 "print_time": False,
-                "bonmin": {"time_limit": remaining, "bb_log_level": 0, "nlp_log_level": 0, "print_level": 0,
-                           "sb": "yes"},
+                "bonmin": {"time_limit": budget, "max_cpu_time": budget, "bb_log_level": 0, "nlp_log_level": 0,
+                           "print_level": 0, "sb": "yes"},
             }
             with native_stdout_to_devnull():
                 solver = ca.nlpsol("grasp", "bonmin", nlp, opts)
@@ -168,3 +193,12 @@ class MinlpBackend:
                 return BackendOutcome(st, [cand], "bonmin", "", stats)
         stats["solve_time"] = time.monotonic() - t0
         return BackendOutcome("timeout", [], "bonmin", "bonmin found no verified grasp; that is not a proof", stats)
+
+
+def _child(backend: MinlpBackend, problem: Problem, options: SolveOptions, conn) -> None:
+    try:
+        conn.send(("ok", backend._solve_here(problem, options)))
+    except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
+        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+    finally:
+        conn.close()
