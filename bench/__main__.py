@@ -106,7 +106,7 @@ def main(argv: list[str] | None = None) -> int:
         verdicts: dict[str, dict[str, str]] = defaultdict(dict)
         for method in args.methods:
             k = size_k(size)
-            if k > MAX_K.get(method, 99) or (method in ("bruteforce",) and not size.isdigit()):
+            if k > MAX_K.get(method, 99) or (method in ("bruteforce", "bonmin") and not size.isdigit()):
                 print(f"| {method} | {size} | - | | | | | | | | not run (too slow or not applicable) |")
                 continue
             counts: Counter[str] = Counter()
