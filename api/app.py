@@ -36,7 +36,8 @@ from typing import Annotated, Any, cast
 from fastapi import APIRouter, Body, FastAPI, Request, Security
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse, Response
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, Response
 from fastapi.security import HTTPBearer
 from fastapi.staticfiles import StaticFiles
 from pydantic import ValidationError
@@ -263,6 +264,21 @@ def _examples() -> dict[str, dict[str, dict[str, Any]]]:
 # ---------------------------------------------------------------------------------------------
 
 
+def _offline_docs(app: FastAPI) -> None:
+    """Swagger UI at /docs from the assets that the fastapi-offline package ships (no CDN)."""
+    import fastapi_offline
+
+    assets = Path(fastapi_offline.__file__).parent / "static"
+    app.mount("/docs-assets", StaticFiles(directory=assets), name="docs-assets")
+
+    @app.get("/docs", include_in_schema=False)
+    async def docs() -> HTMLResponse:
+        return get_swagger_ui_html(openapi_url=app.openapi_url or "/openapi.json", title="grasp-planner API",
+                                   swagger_js_url="/docs-assets/swagger-ui-bundle.js",
+                                   swagger_css_url="/docs-assets/swagger-ui.css",
+                                   swagger_favicon_url="/docs-assets/favicon.png")
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The app, with settings from the environment unless given (see :mod:`api.limits`)."""
     settings = Settings.from_env() if settings is None else settings
@@ -286,7 +302,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         version=__version__,
         summary="Optimisation-based grasp planning for discretely actuated robot hands",
         lifespan=lifespan,
+        docs_url=None,  # served below from local assets: /docs works offline
+        redoc_url=None,
     )
+    _offline_docs(app)
     app.state.settings = settings
     app.state.pool = pool
     app.add_exception_handler(RequestValidationError, _on_validation_error)

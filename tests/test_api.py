@@ -471,3 +471,11 @@ def test_over_capacity_gets_503() -> None:
         assert busy.headers["retry-after"] == "1"
         assert "busy" in busy.json()["detail"]
         assert httpx.get(f"{server.url}/health").json()["workers"] == 1
+
+
+def test_docs_are_served_without_a_cdn(client: TestClient) -> None:
+    page = client.get("/docs")
+    assert page.status_code == 200
+    assert "cdn." not in page.text and "/docs-assets/swagger-ui-bundle.js" in page.text
+    assert client.get("/docs-assets/swagger-ui-bundle.js").status_code == 200
+    assert client.get("/docs-assets/swagger-ui.css").status_code == 200
