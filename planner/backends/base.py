@@ -13,6 +13,8 @@ from typing import Any, Protocol
 from ..result import Candidate
 from ..schema import Problem
 
+OBJECTIVES = ("feasible", "min_phalanges", "max_margin")
+
 
 class BackendUnavailable(RuntimeError):
     """The backend cannot run here (solver missing); the fallback chain moves on."""
@@ -27,6 +29,8 @@ class SolveOptions:
     deadline: float = field(default=0.0)  # time.monotonic() value; 0 = now + time_limit_s
 
     def __post_init__(self) -> None:
+        if self.objective not in OBJECTIVES:
+            raise ValueError(f"unknown objective {self.objective!r} (one of {', '.join(OBJECTIVES)})")
         if self.deadline == 0.0:
             object.__setattr__(self, "deadline", time.monotonic() + self.time_limit_s)
 

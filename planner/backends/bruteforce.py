@@ -49,8 +49,6 @@ class BruteForceBackend:
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         t0 = time.monotonic()
         objective = options.objective
-        if objective not in ("feasible", "min_phalanges", "max_margin"):
-            raise ValueError(f"unknown objective {objective!r}")
         nsol = max(1, int(options.max_solutions))
         inter = [f for f in problem.hand.fingers if problem.interacting(f)]
         if len(inter) > 1:

@@ -458,8 +458,6 @@ class EnumerationBackend:
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         t0 = time.monotonic()
         objective = options.objective
-        if objective not in ("feasible", "min_phalanges", "max_margin"):
-            raise ValueError(f"unknown objective {objective!r}")
         ctx = _Ctx(problem, options, objective, max(1, int(options.max_solutions)), self.node_limit, self.chunk)
         st = ctx.stats
         for key in ("nodes", "dead_penetration", "dead_self_intersection", "dominated", "pruned_equilibrium",
