@@ -59,6 +59,8 @@ def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidat
             if not (-tol <= t * length <= length + tol):
                 continue
             p = a + t * (b - a)
+            if abs(center - p) == 0:  # no normal (the verifier's rule too)
+                continue
             n = (center - p) / abs(center - p)
             out.append(
                 ContactCandidate(
@@ -89,7 +91,14 @@ def wrench_matrix(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.
 
 
 def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray | None:
-    """Alphas in [0, 1] with equilibrium and max alpha = 1, or None if only alpha = 0 balances."""
+    """Alphas in [0, 1] with equilibrium and max alpha = 1, or None if no alphas the verifier
+    accepts exist.
+
+    First the exact LP (sum alpha n = 0); when it has only alpha = 0, the verifier's tolerance
+    is honoured too: it accepts |sum F| and |sum M| up to 10 tol, so near-balanced normals can
+    still be a grasp. That case is decided by a conic problem (clarabel) per contact put at full
+    modulus, after an LP screen (the L-inf residual bound is necessary for the 2-norm one).
+    """
     n = len(contacts)
     if n < 2:
         return None
@@ -97,15 +106,41 @@ def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.n
     res = linprog(
         c=-np.ones(n), A_eq=a, b_eq=np.zeros(a.shape[0]), bounds=[(0.0, 1.0)] * n, method="highs"
     )
-    if res.status != 0 or res.x is None:
-        return None
-    alpha = np.clip(res.x, 0.0, 1.0)
-    top = alpha.max()
-    if top < 1e-7:
-        return None
-    alpha = alpha / top
-    alpha[alpha < 1e-12] = 0.0
-    return alpha
+    if res.status == 0 and res.x is not None and np.max(res.x) >= 1e-7:
+        alpha = np.clip(res.x, 0.0, 1.0)
+        alpha = alpha / alpha.max()
+        alpha[alpha < 1e-12] = 0.0
+        return alpha
+    return _tolerant_alphas(a, 9.5 * problem.tol)
+
+
+def _tolerant_alphas(a: np.ndarray, limit: float) -> np.ndarray | None:
+    """alpha in [0, 1] with some alpha_c = 1, |force rows| and |moment rows| each <= limit (2-norm)."""
+    rows, n = a.shape
+    blocks = [slice(0, 2)] + ([slice(2, 4)] if rows == 4 else [])
+    for c in range(n):
+        bounds = [(0.0, 1.0)] * n
+        bounds[c] = (1.0, 1.0)
+        screen = linprog(c=np.zeros(n), A_ub=np.vstack([a, -a]), b_ub=np.full(2 * rows, limit),
+                         bounds=bounds, method="highs")
+        if screen.status != 0:
+            continue
+        import cvxpy as cp
+
+        x = cp.Variable(n)
+        cons = [x >= 0, x <= 1, x[c] == 1] + [cp.norm(a[b] @ x, 2) <= limit for b in blocks]
+        prob = cp.Problem(cp.Minimize(0), cons)
+        try:
+            prob.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError:
+            continue
+        if prob.status == cp.OPTIMAL and x.value is not None:
+            alpha = np.clip(np.asarray(x.value, dtype=float), 0.0, 1.0)
+            alpha[c] = 1.0
+            alpha[alpha < 1e-12] = 0.0
+            if all(np.linalg.norm(a[b] @ alpha) <= limit * 1.05 for b in blocks):
+                return alpha
+    return None
 
 
 def grasp_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float:

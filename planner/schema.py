@@ -174,6 +174,15 @@ class Problem(_Frozen):
     expected: dict[str, Any] | None = Field(default=None, description="known answer (problem files)")
 
     @model_validator(mode="after")
+    def _radius_above_tolerance(self) -> Problem:
+        if self.object.radius <= self.options.tolerance:
+            raise ValueError(
+                f"object.radius must be larger than options.tolerance ({self.object.radius} <= "
+                f"{self.options.tolerance}): tangency is decided within the tolerance"
+            )
+        return self
+
+    @model_validator(mode="after")
     def _method_fits(self) -> Problem:
         if self.options.method == "bruteforce":
             inter = [f for f in self.hand.fingers if self.interacting(f)]

@@ -172,7 +172,8 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
                 length = abs(b - a)
                 t = float(foot_parameter(center, a, b))
                 foot_ok = -tol <= t * length <= length + tol
-                is_contact = abs(seg_dist - r) <= tol and foot_ok
+                # a foot at the centre itself has no normal (only when r <= tol): not a contact
+                is_contact = abs(seg_dist - r) <= tol and foot_ok and abs(center - (a + t * (b - a))) > 0
                 if is_contact:
                     p = a + t * (b - a)
                     n = (center - p) / abs(center - p)
@@ -215,9 +216,9 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
 
     force_res = float(np.linalg.norm(force))
     moment_res = float(np.linalg.norm(moment))
-    if force_res > 10 * tol:
+    if not np.isfinite(force_res) or force_res > 10 * tol:
         bad("force_balance", None, None, force_res, f"|sum of forces| = {force_res:.3g} > 10 tol")
-    if moment_res > 10 * tol:
+    if not np.isfinite(moment_res) or moment_res > 10 * tol:
         bad("moment_balance", None, None, moment_res, f"|sum of moments| = {moment_res:.3g} > 10 tol")
     if usable and max_alpha < 1 - tol:
         bad("trivial", None, None, 1 - max_alpha,

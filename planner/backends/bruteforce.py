@@ -27,7 +27,7 @@ from ..result import Candidate, candidate_from
 from ..schema import BRUTEFORCE_MAX_K, Problem
 from ..verify import verify
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
-from .enumeration import TWO_PI, balanced
+from .enumeration import TWO_PI, balanced, gap_eps
 
 MAX_K = BRUTEFORCE_MAX_K
 DEFAULT_CHUNK = 1 << 15
@@ -127,7 +127,7 @@ class BruteForceBackend:
             if sel.size:
                 foot = a[sel] + t[sel] * (b[sel] - a[sel])
                 ang = np.where(contact[sel], np.angle(center - foot), np.nan)
-                bal = balanced(ang)
+                bal = balanced(ang, eps=gap_eps(tol))
                 sel = sel[bal]
             if sel.size:
                 si = self_intersecting_batch(finger, uu[sel], vv[sel])

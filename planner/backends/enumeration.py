@@ -71,6 +71,13 @@ TWO_PI = 2.0 * math.pi
 #: angular slack (rad) of the half-plane test: normals whose largest gap is <= pi + GAP_EPS are
 #: handed to the LP, which decides; a filter, so it errs on the side of "maybe balanced"
 GAP_EPS = 1e-7
+
+
+def gap_eps(tol: float) -> float:
+    """Angular slack of the half-plane test: the verifier accepts force residuals up to 10 tol,
+    so normals that miss spanning the plane by about that angle can still balance; the prune
+    must not reject them (the LP decides)."""
+    return max(GAP_EPS, 30.0 * tol)
 #: slack (rad) added to the arc of possible future normals
 ARC_SLACK = 1e-9
 #: relative slack on reach comparisons (times the finger's size)
@@ -348,14 +355,14 @@ class _FingerModel:
             half = np.where(reach_ok, half, np.nan)
             possible = np.zeros(alive.shape, dtype=bool)
             ai = np.nonzero(alive)[0]
-            possible[ai] = balanced(ang[ai], cen[ai], half[ai])
+            possible[ai] = balanced(ang[ai], cen[ai], half[ai], eps=gap_eps(self.tol))
             st["pruned_equilibrium"] += int((alive & ~possible).sum())
             alive &= possible
             reach_ok &= possible
             cand = np.zeros(alive.shape, dtype=bool)
             ci = np.nonzero(alive & contact)[0]
             if ci.size:
-                cand[ci] = balanced(ang[ci]) & (np.sum(~np.isnan(ang[ci]), axis=1) >= 2)
+                cand[ci] = balanced(ang[ci], eps=gap_eps(self.tol)) & (np.sum(~np.isnan(ang[ci]), axis=1) >= 2)
         else:
             cand = contact.copy()
         st["evaluated"] += int(contact.sum())
@@ -449,6 +456,7 @@ class EnumerationBackend:
     def __init__(self, node_limit: int = DEFAULT_NODE_LIMIT, chunk: int = DEFAULT_CHUNK) -> None:
         self.node_limit = node_limit
         self.chunk = chunk
+        self._gap_eps = GAP_EPS
 
     def available(self) -> tuple[bool, str]:
         return True, ""
@@ -457,6 +465,7 @@ class EnumerationBackend:
 
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         t0 = time.monotonic()
+        self._gap_eps = gap_eps(problem.tol)
         objective = options.objective
         ctx = _Ctx(problem, options, objective, max(1, int(options.max_solutions)), self.node_limit, self.chunk)
         st = ctx.stats
@@ -804,14 +813,14 @@ class EnumerationBackend:
                 continue
             if not parts:
                 return False
-            if not balanced(np.concatenate(parts)[None, :])[0]:
+            if not balanced(np.concatenate(parts)[None, :], eps=self._gap_eps)[0]:
                 return False
         return True
 
     def _exact_ok(self, gens: list[tuple[int, np.ndarray]], heights, cyl: bool) -> bool:
         """Joint equilibrium of the cones spanned by the chosen generators (exact up to the LP)."""
         ang = np.concatenate([g for _i, g in gens])
-        if not balanced(ang[None, :])[0]:
+        if not balanced(ang[None, :], eps=self._gap_eps)[0]:
             return False
         if not cyl:
             return True

@@ -153,7 +153,7 @@ class MilpBackend:
 
     def __init__(self, solver: str = "highs", polygon_sides: int = 16, max_cuts: int = 200,
                  nonpen: bool = True, highs_options: dict[str, Any] | None = None,
-                 deepening: int = 6, opposing_cuts: bool = True) -> None:
+                 deepening: int = 6) -> None:
         if solver not in SOLVERS:
             raise ValueError(f"solver must be one of {sorted(SOLVERS)} (got {solver!r})")
         self.solver = solver
@@ -161,7 +161,6 @@ class MilpBackend:
         self.max_cuts = max_cuts
         self.nonpen = nonpen
         self.deepening = deepening
-        self.opposing_cuts = opposing_cuts
         self.highs_options = dict(highs_options or {})
         self.name = "milp"
 
@@ -398,13 +397,16 @@ class MilpBackend:
 
         # equilibrium and non-triviality
         rows = 2 if obj.shape == "circle" else 4
+        # the verifier accepts residuals up to 10 tol (2-norm): each component within 10 tol is
+        # its relaxation (moment rows are in scaled units: tol / unit)
+        slack = [10 * tol, 10 * tol, 10 * tol / unit, 10 * tol / unit]
         for i in range(rows):
             if force_terms[i]:
-                m.row(force_terms[i], 0.0, 0.0)
+                m.row(force_terms[i], -slack[i], slack[i])
         stats["n_alpha"] = len(alpha_vars)
         eps_var = None
         if objective == "max_margin" and alpha_vars:
-            eps_var = m.var(0.0, 10.0)
+            eps_var = m.var(0.0, 1e3)
             for wx, wy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
                 blk: dict[int, int] = {}
                 for fm in fms:
@@ -478,8 +480,10 @@ class MilpBackend:
                 return "timeout", None
             raise
         status = prob.status
-        if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        if status == cp.INFEASIBLE:
             return "infeasible", None
+        if status == cp.INFEASIBLE_INACCURATE:
+            return "timeout", None  # not a proof
         if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.USER_LIMIT):
             vals = np.zeros(n)
             if xb is not None:
@@ -535,8 +539,9 @@ class MilpBackend:
                     out.candidates = [_padded(problem, c) for c in out.candidates]
                     out.stats["deepening"] = k_step
                     return out
-                if options.expired():
-                    return out
+                if options.expired():  # a cut-down hand's "infeasible" says nothing of this one
+                    return BackendOutcome("timeout", [], out.solver, "time limit reached while deepening",
+                                          {**out.stats, "deepening": k_step})
         return self._solve_full(problem, options)
 
     def _solve_full(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
@@ -554,18 +559,13 @@ class MilpBackend:
         stats["rows"] = len(m.rlo)
         stats["build_time"] = time.monotonic() - t0
         alpha_vars = info["alpha_vars"]
-        if not _normals_can_balance(fms):
+        if not _normals_can_balance(fms, slack=30.0 * problem.tol):
             return BackendOutcome("infeasible", [], solver_name,
                                   "no contact set that geometry allows can be in equilibrium", stats)
-        m.row(dict.fromkeys(alpha_vars, 1.0), 1.0, np.inf)  # not trivial (non-empty by the check above)
-        # valid inequalities: frictionless equilibrium needs at least two contacts, and every
-        # active contact needs another whose normal points against it (n_i . n_j < 0)
-        allc = [(cv, n) for fm in fms for (cv, _a, n) in fm.contacts.values()]
-        m.row({cv: 1.0 for cv, _n in allc}, 2.0, np.inf)
-        if self.opposing_cuts:
-            for cv, n in allc:
-                opp = {cj: -1.0 for cj, nj in allc if (np.conj(n) * nj).real < -1e-9}
-                m.row({cv: 1.0, **opp}, -np.inf, 0.0)
+        # not trivial: the verifier needs max alpha >= 1 - tol (non-empty by the check above)
+        m.row(dict.fromkeys(alpha_vars, 1.0), 1.0 - problem.tol, np.inf)
+        # valid inequality: frictionless equilibrium needs at least two contacts
+        m.row({cv: 1.0 for fm in fms for (cv, _a, _n) in fm.contacts.values()}, 2.0, np.inf)
 
         objective_vec = np.zeros(m.n + 0)
         if objective == "min_phalanges":
@@ -610,7 +610,14 @@ class MilpBackend:
                             found.append(cand)
                         if status == "limit":
                             limited = True
-                        if len(found) >= options.max_solutions or status == "limit":
+                            break
+                        if objective == "max_margin":
+                            # the model's eps may count contacts the verifier does not: prove the
+                            # best by asking for more than the n-th best true margin found so far
+                            margins = sorted((_true_margin(problem, c) for c in found), reverse=True)
+                            if len(margins) >= options.max_solutions:
+                                m.row({info["eps_var"]: 1.0}, margins[options.max_solutions - 1] + 1e-7, np.inf)
+                        elif len(found) >= options.max_solutions:
                             break
                         cuts = [("solution", _no_good(fms, controls))]
                     else:
@@ -625,7 +632,10 @@ class MilpBackend:
                     stats["cut_kinds"][key] = stats["cut_kinds"].get(key, 0) + 1
             if stats["cuts"] > self.max_cuts:
                 message = f"gave up after {stats['cuts']} verify-and-cut rounds"
-                raise MilpGarbage(message)
+                if not found:
+                    raise MilpGarbage(message)
+                limited = True
+                break
         stats["solve_time"] = time.monotonic() - t0
         if found:
             found = _rank(problem, found, objective)
@@ -668,14 +678,15 @@ def _rows_of(ab, ac, xb, xc, mask):
     return expr
 
 
-def _normals_can_balance(fms: list[_FingerModel]) -> bool:
-    """False when every possible contact normal lies in one open half-plane (no equilibrium)."""
+def _normals_can_balance(fms: list[_FingerModel], slack: float) -> bool:
+    """False when every possible contact normal lies in one open half-plane by more than
+    ``slack`` radians (the verifier's residual tolerance leaves about that much room)."""
     normals = [n for fm in fms for (_c, _a, n) in fm.contacts.values()]
     if len(normals) < 2:
         return False
     ang = np.sort(np.angle(np.array(normals)))
     gaps = np.diff(np.concatenate([ang, [ang[0] + 2 * math.pi]]))
-    return bool(np.max(gaps) <= math.pi + 1e-9)
+    return bool(np.max(gaps) <= math.pi + 1e-9 + slack)
 
 
 def _extract(fms: list[_FingerModel], vals: np.ndarray) -> dict[str, tuple[tuple[int, ...], tuple[int, ...]]]:
@@ -748,12 +759,14 @@ def _local_cuts(
     return cuts
 
 
+def _true_margin(problem: Problem, c: Candidate) -> float:
+    cfg = {n: (u, v) for n, (u, v, _a) in c.fingers.items()}
+    return grasp_margin(problem, contact_candidates(problem, cfg))
+
+
 def _rank(problem: Problem, cands: list[Candidate], objective: str) -> list[Candidate]:
     if objective == "min_phalanges":
         return sorted(cands, key=lambda c: c.extended())
     if objective == "max_margin":
-        def margin(c: Candidate) -> float:
-            cfg = {n: (u, v) for n, (u, v, _a) in c.fingers.items()}
-            return grasp_margin(problem, contact_candidates(problem, cfg))
-        return sorted(cands, key=margin, reverse=True)
+        return sorted(cands, key=lambda c: _true_margin(problem, c), reverse=True)
     return cands
