@@ -12,7 +12,7 @@ transforms (:func:`junctions_dh`, seed 001 Section 2). Tests check they agree.
 
 from __future__ import annotations
 
-import itertools
+import math
 from collections.abc import Sequence
 from functools import lru_cache
 
@@ -138,10 +138,15 @@ def all_controls(k: int) -> tuple[np.ndarray, np.ndarray]:
     return _all_controls_cached(k)
 
 
-def iter_controls(k: int):
-    """Generator over every (u, v) pair as tuples (any K; 4^K items)."""
-    for bits in itertools.product((0, 1), repeat=2 * k):
-        yield bits[:k], bits[k:]
+def orientation_period(omega: float, max_q: int = 64) -> int | None:
+    """q when omega = 2 pi p / q for some q <= max_q (to 1e-12 relative), else None: directions
+    then repeat every q rotations, so the orientation state can be taken mod q."""
+    x = omega / (2 * math.pi)
+    for q in range(1, max_q + 1):
+        p = round(x * q)
+        if p > 0 and abs(x * q - p) <= 1e-12 * q:
+            return q
+    return None
 
 
 def canonical_controls(u: Sequence[int], v: Sequence[int]) -> tuple[tuple[int, ...], tuple[int, ...]]:

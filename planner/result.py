@@ -14,8 +14,6 @@ OPTIMAL = "optimal"
 FEASIBLE = "feasible"
 INFEASIBLE = "infeasible"
 TIMEOUT = "timeout"
-STATUSES = (OPTIMAL, FEASIBLE, INFEASIBLE, TIMEOUT)
-SOLUTION_PRESENT = (OPTIMAL, FEASIBLE)
 
 
 @dataclass(frozen=True)

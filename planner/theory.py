@@ -32,7 +32,14 @@ from scipy.spatial import ConvexHull
 
 from .collision import self_intersections
 from .geometry import foot_parameter, line_intersection, point_line_distance
-from .kinematics import all_controls, junctions, junctions_batch, phalanx_directions, phalanx_lengths
+from .kinematics import (
+    all_controls,
+    junctions,
+    junctions_batch,
+    orientation_period,
+    phalanx_directions,
+    phalanx_lengths,
+)
 from .schema import Finger, Problem
 from .verify import verify
 
@@ -502,15 +509,6 @@ def _truncation(finger: Finger, rel: float) -> tuple[int, float]:
     return n, tail(n)
 
 
-def _orientation_period(omega: float, max_q: int = 64) -> int | None:
-    """q with ``omega q = 2 pi p`` (relative 1e-12) for q <= max_q, else None."""
-    for q in range(1, max_q + 1):
-        p = omega * q / (2 * math.pi)
-        if abs(p - round(p)) <= 1e-12 * max(1.0, p) and round(p) > 0:
-            return q
-    return None
-
-
 def _support_maximisers(finger: Finger, lengths: np.ndarray, theta: np.ndarray, period: int | None):
     """Exact DP over the orientation state m for the support function in directions ``theta``.
 
@@ -564,7 +562,7 @@ def asymptotic_hull(finger: Finger, directions: int = 720, rel_tail: float = 1e-
     lengths = phalanx_lengths(finger, n)
     if not np.all(np.isfinite(lengths)):
         raise ValueError(f"rho = {finger.rho} needs {n} phalanges: the lengths overflow")
-    period = _orientation_period(finger.omega)
+    period = orientation_period(finger.omega)
     # the DP stores one choice per (phalanx, direction, state): cap it near 2e8; the edge
     # refinement below recovers any vertex the coarser first sweep misses
     states = period if period is not None else n + 1

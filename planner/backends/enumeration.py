@@ -61,7 +61,7 @@ from scipy.optimize import linprog
 from ..collision import meet_eps
 from ..equilibrium import ContactCandidate, contact_candidates, grasp_margin, solve_alphas
 from ..geometry import foot_parameter, point_segment_distance, segment_segment_distance
-from ..kinematics import direction_table, phalanx_lengths
+from ..kinematics import direction_table, orientation_period, phalanx_lengths
 from ..result import Candidate, candidate_from
 from ..schema import Finger, Problem
 from ..verify import verify
@@ -159,14 +159,7 @@ def sector_of(angles: np.ndarray) -> tuple[float, float, bool]:
     return float(lo), float(width), bool(gaps[i] <= math.pi + GAP_EPS)
 
 
-def rational_period(omega: float, max_q: int = 64) -> int | None:
-    """q when omega = 2 pi p / q (to 1e-12 relative), else None."""
-    x = omega / TWO_PI
-    for q in range(1, max_q + 1):
-        p = round(x * q)
-        if p > 0 and abs(x * q - p) <= 1e-12 * q:
-            return q
-    return None
+rational_period = orientation_period  # the name this module's tests use
 
 
 # ----------------------------------------------------------------------------------------------

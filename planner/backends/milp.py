@@ -44,7 +44,7 @@ import scipy.sparse as sp
 from ..collision import fingers_cross, self_intersections
 from ..equilibrium import alphas_for, contact_candidates, grasp_margin
 from ..geometry import point_segment_distance
-from ..kinematics import junctions, phalanx_lengths
+from ..kinematics import junctions, orientation_period, phalanx_lengths
 from ..result import Candidate, candidate_from
 from ..schema import Finger, Problem
 from ..verify import verify
@@ -55,15 +55,6 @@ SOLVERS = {"highs": "HIGHS", "scip": "SCIP"}
 MAX_PERIOD = 64
 BIG_M_INFLATE = 1.001
 BIG_M_ABS = 1e-6
-
-
-def orientation_period(omega: float, limit: int = MAX_PERIOD) -> int | None:
-    """q if omega = 2 pi p / q for some q <= limit (directions repeat every q turns), else None."""
-    ratio = omega / (2 * math.pi)
-    for q in range(1, limit + 1):
-        if abs(ratio * q - round(ratio * q)) < 1e-12 * q:
-            return q
-    return None
 
 
 _HIGHS_QUIET = False
@@ -203,7 +194,7 @@ class MilpBackend:
 
         def add_finger(f: Finger) -> None:
             k_max = f.phalanges
-            period = orientation_period(f.omega)
+            period = orientation_period(f.omega, MAX_PERIOD)
             periodic = period is not None and period <= k_max
             q = period if periodic else k_max + 1
             states = np.arange(q)
