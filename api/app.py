@@ -46,6 +46,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 import problems
 from planner import __version__
+from planner.backends.registry import METHODS
 from planner.schema import Problem, format_validation_error
 
 from . import tasks
@@ -60,6 +61,8 @@ from .models import (
     Health,
     KinematicsRequest,
     KinematicsResponse,
+    MethodList,
+    MethodSummary,
     PlanResponse,
     PrimaryResponse,
     ProblemList,
@@ -413,6 +416,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         data = await compute(tasks.reachable_task, (body.finger.model_dump(mode="json"), body.depth,
                                                     body.max_points, body.hull))
         return ReachableResponse.model_validate(data)
+
+    @v1.get("/methods", response_model=MethodList, summary="The planning methods and their capabilities")
+    async def get_methods() -> MethodList:
+        return MethodList(
+            auto="one interacting finger: enumeration (milp as the fallback); several: master "
+                 "(enumeration as the fallback)",
+            methods=[MethodSummary(name=m.name, summary=m.summary, proves_infeasibility=m.proves_infeasibility,
+                                   exact=m.exact, solvers=list(m.solvers), max_fingers=m.max_fingers,
+                                   max_phalanges=m.max_phalanges) for m in METHODS])
 
     @v1.get("/problems", response_model=ProblemList, summary="The bundled problems")
     async def get_problems() -> ProblemList:

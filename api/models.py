@@ -177,6 +177,21 @@ class ProblemList(_Response):
     problems: list[ProblemSummary]
 
 
+class MethodSummary(_Response):
+    name: str
+    summary: str
+    proves_infeasibility: bool = Field(description="its infeasible is a proof")
+    exact: bool = Field(description="its grasps are exact (no approximated geometry)")
+    solvers: list[str] = Field(description="MILP solvers it accepts (options.solver); empty if none")
+    max_fingers: int | None = Field(description="most interacting fingers it plans (null: any)")
+    max_phalanges: int | None = Field(description="largest K it accepts (null: up to the schema's limit)")
+
+
+class MethodList(_Response):
+    auto: str = Field(description="how method auto routes")
+    methods: list[MethodSummary]
+
+
 class Fallback(_Response):
     from_: str = Field(alias="from", description="the method that failed")
     reason: str

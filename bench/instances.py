@@ -167,3 +167,78 @@ def five_finger_cylinder(k: int, delta: float = 0.25) -> list[dict]:
             "options": {"time_limit": 30.0},
         })
     return out
+
+
+RING_R = 0.8
+
+
+def soft_ring_hand(n_fingers: int, k: int, seed: int = 0, tolerance: float | None = None,
+                   time_limit: float = 20.0, ring: float = RING_R, radius: float = 0.35) -> dict:
+    """A hand of ``n_fingers`` coplanar fingers on a ring around a circle, with soft contacts.
+
+    The regime of compliant fingertips (``tolerance`` 1e-3 to 1e-2, drawn when not given):
+    many configurations of every finger touch the object, and the fingers' reaches overlap, so
+    the choice of one configuration per finger is decided by joint equilibrium and by crossing.
+    Bases on a ring of radius ``ring`` around the circle of radius ``radius`` at the origin,
+    headings tangential (the circle on the curling side), rho in [1.4, 1.7], omega in
+    [pi/3, 2pi/3], a finger's total length about 1.2; seeded, so the set is fixed.
+    """
+    rng = np.random.default_rng(9000 + 97 * n_fingers + 13 * k + seed)
+    tol = float(tolerance if tolerance is not None else 10 ** rng.uniform(-3, -2))
+    fingers = []
+    for i in range(n_fingers):
+        theta = 2 * math.pi * i / n_fingers + rng.uniform(-0.25, 0.25) * 2 * math.pi / n_fingers
+        rho = float(rng.uniform(1.4, 1.7))
+        omega = float(rng.uniform(math.pi / 3, 2 * math.pi / 3))
+        total = sum(rho ** -j for j in range(1, k + 1))
+        base = ring * complex(math.cos(theta), math.sin(theta))
+        heading = theta + 1.5 * math.pi + float(rng.uniform(-0.35, 0.1))  # circle on the cw side
+        fingers.append({"name": f"f{i}", "rho": rho, "omega": omega, "phalanges": k,
+                        "scale": 1.2 / total, "base": [base.real, base.imag, 0.0], "heading": heading})
+    return {
+        "name": f"ring{n_fingers}-K{k}-s{seed}",
+        "hand": {"fingers": fingers},
+        "object": {"shape": "circle", "center": [0.0, 0.0], "radius": radius},
+        "options": {"time_limit": time_limit, "tolerance": tol},
+    }
+
+
+def soft_cylinder_hand(k: int, seed: int = 0, tolerance: float | None = None, time_limit: float = 20.0,
+                       ring: float = RING_R, radius: float = 0.35) -> dict:
+    """Five fingers on three parallel planes around a cylinder (soft contacts): fingers on
+    separate planes never cross, so joint equilibrium of forces and 3-D moments decides."""
+    rng = np.random.default_rng(7000 + 13 * k + seed)
+    tol = float(tolerance if tolerance is not None else 10 ** rng.uniform(-3, -2))
+    planes = [0.0, 0.3, 0.6]
+    fingers = []
+    for i in range(5):
+        theta = 2 * math.pi * i / 5 + rng.uniform(-0.3, 0.3)
+        rho = float(rng.uniform(1.4, 1.7))
+        omega = float(rng.uniform(math.pi / 3, 2 * math.pi / 3))
+        total = sum(rho ** -j for j in range(1, k + 1))
+        base = RING_R * complex(math.cos(theta), math.sin(theta))
+        heading = theta + 1.5 * math.pi + float(rng.uniform(-0.35, 0.1))
+        fingers.append({"name": f"f{i}", "rho": rho, "omega": omega, "phalanges": k, "scale": 1.2 / total,
+                        "base": [base.real, base.imag, planes[i % 3]], "heading": heading})
+    return {
+        "name": f"cyl5x3-K{k}-s{seed}",
+        "hand": {"fingers": fingers},
+        "object": {"shape": "cylinder", "center": [0.0, 0.0], "radius": radius, "z_min": 0.0, "z_max": 0.6},
+        "options": {"time_limit": time_limit, "tolerance": tol},
+    }
+
+
+def random_soft_hand(seed: int) -> dict:
+    """One hand of a seeded random family for cross-checks: 2-4 coplanar fingers on a ring (or,
+    every fourth seed, five fingers on three planes around a cylinder), K = 6..10, soft
+    tolerance 1e-3..1e-2 (at 1e-6 random geometry almost never touches), ring and object radii
+    drawn so that many configurations touch."""
+    rng = np.random.default_rng(50_000 + seed)
+    n = int(rng.integers(2, 5))
+    k = int(rng.integers(6, 11))
+    tol = float(10 ** rng.uniform(-3, -2))
+    radius = float(rng.uniform(0.2, 0.45))
+    ring = radius + float(rng.uniform(0.25, 0.6))
+    if seed % 4 == 3:
+        return soft_cylinder_hand(k, seed, tolerance=tol, ring=ring, radius=radius, time_limit=30.0)
+    return soft_ring_hand(n, k, seed, tolerance=tol, ring=ring, radius=radius, time_limit=30.0)

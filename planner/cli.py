@@ -16,6 +16,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from .backends.registry import AUTO, method_names
 from .schema import Finger, format_validation_error, parse_grasp, parse_problem
 
 
@@ -194,8 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("solve", help="plan a grasp for a problem file (prints the result JSON)")
     s.add_argument("file", help='problem JSON file (README, "Problem and result"), or a bundled problem name')
-    s.add_argument("--method", choices=["auto", "milp", "enumeration", "minlp", "bruteforce"],
-                   help="auto (default): MILP, then enumeration if it fails or stops with nothing")
+    s.add_argument("--method", choices=[AUTO, *method_names()],
+                   help="auto (default): the fastest exact method (one finger: enumeration; several: master)")
     s.add_argument("--solver", choices=["highs", "scip"], help="MILP solver (default highs)")
     s.add_argument("--objective", choices=["feasible", "min_phalanges", "max_margin"],
                    help="feasible (default), fewest extended phalanges, or largest force margin")

@@ -109,3 +109,70 @@ def fingers_cross(
                         continue
             bad.append((i + 1, j + 1))
     return bad
+
+
+def pad_segments(starts: Sequence[np.ndarray], ends: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Stack per-configuration segment lists into (N, Kmax) complex arrays padded with NaN."""
+    n = len(starts)
+    width = max([len(s) for s in starts] + [1])
+    sa = np.full((n, width), np.nan + 0j)
+    sb = np.full((n, width), np.nan + 0j)
+    for i, (a, b) in enumerate(zip(starts, ends, strict=True)):
+        sa[i, : len(a)] = a
+        sb[i, : len(b)] = b
+    return sa, sb
+
+
+def segment_boxes(sa: np.ndarray, sb: np.ndarray) -> np.ndarray:
+    """(N, 4) bounding boxes (xmin, xmax, ymin, ymax) of padded segment sets."""
+    xs = np.concatenate([sa.real, sb.real], axis=1)
+    ys = np.concatenate([sa.imag, sb.imag], axis=1)
+    return np.stack([np.nanmin(xs, axis=1), np.nanmax(xs, axis=1), np.nanmin(ys, axis=1),
+                     np.nanmax(ys, axis=1)], axis=1)
+
+
+def crossing_matrix(sa_a: np.ndarray, sb_a: np.ndarray, sa_b: np.ndarray, sb_b: np.ndarray,
+                    base_a: complex, base_b: complex, eps: float, check=None,
+                    pair_budget: int = 1 << 21) -> np.ndarray:
+    """Vectorised :func:`fingers_cross` between every configuration of one finger (rows) and
+    every configuration of a coplanar finger (columns): a boolean (Na, Nb) matrix, True = they
+    meet illegally. Segments as padded by :func:`pad_segments` (NaN = no segment).
+
+    Configuration pairs whose bounding boxes are apart by ``eps`` or more cannot meet and are
+    skipped; the rest are decided segment pair by segment pair in chunks of about
+    ``pair_budget`` segment pairs, calling ``check()`` (the deadline) before each chunk.
+    """
+    na, ka = sa_a.shape
+    nb, kb = sa_b.shape
+    out = np.zeros((na, nb), dtype=bool)
+    if na == 0 or nb == 0:
+        return out
+    box_a = segment_boxes(sa_a, sb_a)
+    box_b = segment_boxes(sa_b, sb_b)
+    near = ((box_a[:, None, 0] <= box_b[None, :, 1] + eps) & (box_b[None, :, 0] <= box_a[:, None, 1] + eps)
+            & (box_a[:, None, 2] <= box_b[None, :, 3] + eps) & (box_b[None, :, 2] <= box_a[:, None, 3] + eps))
+    ii, jj = np.nonzero(near)
+    if ii.size == 0:
+        return out
+    shared = abs(base_a - base_b) < eps
+    step = max(1, pair_budget // max(1, ka * kb))
+    for s in range(0, ii.size, step):
+        if check is not None:
+            check()
+        i, j = ii[s : s + step], jj[s : s + step]
+        a0, a1 = sa_a[i][:, :, None], sb_a[i][:, :, None]
+        b0, b1 = sa_b[j][:, None, :], sb_b[j][:, None, :]
+        with np.errstate(invalid="ignore"):
+            meet = segment_segment_distance(a0, a1, b0, b1) < eps
+            if shared and meet.any():
+                base = base_a
+                a_end0 = np.abs(a0 - base) < eps
+                a_end = np.minimum(np.abs(a0 - base), np.abs(a1 - base)) < eps
+                b_end0 = np.abs(b0 - base) < eps
+                b_end = np.minimum(np.abs(b0 - base), np.abs(b1 - base)) < eps
+                a_far = np.where(a_end0, a1, a0)
+                b_far = np.where(b_end0, b1, b0)
+                overlap = np.minimum(point_segment_distance(a_far, b0, b1), point_segment_distance(b_far, a0, a1))
+                meet &= ~(a_end & b_end & (overlap >= eps))
+        out[i, j] = meet.any(axis=(1, 2))
+    return out

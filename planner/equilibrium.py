@@ -90,7 +90,7 @@ def wrench_matrix(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.
     return np.array(cols, dtype=float).T
 
 
-def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray | None:
+def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> np.ndarray | None:
     """Alphas in [0, 1] with equilibrium and max alpha = 1, or None if no alphas the verifier
     accepts exist.
 
@@ -98,6 +98,7 @@ def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.n
     is honoured too: it accepts |sum F| and |sum M| up to 10 tol, so near-balanced normals can
     still be a grasp. That case is decided by a conic problem (clarabel) per contact put at full
     modulus, after an LP screen (the L-inf residual bound is necessary for the 2-norm one).
+    ``check()``, when given, is called before each conic problem (a deadline may stop it).
     """
     n = len(contacts)
     if n < 2:
@@ -111,10 +112,10 @@ def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.n
         alpha = alpha / alpha.max()
         alpha[alpha < 1e-12] = 0.0
         return alpha
-    return _tolerant_alphas(a, 9.5 * problem.tol)
+    return _tolerant_alphas(a, 9.5 * problem.tol, check)
 
 
-def _tolerant_alphas(a: np.ndarray, limit: float) -> np.ndarray | None:
+def _tolerant_alphas(a: np.ndarray, limit: float, check=None) -> np.ndarray | None:
     """alpha in [0, 1] with some alpha_c = 1, |force rows| and |moment rows| each <= limit (2-norm)."""
     rows, n = a.shape
     blocks = [slice(0, 2)] + ([slice(2, 4)] if rows == 4 else [])
@@ -125,6 +126,8 @@ def _tolerant_alphas(a: np.ndarray, limit: float) -> np.ndarray | None:
                          bounds=bounds, method="highs")
         if screen.status != 0:
             continue
+        if check is not None:
+            check()
         import cvxpy as cp
 
         x = cp.Variable(n)

@@ -1,51 +1,38 @@
-"""The planning facade: ``plan(problem) -> PlanResult`` with the auto fallback chain.
+"""The planning facade: ``plan(problem) -> PlanResult``, the routing of ``auto`` and its fallback.
 
-``method = "auto"`` runs the MILP first; if its solver is missing, raises, returns garbage (a
-grasp the verifier rejects, non-integral controls) or stops at its limit with nothing, the
-enumeration runs with the remaining time and ``fallback`` says from what and why. Every grasp
-a backend proposes is verified again here; only verified grasps are returned.
+``method = "auto"`` goes straight to the fastest exact method for the hand (:func:`route`): one
+interacting finger, the enumeration (its answer is a proof); several, the master (per-finger
+enumeration of candidates, one per finger chosen by a MILP). The other exact method is the
+fallback: it runs with the remaining time only when the first is missing, raises, returns a
+grasp the verifier rejects, or stops with nothing while time is left; ``fallback`` says from
+what and why. Every grasp a backend proposes is verified once (a memoising
+:class:`~planner.backends.base.Verifier` shared with the backend); only verified grasps are
+returned. Answers are deterministic: the route depends only on the problem.
 """
 
 from __future__ import annotations
 
 import logging
 import time
-from dataclasses import replace
 from typing import Any
 
-from .backends.base import Backend, BackendOutcome, BackendUnavailable, SolveOptions
-from .equilibrium import contact_candidates, grasp_margin
-from .result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, PlannedGrasp, PlanResult
+from .backends.base import Backend, BackendOutcome, BackendUnavailable, SolveOptions, Verifier
+from .backends.registry import AUTO, make_backend, method_info
+from .deadline import Deadline
+from .result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, PlannedGrasp, PlanResult, Status
 from .schema import Problem, parse_problem
-from .verify import verify
 
 log = logging.getLogger("grasp_planner")
 
-#: in method "auto", the MILP may use this share of the time limit, and at most AUTO_FIRST_MAX_S
-#: seconds; the fallback gets the rest (the enumeration is exact too, and often much faster)
-AUTO_FIRST_SHARE = 0.75
-AUTO_FIRST_MAX_S = 5.0
+__all__ = ["plan", "route", "make_backend", "certify"]
 
 
-def make_backend(method: str, solver: str | None = None) -> Backend:
-    """The backend object for a method name ("milp", "enumeration", "bruteforce", "minlp")."""
-    if method == "milp":
-        from .backends.milp import MilpBackend
-
-        return MilpBackend(solver=solver or "highs")
-    if method == "enumeration":
-        from .backends.enumeration import EnumerationBackend
-
-        return EnumerationBackend()
-    if method == "bruteforce":
-        from .backends.bruteforce import BruteForceBackend
-
-        return BruteForceBackend()
-    if method == "minlp":
-        from .backends.minlp import MinlpBackend
-
-        return MinlpBackend()
-    raise ValueError(f"unknown method {method!r}")
+def route(problem: Problem) -> list[str]:
+    """The methods ``auto`` tries, in order: the fastest exact method first, then its fallback."""
+    inter = sum(1 for f in problem.hand.fingers if problem.interacting(f))
+    if inter <= 1:
+        return ["enumeration", "milp"]
+    return ["master", "enumeration"]
 
 
 def _score(problem: Problem, grasps: list[PlannedGrasp], objective: str) -> list[PlannedGrasp]:
@@ -56,14 +43,13 @@ def _score(problem: Problem, grasps: list[PlannedGrasp], objective: str) -> list
     return grasps
 
 
-def certify(problem: Problem, cand: Candidate) -> PlannedGrasp | None:
+def certify(problem: Problem, cand: Candidate, verifier: Verifier | None = None) -> PlannedGrasp | None:
     """Verify a candidate; return it with its certificate and margin, or None if invalid."""
-    report = verify(problem, cand.spec(problem))
+    verifier = verifier or Verifier(problem)
+    report = verifier(cand)
     if not report.valid:
         return None
-    cfg = {name: (u, v) for name, (u, v, _a) in cand.fingers.items()}
-    margin = grasp_margin(problem, contact_candidates(problem, cfg))
-    return PlannedGrasp(cand, report, margin, cand.extended())
+    return PlannedGrasp(cand, report, verifier.margin(cand), cand.extended())
 
 
 class _Garbage(RuntimeError):
@@ -78,7 +64,7 @@ def _run(problem: Problem, backend: Backend, options: SolveOptions) -> tuple[Bac
     planned = []
     rejected = 0
     for cand in outcome.candidates:
-        g = certify(problem, cand)
+        g = certify(problem, cand, options.verifier)
         if g is None:
             rejected += 1
             log.error("backend %s returned a grasp the verifier rejects: %s", backend.name, cand)
@@ -113,37 +99,37 @@ def plan(problem: Problem | dict[str, Any], **overrides: Any) -> PlanResult:
         max_solutions=o.max_solutions,
         time_limit_s=o.time_limit,
         solver=o.solver,
-        deadline=t0 + o.time_limit,
+        deadline=Deadline(t0 + o.time_limit),
+        verifier=Verifier(problem),
     )
-    chain = ["milp", "enumeration"] if o.method == "auto" else [o.method]
+    chain = route(problem) if o.method == AUTO else [o.method]
     fallback: dict[str, str] | None = None
     last_error = ""
     for i, method in enumerate(chain):
-        backend = make_backend(method, o.solver)
-        step = options
-        if i + 1 < len(chain):
-            # keep a share of the time for the fallback
-            step = replace(options, deadline=t0 + min(AUTO_FIRST_SHARE * o.time_limit, AUTO_FIRST_MAX_S))
+        solver = o.solver if method_info(method).solvers else None
         try:
-            outcome, planned = _run(problem, backend, step)
+            backend = make_backend(method, solver)
+            outcome, planned = _run(problem, backend, options)
         except Exception as exc:  # noqa: BLE001 - the chain must go on, whatever the backend raised
             reason = f"{type(exc).__name__}: {exc}"
             log.warning("backend %s failed: %s", method, reason)
             last_error = reason
-            if i + 1 < len(chain):
+            if i + 1 < len(chain) and not options.expired():
                 fallback = {"from": method, "reason": reason}
                 continue
-            return PlanResult(TIMEOUT, method, getattr(backend, "solver", method), time.monotonic() - t0,
+            return PlanResult(Status.TIMEOUT, method, solver or method, time.monotonic() - t0,
                               (), fallback, f"{method} failed: {reason}", {})
         if outcome.status == TIMEOUT and not planned and i + 1 < len(chain) and not options.expired():
             fallback = {"from": method, "reason": f"stopped at its limit with nothing: {outcome.message}"}
             continue
-        status = outcome.status
+        status = Status(outcome.status)
         if planned and status not in (OPTIMAL, FEASIBLE):
-            status = FEASIBLE
-        if status == INFEASIBLE and not backend.proves_infeasibility:
-            status = TIMEOUT
+            status = Status.FEASIBLE
+        if status == INFEASIBLE and not method_info(method).proves_infeasibility:
+            status = Status.TIMEOUT
         planned = _score(problem, planned, o.objective)[: o.max_solutions]
+        stats = dict(outcome.stats)
+        stats["verifier_runs"] = options.verifier.runs if options.verifier else 0
         return PlanResult(
             status=status,
             method=method,
@@ -152,6 +138,6 @@ def plan(problem: Problem | dict[str, Any], **overrides: Any) -> PlanResult:
             grasps=tuple(planned),
             fallback=fallback,
             message=outcome.message,
-            stats=outcome.stats,
+            stats=stats,
         )
-    return PlanResult(TIMEOUT, chain[-1], "", time.monotonic() - t0, (), fallback, last_error, {})
+    return PlanResult(Status.TIMEOUT, chain[-1], "", time.monotonic() - t0, (), fallback, last_error, {})

@@ -4,16 +4,26 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
 
 from .schema import GraspSpec, Problem
 from .verify import Report
 
-#: statuses of SPEC section 5
-OPTIMAL = "optimal"
-FEASIBLE = "feasible"
-INFEASIBLE = "infeasible"
-TIMEOUT = "timeout"
+
+class Status(StrEnum):
+    """The statuses of SPEC section 5 (a ``str``: it compares and serialises as its value)."""
+
+    OPTIMAL = "optimal"  # grasps found, the best for the objective proven
+    FEASIBLE = "feasible"  # grasps found, a limit stopped the proof of optimality
+    INFEASIBLE = "infeasible"  # proven: no grasp exists
+    TIMEOUT = "timeout"  # a limit with neither a grasp nor a proof
+
+
+OPTIMAL = Status.OPTIMAL
+FEASIBLE = Status.FEASIBLE
+INFEASIBLE = Status.INFEASIBLE
+TIMEOUT = Status.TIMEOUT
 
 
 @dataclass(frozen=True)
@@ -36,6 +46,10 @@ class Candidate:
     def pattern(self) -> tuple:
         """The control pattern (u, v of every finger), what makes two grasps distinct."""
         return tuple(sorted((name, u, v) for name, (u, v, _a) in self.fingers.items()))
+
+    def key(self) -> tuple:
+        """Everything the verifier looks at: controls and alphas of every finger."""
+        return tuple(sorted(self.fingers.items()))
 
     def extended(self) -> int:
         return sum(sum(u) for (u, _v, _a) in self.fingers.values())

@@ -18,13 +18,15 @@ from pydantic import (
     model_validator,
 )
 
+from .backends.registry import AUTO, method_info, method_names
+
 #: Hard limits, enforced by the schema and documented in the README.
 MAX_PHALANGES = 40
 MAX_FINGERS = 10
 MAX_TIME_LIMIT_S = 300.0
 MAX_SOLUTIONS = 50
 MAX_NAME_LENGTH = 64
-BRUTEFORCE_MAX_K = 14
+BRUTEFORCE_MAX_K = method_info("bruteforce").max_phalanges
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
@@ -150,7 +152,8 @@ class Cylinder(_Frozen):
 
 Object = Annotated[Circle | Cylinder, Field(discriminator="shape")]
 
-Method = Literal["auto", "milp", "enumeration", "minlp", "bruteforce"]
+#: "auto" and every registered method (planner.backends.registry: the one list of methods)
+Method = Literal[(AUTO, *method_names())]  # type: ignore[valid-type]
 Objective = Literal["feasible", "min_phalanges", "max_margin"]
 
 
@@ -184,14 +187,13 @@ class Problem(_Frozen):
 
     @model_validator(mode="after")
     def _method_fits(self) -> Problem:
-        if self.options.method == "bruteforce":
-            inter = [f for f in self.hand.fingers if self.interacting(f)]
-            if len(inter) > 1 or any(f.phalanges > BRUTEFORCE_MAX_K for f in inter):
-                raise ValueError(
-                    f"options.method: bruteforce enumerates the 4^K patterns of ONE finger with K <= "
-                    f"{BRUTEFORCE_MAX_K} (this problem has {len(inter)} finger(s) on the object, K = "
-                    f"{max((f.phalanges for f in inter), default=0)}); use enumeration or milp"
-                )
+        """The hands a method accepts are its registry entry's (e.g. bruteforce: one finger, K <= 14)."""
+        if self.options.method == AUTO:
+            return self
+        inter = [f for f in self.hand.fingers if self.interacting(f)]
+        why = method_info(self.options.method).accepts(len(inter), max((f.phalanges for f in inter), default=0))
+        if why is not None:
+            raise ValueError(f"options.method: {why}; use auto, enumeration or master")
         return self
 
     @property

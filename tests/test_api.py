@@ -23,6 +23,7 @@ from api.app import create_app
 from api.limits import KILL_GRACE_S, MAX_FAMILY_DEPTH, MAX_REACHABLE_DEPTH, Settings
 from api.pool import Overloaded, TaskTimeout, WorkerPool
 from api.testing import serve
+from planner.backends.registry import method_names
 from planner.kinematics import junctions_3d
 from planner.schema import Finger
 from planner.theory import circle_problem, primary_report, reachable_endpoints
@@ -80,7 +81,7 @@ def test_health_version_docs(client: TestClient) -> None:
 def test_openapi_has_examples_and_models(client: TestClient) -> None:
     spec = client.get("/openapi.json").json()
     operations = [(path, verb, op) for path, item in spec["paths"].items() for verb, op in item.items()]
-    assert len(operations) == 11
+    assert len(operations) == 12
     for path, verb, op in operations:
         if verb == "post":
             examples = op["requestBody"]["content"]["application/json"]["examples"]
@@ -95,6 +96,16 @@ def test_openapi_has_examples_and_models(client: TestClient) -> None:
                 assert code in op["responses"], (path, code)
     plan_examples = spec["paths"]["/v1/plan"]["post"]["requestBody"]["content"]["application/json"]["examples"]
     assert set(plan_examples) == set(NAMES)
+
+
+def test_methods_lists_the_registry(client: TestClient) -> None:
+    data = client.get("/v1/methods").json()
+    assert [m["name"] for m in data["methods"]] == list(method_names())
+    by_name = {m["name"]: m for m in data["methods"]}
+    assert by_name["master"]["proves_infeasibility"] and by_name["master"]["solvers"] == ["highs", "scip"]
+    assert not by_name["minlp"]["proves_infeasibility"]
+    assert by_name["bruteforce"]["max_fingers"] == 1 and by_name["bruteforce"]["max_phalanges"] == 14
+    assert "master" in data["auto"]
 
 
 def test_problems(client: TestClient) -> None:
@@ -228,7 +239,7 @@ def _with(path: str, value: Any) -> dict[str, Any]:
     ("hand.fingers.0.omega", "fast",
      "hand.fingers.0.omega: Input should be a valid number, unable to parse string as a number"),
     ("options.method", "magic",
-     "options.method: Input should be 'auto', 'milp', 'enumeration', 'minlp' or 'bruteforce'"),
+     "options.method: Input should be 'auto', 'enumeration', 'master', 'milp', 'bruteforce' or 'minlp'"),
 ])
 def test_plan_rejects_with_the_field(client: TestClient, path: str, value: Any, message: str) -> None:
     response = client.post("/v1/plan", json=_with(path, value))
@@ -420,6 +431,7 @@ def test_concurrent_plans_and_health_latency() -> None:
     """20 concurrent plans: each answers 200 with verified grasps or 503 (Retry-After); /health
     answers within 100 ms all along."""
     data = load("selfsimilar_depth2")
+    data["options"] = {**data.get("options", {}), "method": "milp"}  # ~0.3 s a plan: the workers stay busy
     body = json.dumps(data).encode()
     with serve({"GRASP_PLANNER_WORKERS": "2", "GRASP_PLANNER_QUEUE": "4"}) as server:
         probe = subprocess.Popen([sys.executable, "-c", PROBE, server.url], stdin=subprocess.PIPE,

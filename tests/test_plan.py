@@ -8,16 +8,21 @@ import pytest
 
 import problems
 from planner import plan
+from planner.backends import _lp as lp_mod
+from planner.backends import enumeration as enum_mod
+from planner.backends import master as master_mod
 from planner.backends import milp as milp_mod
 from planner.backends.base import BackendOutcome
+from planner.plan import route
 from planner.result import Candidate
+from planner.schema import parse_problem
 
 
 def test_plan_accepts_a_dict_and_returns_spec_json():
     res = plan(problems.load("primary_2pi3_rho2"))
     d = json.loads(json.dumps(res.to_dict()))
     assert set(d) >= {"status", "method", "solver", "wall_time", "fallback", "grasps", "message"}
-    assert d["status"] == "optimal" and d["method"] == "milp" and d["fallback"] is None
+    assert d["status"] == "optimal" and d["method"] == "enumeration" and d["fallback"] is None
     g = d["grasps"][0]
     assert g["certificate"]["valid"] is True
     assert {"name", "u", "v", "alpha", "junctions"} <= set(g["fingers"][0])
@@ -33,48 +38,72 @@ def test_plan_accepts_the_schema_object_and_overrides():
     assert res.method == "enumeration" and res.status == "optimal" and len(res.grasps) == 2
 
 
-def test_infeasible_is_a_proof_from_either_method():
-    for method in ("milp", "enumeration", "auto"):
+def test_infeasible_is_a_proof_from_every_exact_method():
+    for method in ("milp", "enumeration", "master", "auto"):
         res = plan(problems.load("no_grasp_above_threshold"), method=method)
         assert res.status == "infeasible" and not res.grasps
 
 
-def _expect_fallback(res, frm, needle):
+@pytest.mark.parametrize("name,method", [("primary_2pi3_rho2", "enumeration"), ("cylinder_five_fingers", "master")])
+def test_auto_routes_to_the_fastest_exact_method(name, method):
+    problem = parse_problem(problems.load(name))
+    assert route(problem)[0] == method
+    res = plan(problem)
+    assert res.method == method and res.fallback is None and res.status == "optimal"
+
+
+def test_every_grasp_is_verified_once(monkeypatch):
+    import planner.backends.base as base
+
+    calls = []
+    real = base.verify
+    monkeypatch.setattr(base, "verify", lambda p, g: calls.append(1) or real(p, g))
+    res = plan(problems.load("cylinder_five_fingers"))
+    assert res.status == "optimal" and res.grasps[0].report.valid
+    assert len(calls) == res.stats["verifier_runs"] == 1
+
+
+def _expect_fallback(res, frm, needle, to):
     assert res.fallback is not None and res.fallback["from"] == frm and needle in res.fallback["reason"]
-    assert res.method == "enumeration"
+    assert res.method == to
     assert res.status == "optimal" and res.grasps and all(g.report.valid for g in res.grasps)
 
 
-def test_fallback_when_the_solver_raises(monkeypatch):
+def test_one_finger_falls_back_to_the_milp_when_the_enumeration_raises(monkeypatch):
     def boom(self, *a, **k):
-        raise RuntimeError("solver exploded")
+        raise RuntimeError("enumeration exploded")
 
-    monkeypatch.setattr(milp_mod.MilpBackend, "_solve_once", boom)
-    _expect_fallback(plan(problems.load("primary_2pi3_rho2")), "milp", "solver exploded")
-
-
-def test_fallback_when_the_solver_is_missing(monkeypatch):
-    monkeypatch.setattr(milp_mod.MilpBackend, "available", lambda self: (False, "HiGHS is not installed"))
-    _expect_fallback(plan(problems.load("primary_2pi3_rho2")), "milp", "not installed")
+    monkeypatch.setattr(enum_mod.EnumerationBackend, "_single", boom)
+    _expect_fallback(plan(problems.load("primary_2pi3_rho2")), "enumeration", "exploded", "milp")
 
 
-def test_fallback_when_the_milp_stops_at_its_limit_with_nothing(monkeypatch):
-    monkeypatch.setattr(milp_mod.MilpBackend, "_solve_once", lambda self, m, o, r: ("timeout", None))
-    _expect_fallback(plan(problems.load("primary_2pi3_rho2")), "milp", "limit")
+def test_many_fingers_fall_back_when_the_master_solver_is_missing(monkeypatch):
+    monkeypatch.setattr(master_mod.MasterBackend, "available", lambda self: (False, "highspy is not installed"))
+    _expect_fallback(plan(problems.load("cylinder_five_fingers")), "master", "not installed", "enumeration")
 
 
-def test_fallback_when_the_milp_returns_garbage(monkeypatch):
+def test_many_fingers_fall_back_when_the_master_stops_with_nothing(monkeypatch):
+    monkeypatch.setattr(master_mod._Master, "solve", lambda self, t: (lp_mod.LIMIT, None, 0.0))
+    _expect_fallback(plan(problems.load("cylinder_five_fingers")), "master", "limit", "enumeration")
+
+
+def test_many_fingers_fall_back_when_the_master_returns_garbage(monkeypatch):
     def garbage(self, problem, options):
-        f = problem.hand.fingers[0]
-        k = f.phalanges
-        bogus = Candidate({f.name: ((1,) * k, (0,) * k, (1.0,) * k)})
-        return BackendOutcome("optimal", [bogus], "highs")
+        k = problem.hand.fingers[0].phalanges
+        bogus = Candidate({f.name: ((1,) * k, (0,) * k, (1.0,) * k) for f in problem.hand.fingers})
+        return BackendOutcome("optimal", [bogus], "master/highs")
 
-    monkeypatch.setattr(milp_mod.MilpBackend, "solve", garbage)
-    _expect_fallback(plan(problems.load("primary_2pi3_rho2")), "milp", "failed verification")
+    monkeypatch.setattr(master_mod.MasterBackend, "solve", garbage)
+    _expect_fallback(plan(problems.load("cylinder_five_fingers")), "master", "failed verification", "enumeration")
 
 
-def test_fallback_on_non_integral_solution(monkeypatch):
+def test_a_milp_that_stops_with_nothing_is_a_timeout(monkeypatch):
+    monkeypatch.setattr(milp_mod.MilpBackend, "_solve_once", lambda self, m, o, r: ("timeout", None))
+    res = plan(problems.load("primary_2pi3_rho2"), method="milp")
+    assert res.status == "timeout" and not res.grasps
+
+
+def test_a_non_integral_milp_solution_is_refused(monkeypatch):
     real = milp_mod.MilpBackend._solve_once
 
     def fractional(self, m, o, r):
@@ -85,7 +114,8 @@ def test_fallback_on_non_integral_solution(monkeypatch):
         return status, vals
 
     monkeypatch.setattr(milp_mod.MilpBackend, "_solve_once", fractional)
-    _expect_fallback(plan(problems.load("primary_2pi3_rho2")), "milp", "non-integral")
+    res = plan(problems.load("primary_2pi3_rho2"), method="milp")
+    assert res.status == "timeout" and not res.grasps and "non-integral" in res.message
 
 
 def test_explicit_method_does_not_fall_back(monkeypatch):

@@ -67,9 +67,9 @@ def test_python_client_example(server, capsys):
     code = example("python-client").replace("http://localhost:8000", server.url)
     exec(compile(code, "README:python-client", "exec"), {})
     out = capsys.readouterr().out
-    assert out.splitlines()[0] == "optimal milp True"
+    assert out.splitlines()[0] == "optimal enumeration True"
 
 
 def test_in_process_example(capsys):
     exec(compile(example("python"), "README:python", "exec"), {})
-    assert capsys.readouterr().out.splitlines()[0] == "optimal milp True"
+    assert capsys.readouterr().out.splitlines()[0] == "optimal enumeration True"

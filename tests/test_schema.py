@@ -126,7 +126,7 @@ def test_bruteforce_method_is_refused_where_it_cannot_run():
     two = base_problem()
     two["hand"]["fingers"].append(dict(two["hand"]["fingers"][0], name="g"))
     two["options"] = {"method": "bruteforce"}
-    assert "ONE finger" in error_of(two)
+    assert "at most 1 interacting finger" in error_of(two)
     ok = base_problem(phalanges=14)
     ok["options"] = {"method": "bruteforce"}
     Problem.model_validate(ok)

@@ -36,6 +36,8 @@ from api.app import create_app
 from api.client import PlannerClient, PlannerError
 from api.limits import Settings
 from api.testing import Server, serve
+from planner import plan
+from planner.backends.registry import method_names
 from planner.verify import verify
 
 NS = "{http://www.w3.org/2000/svg}"
@@ -298,13 +300,16 @@ def test_page_plans_a_bundled_problem_and_draws_it(page: Any, server: Server) ->
     _plan(page, PRIMARY)
     page.wait_for_selector("#drawing svg path.finger", state="attached")
     status = page.inner_text("#status")
-    assert status.startswith("optimal") and "1 grasp" in status and "milp" in status
+    assert status.startswith("optimal") and "1 grasp" in status and "enumeration" in status
     assert page.inner_text("#summary-status") == "optimal"
-    assert page.inner_text("#summary-method") == "milp"
+    assert page.inner_text("#summary-method") == "enumeration"
+    # the method choices are the registry's (GET /v1/methods)
+    methods = page.eval_on_selector_all("#method option", "els => els.map(e => e.value)")
+    assert methods == ["auto", *method_names()]
     assert page.inner_text("#summary-certificate").startswith("valid")
     float(page.inner_text("#summary-margin"))  # a number
     assert page.locator("#drawing svg path.finger").count() == 1
-    report = verify(load(), load()["expected"]["grasp"])
+    report = plan(load()).grasps[0].report  # deterministic: the grasp the page was sent
     expected_contacts = len(report.contacts)
     assert page.locator("#drawing svg circle.contact").count() == expected_contacts
     assert page.locator("#drawing svg path.force").count() == sum(1 for c in report.contacts if c.alpha > 1e-6)

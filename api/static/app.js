@@ -152,8 +152,26 @@
   // bundled problems
   // ------------------------------------------------------------------------------------------
 
+  // the method choices come from the server's registry (GET /v1/methods): one list of methods
+  async function loadMethods() {
+    const result = await api("GET", "/v1/methods");
+    if (!result.ok) return;
+    const keep = el.method.value;
+    el.method.innerHTML = "";
+    const auto = new Option("auto", "auto");
+    auto.title = result.data.auto;
+    el.method.appendChild(auto);
+    for (const m of result.data.methods || []) {
+      const option = new Option(m.name, m.name);
+      option.title = m.summary;
+      el.method.appendChild(option);
+    }
+    el.method.value = keep || "auto";
+  }
+
   async function loadList() {
     clearErrors();
+    loadMethods();
     const result = await api("GET", "/v1/problems");
     if (!result.ok) {
       el.select.innerHTML = "";

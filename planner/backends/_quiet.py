@@ -24,3 +24,21 @@ def native_stdout_to_devnull() -> Iterator[None]:
     finally:
         os.dup2(saved, 1)
         os.close(saved)
+
+
+_HIGHS_QUIET = False
+
+
+def silence_highs_banner() -> None:
+    """HiGHS prints a banner to the C-level stdout when the first Highs() is made; make that
+    first one with stdout pointed at /dev/null."""
+    global _HIGHS_QUIET
+    if _HIGHS_QUIET:
+        return
+    _HIGHS_QUIET = True
+    try:
+        import highspy
+    except ImportError:  # pragma: no cover
+        return
+    with native_stdout_to_devnull():
+        highspy.Highs()

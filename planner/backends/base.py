@@ -10,8 +10,10 @@ import time
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
+from ..deadline import Deadline
 from ..result import Candidate
 from ..schema import Problem
+from ..verify import Report, verify
 
 OBJECTIVES = ("feasible", "min_phalanges", "max_margin")
 
@@ -26,19 +28,79 @@ class SolveOptions:
     max_solutions: int = 1
     time_limit_s: float = 30.0
     solver: str | None = None  # MILP solver name ("highs", "scip")
-    deadline: float = field(default=0.0)  # time.monotonic() value; 0 = now + time_limit_s
+    #: the one termination condition (a ``time.monotonic()`` value is accepted and wrapped);
+    #: None = now + time_limit_s
+    deadline: Deadline | float | None = None
+    #: the facade's memoising verifier, so that every candidate is verified once per request
+    verifier: Verifier | None = None
 
     def __post_init__(self) -> None:
         if self.objective not in OBJECTIVES:
             raise ValueError(f"unknown objective {self.objective!r} (one of {', '.join(OBJECTIVES)})")
-        if self.deadline == 0.0:
-            object.__setattr__(self, "deadline", time.monotonic() + self.time_limit_s)
+        d = self.deadline
+        if d is None or (not isinstance(d, Deadline) and float(d) == 0.0):
+            d = Deadline(time.monotonic() + self.time_limit_s)
+        elif not isinstance(d, Deadline):
+            d = Deadline(float(d))
+        object.__setattr__(self, "deadline", d)
+
+    @property
+    def stop(self) -> Deadline:
+        """The deadline object (typed: ``deadline`` is always a :class:`Deadline` after init)."""
+        assert isinstance(self.deadline, Deadline)
+        return self.deadline
 
     def remaining(self) -> float:
-        return max(0.0, self.deadline - time.monotonic())
+        return self.stop.remaining()
 
     def expired(self) -> bool:
-        return time.monotonic() >= self.deadline
+        return self.stop.expired()
+
+    def verifier_for(self, problem: Problem) -> Verifier:
+        """The shared verifier when it was made for this problem, else a new one."""
+        v = self.verifier
+        if v is not None and v.problem is problem:
+            return v
+        return Verifier(problem)
+
+
+class Verifier:
+    """:func:`planner.verify.verify` memoised per candidate, for one problem.
+
+    The facade makes one per request and hands it to the backend in :class:`SolveOptions`: a
+    backend that must know whether a proposal is valid (to cut it, or to stop) asks it, and the
+    facade's final check of the same candidate is then a dictionary look-up, not a second run.
+    """
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        self._reports: dict[tuple, Report] = {}
+        self._margins: dict[tuple, float] = {}
+        self.runs = 0
+
+    def __call__(self, cand: Candidate) -> Report:
+        key = cand.key()
+        rep = self._reports.get(key)
+        if rep is None:
+            self.runs += 1
+            rep = verify(self.problem, cand.spec(self.problem))
+            self._reports[key] = rep
+        return rep
+
+    def margin(self, cand: Candidate) -> float:
+        """The grasp margin (planner.equilibrium.grasp_margin) of a candidate, memoised."""
+        from ..equilibrium import contact_candidates, grasp_margin
+
+        key = cand.pattern()
+        m = self._margins.get(key)
+        if m is None:
+            cfg = {name: (u, v) for name, (u, v, _a) in cand.fingers.items()}
+            m = grasp_margin(self.problem, contact_candidates(self.problem, cfg))
+            self._margins[key] = m
+        return m
+
+    def remember_margin(self, cand: Candidate, margin: float) -> None:
+        self._margins[cand.pattern()] = margin
 
 
 @dataclass

@@ -28,6 +28,7 @@ from ..schema import BRUTEFORCE_MAX_K, Problem
 from ..verify import verify
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
 from .enumeration import TWO_PI, balanced, gap_eps
+from .registry import method_info
 
 MAX_K = BRUTEFORCE_MAX_K
 DEFAULT_CHUNK = 1 << 15
@@ -37,8 +38,8 @@ class BruteForceBackend:
     """Exhaustive evaluation of every pattern of the one interacting finger (K <= 14)."""
 
     name = "bruteforce"
-    proves_infeasibility = True
-    exact = True
+    proves_infeasibility = method_info("bruteforce").proves_infeasibility
+    exact = method_info("bruteforce").exact
 
     def __init__(self, chunk: int = DEFAULT_CHUNK) -> None:
         self.chunk = chunk

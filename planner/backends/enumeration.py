@@ -66,6 +66,7 @@ from ..result import Candidate, candidate_from
 from ..schema import Finger, Problem
 from ..verify import verify
 from .base import BackendOutcome, SolveOptions
+from .registry import method_info
 
 TWO_PI = 2.0 * math.pi
 #: angular slack (rad) of the half-plane test: normals whose largest gap is <= pi + GAP_EPS are
@@ -384,6 +385,45 @@ class _FingerModel:
         return tuple(u), tuple(v)
 
 
+FingerModel = _FingerModel  # the public name (the master builds on it)
+
+
+def finger_configurations(fm: _FingerModel, check, stats: dict[str, int],
+                          chunk: int = DEFAULT_CHUNK) -> list[dict[str, Any]]:
+    """Every configuration of one finger that is valid alone and ends with a contact phalanx.
+
+    Valid alone: no penetration, no self-intersection (SPEC section 3, rules 3-4). Complete up to
+    dominance: any valid configuration that touches the object has the contacts of one of these
+    with a superset of its segments (drop the trailing segments after its last contact phalanx,
+    and every subtree that the reach rule cuts adds only segments that touch nothing), so no grasp
+    is lost by using only these. Each is a dict: ``idx`` and ``ms`` (extended phalanges and their
+    orientation counts, for :meth:`FingerModel.controls`), ``ang`` (contact normal angles, in
+    phalanx order), ``sa`` / ``sb`` (complex segment ends), ``nphal`` (extended phalanges).
+    ``check()`` is called before every batch (the deadline); ``stats`` gets the search counters.
+    """
+    for key in ("nodes", "dead_penetration", "dead_self_intersection", "dominated", "pruned_equilibrium",
+                "evaluated", "candidates"):
+        stats.setdefault(key, 0)
+    frontier = fm.root()
+    out: list[dict[str, Any]] = []
+    for depth in range(fm.k):
+        if not len(frontier):
+            break
+        parts = []
+        for lo in range(0, len(frontier), chunk):
+            check()
+            hi = min(lo + chunk, len(frontier))
+            child, recs = fm.expand(frontier, lo, hi, False, fm.k, stats)
+            parts.append(child)
+            for i in range(recs.idx.shape[0]):
+                ang = recs.ang[i]
+                ang = ang[~np.isnan(ang)]
+                out.append({"idx": recs.idx[i], "ms": recs.ms[i], "ang": ang,
+                            "sa": recs.sa[i], "sb": recs.sb[i], "nphal": depth + 1})
+        frontier = _Frontier.concat(parts, depth + 1)
+    return out
+
+
 # ----------------------------------------------------------------------------------------------
 # the backend
 
@@ -443,13 +483,14 @@ class EnumerationBackend:
     """
 
     name = "enumeration"
-    proves_infeasibility = True
-    exact = True
+    proves_infeasibility = method_info("enumeration").proves_infeasibility
+    exact = method_info("enumeration").exact
 
     def __init__(self, node_limit: int = DEFAULT_NODE_LIMIT, chunk: int = DEFAULT_CHUNK) -> None:
         self.node_limit = node_limit
         self.chunk = chunk
         self._gap_eps = GAP_EPS
+        self._tol = 1e-6
 
     def available(self) -> tuple[bool, str]:
         return True, ""
@@ -459,6 +500,7 @@ class EnumerationBackend:
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         t0 = time.monotonic()
         self._gap_eps = gap_eps(problem.tol)
+        self._tol = problem.tol
         objective = options.objective
         ctx = _Ctx(problem, options, objective, max(1, int(options.max_solutions)), self.node_limit, self.chunk)
         st = ctx.stats
@@ -524,7 +566,7 @@ class EnumerationBackend:
         ctx.seen.add(key)
         contacts = contact_candidates(problem, config)
         ctx.stats["lp_calls"] += 1
-        alpha = solve_alphas(problem, contacts)
+        alpha = solve_alphas(problem, contacts, check=ctx.check)
         if alpha is None:
             ctx.stats["rejected"] += 1
             return None
@@ -640,25 +682,7 @@ class EnumerationBackend:
 
     def _collect(self, ctx: _Ctx, fm: _FingerModel) -> list[dict[str, Any]]:
         """Every valid configuration of one finger that ends with a contact phalanx."""
-        st = ctx.stats
-        frontier = fm.root()
-        out: list[dict[str, Any]] = []
-        for depth in range(fm.k):
-            if not len(frontier):
-                break
-            parts = []
-            for lo in range(0, len(frontier), ctx.chunk):
-                ctx.check()
-                hi = min(lo + ctx.chunk, len(frontier))
-                child, recs = fm.expand(frontier, lo, hi, False, fm.k, st)
-                parts.append(child)
-                for i in range(recs.idx.shape[0]):
-                    ang = recs.ang[i]
-                    ang = ang[~np.isnan(ang)]
-                    out.append({"idx": recs.idx[i], "ms": recs.ms[i], "ang": ang,
-                                "sa": recs.sa[i], "sb": recs.sb[i], "nphal": depth + 1})
-            frontier = _Frontier.concat(parts, depth + 1)
-        return out
+        return finger_configurations(fm, ctx.check, ctx.stats, ctx.chunk)
 
     def _multi(self, ctx: _Ctx, fingers: list[Finger]) -> bool:
         problem = ctx.problem
@@ -704,9 +728,8 @@ class EnumerationBackend:
                 if g["nphal"] >= self._bound(ctx):
                     break  # sorted by phalanges
                 accepted = 0
-                for n_try, ci in enumerate(g["members"]):
-                    if n_try % 64 == 63:
-                        ctx.check()
+                for ci in g["members"]:
+                    ctx.check()
                     u, v = fm.controls(cfgs[ci]["idx"], cfgs[ci]["ms"])
                     if self._accept(ctx, self._full_config(ctx, {fm.finger.name: (u, v)})) is not None:
                         accepted += 1
@@ -788,8 +811,24 @@ class EnumerationBackend:
         return [g for _c, _n, g in kept]
 
     def _relax_ok(self, chosen: list[tuple[int, np.ndarray]], rest: list[int], relax, heights, lambdas) -> bool:
-        """Necessary condition for a balanced completion (half-plane tests at every height split)."""
+        """Necessary condition for a balanced completion (half-plane tests at every height split).
+
+        At a split ``lambda`` the forces weighted by ``h_f - lambda`` sum to ``M' - lambda F`` (M'
+        the moment turned by -90 degrees), whose norm the verifier lets reach ``10 tol (1 +
+        |lambda|)``; weighted directions inside an arc narrower than ``pi - delta`` sum to at
+        least ``g sin(delta / 2)`` (``g`` the smallest ``|h_f - lambda|``, one alpha at 1). So the
+        split may cut only with the angular slack ``2 asin(10 tol (1 + |lambda|) / g)``, and not at
+        all when that ratio reaches 1 (soft contacts on close planes).
+        """
+        tol = self._tol
         for lam in lambdas:
+            eps = self._gap_eps
+            if math.isfinite(lam):
+                g = min(abs(h - lam) for h in heights)
+                ratio = 10.0 * tol * (1.0 + abs(lam)) / max(g, 1e-300)
+                if ratio >= 1.0:
+                    continue
+                eps = max(eps, 2.0 * math.asin(ratio) + GAP_EPS)
             parts = []
             free = False
             for i, gen in chosen:
@@ -806,28 +845,32 @@ class EnumerationBackend:
                 continue
             if not parts:
                 return False
-            if not balanced(np.concatenate(parts)[None, :], eps=self._gap_eps)[0]:
+            if not balanced(np.concatenate(parts)[None, :], eps=eps)[0]:
                 return False
         return True
 
-    def _exact_ok(self, gens: list[tuple[int, np.ndarray]], heights, cyl: bool) -> bool:
-        """Joint equilibrium of the cones spanned by the chosen generators (exact up to the LP)."""
+    def _exact_ok(self, gens: list[tuple[int, np.ndarray]], normals: list[tuple[int, np.ndarray]], heights,
+                  cyl: bool) -> bool:
+        """Necessary condition for the joint equilibrium of the chosen groups: the half-plane test
+        on their cones (circle), or (cylinder) an LP over every normal of the chosen groups:
+        ``alpha in [0, 1]``, ``sum alpha >= 1``, each force and moment component within the
+        verifier's ``10 tol`` (a box around its 2-norm ball)."""
         ang = np.concatenate([g for _i, g in gens])
         if not balanced(ang[None, :], eps=self._gap_eps)[0]:
             return False
         if not cyl:
             return True
         cols = []
-        for i, g in gens:
-            for a in g:
+        for i, g in normals:
+            for a in np.asarray(g).tolist():
                 nx, ny = math.cos(a), math.sin(a)
                 h = heights[i]
                 cols.append([nx, ny, -h * ny, h * nx])
         w = np.array(cols).T
-        a_eq = np.vstack([w, np.ones((1, w.shape[1]))])
-        b_eq = np.zeros(a_eq.shape[0])
-        b_eq[-1] = 1.0
-        res = linprog(c=np.zeros(w.shape[1]), A_eq=a_eq, b_eq=b_eq, bounds=[(0.0, None)] * w.shape[1],
+        lim = 10.0 * self._tol
+        a_ub = np.vstack([w, -w, -np.ones((1, w.shape[1]))])
+        b_ub = np.concatenate([np.full(2 * w.shape[0], lim), [-1.0]])
+        res = linprog(c=np.zeros(w.shape[1]), A_ub=a_ub, b_ub=b_ub, bounds=[(0.0, 1.0)] * w.shape[1],
                       method="highs")
         return res.status == 0
 
@@ -878,7 +921,7 @@ class EnumerationBackend:
         def leaf() -> None:
             gens = [(i, g["gen"]) for i, g in chosen]
             st["combo_leaves"] += 1
-            if not self._exact_ok(gens, heights, cyl):
+            if not self._exact_ok(gens, [(i, g["ang"]) for i, g in chosen], heights, cyl):
                 return
             st["combo_balanced"] += 1
             self._assign_members(ctx, models, configs, chosen, coplanar)
@@ -889,8 +932,7 @@ class EnumerationBackend:
             if margin_mode and margin_threshold() >= global_ub - 1e-12:
                 return  # the incumbent attains the margin of every normal at once: optimal
             counter[0] += 1
-            if counter[0] % 64 == 0:
-                ctx.check()
+            ctx.check()
             if margin_mode and chosen and not margin_ok(i):
                 return
             if i == nf:
@@ -988,9 +1030,8 @@ class EnumerationBackend:
                 return enough()
             i = fingers_idx[k]
             partners = [(kk, fingers_idx[kk]) for kk in range(k) if fingers_idx[kk] in coplanar[i]]
-            for n_try, ci in enumerate(groups[k]["members"]):
-                if n_try % 64 == 63:
-                    ctx.check()
+            for ci in groups[k]["members"]:
+                ctx.check()  # every try: a crossing test or a leaf's LP and verification follows
                 if any(crosses(i, ci, ib, pick[kk]) for kk, ib in partners):
                     continue
                 pick.append(ci)

@@ -48,31 +48,14 @@ from ..kinematics import junctions, orientation_period, phalanx_lengths
 from ..result import Candidate, candidate_from
 from ..schema import Finger, Problem
 from ..verify import verify
-from ._quiet import native_stdout_to_devnull
+from ._quiet import silence_highs_banner
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
+from .registry import method_info
 
 SOLVERS = {"highs": "HIGHS", "scip": "SCIP"}
 MAX_PERIOD = 64
 BIG_M_INFLATE = 1.001
 BIG_M_ABS = 1e-6
-
-
-_HIGHS_QUIET = False
-
-
-def _silence_highs_banner() -> None:
-    """HiGHS prints a banner to the C-level stdout when the first Highs() is made; make that
-    first one with stdout pointed at /dev/null."""
-    global _HIGHS_QUIET
-    if _HIGHS_QUIET:
-        return
-    _HIGHS_QUIET = True
-    try:
-        import highspy
-    except ImportError:  # pragma: no cover
-        return
-    with native_stdout_to_devnull():
-        highspy.Highs()
 
 
 class MilpGarbage(RuntimeError):
@@ -139,8 +122,8 @@ class _FingerModel:
 class MilpBackend:
     """Mixed-integer model with verify-and-cut (see module docstring)."""
 
-    proves_infeasibility = True
-    exact = True
+    proves_infeasibility = method_info("milp").proves_infeasibility
+    exact = method_info("milp").exact
 
     def __init__(self, solver: str = "highs", polygon_sides: int = 16, max_cuts: int = 200,
                  nonpen: bool = True, highs_options: dict[str, Any] | None = None,
@@ -461,7 +444,7 @@ class MilpBackend:
         prob = cp.Problem(cp.Minimize(obj_expr), cons)
         t_lim = max(remaining, 0.01)
         if self.solver == "highs":
-            _silence_highs_banner()
+            silence_highs_banner()
         t_call = time.monotonic()
         try:
             self._call_solver(prob, t_lim)

@@ -28,6 +28,7 @@ from ..schema import Problem
 from ..verify import verify
 from ._quiet import native_stdout_to_devnull
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
+from .registry import method_info
 
 SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: bonmin's NLPs are local: a few starting points (all binaries and alphas at this value)
@@ -36,8 +37,8 @@ STARTS = (1.0, 0.5, 0.0)
 
 class MinlpBackend:
     name = "minlp"
-    proves_infeasibility = False
-    exact = False
+    proves_infeasibility = method_info("minlp").proves_infeasibility
+    exact = method_info("minlp").exact
 
     def available(self) -> tuple[bool, str]:
         try:

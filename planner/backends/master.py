@@ -1,0 +1,434 @@
+"""Many-finger master: candidate configurations by enumeration, one per finger chosen by a MILP.
+
+Columns. For every interacting finger, :func:`.enumeration.finger_configurations` lists its
+*candidates*: every configuration that is valid alone (no penetration, no self-intersection)
+and ends with a contact phalanx, with its contacts (normal angles; the points follow from the
+normals and the plane). "This finger does not touch" is the implicit null choice. Candidates
+are grouped by their *normal signature* (the multiset of contact normals, rounded to 1e-9): the
+members of a group are interchangeable for equilibrium and differ only in their segments.
+
+Master MILP (highspy directly, ``addCol`` / ``addRow`` between rounds; SCIP selectable):
+
+* ``y_g in {0, 1}`` per group, ``sum_g y_g <= 1`` per finger;
+* ``alpha_gc in [0, 1]``, ``alpha_gc <= y_g``, one per contact of the group;
+* joint equilibrium within the verifier's tolerance: the force sum, and for a cylinder the
+  (x, y) moment sum about the centre (a frictionless normal in the plane ``z = h`` through the
+  axis has moment ``h (-n_y, n_x, 0)``), each lie in the regular octagon circumscribing the disc
+  of radius ``10 tol`` (the verifier's 2-norm rule, SPEC section 3);
+* non-triviality: some ``alpha = 1`` (a binary ``z`` per contact, ``alpha >= z``, ``sum z >= 1``):
+  the verifier's "the largest alpha is 1", so near-balanced small forces are not mistaken for a
+  grasp at soft tolerances;
+* ``max_margin``: a margin ``eps`` and four more alpha blocks that balance the disturbances
+  ``eps (+-1, +-1)`` exactly (planner.equilibrium's L-inf margin, one LP corner per block);
+* ``min_phalanges``: cost = the fewest extended phalanges among a group's members.
+
+Members. A group is *expanded* only where the master wants it: when the configurations it
+would use cross a coplanar finger's (checked exactly on the incumbent), or to list distinct
+solutions. Expanding adds ``x_c in {0, 1}`` per member with ``sum_c x_c = y_g`` (costs move to
+the members) and, against every expanded group of every coplanar finger, the conflicts from
+:func:`planner.collision.crossing_matrix` (all member pairs at once, numpy) as the rows
+``x_a + sum_{b crosses a} x_b <= 1``: since at most one member of the other group is chosen,
+this row is exactly "a crosses none of the chosen", one row per member instead of one per pair.
+
+Every proposal is checked in full: exact crossing of the chosen members, alphas from
+:func:`planner.equilibrium.solve_alphas` on the verifier's contact set, then the verifier. A
+proposal whose contacts do not balance is cut by a no-good on its groups (all their members
+share the normals); any other rejection by a no-good on its members.
+
+Why ``infeasible`` is a proof. (1) Completeness of the columns: a valid grasp uses, on each
+finger, a configuration that is valid alone; dropping its segments after the last contact
+phalanx keeps every contact and removes segments, so it stays valid (no new penetration,
+self-intersection or crossing; the same contacts balance with the same alphas; it has fewer
+phalanges and the same margin). So some grasp uses only listed candidates, for every objective.
+The candidate search drops a configuration only by that rule (the reach rule of the
+enumeration: a subtree whose segments cannot touch the object is dominated by its root) and by
+canonical rotations (same geometry); no cone dominance between groups is used. (2) The master
+is a relaxation on those candidates: any grasp on them gives a feasible point (its groups,
+its alphas, which satisfy the octagon rows because they satisfy the 2-norm rule, and one of
+which is 1), and unexpanded groups drop the crossing rows, expanded ones state
+exactly the crossings. (3) Cuts remove only selections that the checks rejected: a group
+no-good only where the contacts of those groups cannot balance. Hence an infeasible master
+means no grasp. Likewise the master's optimum bounds every grasp's objective, so a proposal
+that passes the checks at a proven master optimum is optimal (``min_phalanges`` costs are the
+members' true phalanx counts once a group's chosen member is the cheapest one: unexpanded groups
+use their first member, which is the cheapest).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..collision import crossing_matrix, pad_segments, segment_boxes
+from ..deadline import DeadlineReached
+from ..equilibrium import contact_candidates, solve_alphas
+from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_from
+from ..schema import Finger, Problem
+from . import _lp
+from .base import BackendOutcome, BackendUnavailable, SolveOptions
+from .enumeration import FingerModel, finger_configurations
+from .registry import method_info
+
+COUNTERS = ("master_solves", "expanded_groups", "expanded_members", "conflict_rows", "conflict_pairs",
+            "conflict_pairs_checked", "no_good_cuts", "equilibrium_cuts", "crossing_rounds", "proposals", "rejected")
+_S = 1.0 / math.sqrt(2.0)
+#: the octagon's directions (each row is two-sided); its inradius is the disc's radius
+OCTAGON = ((1.0, 0.0), (0.0, 1.0), (_S, _S), (_S, -_S))
+#: the four disturbance corners of the L-inf margin (planner.equilibrium.grasp_margin)
+CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
+
+
+@dataclass
+class _Group:
+    finger: int  # index among the interacting fingers
+    ang: np.ndarray  # contact normal angles
+    members: list[int]  # indices into the finger's candidates, cheapest first
+    nphal: int  # fewest extended phalanges among the members
+    y: int = -1
+    alpha: list[int] = field(default_factory=list)
+    x: list[int] | None = None  # member columns once expanded
+    box: np.ndarray | None = None
+
+    @property
+    def expanded(self) -> bool:
+        return self.x is not None
+
+
+class _Master:
+    """The MILP of one request and its rounds (see the module docstring)."""
+
+    def __init__(self, problem: Problem, fingers: list[Finger], models: list[FingerModel],
+                 configs: list[list[dict[str, Any]]], objective: str, solver: str, check, stats: dict) -> None:
+        self.problem = problem
+        self.fingers = fingers
+        self.models = models
+        self.configs = configs
+        self.objective = objective
+        self.check = check
+        self.st = stats
+        tol = problem.tol
+        self.cyl = problem.object.shape == "cylinder"
+        zc = problem.object.center_3d[2]
+        self.heights = [f.plane_z - zc for f in fingers]
+        self.coplanar = [[j for j, g in enumerate(fingers) if j != i and abs(g.plane_z - f.plane_z) <= tol]
+                         for i, f in enumerate(fingers)]
+        self.m = _lp.make_model(solver, gap=1e-7 if objective == "max_margin" else 0.0)
+        self.groups: list[list[_Group]] = [self._group(i) for i in range(len(fingers))]
+        self._segments: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._build()
+
+    # -- columns ----------------------------------------------------------------------------
+
+    def _group(self, i: int) -> list[_Group]:
+        by_sig: dict[tuple, _Group] = {}
+        for ci, c in enumerate(self.configs[i]):
+            sig = tuple(sorted((round(math.cos(a), 9) + 0.0, round(math.sin(a), 9) + 0.0) for a in c["ang"]))
+            g = by_sig.get(sig)
+            if g is None:
+                by_sig[sig] = g = _Group(i, np.asarray(c["ang"], dtype=float), [], c["nphal"])
+            g.members.append(ci)
+            g.nphal = min(g.nphal, c["nphal"])
+        cfg = self.configs[i]
+        out = sorted(by_sig.values(), key=lambda g: (g.nphal, min(g.members)))
+        for g in out:
+            g.members.sort(key=lambda ci: (cfg[ci]["nphal"], ci))
+            sa, sb = pad_segments([cfg[ci]["sa"] for ci in g.members], [cfg[ci]["sb"] for ci in g.members])
+            bx = segment_boxes(sa, sb)
+            g.box = np.array([bx[:, 0].min(), bx[:, 1].max(), bx[:, 2].min(), bx[:, 3].max()])
+        return out
+
+    def _wrench(self, i: int, a: float) -> list[float]:
+        nx, ny = math.cos(a), math.sin(a)
+        if not self.cyl:
+            return [nx, ny]
+        h = self.heights[i]
+        return [nx, ny, -h * ny, h * nx]
+
+    def _build(self) -> None:
+        m = self.m
+        margin = self.objective == "max_margin"
+        dims = 4 if self.cyl else 2
+        rows: list[tuple[list[int], list[float]]] = [([], []) for _ in range(dims)]
+        corner_rows = [[([], []) for _ in range(dims)] for _ in CORNERS]
+        all_alpha: list[int] = []
+        for glist in self.groups:
+            ys = []
+            for g in glist:
+                cost = g.nphal if self.objective == "min_phalanges" else 0.0
+                g.y = m.add_col(cost, 0.0, 1.0, integer=True)
+                ys.append(g.y)
+                for a in g.ang:
+                    w = self._wrench(g.finger, float(a))
+                    col = m.add_col(0.0, 0.0, 1.0)
+                    g.alpha.append(col)
+                    all_alpha.append(col)
+                    m.add_row(-math.inf, 0.0, [col, g.y], [1.0, -1.0])
+                    for r in range(dims):
+                        rows[r][0].append(col)
+                        rows[r][1].append(w[r])
+                    if margin:
+                        for k in range(len(CORNERS)):
+                            ck = m.add_col(0.0, 0.0, 1.0)
+                            m.add_row(-math.inf, 0.0, [ck, g.y], [1.0, -1.0])
+                            for r in range(dims):
+                                corner_rows[k][r][0].append(ck)
+                                corner_rows[k][r][1].append(w[r])
+            if ys:
+                m.add_row(-math.inf, 1.0, ys, [1.0] * len(ys))
+        lim = 10.0 * self.problem.tol
+        for block in ((0, 1), (2, 3)) if self.cyl else ((0, 1),):
+            (ix, vx), (iy, vy) = rows[block[0]], rows[block[1]]
+            for dx, dy in OCTAGON:
+                m.add_row(-lim, lim, ix + iy, [dx * c for c in vx] + [dy * c for c in vy])
+        # the largest alpha is 1: some contact is at full modulus (a binary per contact, one chosen)
+        full = []
+        for col in all_alpha:
+            z = m.add_col(0.0, 0.0, 1.0, integer=True)
+            m.add_row(0.0, math.inf, [col, z], [1.0, -1.0])
+            full.append(z)
+        m.add_row(1.0, math.inf, full, [1.0] * len(full))
+        self.eps = -1
+        if margin:
+            self.eps = m.add_col(-1.0, 0.0, 1e3)
+            for k, (wx, wy) in enumerate(CORNERS):
+                for r in range(dims):
+                    idx, val = corner_rows[k][r]
+                    extra = {0: wx, 1: wy}.get(r)
+                    if extra is not None:
+                        idx, val = idx + [self.eps], val + [extra]
+                    m.add_row(0.0, 0.0, idx, val)
+        self.st["master_columns"] = m.ncols
+        self.st["master_rows"] = m.nrows
+
+    def segments(self, i: int, ci: int) -> tuple[np.ndarray, np.ndarray]:
+        c = self.configs[i][ci]
+        return c["sa"], c["sb"]
+
+    def expand(self, g: _Group) -> None:
+        """Member columns for a group, and its crossing conflicts with expanded coplanar groups."""
+        if g.expanded:
+            return
+        m = self.m
+        cfg = self.configs[g.finger]
+        g.x = []
+        for ci in g.members:
+            cost = cfg[ci]["nphal"] if self.objective == "min_phalanges" else 0.0
+            g.x.append(m.add_col(cost, 0.0, 1.0, integer=True))
+        m.add_row(0.0, 0.0, g.x + [g.y], [1.0] * len(g.x) + [-1.0])
+        if self.objective == "min_phalanges":
+            m.set_cost(g.y, 0.0)
+        self.st["expanded_groups"] += 1
+        self.st["expanded_members"] += len(g.x)
+        fa = self.models[g.finger]
+        sa_a, sb_a = pad_segments([cfg[ci]["sa"] for ci in g.members], [cfg[ci]["sb"] for ci in g.members])
+        for j in self.coplanar[g.finger]:
+            fb = self.models[j]
+            eps = max(fa.eps, fb.eps)
+            for h in self.groups[j]:
+                if not h.expanded or not self._boxes_near(g, h, eps):
+                    continue
+                cfb = self.configs[j]
+                sa_b, sb_b = pad_segments([cfb[ci]["sa"] for ci in h.members], [cfb[ci]["sb"] for ci in h.members])
+                conf = crossing_matrix(sa_a, sb_a, sa_b, sb_b, fa.base, fb.base, eps, check=self.check)
+                self.st["conflict_pairs_checked"] += conf.size
+                for a in np.nonzero(conf.any(axis=1))[0]:
+                    bs = np.nonzero(conf[a])[0]
+                    m.add_row(-math.inf, 1.0, [g.x[a]] + [h.x[b] for b in bs], [1.0] * (1 + bs.size))
+                    self.st["conflict_rows"] += 1
+                    self.st["conflict_pairs"] += int(bs.size)
+
+    def _boxes_near(self, g: _Group, h: _Group, eps: float) -> bool:
+        a, b = g.box, h.box
+        if abs(self.models[g.finger].base - self.models[h.finger].base) < eps:
+            return True
+        return bool(a[0] <= b[1] + eps and b[0] <= a[1] + eps and a[2] <= b[3] + eps and b[2] <= a[3] + eps)
+
+    # -- rounds -----------------------------------------------------------------------------
+
+    def solve(self, time_limit: float) -> tuple[str, list[tuple[_Group, int]] | None, float]:
+        """Solve; the chosen (group, member position) per finger, and the margin variable."""
+        self.st["master_solves"] += 1
+        t0 = time.monotonic()
+        state, x = self.m.solve(time_limit)
+        self.st["master_time"] += time.monotonic() - t0
+        if x is None:
+            return state, None, 0.0
+        chosen = []
+        for glist in self.groups:
+            for g in glist:
+                if x[g.y] > 0.5:
+                    pos = 0
+                    if g.expanded:
+                        pos = int(np.argmax([x[c] for c in g.x]))
+                    chosen.append((g, pos))
+                    break
+        eps = float(x[self.eps]) if self.eps >= 0 else 0.0
+        return state, chosen, eps
+
+    def crossings(self, chosen: list[tuple[_Group, int]]) -> list[tuple[int, int]]:
+        """Pairs (indices into ``chosen``) of coplanar choices whose configurations meet."""
+        bad = []
+        for a in range(len(chosen)):
+            ga, pa = chosen[a]
+            for b in range(a + 1, len(chosen)):
+                gb, pb = chosen[b]
+                if gb.finger not in self.coplanar[ga.finger]:
+                    continue
+                fa, fb = self.models[ga.finger], self.models[gb.finger]
+                sa, sb = self.segments(ga.finger, ga.members[pa])
+                ta, tb = self.segments(gb.finger, gb.members[pb])
+                hit = crossing_matrix(sa[None, :], sb[None, :], ta[None, :], tb[None, :], fa.base, fb.base,
+                                      max(fa.eps, fb.eps))
+                if hit[0, 0]:
+                    bad.append((a, b))
+        return bad
+
+    def forbid_pair(self, ga: _Group, pa: int, gb: _Group, pb: int) -> None:
+        self.m.add_row(-math.inf, 1.0, [ga.x[pa], gb.x[pb]], [1.0, 1.0])
+        self.st["conflict_rows"] += 1
+
+    def no_good(self, chosen: list[tuple[_Group, int]], members: bool) -> None:
+        """Exclude exactly this selection: its groups (``members=False``) or its members."""
+        sel: list[int] = []
+        for g, pos in chosen:
+            sel.append(g.x[pos] if members and g.expanded else g.y)
+        sel_set = set(sel)
+        others = []
+        for glist in self.groups:
+            for g in glist:
+                if members and g.expanded:
+                    others.extend(c for c in g.x if c not in sel_set)
+                elif g.y not in sel_set:
+                    others.append(g.y)
+        self.m.add_row(-math.inf, len(sel) - 1.0, sel + others, [1.0] * len(sel) + [-1.0] * len(others))
+        self.st["no_good_cuts"] += 1
+
+
+class MasterBackend:
+    """Exact many-finger planner: per-finger enumeration of columns, a MILP master over them."""
+
+    name = "master"
+    proves_infeasibility = method_info("master").proves_infeasibility
+    exact = method_info("master").exact
+
+    def __init__(self, solver: str = "highs") -> None:
+        self.solver = solver
+
+    def available(self) -> tuple[bool, str]:
+        mod = "highspy" if self.solver == "highs" else "pyscipopt"
+        try:
+            __import__(mod)
+        except ImportError as exc:
+            return False, f"{mod} is not installed: {exc}"
+        return True, ""
+
+    def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
+        ok, why = self.available()
+        if not ok:
+            raise BackendUnavailable(why)
+        t0 = time.monotonic()
+        stop = options.stop
+        verifier = options.verifier_for(problem)
+        objective = options.objective
+        nsol = max(1, int(options.max_solutions))
+        st: dict[str, Any] = dict.fromkeys(COUNTERS, 0)
+        st["master_time"] = 0.0
+        fingers = [f for f in problem.hand.fingers if problem.interacting(f)]
+        st["interacting_fingers"] = len(fingers)
+        found: list[tuple[Candidate, float]] = []
+        complete = False
+        try:
+            models = [FingerModel(f, problem) for f in fingers]
+            configs = []
+            t_cols = time.monotonic()
+            for fm in models:
+                configs.append(finger_configurations(fm, stop.check, st))
+            st["columns_time"] = time.monotonic() - t_cols
+            st["configs_per_finger"] = [len(c) for c in configs]
+            if sum(len(c) for c in configs) == 0:
+                complete = True  # nothing touches the object: no grasp
+            else:
+                master = _Master(problem, fingers, models, configs, objective, self.solver, stop.check, st)
+                st["groups_per_finger"] = [len(g) for g in master.groups]
+                complete = self._rounds(problem, master, options, verifier, found, nsol, st)
+        except DeadlineReached:
+            st["stopped_by"] = "time"
+        st["wall_time"] = time.monotonic() - t0
+        st["verifier_runs"] = verifier.runs
+        if objective == "max_margin":
+            found.sort(key=lambda fm: -fm[1])  # stable: master order among equal margins
+        cands = [c for c, _m in found[:nsol]]
+        if cands:
+            status = OPTIMAL if (complete or objective == "feasible") else FEASIBLE
+        else:
+            status = INFEASIBLE if complete else TIMEOUT
+        msg = {OPTIMAL: f"{len(cands)} grasp(s)", INFEASIBLE: "master MILP infeasible over complete candidate sets: "
+               "no grasp exists", FEASIBLE: "stopped by the time limit before optimality was proven",
+               TIMEOUT: "stopped by the time limit before a grasp was found or excluded"}[status]
+        return BackendOutcome(status=status, candidates=cands, solver=f"master/{self.solver}", message=msg, stats=st)
+
+    def _rounds(self, problem: Problem, master: _Master, options: SolveOptions, verifier, found: list,
+                nsol: int, st: dict) -> bool:
+        """Solve, check, cut or accept, until enough grasps, a proof, or the deadline.
+        Returns whether the search is complete (a proof of optimality or of infeasibility)."""
+        stop = options.stop
+        objective = options.objective
+        while True:
+            stop.check()
+            state, chosen, _eps = master.solve(stop.remaining())
+            if state == _lp.INFEASIBLE:
+                return True
+            if chosen is None:
+                st["stopped_by"] = "time"
+                return False
+            at_optimum = state == _lp.OPTIMAL
+            bad = master.crossings(chosen)
+            if bad:
+                st["crossing_rounds"] += 1
+                for a, b in bad:
+                    (ga, pa), (gb, pb) = chosen[a], chosen[b]
+                    if ga.expanded and gb.expanded:
+                        master.forbid_pair(ga, pa, gb, pb)  # the conflict rows should have held it
+                    for g in (ga, gb):
+                        master.expand(g)
+                continue
+            st["proposals"] += 1
+            part = {}
+            for g, pos in chosen:
+                fm = master.models[g.finger]
+                c = master.configs[g.finger][g.members[pos]]
+                part[fm.finger.name] = fm.controls(c["idx"], c["ms"])
+            config = {f.name: part.get(f.name, ((0,) * f.phalanges, (0,) * f.phalanges))
+                      for f in problem.hand.fingers}
+            contacts = contact_candidates(problem, config)
+            alpha = solve_alphas(problem, contacts, check=stop.check)
+            if alpha is None:
+                st["equilibrium_cuts"] += 1
+                st["rejected"] += 1
+                master.no_good(chosen, members=False)
+                continue
+            alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
+            for c, a in zip(contacts, alpha, strict=True):
+                alphas[c.finger][c.phalanx - 1] = float(a)
+            cand = candidate_from(problem, config, alphas)
+            if not verifier(cand).valid:
+                st["rejected"] += 1
+                for g, _p in chosen:
+                    master.expand(g)
+                master.no_good(chosen, members=True)
+                continue
+            margin = verifier.margin(cand) if objective == "max_margin" else 0.0
+            found.append((cand, margin))
+            if objective != "feasible" and not at_optimum:
+                st["stopped_by"] = "time"
+                return False  # the incumbent at the limit: feasible, not proven
+            if len(found) >= nsol:
+                return True
+            for g, _p in chosen:
+                master.expand(g)
+            master.no_good(chosen, members=True)
+
