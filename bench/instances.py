@@ -231,14 +231,14 @@ def soft_cylinder_hand(k: int, seed: int = 0, tolerance: float | None = None, ti
 def random_soft_hand(seed: int) -> dict:
     """One hand of a seeded random family for cross-checks: 2-4 coplanar fingers on a ring (or,
     every fourth seed, five fingers on three planes around a cylinder), K = 6..10, soft
-    tolerance 1e-3..1e-2 (at 1e-6 random geometry almost never touches), ring and object radii
-    drawn so that many configurations touch."""
+    tolerance 2e-3..1e-2 (at 1e-6 random geometry almost never touches), bases 0.05..0.3 off
+    the object: about 40 % of them are graspable."""
     rng = np.random.default_rng(50_000 + seed)
     n = int(rng.integers(2, 5))
     k = int(rng.integers(6, 11))
-    tol = float(10 ** rng.uniform(-3, -2))
+    tol = float(10 ** rng.uniform(-2.7, -2))
     radius = float(rng.uniform(0.2, 0.45))
-    ring = radius + float(rng.uniform(0.25, 0.6))
+    ring = radius + float(rng.uniform(0.05, 0.3))
     if seed % 4 == 3:
         return soft_cylinder_hand(k, seed, tolerance=tol, ring=ring, radius=radius, time_limit=30.0)
     return soft_ring_hand(n, k, seed, tolerance=tol, ring=ring, radius=radius, time_limit=30.0)

@@ -13,14 +13,23 @@ import time
 import pytest
 
 import problems
-from bench.instances import single_finger
+from bench.instances import single_finger, soft_ring_hand, two_fingers
 from planner.backends.base import SolveOptions
-from planner.plan import make_backend
+from planner.backends.registry import METHODS, method_info
+from planner.plan import certify, make_backend
 from planner.schema import Problem
 from planner.verify import verify
 
-BACKENDS = [("milp", "highs"), ("milp", "scip"), ("enumeration", None)]
-IDS = ["milp-highs", "milp-scip", "enumeration"]
+#: every registered method, with each solver it takes: the suite runs on all of them
+BACKENDS = [(m.name, s) for m in METHODS for s in (m.solvers or (None,))]
+IDS = [f"{n}-{s}" if s else n for n, s in BACKENDS]
+#: a many-finger case that every method answers quickly: two opposing fingers sharing a base
+TWO = two_fingers(4, count=6)[2]
+assert TWO["name"] == "two-K4-2"
+CASES = {"primary_2pi5": problems.load("primary_2pi5"), "primary_2pi3_rho2": problems.load("primary_2pi3_rho2"),
+         "selfsimilar_depth2": problems.load("selfsimilar_depth2"), "two-K4-2": TWO}
+#: methods that are local searches get a short limit (bonmin is slow and never proves anything)
+LIMIT_S = {"minlp": 4.0}
 
 
 def backend(method, solver):
@@ -28,7 +37,19 @@ def backend(method, solver):
 
 
 def solve(method, solver, problem, **kw):
-    return backend(method, solver).solve(problem, SolveOptions(**{"time_limit_s": 60.0, **kw}))
+    kw = {"time_limit_s": LIMIT_S.get(method, 60.0), **kw}
+    return backend(method, solver).solve(problem, SolveOptions(**kw))
+
+
+def accepts(method, problem) -> str | None:
+    inter = [f for f in problem.hand.fingers if problem.interacting(f)]
+    return method_info(method).accepts(len(inter), max((f.phalanges for f in inter), default=0))
+
+
+def skip_unless_accepted(method, problem):
+    why = accepts(method, problem)
+    if why:
+        pytest.skip(why)
 
 
 def assert_all_valid(problem, outcome):
@@ -42,40 +63,61 @@ def assert_all_valid(problem, outcome):
 def test_bundled_problems_get_their_expected_status(method, solver, name):
     data = problems.load(name)
     problem = Problem.model_validate(data)
+    skip_unless_accepted(method, problem)
     out = solve(method, solver, problem)
     expected = data["expected"]["status"]
-    assert out.status == expected, (out.status, out.message)
+    info = method_info(method)
     assert_all_valid(problem, out)
-    if expected == "optimal":
-        assert out.candidates
+    if info.proves_infeasibility and info.exact:
+        assert out.status == expected, (out.status, out.message)
+        if expected == "optimal":
+            assert out.candidates
+    else:  # a local method: never a proof, and what it finds is right
+        assert out.status in ({expected} - {"infeasible"}) | {"timeout"}, (out.status, out.message)
 
 
 @pytest.mark.parametrize("method,solver", BACKENDS, ids=IDS)
 def test_backend_is_deterministic(method, solver):
-    problem = Problem.model_validate(problems.load("selfsimilar_depth2"))
-    a = solve(method, solver, problem, max_solutions=3)
-    b = solve(method, solver, problem, max_solutions=3)
-    assert a.status == b.status
-    assert [c.pattern() for c in a.candidates] == [c.pattern() for c in b.candidates]
+    for data in (CASES["selfsimilar_depth2"], TWO):
+        problem = Problem.model_validate(data)
+        if accepts(method, problem):
+            continue
+        a = solve(method, solver, problem, max_solutions=3)
+        b = solve(method, solver, problem, max_solutions=3)
+        assert a.status == b.status
+        if method_info(method).exact:
+            # bonmin is not bit-for-bit deterministic under load: the verdict only
+            assert [c.pattern() for c in a.candidates] == [c.pattern() for c in b.candidates]
+
+
+def hard_instances(method):
+    """A long single finger, and (for the methods that take it) a 10-finger soft-contact hand."""
+    out = [single_finger(12 if method == "bruteforce" else 16, seed=3)[-1], soft_ring_hand(10, 16, seed=1)]
+    return [p for p in (Problem.model_validate(d) for d in out) if not accepts(method, p)]
 
 
 @pytest.mark.parametrize("method,solver", BACKENDS, ids=IDS)
 def test_backend_respects_its_time_limit(method, solver):
-    # a hard instance: two long fingers, a circle that only some configurations touch
-    data = single_finger(16, seed=3)[-1]
-    problem = Problem.model_validate(data)
-    t0 = time.monotonic()
-    out = solve(method, solver, problem, time_limit_s=0.5)
-    elapsed = time.monotonic() - t0
-    assert elapsed < 0.5 + 3.0  # the limit plus set-up slack (model build, one LP)
-    assert out.status in ("optimal", "feasible", "infeasible", "timeout")
-    assert_all_valid(problem, out)
+    for problem in hard_instances(method):
+        t0 = time.monotonic()
+        out = solve(method, solver, problem, time_limit_s=0.5)
+        elapsed = time.monotonic() - t0
+        # the bench's time-limit row measures the overrun (target 0.5 s); here: no runaway
+        assert elapsed < 0.5 + 3.0, (problem.name, elapsed)
+        assert out.status in ("optimal", "feasible", "infeasible", "timeout")
+        assert_all_valid(problem, out)
 
 
-@pytest.mark.parametrize("method,solver", BACKENDS, ids=IDS)
+EXACT = [(m, s) for m, s in BACKENDS if method_info(m).exact]
+EXACT_IDS = [f"{n}-{s}" if s else n for n, s in EXACT]
+
+
+@pytest.mark.parametrize("method,solver", EXACT, ids=EXACT_IDS)
 @pytest.mark.parametrize("objective", ["min_phalanges", "max_margin"])
-def test_objectives_agree_across_backends(method, solver, objective):
-    problem = Problem.model_validate(problems.load("primary_2pi5"))
+@pytest.mark.parametrize("name", ["primary_2pi5", "two-K4-2"])
+def test_objectives_agree_across_backends(method, solver, objective, name):
+    problem = Problem.model_validate(CASES[name])
+    skip_unless_accepted(method, problem)
     out = solve(method, solver, problem, objective=objective)
     assert out.status == "optimal"
     assert_all_valid(problem, out)
@@ -83,19 +125,25 @@ def test_objectives_agree_across_backends(method, solver, objective):
     if objective == "min_phalanges":
         assert out.candidates[0].extended() == ref.candidates[0].extended()
     else:
-        from planner.plan import certify
-
         assert certify(problem, out.candidates[0]).margin == pytest.approx(
             certify(problem, ref.candidates[0]).margin, abs=1e-6)
 
 
-@pytest.mark.parametrize("method,solver", BACKENDS, ids=IDS)
-def test_max_solutions_returns_distinct_patterns(method, solver):
-    problem = Problem.model_validate(problems.load("primary_2pi3_rho2"))
+@pytest.mark.parametrize("method,solver", EXACT, ids=EXACT_IDS)
+@pytest.mark.parametrize("name", ["primary_2pi3_rho2", "two-K4-2"])
+def test_max_solutions_returns_distinct_patterns(method, solver, name):
+    problem = Problem.model_validate(CASES[name])
+    skip_unless_accepted(method, problem)
     out = solve(method, solver, problem, max_solutions=4)
     pats = [c.pattern() for c in out.candidates]
     assert 1 < len(pats) <= 4 and len(set(pats)) == len(pats)
     assert_all_valid(problem, out)
+
+
+def test_every_backend_class_carries_its_registry_flags():
+    for m in METHODS:
+        b = make_backend(m.name)
+        assert (b.name, b.proves_infeasibility, b.exact) == (m.name, m.proves_infeasibility, m.exact)
 
 
 def cross_check_instances():
@@ -132,19 +180,13 @@ def test_milp_agrees_with_enumeration_on_random_instances(chunk):
     assert graspable > 0
 
 
-@pytest.mark.parametrize("name", problems.names())
-def test_minlp_comparison_method_conforms(name):
-    """bonmin (casadi) is local: it may miss grasps, but it never claims a proof, and what it
-    returns is verified; it finds the papers' primary grasps."""
-    data = problems.load(name)
-    problem = Problem.model_validate(data)
-    out = solve("minlp", None, problem, time_limit_s=4)
-    assert out.status in ("optimal", "timeout")
-    assert_all_valid(problem, out)
-    if data["expected"]["status"] == "infeasible":
-        assert out.status == "timeout" and not out.candidates
-    if name in ("primary_2pi3_rho2", "rhombus_pi2", "primary_2pi5"):
-        assert out.status == "optimal"
+def test_minlp_finds_the_papers_primary_grasps():
+    """bonmin (casadi) is local: it may miss grasps, but it finds the papers' primary grasps."""
+    for name in ("primary_2pi3_rho2", "rhombus_pi2", "primary_2pi5"):
+        problem = Problem.model_validate(problems.load(name))
+        out = solve("minlp", None, problem)
+        assert out.status == "optimal", name
+        assert_all_valid(problem, out)
 
 
 def test_minlp_repeats_its_answer():

@@ -1,0 +1,193 @@
+"""The many-finger master: each of its paths forced on a real hand, every answer re-verified,
+and the master cross-checked against the enumeration's combination search and the direct MILP."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+import problems
+from bench.instances import random_soft_hand, soft_cylinder_hand, soft_ring_hand, two_fingers
+from planner.backends import master as master_mod
+from planner.backends.base import SolveOptions
+from planner.collision import fingers_cross
+from planner.plan import make_backend, plan
+from planner.schema import Problem
+from planner.verify import verify
+
+
+def solve(problem, solver="highs", **kw):
+    return make_backend("master", solver).solve(problem, SolveOptions(**{"time_limit_s": 60.0, **kw}))
+
+
+def assert_valid(problem, outcome):
+    for cand in outcome.candidates:
+        rep = verify(problem, cand.spec(problem))
+        assert rep.valid, rep.violations
+
+
+def test_grasp_found_on_the_papers_cylinder():
+    problem = Problem.model_validate(problems.load("cylinder_five_fingers"))
+    out = solve(problem)
+    assert out.status == "optimal" and len(out.candidates) == 1
+    assert_valid(problem, out)
+    assert out.stats["master_solves"] >= 1 and out.stats["interacting_fingers"] == 5
+
+
+def test_infeasible_is_proven_by_the_master_milp():
+    problem = Problem.model_validate(soft_cylinder_hand(12, seed=1))
+    out = solve(problem)
+    assert out.status == "infeasible" and not out.candidates
+    assert out.stats["master_solves"] == 1 and sum(out.stats["configs_per_finger"]) > 0
+
+
+def test_crossing_fingers_get_their_members_expanded_and_conflict_rows():
+    """Coplanar soft fingers: the first choice crosses; the groups involved are expanded into
+    their member configurations (lazy candidates) with the conflicts as rows, and the answer
+    has no crossing."""
+    problem = Problem.model_validate(soft_ring_hand(7, 12, seed=3))
+    out = solve(problem)
+    st = out.stats
+    assert out.status == "optimal"
+    assert_valid(problem, out)
+    assert st["crossing_rounds"] >= 1 and st["expanded_groups"] >= 2 and st["conflict_rows"] >= 1
+    assert st["expanded_members"] < sum(st["configs_per_finger"])  # only some groups were expanded
+    cand = out.candidates[0]
+    fingers = {f.name: f for f in problem.hand.fingers}
+    used = [n for n, (u, _v, _a) in cand.fingers.items() if any(u)]
+    for i, a in enumerate(used):
+        for b in used[i + 1:]:
+            ua, va, _ = cand.fingers[a]
+            ub, vb, _ = cand.fingers[b]
+            assert not fingers_cross(fingers[a], ua, va, fingers[b], ub, vb)
+
+
+def test_infeasible_when_every_balanced_choice_crosses():
+    problem = Problem.model_validate(random_soft_hand(161))
+    out = solve(problem)
+    assert out.status == "infeasible"
+    assert out.stats["crossing_rounds"] >= 1 and out.stats["conflict_rows"] >= 1
+    ref = make_backend("enumeration").solve(problem, SolveOptions(time_limit_s=30))
+    assert ref.status == "infeasible"
+
+
+def test_unbalanced_choices_are_cut_and_the_search_goes_on():
+    problem = Problem.model_validate(soft_cylinder_hand(12, seed=3))
+    out = solve(problem)
+    assert out.status == "optimal"
+    assert_valid(problem, out)
+    assert out.stats["equilibrium_cuts"] >= 1 and out.stats["master_solves"] == out.stats["equilibrium_cuts"] + 1
+
+
+def test_time_limit_hit_while_listing_candidates():
+    problem = Problem.model_validate(soft_ring_hand(10, 16, seed=1))
+    t0 = time.monotonic()
+    out = solve(problem, time_limit_s=0.05)
+    assert time.monotonic() - t0 < 0.05 + 0.5
+    assert out.status == "timeout" and not out.candidates and out.stats["stopped_by"] == "time"
+
+
+def test_time_limit_hit_between_master_rounds(monkeypatch):
+    """A round that overruns the deadline (here: the first crossing check waits for it) stops
+    the search at the next check, with what it has."""
+    real = master_mod._Master.crossings
+
+    def slow(self, chosen):
+        while time.monotonic() < self_deadline[0]:
+            time.sleep(0.01)
+        return real(self, chosen)
+
+    self_deadline = [0.0]
+    monkeypatch.setattr(master_mod._Master, "crossings", slow)
+    problem = Problem.model_validate(soft_ring_hand(7, 12, seed=3))  # its first choice crosses
+    opts = SolveOptions(time_limit_s=1.0)
+    self_deadline[0] = opts.stop.at
+    t0 = time.monotonic()
+    out = make_backend("master").solve(problem, opts)
+    assert time.monotonic() - t0 < 1.0 + 0.5
+    assert out.status == "timeout" and out.stats["stopped_by"] == "time" and out.stats["master_solves"] == 1
+
+
+def test_distinct_solutions_by_no_good_cuts():
+    problem = Problem.model_validate(soft_ring_hand(5, 12, seed=0))
+    out = solve(problem, max_solutions=4)
+    pats = [c.pattern() for c in out.candidates]
+    assert len(pats) == 4 and len(set(pats)) == 4
+    assert_valid(problem, out)
+    assert out.stats["no_good_cuts"] >= 3
+
+
+def test_scip_is_selectable_and_agrees():
+    for data in (problems.load("cylinder_five_fingers"), soft_ring_hand(5, 12, seed=0), soft_cylinder_hand(12, 1)):
+        problem = Problem.model_validate(data)
+        a, b = solve(problem, "highs"), solve(problem, "scip")
+        assert a.status == b.status
+        assert b.solver == "master/scip"
+        assert_valid(problem, b)
+
+
+@pytest.mark.parametrize("objective", ["min_phalanges", "max_margin"])
+def test_objectives_agree_with_the_enumeration(objective):
+    checked = 0
+    for seed in range(30):
+        problem = Problem.model_validate(random_soft_hand(seed))
+        ref = make_backend("enumeration").solve(problem, SolveOptions(time_limit_s=3, objective=objective))
+        if ref.status != "optimal":
+            continue
+        res = plan(problem, method="master", objective=objective)
+        assert res.status == "optimal"
+        best = res.grasps[0]
+        if objective == "min_phalanges":
+            assert best.phalanges == ref.candidates[0].extended()
+        else:
+            from planner.plan import certify
+
+            assert best.margin == pytest.approx(certify(problem, ref.candidates[0]).margin, abs=1e-6)
+        checked += 1
+    assert checked >= 5
+
+
+CROSS = list(range(240))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("chunk", range(8))
+def test_master_agrees_with_the_combination_search(chunk):
+    """240 random soft-contact hands (2-4 coplanar fingers, or five on three planes around a
+    cylinder; K 6-10), 30 per chunk: grasp / no grasp agree wherever the enumeration decides
+    within 10 s, every grasp is valid, and the master always decides."""
+    decided = 0
+    for seed in CROSS[30 * chunk: 30 * (chunk + 1)]:
+        problem = Problem.model_validate(random_soft_hand(seed))
+        a = solve(problem, time_limit_s=30)
+        b = make_backend("enumeration").solve(problem, SolveOptions(time_limit_s=10))
+        assert_valid(problem, a)
+        assert_valid(problem, b)
+        assert a.status != "timeout", seed
+        if b.status == "timeout":
+            continue
+        assert (a.status == "infeasible") == (b.status == "infeasible"), (seed, a.status, b.status)
+        decided += 1
+    assert decided >= 25
+
+
+@pytest.mark.slow
+def test_master_agrees_with_the_direct_milp_on_small_hands():
+    """48 two-finger hands (opposing fingers sharing a base, K 3-6, circles tangent to two
+    phalanges by construction and -2 % near misses): the direct MILP agrees where it answers."""
+    compared = graspable = 0
+    for k in (3, 4, 5, 6):
+        for seed in (0, 1):
+            for data in two_fingers(k, count=6, seed=seed):
+                problem = Problem.model_validate(data)
+                a = solve(problem)
+                b = make_backend("milp").solve(problem, SolveOptions(time_limit_s=10))
+                assert_valid(problem, a)
+                assert_valid(problem, b)
+                if b.status == "timeout":
+                    continue
+                assert (a.status == "infeasible") == (b.status == "infeasible"), (data["name"], a.status, b.status)
+                compared += 1
+                graspable += a.status != "infeasible"
+    assert compared >= 40 and graspable >= 5
