@@ -139,8 +139,9 @@ def crossing_matrix(sa_a: np.ndarray, sb_a: np.ndarray, sa_b: np.ndarray, sb_b: 
     meet illegally. Segments as padded by :func:`pad_segments` (NaN = no segment).
 
     Configuration pairs whose bounding boxes are apart by ``eps`` or more cannot meet and are
-    skipped; the rest are decided segment pair by segment pair in chunks of about
-    ``pair_budget`` segment pairs, calling ``check()`` (the deadline) before each chunk.
+    skipped; for the rest, segment pairs whose boxes are apart are skipped too and the others
+    are decided exactly, in chunks of about ``pair_budget`` segment pairs, calling ``check()``
+    (the deadline) before each chunk.
     """
     na, ka = sa_a.shape
     nb, kb = sa_b.shape
@@ -155,24 +156,37 @@ def crossing_matrix(sa_a: np.ndarray, sb_a: np.ndarray, sa_b: np.ndarray, sb_b: 
     if ii.size == 0:
         return out
     shared = abs(base_a - base_b) < eps
+    # per-segment boxes, NaN (no segment) compares False everywhere
+    ax0, ax1 = np.fmin(sa_a.real, sb_a.real), np.fmax(sa_a.real, sb_a.real)
+    ay0, ay1 = np.fmin(sa_a.imag, sb_a.imag), np.fmax(sa_a.imag, sb_a.imag)
+    bx0, bx1 = np.fmin(sa_b.real, sb_b.real), np.fmax(sa_b.real, sb_b.real)
+    by0, by1 = np.fmin(sa_b.imag, sb_b.imag), np.fmax(sa_b.imag, sb_b.imag)
     step = max(1, pair_budget // max(1, ka * kb))
     for s in range(0, ii.size, step):
         if check is not None:
             check()
         i, j = ii[s : s + step], jj[s : s + step]
-        a0, a1 = sa_a[i][:, :, None], sb_a[i][:, :, None]
-        b0, b1 = sa_b[j][:, None, :], sb_b[j][:, None, :]
         with np.errstate(invalid="ignore"):
-            meet = segment_segment_distance(a0, a1, b0, b1) < eps
-            if shared and meet.any():
-                base = base_a
-                a_end0 = np.abs(a0 - base) < eps
-                a_end = np.minimum(np.abs(a0 - base), np.abs(a1 - base)) < eps
-                b_end0 = np.abs(b0 - base) < eps
-                b_end = np.minimum(np.abs(b0 - base), np.abs(b1 - base)) < eps
-                a_far = np.where(a_end0, a1, a0)
-                b_far = np.where(b_end0, b1, b0)
-                overlap = np.minimum(point_segment_distance(a_far, b0, b1), point_segment_distance(b_far, a0, a1))
-                meet &= ~(a_end & b_end & (overlap >= eps))
-        out[i, j] = meet.any(axis=(1, 2))
+            near_seg = ((ax0[i][:, :, None] <= bx1[j][:, None, :] + eps)
+                        & (bx0[j][:, None, :] <= ax1[i][:, :, None] + eps)
+                        & (ay0[i][:, :, None] <= by1[j][:, None, :] + eps)
+                        & (by0[j][:, None, :] <= ay1[i][:, :, None] + eps))
+        p, sa_i, sb_j = np.nonzero(near_seg)
+        if p.size == 0:
+            continue
+        a0, a1 = sa_a[i[p], sa_i], sb_a[i[p], sa_i]
+        b0, b1 = sa_b[j[p], sb_j], sb_b[j[p], sb_j]
+        meet = segment_segment_distance(a0, a1, b0, b1) < eps
+        if shared and meet.any():
+            base = base_a
+            a_end0 = np.abs(a0 - base) < eps
+            a_end = np.minimum(np.abs(a0 - base), np.abs(a1 - base)) < eps
+            b_end0 = np.abs(b0 - base) < eps
+            b_end = np.minimum(np.abs(b0 - base), np.abs(b1 - base)) < eps
+            a_far = np.where(a_end0, a1, a0)
+            b_far = np.where(b_end0, b1, b0)
+            overlap = np.minimum(point_segment_distance(a_far, b0, b1), point_segment_distance(b_far, a0, a1))
+            meet &= ~(a_end & b_end & (overlap >= eps))
+        hit = np.unique(p[meet])
+        out[i[hit], j[hit]] = True
     return out

@@ -28,7 +28,8 @@ solutions. Expanding adds ``x_c in {0, 1}`` per member with ``sum_c x_c = y_g`` 
 the members) and, against every expanded group of every coplanar finger, the conflicts from
 :func:`planner.collision.crossing_matrix` (all member pairs at once, numpy) as the rows
 ``x_a + sum_{b crosses a} x_b <= 1``: since at most one member of the other group is chosen,
-this row is exactly "a crosses none of the chosen", one row per member instead of one per pair.
+this row is exactly "a crosses none of the chosen", one row per member instead of one per pair
+(written as ``x_a + y_h - sum_{b compatible} x_b <= 1`` when most pairs cross: fewer non-zeros).
 
 Every proposal is checked in full: exact crossing of the chosen members, alphas from
 :func:`planner.equilibrium.solve_alphas` on the verifier's contact set, then the verifier. A
@@ -235,11 +236,21 @@ class _Master:
                 sa_b, sb_b = pad_segments([cfb[ci]["sa"] for ci in h.members], [cfb[ci]["sb"] for ci in h.members])
                 conf = crossing_matrix(sa_a, sb_a, sa_b, sb_b, fa.base, fb.base, eps, check=self.check)
                 self.st["conflict_pairs_checked"] += conf.size
+                hx = np.asarray(h.x)
                 for a in np.nonzero(conf.any(axis=1))[0]:
-                    bs = np.nonzero(conf[a])[0]
-                    m.add_row(-math.inf, 1.0, [g.x[a]] + [h.x[b] for b in bs], [1.0] * (1 + bs.size))
+                    bad = conf[a]
+                    nbad = int(bad.sum())
+                    if 2 * nbad <= bad.size:
+                        # x_a + sum_{b crosses a} x_b <= 1
+                        cols = [g.x[a], *hx[bad].tolist()]
+                        m.add_row(-math.inf, 1.0, cols, [1.0] * len(cols))
+                    else:
+                        # the same row written with the complement (y_h = sum_b x_b):
+                        # x_a + y_h - sum_{b compatible with a} x_b <= 1
+                        good = hx[~bad].tolist()
+                        m.add_row(-math.inf, 1.0, [g.x[a], h.y, *good], [1.0, 1.0] + [-1.0] * len(good))
                     self.st["conflict_rows"] += 1
-                    self.st["conflict_pairs"] += int(bs.size)
+                    self.st["conflict_pairs"] += nbad
 
     def _boxes_near(self, g: _Group, h: _Group, eps: float) -> bool:
         a, b = g.box, h.box
