@@ -1,12 +1,15 @@
-"""``python -m bench``: time every method on a fixed seeded instance set and print a table.
+"""``python -m bench``: time every method on a fixed seeded instance set and print tables.
 
 Rows: method x size, with the number of instances, status counts, median and worst wall time
-(build + solve + verify, in-process, through the backend directly), and a check that every
-method that finished agrees with the others on grasp / no grasp.
+(build + solve + verify, in-process, through the backend directly; ``auto`` through ``plan()``,
+end to end), and a check that every method that finished agrees with the others on grasp / no
+grasp. Then the time-limit table: every method given a short limit on instances it cannot finish
+in it, and how long after the limit it returned. The methods are the registry's
+(planner.backends.registry), one row per solver.
 
-    python -m bench                       # everything (tens of minutes on 2 cores)
+    python -m bench                       # everything (about half an hour on 2 cores)
     python -m bench --quick               # small sizes only, a minute or two
-    python -m bench --sizes 12 20 --methods milp-highs enumeration
+    python -m bench --sizes 12 ring5-K12 --methods master-highs enumeration
 """
 
 from __future__ import annotations
@@ -18,23 +21,28 @@ import time
 from collections import Counter, defaultdict
 
 from planner.backends.base import SolveOptions
+from planner.backends.registry import METHODS as REGISTRY
+from planner.backends.registry import method_info
 from planner.plan import make_backend, plan
 from planner.schema import Problem
 from planner.verify import verify
 
-from .instances import five_finger_cylinder, single_finger, two_fingers
+from .instances import five_finger_cylinder, single_finger, soft_cylinder_hand, soft_ring_hand, two_fingers
 
-METHODS = {
-    "auto": ("auto", None),
-    "milp-highs": ("milp", "highs"),
-    "milp-scip": ("milp", "scip"),
-    "enumeration": ("enumeration", None),
-    "bruteforce": ("bruteforce", None),
-    "bonmin": ("minlp", None),
-}
+#: label -> (method, solver): "auto" and every registered method, one label per solver
+METHODS = {"auto": ("auto", None)}
+for _m in REGISTRY:
+    for _s in _m.solvers or (None,):
+        METHODS[f"{_m.name}-{_s}" if _s else _m.name] = (_m.name, _s)
 #: sizes past which a method is not run (its cost explodes); say so in the table
-MAX_K = {"bruteforce": 12, "bonmin": 8, "milp-scip": 20}
-SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6"]
+MAX_K = {"bruteforce": 12, "minlp": 8, "milp-scip": 20}
+#: soft-contact hands on which the direct MILP is run (it times out on the larger ones)
+MILP_HANDS = {"ring3-K12", "ring5-K12", "cyl5x3-K12"}
+HANDS = ["ring3-K12", "ring3-K16", "ring5-K12", "ring5-K16", "ring7-K12", "ring7-K16", "ring10-K12", "ring10-K16",
+         "cyl5x3-K12"]
+SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6", *HANDS]
+#: seeded hands per soft-contact size
+HANDS_PER_SIZE = 6
 
 
 def instances(size: str, per_kind: int) -> list[dict]:
@@ -42,11 +50,59 @@ def instances(size: str, per_kind: int) -> list[dict]:
         return two_fingers(int(size[5:]), count=6 * per_kind)
     if size.startswith("cyl-K"):
         return five_finger_cylinder(int(size[5:]))
+    if size.startswith("ring"):
+        n, k = size[4:].split("-K")
+        return [soft_ring_hand(int(n), int(k), seed) for seed in range(HANDS_PER_SIZE)]
+    if size.startswith("cyl5x3-K"):
+        return [soft_cylinder_hand(int(size[8:]), seed) for seed in range(HANDS_PER_SIZE)]
     return single_finger(int(size), per_kind=per_kind)
 
 
 def size_k(size: str) -> int:
     return int(size.split("K")[-1]) if "K" in size else int(size)
+
+
+def runs(method: str, size: str) -> bool:
+    """Whether a method is run on a size: it must accept the hands (registry flags) and not be
+    one whose cost explodes there."""
+    kind, _solver = METHODS[method]
+    if size_k(size) > MAX_K.get(method, 99):
+        return False
+    if kind == "auto":
+        return True
+    many = not size.isdigit()
+    if many and method_info(kind).max_fingers == 1:
+        return False
+    if many and kind == "minlp":
+        return False  # bonmin on several fingers: minutes per instance, and no proof
+    if size in HANDS and kind == "milp" and size not in MILP_HANDS:
+        return False
+    return True
+
+
+def time_limit_rows(limit: float) -> list[tuple[str, int, float, float]]:
+    """Every method with a short limit on instances it cannot finish in it: (method, instances,
+    median overrun, worst overrun), overrun = return time - limit (in-process)."""
+    hard_single = [d for d in single_finger(32, per_kind=2) if "tangent" in d["name"] or "random" in d["name"]][:3]
+    hard_hands = [soft_ring_hand(10, 16, 1), soft_ring_hand(10, 16, 4), soft_ring_hand(7, 16, 0)]
+    rows = []
+    for method, (kind, _solver) in METHODS.items():
+        insts = []
+        for d in hard_single + hard_hands:
+            p = Problem.model_validate(d)
+            inter = [f for f in p.hand.fingers if p.interacting(f)]
+            if kind != "auto" and method_info(kind).accepts(len(inter), max(f.phalanges for f in inter)):
+                continue
+            insts.append(d)
+        if kind == "bruteforce":
+            insts = [d for d in single_finger(14, per_kind=1) if "random" in d["name"]][:2]
+        over = []
+        for d in insts:
+            _status, dt, _stats = run_one(method, d, limit)
+            over.append(dt - limit)
+        if over:
+            rows.append((method, len(over), statistics.median(over), max(over)))
+    return rows
 
 
 def run_one(method: str, data: dict, time_limit: float) -> tuple[str, float, dict]:
@@ -70,15 +126,15 @@ def run_one(method: str, data: dict, time_limit: float) -> tuple[str, float, dic
 
 
 def primary_end_to_end(repeats: int = 30) -> tuple[float, float]:
-    """The papers' primary circle (K = 3) through plan(): build, solve, verify."""
+    """The papers' primary circle (K = 3) through plan() with method auto: build, solve, verify."""
     from .instances import PRIMARY_C, PRIMARY_R, circle_problem, finger_dict
 
     data = circle_problem("primary-K3", [finger_dict(3)], PRIMARY_C, PRIMARY_R)
-    plan(data, method="milp")  # warm up imports
+    plan(data)  # warm up imports
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        res = plan(data, method="milp")
+        res = plan(data)
         times.append(time.perf_counter() - t0)
         assert res.status == "optimal" and res.grasps[0].report.valid
     return statistics.median(times), max(times)
@@ -91,6 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--time-limit", type=float, default=30.0, help="seconds per instance and method")
     ap.add_argument("--per-kind", type=int, default=2, help="instances of each kind per size")
     ap.add_argument("--quick", action="store_true", help="sizes 3..8 and the two-finger case only")
+    ap.add_argument("--limit-probe", type=float, default=1.0, help="the short limit of the time-limit table")
+    ap.add_argument("--no-time-limit-rows", action="store_true", help="skip the time-limit table")
     args = ap.parse_args(argv)
     sizes = args.sizes or (["3", "4", "6", "8", "two-K4"] if args.quick else SIZES)
 
@@ -101,12 +159,14 @@ def main(argv: list[str] | None = None) -> int:
           "| note |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     disagreements = []
+    # warm up: imports and first-call costs (cvxpy, highspy, clarabel) are not the methods' time
+    for method in args.methods:
+        run_one(method, two_fingers(4, count=6)[2] if METHODS[method][0] != "bruteforce" else single_finger(3)[0], 5.0)
     for size in sizes:
         insts = instances(size, args.per_kind)
         verdicts: dict[str, dict[str, str]] = defaultdict(dict)
         for method in args.methods:
-            k = size_k(size)
-            if k > MAX_K.get(method, 99) or (method in ("bruteforce", "bonmin") and not size.isdigit()):
+            if not runs(method, size):
                 print(f"| {method} | {size} | - | | | | | | | | not run (too slow or not applicable) |")
                 continue
             counts: Counter[str] = Counter()
@@ -130,14 +190,26 @@ def main(argv: list[str] | None = None) -> int:
                   f"{statistics.median(times):.3f} | {max(times):.3f} | {note} |", flush=True)
         for name, by_method in verdicts.items():
             decided = {m: s for m, s in by_method.items() if s in ("optimal", "feasible", "infeasible")}
-            grasp = {m: s != "infeasible" for m, s in decided.items() if METHODS[m][0] != "minlp" or s != "infeasible"}
+            grasp = {m: s != "infeasible" for m, s in decided.items()
+                     if METHODS[m][0] == "auto" or method_info(METHODS[m][0]).proves_infeasibility
+                     or s != "infeasible"}
             if len(set(grasp.values())) > 1:
                 disagreements.append((name, decided))
     print()
     med, worst = primary_end_to_end()
-    print(f"primary circle K = 3 end to end through plan() (build, solve, verify): median {med * 1000:.1f} ms, "
-          f"worst {worst * 1000:.1f} ms")
+    print(f"primary circle K = 3 end to end through plan(), method auto (build, solve, verify): "
+          f"median {med * 1000:.1f} ms, worst {worst * 1000:.1f} ms")
     print(f"disagreements between methods on grasp / no grasp: {len(disagreements)}")
+    if not args.no_time_limit_rows:
+        print()
+        print(f"time limit {args.limit_probe:g} s on hard instances (K = 32 single fingers, 7- and 10-finger "
+              "K = 16 soft hands; bruteforce: K = 14), return time minus the limit, in-process:")
+        print()
+        print("| method | instances | median overrun s | worst overrun s |")
+        print("|---|---|---|---|")
+        for method, n, med, worst in time_limit_rows(args.limit_probe):
+            if method in args.methods:
+                print(f"| {method} | {n} | {med:.3f} | {worst:.3f} |", flush=True)
     for name, d in disagreements:
         print(f"  {name}: {d}")
     return 1 if disagreements else 0
