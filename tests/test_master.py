@@ -191,3 +191,16 @@ def test_master_agrees_with_the_direct_milp_on_small_hands():
                 compared += 1
                 graspable += a.status != "infeasible"
     assert compared >= 40 and graspable >= 5
+
+
+@pytest.mark.exclusive  # a wall-clock bound: measured with the machine to itself, after the parallel run
+def test_a_seven_finger_soft_hand_given_two_seconds_answers_within_two_and_a_half():
+    for seed in (0, 1):  # seed 0 is answered in about 1.2 s, seed 1 is cut off by the limit
+        data = soft_ring_hand(7, 16, seed=seed)
+        t0 = time.monotonic()
+        res = plan(data, time_limit=2.0)
+        elapsed = time.monotonic() - t0
+        assert elapsed <= 2.5, (seed, elapsed, res.stats.get("stopped_by"))
+        assert res.method == "master"
+        assert res.status in ("optimal", "feasible", "infeasible", "timeout")
+        assert all(verify(data, g.candidate.spec(Problem.model_validate(data))).valid for g in res.grasps)

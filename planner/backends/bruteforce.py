@@ -25,7 +25,6 @@ from ..geometry import foot_parameter
 from ..kinematics import direction_table, phalanx_lengths
 from ..result import Candidate, candidate_from
 from ..schema import BRUTEFORCE_MAX_K, Problem
-from ..verify import verify
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
 from .enumeration import TWO_PI, balanced, gap_eps
 from .registry import method_info
@@ -92,7 +91,7 @@ class BruteForceBackend:
             for c, a in zip(contacts, alpha, strict=True):
                 alphas[c.finger][c.phalanx - 1] = float(a)
             cand = candidate_from(problem, cfg, alphas)
-            if not verify(problem, cand.spec(problem)).valid:
+            if not options.verifier_for(problem)(cand).valid:
                 stats["rejected"] += 1
                 return None
             stats["verified"] += 1

@@ -64,7 +64,6 @@ from ..geometry import foot_parameter, point_segment_distance, segment_segment_d
 from ..kinematics import direction_table, orientation_period, phalanx_lengths
 from ..result import Candidate, candidate_from
 from ..schema import Finger, Problem
-from ..verify import verify
 from .base import BackendOutcome, SolveOptions
 from .registry import method_info
 
@@ -457,6 +456,7 @@ class _Ctx:
     margin_cache: dict = field(default_factory=dict)
     pending: list = field(default_factory=list)
     layer: tuple | None = None  # min_phalanges: the candidates of the unfinished layer
+    verifier: Any = None  # the request's memoising verifier (planner.backends.base.Verifier)
 
     def check(self) -> None:
         if self.options.expired():
@@ -503,6 +503,7 @@ class EnumerationBackend:
         self._tol = problem.tol
         objective = options.objective
         ctx = _Ctx(problem, options, objective, max(1, int(options.max_solutions)), self.node_limit, self.chunk)
+        ctx.verifier = options.verifier_for(problem)
         st = ctx.stats
         for key in ("nodes", "dead_penetration", "dead_self_intersection", "dominated", "pruned_equilibrium",
                     "pruned_bound", "evaluated", "candidates", "lp_calls", "verified", "rejected"):
@@ -574,7 +575,7 @@ class EnumerationBackend:
         for c, a in zip(contacts, alpha, strict=True):
             alphas[c.finger][c.phalanx - 1] = float(a)
         cand = candidate_from(problem, config, alphas)
-        report = verify(problem, cand.spec(problem))
+        report = ctx.verifier(cand)
         if not report.valid:
             ctx.stats["rejected"] += 1
             return None
@@ -582,6 +583,7 @@ class EnumerationBackend:
         margin = 0.0
         if ctx.objective == "max_margin":
             margin = grasp_margin(problem, contacts)
+            ctx.verifier.remember_margin(cand, margin)  # the facade's score: not computed twice
         found = _Found(cand, cand.extended(), margin, ctx.order)
         ctx.order += 1
         ctx.found.append(found)

@@ -47,7 +47,6 @@ from ..geometry import point_segment_distance
 from ..kinematics import junctions, orientation_period, phalanx_lengths
 from ..result import Candidate, candidate_from
 from ..schema import Finger, Problem
-from ..verify import verify
 from ._quiet import silence_highs_banner
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
 from .registry import method_info
@@ -577,7 +576,7 @@ class MilpBackend:
                 alphas = alphas_for(problem, full)
                 if alphas is not None:
                     cand = candidate_from(problem, full, alphas)
-                    report = verify(problem, cand.spec(problem))
+                    report = options.verifier_for(problem)(cand)
                     if report.valid:
                         if cand.pattern() not in seen:
                             seen.add(cand.pattern())

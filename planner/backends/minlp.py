@@ -25,7 +25,6 @@ from ..equilibrium import alphas_for
 from ..kinematics import canonical_controls, phalanx_lengths
 from ..result import candidate_from
 from ..schema import Problem
-from ..verify import verify
 from ._quiet import native_stdout_to_devnull
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
 from .registry import method_info
@@ -187,7 +186,7 @@ class MinlpBackend:
             if alphas is None:
                 continue
             cand = candidate_from(problem, controls, alphas)
-            if verify(problem, cand.spec(problem)).valid:
+            if options.verifier_for(problem)(cand).valid:
                 stats["solve_time"] = time.monotonic() - t0
                 # a local method proves neither optimality for an objective nor anything else
                 st = "optimal" if options.objective == "feasible" else "feasible"
