@@ -242,6 +242,11 @@ class _FingerModel:
             for i, (j, c) in enumerate(row):
                 self.opt_j[last, i] = j
                 self.opt_c[last, i] = c
+        # upto[last, j]: options of row ``last`` whose phalanx is <= j (rows are sorted by j)
+        self.upto = np.zeros((k + 1, k + 1), dtype=np.int64)
+        for last, row in enumerate(opts):
+            js = np.array([jj for jj, _c in row], dtype=np.int64)
+            self.upto[last] = np.searchsorted(js, np.arange(k + 1), side="right")
 
     def root(self) -> _Frontier:
         f = _Frontier.empty(0)
@@ -285,7 +290,12 @@ class _FingerModel:
         """
         d = fr.d
         last = fr.last[lo:hi]
-        nopt = self.nopt[last]
+        # children that extend phalanx j start at the node's tip; when even the whole remaining
+        # chain l_j + ... + l_K = reach[j-1] cannot bring them within r + tol of the centre they
+        # neither touch nor can reach (the rule below): they are not generated at all
+        gap = np.abs(self.base + fr.y[lo:hi] - self.center) - (self.r + self.tol + 4.0 * REACH_RTOL * self.size)
+        jmax = np.minimum(np.searchsorted(-self.reach, -gap, side="right"), self.k)
+        nopt = self.upto[last, jmax]
         total = int(nopt.sum())
         st["nodes"] += total
         node = np.repeat(np.arange(lo, hi), nopt)
@@ -750,7 +760,7 @@ class EnumerationBackend:
                 # a combination containing a self-balanced group is dominated by that finger alone
                 keep = [g for g in glist if not g["self"]]
                 if dominate and not coplanar[i] and keep:
-                    keep = self._undominated(keep, objective == "min_phalanges")
+                    keep = self._undominated(keep, objective == "min_phalanges", ctx.check)
             opts.append(keep)
         st["configs_per_finger"] = per_finger_counts
         st["options_per_finger"] = [len(o) for o in opts]
@@ -773,7 +783,7 @@ class EnumerationBackend:
         return True
 
     @staticmethod
-    def _undominated(groups: list[dict[str, Any]], use_nphal: bool) -> list[dict[str, Any]]:
+    def _undominated(groups: list[dict[str, Any]], use_nphal: bool, check=None) -> list[dict[str, Any]]:
         """Drop groups whose cone lies in another's (with no more phalanges for min_phalanges)."""
         lo = np.array([g["lo"] for g in groups])
         w = np.array([g["width"] for g in groups])
@@ -782,6 +792,8 @@ class EnumerationBackend:
         keep = np.ones(n, dtype=bool)
         etol = 1e-12
         for s in range(0, n, 512):
+            if check is not None:
+                check()
             e = min(n, s + 512)
             # h (columns) contains g (rows)?
             off = np.mod(lo[s:e, None] - lo[None, :] + etol, TWO_PI) - etol

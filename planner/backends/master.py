@@ -127,6 +127,8 @@ class _Master:
     def _group(self, i: int) -> list[_Group]:
         by_sig: dict[tuple, _Group] = {}
         for ci, c in enumerate(self.configs[i]):
+            if ci % 2048 == 2047:
+                self.check()
             sig = tuple(sorted((round(math.cos(a), 9) + 0.0, round(math.sin(a), 9) + 0.0) for a in c["ang"]))
             g = by_sig.get(sig)
             if g is None:
@@ -136,6 +138,7 @@ class _Master:
         cfg = self.configs[i]
         out = sorted(by_sig.values(), key=lambda g: (g.nphal, min(g.members)))
         for g in out:
+            self.check()
             g.members.sort(key=lambda ci: (cfg[ci]["nphal"], ci))
             sa, sb = pad_segments([cfg[ci]["sa"] for ci in g.members], [cfg[ci]["sb"] for ci in g.members])
             bx = segment_boxes(sa, sb)

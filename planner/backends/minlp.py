@@ -61,7 +61,7 @@ class MinlpBackend:
         child.start()
         send.close()
         try:
-            if recv.poll(options.remaining() + 0.5):
+            if recv.poll(options.remaining() + 0.2):  # a result found at the deadline still counts
                 kind, value = recv.recv()
                 if kind == "error":
                     raise RuntimeError(value)
