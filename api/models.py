@@ -243,7 +243,8 @@ class PlanResponse(_Response):
     """SPEC section 5's result, plus ``time_limit``: the limit the server applied."""
 
     status: Literal["optimal", "feasible", "infeasible", "timeout"]
-    method: str = Field(description='"milp" or "enumeration" (the requested method when no backend ran)')
+    method: str = Field(description="the method that produced the result (GET /v1/methods lists them); "
+                                    "the requested method when no backend ran")
     solver: str
     wall_time: float
     time_limit: float = Field(description="seconds: the request's time_limit capped by the server maximum")
