@@ -146,6 +146,47 @@ def _tolerant_alphas(a: np.ndarray, limit: float, check=None) -> np.ndarray | No
     return None
 
 
+def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> bool:
+    """True only when it is PROVEN that no alphas the verifier accepts exist for these contacts.
+
+    :func:`solve_alphas` searches with a little margin inside the verifier's rule (residuals up
+    to 9.5 tol), so its "none" is no proof; this asks the verifier's own rule, slightly widened
+    (residual 2-norms up to 10 tol (1 + 1e-6) + 1e-9, some alpha = 1): for every contact put at
+    full modulus an LP screen (the L-inf bound) or the conic problem must say infeasible. A
+    solver error or an inaccurate status is not a proof (False).
+    """
+    n = len(contacts)
+    if n == 0:
+        return True
+    a = wrench_matrix(problem, contacts)
+    rows = a.shape[0]
+    limit = 10.0 * problem.tol * (1.0 + 1e-6) + 1e-9
+    blocks = [slice(0, 2)] + ([slice(2, 4)] if rows == 4 else [])
+    for c in range(n):
+        if check is not None:
+            check()
+        bounds = [(0.0, 1.0)] * n
+        bounds[c] = (1.0, 1.0)
+        screen = linprog(c=np.zeros(n), A_ub=np.vstack([a, -a]), b_ub=np.full(2 * rows, limit),
+                         bounds=bounds, method="highs")
+        if screen.status == 2:  # infeasible: even the L-inf box cannot be met with this contact at 1
+            continue
+        if screen.status != 0:
+            return False
+        import cvxpy as cp
+
+        x = cp.Variable(n)
+        cons = [x >= 0, x <= 1, x[c] == 1] + [cp.norm(a[b] @ x, 2) <= limit for b in blocks]
+        prob = cp.Problem(cp.Minimize(0), cons)
+        try:
+            prob.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError:
+            return False
+        if prob.status != cp.INFEASIBLE:
+            return False
+    return True
+
+
 def grasp_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float:
     """The L-infinity force-space margin defined in the module docstring."""
     n = len(contacts)

@@ -31,6 +31,11 @@ from .geometry import foot_parameter, point_line_distance, point_segment_distanc
 from .kinematics import junctions
 from .schema import GraspSpec, Problem, parse_grasp, parse_problem
 
+#: alphas are checked as SPEC section 3 states them (in [0, 1], the largest exactly 1) up to
+#: floating-point noise, not up to the geometric tolerance: a planner's relaxation can then be
+#: exact about them (the tolerance is for lengths and residuals)
+ALPHA_EPS = 1e-9
+
 
 @dataclass(frozen=True)
 class Violation:
@@ -158,7 +163,7 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
             alpha = float(fc.alpha[k])
             max_alpha = max(max_alpha, alpha)
             ph = k + 1
-            if alpha < -tol or alpha > 1 + tol:
+            if alpha < -ALPHA_EPS or alpha > 1 + ALPHA_EPS:
                 bad("alpha_range", f.name, ph, alpha, f"{f.name} phalanx {ph}: alpha = {alpha} not in [0, 1]")
             a, b = x[k], x[k + 1]
             extended = bool(fc.u[k])
@@ -220,7 +225,7 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
         bad("force_balance", None, None, force_res, f"|sum of forces| = {force_res:.3g} > 10 tol")
     if not np.isfinite(moment_res) or moment_res > 10 * tol:
         bad("moment_balance", None, None, moment_res, f"|sum of moments| = {moment_res:.3g} > 10 tol")
-    if usable and max_alpha < 1 - tol:
+    if usable and max_alpha < 1 - ALPHA_EPS:
         bad("trivial", None, None, 1 - max_alpha,
             f"the largest alpha is {max_alpha:.6g}: a grasp has a force at full modulus 1")
 

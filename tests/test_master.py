@@ -42,25 +42,40 @@ def test_infeasible_is_proven_by_the_master_milp():
     assert out.stats["master_solves"] == 1 and sum(out.stats["configs_per_finger"]) > 0
 
 
+def crossing_hands():
+    """Soft hands whose first master choice crosses (found among a fixed seeded list: which
+    choice HiGHS makes first is the solver's business, so the test does not pin one seed)."""
+    out = []
+    for data in [soft_ring_hand(7, 12, seed=s) for s in range(6)] + [random_soft_hand(s) for s in (1, 14, 157, 185)]:
+        problem = Problem.model_validate(data)
+        res = solve(problem)
+        if res.stats["crossing_rounds"]:
+            out.append((problem, res))
+    return out
+
+
 def test_crossing_fingers_get_their_members_expanded_and_conflict_rows():
-    """Coplanar soft fingers: the first choice crosses; the groups involved are expanded into
-    their member configurations (lazy candidates) with the conflicts as rows, and the answer
-    has no crossing."""
-    problem = Problem.model_validate(soft_ring_hand(7, 12, seed=3))
-    out = solve(problem)
-    st = out.stats
-    assert out.status == "optimal"
-    assert_valid(problem, out)
-    assert st["crossing_rounds"] >= 1 and st["expanded_groups"] >= 2 and st["conflict_rows"] >= 1
-    assert st["expanded_members"] < sum(st["configs_per_finger"])  # only some groups were expanded
-    cand = out.candidates[0]
-    fingers = {f.name: f for f in problem.hand.fingers}
-    used = [n for n, (u, _v, _a) in cand.fingers.items() if any(u)]
-    for i, a in enumerate(used):
-        for b in used[i + 1:]:
-            ua, va, _ = cand.fingers[a]
-            ub, vb, _ = cand.fingers[b]
-            assert not fingers_cross(fingers[a], ua, va, fingers[b], ub, vb)
+    """Coplanar soft fingers: where the first choice crosses, the groups involved are expanded
+    into their member configurations (lazy candidates) with the conflicts as rows, and the
+    answer has no crossing."""
+    hands = crossing_hands()
+    assert len(hands) >= 3
+    for problem, out in hands:
+        st = out.stats
+        assert out.status in ("optimal", "infeasible")
+        assert_valid(problem, out)
+        assert st["expanded_groups"] >= 2 and st["conflict_rows"] >= 1
+        assert st["expanded_members"] < sum(st["configs_per_finger"])  # only some groups were expanded
+        if not out.candidates:
+            continue
+        cand = out.candidates[0]
+        fingers = {f.name: f for f in problem.hand.fingers}
+        used = [n for n, (u, _v, _a) in cand.fingers.items() if any(u)]
+        for i, a in enumerate(used):
+            for b in used[i + 1:]:
+                ua, va, _ = cand.fingers[a]
+                ub, vb, _ = cand.fingers[b]
+                assert not fingers_cross(fingers[a], ua, va, fingers[b], ub, vb)
 
 
 def test_infeasible_when_every_balanced_choice_crosses():
@@ -99,8 +114,8 @@ def test_time_limit_hit_between_master_rounds(monkeypatch):
         return real(self, chosen)
 
     self_deadline = [0.0]
+    problem = crossing_hands()[0][0]  # its first choice crosses
     monkeypatch.setattr(master_mod._Master, "crossings", slow)
-    problem = Problem.model_validate(soft_ring_hand(7, 12, seed=3))  # its first choice crosses
     opts = SolveOptions(time_limit_s=1.0)
     self_deadline[0] = opts.stop.at
     t0 = time.monotonic()

@@ -73,20 +73,21 @@ class HighsModel:
 
     def solve(self, time_limit: float) -> tuple[str, np.ndarray | None]:
         hs = self._hs
-        self.h.setOptionValue("time_limit", max(float(time_limit), 0.01))
+        # HiGHS 1.x compares time_limit with the object's run clock, which accumulates over
+        # every run() of the live model: the limit of this round is its clock now plus the budget
+        self.h.setOptionValue("time_limit", self.h.getRunTime() + max(float(time_limit), 0.01))
         self.h.run()
         status = self.h.getModelStatus()
         ms = hs.HighsModelStatus
         if status == ms.kOptimal:
             return OPTIMAL, np.asarray(self.h.getSolution().col_value, dtype=float)
-        if status in (ms.kInfeasible,):
+        if status in (ms.kInfeasible, ms.kUnboundedOrInfeasible):
+            # every column is bounded, so "unbounded or infeasible" is infeasible
             return INFEASIBLE, None
-        info = self.h.getInfo()
-        if info.primal_solution_status == 2 and info.mip_node_count >= 0:  # a feasible incumbent
+        if status not in (ms.kTimeLimit, ms.kInterrupt, ms.kIterationLimit, ms.kSolutionLimit):
+            raise RuntimeError(f"HiGHS stopped with model status {self.h.modelStatusToString(status)}")
+        if self.h.getInfo().primal_solution_status == 2:  # a feasible incumbent at the limit
             return LIMIT_WITH_SOLUTION, np.asarray(self.h.getSolution().col_value, dtype=float)
-        if status == ms.kUnboundedOrInfeasible:
-            # a MILP whose every column is bounded cannot be unbounded
-            return INFEASIBLE, None
         return LIMIT, None
 
 
@@ -153,10 +154,13 @@ class ScipModel:
         self.m.optimize()
         self._solved = True
         status = self.m.getStatus()
-        if status == "optimal":
+        if status in ("optimal", "gaplimit"):  # gaplimit: within the gap the model was made with
             return OPTIMAL, np.array([self.m.getVal(v) for v in self.vars])
-        if status == "infeasible":
+        if status in ("infeasible", "inforunbd"):
             return INFEASIBLE, None
+        if status not in ("timelimit", "userinterrupt", "nodelimit", "totalnodelimit", "stallnodelimit",
+                          "memlimit", "sollimit", "bestsollimit", "restartlimit"):
+            raise RuntimeError(f"SCIP stopped with status {status}")
         if self.m.getNSols() > 0:
             sol = self.m.getBestSol()
             return LIMIT_WITH_SOLUTION, np.array([self.m.getSolVal(sol, v) for v in self.vars])

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from ..deadline import Deadline
-from ..result import Candidate
+from ..result import Candidate, Status
 from ..schema import Problem
 from ..verify import Report, verify
 
@@ -105,11 +105,14 @@ class Verifier:
 
 @dataclass
 class BackendOutcome:
-    status: str  # "optimal" | "feasible" | "infeasible" | "timeout"
+    status: Status
     candidates: list[Candidate]
     solver: str
     message: str = ""
     stats: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.status = Status(self.status)  # one status type, whatever a caller passed
 
 
 class Backend(Protocol):

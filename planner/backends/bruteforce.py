@@ -23,7 +23,7 @@ from ..collision import self_intersecting_batch
 from ..equilibrium import contact_candidates, grasp_margin, solve_alphas
 from ..geometry import foot_parameter
 from ..kinematics import direction_table, phalanx_lengths
-from ..result import Candidate, candidate_from
+from ..result import Candidate, Status, candidate_from
 from ..schema import BRUTEFORCE_MAX_K, Problem
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
 from .enumeration import TWO_PI, balanced, gap_eps
@@ -60,7 +60,7 @@ class BruteForceBackend:
                        "verified": 0, "rejected": 0}
         if not inter:
             stats["wall_time"] = time.monotonic() - t0
-            return BackendOutcome("infeasible", [], "bruteforce", "no finger meets the object", stats)
+            return BackendOutcome(Status.INFEASIBLE, [], "bruteforce", "no finger meets the object", stats)
         finger = inter[0]
         k = finger.phalanges
         if k > MAX_K:
@@ -180,7 +180,7 @@ class BruteForceBackend:
         if cands:
             status = "optimal" if (complete or objective == "feasible") else "feasible"
         else:
-            status = "infeasible" if complete else "timeout"
+            status = Status.INFEASIBLE if complete else Status.TIMEOUT
         stats["wall_time"] = time.monotonic() - t0
         stats["stopped_by"] = stopped or None
         msg = {"infeasible": f"no grasp among all {total} patterns",

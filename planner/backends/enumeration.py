@@ -58,11 +58,11 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linprog
 
-from ..collision import meet_eps
-from ..equilibrium import ContactCandidate, contact_candidates, grasp_margin, solve_alphas
+from ..collision import crossing_matrix, meet_eps
+from ..equilibrium import ContactCandidate, alphas_excluded, contact_candidates, grasp_margin, solve_alphas
 from ..geometry import foot_parameter, point_segment_distance, segment_segment_distance
 from ..kinematics import direction_table, orientation_period, phalanx_lengths
-from ..result import Candidate, candidate_from
+from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_from
 from ..schema import Finger, Problem
 from .base import BackendOutcome, SolveOptions
 from .registry import method_info
@@ -543,15 +543,19 @@ class EnumerationBackend:
         st["visited_fraction"] = (st["nodes"] / st["patterns_total"]) if st["patterns_total"] else 0.0
         st["wall_time"] = time.monotonic() - t0
         cands = [f.candidate for f in found]
+        proven = complete and not st.get("unproven_rejections")
         if found:
-            status = "optimal" if (complete or objective == "feasible") else "feasible"
+            status = OPTIMAL if (proven or objective == "feasible") else FEASIBLE
         else:
-            status = "infeasible" if complete else "timeout"
-        if status == "infeasible":
+            status = INFEASIBLE if proven else TIMEOUT
+        if complete and not proven:
+            msg = (f"search finished, but {st['unproven_rejections']} candidate(s) were rejected without a proof "
+                   "(alphas at the edge of the tolerance): no proof claimed")
+        elif status == INFEASIBLE:
             msg = "exhaustive enumeration: no grasp exists"
-        elif status == "timeout":
+        elif status == TIMEOUT:
             msg = f"stopped by the {st.get('stopped_by', 'time')} limit before a grasp was found or excluded"
-        elif status == "feasible":
+        elif status == FEASIBLE:
             msg = f"stopped by the {st.get('stopped_by', 'time')} limit before optimality was proven"
         else:
             msg = f"{len(cands)} grasp(s)"
@@ -580,6 +584,8 @@ class EnumerationBackend:
         alpha = solve_alphas(problem, contacts, check=ctx.check)
         if alpha is None:
             ctx.stats["rejected"] += 1
+            if not alphas_excluded(problem, contacts, ctx.check):
+                ctx.stats["unproven_rejections"] = ctx.stats.get("unproven_rejections", 0) + 1
             return None
         alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
         for c, a in zip(contacts, alpha, strict=True):
@@ -881,7 +887,7 @@ class EnumerationBackend:
                 h = heights[i]
                 cols.append([nx, ny, -h * ny, h * nx])
         w = np.array(cols).T
-        lim = 10.0 * self._tol
+        lim = 10.0 * self._tol * (1.0 + 1e-6) + 1e-9  # the verifier's 10 tol, and float noise
         a_ub = np.vstack([w, -w, -np.ones((1, w.shape[1]))])
         b_ub = np.concatenate([np.full(2 * w.shape[0], lim), [-1.0]])
         res = linprog(c=np.zeros(w.shape[1]), A_ub=a_ub, b_ub=b_ub, bounds=[(0.0, 1.0)] * w.shape[1],
@@ -1060,22 +1066,6 @@ class EnumerationBackend:
 
 def _configs_cross(fa: _FingerModel, ca: dict[str, Any], fb: _FingerModel, cb: dict[str, Any]) -> bool:
     """Whether two coplanar configurations meet (the rule of collision.fingers_cross)."""
-    a0, a1 = ca["sa"][:, None], ca["sb"][:, None]
-    b0, b1 = cb["sa"][None, :], cb["sb"][None, :]
-    eps = max(fa.eps, fb.eps)
-    dist = segment_segment_distance(a0, a1, b0, b1)
-    meet = dist < eps
-    if not meet.any():
-        return False
-    if abs(fa.base - fb.base) < eps:
-        base = fa.base
-        a_end0 = np.abs(a0 - base) < eps
-        a_end = np.minimum(np.abs(a0 - base), np.abs(a1 - base)) < eps
-        b_end0 = np.abs(b0 - base) < eps
-        b_end = np.minimum(np.abs(b0 - base), np.abs(b1 - base)) < eps
-        a_far = np.where(a_end0, a1, a0)
-        b_far = np.where(b_end0, b1, b0)
-        overlap = np.minimum(point_segment_distance(a_far, b0, b1), point_segment_distance(b_far, a0, a1))
-        legal = a_end & b_end & (overlap >= eps)
-        meet &= ~legal
-    return bool(meet.any())
+    hit = crossing_matrix(ca["sa"][None, :], ca["sb"][None, :], cb["sa"][None, :], cb["sb"][None, :], fa.base,
+                          fb.base, max(fa.eps, fb.eps))
+    return bool(hit[0, 0])

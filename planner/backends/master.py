@@ -66,7 +66,7 @@ import numpy as np
 
 from ..collision import crossing_matrix, pad_segments, segment_boxes
 from ..deadline import DeadlineReached
-from ..equilibrium import contact_candidates, solve_alphas
+from ..equilibrium import alphas_excluded, contact_candidates, solve_alphas
 from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_from
 from ..schema import Finger, Problem
 from . import _lp
@@ -75,7 +75,12 @@ from .enumeration import FingerModel, finger_configurations
 from .registry import method_info
 
 COUNTERS = ("master_solves", "expanded_groups", "expanded_members", "conflict_rows", "conflict_pairs",
-            "conflict_pairs_checked", "no_good_cuts", "equilibrium_cuts", "crossing_rounds", "proposals", "rejected")
+            "conflict_pairs_checked", "no_good_cuts", "equilibrium_cuts", "unproven_cuts", "crossing_rounds",
+            "proposals", "rejected")
+#: verifier rejections that depend only on the configuration (not on the alphas): a member-level
+#: no-good after one of these removes nothing that could be a grasp
+GEOMETRIC = frozenset({"penetration", "self_intersection", "finger_crossing", "not_tangent", "foot_outside",
+                       "retracted_force", "off_plane_force"})
 _S = 1.0 / math.sqrt(2.0)
 #: the octagon's directions (each row is two-sided); its inradius is the disc's radius
 OCTAGON = ((1.0, 0.0), (0.0, 1.0), (_S, _S), (_S, -_S))
@@ -118,8 +123,8 @@ class _Master:
         self.coplanar = [[j for j, g in enumerate(fingers) if j != i and abs(g.plane_z - f.plane_z) <= tol]
                          for i, f in enumerate(fingers)]
         self.m = _lp.make_model(solver, gap=1e-7 if objective == "max_margin" else 0.0)
-        self.groups: list[list[_Group]] = [self._group(i) for i in range(len(fingers))]
         self._segments: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self.groups: list[list[_Group]] = [self._group(i) for i in range(len(fingers))]
         self._build()
 
     # -- columns ----------------------------------------------------------------------------
@@ -140,7 +145,7 @@ class _Master:
         for g in out:
             self.check()
             g.members.sort(key=lambda ci: (cfg[ci]["nphal"], ci))
-            sa, sb = pad_segments([cfg[ci]["sa"] for ci in g.members], [cfg[ci]["sb"] for ci in g.members])
+            sa, sb = self.padded(g)
             bx = segment_boxes(sa, sb)
             g.box = np.array([bx[:, 0].min(), bx[:, 1].max(), bx[:, 2].min(), bx[:, 3].max()])
         return out
@@ -161,6 +166,7 @@ class _Master:
         all_alpha: list[int] = []
         for glist in self.groups:
             ys = []
+            self.check()
             for g in glist:
                 cost = g.nphal if self.objective == "min_phalanges" else 0.0
                 g.y = m.add_col(cost, 0.0, 1.0, integer=True)
@@ -183,7 +189,7 @@ class _Master:
                                 corner_rows[k][r][1].append(w[r])
             if ys:
                 m.add_row(-math.inf, 1.0, ys, [1.0] * len(ys))
-        lim = 10.0 * self.problem.tol
+        lim = 10.0 * self.problem.tol * (1.0 + 1e-6) + 1e-9  # the verifier's 10 tol, and float noise
         for block in ((0, 1), (2, 3)) if self.cyl else ((0, 1),):
             (ix, vx), (iy, vy) = rows[block[0]], rows[block[1]]
             for dx, dy in OCTAGON:
@@ -208,6 +214,16 @@ class _Master:
         self.st["master_columns"] = m.ncols
         self.st["master_rows"] = m.nrows
 
+    def padded(self, g: _Group) -> tuple[np.ndarray, np.ndarray]:
+        """The group's members' segments, padded (planner.collision.pad_segments), cached."""
+        key = id(g)
+        hit = self._segments.get(key)
+        if hit is None:
+            cfg = self.configs[g.finger]
+            hit = pad_segments([cfg[ci]["sa"] for ci in g.members], [cfg[ci]["sb"] for ci in g.members])
+            self._segments[key] = hit
+        return hit
+
     def segments(self, i: int, ci: int) -> tuple[np.ndarray, np.ndarray]:
         c = self.configs[i][ci]
         return c["sa"], c["sb"]
@@ -219,7 +235,9 @@ class _Master:
         m = self.m
         cfg = self.configs[g.finger]
         g.x = []
-        for ci in g.members:
+        for n_col, ci in enumerate(g.members):
+            if n_col % 1024 == 1023:
+                self.check()
             cost = cfg[ci]["nphal"] if self.objective == "min_phalanges" else 0.0
             g.x.append(m.add_col(cost, 0.0, 1.0, integer=True))
         m.add_row(0.0, 0.0, g.x + [g.y], [1.0] * len(g.x) + [-1.0])
@@ -228,19 +246,20 @@ class _Master:
         self.st["expanded_groups"] += 1
         self.st["expanded_members"] += len(g.x)
         fa = self.models[g.finger]
-        sa_a, sb_a = pad_segments([cfg[ci]["sa"] for ci in g.members], [cfg[ci]["sb"] for ci in g.members])
+        sa_a, sb_a = self.padded(g)
         for j in self.coplanar[g.finger]:
             fb = self.models[j]
             eps = max(fa.eps, fb.eps)
             for h in self.groups[j]:
                 if not h.expanded or not self._boxes_near(g, h, eps):
                     continue
-                cfb = self.configs[j]
-                sa_b, sb_b = pad_segments([cfb[ci]["sa"] for ci in h.members], [cfb[ci]["sb"] for ci in h.members])
+                sa_b, sb_b = self.padded(h)
                 conf = crossing_matrix(sa_a, sb_a, sa_b, sb_b, fa.base, fb.base, eps, check=self.check)
                 self.st["conflict_pairs_checked"] += conf.size
                 hx = np.asarray(h.x)
-                for a in np.nonzero(conf.any(axis=1))[0]:
+                for n_row, a in enumerate(np.nonzero(conf.any(axis=1))[0]):
+                    if n_row % 256 == 255:
+                        self.check()
                     bad = conf[a]
                     nbad = int(bad.sum())
                     if 2 * nbad <= bad.size:
@@ -300,6 +319,13 @@ class _Master:
                 if hit[0, 0]:
                     bad.append((a, b))
         return bad
+
+    def signature_matches(self, chosen: list[tuple[_Group, int]], contacts) -> bool:
+        """Whether the verifier's contact set of a proposal is exactly its groups' normals (a
+        contact on the tolerance boundary could flip under rounding: then a group cut is no proof)."""
+        want = sorted((round(math.cos(a), 9) + 0.0, round(math.sin(a), 9) + 0.0) for g, _p in chosen for a in g.ang)
+        got = sorted((round(float(c.normal[0]), 9) + 0.0, round(float(c.normal[1]), 9) + 0.0) for c in contacts)
+        return want == got
 
     def forbid_pair(self, ga: _Group, pa: int, gb: _Group, pb: int) -> None:
         self.m.add_row(-math.inf, 1.0, [ga.x[pa], gb.x[pb]], [1.0, 1.0])
@@ -376,13 +402,17 @@ class MasterBackend:
         if objective == "max_margin":
             found.sort(key=lambda fm: -fm[1])  # stable: master order among equal margins
         cands = [c for c, _m in found[:nsol]]
+        proven = complete and not st["unproven_cuts"]
         if cands:
-            status = OPTIMAL if (complete or objective == "feasible") else FEASIBLE
+            status = OPTIMAL if (proven or objective == "feasible") else FEASIBLE
         else:
-            status = INFEASIBLE if complete else TIMEOUT
+            status = INFEASIBLE if proven else TIMEOUT
         msg = {OPTIMAL: f"{len(cands)} grasp(s)", INFEASIBLE: "master MILP infeasible over complete candidate sets: "
                "no grasp exists", FEASIBLE: "stopped by the time limit before optimality was proven",
                TIMEOUT: "stopped by the time limit before a grasp was found or excluded"}[status]
+        if complete and not proven:
+            msg = (f"search finished, but {st['unproven_cuts']} proposal(s) were cut without a proof (alphas "
+                   "at the edge of the tolerance): no proof claimed")
         return BackendOutcome(status=status, candidates=cands, solver=f"master/{self.solver}", message=msg, stats=st)
 
     def _rounds(self, problem: Problem, master: _Master, options: SolveOptions, verifier, found: list,
@@ -423,14 +453,23 @@ class MasterBackend:
             if alpha is None:
                 st["equilibrium_cuts"] += 1
                 st["rejected"] += 1
-                master.no_good(chosen, members=False)
+                if master.signature_matches(chosen, contacts) and alphas_excluded(problem, contacts, stop.check):
+                    master.no_good(chosen, members=False)  # proven: no member of these groups balances
+                else:
+                    st["unproven_cuts"] += 1  # this one selection only, and no proof claimed after it
+                    for g, _p in chosen:
+                        master.expand(g)
+                    master.no_good(chosen, members=True)
                 continue
             alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
             for c, a in zip(contacts, alpha, strict=True):
                 alphas[c.finger][c.phalanx - 1] = float(a)
             cand = candidate_from(problem, config, alphas)
-            if not verifier(cand).valid:
+            report = verifier(cand)
+            if not report.valid:
                 st["rejected"] += 1
+                if report.kinds() - GEOMETRIC:
+                    st["unproven_cuts"] += 1  # rejected for these alphas: others might pass
                 for g, _p in chosen:
                     master.expand(g)
                 master.no_good(chosen, members=True)

@@ -45,7 +45,7 @@ from ..collision import fingers_cross, self_intersections
 from ..equilibrium import alphas_for, contact_candidates, grasp_margin
 from ..geometry import point_segment_distance
 from ..kinematics import junctions, orientation_period, phalanx_lengths
-from ..result import Candidate, candidate_from
+from ..result import Candidate, Status, candidate_from
 from ..schema import Finger, Problem
 from ._quiet import silence_highs_banner
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
@@ -513,7 +513,7 @@ class MilpBackend:
                     out.stats["deepening"] = k_step
                     return out
                 if options.expired():  # a cut-down hand's "infeasible" says nothing of this one
-                    return BackendOutcome("timeout", [], out.solver, "time limit reached while deepening",
+                    return BackendOutcome(Status.TIMEOUT, [], out.solver, "time limit reached while deepening",
                                           {**out.stats, "deepening": k_step})
         return self._solve_full(problem, options)
 
@@ -523,7 +523,7 @@ class MilpBackend:
         inter = [f for f in problem.hand.fingers if problem.interacting(f)]
         stats: dict[str, Any] = {"solves": 0, "cuts": 0, "cut_kinds": {}}
         if not inter:
-            return BackendOutcome("infeasible", [], solver_name, "no finger lies in a plane of the object", stats)
+            return BackendOutcome(Status.INFEASIBLE, [], solver_name, "no finger lies in a plane of the object", stats)
         objective = options.objective
         m, fms, info = self._build(problem, objective)
         stats.update({k: v for k, v in info.items() if k not in ("alpha_vars", "eps_var", "unit")})
@@ -533,7 +533,7 @@ class MilpBackend:
         stats["build_time"] = time.monotonic() - t0
         alpha_vars = info["alpha_vars"]
         if not _normals_can_balance(fms, slack=30.0 * problem.tol):
-            return BackendOutcome("infeasible", [], solver_name,
+            return BackendOutcome(Status.INFEASIBLE, [], solver_name,
                                   "no contact set that geometry allows can be in equilibrium", stats)
         # not trivial: the verifier needs max alpha >= 1 - tol (non-empty by the check above)
         m.row(dict.fromkeys(alpha_vars, 1.0), 1.0 - problem.tol, np.inf)
@@ -612,11 +612,11 @@ class MilpBackend:
         stats["solve_time"] = time.monotonic() - t0
         if found:
             found = _rank(problem, found, objective)
-            status = "feasible" if limited and not proven else "optimal"
+            status = Status.FEASIBLE if limited and not proven else Status.OPTIMAL
             return BackendOutcome(status, found[: options.max_solutions], solver_name, message, stats)
         if proven:
-            return BackendOutcome("infeasible", [], solver_name, "the MILP relaxation is infeasible", stats)
-        return BackendOutcome("timeout", [], solver_name, "time limit reached before a grasp or a proof", stats)
+            return BackendOutcome(Status.INFEASIBLE, [], solver_name, "the MILP relaxation is infeasible", stats)
+        return BackendOutcome(Status.TIMEOUT, [], solver_name, "time limit reached before a grasp or a proof", stats)
 
 
 def _truncated(problem: Problem, k: int) -> Problem | None:

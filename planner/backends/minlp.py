@@ -23,7 +23,7 @@ import numpy as np
 
 from ..equilibrium import alphas_for
 from ..kinematics import canonical_controls, phalanx_lengths
-from ..result import candidate_from
+from ..result import Status, candidate_from
 from ..schema import Problem
 from ._quiet import native_stdout_to_devnull
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
@@ -73,7 +73,7 @@ class MinlpBackend:
                 child.kill()
             child.join(5)
             recv.close()
-        return BackendOutcome("timeout", [], "bonmin", "bonmin did not finish within the time limit (stopped)", {})
+        return BackendOutcome(Status.TIMEOUT, [], "bonmin", "bonmin did not finish within the time limit (stopped)", {})
 
     def _solve_here(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         import casadi as ca
@@ -86,7 +86,7 @@ class MinlpBackend:
         zc = obj.center_3d[2]
         fingers = [f for f in problem.hand.fingers if problem.interacting(f)]
         if not fingers:
-            return BackendOutcome("timeout", [], "bonmin", "no finger lies in a plane of the object")
+            return BackendOutcome(Status.TIMEOUT, [], "bonmin", "no finger lies in a plane of the object")
         xs, lbx, ubx, discrete = [], [], [], []
         g, lbg, ubg = [], [], []
         fx = fy = mx = my = 0
@@ -189,10 +189,11 @@ class MinlpBackend:
             if options.verifier_for(problem)(cand).valid:
                 stats["solve_time"] = time.monotonic() - t0
                 # a local method proves neither optimality for an objective nor anything else
-                st = "optimal" if options.objective == "feasible" else "feasible"
+                st = Status.OPTIMAL if options.objective == "feasible" else Status.FEASIBLE
                 return BackendOutcome(st, [cand], "bonmin", "", stats)
         stats["solve_time"] = time.monotonic() - t0
-        return BackendOutcome("timeout", [], "bonmin", "bonmin found no verified grasp; that is not a proof", stats)
+        return BackendOutcome(Status.TIMEOUT, [], "bonmin", "bonmin found no verified grasp; that is not a proof",
+                              stats)
 
 
 def _child(backend: MinlpBackend, problem: Problem, options: SolveOptions, conn) -> None:
