@@ -111,13 +111,16 @@ def fingers_cross(
     return bad
 
 
-def pad_segments(starts: Sequence[np.ndarray], ends: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-    """Stack per-configuration segment lists into (N, Kmax) complex arrays padded with NaN."""
+def pad_segments(starts: Sequence[np.ndarray], ends: Sequence[np.ndarray], check=None) -> tuple[np.ndarray, np.ndarray]:
+    """Stack per-configuration segment lists into (N, Kmax) complex arrays padded with NaN
+    (``check()``, the deadline, every 4096 rows)."""
     n = len(starts)
     width = max([len(s) for s in starts] + [1])
     sa = np.full((n, width), np.nan + 0j)
     sb = np.full((n, width), np.nan + 0j)
     for i, (a, b) in enumerate(zip(starts, ends, strict=True)):
+        if check is not None and i % 4096 == 4095:
+            check()
         sa[i, : len(a)] = a
         sb[i, : len(b)] = b
     return sa, sb

@@ -415,6 +415,8 @@ def finger_configurations(fm: _FingerModel, check, stats: dict[str, int],
         stats.setdefault(key, 0)
     frontier = fm.root()
     out: list[dict[str, Any]] = []
+    # about 1e5 children per batch whatever K is, so that the deadline is looked at often
+    chunk = max(64, min(chunk, 100_000 // max(1, int(fm.nopt.max()))))
     for depth in range(fm.k):
         if not len(frontier):
             break
@@ -425,10 +427,13 @@ def finger_configurations(fm: _FingerModel, check, stats: dict[str, int],
             child, recs = fm.expand(frontier, lo, hi, False, fm.k, stats)
             parts.append(child)
             for i in range(recs.idx.shape[0]):
+                if i % 4096 == 4095:
+                    check()
                 ang = recs.ang[i]
                 ang = ang[~np.isnan(ang)]
                 out.append({"idx": recs.idx[i], "ms": recs.ms[i], "ang": ang,
                             "sa": recs.sa[i], "sb": recs.sb[i], "nphal": depth + 1})
+        check()
         frontier = _Frontier.concat(parts, depth + 1)
     return out
 

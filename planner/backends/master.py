@@ -142,8 +142,9 @@ class _Master:
             g.nphal = min(g.nphal, c["nphal"])
         cfg = self.configs[i]
         out = sorted(by_sig.values(), key=lambda g: (g.nphal, min(g.members)))
-        for g in out:
-            self.check()
+        for n_group, g in enumerate(out):
+            if n_group % 64 == 0:
+                self.check()
             g.members.sort(key=lambda ci: (cfg[ci]["nphal"], ci))
             sa, sb = self.padded(g)
             bx = segment_boxes(sa, sb)
@@ -166,8 +167,9 @@ class _Master:
         all_alpha: list[int] = []
         for glist in self.groups:
             ys = []
-            self.check()
-            for g in glist:
+            for n_group, g in enumerate(glist):
+                if n_group % 256 == 0:
+                    self.check()
                 cost = g.nphal if self.objective == "min_phalanges" else 0.0
                 g.y = m.add_col(cost, 0.0, 1.0, integer=True)
                 ys.append(g.y)
@@ -220,7 +222,7 @@ class _Master:
         hit = self._segments.get(key)
         if hit is None:
             cfg = self.configs[g.finger]
-            hit = pad_segments([cfg[ci]["sa"] for ci in g.members], [cfg[ci]["sb"] for ci in g.members])
+            hit = pad_segments([cfg[ci]["sa"] for ci in g.members], [cfg[ci]["sb"] for ci in g.members], self.check)
             self._segments[key] = hit
         return hit
 
