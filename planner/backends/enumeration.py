@@ -397,6 +397,23 @@ class _FingerModel:
 FingerModel = _FingerModel  # the public name (the master builds on it)
 
 
+def _rebatch(parts: list[_Frontier], d: int, size: int, check) -> list[_Frontier]:
+    """Small frontier pieces joined into batches of about ``size`` nodes (bounded concatenations)."""
+    out: list[_Frontier] = []
+    group: list[_Frontier] = []
+    count = 0
+    for p in parts:
+        group.append(p)
+        count += len(p)
+        if count >= size:
+            check()
+            out.append(_Frontier.concat(group, d) if len(group) > 1 else group[0])
+            group, count = [], 0
+    if group:
+        out.append(_Frontier.concat(group, d) if len(group) > 1 else group[0])
+    return out
+
+
 def finger_configurations(fm: _FingerModel, check, stats: dict[str, int],
                           chunk: int = DEFAULT_CHUNK) -> list[dict[str, Any]]:
     """Every configuration of one finger that is valid alone and ends with a contact phalanx.
@@ -413,28 +430,30 @@ def finger_configurations(fm: _FingerModel, check, stats: dict[str, int],
     for key in ("nodes", "dead_penetration", "dead_self_intersection", "dominated", "pruned_equilibrium",
                 "evaluated", "candidates"):
         stats.setdefault(key, 0)
-    frontier = fm.root()
     out: list[dict[str, Any]] = []
-    # about 1e5 children per batch whatever K is, so that the deadline is looked at often
+    # about 1e5 children per batch whatever K is, so that the deadline is looked at often; the
+    # layer is kept as batches (never one concatenated array: at K = 32 that alone takes seconds)
     chunk = max(64, min(chunk, 100_000 // max(1, int(fm.nopt.max()))))
+    batches = [fm.root()]
     for depth in range(fm.k):
-        if not len(frontier):
+        if not batches:
             break
         parts = []
-        for lo in range(0, len(frontier), chunk):
-            check()
-            hi = min(lo + chunk, len(frontier))
-            child, recs = fm.expand(frontier, lo, hi, False, fm.k, stats)
-            parts.append(child)
-            for i in range(recs.idx.shape[0]):
-                if i % 4096 == 4095:
-                    check()
-                ang = recs.ang[i]
-                ang = ang[~np.isnan(ang)]
-                out.append({"idx": recs.idx[i], "ms": recs.ms[i], "ang": ang,
-                            "sa": recs.sa[i], "sb": recs.sb[i], "nphal": depth + 1})
-        check()
-        frontier = _Frontier.concat(parts, depth + 1)
+        for fr in batches:
+            for lo in range(0, len(fr), chunk):
+                check()
+                hi = min(lo + chunk, len(fr))
+                child, recs = fm.expand(fr, lo, hi, False, fm.k, stats)
+                if len(child):
+                    parts.append(child)
+                for i in range(recs.idx.shape[0]):
+                    if i % 4096 == 4095:
+                        check()
+                    ang = recs.ang[i]
+                    ang = ang[~np.isnan(ang)]
+                    out.append({"idx": recs.idx[i], "ms": recs.ms[i], "ang": ang,
+                                "sa": recs.sa[i], "sb": recs.sb[i], "nphal": depth + 1})
+        batches = _rebatch(parts, depth + 1, chunk, check)
     return out
 
 
