@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import linprog
 
+from ._lp_small import linprog_highs
 from .geometry import foot_parameter, point_segment_distance
 from .kinematics import junctions
 from .schema import Problem
@@ -104,9 +105,7 @@ def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate], check=N
     if n < 2:
         return None
     a = wrench_matrix(problem, contacts)
-    res = linprog(
-        c=-np.ones(n), A_eq=a, b_eq=np.zeros(a.shape[0]), bounds=[(0.0, 1.0)] * n, method="highs"
-    )
+    res = linprog_highs(-np.ones(n), a_eq=a, b_eq=np.zeros(a.shape[0]), bounds=[(0.0, 1.0)] * n)
     if res.status == 0 and res.x is not None and np.max(res.x) >= 1e-7:
         alpha = np.clip(res.x, 0.0, 1.0)
         alpha = alpha / alpha.max()
@@ -206,7 +205,7 @@ def grasp_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> floa
     c = np.zeros(nv)
     c[0] = -1.0
     bounds = [(0.0, None)] + [(0.0, 1.0)] * (4 * n)
-    res = linprog(c=c, A_eq=a_eq, b_eq=np.zeros(4 * rows), bounds=bounds, method="highs")
+    res = linprog_highs(c, a_eq=a_eq, b_eq=np.zeros(4 * rows), bounds=bounds)
     if res.status != 0 or res.x is None:
         return 0.0
     eps = float(res.x[0])
