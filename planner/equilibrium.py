@@ -19,7 +19,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linprog
 
 from ._lp_small import linprog_highs
 from .geometry import foot_parameter, point_segment_distance
@@ -114,33 +113,50 @@ def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate], check=N
     return _tolerant_alphas(a, 9.5 * problem.tol, check)
 
 
+def _blocks(a: np.ndarray) -> list[slice]:
+    """Force rows, and (cylinder) moment rows: each 2-norm is bounded separately."""
+    return [slice(0, 2)] + ([slice(2, 4)] if a.shape[0] == 4 else [])
+
+
+def _screen(a: np.ndarray, c: int, limit: float) -> int:
+    """LP screen with contact c at full modulus: every component within ``limit`` (necessary for
+    the 2-norm rule). linprog status: 0 feasible, 2 infeasible, else undecided."""
+    rows, n = a.shape
+    bounds = [(0.0, 1.0)] * n
+    bounds[c] = (1.0, 1.0)
+    return linprog_highs(np.zeros(n), a_ub=np.vstack([a, -a]), b_ub=np.full(2 * rows, limit), bounds=bounds).status
+
+
+def _conic(a: np.ndarray, c: int, limit: float) -> tuple[str, np.ndarray | None]:
+    """alpha in [0, 1], alpha_c = 1, each block's 2-norm <= limit, by clarabel: (cvxpy status, x);
+    ("error", None) when the solver fails."""
+    import cvxpy as cp
+
+    x = cp.Variable(a.shape[1])
+    cons = [x >= 0, x <= 1, x[c] == 1] + [cp.norm(a[b] @ x, 2) <= limit for b in _blocks(a)]
+    prob = cp.Problem(cp.Minimize(0), cons)
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:
+        return "error", None
+    return prob.status, (None if x.value is None else np.asarray(x.value, dtype=float))
+
+
 def _tolerant_alphas(a: np.ndarray, limit: float, check=None) -> np.ndarray | None:
     """alpha in [0, 1] with some alpha_c = 1, |force rows| and |moment rows| each <= limit (2-norm)."""
-    rows, n = a.shape
-    blocks = [slice(0, 2)] + ([slice(2, 4)] if rows == 4 else [])
-    for c in range(n):
-        bounds = [(0.0, 1.0)] * n
-        bounds[c] = (1.0, 1.0)
-        screen = linprog(c=np.zeros(n), A_ub=np.vstack([a, -a]), b_ub=np.full(2 * rows, limit),
-                         bounds=bounds, method="highs")
-        if screen.status != 0:
+    import cvxpy as cp
+
+    for c in range(a.shape[1]):
+        if _screen(a, c, limit) != 0:
             continue
         if check is not None:
             check()
-        import cvxpy as cp
-
-        x = cp.Variable(n)
-        cons = [x >= 0, x <= 1, x[c] == 1] + [cp.norm(a[b] @ x, 2) <= limit for b in blocks]
-        prob = cp.Problem(cp.Minimize(0), cons)
-        try:
-            prob.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError:
-            continue
-        if prob.status == cp.OPTIMAL and x.value is not None:
-            alpha = np.clip(np.asarray(x.value, dtype=float), 0.0, 1.0)
+        status, x = _conic(a, c, limit)
+        if status == cp.OPTIMAL and x is not None:
+            alpha = np.clip(x, 0.0, 1.0)
             alpha[c] = 1.0
             alpha[alpha < 1e-12] = 0.0
-            if all(np.linalg.norm(a[b] @ alpha) <= limit * 1.05 for b in blocks):
+            if all(np.linalg.norm(a[b] @ alpha) <= limit * 1.05 for b in _blocks(a)):
                 return alpha
     return None
 
@@ -154,34 +170,19 @@ def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
     full modulus an LP screen (the L-inf bound) or the conic problem must say infeasible. A
     solver error or an inaccurate status is not a proof (False).
     """
-    n = len(contacts)
-    if n == 0:
+    import cvxpy as cp
+
+    if not contacts:
         return True
     a = wrench_matrix(problem, contacts)
-    rows = a.shape[0]
     limit = 10.0 * problem.tol * (1.0 + 1e-6) + 1e-9
-    blocks = [slice(0, 2)] + ([slice(2, 4)] if rows == 4 else [])
-    for c in range(n):
+    for c in range(a.shape[1]):
         if check is not None:
             check()
-        bounds = [(0.0, 1.0)] * n
-        bounds[c] = (1.0, 1.0)
-        screen = linprog(c=np.zeros(n), A_ub=np.vstack([a, -a]), b_ub=np.full(2 * rows, limit),
-                         bounds=bounds, method="highs")
-        if screen.status == 2:  # infeasible: even the L-inf box cannot be met with this contact at 1
+        screen = _screen(a, c, limit)
+        if screen == 2:  # infeasible: even the L-inf box cannot be met with this contact at 1
             continue
-        if screen.status != 0:
-            return False
-        import cvxpy as cp
-
-        x = cp.Variable(n)
-        cons = [x >= 0, x <= 1, x[c] == 1] + [cp.norm(a[b] @ x, 2) <= limit for b in blocks]
-        prob = cp.Problem(cp.Minimize(0), cons)
-        try:
-            prob.solve(solver=cp.CLARABEL)
-        except cp.error.SolverError:
-            return False
-        if prob.status != cp.INFEASIBLE:
+        if screen != 0 or _conic(a, c, limit)[0] != cp.INFEASIBLE:
             return False
     return True
 
