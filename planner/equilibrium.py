@@ -15,6 +15,7 @@ line: margin 0. No contacts: margin 0.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -68,6 +69,20 @@ def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidat
                 )
             )
     return out
+
+
+def normal_wrench(angle: float, height: float, cylinder: bool) -> list[float]:
+    """The :func:`wrench_matrix` column of a frictionless contact known by its normal's angle and
+    its plane's height ``h`` above the object's centre (the candidate searches work with these).
+
+    The in-plane part of ``p - C`` is parallel to the normal, so the moment is
+    ``h e_z x n = h (-n_y, n_x, 0)``: rows (n_x, n_y) for a circle, (n_x, n_y, -h n_y, h n_x)
+    for a cylinder.
+    """
+    nx, ny = math.cos(angle), math.sin(angle)
+    if not cylinder:
+        return [nx, ny]
+    return [nx, ny, -height * ny, height * nx]
 
 
 def wrench_matrix(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray:

@@ -3,6 +3,7 @@ and the master cross-checked against the enumeration's combination search and th
 
 from __future__ import annotations
 
+import math
 import time
 
 import pytest
@@ -219,3 +220,20 @@ def test_a_seven_finger_soft_hand_given_two_seconds_answers_within_two_and_a_hal
         assert res.method == "master"
         assert res.status in ("optimal", "feasible", "infeasible", "timeout")
         assert all(verify(data, g.candidate.spec(Problem.model_validate(data))).valid for g in res.grasps)
+
+
+def test_the_normal_wrench_is_the_wrench_of_the_contact_point():
+    """The candidate searches write a contact's wrench from its normal and plane height
+    (equilibrium.normal_wrench); it must be the column wrench_matrix computes from the point."""
+    import numpy as np
+
+    from planner.equilibrium import ContactCandidate, normal_wrench, wrench_matrix
+
+    problem = Problem.model_validate(problems.load("cylinder_five_fingers"))
+    obj = problem.object
+    zc = obj.center_3d[2]
+    for a, z in ((0.3, 0.0), (2.0, 0.5), (-1.1, 1.0), (3.0, 0.25)):
+        n = complex(math.cos(a), math.sin(a))
+        p = obj.center_c - obj.radius * n
+        c = ContactCandidate("f", 1, np.array([p.real, p.imag, z]), np.array([n.real, n.imag, 0.0]))
+        assert wrench_matrix(problem, [c])[:, 0] == pytest.approx(normal_wrench(a, z - zc, True), abs=1e-12)

@@ -59,7 +59,14 @@ import numpy as np
 from scipy.optimize import linprog
 
 from ..collision import crossing_matrix, meet_eps
-from ..equilibrium import ContactCandidate, alphas_excluded, contact_candidates, grasp_margin, solve_alphas
+from ..equilibrium import (
+    ContactCandidate,
+    alphas_excluded,
+    contact_candidates,
+    grasp_margin,
+    normal_wrench,
+    solve_alphas,
+)
 from ..geometry import foot_parameter, point_segment_distance, segment_segment_distance
 from ..kinematics import direction_table, orientation_period, phalanx_lengths
 from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_from
@@ -904,13 +911,7 @@ class EnumerationBackend:
             return False
         if not cyl:
             return True
-        cols = []
-        for i, g in normals:
-            for a in np.asarray(g).tolist():
-                nx, ny = math.cos(a), math.sin(a)
-                h = heights[i]
-                cols.append([nx, ny, -h * ny, h * nx])
-        w = np.array(cols).T
+        w = np.array([normal_wrench(a, heights[i], True) for i, g in normals for a in np.asarray(g).tolist()]).T
         lim = 10.0 * self._tol * (1.0 + 1e-6) + 1e-9  # the verifier's 10 tol, and float noise
         a_ub = np.vstack([w, -w, -np.ones((1, w.shape[1]))])
         b_ub = np.concatenate([np.full(2 * w.shape[0], lim), [-1.0]])

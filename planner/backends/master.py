@@ -66,7 +66,7 @@ import numpy as np
 
 from ..collision import crossing_matrix, pad_segments, segment_boxes
 from ..deadline import DeadlineReached
-from ..equilibrium import alphas_excluded, contact_candidates, solve_alphas
+from ..equilibrium import alphas_excluded, contact_candidates, normal_wrench, solve_alphas
 from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_from
 from ..schema import Finger, Problem
 from . import _lp
@@ -152,11 +152,7 @@ class _Master:
         return out
 
     def _wrench(self, i: int, a: float) -> list[float]:
-        nx, ny = math.cos(a), math.sin(a)
-        if not self.cyl:
-            return [nx, ny]
-        h = self.heights[i]
-        return [nx, ny, -h * ny, h * nx]
+        return normal_wrench(a, self.heights[i], self.cyl)
 
     def _build(self) -> None:
         m = self.m
