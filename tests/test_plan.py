@@ -83,7 +83,7 @@ def test_many_fingers_fall_back_when_the_master_solver_is_missing(monkeypatch):
 
 
 def test_many_fingers_fall_back_when_the_master_stops_with_nothing(monkeypatch):
-    monkeypatch.setattr(master_mod._Master, "solve", lambda self, t: (lp_mod.LIMIT, None, 0.0))
+    monkeypatch.setattr(master_mod._Master, "solve", lambda self, t: (lp_mod.LIMIT, None))
     _expect_fallback(plan(problems.load("cylinder_five_fingers")), "master", "limit", "enumeration")
 
 

@@ -59,7 +59,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -95,7 +95,6 @@ class _Group:
     members: list[int]  # indices into the finger's candidates, cheapest first
     nphal: int  # fewest extended phalanges among the members
     y: int = -1
-    alpha: list[int] = field(default_factory=list)
     x: list[int] | None = None  # member columns once expanded
     box: np.ndarray | None = None
 
@@ -172,7 +171,6 @@ class _Master:
                 for a in g.ang:
                     w = self._wrench(g.finger, float(a))
                     col = m.add_col(0.0, 0.0, 1.0)
-                    g.alpha.append(col)
                     all_alpha.append(col)
                     m.add_row(-math.inf, 0.0, [col, g.y], [1.0, -1.0])
                     for r in range(dims):
@@ -280,14 +278,14 @@ class _Master:
 
     # -- rounds -----------------------------------------------------------------------------
 
-    def solve(self, time_limit: float) -> tuple[str, list[tuple[_Group, int]] | None, float]:
-        """Solve; the chosen (group, member position) per finger, and the margin variable."""
+    def solve(self, time_limit: float) -> tuple[str, list[tuple[_Group, int]] | None]:
+        """Solve; the chosen (group, member position) per finger (None without a solution)."""
         self.st["master_solves"] += 1
         t0 = time.monotonic()
         state, x = self.m.solve(time_limit)
         self.st["master_time"] += time.monotonic() - t0
         if x is None:
-            return state, None, 0.0
+            return state, None
         chosen = []
         for glist in self.groups:
             for g in glist:
@@ -297,8 +295,7 @@ class _Master:
                         pos = int(np.argmax([x[c] for c in g.x]))
                     chosen.append((g, pos))
                     break
-        eps = float(x[self.eps]) if self.eps >= 0 else 0.0
-        return state, chosen, eps
+        return state, chosen
 
     def crossings(self, chosen: list[tuple[_Group, int]]) -> list[tuple[int, int]]:
         """Pairs (indices into ``chosen``) of coplanar choices whose configurations meet."""
@@ -421,7 +418,7 @@ class MasterBackend:
         objective = options.objective
         while True:
             stop.check()
-            state, chosen, _eps = master.solve(stop.remaining())
+            state, chosen = master.solve(stop.remaining())
             if state == _lp.INFEASIBLE:
                 return True
             if chosen is None:
