@@ -202,6 +202,7 @@ class FingerConfiguration(_Response):
     u: list[int]
     v: list[int]
     alpha: list[float]
+    tangential: list[tuple[float, float]] = Field(description="per phalanx [beta, gamma] (SPEC section 7)")
     junctions: list[Point3] = Field(description="recomputed by the verifier from u, v")
 
 
@@ -211,6 +212,19 @@ class ContactOut(_Response):
     point: Point3
     normal: Point3
     alpha: float
+    tangential: tuple[float, float] = Field(description="[beta, gamma]: force along the tangent and the axis")
+    mu: float = Field(description="the Coulomb coefficient of this contact")
+
+
+class Quality(_Response):
+    """SPEC section 7: Ferrari-Canny epsilons in the object's wrench subspace (planner.quality)."""
+
+    epsilon_l1: float
+    epsilon_linf: float | None = Field(description="null when the Minkowski sum is too large (see note)")
+    volume: float
+    load_margin: float | None = Field(description="null without a load; 1 = just holds it")
+    dimension: int = Field(description="dimension of the wrench subspace")
+    note: str | None = None
 
 
 class ViolationOut(_Response):
@@ -228,6 +242,8 @@ class Certificate(_Response):
     min_clearance: float | None
     max_alpha: float
     tolerance: float
+    cone_residual: float = Field(description="largest |(beta, gamma)| - mu alpha (0: every force in its cone)")
+    residual_limit: float = Field(description="the bound the residuals were held to (SPEC section 7)")
     violations: list[ViolationOut]
 
 
@@ -236,6 +252,7 @@ class PlannedGraspOut(_Response):
     contacts: list[ContactOut]
     certificate: Certificate
     margin: float
+    quality: Quality
     extended_phalanges: int
 
 
@@ -265,6 +282,8 @@ class Report(_Response):
     min_clearance: float | None
     max_alpha: float
     tolerance: float
+    cone_residual: float
+    residual_limit: float
     junctions: dict[str, list[Point3]]
 
 

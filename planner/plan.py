@@ -2,10 +2,11 @@
 
 ``method = "auto"`` goes straight to the fastest exact method for the hand (:func:`route`): one
 interacting finger, the enumeration (its answer is a proof); several, the master (per-finger
-enumeration of candidates, one per finger chosen by a MILP). The other exact method is the
-fallback: it runs with the remaining time only when the first is missing, raises, returns a
-grasp the verifier rejects, or stops with nothing while time is left; ``fallback`` says from
-what and why. Every grasp a backend proposes is verified once (a memoising
+enumeration of candidates, one per finger chosen by a MILP). The other exact method that
+supports the problem's options (the direct MILP plans neither friction, loads nor
+``max_quality``: then the master) is the fallback: it runs with the remaining time only when
+the first is missing, raises, returns a grasp the verifier rejects, or stops with nothing
+while time is left; ``fallback`` says from what and why. Every grasp a backend proposes is verified once (a memoising
 :class:`~planner.backends.base.Verifier` shared with the backend); only verified grasps are
 returned. Answers are deterministic: the route depends only on the problem.
 """
@@ -30,9 +31,10 @@ __all__ = ["plan", "route", "make_backend", "certify"]
 def route(problem: Problem) -> list[str]:
     """The methods ``auto`` tries, in order: the fastest exact method first, then its fallback."""
     inter = sum(1 for f in problem.hand.fingers if problem.interacting(f))
-    if inter <= 1:
-        return ["enumeration", "milp"]
-    return ["master", "enumeration"]
+    chain = ["enumeration", "milp", "master"] if inter <= 1 else ["master", "enumeration"]
+    fits = [m for m in chain
+            if method_info(m).supports(problem.options.objective, problem.has_friction, problem.has_load) is None]
+    return fits[:2]
 
 
 def _score(problem: Problem, grasps: list[PlannedGrasp], objective: str) -> list[PlannedGrasp]:
@@ -40,6 +42,8 @@ def _score(problem: Problem, grasps: list[PlannedGrasp], objective: str) -> list
         return sorted(grasps, key=lambda g: (g.phalanges, -g.margin))
     if objective == "max_margin":
         return sorted(grasps, key=lambda g: (-g.margin, g.phalanges))
+    if objective == "max_quality":
+        return sorted(grasps, key=lambda g: (-g.quality["epsilon_l1"], g.phalanges))
     return grasps
 
 
@@ -49,7 +53,7 @@ def certify(problem: Problem, cand: Candidate, verifier: Verifier | None = None)
     report = verifier(cand)
     if not report.valid:
         return None
-    return PlannedGrasp(cand, report, verifier.margin(cand), cand.extended())
+    return PlannedGrasp(cand, report, verifier.margin(cand), cand.extended(), verifier.quality(cand))
 
 
 class _Garbage(RuntimeError):

@@ -31,33 +31,47 @@ class Candidate:
     """What a backend proposes: controls and alphas per finger, not yet trusted."""
 
     fingers: Mapping[str, tuple[tuple[int, ...], tuple[int, ...], tuple[float, ...]]]
+    #: per finger, the [beta, gamma] pair of every phalanx (SPEC section 7); None: all zero
+    tangential: Mapping[str, tuple[tuple[float, float], ...]] | None = None
 
     def spec(self, problem: Problem) -> GraspSpec:
-        return GraspSpec.model_validate(
-            {
-                "fingers": [
-                    {"name": f.name, "u": list(self.fingers[f.name][0]), "v": list(self.fingers[f.name][1]),
-                     "alpha": list(self.fingers[f.name][2])}
-                    for f in problem.hand.fingers
-                ]
-            }
-        )
+        fingers = []
+        for f in problem.hand.fingers:
+            entry: dict[str, Any] = {"name": f.name, "u": list(self.fingers[f.name][0]),
+                                     "v": list(self.fingers[f.name][1]), "alpha": list(self.fingers[f.name][2])}
+            if self.tangential is not None:
+                entry["tangential"] = [list(p) for p in self.tangential[f.name]]
+            fingers.append(entry)
+        return GraspSpec.model_validate({"fingers": fingers})
+
+    def tangential_of(self, name: str) -> list[list[float]]:
+        k = len(self.fingers[name][0])
+        if self.tangential is None:
+            return [[0.0, 0.0] for _ in range(k)]
+        return [list(p) for p in self.tangential[name]]
 
     def pattern(self) -> tuple:
         """The control pattern (u, v of every finger), what makes two grasps distinct."""
         return tuple(sorted((name, u, v) for name, (u, v, _a) in self.fingers.items()))
 
     def key(self) -> tuple:
-        """Everything the verifier looks at: controls and alphas of every finger."""
-        return tuple(sorted(self.fingers.items()))
+        """Everything the verifier looks at: controls and forces of every finger."""
+        tang = None if self.tangential is None else tuple(sorted(self.tangential.items()))
+        return tuple(sorted(self.fingers.items())), tang
 
     def extended(self) -> int:
         return sum(sum(u) for (u, _v, _a) in self.fingers.values())
 
 
 def candidate_from(
-    problem: Problem, controls: Mapping[str, tuple[Sequence[int], Sequence[int]]], alphas: Mapping[str, Sequence[float]]
+    problem: Problem,
+    controls: Mapping[str, tuple[Sequence[int], Sequence[int]]],
+    alphas: Mapping[str, Sequence[float]],
+    tangential: Mapping[str, Sequence[Sequence[float]]] | None = None,
 ) -> Candidate:
+    tang = None
+    if tangential is not None and any(any(p) for pairs in tangential.values() for p in pairs):
+        tang = {f.name: tuple((float(p[0]), float(p[1])) for p in tangential[f.name]) for f in problem.hand.fingers}
     return Candidate(
         {
             f.name: (
@@ -66,8 +80,18 @@ def candidate_from(
                 tuple(float(a) for a in alphas[f.name]),
             )
             for f in problem.hand.fingers
-        }
+        },
+        tang,
     )
+
+
+def candidate_with_forces(problem: Problem, config: Mapping[str, tuple[Sequence[int], Sequence[int]]],
+                          contacts: Sequence[Any], forces: Any) -> Candidate:
+    """A candidate from a configuration and the forces (alpha, beta, gamma) of its contacts."""
+    from .contact import split_forces
+
+    alphas, tang = split_forces(problem, contacts, forces)
+    return candidate_from(problem, config, alphas, tang)
 
 
 @dataclass(frozen=True)
@@ -78,6 +102,7 @@ class PlannedGrasp:
     report: Report
     margin: float
     phalanges: int  # extended phalanges over the hand
+    quality: dict[str, Any] = field(default_factory=dict)  # planner.quality (SPEC section 7)
 
     def to_dict(self) -> dict[str, Any]:
         rep = self.report
@@ -88,6 +113,7 @@ class PlannedGrasp:
                     "u": list(u),
                     "v": list(v),
                     "alpha": list(a),
+                    "tangential": self.candidate.tangential_of(name),
                     "junctions": rep.junctions.get(name, []),
                 }
                 for name, (u, v, a) in self.candidate.fingers.items()
@@ -100,9 +126,12 @@ class PlannedGrasp:
                 "min_clearance": rep.min_clearance,
                 "max_alpha": rep.max_alpha,
                 "tolerance": rep.tolerance,
+                "cone_residual": rep.cone_residual,
+                "residual_limit": rep.residual_limit,
                 "violations": [v.to_dict() for v in rep.violations],
             },
             "margin": self.margin,
+            "quality": self.quality,
             "extended_phalanges": self.phalanges,
         }
 

@@ -26,6 +26,10 @@ MAX_FINGERS = 10
 MAX_TIME_LIMIT_S = 300.0
 MAX_SOLUTIONS = 50
 MAX_NAME_LENGTH = 64
+MAX_FRICTION = 100.0
+#: a length unit far outside this range underflows the geometry (5e-324 gave NaN radii)
+MIN_SCALE = 1e-6
+MAX_SCALE = 1e6
 BRUTEFORCE_MAX_K = method_info("bruteforce").max_phalanges
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
@@ -46,10 +50,14 @@ class Finger(_Frozen):
         default="geometric",
         description='"geometric" (scale*rho^-k), "fibonacci" (scale*F_k*rho^-k) or K positive lengths',
     )
-    scale: Finite = Field(default=1.0, gt=0.0, description="length unit multiplying the law")
+    scale: Finite = Field(default=1.0, ge=MIN_SCALE, le=MAX_SCALE,
+                          description="length unit multiplying the law, 1e-6..1e6")
     base: tuple[Finite, Finite, Finite] = Field(default=(0.0, 0.0, 0.0), description="first junction x_0")
     heading: Finite = Field(default=0.0, description="angle of the un-rotated finger direction (rad)")
     curl: Literal["cw", "ccw"] = Field(default="cw", description="cw: rotations by e^{-i omega}")
+    friction: Finite | None = Field(
+        default=None, ge=0.0, description="Coulomb coefficient of this finger's contacts (overrides options.friction)"
+    )
 
     @field_validator("lengths")
     @classmethod
@@ -154,7 +162,26 @@ Object = Annotated[Circle | Cylinder, Field(discriminator="shape")]
 
 #: "auto" and every registered method (planner.backends.registry: the one list of methods)
 Method = Literal[(AUTO, *method_names())]  # type: ignore[valid-type]
-Objective = Literal["feasible", "min_phalanges", "max_margin"]
+Objective = Literal["feasible", "min_phalanges", "max_margin", "max_quality"]
+
+Vec3 = tuple[Finite, Finite, Finite]
+
+
+class Load(_Frozen):
+    """An external wrench on the object (SPEC section 7): force units of a full normal modulus,
+    moments about the object's centre."""
+
+    force: Vec3 = Field(default=(0.0, 0.0, 0.0), description="[fx, fy, fz]")
+    moment: Vec3 = Field(default=(0.0, 0.0, 0.0), description="[mx, my, mz], about the object's centre")
+
+    @property
+    def vector(self) -> tuple[float, ...]:
+        """(fx, fy, fz, mx, my, mz)."""
+        return (*self.force, *self.moment)
+
+    @property
+    def is_zero(self) -> bool:
+        return not any(self.vector)
 
 
 class Options(_Frozen):
@@ -164,6 +191,9 @@ class Options(_Frozen):
     time_limit: Finite = Field(default=30.0, gt=0.0, le=MAX_TIME_LIMIT_S, description="seconds, whole call")
     max_solutions: int = Field(default=1, ge=1, le=MAX_SOLUTIONS)
     tolerance: Finite = Field(default=1e-6, ge=1e-9, le=1e-2, description="absolute, problem length units")
+    friction: Finite = Field(default=0.0, ge=0.0, le=MAX_FRICTION,
+                             description="Coulomb coefficient mu of every contact (a finger's own overrides it)")
+    load: Load = Field(default=Load(), description="external wrench the grasp must resist (SPEC section 7)")
 
 
 class Problem(_Frozen):
@@ -186,12 +216,28 @@ class Problem(_Frozen):
         return self
 
     @model_validator(mode="after")
+    def _planar_load(self) -> Problem:
+        """A circle is planar: it takes only fx, fy and mz (SPEC section 7)."""
+        if self.object.shape == "circle":
+            load = self.options.load
+            for path, value in (("force.2", load.force[2]), ("moment.0", load.moment[0]),
+                                ("moment.1", load.moment[1])):
+                if value != 0.0:
+                    raise ValueError(f"options.load.{path}: a circle is planar and takes only fx, fy and mz "
+                                     f"(got {value}); use a cylinder for a 3-D load")
+        return self
+
+    @model_validator(mode="after")
     def _method_fits(self) -> Problem:
-        """The hands a method accepts are its registry entry's (e.g. bruteforce: one finger, K <= 14)."""
+        """The hands and options a method accepts are its registry entry's (e.g. bruteforce: one
+        finger, K <= 14; milp: no friction)."""
         if self.options.method == AUTO:
             return self
         inter = [f for f in self.hand.fingers if self.interacting(f)]
-        why = method_info(self.options.method).accepts(len(inter), max((f.phalanges for f in inter), default=0))
+        info = method_info(self.options.method)
+        why = info.accepts(len(inter), max((f.phalanges for f in inter), default=0))
+        if why is None:
+            why = info.supports(self.options.objective, self.has_friction, self.has_load)
         if why is not None:
             raise ValueError(f"options.method: {why}; use auto, enumeration or master")
         return self
@@ -204,6 +250,24 @@ class Problem(_Frozen):
         """Whether a finger's plane meets the object (SPEC section 2)."""
         return self.object.meets_plane(finger.plane_z, self.tol)
 
+    def friction_of(self, finger: Finger) -> float:
+        """mu of a finger's contacts: its own ``friction``, else ``options.friction``."""
+        return self.options.friction if finger.friction is None else finger.friction
+
+    @property
+    def has_friction(self) -> bool:
+        """Some interacting finger has mu > 0 (SPEC section 7)."""
+        return any(self.friction_of(f) > 0 for f in self.hand.fingers if self.interacting(f))
+
+    @property
+    def has_load(self) -> bool:
+        return not self.options.load.is_zero
+
+    @property
+    def frictionless(self) -> bool:
+        """The papers' model (no friction, no load): every section 3 rule holds unchanged."""
+        return not (self.has_friction or self.has_load)
+
 
 Bit = Literal[0, 1]
 
@@ -215,7 +279,17 @@ class FingerControls(_Frozen):
     u: list[Bit] = Field(max_length=MAX_PHALANGES)
     v: list[Bit] = Field(max_length=MAX_PHALANGES)
     alpha: list[Finite] = Field(max_length=MAX_PHALANGES)
+    tangential: list[tuple[Finite, Finite]] | None = Field(
+        default=None, max_length=MAX_PHALANGES,
+        description="per phalanx [beta, gamma]: tangential force components (SPEC section 7); default zeros")
     junctions: list[Any] | None = Field(default=None, description="ignored: the verifier recomputes them")
+
+    @model_validator(mode="after")
+    def _tangential_length(self) -> FingerControls:
+        if self.tangential is not None and len(self.tangential) != len(self.alpha):
+            raise ValueError(f"tangential: needs one [beta, gamma] pair per phalanx, {len(self.alpha)} "
+                             f"(got {len(self.tangential)})")
+        return self
 
 
 class GraspSpec(_Frozen):

@@ -14,9 +14,15 @@ Violation kinds:
     penetration        an extended phalanx enters the object (distance < r - tol)
     self_intersection  two phalanges of a finger meet illegally (also fold-backs)
     finger_crossing    two coplanar fingers meet
-    force_balance      |sum F| > 10 tol
-    moment_balance     |sum (p - C) x F| > 10 tol
-    trivial            the largest alpha is not 1 (no force at full modulus)
+    friction_cone      |(beta, gamma)| > mu alpha on a contact (SPEC section 7)
+    tangential_force   a tangential force on a phalanx that is no contact, or gamma on a circle
+    force_balance      |sum F + load force| > the limit (10 tol; with a load 1e-6 (1 + |load|))
+    moment_balance     |sum (p - C) x F + load moment| > the limit
+    trivial            no load, and the largest alpha is not 1 (no force at full modulus)
+
+Forces are ``F = alpha n + beta t + gamma e_z`` (SPEC section 7; ``tangential`` defaults to
+zeros, so a frictionless grasp is checked exactly as SPEC section 3 says). The contact rule and
+the frame are :mod:`planner.contact`'s.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from .collision import fingers_cross, self_intersections
+from .contact import E_Z, residual_limit, touch, wrench_of
 from .geometry import foot_parameter, point_line_distance, point_segment_distance
 from .kinematics import junctions
 from .schema import GraspSpec, Problem, parse_grasp, parse_problem
@@ -62,6 +69,8 @@ class Contact:
     point: tuple[float, float, float]
     normal: tuple[float, float, float]
     alpha: float
+    tangential: tuple[float, float] = (0.0, 0.0)  # (beta, gamma), SPEC section 7
+    mu: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -70,6 +79,8 @@ class Contact:
             "point": list(self.point),
             "normal": list(self.normal),
             "alpha": self.alpha,
+            "tangential": list(self.tangential),
+            "mu": self.mu,
         }
 
 
@@ -86,6 +97,8 @@ class Report:
     max_alpha: float
     tolerance: float
     junctions: dict[str, list[list[float]]] = field(default_factory=dict)
+    cone_residual: float = 0.0  # the largest |(beta, gamma)| - mu alpha over contacts, 0 if inside
+    residual_limit: float = 0.0  # the bound force_residual and moment_residual were held to
 
     def kinds(self) -> set[str]:
         return {v.kind for v in self.violations}
@@ -100,6 +113,8 @@ class Report:
             "min_clearance": self.min_clearance,
             "max_alpha": self.max_alpha,
             "tolerance": self.tolerance,
+            "cone_residual": self.cone_residual,
+            "residual_limit": self.residual_limit,
             "junctions": self.junctions,
         }
 
@@ -119,7 +134,6 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
     obj = problem.object
     center = obj.center_c
     r = obj.radius
-    c3 = np.array(obj.center_3d)
     violations: list[Violation] = []
     contacts: list[Contact] = []
     junction_out: dict[str, list[list[float]]] = {}
@@ -151,16 +165,20 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
             continue
         usable.append((f, fc))
 
-    force = np.zeros(3)
-    moment = np.zeros(3)
+    wrench = np.array(problem.options.load.vector, dtype=float)
     clearances: list[float] = []
     max_alpha = 0.0
+    cone_res = 0.0
+    planar = obj.shape == "circle"
     for f, fc in usable:
         x = junctions(f, fc.u, fc.v)
         junction_out[f.name] = [[float(p.real), float(p.imag), f.plane_z] for p in x]
         meets = problem.interacting(f)
+        mu = problem.friction_of(f)
+        tangential = fc.tangential or [(0.0, 0.0)] * f.phalanges
         for k in range(f.phalanges):
             alpha = float(fc.alpha[k])
+            beta, gamma = (float(t) for t in tangential[k])
             max_alpha = max(max_alpha, alpha)
             ph = k + 1
             if alpha < -ALPHA_EPS or alpha > 1 + ALPHA_EPS:
@@ -169,25 +187,34 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
             extended = bool(fc.u[k])
             is_contact = False
             if extended and meets:
-                seg_dist = float(point_segment_distance(center, a, b))
+                touching, foot, dist = touch(center, r, tol, a, b)
+                seg_dist = float(dist)
                 clearances.append(seg_dist - r)
                 if seg_dist < r - tol:
                     bad("penetration", f.name, ph, r - seg_dist,
                         f"{f.name} phalanx {ph} enters the object by {r - seg_dist:.3g}")
-                length = abs(b - a)
-                t = float(foot_parameter(center, a, b))
-                foot_ok = -tol <= t * length <= length + tol
-                # a foot at the centre itself has no normal (only when r <= tol): not a contact
-                is_contact = abs(seg_dist - r) <= tol and foot_ok and abs(center - (a + t * (b - a))) > 0
+                is_contact = bool(touching)
                 if is_contact:
-                    p = a + t * (b - a)
+                    p = complex(foot)
                     n = (center - p) / abs(center - p)
                     point = (float(p.real), float(p.imag), f.plane_z)
                     normal = (float(n.real), float(n.imag), 0.0)
-                    contacts.append(Contact(f.name, ph, point, normal, alpha))
-                    fvec = alpha * np.array(normal)
-                    force += fvec
-                    moment += np.cross(np.array(point) - c3, fvec)
+                    contacts.append(Contact(f.name, ph, point, normal, alpha, (beta, gamma), mu))
+                    tvec = np.array([-normal[1], normal[0], 0.0])
+                    wrench += wrench_of(problem, np.array(point), alpha * np.array(normal) + beta * tvec + gamma * E_Z)
+                    excess = float(np.hypot(beta, gamma)) - mu * max(alpha, 0.0)
+                    if excess > ALPHA_EPS:
+                        cone_res = max(cone_res, excess)
+                        bad("friction_cone", f.name, ph, excess,
+                            f"{f.name} phalanx {ph}: |(beta, gamma)| = {np.hypot(beta, gamma):.6g} exceeds "
+                            f"mu alpha = {mu * alpha:.6g} (mu = {mu})")
+                    if planar and abs(gamma) > ALPHA_EPS:
+                        bad("tangential_force", f.name, ph, abs(gamma),
+                            f"{f.name} phalanx {ph}: gamma = {gamma} on a circle (a planar object takes no "
+                            "force along z)")
+            if not is_contact and (abs(beta) > ALPHA_EPS or abs(gamma) > ALPHA_EPS):
+                bad("tangential_force", f.name, ph, float(np.hypot(beta, gamma)),
+                    f"{f.name} phalanx {ph} is no contact but carries tangential = [{beta}, {gamma}]")
             if is_contact or abs(alpha) <= tol:
                 continue
             if not extended:
@@ -219,13 +246,18 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
             for i, j in fingers_cross(fa, ca.u, ca.v, fb, cb.u, cb.v):
                 bad("finger_crossing", fa.name, i, 0.0, f"{fa.name} phalanx {i} meets {fb.name} phalanx {j}")
 
-    force_res = float(np.linalg.norm(force))
-    moment_res = float(np.linalg.norm(moment))
-    if not np.isfinite(force_res) or force_res > 10 * tol:
-        bad("force_balance", None, None, force_res, f"|sum of forces| = {force_res:.3g} > 10 tol")
-    if not np.isfinite(moment_res) or moment_res > 10 * tol:
-        bad("moment_balance", None, None, moment_res, f"|sum of moments| = {moment_res:.3g} > 10 tol")
-    if usable and max_alpha < 1 - ALPHA_EPS:
+    force_res = float(np.linalg.norm(wrench[:3]))
+    moment_res = float(np.linalg.norm(wrench[3:]))
+    limit = residual_limit(problem)
+    bound = "1e-6 (1 + |load|)" if problem.has_load else "10 tol"
+    with_load = " with the load" if problem.has_load else ""
+    if not np.isfinite(force_res) or force_res > limit:
+        bad("force_balance", None, None, force_res,
+            f"|sum of forces{with_load}| = {force_res:.3g} > {bound} = {limit:.3g}")
+    if not np.isfinite(moment_res) or moment_res > limit:
+        bad("moment_balance", None, None, moment_res,
+            f"|sum of moments{with_load}| = {moment_res:.3g} > {bound} = {limit:.3g}")
+    if usable and not problem.has_load and max_alpha < 1 - ALPHA_EPS:
         bad("trivial", None, None, 1 - max_alpha,
             f"the largest alpha is {max_alpha:.6g}: a grasp has a force at full modulus 1")
 
@@ -239,4 +271,6 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
         max_alpha=max_alpha,
         tolerance=tol,
         junctions=junction_out,
+        cone_residual=cone_res,
+        residual_limit=limit,
     )

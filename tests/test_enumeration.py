@@ -18,7 +18,7 @@ from planner.backends.base import BackendUnavailable, SolveOptions
 from planner.backends.bruteforce import BruteForceBackend
 from planner.backends.enumeration import EnumerationBackend, balanced, rational_period
 from planner.collision import fingers_cross, self_intersecting_batch
-from planner.equilibrium import contact_candidates, grasp_margin, solve_alphas
+from planner.contact import contact_candidates, grasp_margin, solve_alphas
 from planner.geometry import foot_parameter, point_segment_distance
 from planner.kinematics import all_controls, junctions, junctions_batch
 from planner.result import candidate_from

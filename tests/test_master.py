@@ -224,10 +224,10 @@ def test_a_seven_finger_soft_hand_given_two_seconds_answers_within_two_and_a_hal
 
 def test_the_normal_wrench_is_the_wrench_of_the_contact_point():
     """The candidate searches write a contact's wrench from its normal and plane height
-    (equilibrium.normal_wrench); it must be the column wrench_matrix computes from the point."""
+    (contact.normal_wrench); it must be the column wrench_matrix computes from the point."""
     import numpy as np
 
-    from planner.equilibrium import ContactCandidate, normal_wrench, wrench_matrix
+    from planner.contact import ContactCandidate, normal_wrench, wrench_matrix
 
     problem = Problem.model_validate(problems.load("cylinder_five_fingers"))
     obj = problem.object

@@ -20,7 +20,7 @@ from scipy.optimize import linprog
 
 import problems
 from planner.collision import self_intersecting_batch
-from planner.equilibrium import alphas_for
+from planner.contact import alphas_for
 from planner.geometry import foot_parameter, point_segment_distance
 from planner.kinematics import all_controls, junctions_batch
 from planner.schema import Problem

@@ -33,7 +33,7 @@ def error_of(data) -> str:
         ({"phalanges": 41}, "hand.fingers.0.phalanges", "less than or equal to 40"),
         ({"rho": float("nan")}, "hand.fingers.0.rho", "finite"),
         ({"heading": float("inf")}, "hand.fingers.0.heading", "finite"),
-        ({"scale": 0.0}, "hand.fingers.0.scale", "greater than 0"),
+        ({"scale": 0.0}, "hand.fingers.0.scale", "greater than or equal to 0.000001"),
         ({"curl": "left"}, "hand.fingers.0.curl", "'cw' or 'ccw'"),
         ({"lengths": [1.0, 2.0]}, "hand.fingers.0", "exactly phalanges = 3"),
         ({"lengths": [1.0, -2.0, 1.0]}, "hand.fingers.0.lengths", "phalanx 2 length must be > 0"),

@@ -15,7 +15,7 @@ from ..result import Candidate, Status
 from ..schema import Problem
 from ..verify import Report, verify
 
-OBJECTIVES = ("feasible", "min_phalanges", "max_margin")
+OBJECTIVES = ("feasible", "min_phalanges", "max_margin", "max_quality")
 
 
 class BackendUnavailable(RuntimeError):
@@ -76,6 +76,7 @@ class Verifier:
         self.problem = problem
         self._reports: dict[tuple, Report] = {}
         self._margins: dict[tuple, float] = {}
+        self._qualities: dict[tuple, dict[str, Any]] = {}
         self.runs = 0
 
     def __call__(self, cand: Candidate) -> Report:
@@ -88,8 +89,8 @@ class Verifier:
         return rep
 
     def margin(self, cand: Candidate) -> float:
-        """The grasp margin (planner.equilibrium.grasp_margin) of a candidate, memoised."""
-        from ..equilibrium import contact_candidates, grasp_margin
+        """The grasp margin (planner.contact.grasp_margin) of a candidate, memoised."""
+        from ..contact import contact_candidates, grasp_margin
 
         key = cand.pattern()
         m = self._margins.get(key)
@@ -101,6 +102,19 @@ class Verifier:
 
     def remember_margin(self, cand: Candidate, margin: float) -> None:
         self._margins[cand.pattern()] = margin
+
+    def quality(self, cand: Candidate) -> dict[str, Any]:
+        """The quality (planner.quality, SPEC section 7) of a candidate's contacts, memoised."""
+        from ..contact import contact_candidates
+        from ..quality import quality
+
+        key = cand.pattern()
+        q = self._qualities.get(key)
+        if q is None:
+            cfg = {name: (u, v) for name, (u, v, _a) in cand.fingers.items()}
+            q = quality(self.problem, contact_candidates(self.problem, cfg))
+            self._qualities[key] = q
+        return q
 
 
 @dataclass

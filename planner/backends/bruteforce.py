@@ -8,7 +8,12 @@ survived the cheaper tests). For a single finger the moment condition of a cylin
 condition times the plane's height offset, so in every case a nonzero ``alpha >= 0`` with
 ``sum alpha n = 0`` exists iff the contact normals do not lie in an open half plane: the largest
 angular gap between the sorted normal angles is ``<= pi`` (with a small angular slack; the LP
-decides). Survivors get their alphas from equilibrium.solve_alphas and are verified.
+decides). Survivors get their alphas from contact.solve_alphas and are verified.
+
+With friction or a load (SPEC section 7) it stays an independent oracle: no half-plane filter
+at all, every pattern with enough contacts (2, or 1 with a load) goes to the exact conic
+problem (contact.solve_forces), and a rejection that contact.forces_excluded cannot prove
+withdraws the claim of infeasibility.
 
 Only one finger may interact with the object, with K <= 14 (4^14 = 268 million patterns).
 """
@@ -20,13 +25,13 @@ import time
 import numpy as np
 
 from ..collision import self_intersecting_batch
-from ..equilibrium import contact_candidates, grasp_margin, solve_alphas
+from ..contact import contact_candidates, forces_excluded, solve_forces, touch
 from ..geometry import foot_parameter
 from ..kinematics import direction_table, phalanx_lengths
-from ..result import Candidate, Status, candidate_from
+from ..result import Candidate, Status, candidate_with_forces
 from ..schema import BRUTEFORCE_MAX_K, Problem
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
-from .enumeration import TWO_PI, balanced, gap_eps
+from .enumeration import SCORED, TWO_PI, balanced, gap_eps, score
 from .registry import method_info
 
 MAX_K = BRUTEFORCE_MAX_K
@@ -77,20 +82,21 @@ class BruteForceBackend:
         seen_margin: dict[tuple, float] = {}
         complete = True
         stopped = ""
+        plain = problem.frictionless
+        min_contacts = 1 if problem.has_load else 2
 
         def accept(u: np.ndarray, v: np.ndarray) -> Candidate | None:
             cfg = {f.name: ((0,) * f.phalanges, (0,) * f.phalanges) for f in problem.hand.fingers}
             cfg[finger.name] = (tuple(int(b) for b in u), tuple(int(b) for b in v))
             contacts = contact_candidates(problem, cfg)
             stats["lp_calls"] += 1
-            alpha = solve_alphas(problem, contacts)
-            if alpha is None:
+            forces = solve_forces(problem, contacts)
+            if forces is None:
                 stats["rejected"] += 1
+                if not plain and not forces_excluded(problem, contacts):
+                    stats["unproven_rejections"] = stats.get("unproven_rejections", 0) + 1
                 return None
-            alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
-            for c, a in zip(contacts, alpha, strict=True):
-                alphas[c.finger][c.phalanx - 1] = float(a)
-            cand = candidate_from(problem, cfg, alphas)
+            cand = candidate_with_forces(problem, cfg, contacts, forces)
             if not options.verifier_for(problem)(cand).valid:
                 stats["rejected"] += 1
                 return None
@@ -119,12 +125,10 @@ class BruteForceBackend:
             t = foot_parameter(center, a, b)
             dist = np.abs(a + np.clip(t, 0.0, 1.0) * (b - a) - center)
             pen = np.any(ext & (dist < r - tol), axis=1)
-            length = np.abs(b - a)
-            tl = t * length
-            contact = ext & (np.abs(dist - r) <= tol) & (tl >= -tol) & (tl <= length + tol)
-            ok = ~pen & (contact.sum(axis=1) >= 2)
+            contact = ext & touch(center, r, tol, a, b, dist)[0]
+            ok = ~pen & (contact.sum(axis=1) >= min_contacts)
             sel = np.nonzero(ok)[0]
-            if sel.size:
+            if sel.size and plain:
                 foot = a[sel] + t[sel] * (b[sel] - a[sel])
                 ang = np.where(contact[sel], np.angle(center - foot), np.nan)
                 bal = balanced(ang, eps=gap_eps(tol))
@@ -155,7 +159,7 @@ class BruteForceBackend:
                 cand = accept(u, v)
                 if cand is not None:
                     found.append(((nph, i), cand))
-        elif objective == "max_margin":
+        elif objective in SCORED:
             scored = []
             for nph, i, u, v in survivors:
                 cfg = {f.name: ((0,) * f.phalanges, (0,) * f.phalanges) for f in problem.hand.fingers}
@@ -166,7 +170,7 @@ class BruteForceBackend:
                 m = seen_margin.get(sig)
                 if m is None:
                     stats["lp_calls"] += 1
-                    m = grasp_margin(problem, contacts)
+                    m = score(problem, objective, contacts)
                     seen_margin[sig] = m
                 scored.append((-m, nph, i, u, v))
             scored.sort(key=lambda s: s[:3])
@@ -177,6 +181,8 @@ class BruteForceBackend:
                 if cand is not None:
                     found.append(((neg, nph, i), cand))
         cands = [c for _k, c in found]
+        if stats.get("unproven_rejections"):
+            complete = False
         if cands:
             status = "optimal" if (complete or objective == "feasible") else "feasible"
         else:

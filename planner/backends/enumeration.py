@@ -38,11 +38,11 @@ Reductions, each exact for the verifier's definition of a grasp (planner.verify)
   (for fingers with no coplanar partner) dominated cones are removed. Combinations are searched
   depth-first over fingers with a half-plane relaxation (forces; for a cylinder also the moment
   conditions ``sum (z_f - lambda) N_f = 0`` at every height split ``lambda``), and the joint
-  equilibrium LP (equilibrium.wrench_matrix) decides at the leaves. Coplanar fingers are checked
+  equilibrium LP (contact.wrench_matrix) decides at the leaves. Coplanar fingers are checked
   not to cross (the rule of collision.fingers_cross).
 
-Every returned candidate has its alphas from equilibrium.solve_alphas on the verifier's contact
-set (equilibrium.contact_candidates) and has passed planner.verify.verify.
+Every returned candidate has its alphas from contact.solve_alphas on the verifier's contact
+set (contact.contact_candidates) and has passed planner.verify.verify.
 
 Distinct solutions (``max_solutions``) are distinct *canonical, non-dominated* patterns: the
 symmetric variants that the reductions above remove are not listed separately.
@@ -59,17 +59,21 @@ import numpy as np
 from scipy.optimize import linprog
 
 from ..collision import crossing_matrix, meet_eps
-from ..equilibrium import (
+from ..contact import (
     ContactCandidate,
-    alphas_excluded,
     contact_candidates,
+    contact_from_angle,
+    forces_excluded,
     grasp_margin,
     normal_wrench,
-    solve_alphas,
+    residual_limit,
+    solve_forces,
+    touch,
 )
-from ..geometry import foot_parameter, point_segment_distance, segment_segment_distance
+from ..geometry import point_segment_distance, segment_segment_distance
 from ..kinematics import direction_table, orientation_period, phalanx_lengths
-from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_from
+from ..quality import epsilon_l1
+from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_with_forces
 from ..schema import Finger, Problem
 from .base import BackendOutcome, SolveOptions
 from .registry import method_info
@@ -85,12 +89,81 @@ def gap_eps(tol: float) -> float:
     so normals that miss spanning the plane by about that angle can still balance; the prune
     must not reject them (the LP decides)."""
     return max(GAP_EPS, 30.0 * tol)
+
+
+@dataclass(frozen=True)
+class EquilibriumTest:
+    """The half-plane relaxation of a problem's balance (SPEC sections 3 and 7), sound for
+    friction and loads.
+
+    Forces ``alpha n + beta t (+ gamma e_z)`` in a cone of half angle ``phi = atan(mu)`` have
+    in-plane directions within ``phi`` of the normal, so a gap between normal angles shrinks by
+    at most ``2 phi``: the test on the normals with the slack ``eps + 2 phi`` is necessary. A
+    load adds the direction of its in-plane force as one more point (``sum F + L = r`` is a
+    positive combination of the forces and the load). Its residual bound ``e_L`` is absolute
+    (forces are not normalised), so the slack comes from a lower bound ``M`` of the total size
+    of those in-plane vectors: directions inside an arc narrower than ``pi - e`` sum to at least
+    ``M sin(e / 2)``, which must stay below ``e_L``; ``M = |L_xy| + max((|L_z| - e_L) / mu,
+    (|L_mz| - e_L) / (r mu))`` (an axial force or a twist needs normal forces of at least that
+    total). When ``e_L / M >= 1`` nothing is pruned (``prune = False``).
+    """
+
+    eps: float
+    load_angle: float | None
+    prune: bool
+    min_contacts: int  # fewest contacts of a grasp: 2 without a load, 1 with one
+
+    @staticmethod
+    def of(problem: Problem) -> EquilibriumTest:
+        mus = [problem.friction_of(f) for f in problem.hand.fingers if problem.interacting(f)] or [0.0]
+        mu = max(mus)
+        phi2 = 2.0 * math.atan(mu)
+        if not problem.has_load:
+            return EquilibriumTest(gap_eps(problem.tol) + phi2, None, True, 2)
+        load = problem.options.load.vector
+        e_l = residual_limit(problem)
+        lxy = math.hypot(load[0], load[1])
+        extra = 0.0
+        if mu > 0:
+            extra = max(0.0, (abs(load[2]) - e_l) / mu, (abs(load[5]) - e_l) / (problem.object.radius * mu))
+        bound = lxy + extra
+        angle = math.atan2(load[1], load[0]) if lxy > 0 else None
+        if bound <= 0 or e_l / bound >= 1.0:
+            return EquilibriumTest(math.pi, angle, False, 1)
+        return EquilibriumTest(2.0 * math.asin(e_l / bound) + GAP_EPS + phi2, angle, True, 1)
+
+    def with_load(self, angles: np.ndarray) -> np.ndarray:
+        """Rows of angles with the load's direction appended as one more column."""
+        a = np.asarray(angles, dtype=float)
+        if a.ndim == 1:
+            a = a[None, :]
+        if self.load_angle is None:
+            return a
+        return np.concatenate([a, np.full((a.shape[0], 1), self.load_angle)], axis=1)
+
+    def holds(self, angles: np.ndarray, arc_center=None, arc_half=None) -> np.ndarray:
+        """Row-wise: may these normals (and arcs) balance? (always True when not pruning)"""
+        a = self.with_load(angles)
+        if not self.prune:
+            return np.ones(a.shape[0], dtype=bool)
+        return balanced(a, arc_center, arc_half, eps=self.eps)
+
+
 #: slack (rad) added to the arc of possible future normals
 ARC_SLACK = 1e-9
 #: relative slack on reach comparisons (times the finger's size)
 REACH_RTOL = 1e-12
 
 DEFAULT_NODE_LIMIT = 200_000_000
+#: objectives that rank grasps by a score of their contact set, which only grows with it
+SCORED = ("max_margin", "max_quality")
+
+
+def score(problem: Problem, objective: str, contacts: list[ContactCandidate]) -> float:
+    """The score of a contact set for a scored objective: the margin or ``epsilon_l1``."""
+    if objective == "max_quality":
+        return epsilon_l1(problem, contacts)
+    return grasp_margin(problem, contacts)
 DEFAULT_CHUNK = 4096
 
 
@@ -233,6 +306,7 @@ class _FingerModel:
         self.r = float(obj.radius)
         self.tol = problem.tol
         self.interacting = problem.interacting(finger)
+        self.eq = EquilibriumTest.of(problem)
         self.q = rational_period(finger.omega)
         opts: list[list[tuple[int, int]]] = []
         for last in range(k + 1):
@@ -346,11 +420,7 @@ class _FingerModel:
             sel = np.nonzero(~bad)[0]
             node, j, mc, y1, a, b, dist = node[sel], j[sel], mc[sel], y1[sel], a[sel], b[sel], dist[sel]
 
-        length = np.abs(b - a)
-        t = foot_parameter(center, a, b)
-        tl = t * length
-        contact = (np.abs(dist - r) <= tol) & (tl >= -tol) & (tl <= length + tol)
-        foot = a + t * (b - a)
+        contact, foot, _dist = touch(center, r, tol, a, b, dist)
         new_ang = np.where(contact, np.angle(center - foot), np.nan)
         reach = self.reach[j]
         reach_ok = (np.abs(b - center) - reach <= r + tol + REACH_RTOL * self.size) & (j < self.k)
@@ -365,14 +435,14 @@ class _FingerModel:
             half = np.where(reach_ok, half, np.nan)
             possible = np.zeros(alive.shape, dtype=bool)
             ai = np.nonzero(alive)[0]
-            possible[ai] = balanced(ang[ai], cen[ai], half[ai], eps=gap_eps(self.tol))
+            possible[ai] = self.eq.holds(ang[ai], cen[ai], half[ai])
             st["pruned_equilibrium"] += int((alive & ~possible).sum())
             alive &= possible
             reach_ok &= possible
             cand = np.zeros(alive.shape, dtype=bool)
             ci = np.nonzero(alive & contact)[0]
             if ci.size:
-                cand[ci] = balanced(ang[ci], eps=gap_eps(self.tol)) & (np.sum(~np.isnan(ang[ci]), axis=1) >= 2)
+                cand[ci] = self.eq.holds(ang[ci]) & (np.sum(~np.isnan(ang[ci]), axis=1) >= self.eq.min_contacts)
         else:
             cand = contact.copy()
         st["evaluated"] += int(contact.sum())
@@ -532,6 +602,8 @@ class EnumerationBackend:
         self.chunk = chunk
         self._gap_eps = GAP_EPS
         self._tol = 1e-6
+        self._plain = True
+        self._eq = EquilibriumTest(GAP_EPS, None, True, 2)
 
     def available(self) -> tuple[bool, str]:
         return True, ""
@@ -542,6 +614,8 @@ class EnumerationBackend:
         t0 = time.monotonic()
         self._gap_eps = gap_eps(problem.tol)
         self._tol = problem.tol
+        self._plain = problem.frictionless
+        self._eq = EquilibriumTest.of(problem)
         objective = options.objective
         ctx = _Ctx(problem, options, objective, max(1, int(options.max_solutions)), self.node_limit, self.chunk)
         ctx.verifier = options.verifier_for(problem)
@@ -597,7 +671,7 @@ class EnumerationBackend:
     def _ranked(self, ctx: _Ctx) -> list[_Found]:
         if ctx.objective == "min_phalanges":
             key = lambda f: (f.nphal, f.order)  # noqa: E731
-        elif ctx.objective == "max_margin":
+        elif ctx.objective in SCORED:
             key = lambda f: (-f.margin, f.nphal, f.order)  # noqa: E731
         else:
             key = lambda f: f.order  # noqa: E731
@@ -612,16 +686,13 @@ class EnumerationBackend:
         ctx.seen.add(key)
         contacts = contact_candidates(problem, config)
         ctx.stats["lp_calls"] += 1
-        alpha = solve_alphas(problem, contacts, check=ctx.check)
-        if alpha is None:
+        forces = solve_forces(problem, contacts, check=ctx.check)
+        if forces is None:
             ctx.stats["rejected"] += 1
-            if not alphas_excluded(problem, contacts, ctx.check):
+            if not forces_excluded(problem, contacts, ctx.check):
                 ctx.stats["unproven_rejections"] = ctx.stats.get("unproven_rejections", 0) + 1
             return None
-        alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
-        for c, a in zip(contacts, alpha, strict=True):
-            alphas[c.finger][c.phalanx - 1] = float(a)
-        cand = candidate_from(problem, config, alphas)
+        cand = candidate_with_forces(problem, config, contacts, forces)
         report = ctx.verifier(cand)
         if not report.valid:
             ctx.stats["rejected"] += 1
@@ -631,6 +702,8 @@ class EnumerationBackend:
         if ctx.objective == "max_margin":
             margin = grasp_margin(problem, contacts)
             ctx.verifier.remember_margin(cand, margin)  # the facade's score: not computed twice
+        elif ctx.objective == "max_quality":
+            margin = ctx.verifier.quality(cand)["epsilon_l1"]
         found = _Found(cand, cand.extended(), margin, ctx.order)
         ctx.order += 1
         ctx.found.append(found)
@@ -686,7 +759,7 @@ class EnumerationBackend:
         return True
 
     def _pend(self, ctx: _Ctx, fm: _FingerModel, recs: _Records) -> None:
-        """max_margin: score every balanced pattern (one margin LP per normal signature)."""
+        """max_margin / max_quality: score every candidate pattern (once per normal signature)."""
         problem = ctx.problem
         name = fm.finger.name
         for i in range(recs.idx.shape[0]):
@@ -700,7 +773,7 @@ class EnumerationBackend:
             margin = ctx.margin_cache.get(sig)
             if margin is None:
                 ctx.stats["lp_calls"] += 1
-                margin = grasp_margin(problem, contact_candidates(problem, config))
+                margin = score(problem, ctx.objective, contact_candidates(problem, config))
                 ctx.margin_cache[sig] = margin
             ctx.pending.append((-margin, int(recs.idx.shape[1]), len(ctx.pending), config))
 
@@ -721,7 +794,7 @@ class EnumerationBackend:
         for i in range(recs.idx.shape[0]):
             if limit is not None and len(ctx.found) >= limit:
                 return True
-            if ctx.objective == "max_margin":
+            if ctx.objective in SCORED:
                 ctx.check()
             u, v = fm.controls(recs.idx[i], recs.ms[i])
             self._accept(ctx, self._full_config(ctx, {name: (u, v)}))
@@ -743,7 +816,11 @@ class EnumerationBackend:
         models = [_FingerModel(f, problem) for f in fingers]
         coplanar = [[i2 for i2, g in enumerate(fingers) if i2 != i and abs(g.plane_z - f.plane_z) <= tol]
                     for i, f in enumerate(fingers)]
-        dominate = nsol == 1 and objective in ("feasible", "min_phalanges")
+        # the papers' model: the cone-dominance and self-balance reductions (frictionless normals)
+        plain = problem.frictionless
+        eq = EquilibriumTest.of(problem)
+        self._eq = eq
+        dominate = nsol == 1 and objective in ("feasible", "min_phalanges") and plain
 
         # per-finger configurations, grouped by contact signature
         opts: list[list[dict[str, Any]]] = []
@@ -759,19 +836,23 @@ class EnumerationBackend:
                 g = groups.get(key)
                 if g is None:
                     lo, width, bal = sector_of(c["ang"])
+                    # "self": its normals alone balance (frictionless); "alone": it may be a grasp
+                    # by itself (friction / load: the relaxation of EquilibriumTest)
+                    alone = bal if plain else bool(eq.holds(np.asarray(c["ang"]))[0]) and (
+                        len(c["ang"]) >= eq.min_contacts)
                     g = {"finger": i, "members": [], "nphal": c["nphal"], "lo": lo, "width": width,
-                         "self": bal, "ang": c["ang"]}
+                         "self": bal, "alone": alone, "ang": c["ang"]}
                     groups[key] = g
                 g["members"].append(ci)
                 g["nphal"] = min(g["nphal"], c["nphal"])
             glist = sorted(groups.values(), key=lambda g: (g["nphal"], g["members"][0]))
             for g in glist:
                 g["members"].sort(key=lambda ci: (cfgs[ci]["nphal"], ci))
-                g["gen"] = np.array(g["ang"] if (g["self"] or objective == "max_margin")
+                g["gen"] = np.array(g["ang"] if (g["self"] or objective in SCORED)
                                     else [g["lo"], g["lo"] + g["width"]])
             per_finger_counts.append((len(cfgs), len(glist)))
             # a finger alone in equilibrium is a grasp with every other finger retracted
-            for g in (g for g in glist if g["self"] and objective != "max_margin"):
+            for g in (g for g in glist if g["alone"] and objective not in SCORED):
                 if objective == "feasible" and len(ctx.found) >= nsol:
                     break
                 if g["nphal"] >= self._bound(ctx):
@@ -787,7 +868,7 @@ class EnumerationBackend:
             if objective == "feasible" and len(ctx.found) >= nsol:
                 st["configs_per_finger"] = per_finger_counts
                 return True
-            if objective == "max_margin":
+            if objective in SCORED:
                 # most normals first (strong incumbents early); a group whose normals are a
                 # sub-multiset of another's (with no fewer phalanges) has no larger margin
                 keep = sorted(glist, key=lambda g: (-len(g["ang"]), g["nphal"], g["members"][0]))
@@ -795,7 +876,8 @@ class EnumerationBackend:
                     keep = self._undominated_sets(keep)
             else:
                 # a combination containing a self-balanced group is dominated by that finger alone
-                keep = [g for g in glist if not g["self"]]
+                # (frictionless: "self" is exact; with friction or a load it is a relaxation)
+                keep = [g for g in glist if not g["self"]] if plain else list(glist)
                 if dominate and not coplanar[i] and keep:
                     keep = self._undominated(keep, objective == "min_phalanges", ctx.check)
             opts.append(keep)
@@ -872,6 +954,19 @@ class EnumerationBackend:
         all when that ratio reaches 1 (soft contacts on close planes).
         """
         tol = self._tol
+        if not self._plain:
+            # friction / load: the in-plane force condition only (EquilibriumTest)
+            parts = [gen for _i, gen in chosen]
+            for i in rest:
+                rx = relax[i]
+                if rx is None:
+                    continue
+                if rx["bal"]:
+                    return True
+                parts.append(rx["gen"])
+            if not parts:
+                return False
+            return bool(self._eq.holds(np.concatenate(parts))[0])
         for lam in lambdas:
             eps = self._gap_eps
             if math.isfinite(lam):
@@ -907,6 +1002,8 @@ class EnumerationBackend:
         ``alpha in [0, 1]``, ``sum alpha >= 1``, each force and moment component within the
         verifier's ``10 tol`` (a box around its 2-norm ball)."""
         ang = np.concatenate([g for _i, g in gens])
+        if not self._plain:
+            return bool(self._eq.holds(ang)[0])  # friction / load: the exact problem decides at the leaf
         if not balanced(ang[None, :], eps=self._gap_eps)[0]:
             return False
         if not cyl:
@@ -930,7 +1027,7 @@ class EnumerationBackend:
         """
         st = ctx.stats
         objective, nsol = ctx.objective, ctx.nsol
-        margin_mode = objective == "max_margin"
+        margin_mode = objective in SCORED
         min_nonnull = 1 if margin_mode else 2
         chosen: list[tuple[int, dict[str, Any]]] = []
         counter = [0]
@@ -1015,18 +1112,10 @@ class EnumerationBackend:
         hit = ctx.margin_cache.get(key)
         if hit is not None:
             return hit
-        obj = ctx.problem.object
-        cc = obj.center_c
-        contacts = []
-        for i, angs in items:
-            z = fingers[i].plane_z
-            for a in np.asarray(angs).tolist():
-                n = complex(math.cos(a), math.sin(a))
-                pt = cc - obj.radius * n
-                contacts.append(ContactCandidate(fingers[i].name, 0, np.array([pt.real, pt.imag, z]),
-                                                 np.array([n.real, n.imag, 0.0])))
+        contacts = [contact_from_angle(ctx.problem, fingers[i], a) for i, angs in items
+                    for a in np.asarray(angs).tolist()]
         ctx.stats["lp_calls"] += 1
-        m = grasp_margin(ctx.problem, contacts)
+        m = score(ctx.problem, ctx.objective, contacts)
         ctx.margin_cache[key] = m
         return m
 

@@ -19,7 +19,7 @@ Master MILP (highspy directly, ``addCol`` / ``addRow`` between rounds; SCIP sele
   the verifier's "the largest alpha is 1", so near-balanced small forces are not mistaken for a
   grasp at soft tolerances;
 * ``max_margin``: a margin ``eps`` and four more alpha blocks that balance the disturbances
-  ``eps (+-1, +-1)`` exactly (planner.equilibrium's L-inf margin, one LP corner per block);
+  ``eps (+-1, +-1)`` exactly (planner.contact's L-inf margin, one LP corner per block);
 * ``min_phalanges``: cost = the fewest extended phalanges among a group's members.
 
 Members. A group is *expanded* only where the master wants it: when the configurations it
@@ -32,7 +32,7 @@ this row is exactly "a crosses none of the chosen", one row per member instead o
 (written as ``x_a + y_h - sum_{b compatible} x_b <= 1`` when most pairs cross: fewer non-zeros).
 
 Every proposal is checked in full: exact crossing of the chosen members, alphas from
-:func:`planner.equilibrium.solve_alphas` on the verifier's contact set, then the verifier. A
+:func:`planner.contact.solve_alphas` on the verifier's contact set, then the verifier. A
 proposal whose contacts do not balance is cut by a no-good on its groups (all their members
 share the normals); any other rejection by a no-good on its members.
 
@@ -65,9 +65,20 @@ from typing import Any
 import numpy as np
 
 from ..collision import crossing_matrix, pad_segments, segment_boxes
+from ..contact import (
+    component_directions,
+    contact_candidates,
+    contact_from_angle,
+    forces_excluded,
+    load_rows,
+    normal_wrench,
+    residual_limit,
+    solve_forces,
+    wrench_of,
+    wrench_rows,
+)
 from ..deadline import DeadlineReached
-from ..equilibrium import alphas_excluded, contact_candidates, normal_wrench, solve_alphas
-from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_from
+from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_with_forces
 from ..schema import Finger, Problem
 from . import _lp
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
@@ -84,7 +95,7 @@ GEOMETRIC = frozenset({"penetration", "self_intersection", "finger_crossing", "n
 _S = 1.0 / math.sqrt(2.0)
 #: the octagon's directions (each row is two-sided); its inradius is the disc's radius
 OCTAGON = ((1.0, 0.0), (0.0, 1.0), (_S, _S), (_S, -_S))
-#: the four disturbance corners of the L-inf margin (planner.equilibrium.grasp_margin)
+#: the four disturbance corners of the L-inf margin (planner.contact.grasp_margin)
 CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 
 
@@ -156,8 +167,10 @@ class _Master:
     def _build(self) -> None:
         m = self.m
         margin = self.objective == "max_margin"
-        dims = 4 if self.cyl else 2
-        rows: list[tuple[list[int], list[float]]] = [([], []) for _ in range(dims)]
+        plain = self.problem.frictionless
+        dims = 4 if self.cyl else 2  # frictionless normal wrenches (normal_wrench), the margin's too
+        bal_rows = dims if plain else len(wrench_rows(self.problem))
+        rows: list[tuple[list[int], list[float]]] = [([], []) for _ in range(bal_rows)]
         corner_rows = [[([], []) for _ in range(dims)] for _ in CORNERS]
         all_alpha: list[int] = []
         for glist in self.groups:
@@ -173,9 +186,12 @@ class _Master:
                     col = m.add_col(0.0, 0.0, 1.0)
                     all_alpha.append(col)
                     m.add_row(-math.inf, 0.0, [col, g.y], [1.0, -1.0])
-                    for r in range(dims):
-                        rows[r][0].append(col)
-                        rows[r][1].append(w[r])
+                    if plain:
+                        for r in range(dims):
+                            rows[r][0].append(col)
+                            rows[r][1].append(w[r])
+                    else:
+                        self._cone_columns(g.finger, float(a), col, rows)
                     if margin:
                         for k in range(len(CORNERS)):
                             ck = m.add_col(0.0, 0.0, 1.0)
@@ -185,18 +201,26 @@ class _Master:
                                 corner_rows[k][r][1].append(w[r])
             if ys:
                 m.add_row(-math.inf, 1.0, ys, [1.0] * len(ys))
-        lim = 10.0 * self.problem.tol * (1.0 + 1e-6) + 1e-9  # the verifier's 10 tol, and float noise
-        for block in ((0, 1), (2, 3)) if self.cyl else ((0, 1),):
-            (ix, vx), (iy, vy) = rows[block[0]], rows[block[1]]
-            for dx, dy in OCTAGON:
-                m.add_row(-lim, lim, ix + iy, [dx * c for c in vx] + [dy * c for c in vy])
-        # the largest alpha is 1: some contact is at full modulus (a binary per contact, one chosen)
-        full = []
-        for col in all_alpha:
-            z = m.add_col(0.0, 0.0, 1.0, integer=True)
-            m.add_row(0.0, math.inf, [col, z], [1.0, -1.0])
-            full.append(z)
-        m.add_row(1.0, math.inf, full, [1.0] * len(full))
+        if plain:
+            lim = 10.0 * self.problem.tol * (1.0 + 1e-6) + 1e-9  # the verifier's 10 tol, and float noise
+            for block in ((0, 1), (2, 3)) if self.cyl else ((0, 1),):
+                (ix, vx), (iy, vy) = rows[block[0]], rows[block[1]]
+                for dx, dy in OCTAGON:
+                    m.add_row(-lim, lim, ix + iy, [dx * c for c in vx] + [dy * c for c in vy])
+        else:
+            # every component of sum W x + load within the verifier's bound (a box around its balls)
+            lim = residual_limit(self.problem) * (1.0 + 1e-6) + 1e-9
+            load = load_rows(self.problem)
+            for r, (idx, val) in enumerate(rows):
+                m.add_row(-lim - load[r], lim - load[r], idx, val)
+        if not self.problem.has_load:
+            # the largest alpha is 1: some contact is at full modulus (a binary per contact, one chosen)
+            full = []
+            for col in all_alpha:
+                z = m.add_col(0.0, 0.0, 1.0, integer=True)
+                m.add_row(0.0, math.inf, [col, z], [1.0, -1.0])
+                full.append(z)
+            m.add_row(1.0, math.inf, full, [1.0] * len(full))
         self.eps = -1
         if margin:
             self.eps = m.add_col(-1.0, 0.0, 1e3)
@@ -209,6 +233,32 @@ class _Master:
                     m.add_row(0.0, 0.0, idx, val)
         self.st["master_columns"] = m.ncols
         self.st["master_rows"] = m.nrows
+
+    def _cone_columns(self, i: int, angle: float, alpha_col: int, rows: list[tuple[list[int], list[float]]]) -> None:
+        """Friction / load: the contact's force components as columns of the balance rows, with
+        its cone as linear rows: the wedge ``|beta| <= mu alpha`` exactly (circle), or the
+        octagon circumscribing the disc ``|(beta, gamma)| <= mu alpha`` (cylinder: an outer
+        pyramid, so that the master stays a relaxation; the exact cone is checked on proposals)."""
+        m = self.m
+        c = contact_from_angle(self.problem, self.fingers[i], angle)
+        sel = wrench_rows(self.problem)
+        cols = [alpha_col]
+        for _d in component_directions(self.problem, c)[1:]:
+            cols.append(m.add_col(0.0, -c.mu, c.mu))
+        for col, d in zip(cols, component_directions(self.problem, c), strict=True):
+            w = wrench_of(self.problem, c.point, d)[sel]
+            for r in range(len(sel)):
+                if w[r] != 0.0:
+                    rows[r][0].append(col)
+                    rows[r][1].append(float(w[r]))
+        tang = cols[1:]
+        if len(tang) == 1:
+            for sgn in (1.0, -1.0):
+                m.add_row(-math.inf, 0.0, [tang[0], alpha_col], [sgn, -c.mu])
+        elif len(tang) == 2:
+            for dx, dy in OCTAGON:
+                for sgn in (1.0, -1.0):
+                    m.add_row(-math.inf, 0.0, [tang[0], tang[1], alpha_col], [sgn * dx, sgn * dy, -c.mu])
 
     def padded(self, g: _Group) -> tuple[np.ndarray, np.ndarray]:
         """The group's members' segments, padded (planner.collision.pad_segments), cached."""
@@ -394,8 +444,8 @@ class MasterBackend:
             st["stopped_by"] = "time"
         st["wall_time"] = time.monotonic() - t0
         st["verifier_runs"] = verifier.runs
-        if objective == "max_margin":
-            found.sort(key=lambda fm: -fm[1])  # stable: master order among equal margins
+        if objective in ("max_margin", "max_quality"):
+            found.sort(key=lambda fm: -fm[1])  # stable: master order among equal scores
         cands = [c for c, _m in found[:nsol]]
         proven = complete and not st["unproven_cuts"]
         if cands:
@@ -444,11 +494,11 @@ class MasterBackend:
             config = {f.name: part.get(f.name, ((0,) * f.phalanges, (0,) * f.phalanges))
                       for f in problem.hand.fingers}
             contacts = contact_candidates(problem, config)
-            alpha = solve_alphas(problem, contacts, check=stop.check)
-            if alpha is None:
+            forces = solve_forces(problem, contacts, check=stop.check)
+            if forces is None:
                 st["equilibrium_cuts"] += 1
                 st["rejected"] += 1
-                if master.signature_matches(chosen, contacts) and alphas_excluded(problem, contacts, stop.check):
+                if master.signature_matches(chosen, contacts) and forces_excluded(problem, contacts, stop.check):
                     master.no_good(chosen, members=False)  # proven: no member of these groups balances
                 else:
                     st["unproven_cuts"] += 1  # this one selection only, and no proof claimed after it
@@ -456,10 +506,7 @@ class MasterBackend:
                         master.expand(g)
                     master.no_good(chosen, members=True)
                 continue
-            alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
-            for c, a in zip(contacts, alpha, strict=True):
-                alphas[c.finger][c.phalanx - 1] = float(a)
-            cand = candidate_from(problem, config, alphas)
+            cand = candidate_with_forces(problem, config, contacts, forces)
             report = verifier(cand)
             if not report.valid:
                 st["rejected"] += 1
@@ -468,6 +515,13 @@ class MasterBackend:
                 for g, _p in chosen:
                     master.expand(g)
                 master.no_good(chosen, members=True)
+                continue
+            if objective == "max_quality":
+                # every group combination with a grasp is visited once: its members share the
+                # contacts, hence the quality; infeasibility after the last one proves the best
+                found.append((cand, verifier.quality(cand)["epsilon_l1"]))
+                master.no_good(chosen, members=False)
+                st["quality_rounds"] = st.get("quality_rounds", 0) + 1
                 continue
             margin = verifier.margin(cand) if objective == "max_margin" else 0.0
             found.append((cand, margin))

@@ -42,7 +42,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..collision import fingers_cross, self_intersections
-from ..equilibrium import alphas_for, contact_candidates, grasp_margin
+from ..contact import alphas_for, contact_candidates, grasp_margin
 from ..geometry import point_segment_distance
 from ..kinematics import junctions, orientation_period, phalanx_lengths
 from ..result import Candidate, Status, candidate_from

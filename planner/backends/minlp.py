@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from ..equilibrium import alphas_for
+from ..contact import alphas_for
 from ..kinematics import canonical_controls, phalanx_lengths
 from ..result import Status, candidate_from
 from ..schema import Problem

@@ -25,6 +25,9 @@ class MethodInfo:
     #: the hands it accepts: at most this many interacting fingers, this many phalanges each
     max_fingers: int | None = None
     max_phalanges: int | None = None
+    #: plans with Coulomb friction and external loads (SPEC section 7)
+    friction: bool = True
+    objectives: tuple[str, ...] = ("feasible", "min_phalanges", "max_margin", "max_quality")
 
     def accepts(self, fingers: int, phalanges: int) -> str | None:
         """None when a hand of ``fingers`` interacting fingers of up to ``phalanges`` fits, else why."""
@@ -32,6 +35,15 @@ class MethodInfo:
             return f"{self.name} plans hands of at most {self.max_fingers} interacting finger(s), got {fingers}"
         if self.max_phalanges is not None and phalanges > self.max_phalanges:
             return f"{self.name} accepts K <= {self.max_phalanges} phalanges per finger, got K = {phalanges}"
+        return None
+
+    def supports(self, objective: str, friction: bool, load: bool) -> str | None:
+        """None when the method plans this objective with these options, else why not."""
+        if objective not in self.objectives:
+            return f"{self.name} does not optimise objective {objective!r} (it takes {', '.join(self.objectives)})"
+        if (friction or load) and not self.friction:
+            what = " and ".join(w for w, on in (("friction", friction), ("an external load", load)) if on)
+            return f"{self.name} plans the frictionless, load-free model only, not {what}"
         return None
 
     def make(self, solver: str | None = None) -> Any:
@@ -52,13 +64,15 @@ METHODS: tuple[MethodInfo, ...] = (
                proves_infeasibility=True, exact=True, solvers=("highs", "scip")),
     MethodInfo("milp", "milp:MilpBackend",
                "the direct mixed-integer model of controls and forces (cvxpy); a cross-check",
-               proves_infeasibility=True, exact=True, solvers=("highs", "scip")),
+               proves_infeasibility=True, exact=True, solvers=("highs", "scip"), friction=False,
+               objectives=("feasible", "min_phalanges", "max_margin")),
     MethodInfo("bruteforce", "bruteforce:BruteForceBackend",
                "all 4^K patterns of one finger, vectorised; an independent oracle for small K",
                proves_infeasibility=True, exact=True, max_fingers=1, max_phalanges=14),
     MethodInfo("minlp", "minlp:MinlpBackend",
                "casadi + bonmin on the trigonometric model, multi-start; local, never a proof",
-               proves_infeasibility=False, exact=False),
+               proves_infeasibility=False, exact=False, friction=False,
+               objectives=("feasible", "min_phalanges", "max_margin")),
 )
 
 #: "auto" is not a backend: the facade routes it (planner.plan.route)

@@ -1,0 +1,594 @@
+"""The contact model of the planner: one place for contacts, cones, wrenches and forces.
+
+SPEC section 3 (rules 2 and 5) and section 7. Every backend, the verifier, the renderer and the
+API use what is here; none re-derives a normal.
+
+* **The contact rule** (:func:`touch`, vectorised): an extended phalanx is a contact when its
+  segment is at distance ``r`` from the centre within ``tol`` and the foot of the perpendicular
+  lies on it within ``tol``; the normal ``n = (C - p) / |C - p|`` is the direction of the force
+  on the object. :func:`contact_candidates` applies it to a configuration.
+* **The frame and the cone** of a contact: ``n``, the in-plane tangent ``t`` (``n`` turned by
+  +90 degrees) and the axis ``e_z``; the force is ``alpha n + beta t + gamma e_z`` with
+  ``sqrt(beta^2 + gamma^2) <= mu alpha`` (a ray for ``mu = 0``, the planar wedge
+  ``|beta| <= mu alpha`` for a circle, a second-order cone for a cylinder).
+* **Wrenches**: :func:`wrench_columns` (forces and moments about the object's centre of each
+  force component), :func:`normal_wrench` (a frictionless normal known by its angle and height).
+* **Forces**: :func:`solve_forces` (forces in the cones that balance the load within the
+  verifier's rule, or None), :func:`forces_excluded` (the proof that none exist) and
+  :func:`load_margin`. The papers' model (no friction, no load) keeps its own fast path, the
+  alpha LP below, bit for bit; friction and loads are conic problems solved by clarabel.
+
+The frictionless alpha LP:
+
+    alpha in [0, 1],  sum alpha_c n_c = 0,  sum (p_c - C) x alpha_c n_c = 0,  max alpha = 1.
+
+Margin (objective ``max_margin``): the largest eps such that every disturbance force w applied
+at the object's centre, in the plane of the fingers, with |w|_inf <= eps (both components), can
+be balanced by the contacts with some alpha in [0, 1] (forces and moments). It is an
+L-infinity Ferrari-Canny epsilon on the force space; by convexity the four corners
+w = eps (+-1, +-1) suffice, so it is one LP. Two antipodal contacts balance nothing off their
+line: margin 0. No contacts: margin 0. It ignores friction and loads (SPEC section 7: use
+:mod:`planner.quality`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ._lp_small import linprog_highs
+from .geometry import foot_parameter, point_segment_distance
+from .kinematics import junctions
+from .schema import Problem
+
+Config = Mapping[str, tuple[Sequence[int], Sequence[int]]]
+
+
+def touch(center, r: float, tol: float, a, b, dist=None):
+    """The contact rule (SPEC section 3, rule 2), element-wise over segments ``[a, b]``.
+
+    Returns ``(is_contact, foot, dist)``: whether each segment is a contact, the foot of the
+    perpendicular from ``center`` to its line, and the segment's distance from ``center``
+    (``dist``, when the caller has it already, is not recomputed). A foot at the centre itself
+    has no normal (only possible when ``r <= 2 tol``): no contact.
+    """
+    a = np.asarray(a)
+    b = np.asarray(b)
+    if dist is None:
+        dist = point_segment_distance(center, a, b)
+    length = np.abs(b - a)
+    t = foot_parameter(center, a, b)
+    tl = t * length
+    foot = a + t * (b - a)
+    ok = (np.abs(dist - r) <= tol) & (tl >= -tol) & (tl <= length + tol) & (np.abs(center - foot) > 0)
+    return ok, foot, dist
+
+
+@dataclass(frozen=True)
+class ContactCandidate:
+    finger: str
+    phalanx: int  # 1-based
+    point: np.ndarray  # 3-D
+    normal: np.ndarray  # 3-D, z = 0
+    mu: float = 0.0  # Coulomb coefficient (SPEC section 7)
+
+    @property
+    def tangent(self) -> np.ndarray:
+        """The in-plane unit tangent: the normal turned by +90 degrees."""
+        return np.array([-self.normal[1], self.normal[0], 0.0])
+
+
+def contact_at(problem: Problem, finger, k: int, a: complex, b: complex) -> ContactCandidate | None:
+    """The contact of phalanx ``k`` (1-based) of ``finger`` with segment ``[a, b]``, or None."""
+    obj = problem.object
+    center = obj.center_c
+    ok, foot, _dist = touch(center, obj.radius, problem.tol, a, b)
+    if not bool(ok):
+        return None
+    p = complex(foot)
+    n = (center - p) / abs(center - p)
+    return ContactCandidate(finger.name, k, np.array([p.real, p.imag, finger.plane_z]),
+                            np.array([n.real, n.imag, 0.0]), problem.friction_of(finger))
+
+
+def contact_from_angle(problem: Problem, finger, angle: float) -> ContactCandidate:
+    """The contact of ``finger`` whose normal has the angle ``angle``: its point is on the
+    object's section in the finger's plane (the candidate searches know contacts by angle)."""
+    obj = problem.object
+    n = complex(math.cos(angle), math.sin(angle))
+    p = obj.center_c - obj.radius * n
+    return ContactCandidate(finger.name, 0, np.array([p.real, p.imag, finger.plane_z]),
+                            np.array([n.real, n.imag, 0.0]), problem.friction_of(finger))
+
+
+def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidate]:
+    """Every extended phalanx that touches the object within tolerance (SPEC section 3, rule 2)."""
+    out: list[ContactCandidate] = []
+    for f in problem.hand.fingers:
+        if f.name not in config or not problem.interacting(f):
+            continue
+        u, v = config[f.name]
+        x = junctions(f, u, v)
+        for k in range(f.phalanges):
+            if u[k]:
+                c = contact_at(problem, f, k + 1, x[k], x[k + 1])
+                if c is not None:
+                    out.append(c)
+    return out
+
+
+def normal_wrench(angle: float, height: float, cylinder: bool) -> list[float]:
+    """The :func:`wrench_matrix` column of a frictionless contact known by its normal's angle and
+    its plane's height ``h`` above the object's centre (the candidate searches work with these).
+
+    The in-plane part of ``p - C`` is parallel to the normal, so the moment is
+    ``h e_z x n = h (-n_y, n_x, 0)``: rows (n_x, n_y) for a circle, (n_x, n_y, -h n_y, h n_x)
+    for a cylinder.
+    """
+    nx, ny = math.cos(angle), math.sin(angle)
+    if not cylinder:
+        return [nx, ny]
+    return [nx, ny, -height * ny, height * nx]
+
+
+def wrench_matrix(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray:
+    """Rows: force x, force y, and (cylinder only) moment x, moment y; one column per contact.
+
+    Frictionless normals lie in the planes and point at the axis, so the z-moment vanishes; for a
+    circle every moment vanishes (SPEC section 3).
+    """
+    c3 = np.array(problem.object.center_3d)
+    cols = []
+    for c in contacts:
+        f = c.normal
+        col = [f[0], f[1]]
+        if problem.object.shape == "cylinder":
+            m = np.cross(c.point - c3, f)
+            col += [m[0], m[1]]
+        cols.append(col)
+    if not cols:
+        return np.zeros((2 if problem.object.shape == "circle" else 4, 0))
+    return np.array(cols, dtype=float).T
+
+
+def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> np.ndarray | None:
+    """Alphas in [0, 1] with equilibrium and max alpha = 1, or None if no alphas the verifier
+    accepts exist.
+
+    First the exact LP (sum alpha n = 0); when it has only alpha = 0, the verifier's tolerance
+    is honoured too: it accepts |sum F| and |sum M| up to 10 tol, so near-balanced normals can
+    still be a grasp. That case is decided by a conic problem (clarabel) per contact put at full
+    modulus, after an LP screen (the L-inf residual bound is necessary for the 2-norm one).
+    ``check()``, when given, is called before each conic problem (a deadline may stop it).
+    """
+    n = len(contacts)
+    if n < 2:
+        return None
+    a = wrench_matrix(problem, contacts)
+    res = linprog_highs(-np.ones(n), a_eq=a, b_eq=np.zeros(a.shape[0]), bounds=[(0.0, 1.0)] * n)
+    if res.status == 0 and res.x is not None and np.max(res.x) >= 1e-7:
+        alpha = np.clip(res.x, 0.0, 1.0)
+        alpha = alpha / alpha.max()
+        alpha[alpha < 1e-12] = 0.0
+        return alpha
+    return _tolerant_alphas(a, 9.5 * problem.tol, check)
+
+
+def _blocks(a: np.ndarray) -> list[slice]:
+    """Force rows, and (cylinder) moment rows: each 2-norm is bounded separately."""
+    return [slice(0, 2)] + ([slice(2, 4)] if a.shape[0] == 4 else [])
+
+
+def _screen(a: np.ndarray, c: int, limit: float) -> int:
+    """LP screen with contact c at full modulus: every component within ``limit`` (necessary for
+    the 2-norm rule). linprog status: 0 feasible, 2 infeasible, else undecided."""
+    rows, n = a.shape
+    bounds = [(0.0, 1.0)] * n
+    bounds[c] = (1.0, 1.0)
+    return linprog_highs(np.zeros(n), a_ub=np.vstack([a, -a]), b_ub=np.full(2 * rows, limit), bounds=bounds).status
+
+
+def _conic(a: np.ndarray, c: int, limit: float) -> tuple[str, np.ndarray | None]:
+    """alpha in [0, 1], alpha_c = 1, each block's 2-norm <= limit, by clarabel: (cvxpy status, x);
+    ("error", None) when the solver fails."""
+    import cvxpy as cp
+
+    x = cp.Variable(a.shape[1])
+    cons = [x >= 0, x <= 1, x[c] == 1] + [cp.norm(a[b] @ x, 2) <= limit for b in _blocks(a)]
+    prob = cp.Problem(cp.Minimize(0), cons)
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:
+        return "error", None
+    return prob.status, (None if x.value is None else np.asarray(x.value, dtype=float))
+
+
+def _tolerant_alphas(a: np.ndarray, limit: float, check=None) -> np.ndarray | None:
+    """alpha in [0, 1] with some alpha_c = 1, |force rows| and |moment rows| each <= limit (2-norm)."""
+    import cvxpy as cp
+
+    for c in range(a.shape[1]):
+        if _screen(a, c, limit) != 0:
+            continue
+        if check is not None:
+            check()
+        status, x = _conic(a, c, limit)
+        if status == cp.OPTIMAL and x is not None:
+            alpha = np.clip(x, 0.0, 1.0)
+            alpha[c] = 1.0
+            alpha[alpha < 1e-12] = 0.0
+            if all(np.linalg.norm(a[b] @ alpha) <= limit * 1.05 for b in _blocks(a)):
+                return alpha
+    return None
+
+
+def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> bool:
+    """True only when it is PROVEN that no alphas the verifier accepts exist for these contacts.
+
+    :func:`solve_alphas` searches with a little margin inside the verifier's rule (residuals up
+    to 9.5 tol), so its "none" is no proof; this asks the verifier's own rule, slightly widened
+    (residual 2-norms up to 10 tol (1 + 1e-6) + 1e-9, some alpha = 1): for every contact put at
+    full modulus an LP screen (the L-inf bound) or the conic problem must say infeasible. A
+    solver error or an inaccurate status is not a proof (False).
+    """
+    import cvxpy as cp
+
+    if not contacts:
+        return True
+    a = wrench_matrix(problem, contacts)
+    limit = 10.0 * problem.tol * (1.0 + 1e-6) + 1e-9
+    for c in range(a.shape[1]):
+        if check is not None:
+            check()
+        screen = _screen(a, c, limit)
+        if screen == 2:  # infeasible: even the L-inf box cannot be met with this contact at 1
+            continue
+        if screen != 0 or _conic(a, c, limit)[0] != cp.INFEASIBLE:
+            return False
+    return True
+
+
+def grasp_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float:
+    """The L-infinity force-space margin defined in the module docstring."""
+    n = len(contacts)
+    if n == 0:
+        return 0.0
+    a = wrench_matrix(problem, contacts)
+    rows = a.shape[0]
+    corners = [(1, 1), (1, -1), (-1, 1), (-1, -1)]
+    # variables: eps, then one alpha block per corner
+    nv = 1 + 4 * n
+    a_eq = np.zeros((4 * rows, nv))
+    for i, (wx, wy) in enumerate(corners):
+        blk = slice(1 + i * n, 1 + (i + 1) * n)
+        a_eq[i * rows : (i + 1) * rows, blk] = a
+        a_eq[i * rows, 0] = wx
+        a_eq[i * rows + 1, 0] = wy
+    c = np.zeros(nv)
+    c[0] = -1.0
+    bounds = [(0.0, None)] + [(0.0, 1.0)] * (4 * n)
+    res = linprog_highs(c, a_eq=a_eq, b_eq=np.zeros(4 * rows), bounds=bounds)
+    if res.status != 0 or res.x is None:
+        return 0.0
+    eps = float(res.x[0])
+    return eps if eps > 1e-12 else 0.0
+
+
+def alphas_for(problem: Problem, config: Config) -> dict[str, list[float]] | None:
+    """Per-finger alpha lists for a configuration, or None when it cannot be in equilibrium."""
+    contacts = contact_candidates(problem, config)
+    alpha = solve_alphas(problem, contacts)
+    if alpha is None:
+        return None
+    out = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
+    for c, a in zip(contacts, alpha, strict=True):
+        out[c.finger][c.phalanx - 1] = float(a)
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# friction and loads (SPEC section 7)
+
+E_Z = np.array([0.0, 0.0, 1.0])
+#: clarabel statuses as this module reports them
+SOLVED, INFEASIBLE, UNDECIDED = "solved", "infeasible", "undecided"
+
+
+def wrench_rows(problem: Problem) -> list[int]:
+    """The rows of the 6-D wrench ``(fx, fy, fz, mx, my, mz)`` that the object's balance uses: a
+    circle is planar, ``(fx, fy, mz)``; a cylinder all six."""
+    return [0, 1, 5] if problem.object.shape == "circle" else [0, 1, 2, 3, 4, 5]
+
+
+def component_directions(problem: Problem, c: ContactCandidate) -> list[np.ndarray]:
+    """The unit force directions whose coefficients a contact carries: ``n`` (alpha), and with
+    friction ``t`` (beta) and, on a cylinder, ``e_z`` (gamma)."""
+    dirs = [np.asarray(c.normal, dtype=float)]
+    if c.mu > 0:
+        dirs.append(c.tangent)
+        if problem.object.shape == "cylinder":
+            dirs.append(E_Z)
+    return dirs
+
+
+def wrench_of(problem: Problem, point: np.ndarray, force: np.ndarray) -> np.ndarray:
+    """The 6-D wrench (force, moment about the object's centre) of ``force`` applied at ``point``."""
+    arm = np.asarray(point, dtype=float) - np.array(problem.object.center_3d)
+    force = np.asarray(force, dtype=float)
+    return np.concatenate([force, np.cross(arm, force)])
+
+
+def residual_limit(problem: Problem) -> float:
+    """The verifier's bound on each of |sum F + force| and |sum M + moment| (SPEC section 7)."""
+    if problem.has_load:
+        load = problem.options.load
+        return 1e-6 * (1.0 + float(np.linalg.norm(load.force)) + float(np.linalg.norm(load.moment)))
+    return 10.0 * problem.tol
+
+
+def load_rows(problem: Problem) -> np.ndarray:
+    return np.asarray(problem.options.load.vector, dtype=float)[wrench_rows(problem)]
+
+
+@dataclass
+class _Columns:
+    """The force components of a contact set as LP/conic columns."""
+
+    w: np.ndarray  # (rows, ncols): wrench rows of each component
+    alpha: list[int]  # column of each contact's alpha
+    tang: list[list[int]]  # columns of each contact's beta (, gamma)
+    mu: list[float]
+    blocks: list[list[int]]  # row indices of the force block and of the moment block
+
+
+def _columns(problem: Problem, contacts: Sequence[ContactCandidate]) -> _Columns:
+    rows = wrench_rows(problem)
+    cols: list[np.ndarray] = []
+    alpha: list[int] = []
+    tang: list[list[int]] = []
+    for c in contacts:
+        ids = []
+        for d in component_directions(problem, c):
+            ids.append(len(cols))
+            cols.append(wrench_of(problem, c.point, d)[rows])
+        alpha.append(ids[0])
+        tang.append(ids[1:])
+    w = np.array(cols, dtype=float).T if cols else np.zeros((len(rows), 0))
+    nf = 2 if len(rows) == 3 else 3
+    blocks = [list(range(nf)), list(range(nf, len(rows)))]
+    return _Columns(w, alpha, tang, [c.mu for c in contacts], blocks)
+
+
+def _conic_forces(cols: _Columns, rhs: np.ndarray, *, lim: float | None = None, fix: int | None = None,
+           objective: str = "none", scale: np.ndarray | None = None) -> tuple[str, np.ndarray | None]:
+    """One clarabel problem over the force components (alphas in [0, 1], each contact in its cone).
+
+    ``lim is None``: the balance ``W x (+ s scale) = rhs`` exactly; else each block's 2-norm of
+    ``W x - rhs`` at most ``lim``. ``fix``: that contact's alpha is 1. ``scale``: an extra column
+    ``s >= 0`` (the load margin). ``objective``: ``max_alpha`` / ``min_alpha`` (sum of alphas),
+    ``max_s`` or ``none``. Returns (SOLVED | INFEASIBLE | UNDECIDED, x); only a primal
+    infeasibility certificate is INFEASIBLE.
+    """
+    import clarabel
+    import scipy.sparse as sp
+
+    w = cols.w
+    nrow, nx = w.shape
+    ns = nx + (1 if scale is not None else 0)
+    a_rows: list[np.ndarray] = []
+    b_vals: list[float] = []
+    cones: list[Any] = []
+
+    def row(coefs: dict[int, float], b: float) -> None:
+        r = np.zeros(ns)
+        for k, v in coefs.items():
+            r[k] += v
+        a_rows.append(r)
+        b_vals.append(b)
+
+    zero = 0
+    if lim is None:
+        for i in range(nrow):
+            r = np.zeros(ns)
+            r[:nx] = w[i]
+            if scale is not None:
+                r[nx] = scale[i]
+            a_rows.append(r)
+            b_vals.append(float(rhs[i]))
+        zero += nrow
+    if fix is not None:
+        row({cols.alpha[fix]: 1.0}, 1.0)
+        zero += 1
+    if zero:
+        cones.append(clarabel.ZeroConeT(zero))
+    nonneg = 0
+    for ci, a in enumerate(cols.alpha):
+        row({a: -1.0}, 0.0)
+        row({a: 1.0}, 1.0)
+        nonneg += 2
+        if len(cols.tang[ci]) == 1:  # the planar wedge |beta| <= mu alpha
+            b_ = cols.tang[ci][0]
+            row({a: -cols.mu[ci], b_: 1.0}, 0.0)
+            row({a: -cols.mu[ci], b_: -1.0}, 0.0)
+            nonneg += 2
+    if scale is not None:
+        row({nx: -1.0}, 0.0)
+        nonneg += 1
+    cones.append(clarabel.NonnegativeConeT(nonneg))
+    for ci, a in enumerate(cols.alpha):
+        if len(cols.tang[ci]) == 2:  # (mu alpha, beta, gamma) in the second-order cone
+            row({a: -cols.mu[ci]}, 0.0)
+            for b_ in cols.tang[ci]:
+                row({b_: -1.0}, 0.0)
+            cones.append(clarabel.SecondOrderConeT(3))
+    if lim is not None:
+        for blk in cols.blocks:
+            if not blk:
+                continue
+            row({}, lim)
+            for i in blk:
+                r = np.zeros(ns)
+                r[:nx] = -w[i]
+                a_rows.append(r)
+                b_vals.append(-float(rhs[i]))
+            cones.append(clarabel.SecondOrderConeT(1 + len(blk)))
+    q = np.zeros(ns)
+    if objective in ("max_alpha", "min_alpha"):
+        q[cols.alpha] = -1.0 if objective == "max_alpha" else 1.0
+    elif objective == "max_s":
+        q[nx] = -1.0
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    solver = clarabel.DefaultSolver(sp.csc_matrix((ns, ns)), q, sp.csc_matrix(np.array(a_rows)),
+                                    np.array(b_vals), cones, settings)
+    sol = solver.solve()
+    if sol.status == clarabel.SolverStatus.Solved:
+        return SOLVED, np.asarray(sol.x, dtype=float)
+    if sol.status == clarabel.SolverStatus.PrimalInfeasible:
+        return INFEASIBLE, None
+    return UNDECIDED, None
+
+
+def _tidy(cols: _Columns, x: np.ndarray, normalise: bool) -> np.ndarray:
+    """Forces ``(n, 3)`` = (alpha, beta, gamma) from a conic solution: alphas clipped to [0, 1]
+    (the largest scaled to 1 when ``normalise``), tangential parts projected into their cones."""
+    n = len(cols.alpha)
+    out = np.zeros((n, 3))
+    for ci, a in enumerate(cols.alpha):
+        out[ci, 0] = x[a]
+        for k, b_ in enumerate(cols.tang[ci]):
+            out[ci, 1 + k] = x[b_]
+    out[:, 0] = np.clip(out[:, 0], 0.0, None)
+    if normalise and out[:, 0].max() > 0:
+        out /= out[:, 0].max()
+    out[:, 0] = np.clip(out[:, 0], 0.0, 1.0)
+    for ci in range(n):
+        cap = cols.mu[ci] * out[ci, 0]
+        norm = float(np.hypot(out[ci, 1], out[ci, 2]))
+        if norm > cap:
+            out[ci, 1:] *= cap / norm if norm > 0 else 0.0
+    out[np.abs(out) < 1e-12] = 0.0
+    return out
+
+
+def force_residuals(problem: Problem, contacts: Sequence[ContactCandidate], forces: np.ndarray) -> tuple[float, float]:
+    """|sum F + force| and |sum M + moment| of given contact forces (SPEC section 7)."""
+    total = np.asarray(problem.options.load.vector, dtype=float).copy()
+    for c, (a, b, g) in zip(contacts, forces, strict=True):
+        total += wrench_of(problem, c.point, a * np.asarray(c.normal) + b * c.tangent + g * E_Z)
+    return float(np.linalg.norm(total[:3])), float(np.linalg.norm(total[3:]))
+
+
+def _within(problem: Problem, contacts: Sequence[ContactCandidate], forces: np.ndarray) -> bool:
+    lim = residual_limit(problem)
+    fr, mr = force_residuals(problem, contacts, forces)
+    return fr <= lim and mr <= lim
+
+
+def solve_forces(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> np.ndarray | None:
+    """Forces ``(n, 3)`` = (alpha, beta, gamma) per contact in their cones that the verifier
+    accepts (SPEC section 7), or None when none were found.
+
+    The papers' model uses :func:`solve_alphas` (beta = gamma = 0). Otherwise, without a load:
+    the exact balance maximising the alphas (normalised to a largest alpha of 1), else the
+    verifier's tolerance per contact at full modulus; with a load: the exact balance with the
+    smallest total normal force, else within 0.9 of the residual bound.
+    """
+    n = len(contacts)
+    if problem.frictionless:
+        alpha = solve_alphas(problem, contacts, check)
+        return None if alpha is None else np.column_stack([alpha, np.zeros(n), np.zeros(n)])
+    if n == 0:
+        return None
+    cols = _columns(problem, contacts)
+    if problem.has_load:
+        rhs = -load_rows(problem)
+        for lim in (None, 0.9 * residual_limit(problem)):
+            if check is not None:
+                check()
+            status, x = _conic_forces(cols, rhs, lim=lim, objective="min_alpha")
+            if status == SOLVED and x is not None:
+                f = _tidy(cols, x, normalise=False)
+                if _within(problem, contacts, f):
+                    return f
+        return None
+    if n < 2:
+        return None  # one contact balances nothing: its force has |F| >= alpha = 1
+    rhs = np.zeros(cols.w.shape[0])
+    status, x = _conic_forces(cols, rhs, objective="max_alpha")
+    if status == SOLVED and x is not None and max(x[a] for a in cols.alpha) >= 1e-7:
+        f = _tidy(cols, x, normalise=True)
+        if _within(problem, contacts, f):
+            return f
+    for c in range(n):
+        if check is not None:
+            check()
+        status, x = _conic_forces(cols, rhs, lim=9.5 * problem.tol, fix=c)
+        if status == SOLVED and x is not None:
+            f = _tidy(cols, x, normalise=False)
+            f[c, 0] = 1.0
+            if _within(problem, contacts, f):
+                return f
+    return None
+
+
+def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> bool:
+    """True only when it is PROVEN that no forces the verifier accepts exist for these contacts
+    (the verifier's rule slightly widened; only a primal infeasibility certificate counts)."""
+    if problem.frictionless:
+        return alphas_excluded(problem, contacts, check)
+    lim = residual_limit(problem) * (1.0 + 1e-6) + 1e-9
+    if not contacts:
+        load = np.asarray(problem.options.load.vector, dtype=float)
+        return bool(np.linalg.norm(load[:3]) > lim or np.linalg.norm(load[3:]) > lim) if problem.has_load else True
+    cols = _columns(problem, contacts)
+    if problem.has_load:
+        if check is not None:
+            check()
+        return _conic_forces(cols, -load_rows(problem), lim=lim)[0] == INFEASIBLE
+    rhs = np.zeros(cols.w.shape[0])
+    for c in range(len(contacts)):
+        if check is not None:
+            check()
+        if _conic_forces(cols, rhs, lim=lim, fix=c)[0] != INFEASIBLE:
+            return False
+    return True
+
+
+def load_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float | None:
+    """The largest ``s`` such that forces within the limits (alpha <= 1, the exact cones) balance
+    ``s`` times the load exactly; None without a load (SPEC section 7)."""
+    if not problem.has_load:
+        return None
+    if not contacts:
+        return 0.0
+    cols = _columns(problem, contacts)
+    status, x = _conic_forces(cols, np.zeros(cols.w.shape[0]), objective="max_s", scale=load_rows(problem))
+    if status != SOLVED or x is None:
+        return 0.0
+    s = float(x[-1])
+    return s if s > 1e-9 else 0.0
+
+
+def forces_for(problem: Problem, config: Config) -> tuple[dict[str, list[float]], dict[str, list[list[float]]]] | None:
+    """Per-finger alphas and tangential pairs for a configuration, or None when no forces balance."""
+    contacts = contact_candidates(problem, config)
+    forces = solve_forces(problem, contacts)
+    if forces is None:
+        return None
+    return split_forces(problem, contacts, forces)
+
+
+def split_forces(problem: Problem, contacts: Sequence[ContactCandidate],
+                 forces: np.ndarray) -> tuple[dict[str, list[float]], dict[str, list[list[float]]]]:
+    """Contact forces as the per-finger lists of a grasp: ``alpha`` and ``tangential``."""
+    alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
+    tang = {f.name: [[0.0, 0.0] for _ in range(f.phalanges)] for f in problem.hand.fingers}
+    for c, (a, b, g) in zip(contacts, forces, strict=True):
+        alphas[c.finger][c.phalanx - 1] = float(a)
+        tang[c.finger][c.phalanx - 1] = [float(b), float(g)]
+    return alphas, tang
