@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import threading
 import time
@@ -16,6 +17,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
+from .backends.base import OBJECTIVES
 from .backends.registry import AUTO, method_names
 from .schema import Finger, format_validation_error, parse_grasp, parse_problem
 
@@ -92,6 +94,19 @@ class _Progress:
         self._thread.join(timeout=1)
 
 
+def _load_arg(text: str) -> dict[str, list[float]]:
+    """``--load fx,fy,fz,mx,my,mz`` -> ``options.load``."""
+    parts = [p.strip() for p in text.split(",")]
+    try:
+        vals = [float(p) for p in parts]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--load: six comma-separated numbers fx,fy,fz,mx,my,mz (got {text!r})") from None
+    if len(vals) != 6 or not all(math.isfinite(v) for v in vals):
+        raise argparse.ArgumentTypeError(f"--load: six finite numbers fx,fy,fz,mx,my,mz (got {len(vals)}: {text!r})")
+    return {"force": vals[:3], "moment": vals[3:]}
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     from .plan import plan
 
@@ -100,7 +115,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         raise BadInput("problem: the file must hold a JSON object")
     opts = dict(data.get("options") or {})
     for key, val in (("method", args.method), ("solver", args.solver), ("objective", args.objective),
-                     ("time_limit", args.time_limit), ("max_solutions", args.max_solutions)):
+                     ("time_limit", args.time_limit), ("max_solutions", args.max_solutions),
+                     ("friction", args.friction), ("load", args.load)):
         if val is not None:
             opts[key] = val
     data = {**data, "options": opts}
@@ -198,8 +214,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--method", choices=[AUTO, *method_names()],
                    help="auto (default): the fastest exact method (one finger: enumeration; several: master)")
     s.add_argument("--solver", choices=["highs", "scip"], help="MILP solver (default highs)")
-    s.add_argument("--objective", choices=["feasible", "min_phalanges", "max_margin"],
-                   help="feasible (default), fewest extended phalanges, or largest force margin")
+    s.add_argument("--objective", choices=list(OBJECTIVES),
+                   help="feasible (default), fewest extended phalanges, largest force margin, or largest "
+                        "epsilon_l1 quality (SPEC section 7)")
+    s.add_argument("--friction", type=float, metavar="MU",
+                   help="Coulomb coefficient of every contact (options.friction; a finger's own overrides it)")
+    s.add_argument("--load", type=_load_arg, metavar="FX,FY,FZ,MX,MY,MZ",
+                   help="external wrench on the object (options.load): six numbers, moments about its centre")
     s.add_argument("--time-limit", type=float, dest="time_limit", metavar="SECONDS",
                    help="limit for the whole call (default 30, at most 300)")
     s.add_argument("--max-solutions", type=int, dest="max_solutions", metavar="N",

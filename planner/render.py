@@ -63,6 +63,7 @@ OBJECT_FILL = "#dde6ef"
 OBJECT_STROKE = "#46586b"
 CONTACT_FILL = "#ffd400"
 FORCE_COLOUR = "#111111"
+TANGENTIAL_COLOUR = "#c2410c"  # the friction part of a force (SPEC section 7)
 INK = "#222222"
 FONT = "sans-serif"
 
@@ -301,8 +302,8 @@ def _legend(parent: ET.Element, x: float, y: float, entries: Sequence[tuple[str,
         elif kind == "contact":
             _el(item, "circle", {"cx": "23", "cy": _f(cy), "r": _g(_CONTACT_R), "fill": CONTACT_FILL,
                                  "stroke": INK, "stroke-width": "1.2"})
-        elif kind == "force":
-            _arrow(item, 8, cy, 38, cy, "legend-arrow", colour)
+        elif kind in ("force", "tangential"):
+            _arrow(item, 8, cy, 38, cy, "legend-arrow", colour, width=1.8 if kind == "force" else 1.5)
         elif kind in ("object", "circle", "invalid", "hull"):
             a = {"cx": "23", "cy": _f(cy), "r": "7", "fill": OBJECT_FILL if kind in ("object", "hull") else "none",
                  "stroke": colour, "stroke-width": "1.5"}
@@ -464,16 +465,28 @@ def _draw_contacts(g: ET.Element, frame: _Frame, report: Report, radius: float, 
         if c.alpha <= tol:
             continue
         px, py = frame.xy(c.point[0], c.point[1])
-        nx, ny = c.normal[0], -c.normal[1]  # screen y points down
         a = float(c.alpha)
+        beta, gamma = (float(t) for t in c.tangential)
+        # the in-plane force alpha n + beta t (t: n turned by +90 degrees); screen y points down
+        fx = a * c.normal[0] - beta * c.normal[1]
+        fy = -(a * c.normal[1] + beta * c.normal[0])
+        mag = math.hypot(fx, fy)
+        ux, uy = fx / mag, fy / mag
+        attrs = {"data-finger": c.finger, "data-phalanx": c.phalanx, "data-alpha": _g(a), "opacity": "0.85"}
+        if beta or gamma:
+            attrs.update({"data-beta": _g(beta), "data-gamma": _g(gamma)})
         if inside:  # from the contact into the object
-            length = a * 0.7 * rs
-            x1, y1, x2, y2 = px, py, px + nx * length, py + ny * length
+            length = mag * 0.7 * rs
+            x1, y1, x2, y2 = px, py, px + ux * length, py + uy * length
         else:  # pushing onto the contact from outside
-            length = a * 32.0
-            x1, y1, x2, y2 = px - nx * length, py - ny * length, px, py
-        _arrow(g, x1, y1, x2, y2, f"{prefix}force", FORCE_COLOUR,
-               attrs={"data-finger": c.finger, "data-phalanx": c.phalanx, "data-alpha": _g(a), "opacity": "0.85"})
+            length = mag * 32.0
+            x1, y1, x2, y2 = px - ux * length, py - uy * length, px, py
+        _arrow(g, x1, y1, x2, y2, f"{prefix}force", FORCE_COLOUR, attrs=attrs)
+        if abs(beta) > tol:  # the friction part alone, along the tangent from the contact
+            tx, ty = -c.normal[1] * beta, -c.normal[0] * beta
+            scale = 0.7 * rs if inside else 32.0
+            _arrow(g, px, py, px + tx * scale, py + ty * scale, f"{prefix}tangential", TANGENTIAL_COLOUR,
+                   width=1.5, attrs={"data-finger": c.finger, "data-phalanx": c.phalanx, "data-beta": _g(beta)})
     for c in contacts:
         px, py = frame.xy(c.point[0], c.point[1])
         _el(g, "circle", {"class": f"{prefix}contact", "data-finger": c.finger, "data-phalanx": c.phalanx,
@@ -570,9 +583,11 @@ def render_problem(problem: Problem | dict[str, Any], grasps: Any = (), title: s
     through ``x_0`` and the ends of its extended phalanges (retracted phalanges do not move the
     tip, so this is the chain of extended segments), junctions are dots, the base a square and
     the heading a dashed arrow. Contacts are ``<circle class="contact">``; forces on the object
-    are ``<path class="force">`` arrows of length ``alpha`` times 0.7 radius, from the contact
-    into the object, or, for a circle under 60 screen units of radius, ``alpha`` times 32 screen
-    units pushing onto the contact from outside. The object is
+    are ``<path class="force">`` arrows along the in-plane force ``alpha n + beta t``, of length
+    its modulus times 0.7 radius, from the contact into the object, or, for a circle under 60
+    screen units of radius, that modulus times 32 screen units pushing onto the contact from
+    outside; with friction, ``<path class="tangential">`` draws the part ``beta t`` alone from
+    the contact (SPEC section 7). The object is
     ``<circle class="object" r="radius * data-scale">``. One legend and, per panel, a scale
     bar (``data-length`` in problem units).
     """
@@ -657,7 +672,9 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
     entries = [("object", OBJECT_STROKE, "object" if not cyl else "object (section)"), *finger_entries,
                ("base", INK, "base (heading dashed)")]
     if geoms:
-        entries += [("contact", INK, "contact"), ("force", FORCE_COLOUR, "force, length \u221d alpha")]
+        entries += [("contact", INK, "contact"), ("force", FORCE_COLOUR, "force, length \u221d |F|")]
+        if any(abs(c.tangential[0]) > problem.tol for g in geoms for c in g.report.contacts):
+            entries += [("tangential", TANGENTIAL_COLOUR, "friction (tangential) part")]
     else:
         entries += [("idle", INK, "reach (all extended)")]
     legend_h = 30.0 + 20.0 * len(entries)

@@ -93,9 +93,11 @@ def test_problem_validates(name):
 @pytest.mark.parametrize("name", WITH_GRASP)
 def test_expected_grasp_verifies(name):
     data = problems.load(name)
-    report = verify(Problem.model_validate(data), data["expected"]["grasp"])
+    problem = Problem.model_validate(data)
+    report = verify(problem, data["expected"]["grasp"])
     assert report.valid, str(report)
-    assert report.max_alpha == pytest.approx(1.0)
+    if not problem.has_load:  # forces are normalised only without a load (SPEC section 7)
+        assert report.max_alpha == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize("name", INFEASIBLE)
