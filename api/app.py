@@ -115,8 +115,8 @@ def _field_errors(raw: Sequence[Any]) -> list[FieldError]:
             e = {**e, "msg": f"invalid JSON ({reason} at position {loc[-1] if loc else '?'})"}
             loc = ("body",)
         line = format_validation_error(cast(ValidationError, _Errors([{**e, "loc": loc}])))
-        field = ".".join(str(p) for p in loc) or "(root)"
-        out.append(FieldError(field=field, message=line[len(field) + 2:]))
+        field, _sep, message = line.partition(": ")
+        out.append(FieldError(field=field, message=message))
     return out
 
 

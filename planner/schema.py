@@ -7,6 +7,7 @@ with the field's path and the rule it broke (see :func:`format_validation_error`
 from __future__ import annotations
 
 import math
+import re
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -299,14 +300,21 @@ class GraspSpec(_Frozen):
     fingers: list[FingerControls] = Field(min_length=1, max_length=MAX_FINGERS)
 
 
+_PATH_IN_MESSAGE = re.compile(r"^([A-Za-z_]\w*(?:\.\w+)+): (.*)$", re.S)
+
+
 def format_validation_error(err: ValidationError) -> str:
-    """One line per problem: ``field.path: rule``."""
+    """One line per problem: ``field.path: rule``. A rule checked across fields (a model
+    validator) names its field at the start of its message: that path is the line's field."""
     lines = []
     for e in err.errors():
         loc = ".".join(str(p) for p in e["loc"]) or "(root)"
         msg = e["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, ") :]
+        hit = _PATH_IN_MESSAGE.match(msg)
+        if hit and loc in ("(root)", "body"):
+            loc, msg = hit.group(1), hit.group(2)
         lines.append(f"{loc}: {msg}")
     return "\n".join(lines)
 

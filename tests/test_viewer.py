@@ -26,7 +26,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, get_args
 
 import pytest
 from fastapi.testclient import TestClient
@@ -38,12 +38,14 @@ from api.limits import Settings
 from api.testing import Server, serve
 from planner import plan
 from planner.backends.registry import method_names
+from planner.schema import Objective
 from planner.verify import verify
 
 NS = "{http://www.w3.org/2000/svg}"
 PRIMARY = "primary_2pi3_rho2"  # one finger, optimal in a few ms
 SHOWN = "primary_2pi5"  # the screenshot: three contacts with unequal forces
 CYLINDER = "cylinder_five_fingers"
+FRICTION = "pinch_friction"  # infeasible at mu = 0, optimal at mu = 0.3 (SPEC section 7)
 TOKEN = "viewer-token"
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync"]
@@ -306,6 +308,8 @@ def test_page_plans_a_bundled_problem_and_draws_it(page: Any, server: Server) ->
     # the method choices are the registry's (GET /v1/methods)
     methods = page.eval_on_selector_all("#method option", "els => els.map(e => e.value)")
     assert methods == ["auto", *method_names()]
+    objectives = page.eval_on_selector_all("#objective option", "els => els.map(e => e.value)")
+    assert objectives == list(get_args(Objective))  # max_quality among them
     assert page.inner_text("#summary-certificate").startswith("valid")
     float(page.inner_text("#summary-margin"))  # a number
     assert page.locator("#drawing svg path.finger").count() == 1
@@ -317,7 +321,7 @@ def test_page_plans_a_bundled_problem_and_draws_it(page: Any, server: Server) ->
     rows = page.locator("table.contacts tbody tr")
     assert rows.count() == expected_contacts
     headers = page.eval_on_selector_all("table.contacts thead th", "els => els.map(e => e.textContent)")
-    assert headers == ["Finger", "Phalanx", "Point", "Normal", "Alpha"]
+    assert headers == ["Finger", "Phalanx", "Point", "Normal", "Alpha", "Beta", "Gamma"]
     assert [rows.nth(i).locator("td").first.inner_text() for i in range(rows.count())] == ["index"] * expected_contacts
 
     # the same drawing as the client's, the token sent by both
@@ -328,6 +332,30 @@ def test_page_plans_a_bundled_problem_and_draws_it(page: Any, server: Server) ->
     with PlannerClient(server.url) as anonymous, pytest.raises(PlannerError) as err:
         anonymous.render(load())
     assert err.value.status_code == 401
+
+    # friction (SPEC section 7): the form's mu replaces the JSON's, the forces get a tangential part
+    page.select_option("#problem-select", FRICTION)
+    page.wait_for_function(f"document.getElementById('problem-json').value.includes('\"{FRICTION}\"')")
+    assert page.input_value("#friction") == "0.3" and page.input_value("#load") == ""  # from its options
+    frictionless = copy.deepcopy(load(FRICTION))
+    del frictionless["expected"]
+    frictionless["options"]["friction"] = 0.0  # infeasible as it stands: only the input makes it plannable
+    page.fill("#problem-json", json.dumps(frictionless, indent=2))
+    page.fill("#friction", "0.3")
+    with page.expect_request(lambda r: r.url.endswith("/v1/plan")) as sent:
+        page.click("#plan-button")
+    options = sent.value.post_data_json["options"]
+    assert options["friction"] == 0.3 and "load" not in options
+    page.wait_for_selector("#drawing svg path.tangential", state="attached")
+    assert page.inner_text("#summary-status") == "optimal"
+    assert page.inner_text("#summary-certificate").startswith("valid")
+    assert float(page.get_attribute("#summary-quality", "data-epsilon-l1")) > 0
+    quality = page.inner_text("#summary-quality")
+    assert quality.startswith("ε₁ ") and float(quality.split()[1]) > 0 and "volume" in quality
+    assert "load margin" not in quality  # no load
+    betas = [float(t) for t in page.eval_on_selector_all("table.contacts tbody td:nth-child(6)",
+                                                         "els => els.map(e => e.textContent)")]
+    assert len(betas) == 2 and all(abs(b) > 0.1 for b in betas)  # +-tan 12 degrees
 
 
 def test_page_shows_the_servers_message_next_to_the_field(page: Any) -> None:
@@ -359,8 +387,30 @@ def test_page_shows_the_servers_message_next_to_the_field(page: Any) -> None:
     assert page.get_attribute("#time-limit", "aria-invalid") == "true"
     assert page.locator("#problem-json-error").is_hidden()
 
-    # broken JSON never reaches the server
+    # a vertical load on a circle: the server's 422 (options.load.force.2) sits next to the load input
     page.fill("#time-limit", "10")
+    page.fill("#load", "0, 0, 1, 0, 0, 0")
+    page.click("#plan-button")
+    page.locator("#load-error").wait_for(state="visible")
+    assert page.inner_text("#load-error").startswith("force.2: a circle is planar")
+    assert page.get_attribute("#load", "aria-invalid") == "true"
+    assert page.locator("#time-limit-error").is_hidden() and page.locator("#problem-json-error").is_hidden()
+
+    # a malformed load string is refused in the page: its message, no request
+    sent: list[str] = []
+    page.on("request", lambda r: sent.append(r.url) if "/v1/plan" in r.url else None)
+    page.fill("#load", "1, 2, x")
+    page.click("#plan-button")
+    page.wait_for_function("document.getElementById('load-error').textContent.includes('six')")
+    assert page.inner_text("#load-error") == ("expected six comma-separated numbers fx, fy, fz, mx, my, mz; "
+                                              "got 3 values")
+    assert page.get_attribute("#load", "aria-invalid") == "true"
+    assert "nothing was sent" in page.inner_text("#status")
+    page.evaluate("() => fetch('/health')")  # a round trip after the click: a request it sent would be seen
+    assert sent == []
+
+    # broken JSON never reaches the server
+    page.fill("#load", "")
     page.fill("#problem-json", "{ not json")
     page.click("#plan-button")
     page.locator("#problem-json-error").wait_for(state="visible")

@@ -9,7 +9,10 @@
     "options.method": "method",
     "options.objective": "objective",
     "options.time_limit": "time-limit",
+    "options.friction": "friction",
+    "options.load": "load", // and its parts: options.load.force.2 -> "force.2: ..." under the load input
   };
+  const LOAD_PARTS = ["fx", "fy", "fz", "mx", "my", "mz"];
 
   const el = {
     form: $("plan-form"),
@@ -20,6 +23,8 @@
     method: $("method"),
     objective: $("objective"),
     timeLimit: $("time-limit"),
+    friction: $("friction"),
+    loadInput: $("load"),
     json: $("problem-json"),
     plan: $("plan-button"),
     status: $("status"),
@@ -126,14 +131,23 @@
     if (result.status === 422 && errors.length) {
       for (const e of errors) {
         let field = String(e.field || "body");
-        const message = String(e.message || "");
+        let message = String(e.message || "");
         if (prefix && field.startsWith(prefix)) field = field.slice(prefix.length);
         else if (prefix && field !== "body") {
           showGeneral(field + ": " + message); // e.g. grasps.0.fingers of a render request
           continue;
         }
-        const input = FIELD_INPUTS[field];
-        if (input) showAt(input + "-error", input, message);
+        if (field === "body") {
+          // a whole-problem check names its field in the message: "options.load.force.2: a circle is planar ..."
+          const named = /^([A-Za-z_]\w*(?:\.\w+)+): ([\s\S]*)$/.exec(message);
+          const path = named && prefix && named[1].startsWith(prefix) ? named[1].slice(prefix.length) : named && named[1];
+          if (path && inputFor(path)) {
+            field = path;
+            message = named[2];
+          }
+        }
+        const target = inputFor(field);
+        if (target) showAt(target.input + "-error", target.input, target.rest ? target.rest + ": " + message : message);
         else showJsonError(field === "body" ? "(JSON)" : field, message);
       }
       setStatus(what + ": the server rejected the input (see the marked fields)", "error");
@@ -141,6 +155,15 @@
     }
     showGeneral(detail);
     setStatus(what + " failed: HTTP " + result.status, "error");
+  }
+
+  // the form input showing a field or one of its parts: {input, rest} ("options.load.force.2" -> load, "force.2")
+  function inputFor(field) {
+    for (const [key, input] of Object.entries(FIELD_INPUTS)) {
+      if (field === key) return { input, rest: "" };
+      if (field.startsWith(key + ".")) return { input, rest: field.slice(key.length + 1) };
+    }
+    return null;
   }
 
   function setStatus(text, kind) {
@@ -211,6 +234,8 @@
     el.method.value = options.method || "auto";
     el.objective.value = options.objective || "feasible";
     el.timeLimit.value = options.time_limit != null ? String(options.time_limit) : "30";
+    el.friction.value = typeof options.friction === "number" ? String(options.friction) : "";
+    el.loadInput.value = formatLoad(options.load);
     const shown = Object.assign({}, problem);
     delete shown.expected; // the known answer is for tests, not an input
     delete shown.description;
@@ -222,16 +247,46 @@
   // plan and draw
   // ------------------------------------------------------------------------------------------
 
+  // options.load as the load input shows it: "fx, fy, fz, mx, my, mz" ("" without a load or for the zero load)
+  function formatLoad(load) {
+    if (typeof load !== "object" || load === null) return "";
+    const part = (v) => (Array.isArray(v) && v.length === 3 ? v : [0, 0, 0]);
+    const values = [...part(load.force), ...part(load.moment)];
+    return values.every((v) => v === 0) ? "" : values.map(String).join(", ");
+  }
+
+  // the load input -> {value: {force, moment}} or {error}
+  function parseLoad(raw) {
+    const want = "six comma-separated numbers " + LOAD_PARTS.join(", ");
+    const parts = raw.split(",").map((p) => p.trim());
+    if (parts.length !== 6) {
+      return { error: "expected " + want + "; got " + parts.length + " value" + (parts.length === 1 ? "" : "s") };
+    }
+    const values = [];
+    for (let i = 0; i < 6; i++) {
+      const value = Number(parts[i]);
+      if (parts[i] === "" || !Number.isFinite(value)) {
+        return { error: LOAD_PARTS[i] + (parts[i] === "" ? " is missing" : " is not a number: \u201c" + parts[i] + "\u201d")
+          + " (expected " + want + ")" };
+      }
+      values.push(value);
+    }
+    return { value: { force: values.slice(0, 3), moment: values.slice(3) } };
+  }
+
+  // the problem to send, or null (the reasons shown next to their fields, nothing sent)
   function problemFromForm() {
     let problem;
     try {
       problem = JSON.parse(el.json.value);
     } catch (err) {
       showJsonError("(JSON)", "not valid JSON: " + err.message);
+      setStatus("Fix the problem JSON first", "error");
       return null;
     }
     if (typeof problem !== "object" || problem === null || Array.isArray(problem)) {
       showJsonError("(JSON)", "the problem must be a JSON object with hand and object");
+      setStatus("Fix the problem JSON first", "error");
       return null;
     }
     const options = Object.assign({}, typeof problem.options === "object" && problem.options ? problem.options : {});
@@ -241,6 +296,29 @@
     if (raw !== "") {
       const value = Number(raw);
       options.time_limit = Number.isFinite(value) ? value : raw; // the server names what is wrong
+    }
+    let bad = false;
+    const mu = el.friction.value.trim();
+    if (el.friction.validity && el.friction.validity.badInput) {
+      showAt("friction-error", "friction", "not a number (empty keeps the JSON's friction)");
+      bad = true;
+    } else if (mu !== "") {
+      const value = Number(mu);
+      options.friction = Number.isFinite(value) ? value : mu; // a negative or too large mu: the server says so
+    }
+    const loadText = el.loadInput.value.trim();
+    if (loadText !== "") {
+      const parsed = parseLoad(loadText);
+      if (parsed.error) {
+        showAt("load-error", "load", parsed.error);
+        bad = true;
+      } else {
+        options.load = parsed.value;
+      }
+    }
+    if (bad) {
+      setStatus("Fix the marked fields first (nothing was sent)", "error");
+      return null;
     }
     problem.options = options;
     return problem;
@@ -277,16 +355,42 @@
     setValue("summary-solver", r.solver || "—");
     setValue("summary-time", fmt(r.wall_time, 3) + " s", "limit " + fmt(r.time_limit, 3) + " s");
     setValue("summary-margin", first ? fmt(first.margin, 4) : "—");
+    showQuality(first ? first.quality : null);
     if (first) {
       const c = first.certificate;
-      setValue("summary-certificate", c.valid ? "valid" : "INVALID",
-        "residuals: force " + fmt(c.force_residual, 2) + ", moment " + fmt(c.moment_residual, 2));
+      let residuals = "residuals: force " + fmt(c.force_residual, 2) + ", moment " + fmt(c.moment_residual, 2);
+      if (typeof c.cone_residual === "number") residuals += ", cone " + fmt(c.cone_residual, 2);
+      if (typeof c.residual_limit === "number") residuals += " (limit " + fmt(c.residual_limit, 2) + ")";
+      setValue("summary-certificate", c.valid ? "valid" : "INVALID", residuals);
     } else {
       setValue("summary-certificate", "—");
     }
     el.summary.hidden = false;
     el.message.textContent = r.message || "";
     el.message.hidden = !r.message;
+  }
+
+  // the Ferrari-Canny quality of the shown grasp (SPEC section 7)
+  function showQuality(q) {
+    const node = $("summary-quality");
+    node.replaceChildren();
+    node.removeAttribute("title");
+    delete node.dataset.epsilonL1;
+    if (!q) {
+      node.textContent = "—";
+      return;
+    }
+    node.dataset.epsilonL1 = String(q.epsilon_l1);
+    node.title = "in the " + q.dimension + "-D wrench subspace of the object" + (q.note ? "; " + q.note : "");
+    node.append("ε₁ " + fmt(q.epsilon_l1, 4));
+    const small = document.createElement("small");
+    const linf = document.createElement("span");
+    linf.className = "quality-linf";
+    linf.textContent = "ε∞ " + (q.epsilon_linf == null ? "n/a" : fmt(q.epsilon_linf, 4));
+    if (q.note) linf.title = q.note;
+    small.append(linf, ", volume " + fmt(q.volume, 4));
+    if (q.load_margin != null) small.append(", load margin " + fmt(q.load_margin, 4));
+    node.append(small);
   }
 
   function showContacts(grasps) {
@@ -297,15 +401,25 @@
       const caption = document.createElement("caption");
       caption.textContent = (grasps.length > 1 ? "Grasp " + (i + 1) + ": " : "") + grasp.contacts.length
         + " contact" + (grasp.contacts.length === 1 ? "" : "s") + ", margin " + fmt(grasp.margin, 4) + ", "
-        + grasp.extended_phalanges + " extended phalan" + (grasp.extended_phalanges === 1 ? "x" : "ges");
+        + grasp.extended_phalanges + " extended phalan" + (grasp.extended_phalanges === 1 ? "x" : "ges")
+        + (grasp.quality ? ", ε₁ " + fmt(grasp.quality.epsilon_l1, 4) : "");
       table.appendChild(caption);
       const head = table.createTHead().insertRow();
-      for (const name of ["Finger", "Phalanx", "Point", "Normal", "Alpha"]) {
+      const columns = [["Finger"], ["Phalanx"], ["Point"], ["Normal"],
+        ["Alpha", "normal force modulus (at most 1)"],
+        ["Beta", "tangential force along t (the normal turned by +90 degrees)"],
+        ["Gamma", "tangential force along the axis e_z (0 on a circle)"]];
+      for (const [name, title] of columns) {
         const th = document.createElement("th");
         th.scope = "col";
         th.textContent = name;
+        if (title) {
+          th.title = title;
+          th.className = "num";
+        }
         head.appendChild(th);
       }
+      const clean = (x) => (typeof x === "number" && Math.abs(x) < 1e-12 ? 0 : x);
       const body = table.createTBody();
       for (const c of grasp.contacts) {
         const row = body.insertRow();
@@ -316,10 +430,17 @@
         const alpha = row.insertCell();
         alpha.textContent = fmt(c.alpha, 4);
         alpha.className = "num";
+        const tangential = Array.isArray(c.tangential) ? c.tangential : [0, 0];
+        for (const x of tangential.slice(0, 2)) {
+          const cell = row.insertCell();
+          cell.textContent = fmt(clean(x), 4);
+          cell.className = "num";
+          if (typeof c.mu === "number") cell.title = "mu " + fmt(c.mu, 4) + ": |(beta, gamma)| ≤ mu alpha";
+        }
       }
       if (!grasp.contacts.length) {
         const cell = body.insertRow().insertCell();
-        cell.colSpan = 5;
+        cell.colSpan = columns.length;
         cell.textContent = "no contacts";
       }
       el.contacts.appendChild(table);
@@ -355,10 +476,8 @@
     event.preventDefault();
     clearErrors();
     const problem = problemFromForm();
-    if (!problem) {
-      setStatus("Fix the problem JSON first", "error");
-      return;
-    }
+    if (!problem) return; // the reasons are next to their fields
+
     resetResult();
     el.plan.disabled = true;
     el.form.setAttribute("aria-busy", "true");
