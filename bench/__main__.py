@@ -27,7 +27,14 @@ from planner.plan import make_backend, plan
 from planner.schema import Problem
 from planner.verify import verify
 
-from .instances import five_finger_cylinder, single_finger, soft_cylinder_hand, soft_ring_hand, two_fingers
+from .instances import (
+    five_finger_cylinder,
+    friction_set,
+    single_finger,
+    soft_cylinder_hand,
+    soft_ring_hand,
+    two_fingers,
+)
 
 #: label -> (method, solver): "auto" and every registered method, one label per solver
 METHODS = {"auto": ("auto", None)}
@@ -40,12 +47,16 @@ MAX_K = {"bruteforce": 12, "minlp": 8, "milp-scip": 20}
 MILP_HANDS = {"ring3-K12", "ring5-K12", "cyl5x3-K12"}
 HANDS = ["ring3-K12", "ring3-K16", "ring5-K12", "ring5-K16", "ring7-K12", "ring7-K16", "ring10-K12", "ring10-K16",
          "cyl5x3-K12"]
-SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6", *HANDS]
+#: friction and load instances (SPEC section 7; bench.instances.friction_set)
+FRICTION = ["fric-K12", "fric-two-K8", "fric-cyl-K6"]
+SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6", *HANDS, *FRICTION]
 #: seeded hands per soft-contact size
 HANDS_PER_SIZE = 6
 
 
 def instances(size: str, per_kind: int) -> list[dict]:
+    if size in FRICTION:
+        return friction_set(size, per_kind)
     if size.startswith("two-K"):
         return two_fingers(int(size[5:]), count=6 * per_kind)
     if size.startswith("cyl-K"):
@@ -70,7 +81,9 @@ def runs(method: str, size: str) -> bool:
         return False
     if kind == "auto":
         return True
-    many = not size.isdigit()
+    if size in FRICTION and method_info(kind).supports("feasible", True, True) is not None:
+        return False  # it plans the papers' frictionless model only
+    many = not (size.isdigit() or size.startswith("fric-K"))
     if many and method_info(kind).max_fingers == 1:
         return False
     if many and kind == "minlp":
@@ -125,6 +138,35 @@ def run_one(method: str, data: dict, time_limit: float) -> tuple[str, float, dic
     return status, time.perf_counter() - t0, stats
 
 
+def quality_rows(repeats: int = 5) -> list[tuple[str, int, int, float, float | None, float, float]]:
+    """The quality measures (planner.quality) of the first grasp of a few problems, timed:
+    (instance, contacts, dimension, epsilon_l1, epsilon_linf, median ms, worst ms)."""
+    import problems
+    from planner.contact import contact_candidates
+    from planner.quality import quality
+
+    picks = [problems.load(n) for n in ("primary_2pi3_rho2", "pinch_friction", "circle_push_sideways",
+                                        "cylinder_five_fingers", "cylinder_weight_friction")]
+    picks += friction_set("fric-two-K8")[:2] + friction_set("fric-K12")[:2]
+    rows = []
+    for data in picks:
+        data = {k: v for k, v in data.items() if k != "expected"}
+        problem = Problem.model_validate(data)
+        res = plan(problem)
+        if not res.grasps:
+            continue
+        cfg = {n: (u, v) for n, (u, v, _a) in res.grasps[0].candidate.fingers.items()}
+        contacts = contact_candidates(problem, cfg)
+        times = []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            q = quality(problem, contacts)
+            times.append(time.perf_counter() - t0)
+        rows.append((data["name"], len(contacts), q["dimension"], q["epsilon_l1"], q["epsilon_linf"],
+                     1000 * statistics.median(times), 1000 * max(times)))
+    return rows
+
+
 def primary_end_to_end(repeats: int = 30) -> tuple[float, float]:
     """The papers' primary circle (K = 3) through plan() with method auto: build, solve, verify."""
     from .instances import PRIMARY_C, PRIMARY_R, circle_problem, finger_dict
@@ -149,6 +191,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="sizes 3..8 and the two-finger case only")
     ap.add_argument("--limit-probe", type=float, default=1.0, help="the short limit of the time-limit table")
     ap.add_argument("--no-time-limit-rows", action="store_true", help="skip the time-limit table")
+    ap.add_argument("--no-quality-rows", action="store_true", help="skip the quality timing table")
     args = ap.parse_args(argv)
     sizes = args.sizes or (["3", "4", "6", "8", "two-K4"] if args.quick else SIZES)
 
@@ -200,6 +243,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"primary circle K = 3 end to end through plan(), method auto (build, solve, verify): "
           f"median {med * 1000:.1f} ms, worst {worst * 1000:.1f} ms")
     print(f"disagreements between methods on grasp / no grasp: {len(disagreements)}")
+    if not args.no_quality_rows:
+        print()
+        print("quality of the first grasp (planner.quality), per grasp, in-process:")
+        print()
+        print("| instance | contacts | dimension | epsilon_l1 | epsilon_linf | median ms | worst ms |")
+        print("|---|---|---|---|---|---|---|")
+        for name, nc, dim, e1, einf, med_ms, worst_ms in quality_rows():
+            linf = "null (too large)" if einf is None else f"{einf:.4g}"
+            print(f"| {name} | {nc} | {dim} | {e1:.4g} | {linf} | {med_ms:.2f} | {worst_ms:.2f} |", flush=True)
     if not args.no_time_limit_rows:
         print()
         print(f"time limit {args.limit_probe:g} s on hard instances (K = 32 single fingers, 7- and 10-finger "

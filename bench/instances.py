@@ -242,3 +242,34 @@ def random_soft_hand(seed: int) -> dict:
     if seed % 4 == 3:
         return soft_cylinder_hand(k, seed, tolerance=tol, ring=ring, radius=radius, time_limit=30.0)
     return soft_ring_hand(n, k, seed, tolerance=tol, ring=ring, radius=radius, time_limit=30.0)
+
+
+def with_friction(data: dict, mu: float, load: tuple[float, ...] | None = None, tag: str = "") -> dict:
+    """A copy of a problem with Coulomb friction ``mu`` and optionally a load (fx, fy, fz, mx, my, mz)."""
+    out = {**data, "name": f"{data['name']}{tag}", "options": dict(data.get("options") or {})}
+    out["options"]["friction"] = mu
+    if load is not None:
+        out["options"]["load"] = {"force": list(load[:3]), "moment": list(load[3:])}
+    return out
+
+
+def friction_set(size: str, per_kind: int = 2) -> list[dict]:
+    """The friction and load instances of the bench (SPEC section 7), ``fric-K12``, ``fric-two-K8``
+    and ``fric-cyl-K6``: each base instance with mu = 0.3 and load-free, and again with a small
+    planar push (one finger, two fingers) or, for the five-finger cylinder (mu = 0.5), its weight
+    (0, 0, -1) along the axis."""
+    if size.startswith("fric-two-K"):
+        base = two_fingers(int(size[10:]), count=6 * per_kind)
+        push: tuple[float, ...] = (0.0, -0.2, 0.0, 0.0, 0.0, 0.0)
+        mu = 0.3
+    elif size.startswith("fric-cyl-K"):
+        base = five_finger_cylinder(int(size[10:]))
+        push, mu = (0.0, 0.0, -1.0, 0.0, 0.0, 0.0), 0.5
+    else:
+        base = single_finger(int(size[6:]), per_kind=per_kind)
+        push, mu = (0.05, 0.0, 0.0, 0.0, 0.0, 0.0), 0.3
+    out = []
+    for d in base:
+        out.append(with_friction(d, mu, tag=f"-mu{mu:g}"))
+        out.append(with_friction(d, mu, push, tag=f"-mu{mu:g}-load"))
+    return out

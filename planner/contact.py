@@ -68,6 +68,11 @@ def touch(center, r: float, tol: float, a, b, dist=None):
     return ok, foot, dist
 
 
+def normal_angle(center, foot):
+    """Angle of the contact normal ``n = (C - p) / |C - p|`` at feet ``p`` (element-wise)."""
+    return np.angle(np.asarray(center) - np.asarray(foot))
+
+
 @dataclass(frozen=True)
 class ContactCandidate:
     finger: str

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from .collision import fingers_cross, self_intersections
-from .contact import E_Z, residual_limit, touch, wrench_of
+from .contact import E_Z, contact_at, residual_limit, wrench_of
 from .geometry import foot_parameter, point_line_distance, point_segment_distance
 from .kinematics import junctions
 from .schema import GraspSpec, Problem, parse_grasp, parse_problem
@@ -187,21 +187,19 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
             extended = bool(fc.u[k])
             is_contact = False
             if extended and meets:
-                touching, foot, dist = touch(center, r, tol, a, b)
-                seg_dist = float(dist)
+                seg_dist = float(point_segment_distance(center, a, b))
                 clearances.append(seg_dist - r)
                 if seg_dist < r - tol:
                     bad("penetration", f.name, ph, r - seg_dist,
                         f"{f.name} phalanx {ph} enters the object by {r - seg_dist:.3g}")
-                is_contact = bool(touching)
-                if is_contact:
-                    p = complex(foot)
-                    n = (center - p) / abs(center - p)
-                    point = (float(p.real), float(p.imag), f.plane_z)
-                    normal = (float(n.real), float(n.imag), 0.0)
+                cc = contact_at(problem, f, ph, a, b)  # the contact rule and frame (planner.contact)
+                is_contact = cc is not None
+                if cc is not None:
+                    point = (float(cc.point[0]), float(cc.point[1]), float(cc.point[2]))
+                    normal = (float(cc.normal[0]), float(cc.normal[1]), 0.0)
                     contacts.append(Contact(f.name, ph, point, normal, alpha, (beta, gamma), mu))
-                    tvec = np.array([-normal[1], normal[0], 0.0])
-                    wrench += wrench_of(problem, np.array(point), alpha * np.array(normal) + beta * tvec + gamma * E_Z)
+                    force_vec = alpha * cc.normal + beta * cc.tangent + gamma * E_Z
+                    wrench += wrench_of(problem, cc.point, force_vec)
                     excess = float(np.hypot(beta, gamma)) - mu * max(alpha, 0.0)
                     if excess > ALPHA_EPS:
                         cone_res = max(cone_res, excess)

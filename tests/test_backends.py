@@ -14,7 +14,7 @@ import pytest
 
 import problems
 from bench.instances import single_finger, soft_ring_hand, two_fingers
-from planner.backends.base import SolveOptions
+from planner.backends.base import BackendUnavailable, SolveOptions
 from planner.backends.registry import METHODS, method_info
 from planner.plan import certify, make_backend
 from planner.schema import Problem
@@ -43,7 +43,9 @@ def solve(method, solver, problem, **kw):
 
 def accepts(method, problem) -> str | None:
     inter = [f for f in problem.hand.fingers if problem.interacting(f)]
-    return method_info(method).accepts(len(inter), max((f.phalanges for f in inter), default=0))
+    info = method_info(method)
+    return info.accepts(len(inter), max((f.phalanges for f in inter), default=0)) or info.supports(
+        problem.options.objective, problem.has_friction, problem.has_load)
 
 
 def skip_unless_accepted(method, problem):
@@ -208,3 +210,15 @@ def test_minlp_respects_its_time_limit():
     assert time.monotonic() - t0 < 1.0 + 3.0
     assert out.status in ("optimal", "timeout")
     assert_all_valid(problem, out)
+
+
+@pytest.mark.parametrize("method", [m.name for m in METHODS if not m.friction])
+def test_a_frictionless_method_refuses_friction_and_loads(method):
+    """Called directly (not through the schema's 422), a method that plans only the papers'
+    model refuses friction, a load or max_quality instead of answering another model."""
+    data = problems.load("pinch_friction")
+    problem = Problem.model_validate({**data, "options": {"friction": 0.3}})
+    with pytest.raises(BackendUnavailable, match="friction"):
+        solve(method, None, problem)
+    with pytest.raises(BackendUnavailable, match="max_quality"):
+        solve(method, None, Problem.model_validate({**data, "options": {"friction": 0.0}}), objective="max_quality")

@@ -47,6 +47,14 @@ def test_cli_examples(tmp_path):
     assert '"exists": true' in proc.stdout
 
 
+def test_friction_example(tmp_path):
+    proc = run_shell(example("friction"), tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("infeasible optimal [[0.21255656")
+    pushed = json.loads((tmp_path / "pushed.json").read_text())
+    assert pushed["status"] == "optimal" and pushed["grasps"][0]["quality"]["load_margin"] > 1.0
+
+
 @pytest.fixture(scope="module")
 def server():
     with serve(cwd=ROOT) as s:

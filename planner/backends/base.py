@@ -19,7 +19,19 @@ OBJECTIVES = ("feasible", "min_phalanges", "max_margin", "max_quality")
 
 
 class BackendUnavailable(RuntimeError):
-    """The backend cannot run here (solver missing); the fallback chain moves on."""
+    """The backend cannot run here (solver missing, or options it does not plan); the fallback
+    chain moves on."""
+
+
+def require_support(method: str, problem: Problem, objective: str) -> None:
+    """Raise :class:`BackendUnavailable` when ``method`` does not plan this problem's options
+    (friction, a load, the objective: its registry entry), so that a direct call never answers
+    a different model than the one asked (the schema gives the same rule as a 422)."""
+    from .registry import method_info
+
+    why = method_info(method).supports(objective, problem.has_friction, problem.has_load)
+    if why is not None:
+        raise BackendUnavailable(why)
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from ..collision import self_intersecting_batch
-from ..contact import contact_candidates, forces_excluded, solve_forces, touch
+from ..contact import contact_candidates, forces_excluded, normal_angle, solve_forces, touch
 from ..geometry import foot_parameter
 from ..kinematics import direction_table, phalanx_lengths
 from ..result import Candidate, Status, candidate_with_forces
@@ -125,12 +125,12 @@ class BruteForceBackend:
             t = foot_parameter(center, a, b)
             dist = np.abs(a + np.clip(t, 0.0, 1.0) * (b - a) - center)
             pen = np.any(ext & (dist < r - tol), axis=1)
-            contact = ext & touch(center, r, tol, a, b, dist)[0]
+            touching, foot, _d = touch(center, r, tol, a, b, dist)
+            contact = ext & touching
             ok = ~pen & (contact.sum(axis=1) >= min_contacts)
             sel = np.nonzero(ok)[0]
             if sel.size and plain:
-                foot = a[sel] + t[sel] * (b[sel] - a[sel])
-                ang = np.where(contact[sel], np.angle(center - foot), np.nan)
+                ang = np.where(contact[sel], normal_angle(center, foot[sel]), np.nan)
                 bal = balanced(ang, eps=gap_eps(tol))
                 sel = sel[bal]
             if sel.size:

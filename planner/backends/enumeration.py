@@ -65,6 +65,7 @@ from ..contact import (
     contact_from_angle,
     forces_excluded,
     grasp_margin,
+    normal_angle,
     normal_wrench,
     residual_limit,
     solve_forces,
@@ -421,7 +422,7 @@ class _FingerModel:
             node, j, mc, y1, a, b, dist = node[sel], j[sel], mc[sel], y1[sel], a[sel], b[sel], dist[sel]
 
         contact, foot, _dist = touch(center, r, tol, a, b, dist)
-        new_ang = np.where(contact, np.angle(center - foot), np.nan)
+        new_ang = np.where(contact, normal_angle(center, foot), np.nan)
         reach = self.reach[j]
         reach_ok = (np.abs(b - center) - reach <= r + tol + REACH_RTOL * self.size) & (j < self.k)
         if d + 1 >= max_depth:

@@ -48,7 +48,7 @@ from ..kinematics import junctions, orientation_period, phalanx_lengths
 from ..result import Candidate, Status, candidate_from
 from ..schema import Finger, Problem
 from ._quiet import silence_highs_banner
-from .base import BackendOutcome, BackendUnavailable, SolveOptions
+from .base import BackendOutcome, BackendUnavailable, SolveOptions, require_support
 from .registry import method_info
 
 SOLVERS = {"highs": "HIGHS", "scip": "SCIP"}
@@ -498,6 +498,7 @@ class MilpBackend:
                 )
 
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
+        require_support("milp", problem, options.objective)
         ok, why = self.available()
         if not ok:
             raise BackendUnavailable(why)

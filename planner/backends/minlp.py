@@ -26,7 +26,7 @@ from ..kinematics import canonical_controls, phalanx_lengths
 from ..result import Status, candidate_from
 from ..schema import Problem
 from ._quiet import native_stdout_to_devnull
-from .base import BackendOutcome, BackendUnavailable, SolveOptions
+from .base import BackendOutcome, BackendUnavailable, SolveOptions, require_support
 from .registry import method_info
 
 SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)
@@ -52,6 +52,7 @@ class MinlpBackend:
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         """Run the solve in a forked child and stop it at the deadline: bonmin's own time limit
         does not bound its NLP solves (seen: 56 s for a 10 s limit)."""
+        require_support("minlp", problem, options.objective)
         ok, why = self.available()
         if not ok:
             raise BackendUnavailable(why)
