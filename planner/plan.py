@@ -96,7 +96,9 @@ def plan(problem: Problem | dict[str, Any], **overrides: Any) -> PlanResult:
     if overrides:
         opts = problem.options.model_dump()
         opts.update({k: v for k, v in overrides.items() if v is not None})
-        problem = problem.model_copy(update={"options": type(problem.options).model_validate(opts)})
+        # the whole problem again: its cross-field rules (a method's hands and options, a
+        # circle's planar load) hold for the overrides too
+        problem = parse_problem({**problem.model_dump(), "options": opts})
     o = problem.options
     options = SolveOptions(
         objective=o.objective,

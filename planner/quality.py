@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from .contact import E_Z, ContactCandidate, contact_from_angle, load_margin, wrench_of
+from .contact import E_Z, ContactCandidate, contact_from_angle, load_margin
 from .schema import Problem
 
 #: edges of the inscribed pyramid of a cylinder's 3-D friction cone
@@ -53,12 +53,6 @@ _RANK_RTOL = 1e-9
 _FACET_EPS = 1e-12
 
 
-def _scaled(problem: Problem, w: np.ndarray) -> np.ndarray:
-    out = np.array(w, dtype=float)
-    out[3:] /= problem.object.radius
-    return out
-
-
 def primitive_wrenches(problem: Problem, c: ContactCandidate) -> np.ndarray:
     """Rows: the 6-D scaled wrenches ``(F, M / r)`` of the contact's primitive forces."""
     n = np.asarray(c.normal, dtype=float)
@@ -69,7 +63,9 @@ def primitive_wrenches(problem: Problem, c: ContactCandidate) -> np.ndarray:
     else:
         forces = [n + c.mu * (math.cos(k * 2 * math.pi / CONE_EDGES) * c.tangent
                               + math.sin(k * 2 * math.pi / CONE_EDGES) * E_Z) for k in range(CONE_EDGES)]
-    return np.array([_scaled(problem, wrench_of(problem, c.point, f)) for f in forces])
+    f = np.array(forces)
+    arm = np.asarray(c.point, dtype=float) - np.array(problem.object.center_3d)
+    return np.hstack([f, np.cross(arm[None, :], f) / problem.object.radius])
 
 
 def subspace(problem: Problem) -> np.ndarray:
@@ -111,9 +107,45 @@ def _full_dimensional(points: np.ndarray) -> bool:
     return points.shape[0] > d and np.linalg.matrix_rank(points - points.mean(axis=0), tol=1e-10) == d
 
 
+def _polygon(points: np.ndarray) -> np.ndarray:
+    """The vertices of the convex hull of 2-D points, counter-clockwise (Andrew's monotone
+    chain; collinear points dropped); fewer than 3 when they are collinear."""
+    keyed = {tuple(k): tuple(p) for k, p in zip(np.round(points, 12).tolist(), points.tolist(), strict=True)}
+    pts = [keyed[k] for k in sorted(keyed)]  # duplicates (to 1e-12) dropped, the values kept exact
+    if len(pts) <= 2:
+        return np.array(pts, dtype=float).reshape(-1, 2)
+
+    def chain(seq):
+        out: list[tuple[float, float]] = []
+        for p in seq:
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(p)
+        return out
+
+    lower, upper = chain(pts), chain(reversed(pts))
+    return np.array(lower[:-1] + upper[:-1], dtype=float)
+
+
+def _polygon_radius(points: np.ndarray) -> tuple[float, float]:
+    """(epsilon, area) of the hull of 2-D points around the origin."""
+    v = _polygon(points)
+    if v.shape[0] < 3:
+        return 0.0, 0.0
+    w = np.roll(v, -1, axis=0)
+    edge = w - v
+    cross = v[:, 0] * w[:, 1] - v[:, 1] * w[:, 0]  # twice the signed area of (0, v_i, v_i+1)
+    dist = cross / np.hypot(edge[:, 0], edge[:, 1])  # the origin's distance to each edge, inside > 0
+    eps = float(dist.min())
+    return (eps if eps > _FACET_EPS else 0.0), float(0.5 * cross.sum())
+
+
 def _hull_radius(points: np.ndarray) -> tuple[float, float] | None:
     """(epsilon, volume) of the hull of ``points`` (rows, d columns) around the origin; None
     when qhull fails (never a guessed value)."""
+    if points.shape[1] == 2:
+        return _polygon_radius(points)
     if not _full_dimensional(points):
         return 0.0, 0.0
     hull = _hull(points)
@@ -133,9 +165,11 @@ def _minkowski_vertices(parts: list[np.ndarray], d: int) -> tuple[np.ndarray | N
         if cand.shape[0] > cap:
             return None, (f"epsilon_linf: a partial Minkowski sum has {cand.shape[0]} candidate points "
                           f"(> {cap} in {d}-D, where qhull's time grows steeply); not computed")
-        cand = np.unique(np.round(cand, 12), axis=0)
-        if _full_dimensional(cand):
-            hull = _hull(cand)
+        if d == 2:
+            cand = _polygon(cand)
+        else:
+            cand = np.unique(np.round(cand, 12), axis=0)
+            hull = _hull(cand) if _full_dimensional(cand) else None
             if hull is not None:
                 cand = cand[hull.vertices]
         acc = cand

@@ -137,7 +137,10 @@ class BruteForceBackend:
                 si = self_intersecting_batch(finger, uu[sel], vv[sel])
                 sel = sel[~si]
             stats["survivors"] += int(sel.size)
-            for s in sel.tolist():
+            for n_s, s in enumerate(sel.tolist()):
+                if not plain and n_s % 16 == 15 and options.expired():  # a conic problem per survivor
+                    complete, stopped, done = False, "time", True
+                    break
                 u, v = uu[s], vv[s]
                 if objective == "feasible":
                     cand = accept(u, v)
@@ -156,12 +159,18 @@ class BruteForceBackend:
             for nph, i, u, v in survivors:
                 if len(found) >= nsol:
                     break
+                if options.expired():
+                    complete, stopped = False, "time"
+                    break
                 cand = accept(u, v)
                 if cand is not None:
                     found.append(((nph, i), cand))
         elif objective in SCORED:
             scored = []
             for nph, i, u, v in survivors:
+                if options.expired():
+                    complete, stopped = False, "time"
+                    break
                 cfg = {f.name: ((0,) * f.phalanges, (0,) * f.phalanges) for f in problem.hand.fingers}
                 cfg[finger.name] = (tuple(int(q) for q in u), tuple(int(q) for q in v))
                 contacts = contact_candidates(problem, cfg)
@@ -176,6 +185,9 @@ class BruteForceBackend:
             scored.sort(key=lambda s: s[:3])
             for neg, nph, i, u, v in scored:
                 if len(found) >= nsol:
+                    break
+                if options.expired():
+                    complete, stopped = False, "time"
                     break
                 cand = accept(u, v)
                 if cand is not None:

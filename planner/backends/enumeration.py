@@ -41,7 +41,25 @@ Reductions, each exact for the verifier's definition of a grasp (planner.verify)
   equilibrium LP (contact.wrench_matrix) decides at the leaves. Coplanar fingers are checked
   not to cross (the rule of collision.fingers_cross).
 
-Every returned candidate has its alphas from contact.solve_alphas on the verifier's contact
+Friction and loads (SPEC section 7). The equilibrium relaxations become
+:class:`EquilibriumTest`: normals widened by the cone's half angle ``atan(mu)`` (so a gap may
+shrink by ``2 atan(mu)``), the load's in-plane direction added as one more point, and the
+residual slack of a load derived from a lower bound of the total force it requires; it only
+cuts what no descendant can balance. The reductions that rely on frictionless normals (a
+group balanced alone dominating every combination that contains it, cone dominance between
+groups, the cylinder's height splits and its leaf LP) are not used then: the exact conic
+problem (contact.solve_forces) decides at the leaves, and a rejection that
+contact.forces_excluded cannot prove withdraws the proof of infeasibility.
+
+Objectives ``max_margin`` and ``max_quality`` (the ``epsilon_l1`` of planner.quality) rank by a
+score of the contact set that only grows with it: one finger, every candidate is scored (once
+per normal signature) and verified best first, so the best verified one is optimal once the
+search is complete; several fingers, the combination search bounds a branch by the score of
+its chosen normals plus every normal the remaining fingers can produce. On a cylinder with
+friction ``epsilon_l1`` is that of the 8-edge inscribed cone, a lower bound of the true one,
+and it is that bound which is maximised.
+
+Every returned candidate has its forces from contact.solve_forces on the verifier's contact
 set (contact.contact_candidates) and has passed planner.verify.verify.
 
 Distinct solutions (``max_solutions``) are distinct *canonical, non-dominated* patterns: the

@@ -22,6 +22,19 @@ Master MILP (highspy directly, ``addCol`` / ``addRow`` between rounds; SCIP sele
   ``eps (+-1, +-1)`` exactly (planner.contact's L-inf margin, one LP corner per block);
 * ``min_phalanges``: cost = the fewest extended phalanges among a group's members.
 
+Friction and loads (SPEC section 7). Each contact column gets tangential columns ``beta`` (and
+on a cylinder ``gamma``) in ``[-mu, mu]``; the planar wedge ``|beta| <= mu alpha`` is two exact
+rows, the cylinder's cone ``|(beta, gamma)| <= mu alpha`` is relaxed to the circumscribed
+octagon (8 rows), an outer pyramid, so the master stays a relaxation and ``infeasible`` a
+proof; every proposal is then solved on the exact cone (contact.solve_forces, clarabel) and
+verified. The balance rows are the object's wrench rows (a circle ``fx, fy, mz``; a cylinder
+all six) plus the load, each within the verifier's bound (a box around its 2-norm balls); with
+a load there is no full-modulus row. ``max_quality``: every group combination that has a
+grasp is visited once (its members share the contacts, hence ``epsilon_l1``; a group no-good
+follows each), so when the master turns infeasible the best one seen is optimal; at the time
+limit the best so far is ``feasible``. On a cylinder with friction it is the 8-edge lower
+bound of ``epsilon_l1`` that is maximised.
+
 Members. A group is *expanded* only where the master wants it: when the configurations it
 would use cross a coplanar finger's (checked exactly on the incumbent), or to list distinct
 solutions. Expanding adds ``x_c in {0, 1}`` per member with ``sum_c x_c = y_g`` (costs move to
@@ -32,7 +45,7 @@ this row is exactly "a crosses none of the chosen", one row per member instead o
 (written as ``x_a + y_h - sum_{b compatible} x_b <= 1`` when most pairs cross: fewer non-zeros).
 
 Every proposal is checked in full: exact crossing of the chosen members, alphas from
-:func:`planner.contact.solve_alphas` on the verifier's contact set, then the verifier. A
+:func:`planner.contact.solve_forces` on the verifier's contact set, then the verifier. A
 proposal whose contacts do not balance is cut by a no-good on its groups (all their members
 share the normals); any other rejection by a no-good on its members.
 
