@@ -41,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from ._lp_small import linprog_highs
-from .geometry import foot_parameter, point_segment_distance
+from .geometry import foot_parameter, modulus, point_segment_distance
 from .kinematics import junctions
 from .schema import Problem
 
@@ -56,15 +56,34 @@ def touch(center, r: float, tol: float, a, b, dist=None):
     (``dist``, when the caller has it already, is not recomputed). A foot at the centre itself
     has no normal (only possible when ``r <= 2 tol``): no contact.
     """
+    if isinstance(a, complex) and isinstance(b, complex) and isinstance(center, complex):
+        return _touch_one(center, float(r), tol, a, b)
     a = np.asarray(a)
     b = np.asarray(b)
     if dist is None:
         dist = point_segment_distance(center, a, b)
-    length = np.abs(b - a)
+    length = modulus(b - a)
     t = foot_parameter(center, a, b)
     tl = t * length
     foot = a + t * (b - a)
     ok = (np.abs(dist - r) <= tol) & (tl >= -tol) & (tl <= length + tol) & (np.abs(center - foot) > 0)
+    return ok, foot, dist
+
+
+def _touch_one(center: complex, r: float, tol: float, a: complex, b: complex) -> tuple[bool, complex, float]:
+    """:func:`touch` for one segment in plain complex arithmetic (the verifier's hot path; the
+    same operations as geometry.foot_parameter and point_segment_distance, bit for bit: tested)."""
+    d = b - a
+    dd = d.real * d.real + d.imag * d.imag
+    length = math.sqrt(dd)
+    w = center - a
+    t = (d.real * w.real + d.imag * w.imag) / dd if dd > 0 else 0.0
+    tc = min(max(t, 0.0), 1.0)
+    e = a + tc * d - center
+    dist = math.sqrt(e.real * e.real + e.imag * e.imag)
+    tl = t * length
+    foot = a + t * d
+    ok = abs(dist - r) <= tol and -tol <= tl <= length + tol and abs(center - foot) > 0
     return ok, foot, dist
 
 
@@ -90,11 +109,15 @@ class ContactCandidate:
 def contact_at(problem: Problem, finger, k: int, a: complex, b: complex) -> ContactCandidate | None:
     """The contact of phalanx ``k`` (1-based) of ``finger`` with segment ``[a, b]``, or None."""
     obj = problem.object
-    center = obj.center_c
-    ok, foot, _dist = touch(center, obj.radius, problem.tol, a, b)
+    ok, foot, _dist = touch(obj.center_c, obj.radius, problem.tol, complex(a), complex(b))
     if not bool(ok):
         return None
-    p = complex(foot)
+    return contact_from_foot(problem, finger, k, complex(foot))
+
+
+def contact_from_foot(problem: Problem, finger, k: int, p: complex) -> ContactCandidate:
+    """The contact of phalanx ``k`` whose foot (tangent point) is ``p``: its frame and mu."""
+    center = problem.object.center_c
     n = (center - p) / abs(center - p)
     return ContactCandidate(finger.name, k, np.array([p.real, p.imag, finger.plane_z]),
                             np.array([n.real, n.imag, 0.0]), problem.friction_of(finger))

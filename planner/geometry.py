@@ -10,12 +10,23 @@ import numpy as np
 
 
 def _cross(a, b):
-    """z-component of the 2-D cross product of complex numbers a, b."""
-    return (np.conj(a) * b).imag
+    """z-component of the 2-D cross product of complex numbers a, b (plain real arithmetic, so
+    that numpy arrays and Python scalars give the same bits: numpy's complex product may fuse)."""
+    a, b = np.asarray(a), np.asarray(b)
+    return a.real * b.imag - a.imag * b.real
 
 
 def _dot(a, b):
-    return (np.conj(a) * b).real
+    a, b = np.asarray(a), np.asarray(b)
+    return a.real * b.real + a.imag * b.imag
+
+
+def modulus(z):
+    """|z| as ``sqrt(x^2 + y^2)``: correctly rounded operations only, so that arrays and Python
+    scalars (planner.contact's one-segment path) give the same bits (numpy's and CPython's
+    complex moduli differ in the last bit)."""
+    z = np.asarray(z)
+    return np.sqrt(z.real * z.real + z.imag * z.imag)
 
 
 def foot_parameter(p, a, b):
@@ -24,7 +35,7 @@ def foot_parameter(p, a, b):
     Unclamped: t in [0, 1] iff the foot lies on the segment. A degenerate segment gives t = 0.
     """
     d = np.asarray(b) - np.asarray(a)
-    dd = np.abs(d) ** 2
+    dd = d.real * d.real + d.imag * d.imag
     with np.errstate(invalid="ignore", divide="ignore"):
         t = np.where(dd > 0, _dot(d, np.asarray(p) - np.asarray(a)) / np.where(dd > 0, dd, 1.0), 0.0)
     return t
@@ -33,7 +44,7 @@ def foot_parameter(p, a, b):
 def point_segment_distance(p, a, b):
     """Distance from p to the segment [a, b]."""
     t = np.clip(foot_parameter(p, a, b), 0.0, 1.0)
-    return np.abs(np.asarray(a) + t * (np.asarray(b) - np.asarray(a)) - np.asarray(p))
+    return modulus(np.asarray(a) + t * (np.asarray(b) - np.asarray(a)) - np.asarray(p))
 
 
 def point_line_distance(p, a, b):

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from .collision import fingers_cross, self_intersections
-from .contact import E_Z, contact_at, residual_limit, wrench_of
+from .contact import E_Z, contact_from_foot, residual_limit, touch, wrench_of
 from .geometry import foot_parameter, point_line_distance, point_segment_distance
 from .kinematics import junctions
 from .schema import GraspSpec, Problem, parse_grasp, parse_problem
@@ -187,14 +187,15 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
             extended = bool(fc.u[k])
             is_contact = False
             if extended and meets:
-                seg_dist = float(point_segment_distance(center, a, b))
+                touching, foot, dist = touch(center, r, tol, complex(a), complex(b))  # the contact rule
+                seg_dist = float(dist)
                 clearances.append(seg_dist - r)
                 if seg_dist < r - tol:
                     bad("penetration", f.name, ph, r - seg_dist,
                         f"{f.name} phalanx {ph} enters the object by {r - seg_dist:.3g}")
-                cc = contact_at(problem, f, ph, a, b)  # the contact rule and frame (planner.contact)
-                is_contact = cc is not None
-                if cc is not None:
+                is_contact = bool(touching)
+                if is_contact:
+                    cc = contact_from_foot(problem, f, ph, complex(foot))  # its frame (planner.contact)
                     point = (float(cc.point[0]), float(cc.point[1]), float(cc.point[2]))
                     normal = (float(cc.normal[0]), float(cc.normal[1]), 0.0)
                     contacts.append(Contact(f.name, ph, point, normal, alpha, (beta, gamma), mu))

@@ -371,3 +371,19 @@ def test_solve_forces_balances_a_load_exactly():
     assert forces is not None
     assert forces[:, 0] == pytest.approx([forces[0, 0], forces[1, 0]])
     assert np.abs(forces[:, 1]).sum() == pytest.approx(0.5, abs=1e-7)
+
+
+def test_the_contact_rule_is_one_rule_for_scalars_and_arrays():
+    """planner.contact.touch: the verifier's one-segment path and the searches' array path give
+    the same bits (distance, foot, verdict), also for segments exactly at the tolerance."""
+    from planner.contact import touch
+
+    rng = np.random.default_rng(5)
+    a = rng.uniform(-1, 1, 4000) + 1j * rng.uniform(-1, 1, 4000)
+    b = rng.uniform(-1, 1, 4000) + 1j * rng.uniform(-1, 1, 4000)
+    c = rng.uniform(-1, 1, 4000) + 1j * rng.uniform(-1, 1, 4000)
+    r = np.where(rng.random(4000) < 0.5, 0.3, np.abs(c - a) + 1e-6)  # half exactly at a tolerance edge
+    ok, foot, dist = touch(c, r, 1e-6, a, b)
+    for i in range(4000):
+        one = touch(complex(c[i]), float(r[i]), 1e-6, complex(a[i]), complex(b[i]))
+        assert (one[0], one[1], one[2]) == (bool(ok[i]), complex(foot[i]), float(dist[i]))
