@@ -192,6 +192,52 @@ def cmd_render(args: argparse.Namespace) -> int:
     return 0
 
 
+def _batch_kw(args: argparse.Namespace) -> dict[str, Any]:
+    if args.workers is not None and args.workers < 1:
+        raise BadInput(f"--workers: at least 1 (got {args.workers})")
+    return {"workers": args.workers, "scheduler": args.scheduler, "resume": args.resume}
+
+
+def _run_batch(run, what: str) -> int:
+    try:
+        summary = run()
+    except KeyboardInterrupt as exc:
+        sys.stderr.write(f"grasp-planner: {exc or what + ' cancelled'}\n")
+        return 130
+    except (ValueError, OSError) as exc:
+        raise BadInput(str(exc)) from exc
+    for line in summary.lines():
+        sys.stderr.write(line + "\n")
+    return 0
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import parse_sweep, run_sweep
+
+    spec = _validated(parse_sweep, _read_json(args.file, "sweep"), "sweep")
+    kw = _batch_kw(args)
+    return _run_batch(lambda: run_sweep(spec, args.output, **kw), "sweep")
+
+
+def cmd_catalog(args: argparse.Namespace) -> int:
+    from .catalog import MAX_PHALANGES, run_catalog
+
+    finger = _validated(Finger.model_validate, _read_json(args.finger, "finger"), "finger")
+    if not 1 <= args.phalanges <= MAX_PHALANGES:
+        raise BadInput(f"--phalanges: the catalog takes 1 <= K <= {MAX_PHALANGES} (got {args.phalanges})")
+    kw = _batch_kw(args)
+    return _run_batch(lambda: run_catalog(finger, args.phalanges, args.output, **kw), "catalog")
+
+
+def _batch_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-o", "--output", required=True, metavar="OUT.parquet",
+                   help="the table: .parquet, .csv or .jsonl; finished parts go to OUT.parquet.parts/ until the end")
+    p.add_argument("--workers", type=int, metavar="N", help="local Dask worker processes (default: the cores)")
+    p.add_argument("--scheduler", metavar="ADDR", help="an existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the finished parts of an interrupted run of the same job and do the rest")
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     import uvicorn
 
@@ -246,6 +292,19 @@ def build_parser() -> argparse.ArgumentParser:
                          "default: the problem's expected.grasp if any")
     rd.add_argument("-o", "--output", metavar="OUT.svg", help="output file (default: stdout)")
     rd.set_defaults(func=cmd_render)
+
+    sw = sub.add_parser("sweep", help="plan a problem at every point of a grid (SPEC section 8) on Dask",
+                        description="Plan a base problem at every grid point; one row per point. Local Dask "
+                                    "workers by default, or --scheduler for an existing cluster.")
+    sw.add_argument("file", help='sweep JSON: {"problem", "axes": [{"field", "values" | "linspace"}], "options"}')
+    _batch_args(sw)
+    sw.set_defaults(func=cmd_sweep)
+
+    ca = sub.add_parser("catalog", help="every circle one finger grasps with K phalanges (SPEC section 8) on Dask")
+    ca.add_argument("finger", help="JSON file with one finger object")
+    ca.add_argument("--phalanges", "-K", type=int, required=True, metavar="K")
+    _batch_args(ca)
+    ca.set_defaults(func=cmd_catalog)
 
     sv = sub.add_parser("serve", help="run the HTTP service and viewer (uvicorn)",
                         description="Run the HTTP service (API under /v1, docs at /docs, viewer at /). "

@@ -1,0 +1,267 @@
+"""Batch jobs on Dask (SPEC section 8): independent tasks, parts written as they finish, resumable.
+
+A job is a list of :class:`Task` (an id, an importable function and its arguments) whose
+results are lists of rows. :func:`run_job` runs them on ``dask.distributed``: by default on a
+:class:`~distributed.LocalCluster` of ``workers`` processes on this machine (one thread each),
+or on an existing cluster (``scheduler="tcp://host:port"``). Dask retries a task whose worker
+died (``retries``), so a lost worker costs a re-run, not rows.
+
+Loss-free and resumable: the client (this process, also with a remote scheduler) writes each
+finished task's rows to ``OUT.parts/part-<task>.parquet`` atomically (a temporary file, then
+``os.replace``), next to a manifest naming the job (its kind and the hash of its spec). With
+``resume=True`` a task whose part exists is not run again; without it a previous parts
+directory of the same output is cleared first, and one of another job is refused. When every
+task is done, the parts are merged, in task order, into ``OUT`` (Parquet; CSV or JSON lines by
+the extension ``.csv`` / ``.jsonl``) and the parts directory is removed.
+
+Cancellation: ``Ctrl-C`` (or :meth:`Job.cancel`) sets a Dask ``Event`` named after the job;
+long tasks poll it through :class:`CancelFlag` (at most every half second) and stop, the
+client cancels what is queued, and the finished parts stay for ``resume``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import json
+import os
+import shutil
+import sys
+import time
+import uuid
+from collections import Counter
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+MANIFEST = "manifest.json"
+FORMATS = {".parquet": "parquet", ".csv": "csv", ".jsonl": "jsonl", ".ndjson": "jsonl"}
+
+
+@dataclass(frozen=True)
+class Task:
+    """One unit of work: ``target`` ("module:function") called with ``args``; returns rows."""
+
+    id: str
+    target: str
+    args: tuple[Any, ...]
+    weight: int = 1  # what it counts for in the progress bar (points of a sweep)
+
+
+def call(target: str, args: tuple[Any, ...], flag_name: str | None) -> list[dict[str, Any]]:
+    """What a worker runs: the task's function, with the job's cancellation flag."""
+    module, name = target.split(":")
+    fn = getattr(importlib.import_module(module), name)
+    return fn(*args, cancel=CancelFlag(flag_name) if flag_name else None)
+
+
+class CancelFlag:
+    """A callable that says whether the job was cancelled (a Dask ``Event``), looked up at most
+    every ``every`` seconds so that polling costs nothing."""
+
+    def __init__(self, name: str, every: float = 0.5) -> None:
+        self.name = name
+        self.every = every
+        self._next = 0.0
+        self._event: Any = None
+        self._set = False
+
+    def __call__(self) -> bool:
+        if self._set:
+            return True
+        now = time.monotonic()
+        if now < self._next:
+            return False
+        self._next = now + self.every
+        try:
+            if self._event is None:
+                from distributed import Event
+
+                self._event = Event(self.name)
+            self._set = bool(self._event.is_set())
+        except (ValueError, RuntimeError, OSError):
+            return False  # no client here (run outside Dask): never cancelled
+        return self._set
+
+
+@dataclass
+class Summary:
+    """What a job did: for the CLI's last lines and the tests."""
+
+    output: str
+    rows: int
+    tasks: int
+    tasks_run: int
+    tasks_resumed: int
+    workers: int
+    wall_time: float
+    counts: dict[str, int] = field(default_factory=dict)
+    cancelled: bool = False
+
+    def lines(self) -> list[str]:
+        by = ", ".join(f"{k}: {v}" for k, v in sorted(self.counts.items()))
+        head = "cancelled" if self.cancelled else f"wrote {self.rows} rows to {self.output}"
+        return [f"{head} in {self.wall_time:.1f} s on {self.workers} worker(s)",
+                f"tasks: {self.tasks} ({self.tasks_run} run, {self.tasks_resumed} resumed from parts)",
+                f"rows by status: {by}" if by else "rows by status: none"]
+
+
+def spec_hash(kind: str, spec: Any) -> str:
+    return hashlib.sha256(json.dumps([kind, spec], sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def parts_dir(output: str | os.PathLike[str]) -> Path:
+    p = Path(output)
+    return p.with_name(p.name + ".parts")
+
+
+def _format(output: str | os.PathLike[str]) -> str:
+    ext = Path(output).suffix.lower()
+    if ext not in FORMATS:
+        raise ValueError(f"output {str(output)!r}: the extension must be one of {', '.join(FORMATS)}")
+    return FORMATS[ext]
+
+
+def _write_rows(path: Path, rows: list[dict[str, Any]], fmt: str = "parquet") -> None:
+    """Rows to a file, atomically (a temporary file beside it, then a rename)."""
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
+    if fmt == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        table = pa.Table.from_pylist(rows) if rows else pa.table({})
+        pq.write_table(table, tmp)
+    elif fmt == "csv":
+        import csv
+
+        cols = list(rows[0]) if rows else []
+        with open(tmp, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=cols)
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: ("" if v is None else v) for k, v in r.items()})
+    else:
+        with open(tmp, "w") as fh:
+            for r in rows:
+                fh.write(json.dumps(r) + "\n")
+    os.replace(tmp, path)
+
+
+def read_rows(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The rows of a job output or part (Parquet, CSV or JSON lines)."""
+    fmt = _format(path) if Path(path).suffix.lower() in FORMATS else "parquet"
+    if fmt == "parquet":
+        import pyarrow.parquet as pq
+
+        return pq.read_table(path).to_pylist()
+    if fmt == "jsonl":
+        with open(path) as fh:
+            return [json.loads(line) for line in fh if line.strip()]
+    import csv
+
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def _part_path(pdir: Path, task: Task) -> Path:
+    return pdir / f"part-{task.id}.parquet"
+
+
+def _prepare(pdir: Path, kind: str, digest: str, resume: bool) -> None:
+    man = pdir / MANIFEST
+    if pdir.exists():
+        try:
+            old = json.loads(man.read_text())
+        except (OSError, ValueError):
+            old = {}
+        if old.get("hash") not in (None, digest):
+            raise ValueError(f"{pdir} holds the parts of another job ({old.get('kind')}, {old.get('hash')}); "
+                             "remove it or choose another output")
+        if not resume:
+            shutil.rmtree(pdir)
+    pdir.mkdir(parents=True, exist_ok=True)
+    if not man.exists():
+        man.write_text(json.dumps({"kind": kind, "hash": digest}))
+
+
+def _client(workers: int | None, scheduler: str | None):
+    from distributed import Client, LocalCluster
+
+    if scheduler:
+        return Client(scheduler, timeout="20s"), None
+    n = max(1, int(workers or os.cpu_count() or 1))
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                           host="127.0.0.1", silence_logs=40)
+    return Client(cluster), cluster
+
+
+def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLike[str], *,
+            merge: Callable[[list[list[dict[str, Any]]]], list[dict[str, Any]]],
+            workers: int | None = None, scheduler: str | None = None, resume: bool = False,
+            progress: bool | None = None, retries: int = 3,
+            on_part: Callable[[Task, list[dict[str, Any]]], None] | None = None) -> Summary:
+    """Run ``tasks`` on Dask and write the merged rows to ``output`` (see the module docstring).
+
+    ``merge`` turns the per-task row lists (in task order) into the final rows. ``progress``:
+    a tqdm bar on stderr (default: when stderr is a terminal). Raises KeyboardInterrupt after
+    a cancellation (the finished parts are kept)."""
+    t0 = time.monotonic()
+    fmt = _format(output)
+    pdir = parts_dir(output)
+    digest = spec_hash(kind, spec)
+    _prepare(pdir, kind, digest, resume)
+    done = {t.id for t in tasks if _part_path(pdir, t).exists()}
+    todo = [t for t in tasks if t.id not in done]
+    total_weight = sum(t.weight for t in tasks)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    from tqdm import tqdm
+
+    bar = tqdm(total=total_weight, initial=sum(t.weight for t in tasks if t.id in done), unit="pt",
+               disable=not progress, file=sys.stderr, dynamic_ncols=True, desc=kind)
+    workers_used = 0
+    cancelled = False
+    if todo:
+        from distributed import Event, as_completed
+
+        client, cluster = _client(workers, scheduler)
+        flag = f"grasp-planner-cancel-{digest}-{uuid.uuid4().hex[:8]}"
+        try:
+            workers_used = len(client.scheduler_info().get("workers", {}))
+            futures = {}
+            for t in todo:
+                fut = client.submit(call, t.target, t.args, flag, key=f"{kind}-{digest}-{t.id}", retries=retries,
+                                    pure=False)
+                futures[fut.key] = (fut, t)
+            try:
+                for fut in as_completed([f for f, _t in futures.values()]):
+                    task = futures[fut.key][1]
+                    rows = fut.result()
+                    _write_rows(_part_path(pdir, task), rows)
+                    if on_part is not None:
+                        on_part(task, rows)
+                    bar.update(task.weight)
+                    fut.release()
+            except KeyboardInterrupt:
+                cancelled = True
+                try:
+                    Event(flag, client=client).set()
+                    client.cancel([f for f, _t in futures.values()])
+                except Exception:  # noqa: BLE001 - shutting down anyway
+                    pass
+            workers_used = max(workers_used, len(client.scheduler_info().get("workers", {})))
+        finally:
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    bar.close()
+    if cancelled:
+        raise KeyboardInterrupt(f"{kind} cancelled; finished parts are in {pdir} (run again with --resume)")
+    per_task = [read_rows(_part_path(pdir, t)) for t in tasks]
+    rows = merge(per_task)
+    _write_rows(Path(output), rows, fmt)
+    shutil.rmtree(pdir, ignore_errors=True)
+    counts = Counter(str(r.get("status") or r.get("kind") or ("error" if r.get("error") else "none")) for r in rows)
+    return Summary(str(output), len(rows), len(tasks), len(todo), len(done), workers_used,
+                   time.monotonic() - t0, dict(counts), cancelled)

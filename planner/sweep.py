@@ -1,0 +1,243 @@
+"""Sweeps (SPEC section 8): one base problem planned at every point of a grid over its fields.
+
+A sweep file::
+
+    {"problem": {problem} | "bundled-name",
+     "axes": [{"field": "hand.fingers.0.rho", "values": [1.5, 2.0]},
+              {"field": "object.center.0", "linspace": [start, stop, num]}, ...],
+     "options": {overrides of the problem's options}}
+
+The grid is the Cartesian product of the axes, the first axis outermost (:func:`grid`). A field
+is a dotted path into the problem JSON: integers index lists, ``*`` stands for every element
+(``hand.fingers.*.omega``); a field whose value is a list (``object.center``) takes list values.
+Every point is one row (:func:`run_point`): one column per axis (named by its field path; list
+values as JSON text), ``status``, ``method``, ``wall_time``, ``margin``, ``epsilon_l1``,
+``extended_phalanges``, ``grasp`` (JSON text of the first grasp) and ``error`` (the validation
+message when the point is not a valid problem: a row, never a crash). Rows carry their grid
+index ``point`` and are returned in grid order; everything but ``wall_time`` is deterministic.
+
+No web code here; :mod:`planner.batch` runs the points in chunks, locally or on Dask.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import math
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .schema import format_validation_error
+
+#: the largest grid a sweep may have (README "Limits")
+MAX_POINTS = 1_000_000
+MAX_AXES = 8
+
+
+class Axis(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    field: str = Field(min_length=1, max_length=200, description="dotted path: integers index lists, * every element")
+    values: list[Any] | None = Field(default=None, min_length=1, description="the values, in order")
+    linspace: tuple[float, float, int] | None = Field(default=None, description="[start, stop, num], num >= 1")
+
+    @model_validator(mode="after")
+    def _one_source(self) -> Axis:
+        if (self.values is None) == (self.linspace is None):
+            raise ValueError(f"axis {self.field!r}: give exactly one of values and linspace")
+        if self.linspace is not None:
+            start, stop, num = self.linspace
+            if not (math.isfinite(start) and math.isfinite(stop)) or num < 1:
+                raise ValueError(f"axis {self.field!r}: linspace needs finite start, stop and num >= 1")
+        parts = self.field.split(".")
+        if any(p == "" for p in parts):
+            raise ValueError(f"axis field {self.field!r}: empty path component")
+        return self
+
+    def points(self) -> list[Any]:
+        if self.values is not None:
+            return list(self.values)
+        start, stop, num = self.linspace  # type: ignore[misc]
+        return [float(x) for x in np.linspace(start, stop, int(num))]
+
+
+class SweepSpec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    problem: dict[str, Any] | str = Field(description="a problem object or a bundled problem name")
+    axes: list[Axis] = Field(min_length=1, max_length=MAX_AXES)
+    options: dict[str, Any] = Field(default_factory=dict, description="overrides of the problem's options")
+
+    @model_validator(mode="after")
+    def _size(self) -> SweepSpec:
+        n = self.size
+        if n > MAX_POINTS:
+            raise ValueError(f"axes: the grid has {n} points, more than the limit {MAX_POINTS}")
+        return self
+
+    @property
+    def size(self) -> int:
+        return math.prod(len(a.points()) for a in self.axes)
+
+    def base(self) -> dict[str, Any]:
+        """The base problem with the sweep's option overrides."""
+        if isinstance(self.problem, str):
+            import problems
+
+            data = problems.load(self.problem)
+        else:
+            data = copy.deepcopy(self.problem)
+        data.pop("expected", None)
+        data["options"] = {**(data.get("options") or {}), **self.options}
+        return data
+
+
+def parse_sweep(data: SweepSpec | dict[str, Any]) -> SweepSpec:
+    return data if isinstance(data, SweepSpec) else SweepSpec.model_validate(data)
+
+
+def grid(spec: SweepSpec) -> list[tuple[Any, ...]]:
+    """Every grid point (one value per axis), the first axis outermost."""
+    return list(itertools.product(*(a.points() for a in spec.axes)))
+
+
+def point_at(spec: SweepSpec, index: int) -> tuple[Any, ...]:
+    """The grid point of a given index (the first axis outermost), without building the grid."""
+    values = [a.points() for a in spec.axes]
+    out = []
+    for vals in reversed(values):
+        index, i = divmod(index, len(vals))
+        out.append(vals[i])
+    return tuple(reversed(out))
+
+
+class FieldPathError(ValueError):
+    """A field path that does not exist in the problem."""
+
+
+def set_field(data: Any, path: str, value: Any) -> None:
+    """Set ``path`` (dotted; integers index lists, ``*`` every element) in ``data`` in place."""
+    parts = path.split(".")
+
+    def walk(node: Any, i: int, where: str) -> None:
+        key = parts[i]
+        last = i == len(parts) - 1
+        if key == "*":
+            if not isinstance(node, list):
+                raise FieldPathError(f"{where or '(root)'}: '*' needs a list")
+            targets = range(len(node))
+        elif isinstance(node, list):
+            try:
+                k = int(key)
+            except ValueError:
+                raise FieldPathError(f"{where or '(root)'}: {key!r} is not a list index") from None
+            if not -len(node) <= k < len(node):
+                raise FieldPathError(f"{where or '(root)'}: index {k} is out of range (length {len(node)})")
+            targets = [k]
+        elif isinstance(node, dict):
+            if not last and key not in node:
+                raise FieldPathError(f"{where + '.' if where else ''}{key}: no such field")
+            targets = [key]  # type: ignore[assignment]
+        else:
+            raise FieldPathError(f"{where or '(root)'}: cannot go into a {type(node).__name__}")
+        for t in targets:
+            here = f"{where}.{t}" if where else str(t)
+            if last:
+                node[t] = copy.deepcopy(value)
+            else:
+                walk(node[t], i + 1, here)
+
+    walk(data, 0, "")
+
+
+def _cell(value: Any) -> Any:
+    return json.dumps(value) if isinstance(value, (list, dict)) else value
+
+
+def run_point(spec: SweepSpec, index: int, base: dict[str, Any] | None = None) -> dict[str, Any]:
+    """One grid point planned: its row (SPEC section 8)."""
+    from .plan import plan
+
+    values = point_at(spec, index)
+    row: dict[str, Any] = {"point": index}
+    for axis, v in zip(spec.axes, values, strict=True):
+        row[axis.field] = _cell(v)
+    row.update({"status": None, "method": None, "wall_time": None, "margin": None, "epsilon_l1": None,
+                "extended_phalanges": None, "grasp": None, "error": None})
+    data = copy.deepcopy(base if base is not None else spec.base())
+    try:
+        for axis, v in zip(spec.axes, values, strict=True):
+            set_field(data, axis.field, v)
+        result = plan(data)
+    except FieldPathError as exc:
+        row["error"] = str(exc)
+        return row
+    except ValidationError as exc:
+        row["error"] = format_validation_error(exc)
+        return row
+    row["status"] = str(result.status)
+    row["method"] = result.method
+    row["wall_time"] = result.wall_time
+    if result.grasps:
+        g = result.grasps[0]
+        row["margin"] = g.margin
+        row["epsilon_l1"] = g.quality.get("epsilon_l1")
+        row["extended_phalanges"] = g.phalanges
+        gd = g.to_dict()
+        row["grasp"] = json.dumps({"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha", "tangential")}
+                                               for f in gd["fingers"]]})
+    return row
+
+
+def run_points(spec_json: str, start: int, stop: int, cancel: Any = None) -> list[dict[str, Any]]:
+    """Rows of the points ``start .. stop - 1`` (a chunk; ``cancel()`` True stops it early, and
+    then the chunk raises :class:`Cancelled` so that nothing partial is recorded)."""
+    spec = SweepSpec.model_validate_json(spec_json)
+    base = spec.base()
+    rows = []
+    for i in range(start, stop):
+        if cancel is not None and cancel():
+            raise Cancelled(f"cancelled at point {i}")
+        rows.append(run_point(spec, i, base))
+    return rows
+
+
+class Cancelled(RuntimeError):
+    """A task saw the job's cancellation flag."""
+
+
+COLUMNS = ("point", "status", "method", "wall_time", "margin", "epsilon_l1", "extended_phalanges", "grasp", "error")
+
+
+def chunk_size(n: int) -> int:
+    """Points per task: about 64 tasks, 1..100 points each (fixed by the grid alone, so that a
+    resumed job has the same tasks whatever the number of workers)."""
+    return max(1, min(100, math.ceil(n / 64)))
+
+
+def tasks(spec: SweepSpec) -> list[Any]:
+    from .batch import Task
+
+    n = spec.size
+    step = chunk_size(n)
+    text = spec.model_dump_json()
+    return [Task(f"{lo:08d}", "planner.sweep:run_points", (text, lo, min(n, lo + step)), min(n, lo + step) - lo)
+            for lo in range(0, n, step)]
+
+
+def merge(parts: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    rows = [r for p in parts for r in p]
+    rows.sort(key=lambda r: r["point"])
+    return rows
+
+
+def run_sweep(spec: SweepSpec | dict[str, Any], output: str, **kw: Any):
+    """Plan every grid point of a sweep and write the table (planner.batch.run_job options)."""
+    from .batch import run_job
+
+    spec = parse_sweep(spec)
+    spec.base()  # a missing bundled problem fails here, before any cluster starts
+    return run_job("sweep", spec.model_dump(mode="json"), tasks(spec), output, merge=merge, **kw)

@@ -1,0 +1,202 @@
+"""Sweeps and the batch layer (SPEC section 8; issue 10): grids and field paths, error rows, the
+primary circle found by a sweep, local Dask runs through the CLI, and a real Dask cluster
+(``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, started here) with a worker
+killed mid-run and a CLI killed mid-run then resumed."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from pydantic import ValidationError
+
+import problems
+from planner.batch import parts_dir, read_rows
+from planner.catalog import catalog
+from planner.cli import main
+from planner.schema import Finger
+from planner.sweep import FieldPathError, SweepSpec, grid, point_at, run_point, set_field
+
+BIN = Path(sys.executable).parent
+PRIMARY = problems.load("primary_2pi3_rho2")
+R0 = PRIMARY["object"]["radius"]
+C0 = PRIMARY["object"]["center"]
+
+
+def test_field_paths_indices_stars_and_list_values():
+    data = {"hand": {"fingers": [{"omega": 1.0, "base": [0, 0, 0]}, {"omega": 2.0, "base": [1, 0, 0]}]},
+            "object": {"center": [0, 0]}}
+    set_field(data, "hand.fingers.*.omega", 0.5)
+    set_field(data, "hand.fingers.1.base.2", 0.25)
+    set_field(data, "object.center", [3.0, 4.0])
+    assert [f["omega"] for f in data["hand"]["fingers"]] == [0.5, 0.5]
+    assert data["hand"]["fingers"][1]["base"] == [1, 0, 0.25] and data["object"]["center"] == [3.0, 4.0]
+    for bad, why in (("hand.fingers.7.omega", "out of range"), ("hand.fingers.x.omega", "not a list index"),
+                     ("hand.nope.0", "no such field"), ("object.center.0.1", "cannot go into")):
+        with pytest.raises(FieldPathError, match=why):
+            set_field(data, bad, 1.0)
+
+
+def test_grid_order_first_axis_outermost():
+    spec = SweepSpec.model_validate({"problem": "primary_2pi3_rho2", "axes": [
+        {"field": "object.radius", "values": [0.1, 0.2]}, {"field": "object.center.0", "linspace": [0, 1, 3]}]})
+    assert spec.size == 6
+    assert grid(spec) == [(0.1, 0.0), (0.1, 0.5), (0.1, 1.0), (0.2, 0.0), (0.2, 0.5), (0.2, 1.0)]
+    assert [point_at(spec, i) for i in range(6)] == grid(spec)
+    with pytest.raises(ValidationError, match="exactly one of values and linspace"):
+        SweepSpec.model_validate({"problem": "x", "axes": [{"field": "a", "values": [1], "linspace": [0, 1, 2]}]})
+    with pytest.raises(ValidationError, match="limit"):
+        SweepSpec.model_validate({"problem": "x", "axes": [{"field": "a", "linspace": [0, 1, 1001]}] * 2
+                                  + [{"field": "b", "linspace": [0, 1, 1001]}]})
+
+
+def test_an_invalid_point_is_an_error_row():
+    spec = SweepSpec.model_validate({"problem": "primary_2pi3_rho2",
+                                     "axes": [{"field": "hand.fingers.0.rho", "values": [0.5, 2.0]}]})
+    bad, good = run_point(spec, 0), run_point(spec, 1)
+    assert bad["status"] is None and "hand.fingers.0.rho" in bad["error"] and "greater than 1" in bad["error"]
+    assert good["error"] is None and good["status"] == "optimal" and json.loads(good["grasp"])["fingers"]
+
+
+def test_a_sweep_finds_a_grasp_exactly_at_the_primary_circle(tmp_path, capsys):
+    sweep = {"problem": "primary_2pi3_rho2", "options": {"time_limit": 10},
+             "axes": [{"field": "object.radius", "values": [0.9 * R0, R0, 1.1 * R0]},
+                      {"field": "object.center", "values": [C0, [C0[0] + 0.01, C0[1]]]}]}
+    path = tmp_path / "sweep.json"
+    path.write_text(json.dumps(sweep))
+    out = tmp_path / "primary.parquet"
+    assert main(["sweep", str(path), "-o", str(out), "--workers", "1"]) == 0
+    rows = read_rows(out)
+    assert [r["point"] for r in rows] == list(range(6))
+    hit = [r for r in rows if r["status"] == "optimal"]
+    assert len(hit) == 1 and hit[0]["object.radius"] == R0 and json.loads(hit[0]["object.center"]) == C0
+    assert hit[0]["epsilon_l1"] > 0 and hit[0]["extended_phalanges"] >= 3
+    assert "wrote 6 rows" in capsys.readouterr().err
+    assert not parts_dir(out).exists()
+    csv_out = tmp_path / "primary.csv"  # the same table by extension
+    assert main(["sweep", str(path), "-o", str(csv_out), "--workers", "1"]) == 0
+    assert [r["status"] or None for r in read_rows(csv_out)] == [r["status"] for r in rows]
+
+
+# -- a real Dask cluster -------------------------------------------------------------------------
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Cluster:
+    def __init__(self, workers: int = 2) -> None:
+        self.port = _free_port()
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+        self.scheduler = subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port",
+                                           str(self.port), "--no-dashboard"], env=env,
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.workers = [self._worker(env) for _ in range(workers)]
+        from distributed import Client
+
+        with Client(self.address, timeout="30s") as c:
+            c.wait_for_workers(workers, timeout=60)
+
+    def _worker(self, env):
+        return subprocess.Popen([str(BIN / "dask"), "worker", self.address, "--nthreads", "1", "--nworkers", "1",
+                                 "--no-dashboard", "--no-nanny", "--host", "127.0.0.1"], env=env,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def close(self) -> None:
+        for p in [*self.workers, self.scheduler]:
+            if p.poll() is None:
+                p.kill()
+            p.wait(timeout=30)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    c = Cluster(2)
+    yield c
+    c.close()
+
+
+def _cli(*args: str) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    return subprocess.Popen([str(BIN / "grasp-planner"), *args], env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def _strip(rows):
+    return [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
+
+
+def test_cluster_runs_give_the_local_rows(cluster, tmp_path):
+    sweep = {"problem": "primary_2pi3_rho2", "options": {"time_limit": 10},
+             "axes": [{"field": "object.radius", "linspace": [0.06, 0.08, 4]},
+                      {"field": "hand.fingers.0.rho", "values": [0.5, 2.0, 2.2]}]}
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(sweep))
+    assert main(["sweep", str(path), "-o", str(tmp_path / "remote.parquet"), "--scheduler", cluster.address]) == 0
+    assert main(["sweep", str(path), "-o", str(tmp_path / "local.parquet"), "--workers", "1"]) == 0
+    remote, local = read_rows(tmp_path / "remote.parquet"), read_rows(tmp_path / "local.parquet")
+    assert len(remote) == 12 and _strip(remote) == _strip(local)
+    assert sum(r["error"] is not None for r in remote) == 4  # rho = 0.5: error rows
+    finger = tmp_path / "f.json"
+    finger.write_text(json.dumps({"name": "f", "rho": 2.0, "omega": 2.0943951023931953, "phalanges": 5}))
+    assert main(["catalog", str(finger), "-K", "5", "-o", str(tmp_path / "cat.parquet"),
+                 "--scheduler", cluster.address]) == 0
+    rows = read_rows(tmp_path / "cat.parquet")
+    assert rows == catalog(Finger.model_validate(json.loads(finger.read_text())), 5)
+    assert sum(r["kind"] == "circle" for r in rows) == 60
+
+
+def _wait_for_parts(out: Path, proc: subprocess.Popen, n: int = 3, timeout: float = 120.0) -> None:
+    pdir = parts_dir(out)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        if pdir.exists() and len(list(pdir.glob("part-*.parquet"))) >= n:
+            return
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.1)
+    raise AssertionError("no parts were written")
+
+
+def test_a_killed_worker_and_a_killed_cli_lose_nothing(tmp_path):
+    """K = 7 catalog (106 tasks): kill -9 one worker mid-run, the result is complete; kill -9 the
+    CLI mid-run, --resume finishes from the saved parts: both tables equal the in-process one."""
+    finger = {"name": "f", "rho": 2.0, "omega": 2.0943951023931953, "phalanges": 7}
+    fpath = tmp_path / "f.json"
+    fpath.write_text(json.dumps(finger))
+    expected = catalog(Finger.model_validate(finger), 7)
+    c = Cluster(2)
+    try:
+        out = tmp_path / "killed-worker.parquet"
+        proc = _cli("catalog", str(fpath), "-K", "7", "-o", str(out), "--scheduler", c.address)
+        _wait_for_parts(out, proc)
+        c.workers[0].send_signal(signal.SIGKILL)
+        c.workers.append(c._worker({**os.environ}))  # the cluster gets a fresh worker, as a deployment would
+        _stdout, err = proc.communicate(timeout=600)
+        assert proc.returncode == 0, err
+        assert read_rows(out) == expected
+
+        out2 = tmp_path / "killed-cli.parquet"
+        proc = _cli("catalog", str(fpath), "-K", "7", "-o", str(out2), "--scheduler", c.address)
+        _wait_for_parts(out2, proc, n=5)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=30)
+        saved = len(list(parts_dir(out2).glob("part-*.parquet")))
+        assert saved >= 5 and not out2.exists()
+        again = _cli("catalog", str(fpath), "-K", "7", "-o", str(out2), "--scheduler", c.address, "--resume")
+        _stdout, err = again.communicate(timeout=600)
+        assert again.returncode == 0, err
+        assert f"{saved} resumed" in err or "resumed from parts" in err
+        assert read_rows(out2) == expected
+    finally:
+        c.close()
