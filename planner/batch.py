@@ -160,8 +160,8 @@ def read_rows(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
             return [json.loads(line) for line in fh if line.strip()]
     import csv
 
-    with open(path, newline="") as fh:
-        return list(csv.DictReader(fh))
+    with open(path, newline="") as fh:  # CSV has no null: an empty cell is None (as it was written)
+        return [{k: (None if v == "" else v) for k, v in row.items()} for row in csv.DictReader(fh)]
 
 
 def _part_path(pdir: Path, task: Task) -> Path:
@@ -186,7 +186,12 @@ def _prepare(pdir: Path, kind: str, digest: str, resume: bool) -> None:
 
 
 def _client(workers: int | None, scheduler: str | None):
+    import warnings
+
     from distributed import Client, LocalCluster
+
+    # a worker whose default diagnostics port is taken picks another one; not the user's business
+    warnings.filterwarnings("ignore", message="Port .* is already in use")
 
     if scheduler:
         return Client(scheduler, timeout="20s"), None

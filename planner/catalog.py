@@ -140,8 +140,12 @@ def _problem(finger: Finger, center: complex, r: float) -> Problem:
         "options": {"tolerance": TOL, "method": "enumeration"}})
 
 
-def accept(finger: Finger, u: str, v: str, center: complex, r: float) -> dict[str, Any] | None:
-    """The verifier's verdict on one circle and configuration: its row fields, or None."""
+def accept(finger: Finger, u: str, v: str, center: complex, r: float, full: bool = True) -> dict[str, Any] | None:
+    """The verifier's verdict on one circle and configuration: its row fields, or None.
+
+    ``full=False`` (the search's candidates, which already passed the same penetration and
+    self-intersection rules): the verifier's contacts and the alpha LP only, not the whole
+    verifier; every catalog row passes the whole verifier (tested)."""
     if not (r > TOL) or not (math.isfinite(center.real) and math.isfinite(center.imag)):
         return None
     problem = _problem(finger, center, r)
@@ -155,7 +159,7 @@ def accept(finger: Finger, u: str, v: str, center: complex, r: float) -> dict[st
         alphas[c.phalanx - 1] = float(a)
     grasp = {"fingers": [{"name": finger.name, "u": cfg[finger.name][0], "v": cfg[finger.name][1],
                           "alpha": alphas}]}
-    if not verify(problem, grasp).valid:
+    if full and not verify(problem, grasp).valid:
         return None
     return {"u": u, "v": v, "alpha": json.dumps(alphas), "contacts": json.dumps([c.phalanx for c in contacts]),
             "margin": grasp_margin(problem, contacts)}
@@ -306,6 +310,7 @@ def catalog_rows(finger: Finger, k: int, start: tuple[tuple[int, int], ...] | No
         if nxt is None:
             return rows  # self-intersecting prefix
         node = nxt
+    hits: list[tuple] = []
     empty = (np.zeros(0, complex), np.zeros(0))
     stack: list[tuple[_Node, tuple[np.ndarray, np.ndarray]]] = [(node, empty)]
     while stack:
@@ -328,18 +333,13 @@ def catalog_rows(finger: Finger, k: int, start: tuple[tuple[int, int], ...] | No
         nc, nr = _new_circles(node)
         cand_c = np.concatenate([oc[emit], nc])
         cand_r = np.concatenate([orad[emit], nr])
-        for cc, rr in zip(cand_c[_balanced_contacts(node, cand_c, cand_r)].tolist(),
-                          cand_r[_balanced_contacts(node, cand_c, cand_r)].tolist(), strict=True):
-            got = accept(f, u, v, complex(cc), float(rr))
-            if got is not None:
-                rows.append({"kind": "circle", "center_x": cc.real, "center_y": cc.imag, "radius": rr,
-                             "center_x2": None, "center_y2": None, **got, "nphal": len(node.idx)})
+        ok = _balanced_contacts(node, cand_c, cand_r)
+        nph = len(node.idx)
+        for cc, rr in zip(cand_c[ok].tolist(), cand_r[ok].tolist(), strict=True):
+            hits.append((nph, u, v, "circle", complex(cc), float(rr), None, complex(cc)))
         for c1, c2, r, mid in _family_candidates(fm, node):
-            got = accept(f, u, v, mid, r)
-            if got is not None:
-                lo, hi = (c1, c2) if (c1.real, c1.imag) <= (c2.real, c2.imag) else (c2, c1)
-                rows.append({"kind": "family", "center_x": lo.real, "center_y": lo.imag, "radius": r,
-                             "center_x2": hi.real, "center_y2": hi.imag, **got, "nphal": len(node.idx)})
+            lo, hi = (c1, c2) if (c1.real, c1.imag) <= (c2.real, c2.imag) else (c2, c1)
+            hits.append((nph, u, v, "family", lo, r, hi, mid))
         if nc.size:  # new circles stay open for the subtree unless this configuration penetrates them
             _t, _f, dist_all = touch(nc[:, None], nr[:, None], TOL, np.array(node.sa)[None, :],
                                      np.array(node.sb)[None, :])
@@ -347,6 +347,29 @@ def catalog_rows(finger: Finger, k: int, start: tuple[tuple[int, int], ...] | No
             oc, orad = np.concatenate([oc, nc[clear]]), np.concatenate([orad, nr[clear]])
         for ch in reversed(list(fm.children(node))):
             stack.append((ch, (oc, orad)))
+    return _resolve(f, hits, fm.size)
+
+
+def _resolve(f: Finger, hits: list[tuple], size: float) -> list[dict[str, Any]]:
+    """The task's rows: per candidate circle or interval (equal within 1e-9 of the finger's
+    length), the smallest configuration the contacts and the alpha LP accept (the others of the
+    same circle are never kept by the merge, so they are not checked)."""
+    eps = DEDUP_RTOL * size
+    hits.sort(key=lambda h: (h[0], h[1], h[2]))
+    seen: dict[tuple, bool] = {}
+    rows: list[dict[str, Any]] = []
+    for nph, u, v, kind, c, r, c2, mid in hits:
+        key = (kind, round(c.real / eps), round(c.imag / eps), round(r / eps),
+               None if c2 is None else (round(c2.real / eps), round(c2.imag / eps)))
+        if seen.get(key):
+            continue
+        got = accept(f, u, v, mid, r, full=False)
+        if got is None:
+            continue
+        seen[key] = True
+        rows.append({"kind": kind, "center_x": c.real, "center_y": c.imag, "radius": r,
+                     "center_x2": None if c2 is None else c2.real, "center_y2": None if c2 is None else c2.imag,
+                     **got, "nphal": nph})
     return rows
 
 

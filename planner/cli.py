@@ -166,9 +166,34 @@ def cmd_problems(args: argparse.Namespace) -> int:
     return 0
 
 
+def _render_table(args: argparse.Namespace) -> int:
+    from .batch import read_rows
+    from .render_batch import table_svg
+
+    try:
+        rows = read_rows(args.file)
+        svg = table_svg(rows, Path(args.file).name)
+    except (OSError, ValueError, KeyError) as exc:
+        raise BadInput(f"{args.file}: not a sweep or catalog table ({exc})") from exc
+    return _emit_svg(args, svg)
+
+
+def _emit_svg(args: argparse.Namespace, svg: str) -> int:
+    if args.output is None or args.output == "-":
+        sys.stdout.write(svg)
+        return 0
+    try:
+        Path(args.output).write_text(svg, encoding="utf-8")
+    except OSError as exc:
+        raise BadInput(f"output: cannot write {args.output} ({exc})") from exc
+    return 0
+
+
 def cmd_render(args: argparse.Namespace) -> int:
     from .render import render_problem
 
+    if Path(args.file).suffix.lower() in (".parquet", ".csv", ".jsonl", ".ndjson"):
+        return _render_table(args)  # a sweep or catalog output (SPEC section 8)
     problem = _validated(parse_problem, _read_json(args.file, "problem"), "problem")
     title = None
     if args.grasp is None:
@@ -181,15 +206,7 @@ def cmd_render(args: argparse.Namespace) -> int:
             grasps = [_validated(parse_grasp, g, f"grasp {i + 1}") for i, g in enumerate(gdata["grasps"])]
         else:
             grasps = [_validated(parse_grasp, gdata, "grasp")]
-    svg = render_problem(problem, grasps, title=title)
-    if args.output is None or args.output == "-":
-        sys.stdout.write(svg)
-        return 0
-    try:
-        Path(args.output).write_text(svg, encoding="utf-8")
-    except OSError as exc:
-        raise BadInput(f"output: cannot write {args.output} ({exc})") from exc
-    return 0
+    return _emit_svg(args, render_problem(problem, grasps, title=title))
 
 
 def _batch_kw(args: argparse.Namespace) -> dict[str, Any]:
@@ -286,7 +303,8 @@ def build_parser() -> argparse.ArgumentParser:
     ls.set_defaults(func=cmd_problems)
 
     rd = sub.add_parser("render", help="draw a problem and its grasps as SVG")
-    rd.add_argument("file", help="problem JSON file, or a bundled problem name")
+    rd.add_argument("file", help="problem JSON file, a bundled problem name, or a sweep / catalog table "
+                                 "(.parquet, .csv, .jsonl): a status map or the catalog's circles")
     rd.add_argument("grasp", nargs="?", default=None,
                     help="one grasp JSON, or a result JSON (all its grasps are drawn); "
                          "default: the problem's expected.grasp if any")

@@ -55,6 +55,18 @@ def test_friction_example(tmp_path):
     assert pushed["status"] == "optimal" and pushed["grasps"][0]["quality"]["load_margin"] > 1.0
 
 
+def test_batch_example(tmp_path):
+    proc = run_shell(example("batch"), tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    from planner.batch import read_rows
+
+    sweep = read_rows(tmp_path / "sweep.parquet")
+    assert len(sweep) == 10 and sum(r["error"] is not None for r in sweep) == 5
+    cat = read_rows(tmp_path / "catalog.csv")
+    assert sum(r["kind"] == "circle" for r in cat) == 60 and sum(r["kind"] == "family" for r in cat) == 19
+    assert (tmp_path / "catalog.svg").read_text().startswith("<svg")
+
+
 @pytest.fixture(scope="module")
 def server():
     with serve(cwd=ROOT) as s:

@@ -1,0 +1,172 @@
+"""SVG pictures of batch outputs (SPEC section 8): a sweep as a status map, a catalog as circles.
+
+* :func:`sweep_svg`: one cell per grid point over the sweep's first two axes (a strip for one
+  axis), coloured by status (optimal, feasible, infeasible, timeout, error); grasped cells are
+  shaded by ``epsilon_l1`` (darker = more robust). Cells are ``<rect class="cell"
+  data-status=... data-point=...>``.
+* :func:`catalog_svg`: every ``circle`` row drawn as a circle and every ``family`` row as the
+  segment of its centres (with the circles at both ends, faint), coloured by radius on a log
+  scale, over the finger's base (a square at the origin of its frame, ``x_0``); the
+  self-similar structure shows as nested copies. Elements ``<circle class="catalog-circle">``,
+  ``<path class="catalog-family">``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import xml.etree.ElementTree as ET
+from typing import Any
+
+STATUS_COLOURS = {"optimal": "#2e7d32", "feasible": "#81c784", "infeasible": "#bdbdbd", "timeout": "#ffb74d",
+                  "error": "#e53935"}
+FIXED = ("point", "status", "method", "wall_time", "margin", "epsilon_l1", "extended_phalanges", "grasp", "error")
+
+
+def _svg(width: float, height: float, title: str) -> ET.Element:
+    root = ET.Element("svg", {"xmlns": "http://www.w3.org/2000/svg", "width": f"{width:.0f}", "height": f"{height:.0f}",
+                              "viewBox": f"0 0 {width:.0f} {height:.0f}", "font-family": "sans-serif",
+                              "font-size": "12"})
+    ET.SubElement(root, "title").text = title
+    ET.SubElement(root, "rect", {"x": "0", "y": "0", "width": f"{width:.0f}", "height": f"{height:.0f}",
+                                 "fill": "#ffffff"})
+    return root
+
+
+def _text(parent: ET.Element, x: float, y: float, s: str, **kw: str) -> None:
+    ET.SubElement(parent, "text", {"x": f"{x:.1f}", "y": f"{y:.1f}", **kw}).text = s
+
+
+def _value(v: Any) -> Any:
+    if isinstance(v, str):
+        try:
+            return json.loads(v)
+        except ValueError:
+            return v
+    return v
+
+
+def _label(v: Any) -> str:
+    v = _value(v)
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return json.dumps(v) if isinstance(v, list) else str(v)
+
+
+def sweep_svg(rows: list[dict[str, Any]], title: str = "sweep") -> str:
+    """The status map of a sweep table."""
+    axes = [k for k in rows[0] if k not in FIXED] if rows else []
+    if not axes:
+        raise ValueError("not a sweep table: no axis column")
+    xs = list(dict.fromkeys(r[axes[-1]] for r in rows)) if len(axes) >= 1 else [None]
+    ys = list(dict.fromkeys(r[axes[0]] for r in rows)) if len(axes) >= 2 else [None]
+    cell = max(6.0, min(40.0, 560.0 / max(len(xs), len(ys))))
+    left, top = 90.0, 40.0
+    width = left + cell * len(xs) + 170
+    height = top + cell * len(ys) + 60
+    root = _svg(width, height, title)
+    _text(root, left, 22, title, **{"font-size": "14", "font-weight": "bold"})
+    best = max([r["epsilon_l1"] or 0.0 for r in rows] + [1e-12])
+    seen: dict[tuple, bool] = {}
+    for r in rows:
+        key = (r[axes[0]] if len(axes) >= 2 else None, r[axes[-1]])
+        if key in seen:
+            continue  # axes beyond the first two: the first point of each cell is drawn
+        seen[key] = True
+        i = xs.index(r[axes[-1]])
+        j = ys.index(r[axes[0]]) if len(axes) >= 2 else 0
+        status = r["status"] or "error"
+        attrs = {"class": "cell", "data-status": status, "data-point": str(r["point"]), "x": f"{left + i * cell:.2f}",
+                 "y": f"{top + (len(ys) - 1 - j) * cell:.2f}", "width": f"{cell:.2f}", "height": f"{cell:.2f}",
+                 "fill": STATUS_COLOURS.get(status, "#000000"), "stroke": "#ffffff", "stroke-width": "0.5"}
+        if status in ("optimal", "feasible") and r.get("epsilon_l1"):
+            attrs["fill-opacity"] = f"{0.35 + 0.65 * float(r['epsilon_l1']) / best:.3f}"
+        ET.SubElement(root, "rect", attrs)
+    _text(root, left, top + cell * len(ys) + 30, f"{axes[-1]}: {_label(xs[0])} .. {_label(xs[-1])}")
+    if len(axes) >= 2:
+        _text(root, 8, top + 12, axes[0])
+        _text(root, 8, top + 28, f"{_label(ys[-1])} (top)")
+        _text(root, 8, top + cell * len(ys), f"{_label(ys[0])} (bottom)")
+    lx = left + cell * len(xs) + 20
+    for n, (status, colour) in enumerate(STATUS_COLOURS.items()):
+        y = top + 20 * n
+        ET.SubElement(root, "rect", {"x": f"{lx:.1f}", "y": f"{y:.1f}", "width": "14", "height": "14", "fill": colour})
+        count = sum(1 for r in rows if (r["status"] or "error") == status)
+        _text(root, lx + 20, y + 12, f"{status} ({count})")
+    _text(root, lx, top + 20 * len(STATUS_COLOURS) + 14, "shade: epsilon_l1")
+    return ET.tostring(root, encoding="unicode")
+
+
+def _radius_colour(r: float, lo: float, hi: float) -> str:
+    t = 0.0 if hi <= lo else (math.log(r) - math.log(lo)) / (math.log(hi) - math.log(lo))
+    # small radii purple, large yellow (a viridis-like ramp)
+    stops = [(68, 1, 84), (59, 82, 139), (33, 145, 140), (94, 201, 98), (253, 231, 37)]
+    x = min(max(t, 0.0), 1.0) * (len(stops) - 1)
+    i = min(int(x), len(stops) - 2)
+    f = x - i
+    c = [round(a + (b - a) * f) for a, b in zip(stops[i], stops[i + 1], strict=True)]
+    return f"#{c[0]:02x}{c[1]:02x}{c[2]:02x}"
+
+
+def catalog_svg(rows: list[dict[str, Any]], title: str = "catalog", base: tuple[float, float] = (0.0, 0.0)) -> str:
+    """The catalog's circles and families over the finger's base."""
+    if not rows:
+        raise ValueError("the catalog is empty: nothing to draw")
+    xs, ys = [base[0]], [base[1]]
+    for r in rows:
+        for cx, cy in ((r["center_x"], r["center_y"]), (r.get("center_x2"), r.get("center_y2"))):
+            if cx is None:
+                continue
+            xs += [float(cx) - float(r["radius"]), float(cx) + float(r["radius"])]
+            ys += [float(cy) - float(r["radius"]), float(cy) + float(r["radius"])]
+    x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
+    span = max(x1 - x0, y1 - y0, 1e-9)
+    scale = 640.0 / span
+    pad = 30.0
+    width, height = (x1 - x0) * scale + 2 * pad + 150, (y1 - y0) * scale + 2 * pad + 30
+
+    def pt(x: float, y: float) -> tuple[float, float]:
+        return pad + (x - x0) * scale, pad + 20 + (y1 - y) * scale
+
+    root = _svg(width, height, title)
+    _text(root, pad, 18, title, **{"font-size": "14", "font-weight": "bold"})
+    radii = [float(r["radius"]) for r in rows]
+    lo, hi = min(radii), max(radii)
+    for r in sorted(rows, key=lambda r: -float(r["radius"])):
+        colour = _radius_colour(float(r["radius"]), lo, hi)
+        cx, cy = pt(float(r["center_x"]), float(r["center_y"]))
+        rad = float(r["radius"]) * scale
+        if r["kind"] == "circle":
+            ET.SubElement(root, "circle", {"class": "catalog-circle", "cx": f"{cx:.2f}", "cy": f"{cy:.2f}",
+                                           "r": f"{max(rad, 0.3):.3f}", "fill": "none", "stroke": colour,
+                                           "stroke-width": "0.8", "data-radius": f"{float(r['radius']):.6g}",
+                                           "data-u": r["u"], "data-v": r["v"]})
+        else:
+            ex, ey = pt(float(r["center_x2"]), float(r["center_y2"]))
+            ET.SubElement(root, "path", {"class": "catalog-family", "d": f"M{cx:.2f},{cy:.2f}L{ex:.2f},{ey:.2f}",
+                                         "stroke": colour, "stroke-width": "1.2",
+                                         "data-radius": f"{float(r['radius']):.6g}"})
+            for px, py in ((cx, cy), (ex, ey)):
+                ET.SubElement(root, "circle", {"cx": f"{px:.2f}", "cy": f"{py:.2f}", "r": f"{max(rad, 0.3):.3f}",
+                                               "fill": "none", "stroke": colour, "stroke-width": "0.4",
+                                               "stroke-opacity": "0.4"})
+    bx, by = pt(*base)
+    ET.SubElement(root, "rect", {"class": "base", "x": f"{bx - 4:.1f}", "y": f"{by - 4:.1f}", "width": "8",
+                                 "height": "8", "fill": "#ffffff", "stroke": "#111111", "stroke-width": "1.5"})
+    lx = width - 140
+    n_c = sum(r["kind"] == "circle" for r in rows)
+    _text(root, lx, 50, f"{n_c} circles")
+    _text(root, lx, 66, f"{len(rows) - n_c} families")
+    for n, t in enumerate((0.0, 0.5, 1.0)):
+        rr = math.exp(math.log(lo) + t * (math.log(hi) - math.log(lo))) if hi > lo else lo
+        ET.SubElement(root, "circle", {"cx": f"{lx + 7:.1f}", "cy": f"{96 + 22 * n:.1f}", "r": "6", "fill": "none",
+                                       "stroke": _radius_colour(rr, lo, hi), "stroke-width": "2"})
+        _text(root, lx + 20, 100 + 22 * n, f"r = {rr:.3g}")
+    return ET.tostring(root, encoding="unicode")
+
+
+def table_svg(rows: list[dict[str, Any]], title: str) -> str:
+    """A sweep or a catalog table, whichever it is."""
+    if rows and "kind" in rows[0]:
+        return catalog_svg(rows, title)
+    return sweep_svg(rows, title)
