@@ -223,7 +223,8 @@ def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLi
         progress = sys.stderr.isatty()
     from tqdm import tqdm
 
-    bar = tqdm(total=total_weight, initial=sum(t.weight for t in tasks if t.id in done), unit="pt",
+    bar = tqdm(total=total_weight, initial=sum(t.weight for t in tasks if t.id in done),
+               unit="point" if kind == "sweep" else "task",
                disable=not progress, file=sys.stderr, dynamic_ncols=True, desc=kind)
     workers_used = 0
     cancelled = False

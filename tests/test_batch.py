@@ -200,3 +200,24 @@ def test_a_killed_worker_and_a_killed_cli_lose_nothing(tmp_path):
         assert read_rows(out2) == expected
     finally:
         c.close()
+
+
+def test_ctrl_c_stops_promptly_and_resume_completes(tmp_path):
+    """SIGINT (Ctrl-C) to a local catalog run: the CLI stops within seconds (exit 130), keeps the
+    finished parts, and --resume gives the same table as an uninterrupted run."""
+    finger = {"name": "f", "rho": 2.0, "omega": 2.0943951023931953, "phalanges": 7}
+    fpath = tmp_path / "f.json"
+    fpath.write_text(json.dumps(finger))
+    out = tmp_path / "c.parquet"
+    proc = _cli("catalog", str(fpath), "-K", "7", "-o", str(out), "--workers", "2")
+    _wait_for_parts(out, proc, n=3)
+    t0 = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    _stdout, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert time.monotonic() - t0 < 20
+    assert "--resume" in err and not out.exists() and list(parts_dir(out).glob("part-*.parquet"))
+    again = _cli("catalog", str(fpath), "-K", "7", "-o", str(out), "--workers", "2", "--resume")
+    _stdout, err = again.communicate(timeout=600)
+    assert again.returncode == 0, err
+    assert read_rows(out) == catalog(Finger.model_validate(finger), 7)
