@@ -152,12 +152,13 @@ ERRORS: dict[int | str, dict[str, Any]] = {
 
 
 # ---------------------------------------------------------------------------------------------
-# ASGI middleware: token, body size
+# ASGI middleware: token, body size, media type
 # ---------------------------------------------------------------------------------------------
 
 
 class Guard:
-    """Checks what can be checked before the body is read: the token, then the body size.
+    """Checks what can be checked before the body is parsed: the token, the body size, then that a
+    /v1 body is JSON (415 naming ``Content-Type: application/json`` otherwise).
 
     The body is read here, at most ``max_body`` bytes, and handed on; an unauthenticated
     request to ``/v1`` gets 401 whatever its body.
@@ -200,6 +201,14 @@ class Guard:
                 return
             chunks.append(chunk)
             more = message.get("more_body", False)
+        if size and scope.get("method") in ("POST", "PUT", "PATCH") and scope["path"].startswith("/v1"):
+            media = headers.get(b"content-type", b"").split(b";")[0].strip().lower()
+            if media != b"application/json":
+                got = media.decode("latin-1") or "none"
+                rule = f"the body must be JSON: send Content-Type: application/json (got {got})"
+                await error_response(415, f"Content-Type: {rule}",
+                                     [FieldError(field="Content-Type", message=rule)])(scope, receive, send)
+                return
         replayed = False
 
         async def replay() -> Message:

@@ -61,6 +61,14 @@ def _number(env: Mapping[str, str], name: str, default: float, low: float, high:
     return value
 
 
+def _integer(env: Mapping[str, str], name: str, default: int, low: int, high: int) -> int:
+    """An integer setting: ``2.7`` is refused (naming the variable), not silently truncated."""
+    value = _number(env, name, default, low, high)
+    if value != int(value):
+        raise ValueError(f"{name}: must be a whole number between {low} and {high} (got {env.get(name)})")
+    return int(value)
+
+
 @dataclass(frozen=True)
 class Settings:
     token: str | None = None
@@ -75,8 +83,8 @@ class Settings:
         env = os.environ if env is None else env
         return cls(
             token=env.get("GRASP_PLANNER_TOKEN") or None,
-            workers=int(_number(env, "GRASP_PLANNER_WORKERS", 2, 1, 64)),
-            queue=int(_number(env, "GRASP_PLANNER_QUEUE", 4, 0, 1024)),
+            workers=_integer(env, "GRASP_PLANNER_WORKERS", 2, 1, 64),
+            queue=_integer(env, "GRASP_PLANNER_QUEUE", 4, 0, 1024),
             max_time_limit=_number(env, "GRASP_PLANNER_MAX_TIME_LIMIT", 60.0, 0.1, MAX_TIME_LIMIT_S),
-            max_body=int(_number(env, "GRASP_PLANNER_MAX_BODY", 256 * 1024, 1024, 64 * 1024 * 1024)),
+            max_body=_integer(env, "GRASP_PLANNER_MAX_BODY", 256 * 1024, 1024, 64 * 1024 * 1024),
         )

@@ -60,7 +60,7 @@ def _cluster(n: int):
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.batch", description=__doc__.splitlines()[0])
     ap.add_argument("--points", type=int, default=10_000, help="sweep grid points")
-    ap.add_argument("--loop-points", type=int, default=1000, help="points planned in the in-process loop")
+    ap.add_argument("--loop-points", type=int, default=None, help="points of the in-process loop (default all)")
     ap.add_argument("--catalog-max-k", type=int, default=10, help="largest K of the omega = 2pi/3 catalog")
     ap.add_argument("--catalog-budget", type=float, default=600.0, help="seconds for each finger's catalog series")
     args = ap.parse_args(argv)
@@ -68,7 +68,7 @@ def main(argv: list[str] | None = None) -> int:
     print()
     spec = SweepSpec.model_validate(sweep_spec(args.points))
     base = spec.base()
-    n_loop = min(args.loop_points, spec.size)
+    n_loop = min(args.loop_points or spec.size, spec.size)
     run_point(spec, 0, base)  # warm up imports
     t0 = time.perf_counter()
     for i in range(n_loop):

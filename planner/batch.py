@@ -192,6 +192,11 @@ def _client(workers: int | None, scheduler: str | None):
 
     # a worker whose default diagnostics port is taken picks another one; not the user's business
     warnings.filterwarnings("ignore", message="Port .* is already in use")
+    import dask
+
+    # the workers' statistical profiler samples every thread's stack every 10 ms: on pure-Python
+    # tasks that costs ~25 % of the throughput (2500 K = 12 points, 1 worker: 11.5 s -> 9.0 s)
+    dask.config.set({"distributed.worker.profile.enabled": False})
 
     if scheduler:
         return Client(scheduler, timeout="20s"), None

@@ -160,5 +160,6 @@ class PlanResult:
         }
 
     def __str__(self) -> str:
-        return (f"{self.status} by {self.method}/{self.solver} in {self.wall_time:.3f} s, "
-                f"{len(self.grasps)} grasp(s){': ' + self.message if self.message else ''}")
+        count = f"{len(self.grasps)} grasp(s)"
+        extra = f": {self.message}" if self.message and self.message != count else ""
+        return f"{self.status} by {self.method}/{self.solver} in {self.wall_time:.3f} s, {count}{extra}"

@@ -300,6 +300,19 @@ class GraspSpec(_Frozen):
     fingers: list[FingerControls] = Field(min_length=1, max_length=MAX_FINGERS)
 
 
+def _user_path(loc: tuple) -> list:
+    """The error's path as the user wrote it: without pydantic's union tags (``object.circle.radius``
+    is the JSON key ``object.radius``; ``lengths.list[...]`` is ``lengths``)."""
+    out: list = []
+    for p in loc:
+        if out and out[-1] == "object" and p in ("circle", "cylinder"):
+            continue  # the discriminated union's tag
+        if isinstance(p, str) and (p.startswith(("literal[", "list[", "function-", "tuple[")) or p in ("float", "int")):
+            continue
+        out.append(p)
+    return out
+
+
 _PATH_IN_MESSAGE = re.compile(r"^([A-Za-z_]\w*(?:\.\w+)+): (.*)$", re.S)
 
 
@@ -308,7 +321,7 @@ def format_validation_error(err: ValidationError) -> str:
     validator) names its field at the start of its message: that path is the line's field."""
     lines = []
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"]) or "(root)"
+        loc = ".".join(str(p) for p in _user_path(e["loc"])) or "(root)"
         msg = e["msg"]
         if msg.startswith("Value error, "):
             msg = msg[len("Value error, ") :]

@@ -87,7 +87,11 @@ class SweepSpec(BaseModel):
         if isinstance(self.problem, str):
             import problems
 
-            data = problems.load(self.problem)
+            try:
+                data = problems.load(self.problem)
+            except KeyError:
+                raise ValueError(f"problem: no bundled problem named {self.problem!r} "
+                                 f"(one of {', '.join(problems.names())})") from None
         else:
             data = copy.deepcopy(self.problem)
         data.pop("expected", None)

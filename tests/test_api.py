@@ -318,6 +318,9 @@ def test_settings_from_env() -> None:
         Settings.from_env({"GRASP_PLANNER_WORKERS": "many"})
     with pytest.raises(ValueError, match="GRASP_PLANNER_MAX_TIME_LIMIT"):
         Settings.from_env({"GRASP_PLANNER_MAX_TIME_LIMIT": "1000"})
+    with pytest.raises(ValueError, match="GRASP_PLANNER_WORKERS: must be a whole number"):
+        Settings.from_env({"GRASP_PLANNER_WORKERS": "2.7"})  # was silently 2
+    assert Settings.from_env({"GRASP_PLANNER_WORKERS": "3.0"}).workers == 3
 
 
 # --------------------------------------------------------------------------------------------
@@ -491,3 +494,20 @@ def test_docs_are_served_without_a_cdn(client: TestClient) -> None:
     assert "cdn." not in page.text and "/docs-assets/swagger-ui-bundle.js" in page.text
     assert client.get("/docs-assets/swagger-ui-bundle.js").status_code == 200
     assert client.get("/docs-assets/swagger-ui.css").status_code == 200
+
+
+def test_a_body_that_is_not_json_is_a_415_naming_the_media_type(client: TestClient) -> None:
+    for media in ("text/plain", "application/x-www-form-urlencoded"):
+        r = client.post("/v1/plan", content=json.dumps(load()), headers={"Content-Type": media})
+        assert r.status_code == 415, r.text
+        assert "Content-Type: application/json" in r.json()["detail"] and media in r.json()["detail"]
+    ok = client.post("/v1/plan", content=json.dumps(load()),
+                     headers={"Content-Type": "application/json; charset=utf-8"})
+    assert ok.status_code == 200
+
+
+def test_error_fields_are_the_json_keys(client: TestClient) -> None:
+    data = load()
+    data["object"]["radius"] = -1.0
+    r = client.post("/v1/plan", json=data)
+    assert r.status_code == 422 and [e["field"] for e in r.json()["errors"]] == ["object.radius"]

@@ -221,3 +221,23 @@ def test_ctrl_c_stops_promptly_and_resume_completes(tmp_path):
     _stdout, err = again.communicate(timeout=600)
     assert again.returncode == 0, err
     assert read_rows(out) == catalog(Finger.model_validate(finger), 7)
+
+
+def test_bad_sweep_and_catalog_input_exits_2_naming_the_field(tmp_path, capsys):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"problem": "primary_2pi3_rho2", "axes": [{"field": "object.radius"}]}))
+    assert main(["sweep", str(bad), "-o", str(tmp_path / "o.parquet")]) == 2
+    assert "axes.0" in capsys.readouterr().err
+    bad.write_text(json.dumps({"problem": "no_such_problem", "axes": [{"field": "object.radius", "values": [1]}]}))
+    assert main(["sweep", str(bad), "-o", str(tmp_path / "o.parquet")]) == 2
+    assert "no bundled problem named 'no_such_problem'" in capsys.readouterr().err
+    bad.write_text(json.dumps({"problem": "primary_2pi3_rho2", "axes": [{"field": "object.radius", "values": [1]}]}))
+    assert main(["sweep", str(bad), "-o", str(tmp_path / "o.xlsx")]) == 2
+    assert "extension" in capsys.readouterr().err
+    finger = tmp_path / "f.json"
+    finger.write_text(json.dumps({"name": "f", "rho": 0.5, "omega": 2.0, "phalanges": 3}))
+    assert main(["catalog", str(finger), "-K", "3", "-o", str(tmp_path / "c.parquet")]) == 2
+    assert "rho" in capsys.readouterr().err
+    finger.write_text(json.dumps({"name": "f", "rho": 2.0, "omega": 2.0, "phalanges": 3}))
+    assert main(["catalog", str(finger), "-K", "40", "-o", str(tmp_path / "c.parquet")]) == 2
+    assert "--phalanges" in capsys.readouterr().err

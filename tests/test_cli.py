@@ -109,3 +109,8 @@ def test_console_script_stdout_is_pure_json():
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["status"] == "optimal"
+
+
+def test_the_stderr_summary_says_things_once(capsys):
+    code, _out, err = run(capsys, "solve", "primary_2pi3_rho2")
+    assert code == 0 and "1 grasp(s)" in err and "grasp(s): 1 grasp(s)" not in err

@@ -8,7 +8,7 @@ import pytest
 from pydantic import ValidationError
 
 from planner.kinematics import phalanx_lengths
-from planner.schema import Finger, Problem, format_validation_error
+from planner.schema import Finger, Problem, format_validation_error, parse_problem
 
 
 def base_problem(**finger_kw):
@@ -56,12 +56,12 @@ def test_duplicate_finger_names_are_rejected():
 @pytest.mark.parametrize(
     "obj,field,rule",
     [
-        ({"shape": "circle", "center": [0, 0], "radius": 0.0}, "object.circle.radius", "greater than 0"),
-        ({"shape": "circle", "center": [0, 0], "radius": -1}, "object.circle.radius", "greater than 0"),
-        ({"shape": "cylinder", "center": [0, 0], "radius": 1, "z_min": 2, "z_max": 1}, "object.cylinder",
+        ({"shape": "circle", "center": [0, 0], "radius": 0.0}, "object.radius", "greater than 0"),
+        ({"shape": "circle", "center": [0, 0], "radius": -1}, "object.radius", "greater than 0"),
+        ({"shape": "cylinder", "center": [0, 0], "radius": 1, "z_min": 2, "z_max": 1}, "object",
          "z_min must be <= z_max"),
         ({"shape": "sphere", "center": [0, 0], "radius": 1}, "object", "circle"),
-        ({"shape": "circle", "center": [0, float("nan")], "radius": 1}, "object.circle.center", "finite"),
+        ({"shape": "circle", "center": [0, float("nan")], "radius": 1}, "object.center", "finite"),
     ],
 )
 def test_object_rules_name_the_field(obj, field, rule):
@@ -130,3 +130,14 @@ def test_bruteforce_method_is_refused_where_it_cannot_run():
     ok = base_problem(phalanges=14)
     ok["options"] = {"method": "bruteforce"}
     Problem.model_validate(ok)
+
+
+def test_error_paths_are_the_json_keys_the_user_wrote():
+    """Not pydantic's union tags: ``object.radius``, not ``object.circle.radius`` (issue 11)."""
+    data = {"hand": {"fingers": [{"name": "f", "rho": 2.0, "omega": 2.0, "phalanges": 3, "lengths": [1, -1, 1]}]},
+            "object": {"shape": "circle", "center": [0, 0], "radius": -1}}
+    with pytest.raises(ValidationError) as err:
+        parse_problem(data)
+    text = format_validation_error(err.value)
+    assert "object.radius:" in text and "object.circle" not in text
+    assert "hand.fingers.0.lengths" in text and "list[" not in text and "literal[" not in text

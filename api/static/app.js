@@ -38,6 +38,8 @@
   };
 
   let listLoaded = false;
+  let firstShown = false; // the first problem is planned as soon as the page opens
+  const FIRST_PROBLEM = "primary_2pi3_rho2";
 
   // ------------------------------------------------------------------------------------------
   // HTTP
@@ -215,17 +217,22 @@
       option.title = row.description || "";
       el.select.appendChild(option);
     }
-    if (rows.length) await loadProblem(rows[0].name);
+    // open on the simplest problem (the papers' primary circle) and show it planned at once
+    const first = rows.find((row) => row.name === FIRST_PROBLEM) || rows[0];
+    if (first && (await loadProblem(first.name)) && !firstShown) {
+      firstShown = true;
+      await plan(null);
+    }
   }
 
   async function loadProblem(name) {
-    if (!name) return;
+    if (!name) return false;
     clearErrors();
     const result = await api("GET", "/v1/problems/" + encodeURIComponent(name));
     if (!result.ok) {
       if (result.status === 401) showAt("token-error", "token", result.data.detail);
       else showAt("problem-select-error", "problem-select", result.data.detail);
-      return;
+      return false;
     }
     const problem = result.data;
     el.select.value = name;
@@ -241,6 +248,7 @@
     delete shown.description;
     el.json.value = JSON.stringify(shown, null, 2);
     setStatus("Loaded " + name + ". Press Plan.", "");
+    return true;
   }
 
   // ------------------------------------------------------------------------------------------
@@ -473,7 +481,7 @@
   }
 
   async function plan(event) {
-    event.preventDefault();
+    if (event) event.preventDefault();
     clearErrors();
     const problem = problemFromForm();
     if (!problem) return; // the reasons are next to their fields

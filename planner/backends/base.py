@@ -89,6 +89,7 @@ class Verifier:
         self._reports: dict[tuple, Report] = {}
         self._margins: dict[tuple, float] = {}
         self._qualities: dict[tuple, dict[str, Any]] = {}
+        self._contacts: dict[tuple, list[Any]] = {}
         self.runs = 0
 
     def __call__(self, cand: Candidate) -> Report:
@@ -100,33 +101,37 @@ class Verifier:
             self._reports[key] = rep
         return rep
 
-    def margin(self, cand: Candidate) -> float:
-        """The grasp margin (planner.contact.grasp_margin) of a candidate, memoised."""
-        from ..contact import contact_candidates, grasp_margin
+    def contacts(self, cand: Candidate) -> list[Any]:
+        """The verifier's contacts of a candidate's configuration (planner.contact), memoised."""
+        from ..contact import contact_candidates
 
         key = cand.pattern()
-        m = self._margins.get(key)
-        if m is None:
+        got = self._contacts.get(key)
+        if got is None:
             cfg = {name: (u, v) for name, (u, v, _a) in cand.fingers.items()}
-            m = grasp_margin(self.problem, contact_candidates(self.problem, cfg))
-            self._margins[key] = m
-        return m
+            got = self._contacts[key] = contact_candidates(self.problem, cfg)
+        return got
+
+    def margin(self, cand: Candidate) -> float:
+        """The grasp margin (planner.contact.grasp_margin) of a candidate, memoised."""
+        from ..contact import grasp_margin
+
+        key = cand.pattern()
+        if key not in self._margins:
+            self._margins[key] = grasp_margin(self.problem, self.contacts(cand))
+        return self._margins[key]
 
     def remember_margin(self, cand: Candidate, margin: float) -> None:
         self._margins[cand.pattern()] = margin
 
     def quality(self, cand: Candidate) -> dict[str, Any]:
         """The quality (planner.quality, SPEC section 7) of a candidate's contacts, memoised."""
-        from ..contact import contact_candidates
         from ..quality import quality
 
         key = cand.pattern()
-        q = self._qualities.get(key)
-        if q is None:
-            cfg = {name: (u, v) for name, (u, v, _a) in cand.fingers.items()}
-            q = quality(self.problem, contact_candidates(self.problem, cfg))
-            self._qualities[key] = q
-        return q
+        if key not in self._qualities:
+            self._qualities[key] = quality(self.problem, self.contacts(cand))
+        return self._qualities[key]
 
 
 @dataclass
