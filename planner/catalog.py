@@ -288,18 +288,17 @@ def _family_candidates(fm: _Finger, node: _Node) -> list[tuple[complex, complex,
     return out
 
 
-def catalog_rows(finger: Finger, k: int, start: tuple[tuple[int, int], ...] | None = None,
+def catalog_rows(finger: Finger, k: int, start: tuple[tuple[int, int], ...],
                  cancel: Any = None) -> list[dict[str, Any]]:
-    """The (not yet deduplicated) rows of the configurations in one subtree: the canonical node
-    whose extended phalanges and orientation counts are ``start`` (None: every configuration
-    with fewer than two extended phalanges, i.e. none with a circle or a family... kept for
-    completeness) and all its descendants."""
+    """The rows of one subtree: the canonical node whose extended phalanges and orientation
+    counts are ``start``, and all its descendants (deduplicated within the task, smallest
+    configuration first; :func:`merge` deduplicates across tasks). Configurations with fewer
+    than two extended phalanges have no circle (3 lines) and no family (2), so the subtrees of
+    the two-phalanx nodes (:func:`task_starts`) hold every row. ``cancel()`` True stops it."""
     fm = _Finger(finger, k)
     f = fm.finger
     rows: list[dict[str, Any]] = []
     root = _Node([], [], [], [])
-    if start is None:
-        return rows  # fewer than two extended phalanges: no circle (3 lines) and no family (2)
     node = root
     for j, m in start:
         nxt = None

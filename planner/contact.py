@@ -602,15 +602,6 @@ def load_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float
     return s if s > 1e-9 else 0.0
 
 
-def forces_for(problem: Problem, config: Config) -> tuple[dict[str, list[float]], dict[str, list[list[float]]]] | None:
-    """Per-finger alphas and tangential pairs for a configuration, or None when no forces balance."""
-    contacts = contact_candidates(problem, config)
-    forces = solve_forces(problem, contacts)
-    if forces is None:
-        return None
-    return split_forces(problem, contacts, forces)
-
-
 def split_forces(problem: Problem, contacts: Sequence[ContactCandidate],
                  forces: np.ndarray) -> tuple[dict[str, list[float]], dict[str, list[list[float]]]]:
     """Contact forces as the per-finger lists of a grasp: ``alpha`` and ``tangential``."""
