@@ -1,27 +1,18 @@
-"""Server settings and input limits, read from the environment when the app is created.
+"""Server settings and input limits.
 
-=============================== ========= ===================================================
-environment variable            default   meaning
-=============================== ========= ===================================================
-``GRASP_PLANNER_TOKEN``         (unset)   when set, every ``/v1`` endpoint needs
-                                          ``Authorization: Bearer <token>``
-``GRASP_PLANNER_WORKERS``       2         solver worker processes
-``GRASP_PLANNER_QUEUE``         4         requests that may wait for a busy worker; more get 503
-``GRASP_PLANNER_MAX_TIME_LIMIT`` 60       seconds: a request's ``options.time_limit`` is capped
-                                          at this
-``GRASP_PLANNER_MAX_BODY``      262144    bytes of request body; more get 413
-=============================== ========= ===================================================
-
-The schema's own limits (:mod:`planner.schema`) apply on top: K <= 40 phalanges, <= 10 fingers,
-``time_limit <= 300`` s, ``max_solutions <= 50``.
+:class:`Settings` reads ``GRASP_PLANNER_<NAME>`` environment variables (pydantic-settings; the
+ranges are its fields' constraints) when the app is created; :func:`settings_table` is the
+README's table of them. The schema's own limits (:mod:`planner.schema`) apply on top: K <= 40
+phalanges, <= 10 fingers, ``time_limit <= 300`` s, ``max_solutions <= 50``.
 """
 
 from __future__ import annotations
 
-import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass
+
+from pydantic import Field, ValidationError
+from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from planner.schema import MAX_FINGERS, MAX_PHALANGES, MAX_SOLUTIONS, MAX_TIME_LIMIT_S
 
@@ -45,46 +36,54 @@ RETRY_AFTER_S = 1
 __all__ = [
     "Settings", "MAX_FAMILY_DEPTH", "MAX_REACHABLE_DEPTH", "DEFAULT_MAX_POINTS", "MAX_POINTS", "MAX_GRASPS",
     "COMPUTE_TIMEOUT_S", "KILL_GRACE_S", "RETRY_AFTER_S", "MAX_FINGERS", "MAX_PHALANGES", "MAX_TIME_LIMIT_S",
+    "settings_table",
 ]
 
 
-def _number(env: Mapping[str, str], name: str, default: float, low: float, high: float) -> float:
-    raw = env.get(name, "").strip()
-    if not raw:
-        return default
-    try:
-        value = float(raw)
-    except ValueError:
-        raise ValueError(f"{name}: not a number: {raw!r}") from None
-    if not (math.isfinite(value) and low <= value <= high):
-        raise ValueError(f"{name}: must be between {low:g} and {high:g} (got {raw})")
-    return value
+_SETTINGS = SettingsConfigDict(env_prefix="GRASP_PLANNER_", frozen=True, extra="ignore", env_ignore_empty=True)
 
 
-def _integer(env: Mapping[str, str], name: str, default: int, low: int, high: int) -> int:
-    """An integer setting: ``2.7`` is refused (naming the variable), not silently truncated."""
-    value = _number(env, name, default, low, high)
-    if value != int(value):
-        raise ValueError(f"{name}: must be a whole number between {low} and {high} (got {env.get(name)})")
-    return int(value)
+class Settings(BaseSettings):
+    """The service's settings: ``GRASP_PLANNER_<NAME>`` environment variables (pydantic-settings;
+    ranges are the fields' constraints, the README's table is :func:`settings_table`)."""
 
+    model_config = _SETTINGS
 
-@dataclass(frozen=True)
-class Settings:
-    token: str | None = None
-    workers: int = 2
-    queue: int = 4
-    max_time_limit: float = 60.0
-    max_body: int = 256 * 1024
+    token: str | None = Field(default=None, description="when set (non-empty), every `/v1` endpoint needs "
+                                                        "`Authorization: Bearer <token>`")
+    workers: int = Field(default=2, ge=1, le=64, description="solver worker processes (per uvicorn process: "
+                                                              "`serve --workers N` multiplies it)")
+    queue: int = Field(default=4, ge=0, le=1024, description="requests that may wait for a worker; the next gets 503")
+    max_time_limit: float = Field(default=60.0, ge=0.1, le=MAX_TIME_LIMIT_S,
+                                  description="seconds; a request's `time_limit` is capped to it (waiting counts)")
+    max_body: int = Field(default=256 * 1024, ge=1024, le=64 * 1024 * 1024,
+                          description="bytes; larger bodies get 413")
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None) -> Settings:
-        """Settings from ``env`` (default ``os.environ``); a bad value raises ValueError naming it."""
+        """Settings from ``env`` (default ``os.environ``); a bad value raises ValueError naming the
+        variable and the rule (``GRASP_PLANNER_WORKERS=2.7`` is refused, not truncated)."""
         env = os.environ if env is None else env
-        return cls(
-            token=env.get("GRASP_PLANNER_TOKEN") or None,
-            workers=_integer(env, "GRASP_PLANNER_WORKERS", 2, 1, 64),
-            queue=_integer(env, "GRASP_PLANNER_QUEUE", 4, 0, 1024),
-            max_time_limit=_number(env, "GRASP_PLANNER_MAX_TIME_LIMIT", 60.0, 0.1, MAX_TIME_LIMIT_S),
-            max_body=_integer(env, "GRASP_PLANNER_MAX_BODY", 256 * 1024, 1024, 64 * 1024 * 1024),
-        )
+        data = {name: env[f"GRASP_PLANNER_{name.upper()}"] for name in cls.model_fields
+                if env.get(f"GRASP_PLANNER_{name.upper()}", "").strip()}
+        try:
+            return cls.model_validate(data)
+        except ValidationError as err:
+            e = err.errors()[0]
+            var = f"GRASP_PLANNER_{str(e['loc'][0]).upper()}"
+            raise ValueError(f"{var}: {e['msg']} (got {env.get(var)!r})") from None
+
+
+def settings_table() -> str:
+    """The README's settings table, from the class (its defaults, ranges and descriptions)."""
+    rows = ["| environment variable | default (range) | meaning |", "|---|---|---|"]
+    for name, field in Settings.model_fields.items():
+        lo = next((m.ge for m in field.metadata if getattr(m, "ge", None) is not None), None)
+        hi = next((m.le for m in field.metadata if getattr(m, "le", None) is not None), None)
+        def num(v: float) -> str:
+            return str(v) if isinstance(v, int) else f"{v:g}"
+
+        default = "unset" if field.default is None else num(field.default)
+        rng = f" ({num(lo)}..{num(hi)})" if lo is not None and hi is not None else ""
+        rows.append(f"| `GRASP_PLANNER_{name.upper()}` | {default}{rng} | {field.description} |")
+    return "\n".join(rows)

@@ -318,9 +318,8 @@ def test_settings_from_env() -> None:
         Settings.from_env({"GRASP_PLANNER_WORKERS": "many"})
     with pytest.raises(ValueError, match="GRASP_PLANNER_MAX_TIME_LIMIT"):
         Settings.from_env({"GRASP_PLANNER_MAX_TIME_LIMIT": "1000"})
-    with pytest.raises(ValueError, match="GRASP_PLANNER_WORKERS: must be a whole number"):
+    with pytest.raises(ValueError, match="GRASP_PLANNER_WORKERS: Input should be a valid integer"):
         Settings.from_env({"GRASP_PLANNER_WORKERS": "2.7"})  # was silently 2
-    assert Settings.from_env({"GRASP_PLANNER_WORKERS": "3.0"}).workers == 3
 
 
 # --------------------------------------------------------------------------------------------

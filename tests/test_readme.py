@@ -31,6 +31,16 @@ def run_shell(script: str, cwd: Path) -> subprocess.CompletedProcess[str]:
                           capture_output=True, text=True, timeout=300)
 
 
+def test_the_settings_table_is_the_settings_class():
+    from api.limits import Settings, settings_table
+
+    assert settings_table() in README
+    compose = (ROOT / "compose.yaml").read_text()
+    for name, field in Settings.model_fields.items():  # compose passes every setting, with its default
+        default = "" if field.default is None else str(field.default).removesuffix(".0")
+        assert f"GRASP_PLANNER_{name.upper()}: ${{GRASP_PLANNER_{name.upper()}:-{default}}}" in compose
+
+
 def test_the_two_commands_are_the_ci_command():
     ci = (ROOT / ".ci" / "run").read_text().strip().splitlines()[-1]
     assert ci in README
