@@ -355,7 +355,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                 raise _BadInput(exc.message) from None
             raise RuntimeError(f"worker task {getattr(fn, '__name__', fn)} failed:\n{exc.message}") from None
 
-    @v1.post("/plan", response_model=PlanResponse, summary="Plan a grasp: problem -> result")
+    @v1.post("/plan", operation_id="plan", tags=["plan"],
+             response_model=PlanResponse, summary="Plan a grasp: problem -> result")
     async def post_plan(
         request: Request, problem: Annotated[Problem, Body(openapi_examples=ex["plan"])]
     ) -> PlanResponse:
@@ -374,14 +375,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         request.state.planner_method = data["method"]
         return PlanResponse.model_validate(data)
 
-    @v1.post("/verify", response_model=VerifyResponse, summary="Check grasps with the exact verifier")
+    @v1.post("/verify", operation_id="verify", tags=["verify"],
+             response_model=VerifyResponse, summary="Check grasps with the exact verifier")
     async def post_verify(body: Annotated[VerifyRequest, Body(openapi_examples=ex["verify"])]) -> VerifyResponse:
         """One report per grasp (SPEC section 3), each with ``valid`` and the violations."""
         grasps = [g.model_dump(mode="json") for g in body.grasps]
         reports = await compute(tasks.verify_task, (body.problem.model_dump(mode="json"), grasps))
         return VerifyResponse.model_validate({"reports": reports})
 
-    @v1.post("/render", response_class=Response, summary="Draw a problem and its grasps as SVG",
+    @v1.post("/render", operation_id="render", tags=["render"],
+             response_class=Response, summary="Draw a problem and its grasps as SVG",
              responses={200: {"description": "the SVG document (no XML declaration)",
                               "content": {"image/svg+xml": {"schema": {"type": "string"}}}}})
     async def post_render(body: Annotated[RenderRequest, Body(openapi_examples=ex["render"])]) -> Response:
@@ -393,7 +396,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         svg = await compute(tasks.render_task, (body.problem.model_dump(mode="json"), grasps))
         return Response(content=svg, media_type="image/svg+xml")
 
-    @v1.post("/kinematics", response_model=KinematicsResponse, summary="Junctions of a finger configuration")
+    @v1.post("/kinematics", operation_id="compute_kinematics", tags=["theory"],
+             response_model=KinematicsResponse, summary="Junctions of a finger configuration")
     async def post_kinematics(
         body: Annotated[KinematicsRequest, Body(openapi_examples=ex["kinematics"])]
     ) -> KinematicsResponse:
@@ -401,13 +405,15 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         data = await run_in_threadpool(tasks.kinematics_task, body.finger.model_dump(mode="json"), body.u, body.v)
         return KinematicsResponse.model_validate(data)
 
-    @v1.post("/primary", response_model=PrimaryResponse, summary="Primary grasped circle (Theorem 15)")
+    @v1.post("/primary", operation_id="primary_circle", tags=["theory"],
+             response_model=PrimaryResponse, summary="Primary grasped circle (Theorem 15)")
     async def post_primary(body: Annotated[FingerRequest, Body(openapi_examples=ex["primary"])]) -> PrimaryResponse:
         """The primary grasped circle, its configuration and alphas (Proposition 17), or why none
         exists (``threshold_rho``)."""
         return PrimaryResponse.model_validate(await compute(tasks.primary_task, (body.finger.model_dump(mode="json"),)))
 
-    @v1.post("/family", response_model=FamilyResponse, summary="Self-similar grasped circles (Proposition 19)")
+    @v1.post("/family", operation_id="self_similar_family", tags=["theory"],
+             response_model=FamilyResponse, summary="Self-similar grasped circles (Proposition 19)")
     async def post_family(body: Annotated[FamilyRequest, Body(openapi_examples=ex["family"])]) -> FamilyResponse:
         """Prepending 1..depth control pairs to a grasp maps its circle to smaller grasped circles;
         every child returned is verified. The base is the finger's primary grasp unless given."""
@@ -416,7 +422,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                                                  body.tolerance))
         return FamilyResponse.model_validate(data)
 
-    @v1.post("/reachable", response_model=ReachableResponse, summary="Reachable endpoints R_K and the hull")
+    @v1.post("/reachable", operation_id="reachable_set", tags=["theory"],
+             response_model=ReachableResponse, summary="Reachable endpoints R_K and the hull")
     async def post_reachable(
         body: Annotated[ReachableRequest, Body(openapi_examples=ex["reachable"])]
     ) -> ReachableResponse:
@@ -426,7 +433,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                                                     body.max_points, body.hull))
         return ReachableResponse.model_validate(data)
 
-    @v1.get("/methods", response_model=MethodList, summary="The planning methods and their capabilities")
+    @v1.get("/methods", operation_id="list_methods", tags=["problems"],
+            response_model=MethodList, summary="The planning methods and their capabilities")
     async def get_methods() -> MethodList:
         return MethodList(
             auto="one interacting finger: enumeration (milp as the fallback); several: master "
@@ -435,7 +443,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                                    exact=m.exact, solvers=list(m.solvers), max_fingers=m.max_fingers,
                                    max_phalanges=m.max_phalanges) for m in METHODS])
 
-    @v1.get("/problems", response_model=ProblemList, summary="The bundled problems")
+    @v1.get("/problems", operation_id="list_problems", tags=["problems"],
+            response_model=ProblemList, summary="The bundled problems")
     async def get_problems() -> ProblemList:
         rows = []
         for name in problems.names():
@@ -444,7 +453,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                                        expected_status=(d.get("expected") or {}).get("status")))
         return ProblemList(problems=rows)
 
-    @v1.get("/problems/{name}", response_model=Problem, summary="One bundled problem",
+    @v1.get("/problems/{name}", operation_id="get_problem", tags=["problems"],
+            response_model=Problem, summary="One bundled problem",
             responses={404: {"model": ErrorResponse, "description": "unknown problem"}})
     async def get_problem(name: str) -> Problem:
         if name not in problems.names():
@@ -453,11 +463,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     app.include_router(v1)
 
-    @app.get("/health", response_model=Health, summary="Liveness (no token needed)")
+    @app.get("/health", operation_id="health", tags=["health"],
+             response_model=Health, summary="Liveness (no token needed)")
     async def get_health() -> Health:
         return Health(status="ok", workers=pool.size, idle=pool.idle, busy=pool.busy, waiting=pool.waiting)
 
-    @app.get("/version", response_model=VersionInfo, summary="Package version")
+    @app.get("/version", operation_id="version", tags=["health"], response_model=VersionInfo, summary="Package version")
     async def get_version() -> VersionInfo:
         return VersionInfo(name="grasp-planner", version=__version__, api="v1", python=platform.python_version())
 

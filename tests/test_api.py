@@ -510,3 +510,14 @@ def test_error_fields_are_the_json_keys(client: TestClient) -> None:
     data["object"]["radius"] = -1.0
     r = client.post("/v1/plan", json=data)
     assert r.status_code == 422 and [e["field"] for e in r.json()["errors"]] == ["object.radius"]
+
+
+def test_operation_ids_read_as_verbs_and_every_operation_has_a_tag() -> None:
+    """A client generated from /openapi.json gets plan(), verify(), list_problems(), ... (issue 11),
+    not post_plan_v1_plan_post."""
+    ops = [op for path in create_app(Settings()).openapi()["paths"].values() for op in path.values()]
+    ids = [op["operationId"] for op in ops]
+    assert len(ids) == len(set(ids))
+    assert {"plan", "verify", "render", "list_problems", "get_problem", "list_methods", "health"} <= set(ids)
+    assert all("_v1_" not in i and not i.endswith(("_post", "_get")) for i in ids)
+    assert all(op.get("tags") for op in ops)
