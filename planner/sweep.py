@@ -108,9 +108,10 @@ def grid(spec: SweepSpec) -> list[tuple[Any, ...]]:
     return list(itertools.product(*(a.points() for a in spec.axes)))
 
 
-def point_at(spec: SweepSpec, index: int) -> tuple[Any, ...]:
-    """The grid point of a given index (the first axis outermost), without building the grid."""
-    values = [a.points() for a in spec.axes]
+def point_at(spec: SweepSpec, index: int, values: list[list[Any]] | None = None) -> tuple[Any, ...]:
+    """The grid point of a given index (the first axis outermost), without building the grid
+    (``values``: the axes' points, when the caller has them)."""
+    values = values if values is not None else [a.points() for a in spec.axes]
     out = []
     for vals in reversed(values):
         index, i = divmod(index, len(vals))
@@ -161,11 +162,12 @@ def _cell(value: Any) -> Any:
     return json.dumps(value) if isinstance(value, (list, dict)) else value
 
 
-def run_point(spec: SweepSpec, index: int, base: dict[str, Any] | None = None) -> dict[str, Any]:
+def run_point(spec: SweepSpec, index: int, base: dict[str, Any] | None = None,
+              axis_values: list[list[Any]] | None = None) -> dict[str, Any]:
     """One grid point planned: its row (SPEC section 8)."""
     from .plan import plan
 
-    values = point_at(spec, index)
+    values = point_at(spec, index, axis_values)
     row: dict[str, Any] = {"point": index}
     for axis, v in zip(spec.axes, values, strict=True):
         row[axis.field] = _cell(v)
@@ -201,11 +203,12 @@ def run_points(spec_json: str, start: int, stop: int, cancel: Any = None) -> lis
     then the chunk raises :class:`Cancelled` so that nothing partial is recorded)."""
     spec = SweepSpec.model_validate_json(spec_json)
     base = spec.base()
+    axis_values = [a.points() for a in spec.axes]
     rows = []
     for i in range(start, stop):
         if cancel is not None and cancel():
             raise Cancelled(f"cancelled at point {i}")
-        rows.append(run_point(spec, i, base))
+        rows.append(run_point(spec, i, base, axis_values))
     return rows
 
 

@@ -255,10 +255,9 @@ class _Master:
         m = self.m
         c = contact_from_angle(self.problem, self.fingers[i], angle)
         sel = wrench_rows(self.problem)
-        cols = [alpha_col]
-        for _d in component_directions(self.problem, c)[1:]:
-            cols.append(m.add_col(0.0, -c.mu, c.mu))
-        for col, d in zip(cols, component_directions(self.problem, c), strict=True):
+        dirs = component_directions(self.problem, c)
+        cols = [alpha_col] + [m.add_col(0.0, -c.mu, c.mu) for _d in dirs[1:]]
+        for col, d in zip(cols, dirs, strict=True):
             w = wrench_of(self.problem, c.point, d)[sel]
             for r in range(len(sel)):
                 if w[r] != 0.0:
