@@ -14,7 +14,12 @@ COPY planner ./planner
 COPY api ./api
 COPY problems ./problems
 RUN pip install . \
-    && useradd --create-home --uid 10001 planner
+    && useradd --create-home --uid 10001 planner \
+    && mkdir /data && chown planner /data
+
+# the job store (SQLite) and cancellation flags: mount a volume here (compose.yaml does)
+ENV GRASP_PLANNER_DATA_DIR=/data
+VOLUME ["/data"]
 
 # /app stays root-owned and read-only for the service; problems/ is there as files too, for
 # "docker compose run --rm planner grasp-planner solve problems/<file>.json"

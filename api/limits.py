@@ -14,7 +14,9 @@ from collections.abc import Mapping
 from pydantic import Field, ValidationError
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from planner.catalog import MAX_PHALANGES as CATALOG_MAX_K
 from planner.schema import MAX_FINGERS, MAX_PHALANGES, MAX_SOLUTIONS, MAX_TIME_LIMIT_S
+from planner.sweep import MAX_POINTS as SWEEP_MAX_POINTS
 
 #: POST /v1/family: largest number of prepended control pairs (4 + 16 + 64 + 256 circles)
 MAX_FAMILY_DEPTH = 4
@@ -32,6 +34,9 @@ COMPUTE_TIMEOUT_S = 120.0
 KILL_GRACE_S = 1.0
 #: Retry-After (seconds) sent with a 503
 RETRY_AFTER_S = 1
+#: where the job store lives unless GRASP_PLANNER_DATA_DIR says otherwise
+DEFAULT_DATA_DIR = os.path.join(os.environ.get("XDG_DATA_HOME") or os.path.join("~", ".local", "share"),
+                                "grasp-planner")
 
 __all__ = [
     "Settings", "MAX_FAMILY_DEPTH", "MAX_REACHABLE_DEPTH", "DEFAULT_MAX_POINTS", "MAX_POINTS", "MAX_GRASPS",
@@ -58,6 +63,23 @@ class Settings(BaseSettings):
                                   description="seconds; a request's `time_limit` is capped to it (waiting counts)")
     max_body: int = Field(default=256 * 1024, ge=1024, le=64 * 1024 * 1024,
                           description="bytes; larger bodies get 413")
+    data_dir: str = Field(default=DEFAULT_DATA_DIR, min_length=1,
+                          description="directory of the job database (`jobs.sqlite3`) and cancellation flags")
+    database_url: str | None = Field(default=None, description="SQLAlchemy URL of the job store, e.g. "
+                                     "`postgresql+psycopg://user:pw@host/db`; unset: SQLite in the data directory")
+    job_workers: int = Field(default=2, ge=1, le=64, description="processes that run jobs' tasks (separate from "
+                             "`WORKERS`: a sweep cannot starve `/v1/plan`)")
+    running_jobs: int = Field(default=1, ge=1, le=64, description="jobs that run at once; the others wait, queued")
+    max_queued_jobs: int = Field(default=16, ge=1, le=10000,
+                                 description="queued jobs at most; the next submission gets 503 + Retry-After")
+    max_sweep_points: int = Field(default=100_000, ge=1, le=SWEEP_MAX_POINTS,
+                                  description="grid points a sweep job may have (422 beyond)")
+    max_catalog_k: int = Field(default=10, ge=1, le=CATALOG_MAX_K,
+                               description="largest K of a catalog job (422 beyond)")
+    job_ttl: float = Field(default=7 * 24 * 3600.0, ge=0.0, le=10 * 365 * 24 * 3600.0,
+                           description="seconds a finished job and its results are kept; 0: until deleted")
+    dask_scheduler: str | None = Field(default=None, description="address of a Dask scheduler "
+                                       "(`tcp://host:8786`): jobs' tasks run on that cluster instead")
 
     @classmethod
     def from_env(cls, env: Mapping[str, str] | None = None) -> Settings:
@@ -83,7 +105,8 @@ def settings_table() -> str:
         def num(v: float) -> str:
             return str(v) if isinstance(v, int) else f"{v:g}"
 
-        default = "unset" if field.default is None else num(field.default)
+        default = "unset" if field.default is None else f"`{field.default}`" if isinstance(field.default, str) \
+            else num(field.default)
         rng = f" ({num(lo)}..{num(hi)})" if lo is not None and hi is not None else ""
         rows.append(f"| `GRASP_PLANNER_{name.upper()}` | {default}{rng} | {field.description} |")
     return "\n".join(rows)

@@ -76,8 +76,15 @@ class RequestLog:
             log.info("request", extra={"fields": {
                 "event": "request",
                 "http_method": scope.get("method"),
-                "endpoint": getattr(route, "path", None) or scope.get("path"),
+                "endpoint": _template(scope) if route is not None else scope.get("path"),
                 "status": status,
                 "planner_method": state.get("planner_method"),
                 "wall_time": round(time.monotonic() - t0, 6),
             }})
+
+
+def _template(scope: Scope) -> str:
+    """The request's path with its path parameters named (``/v1/jobs/{job_id}``): the route's own
+    path lacks the prefix of the router it was included with."""
+    params = {str(v): k for k, v in (scope.get("path_params") or {}).items()}
+    return "/".join(f"{{{params[p]}}}" if p in params else p for p in str(scope.get("path", "")).split("/"))

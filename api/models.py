@@ -377,3 +377,60 @@ class ReachableResponse(_Response):
     endpoints: list[Point2]
     hull: HullOut | None = Field(description="convex hull of the asymptotic reachable set R_infinity")
     hull_message: str
+
+
+# ---------------------------------------------------------------------------------------------
+# jobs
+# ---------------------------------------------------------------------------------------------
+
+
+class JobRequest(_Request):
+    """``POST /v1/jobs``: a plan, a sweep or a catalog to run in the background."""
+
+    kind: Literal["plan", "sweep", "catalog"] = Field(description="what to run")
+    spec: dict[str, Any] = Field(description='plan: a problem; sweep: a sweep file\'s content ({"problem", "axes", '
+                                             '"options"}); catalog: {"finger": {...}, "phalanges": K}')
+
+
+class CatalogSpec(_Request):
+    """The spec of a catalog job."""
+
+    finger: Finger
+    phalanges: int = Field(ge=1, description="K: the catalog of every circle a K-phalanx finger grasps")
+
+
+class JobProgress(_Response):
+    done: int = Field(description="points (sweep), tasks (catalog) or solves (plan) finished")
+    total: int
+    unit: Literal["points", "tasks", "solve"]
+
+
+class JobLinks(_Response):
+    self_: str = Field(alias="self")
+    result: str
+    cancel: str
+
+
+class Job(_Response):
+    """A job's record (``GET /v1/jobs/{id}``). Times are ISO 8601, UTC."""
+
+    id: str = Field(description="random, 22 URL-safe characters (128 bits)")
+    kind: Literal["plan", "sweep", "catalog"]
+    status: Literal["queued", "running", "done", "failed", "cancelled"]
+    progress: JobProgress
+    created_at: str
+    started_at: str | None
+    finished_at: str | None
+    expires_at: str | None = Field(description="when a finished job is deleted (GRASP_PLANNER_JOB_TTL); null: kept")
+    error: str | None
+    rows: int | None = Field(description="rows of a finished sweep or catalog")
+    cancel_requested: bool
+    runs: int = Field(description="times it was started (more than 1: resumed after a restart)")
+    links: JobLinks
+
+
+class JobList(_Response):
+    jobs: list[Job]
+    total: int
+    offset: int
+    limit: int

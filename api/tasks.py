@@ -163,3 +163,11 @@ def reachable_task(finger: dict[str, Any], depth: int, max_points: int, hull: bo
                            "edge_gap": h.edge_gap}
             out["hull_message"] = ""
     return json_ready(out)
+
+
+def plan_job_task(problem: dict[str, Any], cancel: Any = None) -> list[dict[str, Any]]:
+    """A plan job (:mod:`api.jobs`): the result dict, as a one-row table; ``cancel()`` True stops
+    the search as its time limit would."""
+    result = json_ready(plan(problem, cancel=cancel).to_dict())
+    result["time_limit"] = problem.get("options", {}).get("time_limit")
+    return [result]

@@ -57,8 +57,9 @@ def call(target: str, args: tuple[Any, ...], flag_name: str | None) -> list[dict
 
 
 class CancelFlag:
-    """A callable that says whether the job was cancelled (a Dask ``Event``), looked up at most
-    every ``every`` seconds so that polling costs nothing."""
+    """A callable that says whether the job was cancelled, looked up at most every ``every``
+    seconds so that polling costs nothing: a Dask ``Event`` named ``name``, or, for a name
+    ``file:PATH`` (the service's own job workers, on one machine), whether ``PATH`` exists."""
 
     def __init__(self, name: str, every: float = 0.5) -> None:
         self.name = name
@@ -66,6 +67,7 @@ class CancelFlag:
         self._next = 0.0
         self._event: Any = None
         self._set = False
+        self._parent = os.getppid()
 
     def __call__(self) -> bool:
         if self._set:
@@ -74,6 +76,9 @@ class CancelFlag:
         if now < self._next:
             return False
         self._next = now + self.every
+        if self.name.startswith("file:"):  # an orphan (its server died) stops as well
+            self._set = os.path.exists(self.name[5:]) or os.getppid() != self._parent
+            return self._set
         try:
             if self._event is None:
                 from distributed import Event

@@ -10,6 +10,7 @@ run long calls :meth:`Deadline.check` (which raises :class:`DeadlineReached`) or
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 
 class DeadlineReached(Exception):
@@ -28,32 +29,36 @@ class Deadline:
     False
     """
 
-    __slots__ = ("at", "checks")
+    __slots__ = ("at", "checks", "cancel")
 
-    def __init__(self, at: float) -> None:
+    def __init__(self, at: float, cancel: Callable[[], bool] | None = None) -> None:
         self.at = float(at)
         self.checks = 0
+        #: also expired once ``cancel()`` is True (a job's cancellation flag; it polls cheaply)
+        self.cancel = cancel
 
     @classmethod
     def after(cls, seconds: float) -> Deadline:
         return cls(time.monotonic() + seconds)
 
     def remaining(self) -> float:
-        """Seconds left (0 when expired)."""
+        """Seconds left (0 when expired or cancelled)."""
+        if self.cancel is not None and self.cancel():
+            return 0.0
         return max(0.0, self.at - time.monotonic())
 
     def expired(self) -> bool:
-        return time.monotonic() >= self.at
+        return time.monotonic() >= self.at or (self.cancel is not None and self.cancel())
 
     def check(self) -> None:
         """Raise :class:`DeadlineReached` when expired (cheap: call it in every long loop)."""
         self.checks += 1
-        if time.monotonic() >= self.at:
+        if time.monotonic() >= self.at or (self.cancel is not None and self.cancel()):
             raise DeadlineReached
 
     def earlier(self, seconds: float) -> Deadline:
         """A deadline at most ``seconds`` from now, and never later than this one."""
-        return Deadline(min(self.at, time.monotonic() + seconds))
+        return Deadline(min(self.at, time.monotonic() + seconds), self.cancel)
 
     def __repr__(self) -> str:
         return f"Deadline(remaining={self.remaining():.3f} s)"

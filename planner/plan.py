@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from typing import Any
 
 from .backends.base import Backend, BackendOutcome, BackendUnavailable, SolveOptions, Verifier
@@ -81,8 +82,10 @@ def _run(problem: Problem, backend: Backend, options: SolveOptions) -> tuple[Bac
     return outcome, planned
 
 
-def plan(problem: Problem | dict[str, Any], **overrides: Any) -> PlanResult:
-    """Plan a grasp (SPEC section 5). ``overrides`` replace fields of ``problem.options``.
+def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None = None,
+         **overrides: Any) -> PlanResult:
+    """Plan a grasp (SPEC section 5). ``overrides`` replace fields of ``problem.options``;
+    ``cancel()`` True stops the search as the time limit would (a job's cancellation flag).
 
     Examples
     --------
@@ -105,7 +108,7 @@ def plan(problem: Problem | dict[str, Any], **overrides: Any) -> PlanResult:
         max_solutions=o.max_solutions,
         time_limit_s=o.time_limit,
         solver=o.solver,
-        deadline=Deadline(t0 + o.time_limit),
+        deadline=Deadline(t0 + o.time_limit, cancel),
         verifier=Verifier(problem),
     )
     chain = route(problem) if o.method == AUTO else [o.method]

@@ -57,6 +57,11 @@ class Axis(BaseModel):
             raise ValueError(f"axis field {self.field!r}: empty path component")
         return self
 
+    @property
+    def count(self) -> int:
+        """How many points (without making them: a huge ``num`` is refused, not allocated)."""
+        return len(self.values) if self.values is not None else int(self.linspace[2])  # type: ignore[index]
+
     def points(self) -> list[Any]:
         if self.values is not None:
             return list(self.values)
@@ -80,7 +85,7 @@ class SweepSpec(BaseModel):
 
     @property
     def size(self) -> int:
-        return math.prod(len(a.points()) for a in self.axes)
+        return math.prod(a.count for a in self.axes)
 
     def base(self) -> dict[str, Any]:
         """The base problem with the sweep's option overrides."""

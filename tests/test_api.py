@@ -81,16 +81,22 @@ def test_health_version_docs(client: TestClient) -> None:
 def test_openapi_has_examples_and_models(client: TestClient) -> None:
     spec = client.get("/openapi.json").json()
     operations = [(path, verb, op) for path, item in spec["paths"].items() for verb, op in item.items()]
-    assert len(operations) == 12
+    assert len(operations) == 18
     for path, verb, op in operations:
-        if verb == "post":
+        if verb == "post" and not path.endswith("/cancel"):  # cancel has no body
             examples = op["requestBody"]["content"]["application/json"]["examples"]
             assert examples, path
+        success = next(code for code in op["responses"] if code.startswith("2"))
         if path == "/v1/render":  # the drawing: image/svg+xml, no JSON model
-            assert list(op["responses"]["200"]["content"]) == ["image/svg+xml"]
+            assert list(op["responses"][success]["content"]) == ["image/svg+xml"]
+        elif path == "/v1/jobs/{job_id}/result":  # JSON, JSON lines, Parquet or SVG
+            assert set(op["responses"][success]["content"]) == {
+                "application/json", "application/x-ndjson", "application/vnd.apache.parquet", "image/svg+xml"}
+        elif verb == "delete":
+            assert success == "204"
         else:
-            ok = op["responses"]["200"]["content"]["application/json"]["schema"]
-            assert "$ref" in ok, f"{verb} {path}: the 200 response has no model"
+            ok = op["responses"][success]["content"]["application/json"]["schema"]
+            assert "$ref" in ok, f"{verb} {path}: the {success} response has no model"
         if path.startswith("/v1"):
             for code in ("422", "413", "503"):
                 assert code in op["responses"], (path, code)

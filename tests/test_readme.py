@@ -38,7 +38,10 @@ def test_the_settings_table_is_the_settings_class():
     compose = (ROOT / "compose.yaml").read_text()
     for name, field in Settings.model_fields.items():  # compose passes every setting, with its default
         default = "" if field.default is None else str(field.default).removesuffix(".0")
+        if name == "data_dir":  # the container's volume
+            default = "/data"
         assert f"GRASP_PLANNER_{name.upper()}: ${{GRASP_PLANNER_{name.upper()}:-{default}}}" in compose
+    assert "- planner-data:/data" in compose and "ENV GRASP_PLANNER_DATA_DIR=/data" in (ROOT / "Dockerfile").read_text()
 
 
 def test_the_two_commands_are_the_ci_command():

@@ -1,0 +1,59 @@
+"""What the routers get injected (``Depends``): the settings, the worker pool's ``compute``, the job
+service. All are built once per app by :func:`api.app.create_app` and kept on ``app.state``."""
+
+from collections.abc import Callable, Sequence
+from typing import Annotated, Any
+
+from fastapi import Depends, Request
+from starlette.exceptions import HTTPException
+
+from .errors import BadInput
+from .limits import COMPUTE_TIMEOUT_S, RETRY_AFTER_S, Settings
+from .pool import Overloaded, TaskError, TaskTimeout, WorkerPool
+
+
+class Compute:
+    """``await compute(fn, args)``: ``fn(*args)`` in the request pool. Over capacity -> 503, the
+    task's ValueError -> 422, overrun -> ``on_timeout(reason)`` if given, else 503."""
+
+    def __init__(self, pool: WorkerPool) -> None:
+        self.pool = pool
+
+    async def __call__(self, fn: Callable[..., Any], args: Sequence[Any], timeout: float | None = None,
+                       on_timeout: Callable[[str], Any] | None = None) -> Any:
+        limit = COMPUTE_TIMEOUT_S if timeout is None else timeout
+        retry = {"Retry-After": str(RETRY_AFTER_S)}
+        try:
+            return await self.pool.run(fn, args, limit)
+        except Overloaded as exc:
+            raise HTTPException(503, f"{exc}: retry later", headers=retry) from None
+        except TaskTimeout as exc:
+            if on_timeout is not None:
+                return on_timeout(str(exc))
+            raise HTTPException(503, f"computation exceeded the server limit of {limit:g} s ({exc})",
+                                headers=retry) from None
+        except TaskError as exc:
+            if exc.kind == "value_error":
+                raise BadInput(exc.message) from None
+            raise RuntimeError(f"worker task {getattr(fn, '__name__', fn)} failed:\n{exc.message}") from None
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_pool(request: Request) -> WorkerPool:
+    return request.app.state.pool
+
+
+def get_compute(request: Request) -> Compute:
+    return request.app.state.compute
+
+
+def get_jobs(request: Request) -> Any:
+    return request.app.state.jobs
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+PoolDep = Annotated[WorkerPool, Depends(get_pool)]
+ComputeDep = Annotated[Compute, Depends(get_compute)]

@@ -1,0 +1,108 @@
+"""Error bodies and handlers: every 4xx/5xx is ``{"detail", "errors"}`` (:class:`api.models.ErrorResponse`)
+with the field named, in the library's ``field.path: rule`` format."""
+
+from collections.abc import Mapping, Sequence
+from typing import Any, cast
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from pydantic import ValidationError
+from starlette.exceptions import HTTPException
+
+from planner.schema import format_validation_error
+
+from .logging import configure
+from .models import ErrorResponse, FieldError
+
+log = configure()
+
+
+def error_response(status: int, detail: str, errors: Sequence[FieldError] = (),
+                   headers: Mapping[str, str] | None = None) -> JSONResponse:
+    body = ErrorResponse(detail=detail, errors=list(errors))
+    return JSONResponse(body.model_dump(), status_code=status, headers=dict(headers or {}))
+
+
+class _Errors:
+    """Quacks like a ValidationError for :func:`planner.schema.format_validation_error`."""
+
+    def __init__(self, errors: Sequence[Any]) -> None:
+        self._errors = list(errors)
+
+    def errors(self) -> list[Any]:
+        return self._errors
+
+
+def field_errors(raw: Sequence[Any], prefix: tuple[str | int, ...] = ()) -> list[FieldError]:
+    """Pydantic errors in the library's ``field.path: rule`` format (``body`` dropped, ``prefix``
+    put in front: a job's ``spec`` validated on its own reports ``spec.axes.0.field``)."""
+    out = []
+    for e in raw:
+        loc = tuple(e.get("loc", ()))
+        if loc[:1] == ("body",) and len(loc) > 1:
+            loc = loc[1:]
+        if e.get("type") == "json_invalid":
+            reason = (e.get("ctx") or {}).get("error", "malformed")
+            e = {**e, "msg": f"invalid JSON ({reason} at position {loc[-1] if loc else '?'})"}
+            loc = ("body",)
+        line = format_validation_error(cast(ValidationError, _Errors([{**e, "loc": loc}])))
+        field, _sep, message = line.partition(": ")
+        if prefix:
+            field = ".".join(map(str, prefix)) + ("" if field == "(root)" else "." + field)
+        out.append(FieldError(field=field, message=message))
+    return out
+
+
+def invalid(errors: list[FieldError]) -> JSONResponse:
+    """A 422 with one ``field: rule`` line per error."""
+    return error_response(422, "\n".join(f"{e.field}: {e.message}" for e in errors), errors)
+
+
+class BadInput(Exception):
+    """The input is unusable (a task's ValueError, a server limit): 422. The message is
+    ``field.path: rule`` (or a bare rule, reported for ``body``)."""
+
+
+async def _on_validation_error(_request: Request, exc: Exception) -> JSONResponse:
+    return invalid(field_errors(cast(RequestValidationError, exc).errors()))
+
+
+async def _on_http_error(_request: Request, exc: Exception) -> JSONResponse:
+    exc = cast(HTTPException, exc)
+    if exc.status_code == 400:  # FastAPI's "error parsing the body" (e.g. not UTF-8): bad JSON is a 422
+        return invalid([FieldError(field="body", message=f"invalid JSON ({exc.detail})")])
+    return error_response(exc.status_code, str(exc.detail), headers=exc.headers)
+
+
+async def _on_bad_input(_request: Request, exc: Exception) -> JSONResponse:
+    message = str(exc)
+    field, sep, rule = message.partition(": ")
+    if not sep or " " in field:
+        field, rule = "body", message
+    return invalid([FieldError(field=field, message=rule)])
+
+
+async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:
+    log.error("unhandled error on %s", request.url.path, exc_info=exc)
+    return error_response(500, "internal server error (logged)")
+
+
+def install(app: FastAPI) -> None:
+    app.add_exception_handler(RequestValidationError, _on_validation_error)
+    app.add_exception_handler(HTTPException, _on_http_error)
+    app.add_exception_handler(BadInput, _on_bad_input)
+    app.add_exception_handler(Exception, _on_unexpected)
+
+
+#: the error responses every /v1 operation documents
+ERRORS: dict[int | str, dict[str, Any]] = {
+    code: {"model": ErrorResponse, "description": text}
+    for code, text in (
+        (413, "request body larger than the server limit"),
+        (415, "the body is not Content-Type: application/json"),
+        (422, "invalid input: each line names the field and the rule"),
+        (500, "server bug (never caused by input)"),
+        (503, "over capacity: retry after the Retry-After header's seconds"),
+    )
+}

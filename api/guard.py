@@ -1,0 +1,83 @@
+"""ASGI middleware that checks what can be checked before a body is parsed: the bearer token, the
+body size and that a /v1 body is JSON."""
+
+import secrets
+
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from .errors import error_response
+from .models import FieldError
+
+
+class Guard:
+    """Checks what can be checked before the body is parsed: the token, the body size, then that a
+    /v1 body is JSON (415 naming ``Content-Type: application/json`` otherwise).
+
+    The body is read here, at most ``max_body`` bytes, and handed on; an unauthenticated
+    request to ``/v1`` gets 401 whatever its body.
+    """
+
+    def __init__(self, app: ASGIApp, token: str | None, max_body: int) -> None:
+        self.app = app
+        self.token = token
+        self.max_body = max_body
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        if self.token is not None and scope["path"].startswith("/v1") and not self._authorized(scope):
+            await error_response(401, "missing or wrong bearer token (Authorization: Bearer <token>)",
+                                 headers={"WWW-Authenticate": "Bearer"})(scope, receive, send)
+            return
+        headers = dict(scope.get("headers") or [])
+        limit = f"larger than the server limit of {self.max_body} bytes"
+        too_large = error_response(413, f"body: {limit}", [FieldError(field="body", message=limit)])
+        try:
+            declared = int(headers.get(b"content-length", b"0"))
+        except ValueError:
+            declared = 0
+        if declared > self.max_body:
+            await too_large(scope, receive, send)
+            return
+        chunks: list[bytes] = []
+        size = 0
+        more = True
+        while more:
+            message = await receive()
+            if message["type"] == "http.disconnect":
+                return
+            chunk = message.get("body", b"")
+            size += len(chunk)
+            if size > self.max_body:
+                await too_large(scope, receive, send)
+                return
+            chunks.append(chunk)
+            more = message.get("more_body", False)
+        if size and scope.get("method") in ("POST", "PUT", "PATCH") and scope["path"].startswith("/v1"):
+            media = headers.get(b"content-type", b"").split(b";")[0].strip().lower()
+            if media != b"application/json":
+                got = media.decode("latin-1") or "none"
+                rule = f"the body must be JSON: send Content-Type: application/json (got {got})"
+                await error_response(415, f"Content-Type: {rule}",
+                                     [FieldError(field="Content-Type", message=rule)])(scope, receive, send)
+                return
+        replayed = False
+
+        async def replay() -> Message:
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": b"".join(chunks), "more_body": False}
+            return await receive()
+
+        await self.app(scope, replay, send)
+
+    def _authorized(self, scope: Scope) -> bool:
+        assert self.token is not None
+        for name, value in scope.get("headers") or []:
+            if name == b"authorization":
+                scheme, _, credentials = value.decode("latin-1").partition(" ")
+                return scheme.lower() == "bearer" and secrets.compare_digest(
+                    credentials.strip().encode(), self.token.encode())
+        return False

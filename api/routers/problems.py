@@ -1,0 +1,41 @@
+"""The bundled problems and the planning methods."""
+
+from fastapi import APIRouter
+from starlette.exceptions import HTTPException
+
+import problems
+from planner.backends.registry import METHODS
+from planner.schema import Problem
+
+from ..models import ErrorResponse, MethodList, MethodSummary, ProblemList, ProblemSummary
+
+router = APIRouter(tags=["problems"])
+
+
+@router.get("/methods", operation_id="list_methods", response_model=MethodList,
+            summary="The planning methods and their capabilities")
+async def get_methods() -> MethodList:
+    return MethodList(
+        auto="one interacting finger: enumeration (milp as the fallback); several: master "
+             "(enumeration as the fallback)",
+        methods=[MethodSummary(name=m.name, summary=m.summary, proves_infeasibility=m.proves_infeasibility,
+                               exact=m.exact, solvers=list(m.solvers), max_fingers=m.max_fingers,
+                               max_phalanges=m.max_phalanges) for m in METHODS])
+
+
+@router.get("/problems", operation_id="list_problems", response_model=ProblemList, summary="The bundled problems")
+async def get_problems() -> ProblemList:
+    rows = []
+    for name in problems.names():
+        d = problems.load(name)
+        rows.append(ProblemSummary(name=name, description=d.get("description"),
+                                   expected_status=(d.get("expected") or {}).get("status")))
+    return ProblemList(problems=rows)
+
+
+@router.get("/problems/{name}", operation_id="get_problem", response_model=Problem, summary="One bundled problem",
+            responses={404: {"model": ErrorResponse, "description": "unknown problem"}})
+async def get_problem(name: str) -> Problem:
+    if name not in problems.names():
+        raise HTTPException(404, f"name: unknown problem {name!r}; known: {', '.join(problems.names())}")
+    return Problem.model_validate(problems.load(name))

@@ -1,0 +1,22 @@
+"""``POST /v1/verify``: grasps -> the exact verifier's reports."""
+
+from typing import Annotated
+
+from fastapi import APIRouter, Body
+
+from .. import tasks
+from ..deps import ComputeDep
+from ..examples import examples
+from ..models import VerifyRequest, VerifyResponse
+
+router = APIRouter(tags=["verify"])
+
+
+@router.post("/verify", operation_id="verify", response_model=VerifyResponse,
+             summary="Check grasps with the exact verifier")
+async def post_verify(body: Annotated[VerifyRequest, Body(openapi_examples=examples()["verify"])],
+                      compute: ComputeDep) -> VerifyResponse:
+    """One report per grasp (SPEC section 3), each with ``valid`` and the violations."""
+    grasps = [g.model_dump(mode="json") for g in body.grasps]
+    reports = await compute(tasks.verify_task, (body.problem.model_dump(mode="json"), grasps))
+    return VerifyResponse.model_validate({"reports": reports})

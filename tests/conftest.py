@@ -1,0 +1,9 @@
+"""Every app and server the tests start keeps its job store in a temporary directory of its test
+process (not the user's ``~/.local/share/grasp-planner``); a test that needs its own passes
+``data_dir`` or sets GRASP_PLANNER_DATA_DIR."""
+
+import os
+import tempfile
+
+if "GRASP_PLANNER_DATA_DIR" not in os.environ or os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ["GRASP_PLANNER_DATA_DIR"] = tempfile.mkdtemp(prefix="grasp-planner-test-data-")
