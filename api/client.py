@@ -16,7 +16,9 @@ No server needed? Call :func:`planner.plan` and :func:`planner.verify` in-proces
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import json
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from types import TracebackType
 from typing import Any, TypeVar
 from urllib.parse import quote
@@ -29,6 +31,8 @@ from planner.schema import Finger, GraspSpec, Problem
 from .models import (
     FamilyResponse,
     Health,
+    Job,
+    JobList,
     KinematicsResponse,
     PlanResponse,
     PrimaryResponse,
@@ -40,7 +44,10 @@ from .models import (
     VersionInfo,
 )
 
-__all__ = ["PlannerClient", "PlannerError"]
+__all__ = ["PlannerClient", "PlannerError", "JobFailed"]
+
+#: the job statuses after which nothing changes
+FINISHED = ("done", "failed", "cancelled")
 
 M = TypeVar("M", bound=BaseModel)
 Json = dict[str, Any]
@@ -57,6 +64,14 @@ class PlannerError(Exception):
         self.message = message
         self.errors = [dict(e) for e in errors]
         self.retry_after = retry_after
+
+
+class JobFailed(Exception):
+    """:meth:`PlannerClient.wait` saw the job end ``failed`` or ``cancelled``; ``job`` is its record."""
+
+    def __init__(self, job: Job) -> None:
+        super().__init__(f"job {job.id} {job.status}" + (f": {job.error}" if job.error else ""))
+        self.job = job
 
 
 def _json(value: BaseModel | Mapping[str, Any]) -> Json:
@@ -183,3 +198,86 @@ class PlannerClient:
         if max_points is not None:
             body["max_points"] = max_points
         return self._call(ReachableResponse, "POST", "/v1/reachable", body)
+
+    # -- jobs -----------------------------------------------------------------------------------
+
+    def submit(self, kind: str, spec: Problem | Mapping[str, Any]) -> Job:
+        """``POST /v1/jobs``: queue a ``"plan"`` (spec: a problem), a ``"sweep"`` (a sweep file's
+        content) or a ``"catalog"`` (``{"finger", "phalanges"}``); the job record (status queued)."""
+        return self._call(Job, "POST", "/v1/jobs", {"kind": kind, "spec": _json(spec)})
+
+    def job(self, job_id: str) -> Job:
+        """``GET /v1/jobs/{id}``: status, progress, timestamps, error."""
+        return self._call(Job, "GET", f"/v1/jobs/{quote(job_id, safe='')}")
+
+    def jobs(self, offset: int = 0, limit: int = 20, status: str | None = None) -> JobList:
+        """``GET /v1/jobs``: one page of the jobs, newest first."""
+        params: dict[str, Any] = {"offset": offset, "limit": limit}
+        if status is not None:
+            params["status"] = status
+        response = self._http.get("/v1/jobs", params=params)
+        if response.status_code >= 400:
+            raise self._error(response)
+        return JobList.model_validate(response.json())
+
+    def wait(self, job_id: str, timeout: float | None = None, poll: float = 0.25,
+             progress: Callable[[Job], Any] | None = None) -> Job:
+        """Poll until the job is done and return its record; ``progress(job)`` is called on every
+        poll (``job.progress.done`` of ``job.progress.total``). Raises :class:`JobFailed` if it
+        ended failed or cancelled, TimeoutError after ``timeout`` seconds (the job runs on)."""
+        end = None if timeout is None else time.monotonic() + timeout
+        while True:
+            job = self.job(job_id)
+            if progress is not None:
+                progress(job)
+            if job.status == "done":
+                return job
+            if job.status in FINISHED:
+                raise JobFailed(job)
+            if end is not None and time.monotonic() >= end:
+                raise TimeoutError(f"job {job_id} still {job.status} after {timeout:g} s")
+            time.sleep(poll if end is None else max(0.0, min(poll, end - time.monotonic())))
+
+    def result(self, job_id: str, offset: int = 0, limit: int | None = None) -> Any:
+        """A done job's result: a plan job's result as :class:`PlanResponse`; a sweep's or a
+        catalog's rows (dicts), all of them (fetched page by page) unless ``limit``."""
+        path = f"/v1/jobs/{quote(job_id, safe='')}/result"
+        response = self._http.get(path, params={"offset": offset, **({"limit": limit} if limit else {})},
+                                  headers={"Accept": "application/json, application/x-ndjson"})
+        if response.status_code >= 400:
+            raise self._error(response)
+        if response.headers.get("content-type", "").startswith("application/json"):
+            return PlanResponse.model_validate(response.json())
+        rows = [json.loads(line) for line in response.text.splitlines() if line.strip()]
+        if limit is not None:
+            return rows
+        return rows + list(self._pages(path, offset + len(rows), int(response.headers.get("X-Total-Count", 0))))
+
+    def _pages(self, path: str, offset: int, total: int) -> Iterator[dict[str, Any]]:
+        while offset < total:
+            response = self._http.get(path, params={"offset": offset}, headers={"Accept": "application/x-ndjson"})
+            if response.status_code >= 400:
+                raise self._error(response)
+            page = [json.loads(line) for line in response.text.splitlines() if line.strip()]
+            if not page:
+                return
+            yield from page
+            offset += len(page)
+
+    def result_parquet(self, job_id: str) -> bytes:
+        """A done sweep's or catalog's table as Parquet bytes (``pyarrow.parquet.read_table(io.BytesIO(b))``)."""
+        response = self._http.get(f"/v1/jobs/{quote(job_id, safe='')}/result",
+                                  headers={"Accept": "application/vnd.apache.parquet"})
+        if response.status_code >= 400:
+            raise self._error(response)
+        return response.content
+
+    def cancel(self, job_id: str) -> Job:
+        """``POST /v1/jobs/{id}/cancel``: a queued job ends at once, a running one within ~2 s."""
+        return self._call(Job, "POST", f"/v1/jobs/{quote(job_id, safe='')}/cancel")
+
+    def delete(self, job_id: str) -> None:
+        """``DELETE /v1/jobs/{id}``: the job and its results (cancelled first if it runs)."""
+        response = self._http.delete(f"/v1/jobs/{quote(job_id, safe='')}")
+        if response.status_code >= 400:
+            raise self._error(response)

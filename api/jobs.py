@@ -326,7 +326,10 @@ class JobService:
         pending = set(futures)
         try:
             while pending and not run.cancelled:
-                finished, pending = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED")
+                try:
+                    finished, pending = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED")
+                except TimeoutError:  # none finished in the half second: look at the flag again
+                    continue
                 for fut in finished:
                     task = futures[fut]
                     if fut.status != "finished":

@@ -3,6 +3,9 @@
     with serve({"GRASP_PLANNER_TOKEN": "s3cret"}) as server:
         PlannerClient(server.url, token="s3cret").health()
 
+    cluster = DaskCluster(2)      # `dask scheduler` + 2 `dask worker` processes on 127.0.0.1
+    ...; cluster.close()
+
 The server is a uvicorn subprocess (``python -m uvicorn api.app:create_app --factory``), so it
 has its own interpreter, event loop and worker pool, as in production.
 """
@@ -81,3 +84,33 @@ def serve(env: Mapping[str, str] | None = None, *, command: list[str] | None = N
                 except subprocess.TimeoutExpired:
                     proc.kill()
                     proc.wait(5)
+
+
+class DaskCluster:
+    """A real Dask cluster on loopback: the ``dask scheduler`` and ``workers`` ``dask worker``
+    processes (one thread each, no nanny: kill -9 one and it is gone), ready when built."""
+
+    def __init__(self, workers: int = 2) -> None:
+        self.port = free_port()
+        self.address = f"tcp://127.0.0.1:{self.port}"
+        self._bin = Path(sys.executable).parent
+        env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+        self.scheduler = subprocess.Popen([str(self._bin / "dask"), "scheduler", "--host", "127.0.0.1", "--port",
+                                           str(self.port), "--no-dashboard"], env=env,
+                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.workers = [self._worker(env) for _ in range(workers)]
+        from distributed import Client
+
+        with Client(self.address, timeout="30s") as c:
+            c.wait_for_workers(workers, timeout=60)
+
+    def _worker(self, env: Mapping[str, str]) -> subprocess.Popen[bytes]:
+        return subprocess.Popen([str(self._bin / "dask"), "worker", self.address, "--nthreads", "1", "--nworkers",
+                                 "1", "--no-dashboard", "--no-nanny", "--host", "127.0.0.1"], env=dict(env),
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+    def close(self) -> None:
+        for p in [*self.workers, self.scheduler]:
+            if p.poll() is None:
+                p.kill()
+            p.wait(timeout=30)

@@ -313,7 +313,7 @@ def _user_path(loc: tuple) -> list:
     return out
 
 
-_PATH_IN_MESSAGE = re.compile(r"^([A-Za-z_]\w*(?:\.\w+)+): (.*)$", re.S)
+_PATH_IN_MESSAGE = re.compile(r"^([A-Za-z_]\w*(?:\.\w+)*): (.*)$", re.S)
 
 
 def format_validation_error(err: ValidationError) -> str:

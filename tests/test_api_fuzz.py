@@ -2,7 +2,8 @@
 
 Every operation gets its documented examples and bounded, derandomized generated cases, sent to
 a real uvicorn server: no answer may be a 5xx, and every answer must conform to the schema
-(status code, content type, headers, body). Plans are capped at 0.3 s by the server.
+(status code, content type, headers, body). Plans are capped at 0.3 s by the server; jobs by
+small grid, K and queue limits.
 """
 
 from __future__ import annotations
@@ -33,8 +34,10 @@ CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance,
 
 @pytest.fixture(scope="module")
 def server() -> Iterator[Server]:
+    # jobs: small limits, so that what the fuzzer submits stays cheap (and a full queue is a 503)
     with serve({"GRASP_PLANNER_MAX_TIME_LIMIT": "0.3", "GRASP_PLANNER_WORKERS": "2",
-                "GRASP_PLANNER_QUEUE": "8"}) as s:
+                "GRASP_PLANNER_QUEUE": "8", "GRASP_PLANNER_JOB_WORKERS": "1", "GRASP_PLANNER_MAX_SWEEP_POINTS": "20",
+                "GRASP_PLANNER_MAX_CATALOG_K": "4", "GRASP_PLANNER_MAX_QUEUED_JOBS": "4"}) as s:
         yield s
 
 

@@ -8,7 +8,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -18,6 +17,7 @@ import pytest
 from pydantic import ValidationError
 
 import problems
+from api.testing import DaskCluster as Cluster
 from planner.batch import parts_dir, read_rows
 from planner.catalog import catalog
 from planner.cli import main
@@ -86,38 +86,6 @@ def test_a_sweep_finds_a_grasp_exactly_at_the_primary_circle(tmp_path, capsys):
 
 
 # -- a real Dask cluster -------------------------------------------------------------------------
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Cluster:
-    def __init__(self, workers: int = 2) -> None:
-        self.port = _free_port()
-        self.address = f"tcp://127.0.0.1:{self.port}"
-        env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
-        self.scheduler = subprocess.Popen([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port",
-                                           str(self.port), "--no-dashboard"], env=env,
-                                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        self.workers = [self._worker(env) for _ in range(workers)]
-        from distributed import Client
-
-        with Client(self.address, timeout="30s") as c:
-            c.wait_for_workers(workers, timeout=60)
-
-    def _worker(self, env):
-        return subprocess.Popen([str(BIN / "dask"), "worker", self.address, "--nthreads", "1", "--nworkers", "1",
-                                 "--no-dashboard", "--no-nanny", "--host", "127.0.0.1"], env=env,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-
-    def close(self) -> None:
-        for p in [*self.workers, self.scheduler]:
-            if p.poll() is None:
-                p.kill()
-            p.wait(timeout=30)
 
 
 @pytest.fixture(scope="module")

@@ -417,6 +417,167 @@ def test_page_shows_the_servers_message_next_to_the_field(page: Any) -> None:
     assert "not valid JSON" in page.inner_text("#problem-json-error")
 
 
+# --------------------------------------------------------------------------------------------
+# the sweep panel: a job over the problem's fields, polled, its map shown (issue 11)
+# --------------------------------------------------------------------------------------------
+
+
+def _sweep_ready(page: Any) -> None:
+    """The token typed, the first problem loaded and the sweep's default axes filled in from it."""
+    _enter_token(page)
+    page.wait_for_function(f"document.getElementById('problem-json').value.includes('\"{PRIMARY}\"')")
+    page.wait_for_function("document.getElementById('sweep-field-0').value !== ''")
+
+
+def _set_axis(page: Any, i: int, field: str | None = None, num: str | None = None) -> None:
+    if field is not None:
+        page.fill(f"#sweep-field-{i}", field)
+    if num is not None:
+        page.fill(f"#sweep-num-{i}", num)
+
+
+def _is_job_post(response: Any) -> bool:
+    return response.url.endswith("/v1/jobs") and response.request.method == "POST"
+
+
+def test_page_sweep_runs_and_shows_its_map(page: Any, server: Server) -> None:
+    _sweep_ready(page)
+    # the defaults: the object's centre, x then y, +- 2 radii in 11 points each
+    obj = load()["object"]
+    for i in (0, 1):
+        assert page.input_value(f"#sweep-field-{i}") == f"object.center.{i}"
+        assert float(page.input_value(f"#sweep-start-{i}")) == pytest.approx(obj["center"][i] - 2 * obj["radius"],
+                                                                              rel=1e-5)
+        assert float(page.input_value(f"#sweep-stop-{i}")) == pytest.approx(obj["center"][i] + 2 * obj["radius"],
+                                                                             rel=1e-5)
+        assert page.input_value(f"#sweep-num-{i}") == "11"
+    assert page.input_value("#sweep-time-limit") == "2"
+    assert page.locator("#sweep-cancel").is_hidden()
+
+    _set_axis(page, 0, num="5")  # 5 x 5: the unmoved centre in the middle
+    _set_axis(page, 1, num="5")
+    with page.expect_response(_is_job_post) as answered:
+        page.click("#sweep-run")
+    response = answered.value
+    assert response.status == 202
+    job_id = response.json()["id"]
+    body = response.request.post_data_json
+    # the problem being edited goes as an object (not its name), the cheap time limit as an option
+    assert body["kind"] == "sweep" and isinstance(body["spec"]["problem"], dict)
+    assert body["spec"]["problem"]["name"] == PRIMARY and "expected" not in body["spec"]["problem"]
+    assert body["spec"]["options"] == {"time_limit": 2}
+    assert [a["field"] for a in body["spec"]["axes"]] == ["object.center.0", "object.center.1"]
+    assert [a["linspace"][2] for a in body["spec"]["axes"]] == [5, 5]
+    assert response.request.headers["authorization"] == f"Bearer {TOKEN}"
+
+    # polled to the end (with the token), then the map: one cell per grid point, in the sweep panel
+    page.wait_for_selector("#sweep-panel #sweep-map svg rect.cell", state="attached")
+    cells = page.locator("#sweep-map svg rect.cell")
+    assert cells.count() == 25
+    points = sorted(int(p) for p in page.eval_on_selector_all(
+        "#sweep-map svg rect.cell", "els => els.map(e => e.getAttribute('data-point'))"))
+    assert points == list(range(25))
+    assert page.locator("#sweep-figure").is_visible()
+    assert "object.center.0" in page.inner_text("#sweep-caption") and "5 × 5" in page.inner_text("#sweep-caption")
+    assert page.inner_text("#sweep-status") == f"Sweep {job_id} done: 25 points"
+    assert page.inner_text("#sweep-progress-text") == "25 / 25 points"
+    assert page.get_attribute("#sweep-progress", "value") == "25"
+    assert page.locator("#sweep-cancel").is_hidden() and page.locator("#sweep-run").is_enabled()
+    assert page.locator("#sweep-error").is_hidden()
+
+    # the map is the server's: every cell's status as the job's rows have it
+    with PlannerClient(server.url, token=TOKEN) as planner:
+        assert planner.job(job_id).status == "done"
+        rows = planner.result(job_id)
+    statuses = dict(zip(
+        page.eval_on_selector_all("#sweep-map svg rect.cell", "els => els.map(e => e.getAttribute('data-point'))"),
+        page.eval_on_selector_all("#sweep-map svg rect.cell", "els => els.map(e => e.getAttribute('data-status'))"),
+        strict=True))
+    assert statuses == {str(r["point"]): r["status"] for r in rows}
+    # the primary circle is grasped at its own centre only (a one-finger fixture): the grid's middle
+    assert statuses["12"] == "optimal" and list(statuses.values()).count("optimal") == 1
+    assert page.get_attribute("#sweep-map svg rect.cell[data-point='12']", "fill-opacity") is not None  # shaded by eps
+    assert page.inner_text("#sweep-summary") == "1 optimal, 24 infeasible"
+    # each cell says which point it is
+    first = page.locator("#sweep-map svg rect.cell[data-point='0'] title").text_content()
+    assert first.startswith("object.center.0 = ") and rows[0]["status"] in first
+
+    # one axis: a strip of its points
+    page.uncheck("#sweep-axis-1-on")
+    assert page.locator("#sweep-field-1").is_disabled()
+    _set_axis(page, 0, num="3")
+    with page.expect_request(lambda r: r.url.endswith("/v1/jobs") and r.method == "POST") as sent:
+        page.click("#sweep-run")
+    assert [a["field"] for a in sent.value.post_data_json["spec"]["axes"]] == ["object.center.0"]
+    page.wait_for_function("document.querySelectorAll('#sweep-map svg rect.cell').length === 3")
+    assert page.inner_text("#sweep-status").endswith("done: 3 points")
+
+
+def test_page_sweep_shows_the_servers_errors(page: Any, server: Server) -> None:
+    _sweep_ready(page)
+    _set_axis(page, 1, num="3")
+
+    # num 0: the server's 422 (spec.axes.0) under the first axis, no job
+    _set_axis(page, 0, num="0")
+    with page.expect_response(_is_job_post) as answered:
+        page.click("#sweep-run")
+    assert answered.value.status == 422
+    axis_error = page.locator("#sweep-axis-0-error")
+    axis_error.wait_for(state="visible")
+    assert axis_error.inner_text() == ("axis 'object.center.0': linspace needs finite start, stop and num >= 1")
+    assert "rejected" in page.inner_text("#sweep-status")
+    assert page.locator("#sweep-axis-1-error").is_hidden()
+    assert page.locator("#sweep-map svg").count() == 0 and page.locator("#sweep-run").is_enabled()
+
+    # a fractional count: the message names the input (linspace.2 -> Points)
+    _set_axis(page, 0, num="2.5")
+    page.click("#sweep-run")
+    page.wait_for_function("document.getElementById('sweep-num-0').getAttribute('aria-invalid') === 'true'")
+    assert "integer" in page.inner_text("#sweep-axis-0-error")
+
+    # a field that is not in the problem: the job runs, every point says why it was not planned
+    _set_axis(page, 0, num="3")
+    _set_axis(page, 1, field="object.nope")
+    with page.expect_response(_is_job_post) as answered:
+        page.click("#sweep-run")
+    assert answered.value.status == 202  # known only when the field is set in the problem
+    page.wait_for_function("document.querySelectorAll('#sweep-map svg rect.cell').length === 9")
+    assert page.locator("#sweep-axis-0-error").is_hidden()
+    assert page.get_attribute("#sweep-num-0", "aria-invalid") is None
+    statuses = page.eval_on_selector_all("#sweep-map svg rect.cell", "els => els.map(e => e.dataset.status)")
+    assert statuses == ["error"] * 9
+    sweep_error = page.locator("#sweep-error")
+    assert sweep_error.is_visible()
+    text = sweep_error.inner_text()
+    with PlannerClient(server.url, token=TOKEN) as planner:
+        (reason,) = {r["error"] for r in planner.result(answered.value.json()["id"])}
+    assert reason == "object.nope: Extra inputs are not permitted"
+    assert "9 of 9 points could not be planned" in text and f"{reason} (9 points)" in text
+    assert page.get_attribute("#sweep-status", "data-kind") == "error"
+    assert page.inner_text("#sweep-summary") == "9 error"
+
+
+def test_page_sweep_can_be_cancelled(page: Any, server: Server) -> None:
+    _sweep_ready(page)
+    _set_axis(page, 0, num="60")
+    _set_axis(page, 1, num="60")  # 3600 points: seconds of work, cancelled long before the end
+    with page.expect_response(_is_job_post) as answered:
+        page.click("#sweep-run")
+    job_id = answered.value.json()["id"]
+    page.locator("#sweep-cancel").wait_for(state="visible")
+    assert page.locator("#sweep-run").is_disabled()
+    page.wait_for_function("document.getElementById('sweep-progress-text').textContent.endsWith('/ 3600 points')")
+    with page.expect_response(lambda r: r.url.endswith(f"/v1/jobs/{job_id}/cancel")) as cancelled:
+        page.click("#sweep-cancel")
+    assert cancelled.value.status == 202
+    page.wait_for_function("document.getElementById('sweep-status').textContent.includes('cancelled')")
+    assert page.inner_text("#sweep-status").startswith(f"Sweep {job_id} cancelled after ")
+    assert page.locator("#sweep-cancel").is_hidden() and page.locator("#sweep-run").is_enabled()
+    assert page.locator("#sweep-map svg").count() == 0
+    with PlannerClient(server.url, token=TOKEN) as planner:
+        assert planner.job(job_id).status == "cancelled"
+
+
 def test_page_screenshot(page: Any, tmp_path: Path) -> None:
     """The README's picture: a planned grasp on the cylinder, its status and contacts."""
     _enter_token(page)

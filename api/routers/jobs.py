@@ -1,6 +1,7 @@
 """``/v1/jobs``: long work in the background (:mod:`api.jobs`), stored (:mod:`api.store`)."""
 
 import asyncio
+import copy
 import io
 import json
 from datetime import UTC, datetime
@@ -12,7 +13,7 @@ from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 
 from planner.schema import Problem
-from planner.sweep import SweepSpec
+from planner.sweep import FieldPathError, SweepSpec, set_field
 
 from ..deps import SettingsDep, get_jobs
 from ..errors import BadInput, field_errors, invalid
@@ -81,9 +82,14 @@ def _validated(kind: str, spec: dict[str, Any], settings: Settings) -> dict[str,
             raise BadInput(f"spec.axes: the grid has {sweep.size} points, more than this server's limit of "
                            f"{settings.max_sweep_points} (GRASP_PLANNER_MAX_SWEEP_POINTS)")
         try:
-            sweep.base()
+            base = sweep.base()
         except ValueError as exc:
             raise BadInput(f"spec.{exc}") from None
+        for i, axis in enumerate(sweep.axes):  # a path that leads nowhere would make every row an error
+            try:
+                set_field(copy.deepcopy(base), axis.field, axis.points()[0])
+            except FieldPathError as exc:
+                raise BadInput(f"spec.axes.{i}.field: {exc}") from None
         return sweep.model_dump(mode="json")
     cat = CatalogSpec.model_validate(spec)
     if cat.phalanges > settings.max_catalog_k:

@@ -35,18 +35,38 @@
     drawing: $("drawing"),
     caption: $("drawing-caption"),
     contacts: $("contacts"),
+    results: $("results-panel"),
+    sweepPanel: $("sweep-panel"),
+    sweepForm: $("sweep-form"),
+    sweepAxis2: $("sweep-axis-1-on"),
+    sweepFields: $("sweep-fields"),
+    sweepTimeLimit: $("sweep-time-limit"),
+    sweepRun: $("sweep-run"),
+    sweepCancel: $("sweep-cancel"),
+    sweepDefaults: $("sweep-defaults"),
+    sweepStatus: $("sweep-status"),
+    sweepProgressRow: $("sweep-progress-row"),
+    sweepProgress: $("sweep-progress"),
+    sweepProgressText: $("sweep-progress-text"),
+    sweepError: $("sweep-error"),
+    sweepFigure: $("sweep-figure"),
+    sweepMap: $("sweep-map"),
+    sweepCaption: $("sweep-caption"),
+    sweepSummary: $("sweep-summary"),
   };
 
   let listLoaded = false;
   let firstShown = false; // the first problem is planned as soon as the page opens
   const FIRST_PROBLEM = "primary_2pi3_rho2";
+  const NDJSON = "application/x-ndjson";
 
   // ------------------------------------------------------------------------------------------
   // HTTP
   // ------------------------------------------------------------------------------------------
 
-  async function api(method, path, body) {
-    const headers = { Accept: "application/json, image/svg+xml" };
+  // accept: the Accept header (default: JSON or SVG); a JSON-lines answer comes back as a list of rows
+  async function api(method, path, body, accept) {
+    const headers = { Accept: accept || "application/json, image/svg+xml" };
     const token = el.token.value.trim();
     if (token) headers.Authorization = "Bearer " + token;
     if (body !== undefined) headers["Content-Type"] = "application/json";
@@ -58,7 +78,13 @@
     }
     const type = response.headers.get("Content-Type") || "";
     let data;
-    if (type.includes("json")) {
+    if (type.includes(NDJSON)) {
+      try {
+        data = (await response.text()).split("\n").filter((line) => line.trim()).map((line) => JSON.parse(line));
+      } catch (err) {
+        data = { detail: "unreadable answer: " + err.message, errors: [] };
+      }
+    } else if (type.includes("json")) {
       try {
         data = await response.json();
       } catch (err) {
@@ -77,12 +103,15 @@
   // errors next to their fields
   // ------------------------------------------------------------------------------------------
 
-  function clearErrors() {
-    document.querySelectorAll(".error").forEach((node) => {
-      node.hidden = true;
-      node.textContent = "";
-    });
-    document.querySelectorAll("[aria-invalid]").forEach((node) => node.removeAttribute("aria-invalid"));
+  // the errors shown in some parts of the page (default: the problem form and the plan result)
+  function clearErrors(parts) {
+    for (const part of parts || [el.form, el.results]) {
+      part.querySelectorAll(".error").forEach((node) => {
+        node.hidden = true;
+        node.textContent = "";
+      });
+      part.querySelectorAll("[aria-invalid]").forEach((node) => node.removeAttribute("aria-invalid"));
+    }
   }
 
   function showAt(errorId, inputId, text) {
@@ -195,7 +224,7 @@
   }
 
   async function loadList() {
-    clearErrors();
+    clearErrors([document]);
     loadMethods();
     const result = await api("GET", "/v1/problems");
     if (!result.ok) {
@@ -247,6 +276,7 @@
     delete shown.expected; // the known answer is for tests, not an input
     delete shown.description;
     el.json.value = JSON.stringify(shown, null, 2);
+    setSweepDefaults(shown);
     setStatus("Loaded " + name + ". Press Plan.", "");
     return true;
   }
@@ -455,16 +485,23 @@
     });
   }
 
-  function showDrawing(svgText, caption) {
-    const doc = new DOMParser().parseFromString(svgText, "image/svg+xml");
+  // an SVG document from the server as a node of this page, or null when it is not one
+  function importSvg(svgText, caption) {
+    const doc = new DOMParser().parseFromString(String(svgText), "image/svg+xml");
     const svg = doc.documentElement;
-    if (!svg || svg.nodeName !== "svg" || doc.getElementsByTagName("parsererror").length) {
-      showGeneral("the drawing could not be read");
-      return;
-    }
+    if (!svg || svg.nodeName !== "svg" || doc.getElementsByTagName("parsererror").length) return null;
     const node = document.importNode(svg, true);
     node.setAttribute("role", "img");
     node.setAttribute("aria-label", caption);
+    return node;
+  }
+
+  function showDrawing(svgText, caption) {
+    const node = importSvg(svgText, caption);
+    if (!node) {
+      showGeneral("the drawing could not be read");
+      return;
+    }
     node.removeAttribute("width");
     node.removeAttribute("height");
     el.drawing.replaceChildren(node);
@@ -515,7 +552,347 @@
     }
   }
 
+  // ------------------------------------------------------------------------------------------
+  // sweep: a job planning the problem over a grid of one or two of its fields, its map when done
+  // ------------------------------------------------------------------------------------------
+
+  const SWEEP_AXES = 2;
+  const LINSPACE = ["start", "stop", "num"]; // linspace.0 .. linspace.2 -> the inputs sweep-start-<i>, ...
+  const SWEEP_POLL_MS = [150, 250, 400, 600, 800, 1000]; // the poll interval grows to one second
+  const SWEEP_ROWS = 1000; // rows read for the summary (the map has every point)
+  const SWEEP_STATUSES = ["optimal", "feasible", "infeasible", "timeout", "error"];
+  let sweepJob = null; // the job being followed (its latest record), null when none runs
+  let sweepCancelling = false;
+
+  const sleep = (ms) => new Promise((resolve) => setTimeout(resolve, ms));
+  const short = (x) => String(Number(x.toPrecision(6)));
+  const axisInput = (part, i) => $("sweep-" + part + "-" + i);
+
+  // the default axes: the object's centre, x then y, each its value +- 2 radii in 11 points
+  function setSweepDefaults(problem) {
+    const object = problem && typeof problem.object === "object" && problem.object ? problem.object : {};
+    const center = Array.isArray(object.center) ? object.center : [];
+    const radius = typeof object.radius === "number" && object.radius > 0 ? object.radius : 0.5;
+    for (let i = 0; i < SWEEP_AXES; i++) {
+      const c = typeof center[i] === "number" ? center[i] : 0;
+      axisInput("field", i).value = "object.center." + i;
+      axisInput("start", i).value = short(c - 2 * radius);
+      axisInput("stop", i).value = short(c + 2 * radius);
+      axisInput("num", i).value = "11";
+    }
+    el.sweepAxis2.checked = true;
+    toggleAxis2();
+    suggestFields(problem);
+  }
+
+  // the numeric fields of the problem, offered as axis fields
+  function suggestFields(problem) {
+    const paths = [];
+    const walk = (node, path) => {
+      if (paths.length >= 400) return;
+      if (typeof node === "number") paths.push(path);
+      else if (Array.isArray(node)) node.forEach((v, i) => walk(v, path ? path + "." + i : String(i)));
+      else if (node && typeof node === "object") {
+        for (const [key, v] of Object.entries(node)) if (key !== "expected") walk(v, path ? path + "." + key : key);
+      }
+    };
+    walk(problem, "");
+    el.sweepFields.replaceChildren(...paths.map((path) => new Option(path, path)));
+  }
+
+  function toggleAxis2() {
+    const on = el.sweepAxis2.checked;
+    for (const part of ["field", ...LINSPACE]) axisInput(part, 1).disabled = !on;
+    $("sweep-axis-1").classList.toggle("off", !on);
+  }
+
+  // a number input's value: the number, or the raw text for the server to name what is wrong
+  function numberOf(input) {
+    const raw = input.value.trim();
+    const value = Number(raw);
+    return raw !== "" && Number.isFinite(value) ? value : raw;
+  }
+
+  function sweepAxes() {
+    const axes = [];
+    for (let i = 0; i < (el.sweepAxis2.checked ? 2 : 1); i++) {
+      axes.push({ field: axisInput("field", i).value.trim(), linspace: LINSPACE.map((p) => numberOf(axisInput(p, i))) });
+    }
+    return axes;
+  }
+
+  function setSweepStatus(text, kind) {
+    el.sweepStatus.textContent = text;
+    el.sweepStatus.dataset.kind = kind || "";
+  }
+
+  function showSweepError(text, lines) {
+    const node = document.createElement("p");
+    node.textContent = text;
+    el.sweepError.appendChild(node);
+    if (lines && lines.length) {
+      const list = document.createElement("ul");
+      for (const line of lines) {
+        const item = document.createElement("li");
+        item.textContent = line;
+        list.appendChild(item);
+      }
+      el.sweepError.appendChild(list);
+    }
+    el.sweepError.hidden = false;
+  }
+
+  // a 4xx/5xx answer to a sweep request: each error next to the axis or input it names
+  function showSweepServerError(result, what) {
+    const data = result.data || {};
+    const detail = typeof data.detail === "string" ? data.detail : "HTTP " + result.status;
+    if (result.status === 401) {
+      showAt("token-error", "token", detail);
+      showSweepError(detail);
+      setSweepStatus(what + ": not authorised — type the server's token above", "error");
+      return;
+    }
+    const errors = Array.isArray(data.errors) ? data.errors : [];
+    if (result.status === 422 && errors.length) {
+      for (const e of errors) placeSweepError(String(e.field || "body"), String(e.message || ""));
+      setSweepStatus(what + ": the server rejected the sweep (see the marked fields)", "error");
+      return;
+    }
+    showSweepError(detail);
+    setSweepStatus(what + " failed: HTTP " + result.status, "error");
+  }
+
+  function placeSweepError(field, message) {
+    if (field === "body") {
+      // a rule naming its field in the message: "spec.axes.0.field: ..."
+      const named = /^(spec(?:\.\w+)+): ([\s\S]*)$/.exec(message);
+      if (named) return placeSweepError(named[1], named[2]);
+    }
+    const axis = /^spec\.axes\.(\d+)(?:\.(.+))?$/.exec(field);
+    if (axis && Number(axis[1]) < SWEEP_AXES) {
+      const i = Number(axis[1]);
+      const rest = axis[2] || "";
+      const part = rest === "field" ? "field" : (/^linspace\.([0-2])$/.exec(rest) || [])[1];
+      const input = part === undefined ? null : axisInput(part === "field" ? "field" : LINSPACE[Number(part)], i);
+      showAt("sweep-axis-" + i + "-error", input && input.id, input || !rest ? message : rest + ": " + message);
+      return;
+    }
+    if (field === "spec.options.time_limit") {
+      showAt("sweep-time-limit-error", "sweep-time-limit", message);
+      return;
+    }
+    if (field.startsWith("spec.problem.")) showJsonError(field.slice("spec.problem.".length), message);
+    showSweepError((field === "body" ? "" : field.replace(/^spec\./, "") + ": ") + message);
+  }
+
+  function resetSweep() {
+    el.sweepError.replaceChildren();
+    el.sweepError.hidden = true;
+    el.sweepFigure.hidden = true;
+    el.sweepMap.replaceChildren();
+    el.sweepCaption.textContent = "";
+    el.sweepSummary.hidden = true;
+    el.sweepSummary.textContent = "";
+    el.sweepProgressRow.hidden = true;
+  }
+
+  function setRunning(running) {
+    el.sweepRun.disabled = running;
+    el.sweepCancel.hidden = !running;
+    el.sweepCancel.disabled = !running;
+    if (running) el.sweepPanel.setAttribute("aria-busy", "true");
+    else el.sweepPanel.removeAttribute("aria-busy");
+  }
+
+  function showProgress(job) {
+    const p = job.progress || {};
+    const total = Number(p.total) || 0;
+    const done = Number(p.done) || 0;
+    el.sweepProgress.max = Math.max(total, 1);
+    el.sweepProgress.value = Math.min(done, Math.max(total, 1));
+    el.sweepProgressText.textContent = done + " / " + total + " " + (p.unit || "points");
+    el.sweepProgressRow.hidden = false;
+    el.sweepProgressRow.dataset.status = job.status;
+    const what = { queued: "Queued", running: "Running" }[job.status];
+    if (what) {
+      setSweepStatus((sweepCancelling ? "Cancelling" : what) + " sweep " + job.id + "…", "busy");
+    }
+  }
+
+  async function runSweep(event) {
+    if (event) event.preventDefault();
+    if (sweepJob) return; // one at a time (the button is disabled meanwhile)
+    clearErrors([el.form, el.sweepPanel]);
+    resetSweep();
+    const problem = problemFromForm();
+    if (!problem) {
+      setSweepStatus("Fix the problem first (nothing was sent)", "error");
+      return;
+    }
+    delete problem.expected;
+    const options = {};
+    if (el.sweepTimeLimit.value.trim() !== "") options.time_limit = numberOf(el.sweepTimeLimit);
+    const spec = { problem, axes: sweepAxes(), options };
+    setRunning(true);
+    sweepCancelling = false;
+    setSweepStatus("Submitting the sweep…", "busy");
+    try {
+      const submitted = await api("POST", "/v1/jobs", { kind: "sweep", spec });
+      if (!submitted.ok) {
+        showSweepServerError(submitted, "Sweep");
+        return;
+      }
+      sweepJob = submitted.data;
+      const job = await followSweep();
+      if (job) await endSweep(job, spec);
+    } finally {
+      sweepJob = null;
+      sweepCancelling = false;
+      setRunning(false);
+    }
+  }
+
+  // poll the job until it ends: its last record, or null when it could not be followed
+  async function followSweep() {
+    let job = sweepJob;
+    let polls = 0;
+    let misses = 0;
+    while (job.status === "queued" || job.status === "running") {
+      showProgress(job);
+      await sleep(SWEEP_POLL_MS[Math.min(polls++, SWEEP_POLL_MS.length - 1)]);
+      const polled = await api("GET", job.links.self);
+      if (!polled.ok) {
+        if ((polled.status === 0 || polled.status === 503) && ++misses < 5) continue; // a passing hiccup
+        showSweepServerError(polled, "Following sweep " + job.id);
+        return null;
+      }
+      misses = 0;
+      job = polled.data;
+      sweepJob = job;
+    }
+    showProgress(job);
+    return job;
+  }
+
+  async function cancelSweep() {
+    if (!sweepJob || sweepCancelling) return;
+    sweepCancelling = true;
+    el.sweepCancel.disabled = true;
+    setSweepStatus("Cancelling sweep " + sweepJob.id + "…", "busy");
+    const result = await api("POST", sweepJob.links.cancel);
+    if (!result.ok && result.status !== 409) { // 409: it ended meanwhile; the poll shows how
+      sweepCancelling = false;
+      el.sweepCancel.disabled = false;
+      showSweepServerError(result, "Cancel");
+    }
+  }
+
+  async function endSweep(job, spec) {
+    const p = job.progress || {};
+    if (job.status === "cancelled") {
+      setSweepStatus("Sweep " + job.id + " cancelled after " + (p.done || 0) + " of " + (p.total || 0) + " "
+        + (p.unit || "points") + "; no map", "error");
+      if (job.error) showSweepError(job.error);
+      return;
+    }
+    if (job.status !== "done") {
+      showSweepError("The sweep " + job.status + ": " + (job.error || "the server gave no reason"));
+      setSweepStatus("Sweep " + job.id + " " + job.status, "error");
+      return;
+    }
+    setSweepStatus("Sweep " + job.id + " done; drawing its map…", "busy");
+    const [drawn, table] = await Promise.all([
+      api("GET", job.links.result, undefined, "image/svg+xml"),
+      api("GET", job.links.result + "?limit=" + SWEEP_ROWS, undefined, NDJSON),
+    ]);
+    if (!drawn.ok) {
+      showSweepServerError(drawn, "The map");
+      return;
+    }
+    const rows = table.ok && Array.isArray(table.data) ? table.data : null;
+    const names = spec.axes.map((a) => a.field);
+    const shape = spec.axes.map((a) => a.linspace[2]).join(" × ");
+    const over = names.length > 1 ? names[0] + " (up) × " + names[1] + " (across)" : names[0] + " (across)";
+    const caption = "Sweep of " + over + ": " + shape + " points, coloured by status, grasps shaded by ε₁ "
+      + "(darker: more robust)";
+    const node = importSvg(drawn.data, caption);
+    if (!node) {
+      showSweepError("the map could not be read");
+      setSweepStatus("Sweep " + job.id + " done, but its map could not be shown", "error");
+      return;
+    }
+    if (rows) labelCells(node, rows, names);
+    el.sweepMap.replaceChildren(node);
+    el.sweepCaption.textContent = caption;
+    el.sweepFigure.hidden = false;
+    const total = Number(job.rows != null ? job.rows : p.total) || 0;
+    setSweepStatus("Sweep " + job.id + " done: " + total + " point" + (total === 1 ? "" : "s"), "done");
+    if (rows) summariseRows(rows, total);
+    else if (!table.ok) showSweepError("the rows could not be read: " + ((table.data || {}).detail || table.status));
+  }
+
+  // a tooltip on every cell of the map: its point's values and outcome
+  function labelCells(svg, rows, names) {
+    const byPoint = new Map(rows.map((r) => [String(r.point), r]));
+    for (const cell of svg.querySelectorAll("rect.cell")) {
+      const r = byPoint.get(cell.getAttribute("data-point"));
+      if (!r) continue;
+      const title = document.createElementNS("http://www.w3.org/2000/svg", "title");
+      const values = names.map((n) => n + " = " + fmt(r[n], 4)).join(", ");
+      let text = values + ": " + (r.status || "error");
+      if (r.epsilon_l1 != null) text += ", ε₁ " + fmt(r.epsilon_l1, 4);
+      if (r.error) text += " (" + r.error + ")";
+      title.textContent = text;
+      cell.appendChild(title);
+    }
+  }
+
+  // counts per status, and why points could not be planned (the rows' error messages)
+  function summariseRows(rows, total) {
+    const counts = {};
+    const reasons = new Map();
+    for (const r of rows) {
+      const status = r.status || "error";
+      counts[status] = (counts[status] || 0) + 1;
+      if (r.error) reasons.set(r.error, (reasons.get(r.error) || 0) + 1);
+    }
+    const parts = SWEEP_STATUSES.concat(Object.keys(counts).filter((k) => !SWEEP_STATUSES.includes(k)))
+      .filter((k) => counts[k]).map((k) => counts[k] + " " + k);
+    el.sweepSummary.textContent = (rows.length < total ? "First " + rows.length + " of " + total + " points: " : "")
+      + parts.join(", ");
+    el.sweepSummary.hidden = false;
+    if (reasons.size) {
+      const failed = [...reasons.values()].reduce((a, b) => a + b, 0);
+      const lines = [...reasons].slice(0, 5).map(([message, n]) => message + (n > 1 ? " (" + n + " points)" : ""));
+      showSweepError(failed + " of " + rows.length + " points could not be planned:", lines);
+      setSweepStatus(el.sweepStatus.textContent + ", " + failed + " not planned", "error");
+    }
+  }
+
+  function sweepDefaultsFromEditor() {
+    clearErrors([el.sweepPanel]);
+    let problem = null;
+    try {
+      problem = JSON.parse(el.json.value);
+    } catch (err) {
+      showSweepError("the problem JSON is not valid JSON (" + err.message + "): the defaults need its object");
+      return;
+    }
+    setSweepDefaults(problem);
+  }
+
   el.form.addEventListener("submit", plan);
+  el.sweepForm.addEventListener("submit", runSweep);
+  el.sweepCancel.addEventListener("click", cancelSweep);
+  el.sweepDefaults.addEventListener("click", sweepDefaultsFromEditor);
+  el.sweepAxis2.addEventListener("change", toggleAxis2);
+  el.json.addEventListener("change", () => {
+    try {
+      suggestFields(JSON.parse(el.json.value));
+    } catch (err) {
+      // not JSON (yet): the suggestions stay as they were
+    }
+  });
   el.select.addEventListener("change", () => loadProblem(el.select.value));
   el.load.addEventListener("click", () => (listLoaded ? loadProblem(el.select.value) : loadList()));
   el.token.addEventListener("change", () => {

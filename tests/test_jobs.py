@@ -1,0 +1,377 @@
+"""Jobs (issue 11): every endpoint, auth on each, limits, paging, cancel, delete, retention, the
+store's SQLite file (WAL), a job on a real Dask cluster, and the scenario the issue names: a sweep
+submitted over HTTP to a real server process that is killed -9 mid-run, started again on the
+same SQLite file, and finishes with every row exactly once."""
+
+from __future__ import annotations
+
+import copy
+import io
+import json
+import os
+import re
+import signal
+import sqlite3
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pyarrow.parquet as pq
+import pytest
+from fastapi.testclient import TestClient
+
+import problems
+from api.app import create_app
+from api.client import JobFailed, PlannerClient
+from api.limits import Settings
+from api.testing import DaskCluster, serve
+from planner import catalog as catalog_mod
+from planner.plan import plan
+from planner.sweep import SweepSpec, run_points
+
+PRIMARY = problems.load("primary_2pi3_rho2")
+C0 = PRIMARY["object"]["center"]
+SMALL_SWEEP = {"problem": "primary_2pi3_rho2", "axes": [
+    {"field": "object.center.0", "linspace": [C0[0] - 0.05, C0[0] + 0.05, 5]},
+    {"field": "object.center.1", "linspace": [C0[1] - 0.05, C0[1] + 0.05, 4]}]}
+FINGER = {"name": "f", "rho": 2.0, "omega": 2.0943951023931953, "phalanges": 5}
+
+
+def slow_sweep(points: int) -> dict[str, Any]:
+    """A sweep of the five-finger cylinder (~80 ms a point): long enough to be stopped mid-run."""
+    base = problems.load("cylinder_five_fingers")
+    r = base["object"]["radius"]
+    return {"problem": "cylinder_five_fingers", "options": {"time_limit": 5},
+            "axes": [{"field": "object.radius", "linspace": [r * 0.995, r * 1.005, points]}]}
+
+
+def expected_rows(spec: dict[str, Any]) -> list[dict[str, Any]]:
+    s = SweepSpec.model_validate(spec)
+    return run_points(s.model_dump_json(), 0, s.size)
+
+
+def comparable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Rows without wall times (everything else in a row is deterministic)."""
+    out = []
+    for r in rows:
+        r = {k: v for k, v in r.items() if k != "wall_time"}
+        if r.get("grasp"):
+            g = json.loads(r["grasp"])
+            g.pop("wall_time", None)
+            r["grasp"] = g
+        out.append(r)
+    return out
+
+
+def wait(c: TestClient, job_id: str, timeout: float = 120.0, headers: dict[str, str] | None = None) -> dict:
+    end = time.monotonic() + timeout
+    while True:
+        job = c.get(f"/v1/jobs/{job_id}", headers=headers).json()
+        if job["status"] in ("done", "failed", "cancelled") or time.monotonic() > end:
+            return job
+        time.sleep(0.1)
+
+
+@pytest.fixture(scope="module")
+def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("jobs-data")
+
+
+@pytest.fixture(scope="module")
+def client(data_dir: Path) -> Iterator[TestClient]:
+    settings = Settings(data_dir=str(data_dir), workers=1, job_workers=2, max_sweep_points=2000, max_catalog_k=6,
+                        max_queued_jobs=3)
+    with TestClient(create_app(settings)) as c:
+        yield c
+
+
+# -- endpoints ----------------------------------------------------------------------------------
+
+
+def test_a_sweep_job_from_submit_to_every_result_format(client: TestClient, data_dir: Path) -> None:
+    r = client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP})
+    assert r.status_code == 202, r.text
+    job = r.json()
+    assert job["status"] == "queued" and job["progress"] == {"done": 0, "total": 20, "unit": "points"}
+    assert r.headers["Location"] == job["links"]["self"] == f"/v1/jobs/{job['id']}"
+    assert re.fullmatch(r"[A-Za-z0-9_-]{22}", job["id"])  # 128 random bits, URL-safe
+    done = wait(client, job["id"])
+    assert done["status"] == "done" and done["rows"] == 20 and done["progress"]["done"] == 20
+    assert done["started_at"] >= done["created_at"] and done["finished_at"] >= done["started_at"]
+    assert done["expires_at"] > done["finished_at"]
+
+    want = comparable(expected_rows(SMALL_SWEEP))
+    url = done["links"]["result"]
+    everything = client.get(url)
+    assert everything.headers["content-type"] == "application/x-ndjson" and everything.headers["x-total-count"] == "20"
+    assert "link" not in everything.headers
+    assert comparable([json.loads(line) for line in everything.text.splitlines()]) == want
+
+    pages, offset = [], 0  # paging by offset and limit, following the Link header
+    page_url = f"{url}?offset=0&limit=6"
+    while page_url:
+        page = client.get(page_url)
+        rows = [json.loads(line) for line in page.text.splitlines()]
+        assert [row["point"] for row in rows] == list(range(offset, offset + len(rows)))
+        pages.append(rows)
+        offset += len(rows)
+        link = page.headers.get("link")
+        page_url = re.match(r"<([^>]+)>; rel=\"next\"", link).group(1) if link else None
+    assert [len(p) for p in pages] == [6, 6, 6, 2]
+    assert comparable([row for p in pages for row in p]) == want
+
+    parquet = client.get(url, headers={"Accept": "application/vnd.apache.parquet"})
+    assert parquet.headers["content-type"] == "application/vnd.apache.parquet"
+    assert comparable(pq.read_table(io.BytesIO(parquet.content)).to_pylist()) == want
+    svg = client.get(url, headers={"Accept": "image/svg+xml"})
+    assert svg.headers["content-type"].startswith("image/svg+xml") and svg.text.startswith("<svg")
+    refused = client.get(url, headers={"Accept": "text/csv"})
+    assert refused.status_code == 406 and "application/x-ndjson" in refused.json()["detail"]
+
+    # the store: a SQLite file in the data directory, WAL journal, the rows saved once each
+    db = data_dir / "jobs.sqlite3"
+    with sqlite3.connect(db) as conn:
+        assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+        assert conn.execute("SELECT count(*), count(DISTINCT idx) FROM job_rows WHERE job_id = ?",
+                            (job["id"],)).fetchone() == (20, 20)
+        assert conn.execute("SELECT count(*) FROM job_parts WHERE job_id = ?", (job["id"],)).fetchone() == (0,)
+
+
+def test_a_plan_job_and_a_catalog_job(client: TestClient) -> None:
+    problem = {k: v for k, v in PRIMARY.items() if k != "expected"}
+    plan_job = client.post("/v1/jobs", json={"kind": "plan", "spec": problem}).json()
+    cat_job = client.post("/v1/jobs", json={"kind": "catalog", "spec": {"finger": FINGER, "phalanges": 4}}).json()
+    assert wait(client, plan_job["id"])["status"] == "done"
+    result = client.get(plan_job["links"]["result"])
+    assert result.headers["content-type"] == "application/json"
+    got, want = result.json(), plan(problem).to_dict()
+    assert got["status"] == want["status"] == "optimal"
+    assert [g["fingers"] for g in got["grasps"]] == [g["fingers"] for g in json.loads(json.dumps(want["grasps"]))]
+
+    done = wait(client, cat_job["id"])
+    assert done["status"] == "done" and done["progress"]["unit"] == "tasks"
+    rows = [json.loads(line) for line in client.get(cat_job["links"]["result"]).text.splitlines()]
+    assert rows == json.loads(json.dumps(catalog_mod.catalog(FINGER | {"phalanges": 4}, 4)))
+    assert sum(r["kind"] == "circle" for r in rows) == 13  # SPEC 8: K = 4 has 13 circles
+
+
+def test_listing_is_paged_newest_first(client: TestClient) -> None:
+    ids = [client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}).json()["id"] for _ in range(2)]
+    first = client.get("/v1/jobs", params={"limit": 1}).json()
+    second = client.get("/v1/jobs", params={"limit": 1, "offset": 1}).json()
+    assert first["total"] >= 2 and first["limit"] == 1 and len(first["jobs"]) == 1
+    assert [first["jobs"][0]["id"], second["jobs"][0]["id"]] == ids[::-1]
+    for job_id in ids:
+        wait(client, job_id)
+    done = client.get("/v1/jobs", params={"status": "done", "limit": 100}).json()
+    assert all(j["status"] == "done" for j in done["jobs"]) and set(ids) <= {j["id"] for j in done["jobs"]}
+    bad = client.get("/v1/jobs", params={"status": "finished"})
+    assert bad.status_code == 422 and bad.json()["errors"][0]["field"] == "status"
+    assert client.get("/v1/jobs", params={"limit": 1000}).status_code == 422
+
+
+def test_unknown_jobs_are_404_and_unfinished_results_409(client: TestClient) -> None:
+    for method, path in (("GET", "/v1/jobs/nope"), ("GET", "/v1/jobs/nope/result"),
+                         ("POST", "/v1/jobs/nope/cancel"), ("DELETE", "/v1/jobs/nope")):
+        r = client.request(method, path)
+        assert r.status_code == 404 and r.json()["detail"].startswith("job_id: no job"), (method, path)
+    job = client.post("/v1/jobs", json={"kind": "sweep", "spec": slow_sweep(40)}).json()
+    early = client.get(job["links"]["result"])
+    assert early.status_code == 409 and "poll the job" in early.json()["detail"]
+    client.post(job["links"]["cancel"])
+    assert wait(client, job["id"])["status"] == "cancelled"
+    again = client.post(job["links"]["cancel"])  # a no-op
+    assert again.status_code == 202 and again.json()["status"] == "cancelled"
+    assert client.get(job["links"]["result"]).status_code == 409
+
+
+def test_bad_specs_and_limits_are_422_naming_the_field(client: TestClient) -> None:
+    cases = [
+        ({"kind": "sweeps", "spec": {}}, "kind", "Input should be"),
+        ({"kind": "sweep", "spec": {"problem": "primary_2pi3_rho2", "axes": [{"field": "x", "linspace": [0, 1, 0]}]}},
+         "spec.axes.0", "num >= 1"),
+        ({"kind": "sweep", "spec": {"problem": "nope", "axes": [{"field": "x", "values": [1]}]}},
+         "spec.problem", "no bundled problem"),
+        ({"kind": "sweep", "spec": {"problem": "primary_2pi3_rho2", "axes": [
+            {"field": "object.radius", "linspace": [0.1, 0.2, 50]}, {"field": "object.center.0",
+                                                                     "linspace": [0, 1, 50]}]}},
+         "spec.axes", "GRASP_PLANNER_MAX_SWEEP_POINTS"),
+        ({"kind": "sweep", "spec": {"problem": "primary_2pi3_rho2", "axes": [
+            {"field": "object.radius", "linspace": [0.1, 0.2, 10**12]}]}}, "spec.axes", "more than the limit"),
+        ({"kind": "catalog", "spec": {"finger": FINGER, "phalanges": 7}}, "spec.phalanges",
+         "GRASP_PLANNER_MAX_CATALOG_K"),
+        ({"kind": "catalog", "spec": {"finger": {**FINGER, "rho": 0.5}, "phalanges": 3}}, "spec.finger.rho",
+         "greater than 1"),
+        ({"kind": "sweep", "spec": {"problem": "primary_2pi3_rho2", "axes": [
+            {"field": "object.radius", "values": [0.2]}, {"field": "hand.fingers.3.rho", "values": [2]}]}},
+         "spec.axes.1.field", "out of range"),
+        ({"kind": "plan", "spec": {**PRIMARY, "object": {"shape": "circle", "center": [0, 0], "radius": -1}}},
+         "spec.object.radius", "greater than 0"),
+    ]
+    for body, field, words in cases:
+        r = client.post("/v1/jobs", json=body)
+        assert r.status_code == 422, (body, r.text)
+        fields = {e["field"]: e["message"] for e in r.json()["errors"]}
+        assert field in fields and words in fields[field], (field, fields)
+
+
+def test_cancel_stops_a_running_job_within_seconds(client: TestClient) -> None:
+    job = client.post("/v1/jobs", json={"kind": "sweep", "spec": slow_sweep(400)}).json()
+    end = time.monotonic() + 60
+    while client.get(job["links"]["self"]).json()["progress"]["done"] == 0 and time.monotonic() < end:
+        time.sleep(0.05)
+    t0 = time.monotonic()
+    r = client.post(job["links"]["cancel"])
+    assert r.status_code == 202 and r.json()["cancel_requested"]
+    final = wait(client, job["id"])
+    stopped = time.monotonic() - t0
+    assert final["status"] == "cancelled" and final["progress"]["done"] < 400
+    assert stopped < 10, stopped  # the issue's 2 s, with room for a loaded machine
+    again = client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}).json()
+    assert wait(client, again["id"])["status"] == "done"  # the job workers are free again
+
+
+def test_delete_cancels_and_removes_everything(client: TestClient, data_dir: Path) -> None:
+    job = client.post("/v1/jobs", json={"kind": "sweep", "spec": slow_sweep(400)}).json()
+    end = time.monotonic() + 60
+    while client.get(job["links"]["self"]).json()["status"] != "running" and time.monotonic() < end:
+        time.sleep(0.05)
+    assert client.delete(job["links"]["self"]).status_code == 204
+    assert client.get(job["links"]["self"]).status_code == 404
+    time.sleep(1.5)  # the runner stops writing for a deleted job
+    with sqlite3.connect(data_dir / "jobs.sqlite3") as conn:
+        for table in ("jobs", "job_parts", "job_rows"):
+            key = "id" if table == "jobs" else "job_id"
+            assert conn.execute(f"SELECT count(*) FROM {table} WHERE {key} = ?", (job["id"],)).fetchone() == (0,)
+    done = client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}).json()
+    assert wait(client, done["id"])["status"] == "done"
+    assert client.delete(done["links"]["self"]).status_code == 204
+    assert client.get(done["links"]["result"]).status_code == 404
+
+
+def test_a_full_queue_is_503_with_retry_after(client: TestClient) -> None:
+    running = client.post("/v1/jobs", json={"kind": "sweep", "spec": slow_sweep(400)}).json()
+    end = time.monotonic() + 60
+    while client.get(running["links"]["self"]).json()["status"] != "running" and time.monotonic() < end:
+        time.sleep(0.05)
+    queued = [client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}) for _ in range(3)]
+    assert all(r.status_code == 202 for r in queued)
+    full = client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP})
+    assert full.status_code == 503 and full.headers["Retry-After"] == "1"
+    assert "GRASP_PLANNER_MAX_QUEUED_JOBS" in full.json()["detail"]
+    cancelled = client.post(queued[0].json()["links"]["cancel"]).json()  # a queued job ends at once
+    assert cancelled["status"] == "cancelled"
+    for job in (running, *(r.json() for r in queued)):
+        client.delete(job["links"]["self"])
+
+
+def test_retention_deletes_finished_jobs_after_the_ttl(tmp_path: Path) -> None:
+    with TestClient(create_app(Settings(data_dir=str(tmp_path), workers=1, job_workers=1, job_ttl=1.0))) as c:
+        job = c.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}).json()
+        done = wait(c, job["id"])
+        assert done["status"] == "done"
+        end = time.monotonic() + 30
+        while c.get(job["links"]["self"]).status_code == 200 and time.monotonic() < end:
+            time.sleep(0.2)
+        assert c.get(job["links"]["self"]).status_code == 404
+        assert c.get(job["links"]["result"]).status_code == 404
+
+
+def test_every_job_endpoint_needs_the_token(tmp_path: Path) -> None:
+    with TestClient(create_app(Settings(data_dir=str(tmp_path), workers=1, job_workers=1, token="s3cret"))) as c:
+        good = {"Authorization": "Bearer s3cret"}
+        job = c.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}, headers=good).json()
+        paths = [("POST", "/v1/jobs"), ("GET", "/v1/jobs"), ("GET", f"/v1/jobs/{job['id']}"),
+                 ("GET", f"/v1/jobs/{job['id']}/result"), ("POST", f"/v1/jobs/{job['id']}/cancel"),
+                 ("DELETE", f"/v1/jobs/{job['id']}")]
+        for method, path in paths:
+            for headers in ({}, {"Authorization": "Bearer wrong"}):
+                r = c.request(method, path, headers=headers, json={"kind": "sweep", "spec": SMALL_SWEEP})
+                assert r.status_code == 401, (method, path, headers)
+        assert wait(c, job["id"], headers=good)["status"] == "done"
+        assert c.get(f"/v1/jobs/{job['id']}/result", headers=good).status_code == 200
+
+
+# -- a real server: the client, kill -9 and resume, Dask ------------------------------------------
+
+
+def test_the_client_submits_waits_and_reads_results(tmp_path: Path) -> None:
+    with serve({"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "1",
+                "GRASP_PLANNER_WORKERS": "1"}) as server, PlannerClient(server.url) as client:
+        job = client.submit("sweep", SMALL_SWEEP)
+        seen: list[tuple[str, int]] = []
+        done = client.wait(job.id, timeout=120, progress=lambda j: seen.append((j.status, j.progress.done)))
+        assert done.status == "done" and seen[-1] == ("done", 20)
+        assert all(a[1] <= b[1] for a, b in zip(seen, seen[1:], strict=False))  # progress only grows
+        assert comparable(client.result(job.id)) == comparable(expected_rows(SMALL_SWEEP))
+        assert len(client.result(job.id, offset=5, limit=4)) == 4
+        assert pq.read_table(io.BytesIO(client.result_parquet(job.id))).num_rows == 20
+        planned = client.wait(client.submit("plan", {k: v for k, v in PRIMARY.items() if k != "expected"}).id, 60)
+        assert client.result(planned.id).status == "optimal"
+        assert {j.id for j in client.jobs(limit=10).jobs} >= {job.id, planned.id}
+        slow = client.submit("sweep", slow_sweep(400))
+        client.cancel(slow.id)
+        with pytest.raises(JobFailed, match="cancelled"):
+            client.wait(slow.id, timeout=60)
+        client.delete(job.id)
+        with pytest.raises(Exception, match="404"):
+            client.job(job.id)
+
+
+def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_path: Path) -> None:
+    """The issue's scenario: submit over HTTP, kill -9 the server mid-sweep, start it again on the
+    same SQLite file; the job is resumed from its saved parts and the table has each point once."""
+    spec = slow_sweep(160)
+    env = {"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1"}
+    with serve(env) as server, PlannerClient(server.url) as client:
+        job = client.submit("sweep", spec)
+        end = time.monotonic() + 120
+        while (done := client.job(job.id).progress.done) < 30 and time.monotonic() < end:
+            time.sleep(0.05)
+        os.kill(server.process.pid, signal.SIGKILL)
+        server.process.wait(10)
+    assert 0 < done < 160, f"killed at {done} of 160 points: the sweep must be mid-run"
+    with sqlite3.connect(tmp_path / "jobs.sqlite3") as conn:
+        status, saved = conn.execute("SELECT status, done FROM jobs WHERE id = ?", (job.id,)).fetchone()
+        parts = conn.execute("SELECT count(*) FROM job_parts WHERE job_id = ?", (job.id,)).fetchone()[0]
+    assert status == "running" and saved >= done and parts > 0  # died running, its finished parts kept
+
+    with serve(env) as server, PlannerClient(server.url) as client:
+        final = client.wait(job.id, timeout=240)
+        rows = client.result(job.id)
+    assert final.runs == 2 and final.rows == 160
+    assert [r["point"] for r in rows] == list(range(160))  # every row exactly once, in grid order
+    assert comparable(rows) == comparable(expected_rows(spec))
+
+
+def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path) -> None:
+    cluster = DaskCluster(1)
+    try:
+        env = {"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_DASK_SCHEDULER": cluster.address,
+               "GRASP_PLANNER_WORKERS": "1"}
+        with serve(env) as server, PlannerClient(server.url) as client:
+            sweep = client.submit("sweep", SMALL_SWEEP)
+            cat = client.submit("catalog", {"finger": FINGER, "phalanges": 4})
+            client.wait(sweep.id, timeout=120)
+            client.wait(cat.id, timeout=120)
+            assert comparable(client.result(sweep.id)) == comparable(expected_rows(SMALL_SWEEP))
+            assert len(client.result(cat.id)) == len(catalog_mod.catalog(FINGER | {"phalanges": 4}, 4))
+            slow = client.submit("sweep", slow_sweep(200))
+            while client.job(slow.id).progress.done == 0:
+                time.sleep(0.05)
+            client.cancel(slow.id)
+            with pytest.raises(JobFailed, match="cancelled"):
+                client.wait(slow.id, timeout=60)
+    finally:
+        cluster.close()
+
+
+def test_a_sweep_of_a_problem_object_with_option_overrides(client: TestClient) -> None:
+    problem = copy.deepcopy({k: v for k, v in PRIMARY.items() if k != "expected"})
+    spec = {"problem": problem, "options": {"method": "master"},
+            "axes": [{"field": "hand.fingers.0.rho", "values": [1.9, 2.0, 2.1]}]}
+    job = client.post("/v1/jobs", json={"kind": "sweep", "spec": spec}).json()
+    assert wait(client, job["id"])["status"] == "done"
+    rows = [json.loads(line) for line in client.get(job["links"]["result"]).text.splitlines()]
+    assert [r["method"] for r in rows] == ["master"] * 3 and rows[1]["status"] == "optimal"
