@@ -106,3 +106,23 @@ def test_python_client_example(server, capsys):
 def test_in_process_example(capsys):
     exec(compile(example("python"), "README:python", "exec"), {})
     assert capsys.readouterr().out.splitlines()[0] == "optimal enumeration True"
+
+
+def test_jobs_curl_example(server, tmp_path):
+    script = example("jobs-curl").replace("http://localhost:8000", server.url)
+    proc = run_shell(script, tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    first = [json.loads(line) for line in (tmp_path / "first10.jsonl").read_text().splitlines()]
+    assert [r["point"] for r in first] == list(range(10))
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(tmp_path / "sweep.parquet").to_pylist()
+    assert len(table) == 25 and [r["status"] for r in table].count("optimal") == 1  # the centre: the primary circle
+    assert (tmp_path / "sweep.svg").read_text().startswith("<svg")
+
+
+def test_jobs_client_example(server, capsys):
+    code = example("jobs-client").replace("http://localhost:8000", server.url)
+    exec(compile(code, "README:jobs-client", "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1] == "60 circles" and lines[-2].endswith(" tasks")
