@@ -1,6 +1,8 @@
 """The HTTP service of grasp-planner (FastAPI) and its Python client.
 
-* :func:`api.app.create_app` builds the app (``uvicorn api.app:create_app --factory``);
+* :func:`api.app.create_app` builds the app (``uvicorn api.app:create_app --factory``) from the
+  routers of :mod:`api.routers` (one per resource) and what :mod:`api.deps` injects;
+* :mod:`api.jobs` runs background jobs, :mod:`api.store` keeps them (SQLAlchemy, SQLite by default);
 * :class:`api.client.PlannerClient` talks to a running service;
 * :mod:`api.models` holds the request and response models both sides share.
 

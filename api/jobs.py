@@ -35,7 +35,7 @@ from planner import batch
 
 from .limits import Settings
 from .pool import TaskError, WorkerPool
-from .store import CANCELLED, FAILED, RUNNING, Store, sqlite_url
+from .store import CANCELLED, FAILED, Store, sqlite_url
 
 log = logging.getLogger("grasp_planner.api")
 
@@ -136,15 +136,17 @@ class JobService:
         self.store.init()
 
     async def close(self) -> None:
-        """Stop the loops; running jobs go back to the queue (the next start resumes them)."""
+        """Stop the loops and the running tasks; running jobs go back to the queue (the next
+        start, of this or another process, resumes them at once)."""
+        running = list(self._runs)
         for run in list(self._runs.values()):
-            run.cancel()
+            run.cancel()  # the tasks stop; the loops are cancelled before they can record it
         for task in self._loops:
             task.cancel()
         for task in self._loops:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
-        for job_id in list(self._runs):
+        for job_id in running:
             await asyncio.to_thread(self.store.release, job_id, self.owner)
         if self._pool is not None:
             await self._pool.close()
@@ -355,6 +357,3 @@ def _last_line(message: str) -> str:
     lines = [line for line in message.strip().splitlines() if line.strip()]
     return lines[-1].strip() if lines else message
 
-
-def is_running(job: dict[str, Any]) -> bool:
-    return job["status"] == RUNNING

@@ -375,3 +375,21 @@ def test_a_sweep_of_a_problem_object_with_option_overrides(client: TestClient) -
     assert wait(client, job["id"])["status"] == "done"
     rows = [json.loads(line) for line in client.get(job["links"]["result"]).text.splitlines()]
     assert [r["method"] for r in rows] == ["master"] * 3 and rows[1]["status"] == "optimal"
+
+
+def test_a_graceful_stop_queues_running_jobs_and_the_next_start_resumes_them(tmp_path: Path) -> None:
+    settings = Settings(data_dir=str(tmp_path), workers=1, job_workers=2)
+    spec = slow_sweep(120)
+    with TestClient(create_app(settings)) as c:
+        job = c.post("/v1/jobs", json={"kind": "sweep", "spec": spec}).json()
+        end = time.monotonic() + 60
+        while c.get(job["links"]["self"]).json()["progress"]["done"] < 10 and time.monotonic() < end:
+            time.sleep(0.05)
+    with sqlite3.connect(tmp_path / "jobs.sqlite3") as conn:
+        status, owner, done = conn.execute("SELECT status, owner, done FROM jobs WHERE id = ?", (job["id"],)).fetchone()
+    assert status == "queued" and owner is None and 0 < done < 120  # given back at once, its parts kept
+    with TestClient(create_app(settings)) as c:
+        final = wait(c, job["id"])
+        rows = [json.loads(line) for line in c.get(job["links"]["result"], params={"limit": 1000}).text.splitlines()]
+    assert final["status"] == "done" and final["runs"] == 2
+    assert [r["point"] for r in rows] == list(range(120))  # each once (the kill -9 test compares the values too)
