@@ -1,5 +1,8 @@
 """What the routers get injected (``Depends``): the settings, the worker pool's ``compute``, the job
-service. All are built once per app by :func:`api.app.create_app` and kept on ``app.state``."""
+service. All are built once per app by :func:`api.app.create_app` and kept on ``app.state``.
+
+The providers are ``async def`` on purpose: FastAPI runs a plain ``def`` dependency in a thread
+(a hop there and back, ~0.7 ms per request on this machine); these only read ``app.state``."""
 
 from collections.abc import Callable, Sequence
 from typing import Annotated, Any
@@ -38,19 +41,19 @@ class Compute:
             raise RuntimeError(f"worker task {getattr(fn, '__name__', fn)} failed:\n{exc.message}") from None
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_pool(request: Request) -> WorkerPool:
+async def get_pool(request: Request) -> WorkerPool:
     return request.app.state.pool
 
 
-def get_compute(request: Request) -> Compute:
+async def get_compute(request: Request) -> Compute:
     return request.app.state.compute
 
 
-def get_jobs(request: Request) -> Any:
+async def get_jobs(request: Request) -> Any:
     return request.app.state.jobs
 
 

@@ -2,6 +2,7 @@
 body size and that a /v1 body is JSON."""
 
 import secrets
+from typing import Any
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
@@ -31,8 +32,7 @@ class Guard:
                                  headers={"WWW-Authenticate": "Bearer"})(scope, receive, send)
             return
         headers = dict(scope.get("headers") or [])
-        limit = f"larger than the server limit of {self.max_body} bytes"
-        too_large = error_response(413, f"body: {limit}", [FieldError(field="body", message=limit)])
+        too_large = self._too_large
         try:
             declared = int(headers.get(b"content-length", b"0"))
         except ValueError:
@@ -72,6 +72,11 @@ class Guard:
             return await receive()
 
         await self.app(scope, replay, send)
+
+    def _too_large(self, scope: Scope, receive: Receive, send: Send) -> Any:
+        """The 413 answer (built only when needed: it is not free)."""
+        limit = f"larger than the server limit of {self.max_body} bytes"
+        return error_response(413, f"body: {limit}", [FieldError(field="body", message=limit)])(scope, receive, send)
 
     def _authorized(self, scope: Scope) -> bool:
         assert self.token is not None

@@ -1,10 +1,15 @@
 """A bounded pool of worker processes that can be killed one by one.
 
-``await pool.run(fn, args, timeout)`` runs ``fn(*args)`` in a free worker and returns its value;
-the event loop never blocks (each call waits on its worker's pipe in a thread). At most
+``await pool.run(fn, args, timeout)`` runs ``fn(*args)`` in a free worker and returns its value.
+The call is sent on the worker's pipe from the event loop and the answer is read there as it
+arrives (``loop.add_reader`` on the pipe, whatever is readable, never more: the loop does not
+block, and no thread takes part in a call; a trivial call round-trips in about 0.1 ms, against
+0.35 ms when each call waited on its pipe in a thread). Idle workers are taken last in, first
+out, so sequential calls reuse the worker whose caches are warm. At most
 ``size`` calls compute and ``queue`` more wait; past that :class:`Overloaded` is raised at once
 (the API answers 503). A call still running at its timeout gets :class:`TaskTimeout`: its worker
-is killed and replaced in the background, so a run-away solve cannot hold the pool.
+is killed (SIGKILL, at once) and replaced in the background, so a run-away solve cannot hold the
+pool.
 
 Workers fork from a fork server that has preloaded :mod:`api.tasks` (numpy, scipy, cvxpy), so a
 replacement is ready in milliseconds.
@@ -14,14 +19,18 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import gc
 import logging
 import multiprocessing
 import os
+import pickle
+import struct
 import time
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from multiprocessing.connection import Connection
+from multiprocessing.reduction import ForkingPickler
 from typing import Any
 
 log = logging.getLogger("grasp_planner.api")
@@ -62,6 +71,11 @@ def _worker_main(conn: Connection, warmup: Callable[[], Any] | None) -> None:
             warmup()
         except Exception:  # noqa: BLE001 - a cold worker still works
             traceback.print_exc()
+    # what the fork server preloaded and the warm-up loaded lives as long as the worker: out of
+    # the collector's full passes (each would walk ~65,000 objects, and touch, hence copy, the
+    # pages shared with the fork server)
+    gc.collect()
+    gc.freeze()
     conn.send(("ready", None))
     while True:
         try:
@@ -85,6 +99,88 @@ def _worker_main(conn: Connection, warmup: Callable[[], Any] | None) -> None:
             conn.send(("error", traceback.format_exc()))
 
 
+#: bytes asked of the pipe at a time while a reply arrives (a read returns what is there)
+_READ_CHUNK = 1 << 18
+
+
+class _Call:
+    """One call in flight on a worker, driven by the event loop: the reply is read from the pipe
+    as it becomes readable (``multiprocessing.Connection``'s framing: a 4-byte big-endian size,
+    or -1 and an 8-byte size, then the pickle), so the loop never waits for a slow or stuck worker;
+    at the timeout the worker is killed."""
+
+    def __init__(self, worker: _Worker, loop: asyncio.AbstractEventLoop, timeout: float,
+                 on_done: Callable[[], None]) -> None:
+        assert worker.conn is not None
+        self.worker = worker
+        self.loop = loop
+        self.fd = worker.conn.fileno()
+        #: the caller's: cancelling it (the request went away) leaves the call running
+        self.future: asyncio.Future[tuple[str, Any]] = loop.create_future()
+        self.timeout = timeout
+        self.on_done = on_done
+        self._finished = False
+        self._buf = bytearray()
+        self._header = 0  # bytes of the size header once known
+        self._size = -1  # bytes of the pickle once known
+        loop.add_reader(self.fd, self._readable)
+        self._timer = loop.call_later(timeout, self._expired)
+
+    def _readable(self) -> None:
+        try:
+            chunk = os.read(self.fd, _READ_CHUNK)  # readable: returns what is there, does not wait
+        except OSError:
+            chunk = b""
+        if not chunk:  # EOF: the worker died (killed from outside, out of memory, ...)
+            self.worker.abort()
+            self.finish(("error", f"worker {self.worker.index} died"))
+            return
+        self._buf += chunk
+        if self._size < 0:
+            if len(self._buf) < 4:
+                return
+            (size,) = struct.unpack("!i", self._buf[:4])
+            if size == -1:
+                if len(self._buf) < 12:
+                    return
+                (size,) = struct.unpack("!Q", self._buf[4:12])
+                self._header = 12
+            else:
+                self._header = 4
+            self._size = size
+        if len(self._buf) < self._header + self._size:
+            return
+        try:
+            reply = pickle.loads(memoryview(self._buf)[self._header:self._header + self._size])
+        except Exception:  # noqa: BLE001 - e.g. a value whose class this process cannot import
+            reply = ("error", f"worker {self.worker.index}: unreadable reply\n{traceback.format_exc()}")
+        self.finish(reply)
+
+    def _expired(self) -> None:
+        self.worker.abort()
+        self.finish(TaskTimeout(f"still running after {self.timeout:.3g} s: stopped"))
+
+    def finish(self, outcome: tuple[str, Any] | BaseException) -> None:
+        """Stop listening, give the worker back (``on_done``), then hand the outcome to the
+        caller if it is still there (once)."""
+        if self._finished:
+            return
+        self._finished = True
+        self._timer.cancel()
+        with contextlib.suppress(ValueError, OSError):  # the fd is already closed
+            self.loop.remove_reader(self.fd)
+        self._buf = bytearray()
+        if self.worker.active is self:
+            self.worker.active = None
+        self.on_done()
+        if self.future.done():  # cancelled
+            return
+        if isinstance(outcome, BaseException):
+            self.future.set_exception(outcome)
+        else:
+            self.future.set_result(outcome)
+
+
 class _Worker:
     def __init__(self, ctx: Any, index: int, warmup: Callable[[], Any] | None) -> None:
         self.ctx = ctx
@@ -92,38 +188,58 @@ class _Worker:
         self.warmup = warmup
         self.process: Any = None
         self.conn: Connection | None = None
+        self.failed = False  # killed or found dead: to be reaped and restarted
+        self.active: _Call | None = None
 
     @property
     def alive(self) -> bool:
-        return self.conn is not None and self.process is not None and self.process.is_alive()
+        return (not self.failed and self.conn is not None and self.process is not None
+                and self.process.is_alive())
 
     def start(self) -> _Worker:
+        """(Re)start the process and wait until it is ready (blocking: run it in a thread)."""
+        self.kill()  # a previous process of this slot, if any
         parent, child = self.ctx.Pipe()
         proc = self.ctx.Process(target=_worker_main, args=(child, self.warmup),
                                 name=f"grasp-planner-worker-{self.index}",
                                 daemon=not multiprocessing.current_process().daemon)
         proc.start()
         child.close()
-        self.process, self.conn = proc, parent
+        self.process, self.conn, self.failed = proc, parent, False
         if not parent.poll(START_TIMEOUT_S):
             self.kill()
             raise RuntimeError(f"worker {self.index} did not start within {START_TIMEOUT_S:.0f} s")
         parent.recv()
         return self
 
-    def call(self, fn: Callable[..., Any], args: Sequence[Any], timeout: float) -> tuple[str, Any]:
-        assert self.conn is not None
+    def submit(self, loop: asyncio.AbstractEventLoop, fn: Callable[..., Any], args: Sequence[Any],
+               timeout: float, on_done: Callable[[], None]) -> asyncio.Future[tuple[str, Any]]:
+        """Send ``fn(*args)``; the future gets the reply ``(kind, value)``, or TaskTimeout.
+        ``on_done()`` runs when the worker is free again (or dead), before the future is set.
+        An unpicklable call raises here, the worker untouched and ``on_done`` not called."""
+        assert self.conn is not None and self.active is None
+        payload = ForkingPickler.dumps((fn, tuple(args)))
         try:
-            self.conn.send((fn, tuple(args)))
-            if self.conn.poll(max(timeout, 0.0)):
-                return self.conn.recv()
-        except (EOFError, OSError, BrokenPipeError):
-            self.kill()
-            return ("error", f"worker {self.index} died")
-        self.kill()
-        raise TaskTimeout(f"still running after {timeout:.3g} s: stopped")
+            # the worker is idle, blocked in recv: the pipe drains as fast as this writes
+            self.conn.send_bytes(payload)
+        except OSError:  # BrokenPipeError, ConnectionResetError: it died while idle
+            self.abort()
+            on_done()
+            future: asyncio.Future[tuple[str, Any]] = loop.create_future()
+            future.set_result(("error", f"worker {self.index} died"))
+            return future
+        self.active = _Call(self, loop, max(timeout, 0.0), on_done)
+        return self.active.future
+
+    def abort(self) -> None:
+        """SIGKILL now, without waiting (from the event loop); :meth:`kill` reaps it later."""
+        self.failed = True
+        if self.process is not None:
+            with contextlib.suppress(Exception):
+                self.process.kill()
 
     def kill(self) -> None:
+        """Kill, reap and close (blocking for up to 5 s: run it in a thread)."""
         proc, conn = self.process, self.conn
         self.process = self.conn = None
         if proc is not None and proc.is_alive():
@@ -153,11 +269,13 @@ class WorkerPool:
         self.queue = queue
         self._ctx: Any = multiprocessing.get_context("forkserver")
         self._workers = [_Worker(self._ctx, i, warmup) for i in range(size)]
-        self._calls = ThreadPoolExecutor(max_workers=size, thread_name_prefix="grasp-planner-call")
         self._restarts = ThreadPoolExecutor(max_workers=1, thread_name_prefix="grasp-planner-restart")
+        #: last in, first out: sequential calls go to the same worker, whose caches are still warm
+        #: (alternating workers made a plan of the primary problem 0.5-1.5 ms slower, bench/http.py)
         self._idle: asyncio.Queue[_Worker] | None = None
         self._inflight = 0
         self._busy = 0
+        self._closing = False
 
     @property
     def busy(self) -> int:
@@ -181,16 +299,22 @@ class WorkerPool:
         with contextlib.suppress(RuntimeError, ValueError):  # already started / not forkserver
             self._ctx.set_forkserver_preload(PRELOAD)  # type: ignore[attr-defined]
         loop = asyncio.get_running_loop()
-        self._idle = asyncio.Queue()
+        self._idle = asyncio.LifoQueue()
         started = await asyncio.gather(*(loop.run_in_executor(None, w.start) for w in self._workers))
         for worker in started:
             self._idle.put_nowait(worker)
 
     async def close(self) -> None:
+        self._closing = True
+        for worker in self._workers:  # calls in flight end now, as if their worker had died
+            if worker.active is not None:
+                worker.active.finish(("error", f"worker {worker.index} stopped: the server is shutting down"))
         loop = asyncio.get_running_loop()
-        await asyncio.gather(*(loop.run_in_executor(None, w.stop) for w in self._workers))
-        self._calls.shutdown(wait=False, cancel_futures=True)
+        # a restart under way finishes first (pending ones are dropped), so that its new process
+        # is stopped below rather than left behind
         self._restarts.shutdown(wait=False, cancel_futures=True)
+        await loop.run_in_executor(None, self._restarts.shutdown, True)
+        await asyncio.gather(*(loop.run_in_executor(None, w.stop) for w in self._workers))
 
     async def run(self, fn: Callable[..., Any], args: Sequence[Any], timeout: float) -> Any:
         """``fn(*args)`` in a worker within ``timeout`` seconds (queueing included)."""
@@ -199,17 +323,28 @@ class WorkerPool:
         if self._inflight >= self.size + self.queue:
             raise Overloaded(f"all {self.size} workers are busy and {self.queue} requests are waiting")
         deadline = time.monotonic() + timeout
+        queued = self._inflight - self._busy  # callers already waiting go first
         self._inflight += 1
         try:
-            try:
-                worker = await asyncio.wait_for(self._idle.get(), timeout)
-            except TimeoutError:
-                raise TaskTimeout(f"no worker became free within {timeout:.3g} s") from None
+            if not queued and not self._idle.empty():
+                worker = self._idle.get_nowait()  # the common case: no task, no timer
+            else:
+                try:
+                    worker = await asyncio.wait_for(self._idle.get(), timeout)
+                except TimeoutError:
+                    raise TaskTimeout(f"no worker became free within {timeout:.3g} s") from None
+            left = deadline - time.monotonic()
+            if left <= 0:  # the wait used it all: the worker is still good
+                self._idle.put_nowait(worker)
+                raise TaskTimeout(f"no worker became free within {timeout:.3g} s")
             self._busy += 1
-            loop = asyncio.get_running_loop()
-            call = loop.run_in_executor(self._calls, worker.call, fn, args, deadline - time.monotonic())
-            call.add_done_callback(lambda _f: self._release(worker))
-            kind, value = await asyncio.shield(call)
+            try:
+                call = worker.submit(asyncio.get_running_loop(), fn, args, left, lambda: self._release(worker))
+            except BaseException:
+                self._release(worker)
+                raise
+            # cancelled (the client went away): the call runs on, its worker is given back when it ends
+            kind, value = await call
         finally:
             self._inflight -= 1
         if kind == "ok":
@@ -222,6 +357,8 @@ class WorkerPool:
         assert self._idle is not None
         if worker.alive:
             self._idle.put_nowait(worker)
+            return
+        if self._closing:
             return
         log.warning("restarting worker %d", worker.index)
         idle = self._idle
@@ -241,7 +378,7 @@ class WorkerPool:
     def _restart(worker: _Worker) -> _Worker:
         for attempt in range(5):
             try:
-                return worker.start()
+                return worker.start()  # reaps the killed process first
             except RuntimeError:
                 if attempt == 4:
                     raise

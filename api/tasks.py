@@ -1,9 +1,10 @@
 """The computations the API runs in its worker processes (:mod:`api.pool`).
 
 Each task takes and returns plain JSON-ready data (validated again by the API's response models),
-so nothing but dicts and lists crosses the process boundary. The logic is the planner's: these
-functions only call :mod:`planner` and shape the answer. A ``ValueError`` raised here is the
-caller's fault (422); anything else is a server error.
+so nothing but dicts and lists crosses the process boundary; except :func:`plan_task`, the hot
+path of ``POST /v1/plan``, which takes the validated problem model and returns the answer's JSON
+bytes. The logic is the planner's: these functions only call :mod:`planner` and shape the answer.
+A ``ValueError`` raised here is the caller's fault (422); anything else is a server error.
 
 The pool preloads this module and the MILP backend (cvxpy) once in its fork server, so every
 worker, also a replacement for a killed one, starts hot; the API process itself never imports cvxpy.
@@ -17,12 +18,13 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from pydantic import TypeAdapter
 
 from planner.collision import self_intersections
 from planner.kinematics import junctions_3d
 from planner.plan import plan
 from planner.render import render_problem
-from planner.schema import Finger, parse_problem
+from planner.schema import Finger, Problem, parse_problem
 from planner.theory import (
     asymptotic_hull,
     circle_problem,
@@ -32,9 +34,24 @@ from planner.theory import (
 )
 from planner.verify import verify
 
+from .models import PlanResponse
+
 
 def json_ready(obj: Any) -> Any:
     """numpy scalars and arrays, tuples and complex numbers to JSON types; NaN and inf to None."""
+    kind = type(obj)  # exact built-in types first (most of a result): no isinstance chain
+    if kind is float:
+        return obj if math.isfinite(obj) else None
+    if kind is str or kind is int or kind is bool or obj is None:
+        return obj
+    if kind is dict:
+        return {str(k): json_ready(v) for k, v in obj.items()}
+    if kind is list or kind is tuple:
+        return [json_ready(v) for v in obj]
+    return _json_ready_other(obj)
+
+
+def _json_ready_other(obj: Any) -> Any:
     if isinstance(obj, dict):
         return {str(k): json_ready(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
@@ -72,18 +89,38 @@ def timeout_result(method: str, time_limit: float, wall_time: float, message: st
             "fallback": None, "grasps": [], "message": message, "stats": {}}
 
 
-def plan_task(problem: dict[str, Any], time_limit: float, deadline: float) -> dict[str, Any]:
+def plan_task(problem: Problem | dict[str, Any], time_limit: float, deadline: float) -> tuple[str, bytes]:
     """:func:`planner.plan` until ``deadline`` (a ``time.monotonic()`` value: the clock is
-    system-wide, so the time the request waited for this worker counts); the result dict of
-    SPEC section 5 plus ``time_limit``, the limit the server applied."""
+    system-wide, so the time the request waited for this worker counts): the method that ran and
+    the answer's body, the result dict of SPEC section 5 plus ``time_limit`` (the limit the server
+    applied) encoded as :class:`api.models.PlanResponse` JSON, byte for byte what FastAPI would
+    send for that model, so the API passes it on untouched.
+
+    ``problem`` is the API's validated :class:`Problem` itself (pickled): it is not validated
+    again, and the time limit is set on a copy (``plan(problem, time_limit=...)`` would validate
+    the whole problem once more). A dict is validated."""
     t0 = time.monotonic()
+    problem = parse_problem(problem)
     remaining = deadline - t0
     if remaining < MIN_SOLVE_S:
-        return timeout_result(problem.get("options", {}).get("method", "auto"), time_limit, 0.0,
-                              f"no time left of the limit of {time_limit:g} s (waited for a worker)")
-    result = plan(problem, time_limit=remaining).to_dict()
-    result["time_limit"] = time_limit
-    return json_ready(result)
+        result = timeout_result(problem.options.method, time_limit, 0.0,
+                                f"no time left of the limit of {time_limit:g} s (waited for a worker)")
+    else:
+        options = problem.options.model_copy(update={"time_limit": remaining})
+        result = plan(problem.model_copy(update={"options": options})).to_dict()
+        result["time_limit"] = time_limit
+        result = json_ready(result)
+    return result["method"], plan_response_json(result)
+
+
+#: the serialiser FastAPI uses for a ``response_model`` (a TypeAdapter's ``dump_json``)
+_PLAN_RESPONSE = TypeAdapter(PlanResponse)
+
+
+def plan_response_json(result: dict[str, Any]) -> bytes:
+    """``result`` validated as :class:`api.models.PlanResponse` and encoded as FastAPI encodes a
+    response model (by alias: ``fallback.from``)."""
+    return _PLAN_RESPONSE.dump_json(PlanResponse.model_validate(result), by_alias=True)
 
 
 def verify_task(problem: dict[str, Any], grasps: list[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -1,9 +1,17 @@
-"""``POST /v1/plan``: problem -> result."""
+"""``POST /v1/plan``: problem -> result.
+
+The service's hot path, kept short (issue 11; ``python -m bench.http`` measures it): FastAPI
+validates the body once as :class:`planner.schema.Problem` (its 422s); that model is pickled to
+a worker as it is (no second validation there), and the worker answers with the response's JSON
+bytes (:func:`api.tasks.plan_task`: :class:`api.models.PlanResponse` encoded as FastAPI would
+encode it), which are sent untouched; ``response_model`` still documents them. The settings and
+the pool come by ``Depends`` (:mod:`api.deps`: async providers, no thread hop).
+"""
 
 import time
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, Request
+from fastapi import APIRouter, Body, Request, Response
 
 from planner.schema import Problem
 
@@ -18,7 +26,7 @@ router = APIRouter(tags=["plan"])
 
 @router.post("/plan", operation_id="plan", response_model=PlanResponse, summary="Plan a grasp: problem -> result")
 async def post_plan(request: Request, problem: Annotated[Problem, Body(openapi_examples=examples()["plan"])],
-                    settings: SettingsDep, compute: ComputeDep) -> PlanResponse:
+                    settings: SettingsDep, compute: ComputeDep) -> Any:
     """Solve a problem. ``options.time_limit`` is capped at the server maximum
     (``GRASP_PLANNER_MAX_TIME_LIMIT``) and covers the whole request, waiting for a worker
     included. A solve still running a grace second after the limit is stopped and its worker
@@ -26,10 +34,14 @@ async def post_plan(request: Request, problem: Annotated[Problem, Body(openapi_e
     t0 = time.monotonic()
     limit = min(problem.options.time_limit, settings.max_time_limit)
 
-    def stopped(reason: str) -> dict[str, Any]:
-        return tasks.timeout_result(problem.options.method, limit, time.monotonic() - t0, reason)
+    def stopped(reason: str) -> PlanResponse:
+        return PlanResponse.model_validate(
+            tasks.timeout_result(problem.options.method, limit, time.monotonic() - t0, reason))
 
-    data = await compute(tasks.plan_task, (problem.model_dump(mode="json"), limit, t0 + limit),
-                         limit + KILL_GRACE_S, on_timeout=stopped)
-    request.state.planner_method = data["method"]
-    return PlanResponse.model_validate(data)
+    out = await compute(tasks.plan_task, (problem, limit, t0 + limit), limit + KILL_GRACE_S, on_timeout=stopped)
+    if isinstance(out, PlanResponse):  # stopped: FastAPI encodes it (the rare path)
+        request.state.planner_method = out.method
+        return out
+    method, body = out
+    request.state.planner_method = method
+    return Response(body, media_type="application/json")
