@@ -34,7 +34,7 @@ from typing import Any
 from planner import batch
 
 from .limits import Settings
-from .pool import TaskError, WorkerPool
+from .pool import JOB_WORKER_NICE, TaskError, WorkerPool
 from .store import CANCELLED, FAILED, Store, sqlite_url
 
 log = logging.getLogger("grasp_planner.api")
@@ -163,7 +163,8 @@ class JobService:
                 from . import tasks
 
                 n = self.settings.job_workers
-                pool = WorkerPool(n, n * self.settings.running_jobs, warmup=tasks.warmup)
+                pool = WorkerPool(n, n * self.settings.running_jobs, warmup=tasks.warmup, nice=JOB_WORKER_NICE,
+                                  name="job-worker")
                 await pool.start()
                 self._pool = pool
             return self._pool

@@ -43,6 +43,8 @@ THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "
 START_TIMEOUT_S = 120.0
 #: CPU priority offset of the workers: a busy machine still answers /health at once
 WORKER_NICE = 10
+#: ... and of the job workers (api.jobs): a running sweep leaves the CPU to requests first
+JOB_WORKER_NICE = 15
 
 
 class Overloaded(Exception):
@@ -63,9 +65,9 @@ class TaskError(Exception):
         self.message = message
 
 
-def _worker_main(conn: Connection, warmup: Callable[[], Any] | None) -> None:
+def _worker_main(conn: Connection, warmup: Callable[[], Any] | None, nice: int = WORKER_NICE) -> None:
     with contextlib.suppress(OSError):  # solves yield the CPU to the event loop (health, admission)
-        os.nice(WORKER_NICE)
+        os.nice(nice)
     if warmup is not None:
         try:
             warmup()
@@ -182,7 +184,10 @@ class _Call:
 
 
 class _Worker:
-    def __init__(self, ctx: Any, index: int, warmup: Callable[[], Any] | None) -> None:
+    def __init__(self, ctx: Any, index: int, warmup: Callable[[], Any] | None, nice: int = WORKER_NICE,
+                 name: str = "worker") -> None:
+        self.nice = nice
+        self.name = name
         self.ctx = ctx
         self.index = index
         self.warmup = warmup
@@ -200,8 +205,8 @@ class _Worker:
         """(Re)start the process and wait until it is ready (blocking: run it in a thread)."""
         self.kill()  # a previous process of this slot, if any
         parent, child = self.ctx.Pipe()
-        proc = self.ctx.Process(target=_worker_main, args=(child, self.warmup),
-                                name=f"grasp-planner-worker-{self.index}",
+        proc = self.ctx.Process(target=_worker_main, args=(child, self.warmup, self.nice),
+                                name=f"grasp-planner-{self.name}-{self.index}",
                                 daemon=not multiprocessing.current_process().daemon)
         proc.start()
         child.close()
@@ -260,15 +265,17 @@ class _Worker:
 
 class WorkerPool:
     """``size`` workers, ``queue`` waiting calls at most; each worker runs ``warmup()`` (a
-    picklable function) before it takes calls, so first calls are as fast as later ones."""
+    picklable function) before it takes calls, so first calls are as fast as later ones, at CPU
+    priority offset ``nice`` (the job pool runs lower than the request pool)."""
 
-    def __init__(self, size: int, queue: int, warmup: Callable[[], Any] | None = None) -> None:
+    def __init__(self, size: int, queue: int, warmup: Callable[[], Any] | None = None,
+                 nice: int = WORKER_NICE, name: str = "worker") -> None:
         if size < 1 or queue < 0:
             raise ValueError("a pool needs size >= 1 and queue >= 0")
         self.size = size
         self.queue = queue
         self._ctx: Any = multiprocessing.get_context("forkserver")
-        self._workers = [_Worker(self._ctx, i, warmup) for i in range(size)]
+        self._workers = [_Worker(self._ctx, i, warmup, nice, name) for i in range(size)]
         self._restarts = ThreadPoolExecutor(max_workers=1, thread_name_prefix="grasp-planner-restart")
         #: last in, first out: sequential calls go to the same worker, whose caches are still warm
         #: (alternating workers made a plan of the primary problem 0.5-1.5 ms slower, bench/http.py)

@@ -221,6 +221,14 @@ def test_cancel_stops_a_running_job_within_seconds(client: TestClient) -> None:
     end = time.monotonic() + 60
     while client.get(job["links"]["self"]).json()["progress"]["done"] == 0 and time.monotonic() < end:
         time.sleep(0.05)
+    # a running sweep does not starve requests: they have their own workers, at a higher priority
+    planned = client.post("/v1/plan", json={k: v for k, v in PRIMARY.items() if k != "expected"})
+    assert planned.status_code == 200 and planned.json()["status"] == "optimal"
+    base = os.getpriority(os.PRIO_PROCESS, 0)
+    state = client.app.state
+    request_nice = {os.getpriority(os.PRIO_PROCESS, w.process.pid) for w in state.pool._workers}
+    job_nice = {os.getpriority(os.PRIO_PROCESS, w.process.pid) for w in state.jobs._pool._workers}
+    assert request_nice == {min(19, base + 10)} and job_nice == {min(19, base + 15)}
     t0 = time.monotonic()
     r = client.post(job["links"]["cancel"])
     assert r.status_code == 202 and r.json()["cancel_requested"]
