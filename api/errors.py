@@ -72,7 +72,10 @@ async def _on_http_error(_request: Request, exc: Exception) -> JSONResponse:
     exc = cast(HTTPException, exc)
     if exc.status_code == 400:  # FastAPI's "error parsing the body" (e.g. not UTF-8): bad JSON is a 422
         return invalid([FieldError(field="body", message=f"invalid JSON ({exc.detail})")])
-    return error_response(exc.status_code, str(exc.detail), headers=exc.headers)
+    detail = str(exc.detail)
+    field, sep, rule = detail.partition(": ")
+    named = [FieldError(field=field, message=rule)] if sep and field and " " not in field else []
+    return error_response(exc.status_code, detail, named, headers=exc.headers)
 
 
 async def _on_bad_input(_request: Request, exc: Exception) -> JSONResponse:

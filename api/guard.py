@@ -27,7 +27,7 @@ class Guard:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        if self.token is not None and scope["path"].startswith("/v1") and not self._authorized(scope):
+        if self.token is not None and _route_path(scope).startswith("/v1") and not self._authorized(scope):
             await error_response(401, "missing or wrong bearer token (Authorization: Bearer <token>)",
                                  headers={"WWW-Authenticate": "Bearer"})(scope, receive, send)
             return
@@ -54,7 +54,7 @@ class Guard:
                 return
             chunks.append(chunk)
             more = message.get("more_body", False)
-        if size and scope.get("method") in ("POST", "PUT", "PATCH") and scope["path"].startswith("/v1"):
+        if size and scope.get("method") in ("POST", "PUT", "PATCH") and _route_path(scope).startswith("/v1"):
             media = headers.get(b"content-type", b"").split(b";")[0].strip().lower()
             if media != b"application/json":
                 got = media.decode("latin-1") or "none"
@@ -86,3 +86,10 @@ class Guard:
                 return scheme.lower() == "bearer" and secrets.compare_digest(
                     credentials.strip().encode(), self.token.encode())
         return False
+
+
+def _route_path(scope: Scope) -> str:
+    """The path the app routes on: without the ``root_path`` a proxy prefix adds (``uvicorn
+    --root-path /grasp`` puts it in front of ``path``), so the token rule cannot be side-stepped."""
+    path, root = str(scope.get("path", "")), str(scope.get("root_path") or "")
+    return path[len(root):] if root and path.startswith(root) else path

@@ -7,14 +7,21 @@ processes (``GRASP_PLANNER_JOB_WORKERS``, apart from the request pool: a sweep c
 finished task's rows in the store (:mod:`api.store`) in the same transaction as the progress.
 
 Surviving a crash: every process that runs jobs has an owner id and beats a heartbeat for its
-running jobs every second. A running job whose heartbeat is older than :data:`STALE_S` (its
-process died: kill -9, power loss) is queued again by whichever service process notices first,
-also one started afterwards, and runs only its tasks without a saved part: every row exactly
-once. A graceful shutdown gives its running jobs back to the queue at once.
+running jobs every second. A running job whose heartbeat is older than
+``GRASP_PLANNER_JOB_STALE_AFTER`` seconds (its process died: kill -9, power loss) is queued again
+by whichever service process notices first, also one started afterwards, and runs only its tasks
+without a saved part: every row exactly once. A graceful shutdown gives its running jobs back to
+the queue at once; so does a run whose Dask cluster went away, or whose database stayed
+unreachable (then its heartbeat stops, and the stale check queues it).
 
-Cancelling is cooperative: tasks poll a flag (a file under ``DATA_DIR/cancel`` for the own
-workers, a Dask ``Event`` on a cluster) at most every half second and stop; a cancellation
-requested through another service process reaches the owner with its next heartbeat.
+Each run of a job (``runs`` counts them) has its own cancellation flag, so that a run that lost
+its job (taken over after a false "stale", deleted) stops without touching the next run's.
+
+Cancelling is cooperative: tasks poll the flag (a file under ``DATA_DIR/cancel`` for the own
+workers, a Dask ``Event`` on a cluster) at most every half second and stop, a plan or a sweep's
+point inside its search; a cancellation (or a delete) through another service process reaches
+the owner with its next heartbeat. Clocks of the hosts sharing a database must agree (NTP):
+staleness compares one host's heartbeat time with another's clock.
 """
 
 from __future__ import annotations
@@ -25,13 +32,18 @@ import logging
 import os
 import secrets
 import socket
+import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from sqlalchemy.exc import SQLAlchemyError
+
 from planner import batch
+from planner.schema import MAX_TIME_LIMIT_S
 
 from .limits import Settings
 from .pool import JOB_WORKER_NICE, TaskError, WorkerPool
@@ -39,12 +51,14 @@ from .store import CANCELLED, FAILED, Store, sqlite_url
 
 log = logging.getLogger("grasp_planner.api")
 
-#: seconds between heartbeats (also how often cancellation requests and stale jobs are looked for)
+#: seconds between heartbeats (also how often cancellation requests and stale jobs are looked for);
+#: a job whose owner has not beaten for GRASP_PLANNER_JOB_STALE_AFTER seconds is queued again
 HEARTBEAT_S = 1.0
-#: a running job whose owner has not beaten for this long is queued again
-STALE_S = 5.0
-#: a task still running after this long is stopped (its worker killed) and the job fails
+#: a task still running after this long (at least: a sweep chunk gets 305 s a point) is stopped,
+#: its worker killed, and the job fails
 TASK_TIMEOUT_S = 6 * 3600.0
+#: a database call that fails is tried this many times more, after these pauses (seconds)
+DB_RETRIES = (0.5, 1.0, 2.0)
 KINDS = ("plan", "sweep", "catalog")
 
 
@@ -86,23 +100,64 @@ def plan_of(kind: str, spec: dict[str, Any]) -> Plan:
 
 @dataclass
 class _Run:
-    """A job this process is running."""
+    """One run of a job in this process."""
 
     id: str
-    flag_path: Path
+    number: int
+    flags: Path
     cancelled: bool = False
+    lost: bool = False  # the job is no longer this process's (deleted, taken over): record nothing
     dask_cancel: Callable[[], None] | None = None
-    tasks: set[asyncio.Task[Any]] = field(default_factory=set)
+
+    @property
+    def flag_path(self) -> Path:
+        return self.flags / f"{self.id}.{self.number}"
+
+    @property
+    def dask_flag(self) -> str:
+        return f"grasp-planner-job-{self.id}-{self.number}"
 
     def cancel(self) -> None:
+        """Raise this run's flag (never blocks: the Dask event is set from a thread)."""
         if self.cancelled:
             return
         self.cancelled = True
         with contextlib.suppress(OSError):
             self.flag_path.touch()
         if self.dask_cancel is not None:
-            with contextlib.suppress(Exception):
-                self.dask_cancel()
+            threading.Thread(target=_quietly, args=(self.dask_cancel,), daemon=True).start()
+
+
+def _quietly(fn: Callable[[], Any]) -> None:
+    with contextlib.suppress(Exception):
+        fn()
+
+
+class _Failed(Exception):
+    """A task of the job failed (its message is the job's error)."""
+
+
+class _Interrupted(Exception):
+    """The run cannot go on here for a reason that is not the job's (the Dask cluster went away,
+    the database stayed unreachable): the job is given back to the queue."""
+
+
+def _last_line(message: str) -> str:
+    lines = [line for line in message.strip().splitlines() if line.strip()]
+    return lines[-1].strip() if lines else message
+
+
+def _retrying(fn: Callable[..., Any], *args: Any) -> Any:
+    """``fn(*args)``, tried again after :data:`DB_RETRIES` pauses when the database fails."""
+    for pause in (*DB_RETRIES, None):
+        try:
+            return fn(*args)
+        except SQLAlchemyError:
+            if pause is None:
+                raise
+            log.warning("database call %s failed; trying again in %.1f s", getattr(fn, "__name__", fn), pause)
+            time.sleep(pause)
+    return None  # unreachable
 
 
 class JobService:
@@ -117,6 +172,9 @@ class JobService:
         self._pool: WorkerPool | None = None
         self._pool_lock: asyncio.Lock | None = None
         self._dask: Any = None
+        self._dask_lock = threading.Lock()
+        self._dask_threads = ThreadPoolExecutor(max_workers=settings.running_jobs,
+                                                thread_name_prefix="grasp-planner-dask")
         self._runs: dict[str, _Run] = {}
         self._loops: list[asyncio.Task[Any]] = []
         self._wake: asyncio.Event | None = None
@@ -129,7 +187,8 @@ class JobService:
         self._pool_lock = asyncio.Lock()
         self._loops = [asyncio.create_task(self._consume(), name=f"grasp-planner-jobs-{i}")
                        for i in range(self.settings.running_jobs)]
-        self._loops.append(asyncio.create_task(self._watch(), name="grasp-planner-jobs-watch"))
+        self._loops.append(asyncio.create_task(self._heartbeat(), name="grasp-planner-jobs-heartbeat"))
+        self._loops.append(asyncio.create_task(self._purge(), name="grasp-planner-jobs-purge"))
 
     def _init(self) -> None:
         self.flags.mkdir(parents=True, exist_ok=True)
@@ -138,7 +197,7 @@ class JobService:
     async def close(self) -> None:
         """Stop the loops and the running tasks; running jobs go back to the queue (the next
         start, of this or another process, resumes them at once)."""
-        running = list(self._runs)
+        running = [run for run in self._runs.values() if not run.lost]
         for run in list(self._runs.values()):
             run.cancel()  # the tasks stop; the loops are cancelled before they can record it
         for task in self._loops:
@@ -146,13 +205,15 @@ class JobService:
         for task in self._loops:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await task
-        for job_id in running:
-            await asyncio.to_thread(self.store.release, job_id, self.owner)
+        for run in running:
+            with contextlib.suppress(SQLAlchemyError):
+                await asyncio.to_thread(self.store.release, run.id, self.owner)
         if self._pool is not None:
             await self._pool.close()
         if self._dask is not None:
             with contextlib.suppress(Exception):
                 await asyncio.to_thread(self._dask.close)
+        self._dask_threads.shutdown(wait=False, cancel_futures=True)
         await asyncio.to_thread(self.store.close)
 
     async def _job_pool(self) -> WorkerPool:
@@ -174,15 +235,13 @@ class JobService:
     async def submit(self, kind: str, spec: dict[str, Any], plan: Plan) -> dict[str, Any]:
         """A new queued job (QueueFull past the limit); its id is random (128 bits)."""
         job_id = secrets.token_urlsafe(16)
-        ok = await asyncio.to_thread(self.store.create, job_id, kind, spec, plan.total, plan.unit,
-                                     self.settings.max_queued_jobs)
-        if not ok:
+        job = await asyncio.to_thread(self.store.create, job_id, kind, spec, plan.total, plan.unit,
+                                      self.settings.max_queued_jobs)
+        if job is None:
             raise QueueFull(f"{self.settings.max_queued_jobs} jobs are queued already "
                             "(GRASP_PLANNER_MAX_QUEUED_JOBS)")
         if self._wake is not None:
             self._wake.set()
-        job = await asyncio.to_thread(self.store.get, job_id)
-        assert job is not None
         return job
 
     async def cancel(self, job_id: str) -> dict[str, Any] | None:
@@ -195,6 +254,7 @@ class JobService:
     async def delete(self, job_id: str) -> bool:
         run = self._runs.get(job_id)
         if run is not None:
+            run.lost = True
             run.cancel()
         return await asyncio.to_thread(self.store.delete, job_id)
 
@@ -213,71 +273,108 @@ class JobService:
                     await asyncio.wait_for(self._wake.wait(), HEARTBEAT_S)
                 self._wake.clear()
                 continue
-            await self._run(job)
+            try:
+                pause = await self._run(job)
+            except Exception:  # noqa: BLE001 - this loop must outlive any one job
+                log.exception("job %s: its run ended in an unexpected error", job["id"])
+                pause = HEARTBEAT_S
+            if pause:
+                await asyncio.sleep(pause)
 
-    async def _watch(self) -> None:
-        """Heartbeat, cancellation requests from elsewhere, stale jobs, retention."""
-        next_purge = 0.0
+    async def _heartbeat(self) -> None:
+        """Beat for this process's runs; stop those whose job is gone or taken over, or whose
+        cancellation was requested elsewhere; queue jobs whose owner stopped beating."""
         while True:
             try:
-                for job_id in await asyncio.to_thread(self.store.heartbeat, self.owner):
-                    run = self._runs.get(job_id)
-                    if run is not None:
+                runs = dict(self._runs)
+                states = await asyncio.to_thread(self.store.heartbeat, self.owner, list(runs))
+                for job_id, run in runs.items():
+                    if job_id not in states and self._runs.get(job_id) is run:
+                        run.lost = True
                         run.cancel()
-                if await asyncio.to_thread(self.store.requeue_stale, STALE_S):
+                    elif states.get(job_id):
+                        run.cancel()
+                if await asyncio.to_thread(self.store.requeue_stale, self.settings.job_stale_after):
                     assert self._wake is not None
                     self._wake.set()
-                if self.settings.job_ttl > 0 and time.monotonic() >= next_purge:
-                    next_purge = time.monotonic() + min(30.0, max(HEARTBEAT_S, self.settings.job_ttl / 4))
-                    for job_id in await asyncio.to_thread(self.store.expired, self.settings.job_ttl):
+            except Exception:  # noqa: BLE001 - the next round tries again
+                log.exception("job heartbeat failed")
+            await asyncio.sleep(HEARTBEAT_S)
+
+    async def _purge(self) -> None:
+        """Retention: finished jobs older than GRASP_PLANNER_JOB_TTL, a hundred at a time."""
+        ttl = self.settings.job_ttl
+        if ttl <= 0:
+            return
+        while True:
+            try:
+                while ids := await asyncio.to_thread(self.store.expired, ttl):
+                    for job_id in ids:
                         log.info("job expired", extra={"fields": {"event": "job_expired", "job": job_id}})
                         await self.delete(job_id)
             except Exception:  # noqa: BLE001 - the next round tries again
-                log.exception("job watch round failed")
-            await asyncio.sleep(HEARTBEAT_S)
+                log.exception("job retention round failed")
+            await asyncio.sleep(min(30.0, max(HEARTBEAT_S, ttl / 4)))
 
     # -- running -------------------------------------------------------------------------------
 
-    async def _run(self, job: dict[str, Any]) -> None:
+    async def _run(self, job: dict[str, Any]) -> float:
+        """Run a claimed job to its end, or give it back; the pause before the next claim."""
         job_id, kind = job["id"], job["kind"]
-        run = _Run(job_id, self.flags / job_id)
-        with contextlib.suppress(OSError):
-            run.flag_path.unlink()
+        run = _Run(job_id, int(job["runs"]), self.flags)
         self._runs[job_id] = run
         t0 = time.monotonic()
         log.info("job started", extra={"fields": {"event": "job_started", "job": job_id, "kind": kind,
-                                                  "run": job["runs"]}})
+                                                  "run": run.number}})
         if job.get("cancel_requested"):
             run.cancel()
+        pause = 0.0
+        outcome = "ended"
         try:
             work = plan_of(kind, job["spec"])
-            saved = await asyncio.to_thread(self.store.part_weights, job_id)
+            saved = await asyncio.to_thread(_retrying, self.store.part_weights, job_id)
             todo = [t for t in work.tasks if t.id not in saved]
             if self.settings.dask_scheduler:
-                await asyncio.to_thread(self._run_on_dask, run, kind, todo)
+                loop = asyncio.get_running_loop()
+                await loop.run_in_executor(self._dask_threads, self._run_on_dask, run, kind, todo)
             else:
                 await self._run_locally(run, todo)
-            if run.cancelled:
-                await asyncio.to_thread(self.store.end, job_id, self.owner, CANCELLED)
+            if run.lost:
+                outcome = "lost"
+            elif run.cancelled:
+                await asyncio.to_thread(_retrying, self.store.end, job_id, self.owner, CANCELLED)
             else:
-                parts = await asyncio.to_thread(self.store.parts, job_id)
+                parts = await asyncio.to_thread(_retrying, self.store.parts, job_id)
                 rows = await asyncio.to_thread(work.merge, [parts[t.id] for t in work.tasks])
                 if kind == "plan":
-                    await asyncio.to_thread(self.store.finish_plan, job_id, self.owner, rows[0])
+                    await asyncio.to_thread(_retrying, self.store.finish_plan, job_id, self.owner, rows[0])
                 else:
-                    await asyncio.to_thread(self.store.finish_table, job_id, self.owner, rows)
+                    await asyncio.to_thread(_retrying, self.store.finish_table, job_id, self.owner, rows)
         except _Failed as exc:
-            status = CANCELLED if run.cancelled else FAILED
-            await asyncio.to_thread(self.store.end, job_id, self.owner, status, None if run.cancelled else str(exc))
+            if not run.lost:
+                status, error = (CANCELLED, None) if run.cancelled else (FAILED, str(exc))
+                await asyncio.to_thread(_retrying, self.store.end, job_id, self.owner, status, error)
+        except _Interrupted as exc:
+            outcome, pause = f"given back to the queue: {exc}", 5.0
+            log.warning("job %s %s", job_id, outcome)
+            with contextlib.suppress(SQLAlchemyError):
+                await asyncio.to_thread(self.store.release, job_id, self.owner)
+        except SQLAlchemyError as exc:  # the store stayed unreachable: the stale check will queue it
+            outcome, pause = f"left running (database: {exc})", 5.0
+            log.error("job %s %s", job_id, outcome)
         except Exception as exc:  # noqa: BLE001 - a job's failure is the job's, not the service's
             log.exception("job %s failed", job_id)
-            await asyncio.to_thread(self.store.end, job_id, self.owner, FAILED, f"{type(exc).__name__}: {exc}")
+            if not run.lost:
+                with contextlib.suppress(SQLAlchemyError):
+                    await asyncio.to_thread(self.store.end, job_id, self.owner, FAILED, f"{type(exc).__name__}: {exc}")
         finally:
-            self._runs.pop(job_id, None)
+            if self._runs.get(job_id) is run:
+                del self._runs[job_id]
             with contextlib.suppress(OSError):
                 run.flag_path.unlink()
         log.info("job ended", extra={"fields": {"event": "job_ended", "job": job_id, "kind": kind,
-                                                "wall_time": round(time.monotonic() - t0, 3)}})
+                                                "outcome": outcome, "wall_time": round(time.monotonic() - t0, 3)}})
+        return pause
 
     async def _run_locally(self, run: _Run, todo: list[batch.Task]) -> None:
         pool = await self._job_pool()
@@ -289,8 +386,9 @@ class JobService:
             async with slots:
                 if run.cancelled or failure:
                     return
+                timeout = max(TASK_TIMEOUT_S, task.weight * (MAX_TIME_LIMIT_S + 5.0))
                 try:
-                    rows = await pool.run(batch.call, (task.target, task.args, flag), TASK_TIMEOUT_S)
+                    rows = await pool.run(batch.call, (task.target, task.args, flag), timeout)
                 except TaskError as exc:
                     if not run.cancelled:
                         failure.append(_Failed(f"task {task.id}: {_last_line(exc.message)}"))
@@ -300,61 +398,73 @@ class JobService:
                     failure.append(_Failed(f"task {task.id}: {exc}"))
                     run.cancel()
                     return
-            if not await asyncio.to_thread(self.store.save_part, run.id, self.owner, task.id, task.weight, rows):
+            try:
+                saved = await asyncio.to_thread(_retrying, self.store.save_part, run.id, self.owner, task.id,
+                                                task.weight, rows)
+            except SQLAlchemyError as exc:
+                failure.append(_Interrupted(f"saving a part failed: {exc}"))
+                run.cancel()
+                return
+            if not saved:
                 run.cancel()  # deleted, cancelled elsewhere or taken over: stop spending on it
 
         await asyncio.gather(*(one(t) for t in todo))
         if failure:
-            run.cancelled = False  # the flag was raised to stop the rest: the job failed
+            run.cancelled = False  # the flag was raised to stop the rest: the job failed (or was interrupted)
             raise failure[0]
 
+    def _dask_client(self) -> Any:
+        """The cluster's client (made again if the last one closed: a scheduler restart)."""
+        from distributed import Client
+
+        with self._dask_lock:
+            if self._dask is None or self._dask.status not in ("running", "connecting", "newly-created"):
+                if self._dask is not None:
+                    with contextlib.suppress(Exception):
+                        self._dask.close()
+                self._dask = Client(self.settings.dask_scheduler, timeout="20s", set_as_default=False)
+            return self._dask
+
     def _run_on_dask(self, run: _Run, kind: str, todo: list[batch.Task]) -> None:
-        """In a thread: the tasks on the cluster, each finished one saved as it arrives."""
-        from distributed import Client, Event, wait
+        """In a thread: the tasks on the cluster, each finished one saved as it arrives. Cancel
+        sets the run's Dask event (tasks stop within half a second); the futures still queued
+        are cancelled once this loop has left."""
+        from distributed import Event
 
-        if self._dask is None:
-            self._dask = Client(self.settings.dask_scheduler, timeout="20s")
-        client = self._dask
-        flag = f"grasp-planner-job-{run.id}"
-        futures = {client.submit(batch.call, t.target, t.args, flag, key=f"{kind}-{run.id}-{t.id}", retries=3,
-                                 pure=False): t for t in todo}
-
-        def cancel() -> None:
-            Event(flag, client=client).set()
-            client.cancel(list(futures))
-
-        run.dask_cancel = cancel
+        try:
+            client = self._dask_client()
+            event = Event(run.dask_flag, client=client)
+            futures = {client.submit(batch.call, t.target, t.args, run.dask_flag, key=f"{kind}-{run.id}-{t.id}",
+                                     retries=3, pure=False): t for t in todo}
+        except Exception as exc:  # noqa: BLE001 - no scheduler (yet): try again later
+            raise _Interrupted(f"the Dask scheduler {self.settings.dask_scheduler} is unreachable ({exc})") from None
+        run.dask_cancel = event.set
         if run.cancelled:
-            cancel()
+            _quietly(event.set)
         pending = set(futures)
         try:
             while pending and not run.cancelled:
-                try:
-                    finished, pending = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED")
-                except TimeoutError:  # none finished in the half second: look at the flag again
+                finished = {f for f in pending if f.done()}  # the client's own state: no round trip
+                if not finished:
+                    if client.status not in ("running", "connecting"):
+                        raise _Interrupted(f"the Dask client is {client.status} (scheduler lost?)")
+                    time.sleep(0.2)
                     continue
+                pending -= finished
                 for fut in finished:
                     task = futures[fut]
+                    if run.cancelled:
+                        break
+                    if fut.status == "cancelled":
+                        raise _Interrupted("the Dask cluster dropped a task (scheduler lost?)")
                     if fut.status != "finished":
-                        if run.cancelled:
-                            break
                         raise _Failed(f"task {task.id}: {_last_line(str(fut.exception()))}")
-                    if not self.store.save_part(run.id, self.owner, task.id, task.weight, fut.result()):
+                    if not _retrying(self.store.save_part, run.id, self.owner, task.id, task.weight, fut.result()):
                         run.cancel()
                     fut.release()
+        except SQLAlchemyError as exc:
+            raise _Interrupted(f"saving a part failed: {exc}") from None
         finally:
             if pending:
                 with contextlib.suppress(Exception):
                     client.cancel(list(pending))
-            with contextlib.suppress(Exception):
-                Event(flag, client=client).clear()
-
-
-class _Failed(Exception):
-    """A task of the job failed (its message is the job's error)."""
-
-
-def _last_line(message: str) -> str:
-    lines = [line for line in message.strip().splitlines() if line.strip()]
-    return lines[-1].strip() if lines else message
-

@@ -78,6 +78,9 @@ class Settings(BaseSettings):
                                description="largest K of a catalog job (422 beyond)")
     job_ttl: float = Field(default=7 * 24 * 3600.0, ge=0.0, le=10 * 365 * 24 * 3600.0,
                            description="seconds a finished job and its results are kept; 0: until deleted")
+    job_stale_after: float = Field(default=30.0, ge=2.0, le=3600.0,
+                                   description="seconds without a heartbeat after which a running job's process is "
+                                               "taken for dead and the job queued again (resumed)")
     dask_scheduler: str | None = Field(default=None, description="address of a Dask scheduler "
                                        "(`tcp://host:8786`): jobs' tasks run on that cluster instead")
 

@@ -49,7 +49,7 @@ from sqlalchemy import (
     update,
 )
 from sqlalchemy.engine import Engine
-from sqlalchemy.exc import IntegrityError, OperationalError
+from sqlalchemy.exc import IntegrityError, SQLAlchemyError
 
 QUEUED, RUNNING, DONE, FAILED, CANCELLED = "queued", "running", "done", "failed", "cancelled"
 FINISHED = (DONE, FAILED, CANCELLED)
@@ -123,14 +123,14 @@ class Store:
             path = url.split("///", 1)[-1]
             if path and path != ":memory:":
                 os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-            engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 30})
+            engine = create_engine(url, connect_args={"check_same_thread": False, "timeout": 10})
 
             @event.listens_for(engine, "connect")
             def _pragmas(conn: Any, _record: Any) -> None:
                 cur = conn.cursor()
                 cur.execute("PRAGMA journal_mode=WAL")
                 cur.execute("PRAGMA synchronous=NORMAL")
-                cur.execute("PRAGMA busy_timeout=30000")
+                cur.execute("PRAGMA busy_timeout=10000")
                 cur.close()
 
             return engine
@@ -143,7 +143,7 @@ class Store:
             try:
                 metadata.create_all(self.engine)
                 return
-            except OperationalError:
+            except SQLAlchemyError:  # SQLite: "already exists"; PostgreSQL: a unique violation
                 if attempt == 2:
                     raise
                 time.sleep(0.2)
@@ -163,16 +163,19 @@ class Store:
 
     # -- records -------------------------------------------------------------------------------
 
-    def create(self, job_id: str, kind: str, spec: Any, total: int, unit: str, max_queued: int) -> bool:
-        """A queued job; False (nothing written) when ``max_queued`` jobs are queued already."""
+    def create(self, job_id: str, kind: str, spec: Any, total: int, unit: str,
+               max_queued: int) -> dict[str, Any] | None:
+        """A queued job's record; None (nothing written) when ``max_queued`` jobs are queued already."""
+        record = {"id": job_id, "kind": kind, "status": QUEUED, "created_at": time.time(), "started_at": None,
+                  "finished_at": None, "done": 0, "total": total, "unit": unit, "error": None, "row_count": None,
+                  "cancel_requested": False, "runs": 0}
         with self.engine.begin() as conn:
             queued = conn.execute(select(func.count()).select_from(jobs).where(jobs.c.status == QUEUED)).scalar_one()
             if queued >= max_queued:
-                return False
-            conn.execute(insert(jobs).values(id=job_id, kind=kind, spec=json.dumps(spec), status=QUEUED,
-                                             created_at=time.time(), done=0, total=total, unit=unit,
-                                             cancel_requested=False, runs=0))
-        return True
+                return None
+            values = {k: v for k, v in record.items() if v is not None}
+            conn.execute(insert(jobs).values(spec=json.dumps(spec), **values))
+        return record
 
     def get(self, job_id: str) -> dict[str, Any] | None:
         with self.engine.connect() as conn:
@@ -209,8 +212,9 @@ class Store:
         """A queued job is cancelled at once; a running one gets the request (its owner stops it)."""
         now = time.time()
         with self.engine.begin() as conn:
-            conn.execute(update(jobs).where(and_(jobs.c.id == job_id, jobs.c.status == QUEUED))
-                         .values(status=CANCELLED, finished_at=now, cancel_requested=True))
+            if conn.execute(update(jobs).where(and_(jobs.c.id == job_id, jobs.c.status == QUEUED))
+                            .values(status=CANCELLED, finished_at=now, cancel_requested=True)).rowcount:
+                conn.execute(delete(job_parts).where(job_parts.c.job_id == job_id))  # of an earlier run
             conn.execute(update(jobs).where(and_(jobs.c.id == job_id, jobs.c.status == RUNNING))
                          .values(cancel_requested=True))
         return self.get(job_id)
@@ -236,14 +240,17 @@ class Store:
                     job["spec"] = self.spec(job_id)
                     return job
 
-    def heartbeat(self, owner: str) -> list[str]:
-        """Mark ``owner``'s running jobs alive; the ids among them whose cancellation was requested."""
+    def heartbeat(self, owner: str, ids: Iterable[str]) -> dict[str, bool]:
+        """Mark the jobs ``ids`` that ``owner`` runs alive: {id: cancellation requested} for those
+        still its own (an id missing was deleted, cancelled or taken over: its run must stop)."""
+        ids = list(ids)
+        if not ids:
+            return {}
+        mine = and_(jobs.c.owner == owner, jobs.c.status == RUNNING, jobs.c.id.in_(ids))
         with self.engine.begin() as conn:
-            conn.execute(update(jobs).where(and_(jobs.c.owner == owner, jobs.c.status == RUNNING))
-                         .values(heartbeat_at=time.time()))
-            ids = conn.execute(select(jobs.c.id).where(and_(jobs.c.owner == owner, jobs.c.status == RUNNING,
-                                                            jobs.c.cancel_requested.is_(True)))).scalars()
-            return list(ids)
+            conn.execute(update(jobs).where(mine).values(heartbeat_at=time.time()))
+            rows = conn.execute(select(jobs.c.id, jobs.c.cancel_requested).where(mine))
+            return {str(i): bool(c) for i, c in rows}
 
     def requeue_stale(self, stale_after: float) -> list[str]:
         """Running jobs whose owner has not beaten for ``stale_after`` seconds (it died) go back
@@ -253,8 +260,12 @@ class Store:
         with self.engine.begin() as conn:
             ids = list(conn.execute(select(jobs.c.id).where(stale)).scalars())
             if ids:
-                conn.execute(update(jobs).where(and_(stale, jobs.c.cancel_requested.is_(True)))
-                             .values(status=CANCELLED, finished_at=time.time(), owner=None))
+                gone = list(conn.execute(select(jobs.c.id).where(and_(stale, jobs.c.cancel_requested.is_(True))))
+                            .scalars())
+                if gone:
+                    conn.execute(update(jobs).where(jobs.c.id.in_(gone))
+                                 .values(status=CANCELLED, finished_at=time.time(), owner=None))
+                    conn.execute(delete(job_parts).where(job_parts.c.job_id.in_(gone)))
                 conn.execute(update(jobs).where(stale).values(status=QUEUED, owner=None))
         return ids
 
@@ -286,27 +297,47 @@ class Store:
             rows = conn.execute(select(job_parts.c.task_id, job_parts.c.rows).where(job_parts.c.job_id == job_id))
             return {str(t): _unpack(b) for t, b in rows}
 
+    #: rows written per transaction by :meth:`finish_table` (short write locks: heartbeats go on)
+    ROW_BATCH = 5000
+
     def finish_table(self, job_id: str, owner: str, rows: Iterable[dict[str, Any]]) -> bool:
-        """The merged rows replace the parts and the job is done, in one transaction."""
+        """The merged rows, in batches of short transactions (rows a killed earlier run left are
+        replaced first), then one transaction that makes the job done and drops its parts: a
+        result is served only once it is whole."""
+        texts = [json.dumps(r, allow_nan=False) for r in rows]
+        # every transaction first checks that the job is still this owner's: after a delete (which
+        # removes the rows in its own transaction) or a takeover nothing more is written here
         with self.engine.begin() as conn:
-            texts = [json.dumps(r, allow_nan=False) for r in rows]
+            if not self._still_mine(conn, job_id, owner):
+                return False
+            conn.execute(delete(job_rows).where(job_rows.c.job_id == job_id))
+        for lo in range(0, len(texts), self.ROW_BATCH):
+            with self.engine.begin() as conn:
+                if not self._still_mine(conn, job_id, owner):
+                    return False
+                conn.execute(insert(job_rows), [{"job_id": job_id, "idx": lo + i, "row": t}
+                                                for i, t in enumerate(texts[lo:lo + self.ROW_BATCH])])
+        with self.engine.begin() as conn:
             mine = conn.execute(update(jobs).where(self._mine(job_id, owner))
                                 .values(status=DONE, finished_at=time.time(), row_count=len(texts),
                                         done=jobs.c.total)).rowcount
-            if not mine:
-                return False
-            batch = 5000
-            for lo in range(0, len(texts), batch):
-                conn.execute(insert(job_rows), [{"job_id": job_id, "idx": lo + i, "row": t}
-                                                for i, t in enumerate(texts[lo:lo + batch])])
-            conn.execute(delete(job_parts).where(job_parts.c.job_id == job_id))
-        return True
+            if mine:
+                conn.execute(delete(job_parts).where(job_parts.c.job_id == job_id))
+        return bool(mine)
+
+    def _still_mine(self, conn: Any, job_id: str, owner: str) -> bool:
+        """Beat the job's heartbeat (which also takes the write lock) if it is still ``owner``'s."""
+        return bool(conn.execute(update(jobs).where(self._mine(job_id, owner)).values(heartbeat_at=time.time()))
+                    .rowcount)
 
     def finish_plan(self, job_id: str, owner: str, result: dict[str, Any]) -> bool:
         with self.engine.begin() as conn:
-            return bool(conn.execute(update(jobs).where(self._mine(job_id, owner))
-                                     .values(status=DONE, finished_at=time.time(), done=1, row_count=None,
-                                             result=json.dumps(result, allow_nan=False))).rowcount)
+            mine = conn.execute(update(jobs).where(self._mine(job_id, owner))
+                                .values(status=DONE, finished_at=time.time(), done=1, row_count=None,
+                                        result=json.dumps(result, allow_nan=False))).rowcount
+            if mine:
+                conn.execute(delete(job_parts).where(job_parts.c.job_id == job_id))
+        return bool(mine)
 
     def end(self, job_id: str, owner: str, status: str, error: str | None = None) -> bool:
         """The job ends ``failed`` or ``cancelled`` (its parts are dropped)."""
@@ -318,8 +349,12 @@ class Store:
         return bool(mine)
 
     def release(self, job_id: str, owner: str) -> None:
-        """Give a running job back to the queue (this process is shutting down)."""
+        """Give a running job back to the queue (this process is shutting down, or its cluster
+        went away); one whose cancellation was requested ends cancelled instead."""
         with self.engine.begin() as conn:
+            if conn.execute(update(jobs).where(and_(self._mine(job_id, owner), jobs.c.cancel_requested.is_(True)))
+                            .values(status=CANCELLED, finished_at=time.time(), owner=None)).rowcount:
+                conn.execute(delete(job_parts).where(job_parts.c.job_id == job_id))
             conn.execute(update(jobs).where(self._mine(job_id, owner)).values(status=QUEUED, owner=None))
 
     # -- results and retention -----------------------------------------------------------------
@@ -331,10 +366,11 @@ class Store:
                                                                       job_rows.c.idx >= offset))
                                      .order_by(job_rows.c.idx).limit(limit)).scalars())
 
-    def expired(self, ttl: float) -> list[str]:
-        """Finished jobs older than ``ttl`` seconds (0: none)."""
+    def expired(self, ttl: float, limit: int = 100) -> list[str]:
+        """Finished jobs older than ``ttl`` seconds (0: none), ``limit`` at a time."""
         if ttl <= 0:
             return []
         with self.engine.connect() as conn:
             return list(conn.execute(select(jobs.c.id).where(and_(jobs.c.status.in_(FINISHED),
-                                                                 jobs.c.finished_at < time.time() - ttl))).scalars())
+                                                                 jobs.c.finished_at < time.time() - ttl))
+                                     .limit(limit)).scalars())

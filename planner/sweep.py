@@ -168,8 +168,9 @@ def _cell(value: Any) -> Any:
 
 
 def run_point(spec: SweepSpec, index: int, base: dict[str, Any] | None = None,
-              axis_values: list[list[Any]] | None = None) -> dict[str, Any]:
-    """One grid point planned: its row (SPEC section 8)."""
+              axis_values: list[list[Any]] | None = None, cancel: Any = None) -> dict[str, Any]:
+    """One grid point planned: its row (SPEC section 8). ``cancel()`` True stops its search as
+    the time limit would, and then :class:`Cancelled` is raised (a cut-short row is no row)."""
     from .plan import plan
 
     values = point_at(spec, index, axis_values)
@@ -182,13 +183,15 @@ def run_point(spec: SweepSpec, index: int, base: dict[str, Any] | None = None,
     try:
         for axis, v in zip(spec.axes, values, strict=True):
             set_field(data, axis.field, v)
-        result = plan(data)
+        result = plan(data, cancel=cancel)
     except FieldPathError as exc:
         row["error"] = str(exc)
         return row
     except ValidationError as exc:
         row["error"] = format_validation_error(exc)
         return row
+    if cancel is not None and cancel():
+        raise Cancelled(f"cancelled at point {index}")
     row["status"] = str(result.status)
     row["method"] = result.method
     row["wall_time"] = result.wall_time
@@ -213,7 +216,7 @@ def run_points(spec_json: str, start: int, stop: int, cancel: Any = None) -> lis
     for i in range(start, stop):
         if cancel is not None and cancel():
             raise Cancelled(f"cancelled at point {i}")
-        rows.append(run_point(spec, i, base, axis_values))
+        rows.append(run_point(spec, i, base, axis_values, cancel))
     return rows
 
 

@@ -320,8 +320,9 @@ def test_the_client_submits_waits_and_reads_results(tmp_path: Path) -> None:
         assert {j.id for j in client.jobs(limit=10).jobs} >= {job.id, planned.id}
         slow = client.submit("sweep", slow_sweep(400))
         client.cancel(slow.id)
-        with pytest.raises(JobFailed, match="cancelled"):
+        with pytest.raises(JobFailed) as stopped:
             client.wait(slow.id, timeout=60)
+        assert stopped.value.job.status == "cancelled"
         client.delete(job.id)
         with pytest.raises(Exception, match="404"):
             client.job(job.id)
@@ -331,7 +332,8 @@ def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_p
     """The issue's scenario: submit over HTTP, kill -9 the server mid-sweep, start it again on the
     same SQLite file; the job is resumed from its saved parts and the table has each point once."""
     spec = slow_sweep(160)
-    env = {"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1"}
+    env = {"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1",
+           "GRASP_PLANNER_JOB_STALE_AFTER": "3"}
     with serve(env) as server, PlannerClient(server.url) as client:
         job = client.submit("sweep", spec)
         end = time.monotonic() + 120
@@ -368,9 +370,12 @@ def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path) -> N
             slow = client.submit("sweep", slow_sweep(200))
             while client.job(slow.id).progress.done == 0:
                 time.sleep(0.05)
+            t0 = time.monotonic()
             client.cancel(slow.id)
-            with pytest.raises(JobFailed, match="cancelled"):
+            with pytest.raises(JobFailed) as stopped:
                 client.wait(slow.id, timeout=60)
+            assert stopped.value.job.status == "cancelled" and stopped.value.job.error is None
+            assert time.monotonic() - t0 < 10
     finally:
         cluster.close()
 
@@ -401,3 +406,60 @@ def test_a_graceful_stop_queues_running_jobs_and_the_next_start_resumes_them(tmp
         rows = [json.loads(line) for line in c.get(job["links"]["result"], params={"limit": 1000}).text.splitlines()]
     assert final["status"] == "done" and final["runs"] == 2
     assert [r["point"] for r in rows] == list(range(120))  # each once (the kill -9 test compares the values too)
+
+
+def test_a_run_that_lost_its_job_stops_and_the_next_run_finishes_it(client: TestClient, data_dir: Path) -> None:
+    """A takeover (another process found the job stale while this one still ran it): this run
+    stops within a heartbeat without writing, and does not stop the next run (flags are per run)."""
+    spec = slow_sweep(120)
+    job = client.post("/v1/jobs", json={"kind": "sweep", "spec": spec}).json()
+    end = time.monotonic() + 60
+    while client.get(job["links"]["self"]).json()["progress"]["done"] < 10 and time.monotonic() < end:
+        time.sleep(0.05)
+    db = data_dir / "jobs.sqlite3"
+    with sqlite3.connect(db) as conn:  # as another process's takeover does it
+        conn.execute("UPDATE jobs SET owner = 'elsewhere', heartbeat_at = ? WHERE id = ?", (time.time(), job["id"]))
+    time.sleep(3)  # this process notices at its next heartbeat and stops the run
+    with sqlite3.connect(db) as conn:
+        done_then = conn.execute("SELECT done FROM jobs WHERE id = ?", (job["id"],)).fetchone()[0]
+        time.sleep(1.5)
+        done_later, owner = conn.execute("SELECT done, owner FROM jobs WHERE id = ?", (job["id"],)).fetchone()
+        assert done_later == done_then and owner == "elsewhere"  # nothing written by the old run
+        conn.execute("UPDATE jobs SET status = 'queued', owner = NULL WHERE id = ?", (job["id"],))  # it gives up
+    final = wait(client, job["id"])
+    assert final["status"] == "done" and final["runs"] == 2
+    rows = [json.loads(line) for line in client.get(job["links"]["result"], params={"limit": 1000}).text.splitlines()]
+    assert [r["point"] for r in rows] == list(range(120))
+
+
+def test_results_of_odd_tables_and_accept_rules(client: TestClient) -> None:
+    empty = client.post("/v1/jobs", json={"kind": "catalog", "spec": {"finger": {**FINGER, "phalanges": 1},
+                                                                       "phalanges": 1}}).json()
+    mixed = client.post("/v1/jobs", json={"kind": "sweep", "spec": {"problem": "primary_2pi3_rho2", "axes": [
+        {"field": "hand.fingers.0.rho", "values": [2, "x", None]}]}}).json()
+    assert wait(client, empty["id"])["rows"] == 0 and wait(client, mixed["id"])["rows"] == 3
+    svg = client.get(empty["links"]["result"], headers={"Accept": "image/svg+xml"})
+    assert svg.status_code == 200 and "no rows" in svg.text
+    assert client.get(empty["links"]["result"]).text == ""
+    parquet = client.get(mixed["links"]["result"], headers={"Accept": "application/vnd.apache.parquet"})
+    table = pq.read_table(io.BytesIO(parquet.content)).to_pylist()
+    assert [r["hand.fingers.0.rho"] for r in table] == ["2", '"x"', None]  # mixed types: JSON text
+    assert [r["status"] is None for r in table] == [False, True, True]  # "x" and null: error rows
+    past = client.get(mixed["links"]["result"], params={"offset": 10}, headers={"Accept": "image/svg+xml"})
+    assert past.status_code == 200 and "no rows" in past.text
+    for accept, media in (("application/x-ndjson;q=0, */*", "application/vnd.apache.parquet"),
+                          ("Application/X-NDJSON", "application/x-ndjson"), ("image/*", "image/svg+xml")):
+        assert client.get(mixed["links"]["result"], headers={"Accept": accept}).headers["content-type"].startswith(
+            media), accept
+    refused = client.get(mixed["links"]["result"], headers={"Accept": "*/*;q=0"})
+    assert refused.status_code == 406 and refused.json()["errors"][0]["field"] == "Accept"
+    missing = client.get("/v1/jobs/" + "x" * 5000)
+    assert missing.status_code == 404 and len(missing.json()["detail"]) < 200
+    assert missing.json()["errors"] == [{"field": "job_id", "message": missing.json()["detail"][len("job_id: "):]}]
+
+
+def test_the_token_holds_behind_a_root_path(tmp_path: Path) -> None:
+    app = create_app(Settings(data_dir=str(tmp_path), workers=1, job_workers=1, token="s3cret"))
+    with TestClient(app, root_path="/grasp") as c:
+        assert c.get("/grasp/v1/jobs").status_code == 401
+        assert c.get("/grasp/v1/jobs", headers={"Authorization": "Bearer s3cret"}).status_code == 200

@@ -4,6 +4,7 @@ import asyncio
 import copy
 import io
 import json
+import re
 from datetime import UTC, datetime
 from typing import Annotated, Any
 
@@ -98,10 +99,19 @@ def _validated(kind: str, spec: dict[str, Any], settings: Settings) -> dict[str,
     return cat.model_dump(mode="json")
 
 
+#: what a job id looks like (:func:`secrets.token_urlsafe` of 16 bytes); anything else is no job
+JOB_ID = re.compile(r"[A-Za-z0-9_-]{22}")
+
+
+def _no_job(job_id: str) -> HTTPException:
+    shown = job_id if len(job_id) <= 40 else job_id[:40] + "..."
+    return HTTPException(404, f"job_id: no job {shown!r} (never was, deleted or expired)")
+
+
 async def _job(jobs: JobService, job_id: str) -> dict[str, Any]:
-    job = await asyncio.to_thread(jobs.store.get, job_id)
+    job = await asyncio.to_thread(jobs.store.get, job_id) if JOB_ID.fullmatch(job_id) else None
     if job is None:
-        raise HTTPException(404, f"job_id: no job {job_id!r} (never was, deleted or expired)")
+        raise _no_job(job_id)
     return job
 
 
@@ -150,11 +160,13 @@ async def get_job(job_id: str, settings: SettingsDep, jobs: JobsDep) -> Job:
 
 
 def _media(accept: str, offered: tuple[str, ...]) -> str | None:
-    """The offered type the Accept header prefers (q values honoured; none: the first offered)."""
+    """The offered type the Accept header prefers (RFC 9110: each offered type takes the q of the
+    most specific range that matches it, q = 0 refuses it; ties go to the order of ``offered``);
+    no header: the first offered. Case-insensitive."""
     if not accept.strip():
         return offered[0]
-    best: tuple[float, int, str] | None = None
-    for n, item in enumerate(accept.split(",")):
+    ranges: list[tuple[str, float]] = []
+    for item in accept.lower().split(","):
         media, *params = (p.strip() for p in item.split(";"))
         q = 1.0
         for p in params:
@@ -163,15 +175,19 @@ def _media(accept: str, offered: tuple[str, ...]) -> str | None:
                     q = float(p[2:])
                 except ValueError:
                     q = 0.0
-        if q <= 0:
+                if not 0.0 <= q <= 1.0:  # also NaN
+                    q = 0.0
+        if media:
+            ranges.append((media, q))
+    best: tuple[float, int, str] | None = None
+    for n, o in enumerate(offered):
+        specificity = {o: 3, o.split("/")[0] + "/*": 2, "*/*": 1}
+        matches = [(specificity[r], q) for r, q in ranges if r in specificity]
+        if not matches:
             continue
-        for o in offered:
-            kind, _, sub = o.partition("/")
-            if media in (o, "*/*", f"{kind}/*"):
-                cand = (q, -n if media == o else -n - 1000, o)  # exact types before wildcards
-                if best is None or cand > best:
-                    best = cand
-                break
+        q = max(matches)[1]  # the most specific range decides
+        if q > 0 and (best is None or (q, -n) > best[:2]):
+            best = (q, -n, o)
     return best[2] if best else None
 
 
@@ -220,17 +236,30 @@ async def get_job_result(job_id: str, request: Request, jobs: JobsDep,
         return Response(await asyncio.to_thread(_parquet, rows), media_type=PARQUET, headers=headers)
     from planner.render_batch import table_svg
 
-    svg = await asyncio.to_thread(table_svg, rows, f"{job['kind']} {job_id}")
+    svg = await asyncio.to_thread(table_svg, rows, f"{job['kind']} {job_id}") if rows else _empty_svg(job["kind"])
     return Response(svg, media_type=SVG, headers=headers)
 
 
 def _parquet(rows: list[dict[str, Any]]) -> bytes:
+    """The rows as Parquet; a column whose values have mixed types (a sweep axis of ``[2, "x"]``)
+    is written as JSON text."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
+    try:
+        table = pa.Table.from_pylist(rows) if rows else pa.table({})
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        mixed = {k for k in rows[0] if len({type(r.get(k)) for r in rows if r.get(k) is not None}) > 1}
+        table = pa.Table.from_pylist([{k: (json.dumps(v) if k in mixed and v is not None else v) for k, v in r.items()}
+                                      for r in rows])
     buf = io.BytesIO()
-    pq.write_table(pa.Table.from_pylist(rows) if rows else pa.table({}), buf)
+    pq.write_table(table, buf)
     return buf.getvalue()
+
+
+def _empty_svg(kind: str) -> str:
+    return ('<svg xmlns="http://www.w3.org/2000/svg" width="320" height="60" viewBox="0 0 320 60">'
+            f'<text x="10" y="34" font-family="sans-serif" font-size="14">no rows: an empty {kind} table</text></svg>')
 
 
 @router.post("/jobs/{job_id}/cancel", operation_id="cancel_job", status_code=202, response_model=Job,
@@ -244,7 +273,7 @@ async def post_cancel(job_id: str, settings: SettingsDep, jobs: JobsDep) -> Job:
         raise HTTPException(409, f"job_id: the job is {job['status']} already: nothing to cancel")
     job = await jobs.cancel(job_id)
     if job is None:
-        raise HTTPException(404, f"job_id: no job {job_id!r} (never was, deleted or expired)")
+        raise _no_job(job_id)
     return _job_out(job, settings)
 
 
@@ -252,6 +281,6 @@ async def post_cancel(job_id: str, settings: SettingsDep, jobs: JobsDep) -> Job:
                summary="Delete a job and its results", responses=NOT_FOUND)
 async def delete_job(job_id: str, jobs: JobsDep) -> Response:
     """Cancels it first if it runs."""
-    if not await jobs.delete(job_id):
-        raise HTTPException(404, f"job_id: no job {job_id!r} (never was, deleted or expired)")
+    if not JOB_ID.fullmatch(job_id) or not await jobs.delete(job_id):
+        raise _no_job(job_id)
     return Response(status_code=204)
