@@ -455,11 +455,17 @@ class JobService:
                     task = futures[fut]
                     if run.cancelled:
                         break
-                    if fut.status == "cancelled":
-                        raise _Interrupted("the Dask cluster dropped a task (scheduler lost?)")
-                    if fut.status != "finished":
-                        raise _Failed(f"task {task.id}: {_last_line(str(fut.exception()))}")
-                    if not _retrying(self.store.save_part, run.id, self.owner, task.id, task.weight, fut.result()):
+                    try:
+                        rows = fut.result(timeout=60)
+                    except Exception as exc:  # noqa: BLE001 - the task's error, or the cluster's
+                        if run.cancelled:
+                            break
+                        if fut.status == "cancelled" or "Cancelled" in type(exc).__name__ \
+                                or client.status != "running":
+                            raise _Interrupted(f"the Dask cluster dropped task {task.id} ({_last_line(str(exc))})") \
+                                from None
+                        raise _Failed(f"task {task.id}: {_last_line(str(exc))}") from None
+                    if not _retrying(self.store.save_part, run.id, self.owner, task.id, task.weight, rows):
                         run.cancel()
                     fut.release()
         except SQLAlchemyError as exc:

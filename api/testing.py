@@ -90,19 +90,24 @@ class DaskCluster:
     """A real Dask cluster on loopback: the ``dask scheduler`` and ``workers`` ``dask worker``
     processes (one thread each, no nanny: kill -9 one and it is gone), ready when built."""
 
-    def __init__(self, workers: int = 2) -> None:
-        self.port = free_port()
+    def __init__(self, workers: int = 2, port: int | None = None) -> None:
+        self.port = port or free_port()
         self.address = f"tcp://127.0.0.1:{self.port}"
         self._bin = Path(sys.executable).parent
+        self._n = workers
+        self.start()
+
+    def start(self) -> None:
+        """(Re)start the scheduler on its port and the workers; wait until they are connected."""
         env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
         self.scheduler = subprocess.Popen([str(self._bin / "dask"), "scheduler", "--host", "127.0.0.1", "--port",
                                            str(self.port), "--no-dashboard"], env=env,
                                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        self.workers = [self._worker(env) for _ in range(workers)]
+        self.workers = [self._worker(env) for _ in range(self._n)]
         from distributed import Client
 
         with Client(self.address, timeout="30s") as c:
-            c.wait_for_workers(workers, timeout=60)
+            c.wait_for_workers(self._n, timeout=60)
 
     def _worker(self, env: Mapping[str, str]) -> subprocess.Popen[bytes]:
         return subprocess.Popen([str(self._bin / "dask"), "worker", self.address, "--nthreads", "1", "--nworkers",

@@ -376,6 +376,20 @@ def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path) -> N
                 client.wait(slow.id, timeout=60)
             assert stopped.value.job.status == "cancelled" and stopped.value.job.error is None
             assert time.monotonic() - t0 < 10
+
+            # the cluster goes away mid-sweep: the job is given back to the queue (not failed), its
+            # saved parts kept, and finishes once a scheduler is back at the address
+            lost = client.submit("sweep", slow_sweep(100))
+            while client.job(lost.id).progress.done < 10:
+                time.sleep(0.05)
+            cluster.close()
+            end = time.monotonic() + 90
+            while (job := client.job(lost.id)).status == "running" and time.monotonic() < end:
+                time.sleep(0.2)
+            assert job.status == "queued" and 10 <= job.progress.done < 100 and job.error is None, job.error
+            cluster.start()
+            done = client.wait(lost.id, timeout=240)
+            assert done.runs >= 2 and [r["point"] for r in client.result(lost.id)] == list(range(100))
     finally:
         cluster.close()
 
