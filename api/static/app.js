@@ -4,6 +4,17 @@
 (function () {
   const $ = (id) => document.getElementById(id);
 
+  // the sweep's axis fieldsets, from their template; the second can be switched off
+  (function makeAxes() {
+    const template = $("sweep-axis-template").innerHTML;
+    const holder = $("sweep-axes");
+    for (let i = 0; i < 2; i += 1) { // SWEEP_AXES
+      holder.insertAdjacentHTML("beforeend", template.replaceAll("{i}", String(i)).replaceAll("{n}", String(i + 1)));
+    }
+    const legend = $("sweep-axis-1").querySelector("legend");
+    legend.innerHTML = '<label class="inline"><input type="checkbox" id="sweep-axis-1-on" checked> Axis 2</label>';
+  })();
+
   // inputs holding a field of the problem: the server's error field -> the element showing it
   const FIELD_INPUTS = {
     "options.method": "method",
