@@ -26,7 +26,9 @@ import importlib
 import json
 import os
 import shutil
+import signal
 import sys
+import threading
 import time
 import uuid
 from collections import Counter
@@ -239,8 +241,14 @@ def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLi
     workers_used = 0
     cancelled = False
     if todo:
-        from distributed import Event, as_completed
+        from distributed import Event
 
+        # Ctrl-C sets a flag that the loop below looks at (a KeyboardInterrupt raised wherever the
+        # main thread happens to be, inside distributed's own waits, could be swallowed there)
+        interrupted = threading.Event()
+        previous = None
+        if threading.current_thread() is threading.main_thread():
+            previous = signal.signal(signal.SIGINT, lambda _sig, _frame: interrupted.set())
         client, cluster = _client(workers, scheduler)
         flag = f"grasp-planner-cancel-{digest}-{uuid.uuid4().hex[:8]}"
         try:
@@ -250,24 +258,31 @@ def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLi
                 fut = client.submit(call, t.target, t.args, flag, key=f"{kind}-{digest}-{t.id}", retries=retries,
                                     pure=False)
                 futures[fut.key] = (fut, t)
-            try:
-                for fut in as_completed([f for f, _t in futures.values()]):
-                    task = futures[fut.key][1]
+            pending = dict(futures)
+            while pending and not interrupted.is_set():
+                finished = [key for key, (f, _t) in pending.items() if f.done()]  # local state: no round trip
+                if not finished:
+                    time.sleep(0.05)
+                    continue
+                for key in finished:
+                    fut, task = pending.pop(key)
                     rows = fut.result()
                     _write_rows(_part_path(pdir, task), rows)
                     if on_part is not None:
                         on_part(task, rows)
                     bar.update(task.weight)
                     fut.release()
-            except KeyboardInterrupt:
+            if interrupted.is_set():
                 cancelled = True
                 try:
                     Event(flag, client=client).set()
-                    client.cancel([f for f, _t in futures.values()])
+                    client.cancel([f for f, _t in pending.values()])
                 except Exception:  # noqa: BLE001 - shutting down anyway
                     pass
             workers_used = max(workers_used, len(client.scheduler_info().get("workers", {})))
         finally:
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
             client.close()
             if cluster is not None:
                 cluster.close()
