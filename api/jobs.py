@@ -434,40 +434,32 @@ class JobService:
         try:
             client = self._dask_client()
             event = Event(run.dask_flag, client=client)
-            futures = {client.submit(batch.call, t.target, t.args, run.dask_flag, key=f"{kind}-{run.id}-{t.id}",
+            pending = {client.submit(batch.call, t.target, t.args, run.dask_flag, key=f"{kind}-{run.id}-{t.id}",
                                      retries=3, pure=False): t for t in todo}
         except Exception as exc:  # noqa: BLE001 - no scheduler (yet): try again later
             raise _Interrupted(f"the Dask scheduler {self.settings.dask_scheduler} is unreachable ({exc})") from None
         run.dask_cancel = event.set
         if run.cancelled:
             _quietly(event.set)
-        pending = set(futures)
+
+        def connected() -> None:
+            if client.status not in ("running", "connecting"):
+                raise _Interrupted(f"the Dask client is {client.status} (scheduler lost?)")
+
         try:
-            while pending and not run.cancelled:
-                finished = {f for f in pending if f.done()}  # the client's own state: no round trip
-                if not finished:
-                    if client.status not in ("running", "connecting"):
-                        raise _Interrupted(f"the Dask client is {client.status} (scheduler lost?)")
-                    time.sleep(0.2)
-                    continue
-                pending -= finished
-                for fut in finished:
-                    task = futures[fut]
+            for fut, task in batch.completed(pending, lambda: run.cancelled, idle=connected, poll=0.2):
+                try:
+                    rows = fut.result(timeout=60)
+                except Exception as exc:  # noqa: BLE001 - the task's error, or the cluster's
                     if run.cancelled:
                         break
-                    try:
-                        rows = fut.result(timeout=60)
-                    except Exception as exc:  # noqa: BLE001 - the task's error, or the cluster's
-                        if run.cancelled:
-                            break
-                        if fut.status == "cancelled" or "Cancelled" in type(exc).__name__ \
-                                or client.status != "running":
-                            raise _Interrupted(f"the Dask cluster dropped task {task.id} ({_last_line(str(exc))})") \
-                                from None
-                        raise _Failed(f"task {task.id}: {_last_line(str(exc))}") from None
-                    if not _retrying(self.store.save_part, run.id, self.owner, task.id, task.weight, rows):
-                        run.cancel()
-                    fut.release()
+                    if fut.status == "cancelled" or "Cancelled" in type(exc).__name__ or client.status != "running":
+                        raise _Interrupted(f"the Dask cluster dropped task {task.id} ({_last_line(str(exc))})") \
+                            from None
+                    raise _Failed(f"task {task.id}: {_last_line(str(exc))}") from None
+                if not _retrying(self.store.save_part, run.id, self.owner, task.id, task.weight, rows):
+                    run.cancel()
+                fut.release()
         except SQLAlchemyError as exc:
             raise _Interrupted(f"saving a part failed: {exc}") from None
         finally:

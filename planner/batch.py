@@ -32,7 +32,7 @@ import threading
 import time
 import uuid
 from collections import Counter
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -213,6 +213,25 @@ def _client(workers: int | None, scheduler: str | None):
     return Client(cluster), cluster
 
 
+def completed(pending: dict[Any, Task], stop: Callable[[], bool], idle: Callable[[], None] | None = None,
+              poll: float = 0.05) -> Iterator[tuple[Any, Task]]:
+    """The Dask futures of ``pending`` (future -> its task) as they finish, each removed from
+    ``pending`` as it is yielded (what is left there when this ends never finished); ends early
+    when ``stop()`` is True. Looks at the futures' local state (no round trip to the scheduler)
+    every ``poll`` seconds, calling ``idle()`` (it may raise) when none has finished."""
+    while pending and not stop():
+        finished = [f for f in pending if f.done()]
+        if not finished:
+            if idle is not None:
+                idle()
+            time.sleep(poll)
+            continue
+        for fut in finished:
+            if stop():
+                return
+            yield fut, pending.pop(fut)
+
+
 def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLike[str], *,
             merge: Callable[[list[list[dict[str, Any]]]], list[dict[str, Any]]],
             workers: int | None = None, scheduler: str | None = None, resume: bool = False,
@@ -253,30 +272,20 @@ def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLi
         flag = f"grasp-planner-cancel-{digest}-{uuid.uuid4().hex[:8]}"
         try:
             workers_used = len(client.scheduler_info().get("workers", {}))
-            futures = {}
-            for t in todo:
-                fut = client.submit(call, t.target, t.args, flag, key=f"{kind}-{digest}-{t.id}", retries=retries,
-                                    pure=False)
-                futures[fut.key] = (fut, t)
-            pending = dict(futures)
-            while pending and not interrupted.is_set():
-                finished = [key for key, (f, _t) in pending.items() if f.done()]  # local state: no round trip
-                if not finished:
-                    time.sleep(0.05)
-                    continue
-                for key in finished:
-                    fut, task = pending.pop(key)
-                    rows = fut.result()
-                    _write_rows(_part_path(pdir, task), rows)
-                    if on_part is not None:
-                        on_part(task, rows)
-                    bar.update(task.weight)
-                    fut.release()
+            pending = {client.submit(call, t.target, t.args, flag, key=f"{kind}-{digest}-{t.id}", retries=retries,
+                                     pure=False): t for t in todo}
+            for fut, task in completed(pending, interrupted.is_set):
+                rows = fut.result()
+                _write_rows(_part_path(pdir, task), rows)
+                if on_part is not None:
+                    on_part(task, rows)
+                bar.update(task.weight)
+                fut.release()
             if interrupted.is_set():
                 cancelled = True
                 try:
                     Event(flag, client=client).set()
-                    client.cancel([f for f, _t in pending.values()])
+                    client.cancel(list(pending))
                 except Exception:  # noqa: BLE001 - shutting down anyway
                     pass
             workers_used = max(workers_used, len(client.scheduler_info().get("workers", {})))
