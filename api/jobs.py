@@ -453,7 +453,10 @@ class JobService:
                 except Exception as exc:  # noqa: BLE001 - the task's error, or the cluster's
                     if run.cancelled:
                         break
-                    if fut.status == "cancelled" or "Cancelled" in type(exc).__name__ or client.status != "running":
+                    # a connection error (CommClosedError is an OSError) or a cancelled future is the
+                    # cluster's trouble, not the job's: the job goes back to the queue
+                    if fut.status == "cancelled" or "Cancelled" in type(exc).__name__ or isinstance(exc, OSError) \
+                            or client.status != "running":
                         raise _Interrupted(f"the Dask cluster dropped task {task.id} ({_last_line(str(exc))})") \
                             from None
                     raise _Failed(f"task {task.id}: {_last_line(str(exc))}") from None
