@@ -11,6 +11,7 @@ from fastapi import Depends, Request
 from starlette.exceptions import HTTPException
 
 from .errors import BadInput
+from .jobs import JobService
 from .limits import COMPUTE_TIMEOUT_S, RETRY_AFTER_S, Settings
 from .pool import Overloaded, TaskError, TaskTimeout, WorkerPool
 
@@ -53,10 +54,11 @@ async def get_compute(request: Request) -> Compute:
     return request.app.state.compute
 
 
-async def get_jobs(request: Request) -> Any:
+async def get_jobs(request: Request) -> JobService:
     return request.app.state.jobs
 
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 PoolDep = Annotated[WorkerPool, Depends(get_pool)]
 ComputeDep = Annotated[Compute, Depends(get_compute)]
+JobsDep = Annotated[JobService, Depends(get_jobs)]

@@ -73,17 +73,19 @@ async def _on_http_error(_request: Request, exc: Exception) -> JSONResponse:
     if exc.status_code == 400:  # FastAPI's "error parsing the body" (e.g. not UTF-8): bad JSON is a 422
         return invalid([FieldError(field="body", message=f"invalid JSON ({exc.detail})")])
     detail = str(exc.detail)
-    field, sep, rule = detail.partition(": ")
-    named = [FieldError(field=field, message=rule)] if sep and field and " " not in field else []
-    return error_response(exc.status_code, detail, named, headers=exc.headers)
+    named = _named(detail)
+    return error_response(exc.status_code, detail, [named] if named else [], headers=exc.headers)
+
+
+def _named(message: str) -> FieldError | None:
+    """``field.path: rule`` as a FieldError; None when the message does not start with a field."""
+    field, sep, rule = message.partition(": ")
+    return FieldError(field=field, message=rule) if sep and field and " " not in field else None
 
 
 async def _on_bad_input(_request: Request, exc: Exception) -> JSONResponse:
     message = str(exc)
-    field, sep, rule = message.partition(": ")
-    if not sep or " " in field:
-        field, rule = "body", message
-    return invalid([FieldError(field=field, message=rule)])
+    return invalid([_named(message) or FieldError(field="body", message=message)])
 
 
 async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:

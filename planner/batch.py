@@ -14,7 +14,8 @@ directory of the same output is cleared first, and one of another job is refused
 task is done, the parts are merged, in task order, into ``OUT`` (Parquet; CSV or JSON lines by
 the extension ``.csv`` / ``.jsonl``) and the parts directory is removed.
 
-Cancellation: ``Ctrl-C`` (or :meth:`Job.cancel`) sets a Dask ``Event`` named after the job;
+Cancellation: ``Ctrl-C`` sets a Dask ``Event`` named after the job (the service's jobs, :mod:`api.jobs`,
+use the same flag, or a file);
 long tasks poll it through :class:`CancelFlag` (at most every half second) and stop, the
 client cancels what is queued, and the finished parts stay for ``resume``.
 """

@@ -8,7 +8,7 @@ import re
 from datetime import UTC, datetime
 from typing import Annotated, Any
 
-from fastapi import APIRouter, Body, Depends, Query, Request
+from fastapi import APIRouter, Body, Query, Request
 from fastapi.responses import JSONResponse, Response
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
@@ -16,7 +16,7 @@ from starlette.exceptions import HTTPException
 from planner.schema import Problem
 from planner.sweep import FieldPathError, SweepSpec, set_field
 
-from ..deps import SettingsDep, get_jobs
+from ..deps import JobsDep, SettingsDep
 from ..errors import BadInput, field_errors, invalid
 from ..jobs import JobService, QueueFull, plan_of
 from ..limits import RETRY_AFTER_S, Settings
@@ -24,7 +24,6 @@ from ..models import CatalogSpec, ErrorResponse, Job, JobList, JobRequest
 from ..store import CANCELLED, DONE, STATUSES
 
 router = APIRouter(tags=["jobs"])
-JobsDep = Annotated[JobService, Depends(get_jobs)]
 
 #: ``GET /v1/jobs/{id}/result`` as JSON lines: rows per page by default and at most
 DEFAULT_PAGE = 1000
