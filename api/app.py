@@ -23,7 +23,7 @@ resource in :mod:`api.routers`:
 
 Requests compute in a bounded pool of worker processes (:mod:`api.pool`); jobs run in a pool
 of their own (or on a Dask cluster) and are stored in a database (:mod:`api.jobs`,
-:mod:`api.store`). Settings come from the environment (:class:`api.limits.Settings`), injected
+:mod:`api.store`). Settings come from the environment (:class:`api.config.Settings`), injected
 with ``Depends`` (:mod:`api.deps`). Errors are ``{"detail", "errors"}`` with the field named
 (:mod:`api.errors`): 401 no/wrong token, 404 unknown, 413 body too large, 415 not JSON,
 422 invalid input, 503 over capacity (with ``Retry-After``).
@@ -43,10 +43,10 @@ from fastapi.staticfiles import StaticFiles
 from planner import __version__
 
 from . import errors, tasks
+from .config import Settings
 from .deps import Compute
 from .guard import Guard
 from .jobs import JobService
-from .limits import Settings
 from .logging import RequestLog, configure
 from .models import ErrorResponse
 from .pool import WorkerPool
@@ -101,7 +101,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
-    """The app, with settings from the environment unless given (see :mod:`api.limits`)."""
+    """The app, with settings from the environment unless given (see :mod:`api.config`)."""
     settings = Settings.from_env() if settings is None else settings
     app = FastAPI(
         title="grasp-planner",

@@ -10,9 +10,10 @@ from typing import Annotated, Any
 from fastapi import Depends, Request
 from starlette.exceptions import HTTPException
 
+from .config import Settings
 from .errors import BadInput
 from .jobs import JobService
-from .limits import COMPUTE_TIMEOUT_S, RETRY_AFTER_S, Settings
+from .limits import COMPUTE_TIMEOUT_S, RETRY_AFTER_S
 from .pool import Overloaded, TaskError, TaskTimeout, WorkerPool
 
 

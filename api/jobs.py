@@ -1,10 +1,11 @@
 """Jobs: long work (a plan, a sweep, a catalog) run in the background, stored, resumable.
 
-A job is split into the tasks of :mod:`planner.batch` (a sweep's chunks of points, a catalog's
-subtrees, a plan's single solve). :class:`JobService` runs them on its own pool of worker
-processes (``GRASP_PLANNER_JOB_WORKERS``, apart from the request pool: a sweep cannot starve
-``/v1/plan``), or on a Dask cluster when ``GRASP_PLANNER_DASK_SCHEDULER`` is set, and saves each
-finished task's rows in the store (:mod:`api.store`) in the same transaction as the progress.
+A job is split into the tasks of :mod:`planner.batch` as its kind says (:mod:`api.kinds`: a
+sweep's chunks of points, a catalog's subtrees, a plan's single solve). :class:`JobService` runs
+them on its own pool of worker processes (``GRASP_PLANNER_JOB_WORKERS``, apart from the request
+pool: a sweep cannot starve ``/v1/plan``), or on a Dask cluster when ``GRASP_PLANNER_DASK_SCHEDULER``
+is set, and saves each finished task's rows in the store (:mod:`api.store`) in the same
+transaction as the progress. The routers call it, never the store.
 
 Surviving a crash: every process that runs jobs has an owner id and beats a heartbeat for its
 running jobs every second. A running job whose heartbeat is older than
@@ -30,6 +31,7 @@ import asyncio
 import contextlib
 import logging
 import os
+import re
 import secrets
 import socket
 import threading
@@ -45,7 +47,8 @@ from sqlalchemy.exc import SQLAlchemyError
 from planner import batch
 from planner.schema import MAX_TIME_LIMIT_S
 
-from .limits import Settings
+from .config import Settings
+from .kinds import SpecError, job_kind
 from .pool import JOB_WORKER_NICE, TaskError, WorkerPool
 from .store import CANCELLED, FAILED, Store, sqlite_url
 
@@ -59,43 +62,12 @@ HEARTBEAT_S = 1.0
 TASK_TIMEOUT_S = 6 * 3600.0
 #: a database call that fails is tried this many times more, after these pauses (seconds)
 DB_RETRIES = (0.5, 1.0, 2.0)
-KINDS = ("plan", "sweep", "catalog")
+#: what a job id looks like (:func:`secrets.token_urlsafe` of 16 bytes); anything else is no job
+JOB_ID = re.compile(r"[A-Za-z0-9_-]{22}")
 
 
 class QueueFull(Exception):
     """``GRASP_PLANNER_MAX_QUEUED_JOBS`` jobs are queued already (503)."""
-
-
-@dataclass
-class Plan:
-    """What a job's spec becomes: its tasks, how their rows merge, what progress counts."""
-
-    tasks: list[batch.Task]
-    merge: Callable[[list[list[dict[str, Any]]]], list[dict[str, Any]]]
-    total: int
-    unit: str
-
-
-def plan_of(kind: str, spec: dict[str, Any]) -> Plan:
-    """The tasks of a (validated, JSON) spec; the same spec always gives the same tasks, so a
-    resumed job recognises its saved parts."""
-    if kind == "plan":
-        return Plan([batch.Task("plan", "api.tasks:plan_job_task", (spec,))], lambda parts: parts[0], 1, "solve")
-    if kind == "sweep":
-        from planner import sweep
-
-        s = sweep.parse_sweep(spec)
-        return Plan(sweep.tasks(s), sweep.merge, s.size, "points")
-    if kind == "catalog":
-        from planner import catalog
-        from planner.schema import Finger
-
-        finger = Finger.model_validate(spec["finger"])
-        k = int(spec["phalanges"])
-        size = catalog.finger_size(finger, k)
-        tasks = catalog.tasks(finger, k)
-        return Plan(tasks, lambda parts: catalog.merge(parts, size), len(tasks), "tasks")
-    raise ValueError(f"kind: unknown job kind {kind!r}; one of {', '.join(KINDS)}")
 
 
 @dataclass
@@ -133,18 +105,9 @@ def _quietly(fn: Callable[[], Any]) -> None:
         fn()
 
 
-class _Failed(Exception):
-    """A task of the job failed (its message is the job's error)."""
-
-
 class _Interrupted(Exception):
     """The run cannot go on here for a reason that is not the job's (the Dask cluster went away,
     the database stayed unreachable): the job is given back to the queue."""
-
-
-def _last_line(message: str) -> str:
-    lines = [line for line in message.strip().splitlines() if line.strip()]
-    return lines[-1].strip() if lines else message
 
 
 def _retrying(fn: Callable[..., Any], *args: Any) -> Any:
@@ -232,10 +195,17 @@ class JobService:
 
     # -- requests ------------------------------------------------------------------------------
 
-    async def submit(self, kind: str, spec: dict[str, Any], plan: Plan) -> dict[str, Any]:
-        """A new queued job (QueueFull past the limit); its id is random (128 bits)."""
+    async def submit(self, kind: str, spec: dict[str, Any]) -> dict[str, Any]:
+        """A new queued job, its spec validated by its kind (pydantic's ValidationError, SpecError;
+        QueueFull past the limit); its id is random (128 bits)."""
+        entry = job_kind(kind)
+        spec = entry.validate(spec, self.settings)
+        try:
+            work = await asyncio.to_thread(entry.work, spec)
+        except ValueError as exc:
+            raise SpecError(f"spec: {exc}") from None
         job_id = secrets.token_urlsafe(16)
-        job = await asyncio.to_thread(self.store.create, job_id, kind, spec, plan.total, plan.unit,
+        job = await asyncio.to_thread(self.store.create, job_id, kind, spec, work.total, entry.unit,
                                       self.settings.max_queued_jobs)
         if job is None:
             raise QueueFull(f"{self.settings.max_queued_jobs} jobs are queued already "
@@ -243,6 +213,22 @@ class JobService:
         if self._wake is not None:
             self._wake.set()
         return job
+
+    async def get(self, job_id: str) -> dict[str, Any] | None:
+        """A job's record; None if there is none (never was, deleted, expired, not an id)."""
+        return await asyncio.to_thread(self.store.get, job_id) if JOB_ID.fullmatch(job_id) else None
+
+    async def list(self, offset: int, limit: int, status: str | None) -> tuple[list[dict[str, Any]], int]:
+        """One page of the records, newest first, and how many there are."""
+        return await asyncio.to_thread(self.store.list, offset, limit, status)
+
+    async def plan_result(self, job_id: str) -> Any:
+        """A done plan job's result."""
+        return await asyncio.to_thread(self.store.result, job_id)
+
+    async def rows(self, job_id: str, offset: int, limit: int) -> list[str]:
+        """Rows ``offset ..`` of a done job's table (at most ``limit``), as JSON texts."""
+        return await asyncio.to_thread(self.store.page, job_id, offset, limit)
 
     async def cancel(self, job_id: str) -> dict[str, Any] | None:
         job = await asyncio.to_thread(self.store.request_cancel, job_id)
@@ -252,6 +238,8 @@ class JobService:
         return job
 
     async def delete(self, job_id: str) -> bool:
+        if not JOB_ID.fullmatch(job_id):
+            return False
         run = self._runs.get(job_id)
         if run is not None:
             run.lost = True
@@ -331,7 +319,8 @@ class JobService:
         pause = 0.0
         outcome = "ended"
         try:
-            work = plan_of(kind, job["spec"])
+            entry = job_kind(kind)
+            work = entry.work(job["spec"])
             saved = await asyncio.to_thread(_retrying, self.store.part_weights, job_id)
             todo = [t for t in work.tasks if t.id not in saved]
             if self.settings.dask_scheduler:
@@ -345,16 +334,14 @@ class JobService:
                 await asyncio.to_thread(_retrying, self.store.end, job_id, self.owner, CANCELLED)
             else:
                 parts = await asyncio.to_thread(_retrying, self.store.parts, job_id)
-                rows = await asyncio.to_thread(work.merge, [parts[t.id] for t in work.tasks])
-                if kind == "plan":
-                    await asyncio.to_thread(_retrying, self.store.finish_plan, job_id, self.owner, rows[0])
-                else:
-                    await asyncio.to_thread(_retrying, self.store.finish_table, job_id, self.owner, rows)
-        except _Failed as exc:
+                result = await asyncio.to_thread(work.merge, [parts[t.id] for t in work.tasks])
+                finish = self.store.finish_table if entry.table else self.store.finish_plan
+                await asyncio.to_thread(_retrying, finish, job_id, self.owner, result)
+        except batch.TaskFailed as exc:
             if not run.lost:
                 status, error = (CANCELLED, None) if run.cancelled else (FAILED, str(exc))
                 await asyncio.to_thread(_retrying, self.store.end, job_id, self.owner, status, error)
-        except _Interrupted as exc:
+        except (_Interrupted, batch.ClusterLost) as exc:
             outcome, pause = f"given back to the queue: {exc}", 5.0
             log.warning("job %s %s", job_id, outcome)
             with contextlib.suppress(SQLAlchemyError):
@@ -391,11 +378,11 @@ class JobService:
                     rows = await pool.run(batch.call, (task.target, task.args, flag), timeout)
                 except TaskError as exc:
                     if not run.cancelled:
-                        failure.append(_Failed(f"task {task.id}: {_last_line(exc.message)}"))
+                        failure.append(batch.TaskFailed(task, batch.last_line(exc.message)))
                         run.cancel()  # stop the others: the job has failed
                     return
                 except Exception as exc:  # noqa: BLE001 - e.g. TaskTimeout
-                    failure.append(_Failed(f"task {task.id}: {exc}"))
+                    failure.append(batch.TaskFailed(task, str(exc), exc))
                     run.cancel()
                     return
             try:
@@ -426,46 +413,25 @@ class JobService:
             return self._dask
 
     def _run_on_dask(self, run: _Run, kind: str, todo: list[batch.Task]) -> None:
-        """In a thread: the tasks on the cluster, each finished one saved as it arrives. Cancel
-        sets the run's Dask event (tasks stop within half a second); the futures still queued
-        are cancelled once this loop has left."""
+        """In a thread: the tasks on the cluster (:func:`planner.batch.run_on_dask`), each finished
+        one saved as it arrives. Cancel sets the run's Dask event at once (tasks stop within half
+        a second); the futures still queued are cancelled once the loop has left."""
         from distributed import Event
 
         try:
             client = self._dask_client()
             event = Event(run.dask_flag, client=client)
-            pending = {client.submit(batch.call, t.target, t.args, run.dask_flag, key=f"{kind}-{run.id}-{t.id}",
-                                     retries=3, pure=False): t for t in todo}
         except Exception as exc:  # noqa: BLE001 - no scheduler (yet): try again later
             raise _Interrupted(f"the Dask scheduler {self.settings.dask_scheduler} is unreachable ({exc})") from None
         run.dask_cancel = event.set
         if run.cancelled:
             _quietly(event.set)
 
-        def connected() -> None:
-            if client.status not in ("running", "connecting"):
-                raise _Interrupted(f"the Dask client is {client.status} (scheduler lost?)")
+        def save(task: batch.Task, rows: list[dict[str, Any]]) -> None:
+            if not _retrying(self.store.save_part, run.id, self.owner, task.id, task.weight, rows):
+                run.cancel()  # deleted, cancelled elsewhere or taken over: stop spending on it
 
         try:
-            for fut, task in batch.completed(pending, lambda: run.cancelled, idle=connected, poll=0.2):
-                try:
-                    rows = fut.result(timeout=60)
-                except Exception as exc:  # noqa: BLE001 - the task's error, or the cluster's
-                    if run.cancelled:
-                        break
-                    # a connection error (CommClosedError is an OSError) or a cancelled future is the
-                    # cluster's trouble, not the job's: the job goes back to the queue
-                    if fut.status == "cancelled" or "Cancelled" in type(exc).__name__ or isinstance(exc, OSError) \
-                            or client.status != "running":
-                        raise _Interrupted(f"the Dask cluster dropped task {task.id} ({_last_line(str(exc))})") \
-                            from None
-                    raise _Failed(f"task {task.id}: {_last_line(str(exc))}") from None
-                if not _retrying(self.store.save_part, run.id, self.owner, task.id, task.weight, rows):
-                    run.cancel()
-                fut.release()
+            batch.run_on_dask(client, todo, run.dask_flag, f"{kind}-{run.id}", save, lambda: run.cancelled, poll=0.2)
         except SQLAlchemyError as exc:
             raise _Interrupted(f"saving a part failed: {exc}") from None
-        finally:
-            if pending:
-                with contextlib.suppress(Exception):
-                    client.cancel(list(pending))

@@ -14,6 +14,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 
 from planner.schema import MAX_NAME_LENGTH, Bit, Finger, Finite, GraspSpec, Problem
 
+from .kinds import NAMES as JOB_KINDS
+from .kinds import UNITS as JOB_UNITS
 from .limits import DEFAULT_MAX_POINTS, MAX_FAMILY_DEPTH, MAX_GRASPS, MAX_POINTS, MAX_REACHABLE_DEPTH
 
 # lists of fixed length rather than tuples: some OpenAPI tools mishandle prefixItems in responses
@@ -387,22 +389,15 @@ class ReachableResponse(_Response):
 class JobRequest(_Request):
     """``POST /v1/jobs``: a plan, a sweep or a catalog to run in the background."""
 
-    kind: Literal["plan", "sweep", "catalog"] = Field(description="what to run")
+    kind: Literal[JOB_KINDS] = Field(description="what to run")
     spec: dict[str, Any] = Field(description='plan: a problem; sweep: a sweep file\'s content ({"problem", "axes", '
                                              '"options"}); catalog: {"finger": {...}, "phalanges": K}')
-
-
-class CatalogSpec(_Request):
-    """The spec of a catalog job."""
-
-    finger: Finger
-    phalanges: int = Field(ge=1, description="K: the catalog of every circle a K-phalanx finger grasps")
 
 
 class JobProgress(_Response):
     done: int = Field(description="points (sweep), tasks (catalog) or solves (plan) finished")
     total: int
-    unit: Literal["points", "tasks", "solve"]
+    unit: Literal[JOB_UNITS]
 
 
 class JobLinks(_Response):
@@ -415,7 +410,7 @@ class Job(_Response):
     """A job's record (``GET /v1/jobs/{id}``). Times are ISO 8601, UTC."""
 
     id: str = Field(description="random, 22 URL-safe characters (128 bits)")
-    kind: Literal["plan", "sweep", "catalog"]
+    kind: Literal[JOB_KINDS]
     status: Literal["queued", "running", "done", "failed", "cancelled"]
     progress: JobProgress
     created_at: str

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from pydantic import TypeAdapter
 
-from planner.collision import self_intersections
+from planner.geometry import self_intersections
 from planner.kinematics import junctions_3d
 from planner.plan import plan
 from planner.render import render_problem

@@ -21,13 +21,7 @@ import time
 from collections import Counter, defaultdict
 
 from planner.backends.base import SolveOptions
-from planner.backends.registry import METHODS as REGISTRY
-from planner.backends.registry import method_info
-from planner.plan import make_backend, plan
-from planner.schema import Problem
-from planner.verify import verify
-
-from .instances import (
+from planner.instances import (
     five_finger_cylinder,
     friction_set,
     single_finger,
@@ -35,6 +29,11 @@ from .instances import (
     soft_ring_hand,
     two_fingers,
 )
+from planner.methods import METHODS as REGISTRY
+from planner.methods import method_info
+from planner.plan import make_backend, plan
+from planner.schema import Problem
+from planner.verify import verify
 
 #: label -> (method, solver): "auto" and every registered method, one label per solver
 METHODS = {"auto": ("auto", None)}
@@ -47,7 +46,7 @@ MAX_K = {"bruteforce": 12, "minlp": 8, "milp-scip": 20}
 MILP_HANDS = {"ring3-K12", "ring5-K12", "cyl5x3-K12"}
 HANDS = ["ring3-K12", "ring3-K16", "ring5-K12", "ring5-K16", "ring7-K12", "ring7-K16", "ring10-K12", "ring10-K16",
          "cyl5x3-K12"]
-#: friction and load instances (SPEC section 7; bench.instances.friction_set)
+#: friction and load instances (SPEC section 7; planner.instances.friction_set)
 FRICTION = ["fric-K12", "fric-two-K8", "fric-cyl-K6"]
 SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6", *HANDS, *FRICTION]
 #: seeded hands per soft-contact size

@@ -1,10 +1,11 @@
 """Batch jobs on Dask (SPEC section 8): independent tasks, parts written as they finish, resumable.
 
-A job is a list of :class:`Task` (an id, an importable function and its arguments) whose
+A job is a list of :class:`Task` (an id, a module-level function and its arguments) whose
 results are lists of rows. :func:`run_job` runs them on ``dask.distributed``: by default on a
 :class:`~distributed.LocalCluster` of ``workers`` processes on this machine (one thread each),
 or on an existing cluster (``scheduler="tcp://host:port"``). Dask retries a task whose worker
-died (``retries``), so a lost worker costs a re-run, not rows.
+died (``retries``), so a lost worker costs a re-run, not rows. Its submit loop,
+:func:`run_on_dask`, is also the one the service's jobs (:mod:`api.jobs`) run on a cluster.
 
 Loss-free and resumable: the client (this process, also with a remote scheduler) writes each
 finished task's rows to ``OUT.parts/part-<task>.parquet`` atomically (a temporary file, then
@@ -22,8 +23,8 @@ client cancels what is queued, and the finished parts stay for ``resume``.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
-import importlib
 import json
 import os
 import shutil
@@ -33,7 +34,7 @@ import threading
 import time
 import uuid
 from collections import Counter
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,19 +45,38 @@ FORMATS = {".parquet": "parquet", ".csv": "csv", ".jsonl": "jsonl", ".ndjson": "
 
 @dataclass(frozen=True)
 class Task:
-    """One unit of work: ``target`` ("module:function") called with ``args``; returns rows."""
+    """One unit of work: ``target(*args, cancel=flag)`` returns rows. ``target`` is a module-level
+    function (pickled by reference)."""
 
     id: str
-    target: str
+    target: Callable[..., list[dict[str, Any]]]
     args: tuple[Any, ...]
     weight: int = 1  # what it counts for in the progress bar (points of a sweep)
 
 
-def call(target: str, args: tuple[Any, ...], flag_name: str | None) -> list[dict[str, Any]]:
+def call(target: Callable[..., list[dict[str, Any]]], args: tuple[Any, ...],
+         flag_name: str | None) -> list[dict[str, Any]]:
     """What a worker runs: the task's function, with the job's cancellation flag."""
-    module, name = target.split(":")
-    fn = getattr(importlib.import_module(module), name)
-    return fn(*args, cancel=CancelFlag(flag_name) if flag_name else None)
+    return target(*args, cancel=CancelFlag(flag_name) if flag_name else None)
+
+
+class TaskFailed(Exception):
+    """A task raised ``error`` (or failed in a worker pool with ``message``): the job fails."""
+
+    def __init__(self, task: Task, message: str, error: BaseException | None = None) -> None:
+        super().__init__(f"task {task.id}: {message}")
+        self.task = task
+        self.error = error
+
+
+class ClusterLost(ConnectionError):
+    """The Dask cluster dropped a task or went away: not the task's fault (run it again later)."""
+
+
+def last_line(message: str) -> str:
+    """The last non-blank line of an error message (of a traceback: the exception)."""
+    lines = [line for line in message.strip().splitlines() if line.strip()]
+    return lines[-1].strip() if lines else message
 
 
 class CancelFlag:
@@ -214,35 +234,74 @@ def _client(workers: int | None, scheduler: str | None):
     return Client(cluster), cluster
 
 
-def completed(pending: dict[Any, Task], stop: Callable[[], bool], idle: Callable[[], None] | None = None,
-              poll: float = 0.05) -> Iterator[tuple[Any, Task]]:
-    """The Dask futures of ``pending`` (future -> its task) as they finish, each removed from
-    ``pending`` as it is yielded (what is left there when this ends never finished); ends early
-    when ``stop()`` is True. Looks at the futures' local state (no round trip to the scheduler)
-    every ``poll`` seconds, calling ``idle()`` (it may raise) when none has finished."""
-    while pending and not stop():
-        finished = [f for f in pending if f.done()]
-        if not finished:
-            if idle is not None:
-                idle()
-            time.sleep(poll)
-            continue
-        for fut in finished:
-            if stop():
-                return
-            yield fut, pending.pop(fut)
+def _cluster_errors() -> tuple[type[BaseException], ...]:
+    """What a future or the client raises when the cluster, not the task, failed (CommClosedError
+    and TimeoutError are OSErrors)."""
+    from distributed import CancelledError
+    from distributed.client import ClosedClientError
+
+    return (CancelledError, OSError, ClosedClientError)
+
+
+def run_on_dask(client: Any, tasks: Sequence[Task], flag: str, key: str,
+                on_part: Callable[[Task, list[dict[str, Any]]], None], stop: Callable[[], bool], *,
+                retries: int = 3, poll: float = 0.05) -> None:
+    """Run ``tasks`` on ``client``'s cluster (:func:`call` with the Dask ``Event`` named ``flag``,
+    keys ``f"{key}-{task.id}"``) and pass each finished task's rows to ``on_part(task, rows)`` as
+    it arrives, until all are done or ``stop()``, which also sets the event. Futures not finished
+    are cancelled. Raises TaskFailed, or ClusterLost (a future cancelled, a connection error, the
+    client no longer running)."""
+    from distributed import Event
+
+    lost = _cluster_errors()
+    try:
+        pending = {client.submit(call, t.target, t.args, flag, key=f"{key}-{t.id}", retries=retries,
+                                 pure=False): t for t in tasks}
+    except lost as exc:
+        raise ClusterLost(f"submitting to the Dask scheduler failed ({exc})") from None
+    try:
+        while pending and not stop():
+            finished = [f for f in pending if f.done()]  # local state: no round trip to the scheduler
+            if not finished:
+                if client.status not in ("running", "connecting"):
+                    raise ClusterLost(f"the Dask client is {client.status} (scheduler lost?)")
+                time.sleep(poll)
+                continue
+            for fut in finished:
+                if stop():
+                    break
+                task = pending.pop(fut)
+                try:
+                    rows = fut.result(timeout=60)
+                except Exception as exc:  # noqa: BLE001 - the task's error, or the cluster's
+                    if stop():
+                        break
+                    if fut.status == "cancelled" or isinstance(exc, lost) or client.status != "running":
+                        raise ClusterLost(f"the Dask cluster dropped task {task.id} ({last_line(str(exc))})") \
+                            from None
+                    raise TaskFailed(task, last_line(str(exc)), exc) from exc
+                on_part(task, rows)
+                fut.release()
+        if stop():
+            with contextlib.suppress(Exception):
+                Event(flag, client=client).set()
+    finally:
+        if pending:
+            with contextlib.suppress(Exception):
+                client.cancel(list(pending))
 
 
 def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLike[str], *,
             merge: Callable[[list[list[dict[str, Any]]]], list[dict[str, Any]]],
             workers: int | None = None, scheduler: str | None = None, resume: bool = False,
-            progress: bool | None = None, retries: int = 3,
+            progress: bool | None = None, retries: int = 3, unit: str = "task",
             on_part: Callable[[Task, list[dict[str, Any]]], None] | None = None) -> Summary:
     """Run ``tasks`` on Dask and write the merged rows to ``output`` (see the module docstring).
 
     ``merge`` turns the per-task row lists (in task order) into the final rows. ``progress``:
-    a tqdm bar on stderr (default: when stderr is a terminal). Raises KeyboardInterrupt after
-    a cancellation (the finished parts are kept)."""
+    a tqdm bar on stderr (default: when stderr is a terminal) counting ``unit``s (task weights).
+    Raises what a task raised, ClusterLost, or KeyboardInterrupt after a cancellation (the
+    finished parts are kept)."""
     t0 = time.monotonic()
     fmt = _format(output)
     pdir = parts_dir(output)
@@ -255,41 +314,33 @@ def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLi
         progress = sys.stderr.isatty()
     from tqdm import tqdm
 
-    bar = tqdm(total=total_weight, initial=sum(t.weight for t in tasks if t.id in done),
-               unit="point" if kind == "sweep" else "task",
+    bar = tqdm(total=total_weight, initial=sum(t.weight for t in tasks if t.id in done), unit=unit,
                disable=not progress, file=sys.stderr, dynamic_ncols=True, desc=kind)
     workers_used = 0
     cancelled = False
     if todo:
-        from distributed import Event
-
-        # Ctrl-C sets a flag that the loop below looks at (a KeyboardInterrupt raised wherever the
-        # main thread happens to be, inside distributed's own waits, could be swallowed there)
+        # Ctrl-C sets a flag that the loop looks at (a KeyboardInterrupt raised wherever the main
+        # thread happens to be, inside distributed's own waits, could be swallowed there)
         interrupted = threading.Event()
         previous = None
         if threading.current_thread() is threading.main_thread():
             previous = signal.signal(signal.SIGINT, lambda _sig, _frame: interrupted.set())
         client, cluster = _client(workers, scheduler)
-        flag = f"grasp-planner-cancel-{digest}-{uuid.uuid4().hex[:8]}"
+
+        def save(task: Task, rows: list[dict[str, Any]]) -> None:
+            _write_rows(_part_path(pdir, task), rows)
+            if on_part is not None:
+                on_part(task, rows)
+            bar.update(task.weight)
+
         try:
             workers_used = len(client.scheduler_info().get("workers", {}))
-            pending = {client.submit(call, t.target, t.args, flag, key=f"{kind}-{digest}-{t.id}", retries=retries,
-                                     pure=False): t for t in todo}
-            for fut, task in completed(pending, interrupted.is_set):
-                rows = fut.result()
-                _write_rows(_part_path(pdir, task), rows)
-                if on_part is not None:
-                    on_part(task, rows)
-                bar.update(task.weight)
-                fut.release()
-            if interrupted.is_set():
-                cancelled = True
-                try:
-                    Event(flag, client=client).set()
-                    client.cancel(list(pending))
-                except Exception:  # noqa: BLE001 - shutting down anyway
-                    pass
+            run_on_dask(client, todo, f"grasp-planner-cancel-{digest}-{uuid.uuid4().hex[:8]}", f"{kind}-{digest}",
+                        save, interrupted.is_set, retries=retries)
+            cancelled = interrupted.is_set()
             workers_used = max(workers_used, len(client.scheduler_info().get("workers", {})))
+        except TaskFailed as exc:
+            raise (exc.error or exc) from None  # what the task raised, as run in this process
         finally:
             if previous is not None:
                 signal.signal(signal.SIGINT, previous)

@@ -53,9 +53,9 @@ from typing import Any
 
 import numpy as np
 
-from .collision import meet_eps
-from .contact import contact_candidates, grasp_margin, normal_angle, solve_alphas, touch
-from .geometry import point_segment_distance, segment_segment_distance
+from .contact import contact_candidates, grasp_margin, solve_alphas
+from .deadline import Deadline, DeadlineReached
+from .geometry import balanced, gap_eps, meet_eps, new_segment_meets, normal_angle, penetrates, touch
 from .kinematics import direction_table, orientation_period, phalanx_lengths
 from .schema import Finger, Problem
 from .verify import verify
@@ -107,18 +107,10 @@ class _Finger:
                 yield _Node(node.idx + [j], node.ms + [m], node.sa + [a], node.sb + [b])
 
     def _meets(self, node: _Node, a: complex, b: complex) -> bool:
-        """The new segment meets an earlier one illegally (the enumeration's rule)."""
+        """The new segment meets an earlier one illegally (geometry.new_segment_meets)."""
         if not node.sa:
             return False
-        pa, pb = node.sa[-1], node.sb[-1]
-        if min(float(point_segment_distance(b, pa, pb)), float(point_segment_distance(pa, a, b))) < self.eps:
-            return True
-        if len(node.sa) >= 2:
-            sa = np.array(node.sa[:-1])
-            sb = np.array(node.sb[:-1])
-            if np.any(segment_segment_distance(sa, sb, a, b) < self.eps):
-                return True
-        return False
+        return bool(new_segment_meets(np.array([node.sa]), np.array([node.sb]), a, b, self.eps)[0])
 
     def controls(self, node: _Node) -> tuple[str, str]:
         """(u, v) strings: rotations at the end of each block, none after the last phalanx."""
@@ -192,13 +184,11 @@ def _new_circles(node: _Node) -> tuple[np.ndarray, np.ndarray]:
 
 def _balanced_contacts(node: _Node, c: np.ndarray, r: np.ndarray) -> np.ndarray:
     """Pre-filter: no segment penetrates and the contact normals are not in an open half-plane."""
-    from .backends.enumeration import balanced, gap_eps
-
     if c.size == 0:
         return np.zeros(0, dtype=bool)
     sa, sb = np.array(node.sa), np.array(node.sb)
     touching, foot, dist = touch(c[:, None], r[:, None], TOL, sa[None, :], sb[None, :])
-    clear = (dist >= r[:, None] - TOL).all(axis=1)
+    clear = (~penetrates(c[:, None], r[:, None], TOL, dist=dist)).all(axis=1)
     ang = np.where(touching, normal_angle(c[:, None], foot), np.nan)
     return clear & balanced(ang, eps=gap_eps(TOL)) & (touching.sum(axis=1) >= 2)
 
@@ -286,12 +276,13 @@ def _family_candidates(fm: _Finger, node: _Node) -> list[tuple[complex, complex,
 
 
 def catalog_rows(finger: Finger, k: int, start: tuple[tuple[int, int], ...],
-                 cancel: Any = None) -> list[dict[str, Any]]:
+                 stop: Deadline | None = None) -> list[dict[str, Any]]:
     """The rows of one subtree: the canonical node whose extended phalanges and orientation
     counts are ``start``, and all its descendants (deduplicated within the task, smallest
     configuration first; :func:`merge` deduplicates across tasks). Configurations with fewer
     than two extended phalanges have no circle (3 lines) and no family (2), so the subtrees of
-    the two-phalanx nodes (:func:`task_starts`) hold every row. ``cancel()`` True stops it."""
+    the two-phalanx nodes (:func:`task_starts`) hold every row. ``stop`` (the task's deadline,
+    whose ``cancel`` is the job's flag) raises :class:`~planner.deadline.DeadlineReached`."""
     fm = _Finger(finger, k)
     f = fm.finger
     rows: list[dict[str, Any]] = []
@@ -310,10 +301,8 @@ def catalog_rows(finger: Finger, k: int, start: tuple[tuple[int, int], ...],
     empty = (np.zeros(0, complex), np.zeros(0))
     stack: list[tuple[_Node, tuple[np.ndarray, np.ndarray]]] = [(node, empty)]
     while stack:
-        if cancel is not None and cancel():
-            from .sweep import Cancelled
-
-            raise Cancelled("catalog task cancelled")
+        if stop is not None:
+            stop.check()
         node, (oc, orad) = stack.pop()
         u, v = fm.controls(node)
         a, b = node.sa[-1], node.sb[-1]
@@ -321,7 +310,7 @@ def catalog_rows(finger: Finger, k: int, start: tuple[tuple[int, int], ...],
         # touch them (then this configuration, ending with a contact, is a candidate for them)
         if oc.size:
             touching, _foot, dist = touch(oc, orad, TOL, a, b)
-            alive = dist >= orad - TOL
+            alive = ~penetrates(oc, orad, TOL, dist=dist)
             emit = alive & touching
             oc, orad, emit = oc[alive], orad[alive], emit[alive]
         else:
@@ -339,7 +328,7 @@ def catalog_rows(finger: Finger, k: int, start: tuple[tuple[int, int], ...],
         if nc.size:  # new circles stay open for the subtree unless this configuration penetrates them
             _t, _f, dist_all = touch(nc[:, None], nr[:, None], TOL, np.array(node.sa)[None, :],
                                      np.array(node.sb)[None, :])
-            clear = (dist_all >= nr[:, None] - TOL).all(axis=1)
+            clear = (~penetrates(nc[:, None], nr[:, None], TOL, dist=dist_all)).all(axis=1)
             oc, orad = np.concatenate([oc, nc[clear]]), np.concatenate([orad, nr[clear]])
         for ch in reversed(list(fm.children(node))):
             stack.append((ch, (oc, orad)))
@@ -433,16 +422,24 @@ def catalog(finger: Finger | dict[str, Any], k: int) -> list[dict[str, Any]]:
 
 
 def catalog_task(finger_json: str, k: int, start: list[list[int]], cancel: Any = None) -> list[dict[str, Any]]:
-    """One distributed task: the rows of one subtree (JSON-friendly arguments)."""
+    """One distributed task: the rows of one subtree (JSON-friendly arguments). ``cancel()`` True
+    (the job's flag) stops it through its deadline, and then :class:`~planner.sweep.Cancelled`
+    is raised: a cut-short subtree is no result."""
+    from .sweep import Cancelled
+
     finger = Finger.model_validate_json(finger_json)
-    return catalog_rows(finger, k, tuple((int(j), int(m)) for j, m in start), cancel=cancel)
+    stop = None if cancel is None else Deadline(math.inf, cancel)
+    try:
+        return catalog_rows(finger, k, tuple((int(j), int(m)) for j, m in start), stop)
+    except DeadlineReached:
+        raise Cancelled("catalog task cancelled") from None
 
 
 def tasks(finger: Finger, k: int) -> list[Any]:
     from .batch import Task
 
     text = finger.model_dump_json()
-    return [Task("-".join(f"{j}.{m}" for j, m in s), "planner.catalog:catalog_task", (text, k, [list(p) for p in s]))
+    return [Task("-".join(f"{j}.{m}" for j, m in s), catalog_task, (text, k, [list(p) for p in s]))
             for s in task_starts(finger, k)]
 
 

@@ -17,8 +17,7 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from .backends.base import OBJECTIVES
-from .backends.registry import AUTO, method_names
+from .methods import AUTO, OBJECTIVES, SOLVERS, method_names
 from .schema import Finger, format_validation_error, parse_grasp, parse_problem
 
 
@@ -276,7 +275,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("file", help='problem JSON file (README, "Problem and result"), or a bundled problem name')
     s.add_argument("--method", choices=[AUTO, *method_names()],
                    help="auto (default): the fastest exact method (one finger: enumeration; several: master)")
-    s.add_argument("--solver", choices=["highs", "scip"], help="MILP solver (default highs)")
+    s.add_argument("--solver", choices=list(SOLVERS), help=f"MILP solver (default {SOLVERS[0]})")
     s.add_argument("--objective", choices=list(OBJECTIVES),
                    help="feasible (default), fewest extended phalanges, largest force margin, or largest "
                         "epsilon_l1 quality (SPEC section 7)")

@@ -41,55 +41,22 @@ from typing import Any
 import numpy as np
 
 from ._lp_small import linprog_highs
-from .geometry import foot_parameter, modulus, point_segment_distance
+from .geometry import (
+    arm_interval,
+    contact_normal,
+    normal_key_xy,
+    proof_limit,
+    residual_limit,
+    search_limit,
+    tangent,
+    touch,
+    widening,
+)
 from .kinematics import junctions
 from .schema import Problem
+from .status import Status
 
 Config = Mapping[str, tuple[Sequence[int], Sequence[int]]]
-
-
-def touch(center, r: float, tol: float, a, b, dist=None):
-    """The contact rule (SPEC section 3, rule 2), element-wise over segments ``[a, b]``.
-
-    Returns ``(is_contact, foot, dist)``: whether each segment is a contact, the foot of the
-    perpendicular from ``center`` to its line, and the segment's distance from ``center``
-    (``dist``, when the caller has it already, is not recomputed). A foot at the centre itself
-    has no normal (only possible when ``r <= 2 tol``): no contact.
-    """
-    if isinstance(a, complex) and isinstance(b, complex) and isinstance(center, complex):
-        return _touch_one(center, float(r), tol, a, b)
-    a = np.asarray(a)
-    b = np.asarray(b)
-    if dist is None:
-        dist = point_segment_distance(center, a, b)
-    length = modulus(b - a)
-    t = foot_parameter(center, a, b)
-    tl = t * length
-    foot = a + t * (b - a)
-    ok = (np.abs(dist - r) <= tol) & (tl >= -tol) & (tl <= length + tol) & (np.abs(center - foot) > 0)
-    return ok, foot, dist
-
-
-def _touch_one(center: complex, r: float, tol: float, a: complex, b: complex) -> tuple[bool, complex, float]:
-    """:func:`touch` for one segment in plain complex arithmetic (the verifier's hot path; the
-    same operations as geometry.foot_parameter and point_segment_distance, bit for bit: tested)."""
-    d = b - a
-    dd = d.real * d.real + d.imag * d.imag
-    length = math.sqrt(dd)
-    w = center - a
-    t = (d.real * w.real + d.imag * w.imag) / dd if dd > 0 else 0.0
-    tc = min(max(t, 0.0), 1.0)
-    e = a + tc * d - center
-    dist = math.sqrt(e.real * e.real + e.imag * e.imag)
-    tl = t * length
-    foot = a + t * d
-    ok = abs(dist - r) <= tol and -tol <= tl <= length + tol and abs(center - foot) > 0
-    return ok, foot, dist
-
-
-def normal_angle(center, foot):
-    """Angle of the contact normal ``n = (C - p) / |C - p|`` at feet ``p`` (element-wise)."""
-    return np.angle(np.asarray(center) - np.asarray(foot))
 
 
 @dataclass(frozen=True)
@@ -102,8 +69,8 @@ class ContactCandidate:
 
     @property
     def tangent(self) -> np.ndarray:
-        """The in-plane unit tangent: the normal turned by +90 degrees."""
-        return np.array([-self.normal[1], self.normal[0], 0.0])
+        """The in-plane unit tangent: the normal turned by +90 degrees (geometry.tangent)."""
+        return tangent(self.normal)
 
 
 def contact_at(problem: Problem, finger, k: int, a: complex, b: complex) -> ContactCandidate | None:
@@ -117,18 +84,18 @@ def contact_at(problem: Problem, finger, k: int, a: complex, b: complex) -> Cont
 
 def contact_from_foot(problem: Problem, finger, k: int, p: complex) -> ContactCandidate:
     """The contact of phalanx ``k`` whose foot (tangent point) is ``p``: its frame and mu."""
-    center = problem.object.center_c
-    n = (center - p) / abs(center - p)
+    n = contact_normal(problem.object.center_c, p)
     return ContactCandidate(finger.name, k, np.array([p.real, p.imag, finger.plane_z]),
                             np.array([n.real, n.imag, 0.0]), problem.friction_of(finger))
 
 
-def contact_from_angle(problem: Problem, finger, angle: float) -> ContactCandidate:
-    """The contact of ``finger`` whose normal has the angle ``angle``: its point is on the
-    object's section in the finger's plane (the candidate searches know contacts by angle)."""
+def contact_from_angle(problem: Problem, finger, angle: float, arm: float | None = None) -> ContactCandidate:
+    """The contact of ``finger`` whose normal has the angle ``angle``: its point is at distance
+    ``arm`` (default the radius: on the object's section) from the centre, in the finger's plane
+    (the candidate searches know contacts by angle)."""
     obj = problem.object
     n = complex(math.cos(angle), math.sin(angle))
-    p = obj.center_c - obj.radius * n
+    p = obj.center_c - (obj.radius if arm is None else arm) * n
     return ContactCandidate(finger.name, 0, np.array([p.real, p.imag, finger.plane_z]),
                             np.array([n.real, n.imag, 0.0]), problem.friction_of(finger))
 
@@ -183,6 +150,42 @@ def wrench_matrix(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.
     return np.array(cols, dtype=float).T
 
 
+def wrench_key(problem: Problem, contacts: Sequence[ContactCandidate]) -> tuple:
+    """A key under which contact sets have the same wrenches, hence the same balance, margin and
+    quality: frictionless, the normals (normal signature) and the planes' heights (a normal
+    force's moment is ``h e_z x n``, whatever its point); with friction, the points too (a
+    tangential force's moment depends on its arm). Points rounded to 1e-12."""
+    if problem.has_friction:
+        items = [(*normal_key_xy(c.normal[0], c.normal[1]), *np.round(c.point, 12).tolist())
+                 for c in contacts]
+    else:
+        items = [(*normal_key_xy(c.normal[0], c.normal[1]), round(float(c.point[2]), 12))
+                 for c in contacts]
+    return tuple(sorted(items))
+
+
+def representative_arm(problem: Problem) -> tuple[float, float]:
+    """``(d, w)``: the middle of :func:`planner.geometry.arm_interval` and its half-width. A
+    relaxation puts a contact known only by its normal at arm ``d`` and widens by ``w``."""
+    lo, hi = arm_interval(problem.object.radius, problem.tol)
+    return 0.5 * (lo + hi), 0.5 * (hi - lo)
+
+
+def contact_widening(problem: Problem, contacts: Sequence[ContactCandidate], spread: Sequence[float],
+                     arm_half: float) -> np.ndarray:
+    """:func:`planner.geometry.widening` of these contacts (their mu, plane heights and arms):
+    per contact ``(e_F, e_M)``, how far its force and moment blocks can move per unit alpha when
+    its normal turns within ``spread`` and its arm within ``arm_half``."""
+    cyl = problem.object.shape == "cylinder"
+    c3 = np.array(problem.object.center_3d)
+    mu = [c.mu for c in contacts]
+    height = [float(c.point[2] - c3[2]) if cyl else 0.0 for c in contacts]
+    arm = [float(np.hypot(*(c.point[:2] - c3[:2]))) for c in contacts]
+    if not contacts:
+        return np.zeros((0, 2))
+    return widening(mu, height, arm, spread, arm_half, cyl)
+
+
 def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> np.ndarray | None:
     """Alphas in [0, 1] with equilibrium and max alpha = 1, or None if no alphas the verifier
     accepts exist.
@@ -203,7 +206,7 @@ def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate], check=N
         alpha = alpha / alpha.max()
         alpha[alpha < 1e-12] = 0.0
         return alpha
-    return _tolerant_alphas(a, 9.5 * problem.tol, check)
+    return _tolerant_alphas(a, search_limit(problem), check)
 
 
 def _blocks(a: np.ndarray) -> list[slice]:
@@ -211,41 +214,57 @@ def _blocks(a: np.ndarray) -> list[slice]:
     return [slice(0, 2)] + ([slice(2, 4)] if a.shape[0] == 4 else [])
 
 
-def _screen(a: np.ndarray, c: int, limit: float) -> int:
-    """LP screen with contact c at full modulus: every component within ``limit`` (necessary for
-    the 2-norm rule). linprog status: 0 feasible, 2 infeasible, else undecided."""
+def _row_widening(a: np.ndarray, widen: np.ndarray | None) -> np.ndarray:
+    """(rows, n): each row's widening per unit alpha (its block's column of ``widen``), or 0."""
+    out = np.zeros(a.shape)
+    if widen is not None:
+        for k, b in enumerate(_blocks(a)):
+            out[b] = widen[:, k][None, :]
+    return out
+
+
+def _screen(a: np.ndarray, c: int, limit: float, widen: np.ndarray | None = None) -> int:
+    """LP screen with contact c at full modulus: every component within ``limit`` (plus its
+    widening, :func:`widening`; necessary for the 2-norm rule). linprog status: 0 feasible, 2
+    infeasible, else undecided."""
     rows, n = a.shape
     bounds = [(0.0, 1.0)] * n
     bounds[c] = (1.0, 1.0)
-    return linprog_highs(np.zeros(n), a_ub=np.vstack([a, -a]), b_ub=np.full(2 * rows, limit), bounds=bounds).status
+    e = _row_widening(a, widen)
+    return linprog_highs(np.zeros(n), a_ub=np.vstack([a - e, -a - e]), b_ub=np.full(2 * rows, limit),
+                         bounds=bounds).status
 
 
-def _conic(a: np.ndarray, c: int, limit: float) -> tuple[str, np.ndarray | None]:
-    """alpha in [0, 1], alpha_c = 1, each block's 2-norm <= limit, by clarabel: (cvxpy status, x);
-    ("error", None) when the solver fails."""
+def _conic(a: np.ndarray, c: int, limit: float, widen: np.ndarray | None = None) -> tuple[Status, np.ndarray | None]:
+    """alpha in [0, 1], alpha_c = 1, each block's 2-norm <= limit (+ its widening), by clarabel:
+    (OPTIMAL, x), (INFEASIBLE, None) on a certificate, else (TIMEOUT, None): a solver error or an
+    inaccurate status proves nothing."""
     import cvxpy as cp
 
     x = cp.Variable(a.shape[1])
-    cons = [x >= 0, x <= 1, x[c] == 1] + [cp.norm(a[b] @ x, 2) <= limit for b in _blocks(a)]
+    cons = [x >= 0, x <= 1, x[c] == 1]
+    for k, b in enumerate(_blocks(a)):
+        bound = limit if widen is None else limit + widen[:, k] @ x
+        cons.append(cp.norm(a[b] @ x, 2) <= bound)
     prob = cp.Problem(cp.Minimize(0), cons)
     try:
         prob.solve(solver=cp.CLARABEL)
     except cp.error.SolverError:
-        return "error", None
-    return prob.status, (None if x.value is None else np.asarray(x.value, dtype=float))
+        return Status.TIMEOUT, None
+    if prob.status == cp.OPTIMAL and x.value is not None:
+        return Status.OPTIMAL, np.asarray(x.value, dtype=float)
+    return (Status.INFEASIBLE if prob.status == cp.INFEASIBLE else Status.TIMEOUT), None
 
 
 def _tolerant_alphas(a: np.ndarray, limit: float, check=None) -> np.ndarray | None:
     """alpha in [0, 1] with some alpha_c = 1, |force rows| and |moment rows| each <= limit (2-norm)."""
-    import cvxpy as cp
-
     for c in range(a.shape[1]):
         if _screen(a, c, limit) != 0:
             continue
         if check is not None:
             check()
         status, x = _conic(a, c, limit)
-        if status == cp.OPTIMAL and x is not None:
+        if status == Status.OPTIMAL and x is not None:
             alpha = np.clip(x, 0.0, 1.0)
             alpha[c] = 1.0
             alpha[alpha < 1e-12] = 0.0
@@ -254,8 +273,10 @@ def _tolerant_alphas(a: np.ndarray, limit: float, check=None) -> np.ndarray | No
     return None
 
 
-def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> bool:
-    """True only when it is PROVEN that no alphas the verifier accepts exist for these contacts.
+def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], check=None,
+                    widen: np.ndarray | None = None) -> bool:
+    """True only when it is PROVEN that no alphas the verifier accepts exist for these contacts
+    (with ``widen``, :func:`widening`: for every contact set within those bounds of them).
 
     :func:`solve_alphas` searches with a little margin inside the verifier's rule (residuals up
     to 9.5 tol), so its "none" is no proof; this asks the verifier's own rule, slightly widened
@@ -263,19 +284,17 @@ def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
     full modulus an LP screen (the L-inf bound) or the conic problem must say infeasible. A
     solver error or an inaccurate status is not a proof (False).
     """
-    import cvxpy as cp
-
     if not contacts:
         return True
     a = wrench_matrix(problem, contacts)
-    limit = 10.0 * problem.tol * (1.0 + 1e-6) + 1e-9
+    limit = proof_limit(problem)
     for c in range(a.shape[1]):
         if check is not None:
             check()
-        screen = _screen(a, c, limit)
+        screen = _screen(a, c, limit, widen)
         if screen == 2:  # infeasible: even the L-inf box cannot be met with this contact at 1
             continue
-        if screen != 0 or _conic(a, c, limit)[0] != cp.INFEASIBLE:
+        if screen != 0 or _conic(a, c, limit, widen)[0] != Status.INFEASIBLE:
             return False
     return True
 
@@ -322,8 +341,6 @@ def alphas_for(problem: Problem, config: Config) -> dict[str, list[float]] | Non
 # friction and loads (SPEC section 7)
 
 E_Z = np.array([0.0, 0.0, 1.0])
-#: clarabel statuses as this module reports them
-SOLVED, INFEASIBLE, UNDECIDED = "solved", "infeasible", "undecided"
 
 
 def wrench_rows(problem: Problem) -> list[int]:
@@ -348,14 +365,6 @@ def wrench_of(problem: Problem, point: np.ndarray, force: np.ndarray) -> np.ndar
     arm = np.asarray(point, dtype=float) - np.array(problem.object.center_3d)
     force = np.asarray(force, dtype=float)
     return np.concatenate([force, np.cross(arm, force)])
-
-
-def residual_limit(problem: Problem) -> float:
-    """The verifier's bound on each of |sum F + force| and |sum M + moment| (SPEC section 7)."""
-    if problem.has_load:
-        load = problem.options.load
-        return 1e-6 * (1.0 + float(np.linalg.norm(load.force)) + float(np.linalg.norm(load.moment)))
-    return 10.0 * problem.tol
 
 
 def load_rows(problem: Problem) -> np.ndarray:
@@ -392,14 +401,16 @@ def _columns(problem: Problem, contacts: Sequence[ContactCandidate]) -> _Columns
 
 
 def _conic_forces(cols: _Columns, rhs: np.ndarray, *, lim: float | None = None, fix: int | None = None,
-           objective: str = "none", scale: np.ndarray | None = None) -> tuple[str, np.ndarray | None]:
+           objective: str = "none", scale: np.ndarray | None = None,
+           widen: np.ndarray | None = None) -> tuple[Status, np.ndarray | None]:
     """One clarabel problem over the force components (alphas in [0, 1], each contact in its cone).
 
     ``lim is None``: the balance ``W x (+ s scale) = rhs`` exactly; else each block's 2-norm of
-    ``W x - rhs`` at most ``lim``. ``fix``: that contact's alpha is 1. ``scale``: an extra column
+    ``W x - rhs`` at most ``lim`` (plus ``sum_c widen[c, block] alpha_c`` with ``widen``).
+    ``fix``: that contact's alpha is 1. ``scale``: an extra column
     ``s >= 0`` (the load margin). ``objective``: ``max_alpha`` / ``min_alpha`` (sum of alphas),
-    ``max_s`` or ``none``. Returns (SOLVED | INFEASIBLE | UNDECIDED, x); only a primal
-    infeasibility certificate is INFEASIBLE.
+    ``max_s`` or ``none``. Returns (Status, x): OPTIMAL (solved), INFEASIBLE (only on a primal
+    infeasibility certificate) or TIMEOUT (any other clarabel status: no answer, no proof).
     """
     import clarabel
     import scipy.sparse as sp
@@ -454,10 +465,10 @@ def _conic_forces(cols: _Columns, rhs: np.ndarray, *, lim: float | None = None, 
                 row({b_: -1.0}, 0.0)
             cones.append(clarabel.SecondOrderConeT(3))
     if lim is not None:
-        for blk in cols.blocks:
+        for k, blk in enumerate(cols.blocks):
             if not blk:
                 continue
-            row({}, lim)
+            row({} if widen is None else {a: -float(widen[ci, k]) for ci, a in enumerate(cols.alpha)}, lim)
             for i in blk:
                 r = np.zeros(ns)
                 r[:nx] = -w[i]
@@ -475,10 +486,10 @@ def _conic_forces(cols: _Columns, rhs: np.ndarray, *, lim: float | None = None, 
                                     np.array(b_vals), cones, settings)
     sol = solver.solve()
     if sol.status == clarabel.SolverStatus.Solved:
-        return SOLVED, np.asarray(sol.x, dtype=float)
+        return Status.OPTIMAL, np.asarray(sol.x, dtype=float)
     if sol.status == clarabel.SolverStatus.PrimalInfeasible:
-        return INFEASIBLE, None
-    return UNDECIDED, None
+        return Status.INFEASIBLE, None
+    return Status.TIMEOUT, None
 
 
 def _tidy(cols: _Columns, x: np.ndarray, normalise: bool) -> np.ndarray:
@@ -535,11 +546,11 @@ def solve_forces(problem: Problem, contacts: Sequence[ContactCandidate], check=N
     cols = _columns(problem, contacts)
     if problem.has_load:
         rhs = -load_rows(problem)
-        for lim in (None, 0.9 * residual_limit(problem)):
+        for lim in (None, search_limit(problem)):
             if check is not None:
                 check()
             status, x = _conic_forces(cols, rhs, lim=lim, objective="min_alpha")
-            if status == SOLVED and x is not None:
+            if status == Status.OPTIMAL and x is not None:
                 f = _tidy(cols, x, normalise=False)
                 if _within(problem, contacts, f):
                     return f
@@ -548,15 +559,15 @@ def solve_forces(problem: Problem, contacts: Sequence[ContactCandidate], check=N
         return None  # one contact balances nothing: its force has |F| >= alpha = 1
     rhs = np.zeros(cols.w.shape[0])
     status, x = _conic_forces(cols, rhs, objective="max_alpha")
-    if status == SOLVED and x is not None and max(x[a] for a in cols.alpha) >= 1e-7:
+    if status == Status.OPTIMAL and x is not None and max(x[a] for a in cols.alpha) >= 1e-7:
         f = _tidy(cols, x, normalise=True)
         if _within(problem, contacts, f):
             return f
     for c in range(n):
         if check is not None:
             check()
-        status, x = _conic_forces(cols, rhs, lim=9.5 * problem.tol, fix=c)
-        if status == SOLVED and x is not None:
+        status, x = _conic_forces(cols, rhs, lim=search_limit(problem), fix=c)
+        if status == Status.OPTIMAL and x is not None:
             f = _tidy(cols, x, normalise=False)
             f[c, 0] = 1.0
             if _within(problem, contacts, f):
@@ -564,12 +575,16 @@ def solve_forces(problem: Problem, contacts: Sequence[ContactCandidate], check=N
     return None
 
 
-def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> bool:
+def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], check=None,
+                    widen: np.ndarray | None = None) -> bool:
     """True only when it is PROVEN that no forces the verifier accepts exist for these contacts
-    (the verifier's rule slightly widened; only a primal infeasibility certificate counts)."""
+    (the verifier's rule slightly widened; only a primal infeasibility certificate counts).
+
+    ``widen`` (:func:`widening`) makes it a proof for every contact set whose normals and arms
+    are within those bounds of these: a whole group of configurations at once."""
     if problem.frictionless:
-        return alphas_excluded(problem, contacts, check)
-    lim = residual_limit(problem) * (1.0 + 1e-6) + 1e-9
+        return alphas_excluded(problem, contacts, check, widen)
+    lim = proof_limit(problem)
     if not contacts:
         load = np.asarray(problem.options.load.vector, dtype=float)
         return bool(np.linalg.norm(load[:3]) > lim or np.linalg.norm(load[3:]) > lim) if problem.has_load else True
@@ -577,12 +592,12 @@ def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
     if problem.has_load:
         if check is not None:
             check()
-        return _conic_forces(cols, -load_rows(problem), lim=lim)[0] == INFEASIBLE
+        return _conic_forces(cols, -load_rows(problem), lim=lim, widen=widen)[0] == Status.INFEASIBLE
     rhs = np.zeros(cols.w.shape[0])
     for c in range(len(contacts)):
         if check is not None:
             check()
-        if _conic_forces(cols, rhs, lim=lim, fix=c)[0] != INFEASIBLE:
+        if _conic_forces(cols, rhs, lim=lim, fix=c, widen=widen)[0] != Status.INFEASIBLE:
             return False
     return True
 
@@ -596,7 +611,7 @@ def load_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float
         return 0.0
     cols = _columns(problem, contacts)
     status, x = _conic_forces(cols, np.zeros(cols.w.shape[0]), objective="max_s", scale=load_rows(problem))
-    if status != SOLVED or x is None:
+    if status != Status.OPTIMAL or x is None:
         return 0.0
     s = float(x[-1])
     return s if s > 1e-9 else 0.0

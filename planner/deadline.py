@@ -29,11 +29,10 @@ class Deadline:
     False
     """
 
-    __slots__ = ("at", "checks", "cancel")
+    __slots__ = ("at", "cancel")
 
     def __init__(self, at: float, cancel: Callable[[], bool] | None = None) -> None:
         self.at = float(at)
-        self.checks = 0
         #: also expired once ``cancel()`` is True (a job's cancellation flag; it polls cheaply)
         self.cancel = cancel
 
@@ -52,13 +51,8 @@ class Deadline:
 
     def check(self) -> None:
         """Raise :class:`DeadlineReached` when expired (cheap: call it in every long loop)."""
-        self.checks += 1
         if time.monotonic() >= self.at or (self.cancel is not None and self.cancel()):
             raise DeadlineReached
-
-    def earlier(self, seconds: float) -> Deadline:
-        """A deadline at most ``seconds`` from now, and never later than this one."""
-        return Deadline(min(self.at, time.monotonic() + seconds), self.cancel)
 
     def __repr__(self) -> str:
         return f"Deadline(remaining={self.remaining():.3f} s)"

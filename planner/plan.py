@@ -7,7 +7,7 @@ supports the problem's options (the direct MILP plans neither friction, loads no
 ``max_quality``: then the master) is the fallback: it runs with the remaining time only when
 the first is missing, raises, returns a grasp the verifier rejects, or stops with nothing
 while time is left; ``fallback`` says from what and why. Every grasp a backend proposes is verified once (a memoising
-:class:`~planner.backends.base.Verifier` shared with the backend); only verified grasps are
+:class:`~planner.verify.Verifier` shared with the backend); only verified grasps are
 returned. Answers are deterministic: the route depends only on the problem.
 """
 
@@ -18,11 +18,13 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from .backends.base import Backend, BackendOutcome, BackendUnavailable, SolveOptions, Verifier
-from .backends.registry import AUTO, make_backend, method_info
+from .backends.base import Backend, BackendOutcome, BackendUnavailable, SolveOptions
 from .deadline import Deadline
-from .result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, PlannedGrasp, PlanResult, Status
+from .methods import AUTO, make_backend, method_info, route_for
+from .result import Candidate, PlannedGrasp, PlanResult
 from .schema import Problem, parse_problem
+from .status import Status
+from .verify import Verifier
 
 log = logging.getLogger("grasp_planner")
 
@@ -32,10 +34,7 @@ __all__ = ["plan", "route", "make_backend", "certify"]
 def route(problem: Problem) -> list[str]:
     """The methods ``auto`` tries, in order: the fastest exact method first, then its fallback."""
     inter = sum(1 for f in problem.hand.fingers if problem.interacting(f))
-    chain = ["enumeration", "milp", "master"] if inter <= 1 else ["master", "enumeration"]
-    fits = [m for m in chain
-            if method_info(m).supports(problem.options.objective, problem.has_friction, problem.has_load) is None]
-    return fits[:2]
+    return route_for(inter, problem.options.objective, problem.has_friction, problem.has_load)
 
 
 def _score(problem: Problem, grasps: list[PlannedGrasp], objective: str) -> list[PlannedGrasp]:
@@ -77,7 +76,7 @@ def _run(problem: Problem, backend: Backend, options: SolveOptions) -> tuple[Bac
             planned.append(g)
     if rejected and not planned:
         raise _Garbage(f"{rejected} grasp(s) from {backend.name} failed verification")
-    if outcome.status in (OPTIMAL, FEASIBLE) and not planned:
+    if outcome.status.has_answer and not planned:
         raise _Garbage(f"{backend.name} claimed {outcome.status} without a grasp")
     return outcome, planned
 
@@ -111,7 +110,10 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
         deadline=Deadline(t0 + o.time_limit, cancel),
         verifier=Verifier(problem),
     )
-    chain = route(problem) if o.method == AUTO else [o.method]
+    # an explicit method is the whole answer unless it breaks while running (a solver error, a
+    # grasp the verifier rejects): then the exact route takes over, and ``fallback`` says why
+    auto = o.method == AUTO
+    chain = route(problem) if auto else [o.method, *(m for m in route(problem) if m != o.method)]
     fallback: dict[str, str] | None = None
     last_error = ""
     for i, method in enumerate(chain):
@@ -123,18 +125,20 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
             reason = f"{type(exc).__name__}: {exc}"
             log.warning("backend %s failed: %s", method, reason)
             last_error = reason
-            if i + 1 < len(chain) and not options.expired():
+            # an explicit method that is not installed is the user's answer; one that broke while
+            # running (a solver error, a grasp the verifier rejects) hands over to the exact route
+            if i + 1 < len(chain) and not options.expired() and (auto or not isinstance(exc, BackendUnavailable)):
                 fallback = {"from": method, "reason": reason}
                 continue
             return PlanResult(Status.TIMEOUT, method, solver or method, time.monotonic() - t0,
                               (), fallback, f"{method} failed: {reason}", {})
-        if outcome.status == TIMEOUT and not planned and i + 1 < len(chain) and not options.expired():
+        if auto and outcome.status == Status.TIMEOUT and not planned and i + 1 < len(chain) and not options.expired():
             fallback = {"from": method, "reason": f"stopped at its limit with nothing: {outcome.message}"}
             continue
-        status = Status(outcome.status)
-        if planned and status not in (OPTIMAL, FEASIBLE):
+        status = outcome.status
+        if planned and not status.has_answer:
             status = Status.FEASIBLE
-        if status == INFEASIBLE and not method_info(method).proves_infeasibility:
+        if status == Status.INFEASIBLE and not method_info(method).proves_infeasibility:
             status = Status.TIMEOUT
         planned = _score(problem, planned, o.objective)[: o.max_solutions]
         stats = dict(outcome.stats)

@@ -45,6 +45,7 @@ from typing import Any
 
 import numpy as np
 
+from .geometry import tangent
 from .kinematics import junctions, phalanx_lengths
 from .schema import Circle, Finger, GraspSpec, Problem, parse_grasp, parse_problem
 from .verify import Report, verify
@@ -467,9 +468,10 @@ def _draw_contacts(g: ET.Element, frame: _Frame, report: Report, radius: float, 
         px, py = frame.xy(c.point[0], c.point[1])
         a = float(c.alpha)
         beta, gamma = (float(t) for t in c.tangential)
-        # the in-plane force alpha n + beta t (t: n turned by +90 degrees); screen y points down
-        fx = a * c.normal[0] - beta * c.normal[1]
-        fy = -(a * c.normal[1] + beta * c.normal[0])
+        # the in-plane force alpha n + beta t (geometry.tangent: the contact frame); screen y points down
+        t = tangent(c.normal)
+        fx = a * c.normal[0] + beta * t[0]
+        fy = -(a * c.normal[1] + beta * t[1])
         mag = math.hypot(fx, fy)
         ux, uy = fx / mag, fy / mag
         attrs = {"data-finger": c.finger, "data-phalanx": c.phalanx, "data-alpha": _g(a), "opacity": "0.85"}
@@ -483,7 +485,7 @@ def _draw_contacts(g: ET.Element, frame: _Frame, report: Report, radius: float, 
             x1, y1, x2, y2 = px - ux * length, py - uy * length, px, py
         _arrow(g, x1, y1, x2, y2, f"{prefix}force", FORCE_COLOUR, attrs=attrs)
         if abs(beta) > tol:  # the friction part alone, along the tangent from the contact
-            tx, ty = -c.normal[1] * beta, -c.normal[0] * beta
+            tx, ty = t[0] * beta, -t[1] * beta
             scale = 0.7 * rs if inside else 32.0
             _arrow(g, px, py, px + tx * scale, py + ty * scale, f"{prefix}tangential", TANGENTIAL_COLOUR,
                    width=1.5, attrs={"data-finger": c.finger, "data-phalanx": c.phalanx, "data-beta": _g(beta)})

@@ -4,26 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from enum import StrEnum
 from typing import Any
 
 from .schema import GraspSpec, Problem
+from .status import Status
 from .verify import Report
-
-
-class Status(StrEnum):
-    """The statuses of SPEC section 5 (a ``str``: it compares and serialises as its value)."""
-
-    OPTIMAL = "optimal"  # grasps found, the best for the objective proven
-    FEASIBLE = "feasible"  # grasps found, a limit stopped the proof of optimality
-    INFEASIBLE = "infeasible"  # proven: no grasp exists
-    TIMEOUT = "timeout"  # a limit with neither a grasp nor a proof
-
-
-OPTIMAL = Status.OPTIMAL
-FEASIBLE = Status.FEASIBLE
-INFEASIBLE = Status.INFEASIBLE
-TIMEOUT = Status.TIMEOUT
 
 
 @dataclass(frozen=True)
@@ -138,7 +123,7 @@ class PlannedGrasp:
 
 @dataclass(frozen=True)
 class PlanResult:
-    status: str
+    status: Status
     method: str
     solver: str
     wall_time: float

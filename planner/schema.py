@@ -19,7 +19,7 @@ from pydantic import (
     model_validator,
 )
 
-from .backends.registry import AUTO, method_info, method_names
+from .methods import AUTO, OBJECTIVES, SOLVERS, method_info, method_names
 
 #: Hard limits, enforced by the schema and documented in the README.
 MAX_PHALANGES = 40
@@ -161,9 +161,10 @@ class Cylinder(_Frozen):
 
 Object = Annotated[Circle | Cylinder, Field(discriminator="shape")]
 
-#: "auto" and every registered method (planner.backends.registry: the one list of methods)
+#: "auto" and every registered method (planner.methods: the one list of methods)
 Method = Literal[(AUTO, *method_names())]  # type: ignore[valid-type]
-Objective = Literal["feasible", "min_phalanges", "max_margin", "max_quality"]
+Objective = Literal[OBJECTIVES]  # type: ignore[valid-type]
+Solver = Literal[SOLVERS]  # type: ignore[valid-type]
 
 Vec3 = tuple[Finite, Finite, Finite]
 
@@ -187,7 +188,7 @@ class Load(_Frozen):
 
 class Options(_Frozen):
     method: Method = "auto"
-    solver: Literal["highs", "scip"] | None = Field(default=None, description="MILP solver (default highs)")
+    solver: Solver | None = Field(default=None, description="MILP solver (default highs)")
     objective: Objective = "feasible"
     time_limit: Finite = Field(default=30.0, gt=0.0, le=MAX_TIME_LIMIT_S, description="seconds, whole call")
     max_solutions: int = Field(default=1, ge=1, le=MAX_SOLUTIONS)

@@ -239,7 +239,7 @@ def tasks(spec: SweepSpec) -> list[Any]:
     n = spec.size
     step = chunk_size(n)
     text = spec.model_dump_json()
-    return [Task(f"{lo:08d}", "planner.sweep:run_points", (text, lo, min(n, lo + step)), min(n, lo + step) - lo)
+    return [Task(f"{lo:08d}", run_points, (text, lo, min(n, lo + step)), min(n, lo + step) - lo)
             for lo in range(0, n, step)]
 
 
@@ -255,4 +255,4 @@ def run_sweep(spec: SweepSpec | dict[str, Any], output: str, **kw: Any):
 
     spec = parse_sweep(spec)
     spec.base()  # a missing bundled problem fails here, before any cluster starts
-    return run_job("sweep", spec.model_dump(mode="json"), tasks(spec), output, merge=merge, **kw)
+    return run_job("sweep", spec.model_dump(mode="json"), tasks(spec), output, merge=merge, unit="point", **kw)

@@ -1,7 +1,7 @@
 """The papers' theory as functions (seed 000 Sections 4-6; seed 001 Section 4.1; SPEC section 4).
 
 Everything here is built on :mod:`planner.kinematics` (junctions, lengths, directions),
-:mod:`planner.geometry` (lines, feet), :mod:`planner.collision` (self-intersection) and
+:mod:`planner.geometry` (lines, feet, self-intersection) and
 :mod:`planner.verify` (the grasp verifier): the theory constructs, the verifier judges.
 
 Conventions are SPEC's: directions ``d_k = exp(i (heading - s omega m_k))`` with ``s = +1`` for
@@ -30,8 +30,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import ConvexHull
 
-from .collision import self_intersections
-from .geometry import foot_parameter, line_intersection, point_line_distance
+from .geometry import foot_parameter, line_intersection, point_line_distance, self_intersections
 from .kinematics import (
     all_controls,
     junctions,

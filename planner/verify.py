@@ -32,9 +32,8 @@ from typing import Any
 
 import numpy as np
 
-from .collision import fingers_cross, self_intersections
-from .contact import E_Z, contact_from_foot, residual_limit, touch, wrench_of
-from .geometry import foot_parameter, point_line_distance, point_segment_distance
+from .contact import E_Z, contact_from_foot, wrench_of
+from .geometry import Disc, fingers_cross, penetrates, residual_limit, self_intersections, touch
 from .kinematics import junctions
 from .schema import GraspSpec, Problem, parse_grasp, parse_problem
 
@@ -99,6 +98,9 @@ class Report:
     junctions: dict[str, list[list[float]]] = field(default_factory=dict)
     cone_residual: float = 0.0  # the largest |(beta, gamma)| - mu alpha over contacts, 0 if inside
     residual_limit: float = 0.0  # the bound force_residual and moment_residual were held to
+    #: the same contacts as planner.contact.ContactCandidate (frames, mu): margin, quality and
+    #: load margin are computed from this one list (:class:`Verifier`), never re-derived
+    contact_set: tuple[Any, ...] = field(default=(), repr=False, compare=False)
 
     def kinds(self) -> set[str]:
         return {v.kind for v in self.violations}
@@ -134,8 +136,10 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
     obj = problem.object
     center = obj.center_c
     r = obj.radius
+    section = Disc(center, r)
     violations: list[Violation] = []
     contacts: list[Contact] = []
+    contact_set: list[Any] = []
     junction_out: dict[str, list[list[float]]] = {}
 
     def bad(kind: str, finger: str | None, phalanx: int | None, amount: float, message: str) -> None:
@@ -190,7 +194,7 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
                 touching, foot, dist = touch(center, r, tol, complex(a), complex(b))  # the contact rule
                 seg_dist = float(dist)
                 clearances.append(seg_dist - r)
-                if seg_dist < r - tol:
+                if penetrates(center, r, tol, dist=seg_dist):
                     bad("penetration", f.name, ph, r - seg_dist,
                         f"{f.name} phalanx {ph} enters the object by {r - seg_dist:.3g}")
                 is_contact = bool(touching)
@@ -199,6 +203,7 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
                     point = (float(cc.point[0]), float(cc.point[1]), float(cc.point[2]))
                     normal = (float(cc.normal[0]), float(cc.normal[1]), 0.0)
                     contacts.append(Contact(f.name, ph, point, normal, alpha, (beta, gamma), mu))
+                    contact_set.append(cc)
                     force_vec = alpha * cc.normal + beta * cc.tangent + gamma * E_Z
                     wrench += wrench_of(problem, cc.point, force_vec)
                     excess = float(np.hypot(beta, gamma)) - mu * max(alpha, 0.0)
@@ -222,17 +227,13 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
                 bad("off_plane_force", f.name, ph, alpha,
                     f"{f.name} lies in z = {f.plane_z}, off the object, but phalanx {ph} has alpha = {alpha}")
             else:
-                line_dist = float(point_line_distance(center, a, b))
-                t = float(foot_parameter(center, a, b))
-                length = abs(b - a)
-                if abs(line_dist - r) <= tol and not (-tol <= t * length <= length + tol):
-                    beyond = max(-t * length, t * length - length)
-                    bad("foot_outside", f.name, ph, beyond,
-                        f"{f.name} phalanx {ph}: the tangent point lies {beyond:.3g} beyond the segment")
+                kind, amount = section.contact_miss(complex(a), complex(b), tol)
+                if kind == "foot_outside":
+                    bad(kind, f.name, ph, amount,
+                        f"{f.name} phalanx {ph}: the tangent point lies {amount:.3g} beyond the segment")
                 else:
-                    gap = float(point_segment_distance(center, a, b)) - r
-                    bad("not_tangent", f.name, ph, gap,
-                        f"{f.name} phalanx {ph} has alpha = {alpha} but is {gap:.3g} from tangency")
+                    bad(kind, f.name, ph, amount,
+                        f"{f.name} phalanx {ph} has alpha = {alpha} but is {amount:.3g} from tangency")
         for i, j in self_intersections(f, fc.u, fc.v):
             bad("self_intersection", f.name, j, 0.0, f"{f.name}: phalanges {i} and {j} meet")
 
@@ -272,4 +273,63 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
         junctions=junction_out,
         cone_residual=cone_res,
         residual_limit=limit,
+        contact_set=tuple(contact_set),
     )
+
+
+class Verifier:
+    """:func:`verify` memoised per candidate, for one problem, with the scores of its contacts.
+
+    The facade makes one per request and hands it to the backend (``SolveOptions.verifier``): a
+    backend that must know whether a proposal is valid asks it, and the facade's final check of
+    the same candidate is a dictionary look-up, so every returned grasp is verified exactly
+    once. Margin and quality are computed from the report's own contact list (memoised per
+    control pattern: contacts depend on the controls only), not from a second contact search.
+    """
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        self._reports: dict[tuple, Report] = {}
+        self._margins: dict[tuple, float] = {}
+        self._qualities: dict[tuple, dict[str, Any]] = {}
+        self.runs = 0
+
+    def __call__(self, cand: Any) -> Report:
+        key = cand.key()
+        rep = self._reports.get(key)
+        if rep is None:
+            self.runs += 1
+            rep = verify(self.problem, cand.spec(self.problem))
+            self._reports[key] = rep
+        return rep
+
+    def adopt(self, cand: Any, report: Report) -> None:
+        """Take the report of a candidate verified by this code elsewhere (a backend's forked
+        child), so that it is not verified twice."""
+        self._reports.setdefault(cand.key(), report)
+
+    def reports(self, cands: Any) -> list[Report]:
+        """The memoised reports of these candidates (to hand them to :meth:`adopt`)."""
+        return [self(c) for c in cands]
+
+    def contacts(self, cand: Any) -> tuple[Any, ...]:
+        """The verifier's contacts of a candidate (planner.contact.ContactCandidate)."""
+        return self(cand).contact_set
+
+    def margin(self, cand: Any) -> float:
+        """The grasp margin (planner.contact.grasp_margin) of a candidate's contacts, memoised."""
+        from .contact import grasp_margin
+
+        key = cand.pattern()
+        if key not in self._margins:
+            self._margins[key] = grasp_margin(self.problem, self.contacts(cand))
+        return self._margins[key]
+
+    def quality(self, cand: Any) -> dict[str, Any]:
+        """The quality (planner.quality) of a candidate's contacts, load margin included, memoised."""
+        from .quality import quality
+
+        key = cand.pattern()
+        if key not in self._qualities:
+            self._qualities[key] = quality(self.problem, self.contacts(cand))
+        return self._qualities[key]

@@ -20,11 +20,12 @@ from fastapi.testclient import TestClient
 
 import api.tasks
 from api.app import create_app
-from api.limits import KILL_GRACE_S, MAX_FAMILY_DEPTH, MAX_REACHABLE_DEPTH, Settings
+from api.config import Settings
+from api.limits import KILL_GRACE_S, MAX_FAMILY_DEPTH, MAX_REACHABLE_DEPTH
 from api.pool import Overloaded, TaskTimeout, WorkerPool
 from api.testing import serve
-from planner.backends.registry import method_names
 from planner.kinematics import junctions_3d
+from planner.methods import method_names
 from planner.schema import Finger
 from planner.theory import circle_problem, primary_report, reachable_endpoints
 from planner.verify import verify
@@ -316,16 +317,23 @@ def test_auth_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
         assert "401" in spec["paths"]["/v1/plan"]["post"]["responses"]
 
 
-def test_settings_from_env() -> None:
-    s = Settings.from_env({"GRASP_PLANNER_WORKERS": "3", "GRASP_PLANNER_MAX_TIME_LIMIT": "5",
-                           "GRASP_PLANNER_QUEUE": "0", "GRASP_PLANNER_TOKEN": ""})
+def test_settings_from_env(monkeypatch: pytest.MonkeyPatch) -> None:
+    def from_env(env: dict[str, str]) -> Settings:
+        for name in Settings.model_fields:
+            monkeypatch.delenv(f"GRASP_PLANNER_{name.upper()}", raising=False)
+        for var, value in env.items():
+            monkeypatch.setenv(var, value)
+        return Settings.from_env()
+
+    s = from_env({"GRASP_PLANNER_WORKERS": "3", "GRASP_PLANNER_MAX_TIME_LIMIT": "5",
+                  "GRASP_PLANNER_QUEUE": "0", "GRASP_PLANNER_TOKEN": "", "GRASP_PLANNER_MAX_BODY": " "})
     assert (s.workers, s.queue, s.max_time_limit, s.token, s.max_body) == (3, 0, 5.0, None, 262144)
     with pytest.raises(ValueError, match="GRASP_PLANNER_WORKERS"):
-        Settings.from_env({"GRASP_PLANNER_WORKERS": "many"})
+        from_env({"GRASP_PLANNER_WORKERS": "many"})
     with pytest.raises(ValueError, match="GRASP_PLANNER_MAX_TIME_LIMIT"):
-        Settings.from_env({"GRASP_PLANNER_MAX_TIME_LIMIT": "1000"})
+        from_env({"GRASP_PLANNER_MAX_TIME_LIMIT": "1000"})
     with pytest.raises(ValueError, match="GRASP_PLANNER_WORKERS: Input should be a valid integer"):
-        Settings.from_env({"GRASP_PLANNER_WORKERS": "2.7"})  # was silently 2
+        from_env({"GRASP_PLANNER_WORKERS": "2.7"})  # was silently 2
 
 
 # --------------------------------------------------------------------------------------------

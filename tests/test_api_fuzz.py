@@ -24,7 +24,7 @@ from schemathesis.specs.openapi.checks import (  # noqa: E402
 )
 
 from api.app import create_app  # noqa: E402
-from api.limits import Settings  # noqa: E402
+from api.config import Settings  # noqa: E402
 from api.testing import Server, serve  # noqa: E402
 
 SCHEMA = schemathesis.openapi.from_dict(create_app(Settings()).openapi())

@@ -17,9 +17,8 @@ import pytest
 from planner.backends.base import BackendUnavailable, SolveOptions
 from planner.backends.bruteforce import BruteForceBackend
 from planner.backends.enumeration import EnumerationBackend, balanced, rational_period
-from planner.collision import fingers_cross, self_intersecting_batch
 from planner.contact import contact_candidates, grasp_margin, solve_alphas
-from planner.geometry import foot_parameter, point_segment_distance
+from planner.geometry import fingers_cross, foot_parameter, point_segment_distance, self_intersecting_batch
 from planner.kinematics import all_controls, junctions, junctions_batch
 from planner.result import candidate_from
 from planner.schema import Finger, Problem

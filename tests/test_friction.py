@@ -17,10 +17,10 @@ import pytest
 from pydantic import ValidationError
 
 import problems
-from bench.instances import single_finger, two_fingers
 from planner import plan
 from planner.cli import main
 from planner.contact import ContactCandidate, contact_candidates, load_margin, solve_forces
+from planner.instances import single_finger, two_fingers
 from planner.quality import quality
 from planner.schema import parse_problem
 from planner.verify import verify
@@ -376,7 +376,7 @@ def test_solve_forces_balances_a_load_exactly():
 def test_the_contact_rule_is_one_rule_for_scalars_and_arrays():
     """planner.contact.touch: the verifier's one-segment path and the searches' array path give
     the same bits (distance, foot, verdict), also for segments exactly at the tolerance."""
-    from planner.contact import touch
+    from planner.geometry import touch
 
     rng = np.random.default_rng(5)
     a = rng.uniform(-1, 1, 4000) + 1j * rng.uniform(-1, 1, 4000)

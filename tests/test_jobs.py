@@ -24,7 +24,7 @@ from fastapi.testclient import TestClient
 import problems
 from api.app import create_app
 from api.client import JobFailed, PlannerClient
-from api.limits import Settings
+from api.config import Settings
 from api.testing import DaskCluster, serve
 from planner import catalog as catalog_mod
 from planner.plan import plan

@@ -9,10 +9,10 @@ import time
 import pytest
 
 import problems
-from bench.instances import random_soft_hand, soft_cylinder_hand, soft_ring_hand, two_fingers
 from planner.backends import master as master_mod
 from planner.backends.base import SolveOptions
-from planner.collision import fingers_cross
+from planner.geometry import fingers_cross
+from planner.instances import random_soft_hand, soft_cylinder_hand, soft_ring_hand, two_fingers
 from planner.plan import make_backend, plan
 from planner.schema import Problem
 from planner.verify import verify

@@ -22,8 +22,9 @@ from starlette.exceptions import HTTPException
 
 import api.tasks
 from api.app import create_app
+from api.config import Settings
 from api.deps import Compute
-from api.limits import KILL_GRACE_S, Settings
+from api.limits import KILL_GRACE_S
 from api.models import PlanResponse
 from api.pool import TaskError, TaskTimeout, WorkerPool
 from planner.plan import plan

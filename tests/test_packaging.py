@@ -45,7 +45,7 @@ def test_dockerfile_lints_clean_and_matches_compose() -> None:
     assert done.returncode == 0, done.stdout + done.stderr
     dockerfile = (ROOT / "Dockerfile").read_text()
     assert dockerfile.startswith("#") and "FROM python:3.11-slim" in dockerfile
-    for needle in ("USER 10001", "EXPOSE 8000", "HEALTHCHECK", "pip install .", '"--factory"'):
+    for needle in ("USER 10001", "EXPOSE 8000", "HEALTHCHECK", "pip install -c constraints.txt .", '"--factory"'):
         assert needle in dockerfile, needle
     assert "[test]" not in dockerfile
     compose = (ROOT / "compose.yaml").read_text()
@@ -65,13 +65,17 @@ def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
     assert bundled and all(f"problems/{name}" in names for name in bundled)
     assert {"api/static/index.html", "api/static/app.js", "api/static/style.css"} <= set(names)
     assert "api/app.py" in names and "planner/plan.py" in names
+    sources = {p.relative_to(ROOT).as_posix() for d in ("planner", "api") for p in (ROOT / d).rglob("*.py")}
+    assert sources <= set(names), sorted(sources - set(names))  # every subpackage is listed in pyproject
     assert not any(n.startswith("tests/") for n in names)
 
     venv = tmp_path / "venv"
     _run([sys.executable, "-m", "venv", str(venv)], cwd=tmp_path)
     bindir = venv / "bin"
-    # runtime dependencies only, as the image's "pip install ." (pip's cache keeps this quick)
-    _run([str(bindir / "python"), "-m", "pip", "install", "--quiet", str(wheel)], cwd=tmp_path)
+    # runtime dependencies only, from the lock, as the image's "pip install -c constraints.txt ."
+    # (pip's cache keeps this quick)
+    _run([str(bindir / "python"), "-m", "pip", "install", "--quiet", "-c", str(ROOT / "constraints.txt"), str(wheel)],
+         cwd=tmp_path)
     listed = _run([str(bindir / "python"), "-m", "pip", "list", "--format=json"], cwd=tmp_path)
     installed = {p["name"].lower() for p in json.loads(listed.stdout)}
     assert "grasp-planner" in installed and not {"pytest", "schemathesis", "hypothesis"} & installed

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import pytest
 
 import problems
 from planner import plan
-from planner.backends import _lp as lp_mod
 from planner.backends import enumeration as enum_mod
 from planner.backends import master as master_mod
 from planner.backends import milp as milp_mod
@@ -16,6 +16,7 @@ from planner.backends.base import BackendOutcome
 from planner.plan import route
 from planner.result import Candidate
 from planner.schema import parse_problem
+from planner.status import Status
 
 
 def test_plan_accepts_a_dict_and_returns_spec_json():
@@ -53,14 +54,27 @@ def test_auto_routes_to_the_fastest_exact_method(name, method):
 
 
 def test_every_grasp_is_verified_once(monkeypatch):
-    import planner.backends.base as base
+    verify_mod = sys.modules["planner.verify"]  # planner.verify is also the package's function
 
     calls = []
-    real = base.verify
-    monkeypatch.setattr(base, "verify", lambda p, g: calls.append(1) or real(p, g))
+    real = verify_mod.verify
+    monkeypatch.setattr(verify_mod, "verify", lambda p, g: calls.append(1) or real(p, g))
     res = plan(problems.load("cylinder_five_fingers"))
     assert res.status == "optimal" and res.grasps[0].report.valid
     assert len(calls) == res.stats["verifier_runs"] == 1
+
+
+def test_a_grasp_verified_in_minlps_child_is_not_verified_again(monkeypatch):
+    """minlp solves in a forked child, which verifies what it returns; the parent adopts those
+    reports instead of verifying the same grasp a second time."""
+    verify_mod = sys.modules["planner.verify"]  # planner.verify is also the package's function
+
+    calls = []
+    real = verify_mod.verify
+    monkeypatch.setattr(verify_mod, "verify", lambda p, g: calls.append(1) or real(p, g))
+    res = plan(problems.load("primary_2pi5"), method="minlp", time_limit=10)
+    assert res.status == "optimal" and res.grasps[0].report.valid
+    assert calls == [] and res.stats["verifier_runs"] == 0  # the child's run, not the parent's
 
 
 def _expect_fallback(res, frm, needle, to):
@@ -83,7 +97,7 @@ def test_many_fingers_fall_back_when_the_master_solver_is_missing(monkeypatch):
 
 
 def test_many_fingers_fall_back_when_the_master_stops_with_nothing(monkeypatch):
-    monkeypatch.setattr(master_mod._Master, "solve", lambda self, t: (lp_mod.LIMIT, None))
+    monkeypatch.setattr(master_mod._Master, "solve", lambda self, t: (Status.TIMEOUT, None))
     _expect_fallback(plan(problems.load("cylinder_five_fingers")), "master", "limit", "enumeration")
 
 
@@ -98,7 +112,7 @@ def test_many_fingers_fall_back_when_the_master_returns_garbage(monkeypatch):
 
 
 def test_a_milp_that_stops_with_nothing_is_a_timeout(monkeypatch):
-    monkeypatch.setattr(milp_mod.MilpBackend, "_solve_once", lambda self, m, o, r: ("timeout", None))
+    monkeypatch.setattr(milp_mod.MilpBackend, "_solve_once", lambda self, m, o, r: (Status.TIMEOUT, None))
     res = plan(problems.load("primary_2pi3_rho2"), method="milp")
     assert res.status == "timeout" and not res.grasps
 
@@ -115,7 +129,26 @@ def test_a_non_integral_milp_solution_is_refused(monkeypatch):
 
     monkeypatch.setattr(milp_mod.MilpBackend, "_solve_once", fractional)
     res = plan(problems.load("primary_2pi3_rho2"), method="milp")
-    assert res.status == "timeout" and not res.grasps and "non-integral" in res.message
+    _expect_fallback(res, "milp", "non-integral", "enumeration")
+
+
+def test_a_solver_error_falls_back_with_the_solvers_reason(monkeypatch):
+    """A MILP solver that reports an error of its own (HiGHS 1.16.1 once set "Solve error" on a
+    model whose improvement row sat at its feasibility tolerance) is neither a proof nor a
+    timeout: the exact route answers, and the fallback names the solver's status."""
+    def broken(self, prob, t_lim):
+        raise milp_mod.SolverFailed("HiGHS ended with model status kSolveError (Solver 'HIGHS' failed)")
+
+    monkeypatch.setattr(milp_mod.MilpBackend, "_call_solver", broken)
+    res = plan(problems.load("primary_2pi3_rho2"), method="milp")
+    _expect_fallback(res, "milp", "kSolveError", "enumeration")
+    assert res.fallback["reason"].startswith("SolverFailed: HiGHS")
+
+
+def test_the_milp_improvement_step_stays_above_the_solver_tolerance():
+    """max_margin asks each round for a margin above the best found; a step at the solver's own
+    feasibility tolerance made HiGHS 1.16.1 fail on the third solve (two-K4-2)."""
+    assert milp_mod.IMPROVE_STEP >= 10 * milp_mod.FEAS_TOL
 
 
 def test_explicit_method_does_not_fall_back(monkeypatch):
@@ -125,7 +158,7 @@ def test_explicit_method_does_not_fall_back(monkeypatch):
 
 
 def test_tiny_time_limit_gives_a_status_not_an_error():
-    from bench.instances import single_finger
+    from planner.instances import single_finger
 
     res = plan(single_finger(20, seed=5)[-1], time_limit=0.05)
     assert res.status in ("optimal", "feasible", "infeasible", "timeout")

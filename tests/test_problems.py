@@ -19,9 +19,8 @@ import pytest
 from scipy.optimize import linprog
 
 import problems
-from planner.collision import self_intersecting_batch
 from planner.contact import alphas_for
-from planner.geometry import foot_parameter, point_segment_distance
+from planner.geometry import foot_parameter, point_segment_distance, self_intersecting_batch
 from planner.kinematics import all_controls, junctions_batch
 from planner.schema import Problem
 from planner.verify import verify

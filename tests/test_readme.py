@@ -32,7 +32,7 @@ def run_shell(script: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 
 
 def test_the_settings_table_is_the_settings_class():
-    from api.limits import Settings, settings_table
+    from api.config import Settings, settings_table
 
     assert settings_table() in README
     compose = (ROOT / "compose.yaml").read_text()

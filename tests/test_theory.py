@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner import theory as T
-from planner.collision import self_intersecting_batch, self_intersections
+from planner.geometry import self_intersecting_batch, self_intersections
 from planner.kinematics import all_controls, junctions, junctions_batch
 from planner.schema import Finger
 from planner.verify import verify

@@ -34,10 +34,10 @@ from fastapi.testclient import TestClient
 import problems
 from api.app import create_app
 from api.client import PlannerClient, PlannerError
-from api.limits import Settings
+from api.config import Settings
 from api.testing import Server, serve
 from planner import plan
-from planner.backends.registry import method_names
+from planner.methods import method_names
 from planner.schema import Objective
 from planner.verify import verify
 
@@ -355,7 +355,9 @@ def test_page_plans_a_bundled_problem_and_draws_it(page: Any, server: Server) ->
     assert "load margin" not in quality  # no load
     betas = [float(t) for t in page.eval_on_selector_all("table.contacts tbody td:nth-child(6)",
                                                          "els => els.map(e => e.textContent)")]
-    assert len(betas) == 2 and all(abs(b) > 0.1 for b in betas)  # +-tan 12 degrees
+    # two contacts per side or one (the planner returns a grasp, not a particular one): each
+    # carries +-tan 12 degrees, and the tangential forces cancel
+    assert len(betas) >= 2 and all(abs(b) > 0.1 for b in betas) and abs(sum(betas)) < 1e-3
 
 
 def test_page_shows_the_servers_message_next_to_the_field(page: Any) -> None:

@@ -4,7 +4,7 @@ from fastapi import APIRouter
 from starlette.exceptions import HTTPException
 
 import problems
-from planner.backends.registry import METHODS
+from planner.methods import METHODS, describe_auto
 from planner.schema import Problem
 
 from ..models import ErrorResponse, MethodList, MethodSummary, ProblemList, ProblemSummary
@@ -16,8 +16,7 @@ router = APIRouter(tags=["problems"])
             summary="The planning methods and their capabilities")
 async def get_methods() -> MethodList:
     return MethodList(
-        auto="one interacting finger: enumeration (milp as the fallback); several: master "
-             "(enumeration as the fallback)",
+        auto=describe_auto(),
         methods=[MethodSummary(name=m.name, summary=m.summary, proves_infeasibility=m.proves_infeasibility,
                                exact=m.exact, solvers=list(m.solvers), max_fingers=m.max_fingers,
                                max_phalanges=m.max_phalanges) for m in METHODS])

@@ -6,16 +6,14 @@ re-verifies every candidate with the exact verifier and decides what to return.
 
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 from ..deadline import Deadline
+from ..methods import OBJECTIVES, Objective
 from ..result import Candidate, Status
 from ..schema import Problem
-from ..verify import Report, verify
-
-OBJECTIVES = ("feasible", "min_phalanges", "max_margin", "max_quality")
+from ..verify import Verifier
 
 
 class BackendUnavailable(RuntimeError):
@@ -27,7 +25,7 @@ def require_support(method: str, problem: Problem, objective: str) -> None:
     """Raise :class:`BackendUnavailable` when ``method`` does not plan this problem's options
     (friction, a load, the objective: its registry entry), so that a direct call never answers
     a different model than the one asked (the schema gives the same rule as a 422)."""
-    from .registry import method_info
+    from ..methods import method_info
 
     why = method_info(method).supports(objective, problem.has_friction, problem.has_load)
     if why is not None:
@@ -36,25 +34,22 @@ def require_support(method: str, problem: Problem, objective: str) -> None:
 
 @dataclass(frozen=True)
 class SolveOptions:
-    objective: str = "feasible"  # "feasible" | "min_phalanges" | "max_margin"
+    objective: str = Objective.FEASIBLE  # one of planner.methods.OBJECTIVES
     max_solutions: int = 1
     time_limit_s: float = 30.0
     solver: str | None = None  # MILP solver name ("highs", "scip")
-    #: the one termination condition (a ``time.monotonic()`` value is accepted and wrapped);
-    #: None = now + time_limit_s
-    deadline: Deadline | float | None = None
+    #: the one termination condition; None = ``time_limit_s`` from now
+    deadline: Deadline | None = None
     #: the facade's memoising verifier, so that every candidate is verified once per request
     verifier: Verifier | None = None
 
     def __post_init__(self) -> None:
         if self.objective not in OBJECTIVES:
             raise ValueError(f"unknown objective {self.objective!r} (one of {', '.join(OBJECTIVES)})")
-        d = self.deadline
-        if d is None or (not isinstance(d, Deadline) and float(d) == 0.0):
-            d = Deadline(time.monotonic() + self.time_limit_s)
-        elif not isinstance(d, Deadline):
-            d = Deadline(float(d))
-        object.__setattr__(self, "deadline", d)
+        if self.deadline is None:
+            object.__setattr__(self, "deadline", Deadline.after(self.time_limit_s))
+        elif not isinstance(self.deadline, Deadline):
+            raise TypeError(f"deadline must be a planner.deadline.Deadline (got {type(self.deadline).__name__})")
 
     @property
     def stop(self) -> Deadline:
@@ -74,64 +69,6 @@ class SolveOptions:
         if v is not None and v.problem is problem:
             return v
         return Verifier(problem)
-
-
-class Verifier:
-    """:func:`planner.verify.verify` memoised per candidate, for one problem.
-
-    The facade makes one per request and hands it to the backend in :class:`SolveOptions`: a
-    backend that must know whether a proposal is valid (to cut it, or to stop) asks it, and the
-    facade's final check of the same candidate is then a dictionary look-up, not a second run.
-    """
-
-    def __init__(self, problem: Problem) -> None:
-        self.problem = problem
-        self._reports: dict[tuple, Report] = {}
-        self._margins: dict[tuple, float] = {}
-        self._qualities: dict[tuple, dict[str, Any]] = {}
-        self._contacts: dict[tuple, list[Any]] = {}
-        self.runs = 0
-
-    def __call__(self, cand: Candidate) -> Report:
-        key = cand.key()
-        rep = self._reports.get(key)
-        if rep is None:
-            self.runs += 1
-            rep = verify(self.problem, cand.spec(self.problem))
-            self._reports[key] = rep
-        return rep
-
-    def contacts(self, cand: Candidate) -> list[Any]:
-        """The verifier's contacts of a candidate's configuration (planner.contact), memoised."""
-        from ..contact import contact_candidates
-
-        key = cand.pattern()
-        got = self._contacts.get(key)
-        if got is None:
-            cfg = {name: (u, v) for name, (u, v, _a) in cand.fingers.items()}
-            got = self._contacts[key] = contact_candidates(self.problem, cfg)
-        return got
-
-    def margin(self, cand: Candidate) -> float:
-        """The grasp margin (planner.contact.grasp_margin) of a candidate, memoised."""
-        from ..contact import grasp_margin
-
-        key = cand.pattern()
-        if key not in self._margins:
-            self._margins[key] = grasp_margin(self.problem, self.contacts(cand))
-        return self._margins[key]
-
-    def remember_margin(self, cand: Candidate, margin: float) -> None:
-        self._margins[cand.pattern()] = margin
-
-    def quality(self, cand: Candidate) -> dict[str, Any]:
-        """The quality (planner.quality, SPEC section 7) of a candidate's contacts, memoised."""
-        from ..quality import quality
-
-        key = cand.pattern()
-        if key not in self._qualities:
-            self._qualities[key] = quality(self.problem, self.contacts(cand))
-        return self._qualities[key]
 
 
 @dataclass

@@ -24,15 +24,23 @@ import time
 
 import numpy as np
 
-from ..collision import self_intersecting_batch
-from ..contact import contact_candidates, forces_excluded, normal_angle, solve_forces, touch
-from ..geometry import foot_parameter
+from ..contact import contact_candidates, forces_excluded, solve_forces, wrench_key
+from ..geometry import (
+    balanced,
+    gap_eps,
+    normal_angle,
+    penetrates,
+    point_segment_distance,
+    self_intersecting_batch,
+    touch,
+)
 from ..kinematics import direction_table, phalanx_lengths
-from ..result import Candidate, Status, candidate_with_forces
+from ..methods import Objective, method_info
+from ..result import Candidate, candidate_with_forces
 from ..schema import BRUTEFORCE_MAX_K, Problem
+from ..status import Status, status_of
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
-from .enumeration import SCORED, TWO_PI, balanced, gap_eps, score
-from .registry import method_info
+from .enumeration import SCORED, score
 
 MAX_K = BRUTEFORCE_MAX_K
 DEFAULT_CHUNK = 1 << 15
@@ -121,10 +129,8 @@ class BruteForceBackend:
             x[:, 1:] = finger.base_c + np.cumsum(steps, axis=1)
             a, b = x[:, :-1], x[:, 1:]
             ext = uu.astype(bool)
-            # geometry.point_segment_distance, sharing the foot parameter
-            t = foot_parameter(center, a, b)
-            dist = np.abs(a + np.clip(t, 0.0, 1.0) * (b - a) - center)
-            pen = np.any(ext & (dist < r - tol), axis=1)
+            dist = point_segment_distance(center, a, b)  # the verifier's distance, bit for bit
+            pen = np.any(ext & penetrates(center, r, tol, dist=dist), axis=1)
             touching, foot, _d = touch(center, r, tol, a, b, dist)
             contact = ext & touching
             ok = ~pen & (contact.sum(axis=1) >= min_contacts)
@@ -142,7 +148,7 @@ class BruteForceBackend:
                     complete, stopped, done = False, "time", True
                     break
                 u, v = uu[s], vv[s]
-                if objective == "feasible":
+                if objective == Objective.FEASIBLE:
                     cand = accept(u, v)
                     if cand is not None:
                         found.append(((len(found),), cand))
@@ -154,7 +160,7 @@ class BruteForceBackend:
             if done:
                 break
 
-        if objective == "min_phalanges":
+        if objective == Objective.MIN_PHALANGES:
             survivors.sort(key=lambda s: (s[0], s[1]))
             for nph, i, u, v in survivors:
                 if len(found) >= nsol:
@@ -174,8 +180,7 @@ class BruteForceBackend:
                 cfg = {f.name: ((0,) * f.phalanges, (0,) * f.phalanges) for f in problem.hand.fingers}
                 cfg[finger.name] = (tuple(int(q) for q in u), tuple(int(q) for q in v))
                 contacts = contact_candidates(problem, cfg)
-                sig = tuple(sorted(round(float(np.mod(np.arctan2(c.normal[1], c.normal[0]), TWO_PI)), 9)
-                                   for c in contacts))
+                sig = wrench_key(problem, contacts)
                 m = seen_margin.get(sig)
                 if m is None:
                     stats["lp_calls"] += 1
@@ -195,14 +200,11 @@ class BruteForceBackend:
         cands = [c for _k, c in found]
         if stats.get("unproven_rejections"):
             complete = False
-        if cands:
-            status = "optimal" if (complete or objective == "feasible") else "feasible"
-        else:
-            status = Status.INFEASIBLE if complete else Status.TIMEOUT
+        status = status_of(bool(cands), complete, objective)
         stats["wall_time"] = time.monotonic() - t0
         stats["stopped_by"] = stopped or None
-        msg = {"infeasible": f"no grasp among all {total} patterns",
-               "timeout": "time limit reached before every pattern was checked",
-               "feasible": "time limit reached: the best of the patterns checked so far"}.get(
+        msg = {Status.INFEASIBLE: f"no grasp among all {total} patterns",
+               Status.TIMEOUT: "time limit reached before every pattern was checked",
+               Status.FEASIBLE: "time limit reached: the best of the patterns checked so far"}.get(
             status, f"{len(cands)} grasp(s)")
         return BackendOutcome(status=status, candidates=cands, solver="bruteforce", message=msg, stats=stats)

@@ -76,97 +76,45 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linprog
 
-from ..collision import crossing_matrix, meet_eps
 from ..contact import (
     ContactCandidate,
     contact_candidates,
     contact_from_angle,
     forces_excluded,
     grasp_margin,
-    normal_angle,
     normal_wrench,
-    residual_limit,
     solve_forces,
-    touch,
+    wrench_key,
 )
-from ..geometry import point_segment_distance, segment_segment_distance
+from ..deadline import DeadlineReached
+from ..geometry import (
+    GAP_EPS,
+    TWO_PI,
+    EquilibriumTest,
+    balanced,
+    crossing_matrix,
+    gap_eps,
+    meet_eps,
+    new_segment_meets,
+    normal_angle,
+    normal_signature,
+    normal_spread,
+    penetrates,
+    point_segment_distance,
+    proof_limit,
+    residual_limit,
+    sector_of,
+    signature_order,
+    touch,
+    widening,
+)
 from ..kinematics import direction_table, orientation_period, phalanx_lengths
+from ..methods import Objective, method_info
 from ..quality import epsilon_l1
-from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_with_forces
+from ..result import Candidate, candidate_with_forces
 from ..schema import Finger, Problem
+from ..status import Status, status_of
 from .base import BackendOutcome, SolveOptions
-from .registry import method_info
-
-TWO_PI = 2.0 * math.pi
-#: angular slack (rad) of the half-plane test: normals whose largest gap is <= pi + GAP_EPS are
-#: handed to the LP, which decides; a filter, so it errs on the side of "maybe balanced"
-GAP_EPS = 1e-7
-
-
-def gap_eps(tol: float) -> float:
-    """Angular slack of the half-plane test: the verifier accepts force residuals up to 10 tol,
-    so normals that miss spanning the plane by about that angle can still balance; the prune
-    must not reject them (the LP decides)."""
-    return max(GAP_EPS, 30.0 * tol)
-
-
-@dataclass(frozen=True)
-class EquilibriumTest:
-    """The half-plane relaxation of a problem's balance (SPEC sections 3 and 7), sound for
-    friction and loads.
-
-    Forces ``alpha n + beta t (+ gamma e_z)`` in a cone of half angle ``phi = atan(mu)`` have
-    in-plane directions within ``phi`` of the normal, so a gap between normal angles shrinks by
-    at most ``2 phi``: the test on the normals with the slack ``eps + 2 phi`` is necessary. A
-    load adds the direction of its in-plane force as one more point (``sum F + L = r`` is a
-    positive combination of the forces and the load). Its residual bound ``e_L`` is absolute
-    (forces are not normalised), so the slack comes from a lower bound ``M`` of the total size
-    of those in-plane vectors: directions inside an arc narrower than ``pi - e`` sum to at least
-    ``M sin(e / 2)``, which must stay below ``e_L``; ``M = |L_xy| + max((|L_z| - e_L) / mu,
-    (|L_mz| - e_L) / (r mu))`` (an axial force or a twist needs normal forces of at least that
-    total). When ``e_L / M >= 1`` nothing is pruned (``prune = False``).
-    """
-
-    eps: float
-    load_angle: float | None
-    prune: bool
-    min_contacts: int  # fewest contacts of a grasp: 2 without a load, 1 with one
-
-    @staticmethod
-    def of(problem: Problem) -> EquilibriumTest:
-        mus = [problem.friction_of(f) for f in problem.hand.fingers if problem.interacting(f)] or [0.0]
-        mu = max(mus)
-        phi2 = 2.0 * math.atan(mu)
-        if not problem.has_load:
-            return EquilibriumTest(gap_eps(problem.tol) + phi2, None, True, 2)
-        load = problem.options.load.vector
-        e_l = residual_limit(problem)
-        lxy = math.hypot(load[0], load[1])
-        extra = 0.0
-        if mu > 0:
-            extra = max(0.0, (abs(load[2]) - e_l) / mu, (abs(load[5]) - e_l) / (problem.object.radius * mu))
-        bound = lxy + extra
-        angle = math.atan2(load[1], load[0]) if lxy > 0 else None
-        if bound <= 0 or e_l / bound >= 1.0:
-            return EquilibriumTest(math.pi, angle, False, 1)
-        return EquilibriumTest(2.0 * math.asin(e_l / bound) + GAP_EPS + phi2, angle, True, 1)
-
-    def with_load(self, angles: np.ndarray) -> np.ndarray:
-        """Rows of angles with the load's direction appended as one more column."""
-        a = np.asarray(angles, dtype=float)
-        if a.ndim == 1:
-            a = a[None, :]
-        if self.load_angle is None:
-            return a
-        return np.concatenate([a, np.full((a.shape[0], 1), self.load_angle)], axis=1)
-
-    def holds(self, angles: np.ndarray, arc_center=None, arc_half=None) -> np.ndarray:
-        """Row-wise: may these normals (and arcs) balance? (always True when not pruning)"""
-        a = self.with_load(angles)
-        if not self.prune:
-            return np.ones(a.shape[0], dtype=bool)
-        return balanced(a, arc_center, arc_half, eps=self.eps)
-
 
 #: slack (rad) added to the arc of possible future normals
 ARC_SLACK = 1e-9
@@ -175,87 +123,15 @@ REACH_RTOL = 1e-12
 
 DEFAULT_NODE_LIMIT = 200_000_000
 #: objectives that rank grasps by a score of their contact set, which only grows with it
-SCORED = ("max_margin", "max_quality")
+SCORED = (Objective.MAX_MARGIN, Objective.MAX_QUALITY)
 
 
 def score(problem: Problem, objective: str, contacts: list[ContactCandidate]) -> float:
     """The score of a contact set for a scored objective: the margin or ``epsilon_l1``."""
-    if objective == "max_quality":
+    if objective == Objective.MAX_QUALITY:
         return epsilon_l1(problem, contacts)
     return grasp_margin(problem, contacts)
 DEFAULT_CHUNK = 4096
-
-
-# ----------------------------------------------------------------------------------------------
-# half-plane test
-
-
-def balanced(angles: np.ndarray, arc_center: np.ndarray | None = None, arc_half: np.ndarray | None = None,
-             eps: float = GAP_EPS) -> np.ndarray:
-    """Row-wise: are the directions not contained in an open half plane?
-
-    ``angles`` has shape (T, n) (NaN = no direction). Optionally each row also owns the closed arc
-    of directions ``arc_center +- arc_half`` (NaN half = no arc, half >= pi = every direction).
-    A finite set of unit normals admits ``alpha >= 0``, not all 0, with ``sum alpha n = 0`` iff
-    it does not lie in an open half plane, i.e. iff the largest angular gap between consecutive
-    directions is <= pi. Gaps inside the arc are covered.
-    """
-    a = np.mod(np.asarray(angles, dtype=float), TWO_PI)
-    if a.ndim == 1:
-        a = a[None, :]
-    t = a.shape[0]
-    full = np.zeros(t, dtype=bool)
-    use_arc = arc_center is not None and arc_half is not None
-    if use_arc:
-        h = np.asarray(arc_half, dtype=float)
-        has = ~np.isnan(h)
-        full = has & (h >= math.pi)
-        part = has & ~full
-        c = np.where(part, arc_center, np.nan)
-        hh = np.where(part, h, np.nan)
-        e1 = np.mod(c - hh, TWO_PI)
-        e2 = np.mod(c + hh, TWO_PI)
-        a = np.concatenate([a, e1[:, None], e2[:, None]], axis=1)
-    n = a.shape[1]
-    if n == 0:
-        return full
-    p = np.sort(a, axis=1)
-    cnt = np.sum(~np.isnan(p), axis=1)
-    rows = np.arange(t)
-    last = p[rows, np.maximum(cnt - 1, 0)]
-    wrap = p[:, 0] + TWO_PI - last
-    if n > 1:
-        diffs = p[:, 1:] - p[:, :-1]
-        valid = np.arange(1, n)[None, :] < cnt[:, None]
-        diffs = np.where(valid, diffs, 0.0)
-    else:
-        diffs = np.zeros((t, 0))
-    if use_arc:
-        def covered(mid: np.ndarray, cc: np.ndarray, hw: np.ndarray) -> np.ndarray:
-            dist = np.abs(np.mod(mid - cc + math.pi, TWO_PI) - math.pi)
-            return dist < hw
-
-        if n > 1:
-            mids = p[:, :-1] + 0.5 * diffs
-            diffs = np.where(covered(mids, c[:, None], hh[:, None]), 0.0, diffs)
-        wrap = np.where(covered(last + 0.5 * wrap, c, hh), 0.0, wrap)
-    maxgap = np.maximum(diffs.max(axis=1) if n > 1 else 0.0, wrap)
-    return full | ((cnt >= 1) & (maxgap <= math.pi + eps))
-
-
-def sector_of(angles: np.ndarray) -> tuple[float, float, bool]:
-    """(lo, width, balanced) of a set of directions: the smallest arc ``[lo, lo + width]``
-    containing them (width < pi unless balanced)."""
-    a = np.sort(np.mod(np.asarray(angles, dtype=float), TWO_PI))
-    if a.size == 0:
-        return 0.0, 0.0, False
-    gaps = np.empty(a.size)
-    gaps[:-1] = a[1:] - a[:-1]
-    gaps[-1] = a[0] + TWO_PI - a[-1]
-    i = int(np.argmax(gaps))
-    lo = a[(i + 1) % a.size]
-    width = TWO_PI - gaps[i]
-    return float(lo), float(width), bool(gaps[i] <= math.pi + GAP_EPS)
 
 
 rational_period = orientation_period  # the name this module's tests use
@@ -410,31 +286,13 @@ class _FingerModel:
         center, r, tol = self.center, self.r, self.tol
 
         dist = point_segment_distance(center, a, b)
-        keep = dist >= r - tol
+        keep = ~penetrates(center, r, tol, dist=dist)
         st["dead_penetration"] += int(total - keep.sum())
         sel = np.nonzero(keep)[0]
         node, j, mc, y1, a, b, dist = node[sel], j[sel], mc[sel], y1[sel], a[sel], b[sel], dist[sel]
 
         if d >= 1 and node.size:
-            pa = fr.sa[node, d - 1]
-            pb = fr.sb[node, d - 1]
-            bad = np.minimum(point_segment_distance(b, pa, pb), point_segment_distance(pa, a, b)) < self.eps
-            if d >= 2:
-                sa = fr.sa[node, : d - 1]
-                sb = fr.sb[node, : d - 1]
-                e = self.eps
-                minx = np.minimum(a.real, b.real)[:, None]
-                maxx = np.maximum(a.real, b.real)[:, None]
-                miny = np.minimum(a.imag, b.imag)[:, None]
-                maxy = np.maximum(a.imag, b.imag)[:, None]
-                sx0, sx1 = np.minimum(sa.real, sb.real), np.maximum(sa.real, sb.real)
-                sy0, sy1 = np.minimum(sa.imag, sb.imag), np.maximum(sa.imag, sb.imag)
-                near = (np.maximum(minx, sx0) <= np.minimum(maxx, sx1) + e) & (
-                    np.maximum(miny, sy0) <= np.minimum(maxy, sy1) + e)
-                ii, kk = np.nonzero(near)
-                if ii.size:
-                    hit = segment_segment_distance(sa[ii, kk], sb[ii, kk], a[ii], b[ii]) < e
-                    bad[ii[hit]] = True
+            bad = new_segment_meets(fr.sa[node, :d], fr.sb[node, :d], a, b, self.eps)
             st["dead_self_intersection"] += int(bad.sum())
             sel = np.nonzero(~bad)[0]
             node, j, mc, y1, a, b, dist = node[sel], j[sel], mc[sel], y1[sel], a[sel], b[sel], dist[sel]
@@ -557,10 +415,6 @@ def finger_configurations(fm: _FingerModel, check, stats: dict[str, int],
 # the backend
 
 
-class _Stop(Exception):
-    """A limit (time or nodes) was reached."""
-
-
 @dataclass
 class _Found:
     """A verified grasp and its ranking key."""
@@ -586,15 +440,16 @@ class _Ctx:
     margin_cache: dict = field(default_factory=dict)
     pending: list = field(default_factory=list)
     layer: tuple | None = None  # min_phalanges: the candidates of the unfinished layer
-    verifier: Any = None  # the request's memoising verifier (planner.backends.base.Verifier)
+    verifier: Any = None  # the request's memoising verifier (planner.verify.Verifier)
 
     def check(self) -> None:
+        """The request's deadline (planner.deadline), and the node budget as a second limit."""
         if self.options.expired():
             self.stats["stopped_by"] = "time"
-            raise _Stop
+            raise DeadlineReached
         if self.stats.get("nodes", 0) > self.node_limit:
             self.stats["stopped_by"] = "nodes"
-            raise _Stop
+            raise DeadlineReached
 
 
 def _null(f: Finger) -> tuple[tuple[int, ...], tuple[int, ...]]:
@@ -621,6 +476,7 @@ class EnumerationBackend:
         self.chunk = chunk
         self._gap_eps = GAP_EPS
         self._tol = 1e-6
+        self._residual_limit = self._proof_limit = 0.0  # set per problem by solve()
         self._plain = True
         self._eq = EquilibriumTest(GAP_EPS, None, True, 2)
 
@@ -633,6 +489,8 @@ class EnumerationBackend:
         t0 = time.monotonic()
         self._gap_eps = gap_eps(problem.tol)
         self._tol = problem.tol
+        self._residual_limit = residual_limit(problem)
+        self._proof_limit = proof_limit(problem)
         self._plain = problem.frictionless
         self._eq = EquilibriumTest.of(problem)
         objective = options.objective
@@ -653,7 +511,7 @@ class EnumerationBackend:
                 complete = self._multi(ctx, inter)
             else:
                 complete = True
-        except _Stop:
+        except DeadlineReached:
             complete = False
         if ctx.pending:
             self._flush_pending(ctx)
@@ -668,18 +526,15 @@ class EnumerationBackend:
         st["wall_time"] = time.monotonic() - t0
         cands = [f.candidate for f in found]
         proven = complete and not st.get("unproven_rejections")
-        if found:
-            status = OPTIMAL if (proven or objective == "feasible") else FEASIBLE
-        else:
-            status = INFEASIBLE if proven else TIMEOUT
+        status = status_of(bool(found), proven, objective)
         if complete and not proven:
             msg = (f"search finished, but {st['unproven_rejections']} candidate(s) were rejected without a proof "
                    "(alphas at the edge of the tolerance): no proof claimed")
-        elif status == INFEASIBLE:
+        elif status == Status.INFEASIBLE:
             msg = "exhaustive enumeration: no grasp exists"
-        elif status == TIMEOUT:
+        elif status == Status.TIMEOUT:
             msg = f"stopped by the {st.get('stopped_by', 'time')} limit before a grasp was found or excluded"
-        elif status == FEASIBLE:
+        elif status == Status.FEASIBLE:
             msg = f"stopped by the {st.get('stopped_by', 'time')} limit before optimality was proven"
         else:
             msg = f"{len(cands)} grasp(s)"
@@ -688,7 +543,7 @@ class EnumerationBackend:
     # -- shared helpers ---------------------------------------------------------------------
 
     def _ranked(self, ctx: _Ctx) -> list[_Found]:
-        if ctx.objective == "min_phalanges":
+        if ctx.objective == Objective.MIN_PHALANGES:
             key = lambda f: (f.nphal, f.order)  # noqa: E731
         elif ctx.objective in SCORED:
             key = lambda f: (-f.margin, f.nphal, f.order)  # noqa: E731
@@ -718,10 +573,9 @@ class EnumerationBackend:
             return None
         ctx.stats["verified"] += 1
         margin = 0.0
-        if ctx.objective == "max_margin":
-            margin = grasp_margin(problem, contacts)
-            ctx.verifier.remember_margin(cand, margin)  # the facade's score: not computed twice
-        elif ctx.objective == "max_quality":
+        if ctx.objective == Objective.MAX_MARGIN:
+            margin = ctx.verifier.margin(cand)  # from the report's contacts, memoised for the facade
+        elif ctx.objective == Objective.MAX_QUALITY:
             margin = ctx.verifier.quality(cand)["epsilon_l1"]
         found = _Found(cand, cand.extended(), margin, ctx.order)
         ctx.order += 1
@@ -748,22 +602,22 @@ class EnumerationBackend:
             layer_recs: list[_Records] = []
             ctx.layer = (fm, layer_recs)
             max_depth = fm.k
-            if objective == "min_phalanges" and len(ctx.found) >= nsol:
+            if objective == Objective.MIN_PHALANGES and len(ctx.found) >= nsol:
                 break
             for lo in range(0, len(frontier), ctx.chunk):
                 ctx.check()
                 hi = min(lo + ctx.chunk, len(frontier))
                 child, recs = fm.expand(frontier, lo, hi, True, max_depth, st)
                 parts.append(child)
-                if objective == "feasible":
+                if objective == Objective.FEASIBLE:
                     if self._take(ctx, fm, recs, limit=nsol):
                         st["layers"] = layers
                         return True
-                elif objective == "min_phalanges":
+                elif objective == Objective.MIN_PHALANGES:
                     layer_recs.append(recs)
                 else:
                     self._pend(ctx, fm, recs)
-            if objective == "min_phalanges":
+            if objective == Objective.MIN_PHALANGES:
                 ctx.layer = None
                 for recs in layer_recs:
                     if self._take(ctx, fm, recs, limit=nsol):
@@ -778,21 +632,20 @@ class EnumerationBackend:
         return True
 
     def _pend(self, ctx: _Ctx, fm: _FingerModel, recs: _Records) -> None:
-        """max_margin / max_quality: score every candidate pattern (once per normal signature)."""
+        """max_margin / max_quality: score every candidate pattern (once per wrench key)."""
         problem = ctx.problem
         name = fm.finger.name
         for i in range(recs.idx.shape[0]):
             if i % 32 == 0:
                 ctx.check()
-            ang = recs.ang[i]
-            ang = ang[~np.isnan(ang)]
-            sig = tuple(sorted(np.round(np.mod(ang, TWO_PI), 9).tolist()))
             u, v = fm.controls(recs.idx[i], recs.ms[i])
             config = self._full_config(ctx, {name: (u, v)})
+            contacts = contact_candidates(problem, config)
+            sig = wrench_key(problem, contacts)  # with friction the points count, not only the normals
             margin = ctx.margin_cache.get(sig)
             if margin is None:
                 ctx.stats["lp_calls"] += 1
-                margin = score(problem, ctx.objective, contact_candidates(problem, config))
+                margin = score(problem, ctx.objective, contacts)
                 ctx.margin_cache[sig] = margin
             ctx.pending.append((-margin, int(recs.idx.shape[1]), len(ctx.pending), config))
 
@@ -839,7 +692,7 @@ class EnumerationBackend:
         plain = problem.frictionless
         eq = EquilibriumTest.of(problem)
         self._eq = eq
-        dominate = nsol == 1 and objective in ("feasible", "min_phalanges") and plain
+        dominate = nsol == 1 and objective in (Objective.FEASIBLE, Objective.MIN_PHALANGES) and plain
 
         # per-finger configurations, grouped by contact signature
         opts: list[list[dict[str, Any]]] = []
@@ -850,8 +703,8 @@ class EnumerationBackend:
             configs.append(cfgs)
             groups: dict[Any, dict[str, Any]] = {}
             for ci, c in enumerate(cfgs):
-                sig = tuple(sorted((round(math.cos(x), 9) + 0.0, round(math.sin(x), 9) + 0.0) for x in c["ang"]))
-                key = (sig, c["nphal"]) if objective == "min_phalanges" else sig
+                sig = normal_signature(c["ang"])
+                key = (sig, c["nphal"]) if objective == Objective.MIN_PHALANGES else sig
                 g = groups.get(key)
                 if g is None:
                     lo, width, bal = sector_of(c["ang"])
@@ -860,19 +713,21 @@ class EnumerationBackend:
                     alone = bal if plain else bool(eq.holds(np.asarray(c["ang"]))[0]) and (
                         len(c["ang"]) >= eq.min_contacts)
                     g = {"finger": i, "members": [], "nphal": c["nphal"], "lo": lo, "width": width,
-                         "self": bal, "alone": alone, "ang": c["ang"]}
+                         "self": bal, "alone": alone,
+                         "ang": np.asarray(c["ang"], dtype=float)[signature_order(c["ang"])]}
                     groups[key] = g
                 g["members"].append(ci)
                 g["nphal"] = min(g["nphal"], c["nphal"])
             glist = sorted(groups.values(), key=lambda g: (g["nphal"], g["members"][0]))
             for g in glist:
                 g["members"].sort(key=lambda ci: (cfgs[ci]["nphal"], ci))
+                g["spread"] = normal_spread(g["ang"], [cfgs[ci]["ang"] for ci in g["members"]])
                 g["gen"] = np.array(g["ang"] if (g["self"] or objective in SCORED)
                                     else [g["lo"], g["lo"] + g["width"]])
             per_finger_counts.append((len(cfgs), len(glist)))
             # a finger alone in equilibrium is a grasp with every other finger retracted
             for g in (g for g in glist if g["alone"] and objective not in SCORED):
-                if objective == "feasible" and len(ctx.found) >= nsol:
+                if objective == Objective.FEASIBLE and len(ctx.found) >= nsol:
                     break
                 if g["nphal"] >= self._bound(ctx):
                     break  # sorted by phalanges
@@ -882,23 +737,27 @@ class EnumerationBackend:
                     u, v = fm.controls(cfgs[ci]["idx"], cfgs[ci]["ms"])
                     if self._accept(ctx, self._full_config(ctx, {fm.finger.name: (u, v)})) is not None:
                         accepted += 1
-                    if accepted >= nsol or (objective == "feasible" and len(ctx.found) >= nsol):
+                        g["held_alone"] = True
+                    if accepted >= nsol or (objective == Objective.FEASIBLE and len(ctx.found) >= nsol):
                         break
-            if objective == "feasible" and len(ctx.found) >= nsol:
+            if objective == Objective.FEASIBLE and len(ctx.found) >= nsol:
                 st["configs_per_finger"] = per_finger_counts
                 return True
             if objective in SCORED:
                 # most normals first (strong incumbents early); a group whose normals are a
                 # sub-multiset of another's (with no fewer phalanges) has no larger margin
                 keep = sorted(glist, key=lambda g: (-len(g["ang"]), g["nphal"], g["members"][0]))
-                if nsol == 1 and not coplanar[i]:
+                if nsol == 1 and not coplanar[i] and not problem.has_friction:  # normals decide the score
                     keep = self._undominated_sets(keep)
             else:
                 # a combination containing a self-balanced group is dominated by that finger alone
-                # (frictionless: "self" is exact; with friction or a load it is a relaxation)
-                keep = [g for g in glist if not g["self"]] if plain else list(glist)
+                # once one of its members is a grasp alone (for min_phalanges a group's members
+                # share their phalanx count). "self" is the half-plane test with its slack, not
+                # the verifier: a group none of whose members holds alone (its normals miss
+                # balancing by more than 10 tol) stays an option (friction, a load: always)
+                keep = [g for g in glist if not g.get("held_alone")] if plain else list(glist)
                 if dominate and not coplanar[i] and keep:
-                    keep = self._undominated(keep, objective == "min_phalanges", ctx.check)
+                    keep = self._undominated(keep, objective == Objective.MIN_PHALANGES, ctx.check)
             opts.append(keep)
         st["configs_per_finger"] = per_finger_counts
         st["options_per_finger"] = [len(o) for o in opts]
@@ -956,7 +815,7 @@ class EnumerationBackend:
 
         kept: list[tuple[Counter, int, dict[str, Any]]] = []
         for g in groups:  # sorted by decreasing size: a superset comes first
-            cnt = Counter(np.round(np.mod(g["ang"], TWO_PI), 9).tolist())
+            cnt = Counter(normal_signature(g["ang"]))
             if any(g["nphal"] >= nph and not (cnt - big) for big, nph, _g in kept):
                 continue
             kept.append((cnt, g["nphal"], g))
@@ -972,7 +831,6 @@ class EnumerationBackend:
         split may cut only with the angular slack ``2 asin(10 tol (1 + |lambda|) / g)``, and not at
         all when that ratio reaches 1 (soft contacts on close planes).
         """
-        tol = self._tol
         if not self._plain:
             # friction / load: the in-plane force condition only (EquilibriumTest)
             parts = [gen for _i, gen in chosen]
@@ -990,7 +848,7 @@ class EnumerationBackend:
             eps = self._gap_eps
             if math.isfinite(lam):
                 g = min(abs(h - lam) for h in heights)
-                ratio = 10.0 * tol * (1.0 + abs(lam)) / max(g, 1e-300)
+                ratio = self._residual_limit * (1.0 + abs(lam)) / max(g, 1e-300)
                 if ratio >= 1.0:
                     continue
                 eps = max(eps, 2.0 * math.asin(ratio) + GAP_EPS)
@@ -1014,12 +872,13 @@ class EnumerationBackend:
                 return False
         return True
 
-    def _exact_ok(self, gens: list[tuple[int, np.ndarray]], normals: list[tuple[int, np.ndarray]], heights,
+    def _exact_ok(self, gens: list[tuple[int, np.ndarray]], groups: list[tuple[int, dict[str, Any]]], heights,
                   cyl: bool) -> bool:
         """Necessary condition for the joint equilibrium of the chosen groups: the half-plane test
         on their cones (circle), or (cylinder) an LP over every normal of the chosen groups:
         ``alpha in [0, 1]``, ``sum alpha >= 1``, each force and moment component within the
-        verifier's ``10 tol`` (a box around its 2-norm ball)."""
+        verifier's bound (geometry.proof_limit; a box around its 2-norm ball), widened by the
+        groups' normal spread (geometry.widening) so that it holds for every member."""
         ang = np.concatenate([g for _i, g in gens])
         if not self._plain:
             return bool(self._eq.holds(ang)[0])  # friction / load: the exact problem decides at the leaf
@@ -1027,9 +886,13 @@ class EnumerationBackend:
             return False
         if not cyl:
             return True
-        w = np.array([normal_wrench(a, heights[i], True) for i, g in normals for a in np.asarray(g).tolist()]).T
-        lim = 10.0 * self._tol * (1.0 + 1e-6) + 1e-9  # the verifier's 10 tol, and float noise
-        a_ub = np.vstack([w, -w, -np.ones((1, w.shape[1]))])
+        w = np.array([normal_wrench(a, heights[i], True) for i, g in groups for a in g["ang"].tolist()]).T
+        spread = np.concatenate([g["spread"] for _i, g in groups])
+        height = np.concatenate([np.full(len(g["ang"]), heights[i]) for i, g in groups])
+        e = widening(0.0, height, 0.0, spread, 0.0, True)  # frictionless: (e_F, e_M) per contact
+        e_rows = np.vstack([np.tile(e[:, 0], (2, 1)), np.tile(e[:, 1], (2, 1))])
+        lim = self._proof_limit
+        a_ub = np.vstack([w - e_rows, -w - e_rows, -np.ones((1, w.shape[1]))])
         b_ub = np.concatenate([np.full(2 * w.shape[0], lim), [-1.0]])
         res = linprog(c=np.zeros(w.shape[1]), A_ub=a_ub, b_ub=b_ub, bounds=[(0.0, 1.0)] * w.shape[1],
                       method="highs")
@@ -1059,19 +922,24 @@ class EnumerationBackend:
                 rest_normals.append(np.concatenate([g["ang"] for g in o]) if o else np.zeros(0))
 
         def done() -> bool:
-            return objective == "feasible" and len(ctx.found) >= nsol
+            return objective == Objective.FEASIBLE and len(ctx.found) >= nsol
 
         def margin_threshold() -> float:
             if len(ctx.found) < nsol:
                 return -math.inf
             return sorted((f.margin for f in ctx.found), reverse=True)[nsol - 1]
 
+        # with friction a contact's quality depends on its arm, which its normal does not fix:
+        # the bound by normals is no bound, and every combination is scored (docs/proofs.md)
+        bounded = margin_mode and not ctx.problem.has_friction
         global_ub = math.inf
-        if margin_mode:
+        if bounded:
             global_ub = self._margin_of(ctx, fingers, [(k, rest_normals[k]) for k in range(nf)])
 
         def margin_ok(i_next: int) -> bool:
             """Upper bound of the margin of any completion beats the incumbent?"""
+            if not bounded:
+                return True
             items = [(k, g["ang"]) for k, g in chosen] + [(k, rest_normals[k]) for k in range(i_next, nf)]
             ub = self._margin_of(ctx, fingers, items)
             if ub <= margin_threshold() + 1e-12:
@@ -1082,7 +950,7 @@ class EnumerationBackend:
         def leaf() -> None:
             gens = [(i, g["gen"]) for i, g in chosen]
             st["combo_leaves"] += 1
-            if not self._exact_ok(gens, [(i, g["ang"]) for i, g in chosen], heights, cyl):
+            if not self._exact_ok(gens, chosen, heights, cyl):
                 return
             st["combo_balanced"] += 1
             self._assign_members(ctx, models, configs, chosen, coplanar)
@@ -1127,7 +995,7 @@ class EnumerationBackend:
 
     def _margin_of(self, ctx: _Ctx, fingers: list[Finger], items: list[tuple[int, np.ndarray]]) -> float:
         """grasp_margin of contacts with the given normal angles (points on the circle)."""
-        key = tuple((i, tuple(np.round(np.sort(np.mod(a, TWO_PI)), 9).tolist())) for i, a in items if len(a))
+        key = tuple((i, normal_signature(a)) for i, a in items if len(a))
         hit = ctx.margin_cache.get(key)
         if hit is not None:
             return hit
@@ -1141,7 +1009,7 @@ class EnumerationBackend:
     @staticmethod
     def _bound(ctx: _Ctx) -> float:
         """Phalanges a new grasp must beat (min_phalanges with enough grasps held), else inf."""
-        if ctx.objective != "min_phalanges" or len(ctx.found) < ctx.nsol:
+        if ctx.objective != Objective.MIN_PHALANGES or len(ctx.found) < ctx.nsol:
             return math.inf
         return sorted(f.nphal for f in ctx.found)[ctx.nsol - 1]
 
@@ -1149,8 +1017,9 @@ class EnumerationBackend:
         """Pick one configuration per chosen group so that coplanar fingers do not cross.
 
         Members of a group have the same contact normals (and, for min_phalanges, the same
-        number of phalanges), so any non-crossing assignment is as good as another; up to
-        ``max_solutions`` of them are accepted per group combination.
+        number of phalanges), so without friction any non-crossing assignment is as good as
+        another and up to ``max_solutions`` of them are accepted per group combination; with
+        friction and a scored objective every member is scored (its arms change its moments).
         """
         nsol = ctx.nsol
         fingers_idx = [i for i, _g in chosen]
@@ -1168,8 +1037,10 @@ class EnumerationBackend:
             return hit
 
         def enough() -> bool:
-            if ctx.objective == "feasible":
+            if ctx.objective == Objective.FEASIBLE:
                 return len(ctx.found) >= nsol
+            if ctx.objective in SCORED and ctx.problem.has_friction:
+                return False  # members' arms change their scores: every member is scored
             return accepted[0] >= nsol
 
         def rec(k: int) -> bool:

@@ -39,7 +39,7 @@ Members. A group is *expanded* only where the master wants it: when the configur
 would use cross a coplanar finger's (checked exactly on the incumbent), or to list distinct
 solutions. Expanding adds ``x_c in {0, 1}`` per member with ``sum_c x_c = y_g`` (costs move to
 the members) and, against every expanded group of every coplanar finger, the conflicts from
-:func:`planner.collision.crossing_matrix` (all member pairs at once, numpy) as the rows
+:func:`planner.geometry.crossing_matrix` (all member pairs at once, numpy) as the rows
 ``x_a + sum_{b crosses a} x_b <= 1``: since at most one member of the other group is chosen,
 this row is exactly "a crosses none of the chosen", one row per member instead of one per pair
 (written as ``x_a + y_h - sum_{b compatible} x_b <= 1`` when most pairs cross: fewer non-zeros).
@@ -77,26 +77,37 @@ from typing import Any
 
 import numpy as np
 
-from ..collision import crossing_matrix, pad_segments, segment_boxes
+from .. import milp_model
 from ..contact import (
     component_directions,
     contact_candidates,
     contact_from_angle,
+    contact_widening,
     forces_excluded,
     load_rows,
     normal_wrench,
-    residual_limit,
+    representative_arm,
     solve_forces,
     wrench_of,
     wrench_rows,
 )
 from ..deadline import DeadlineReached
-from ..result import FEASIBLE, INFEASIBLE, OPTIMAL, TIMEOUT, Candidate, candidate_with_forces
+from ..geometry import (
+    crossing_matrix,
+    normal_key_xy,
+    normal_signature,
+    normal_spread,
+    pad_segments,
+    proof_limit,
+    segment_boxes,
+    signature_order,
+)
+from ..methods import Objective, method_info
+from ..result import Candidate, candidate_with_forces
 from ..schema import Finger, Problem
-from . import _lp
+from ..status import Status, status_of
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
 from .enumeration import FingerModel, finger_configurations
-from .registry import method_info
 
 COUNTERS = ("master_solves", "expanded_groups", "expanded_members", "conflict_rows", "conflict_pairs",
             "conflict_pairs_checked", "no_good_cuts", "equilibrium_cuts", "unproven_cuts", "crossing_rounds",
@@ -108,6 +119,8 @@ GEOMETRIC = frozenset({"penetration", "self_intersection", "finger_crossing", "n
 _S = 1.0 / math.sqrt(2.0)
 #: the octagon's directions (each row is two-sided); its inradius is the disc's radius
 OCTAGON = ((1.0, 0.0), (0.0, 1.0), (_S, _S), (_S, -_S))
+#: the master's relative MIP gap for max_margin: its optimum is proven within it
+MARGIN_GAP = 1e-7
 #: the four disturbance corners of the L-inf margin (planner.contact.grasp_margin)
 CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 
@@ -118,6 +131,7 @@ class _Group:
     ang: np.ndarray  # contact normal angles
     members: list[int]  # indices into the finger's candidates, cheapest first
     nphal: int  # fewest extended phalanges among the members
+    spread: np.ndarray | None = None  # per contact, max |n_member - n_rep| (geometry.normal_spread)
     y: int = -1
     x: list[int] | None = None  # member columns once expanded
     box: np.ndarray | None = None
@@ -145,7 +159,7 @@ class _Master:
         self.heights = [f.plane_z - zc for f in fingers]
         self.coplanar = [[j for j, g in enumerate(fingers) if j != i and abs(g.plane_z - f.plane_z) <= tol]
                          for i, f in enumerate(fingers)]
-        self.m = _lp.make_model(solver, gap=1e-7 if objective == "max_margin" else 0.0)
+        self.m = milp_model.make_model(solver, gap=MARGIN_GAP if objective == Objective.MAX_MARGIN else 0.0)
         self._segments: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self.groups: list[list[_Group]] = [self._group(i) for i in range(len(fingers))]
         self._build()
@@ -157,10 +171,11 @@ class _Master:
         for ci, c in enumerate(self.configs[i]):
             if ci % 2048 == 2047:
                 self.check()
-            sig = tuple(sorted((round(math.cos(a), 9) + 0.0, round(math.sin(a), 9) + 0.0) for a in c["ang"]))
+            sig = normal_signature(c["ang"])
             g = by_sig.get(sig)
             if g is None:
-                by_sig[sig] = g = _Group(i, np.asarray(c["ang"], dtype=float), [], c["nphal"])
+                ang = np.asarray(c["ang"], dtype=float)
+                by_sig[sig] = g = _Group(i, ang[signature_order(ang)], [], c["nphal"])
             g.members.append(ci)
             g.nphal = min(g.nphal, c["nphal"])
         cfg = self.configs[i]
@@ -169,21 +184,34 @@ class _Master:
             if n_group % 64 == 0:
                 self.check()
             g.members.sort(key=lambda ci: (cfg[ci]["nphal"], ci))
+            g.spread = normal_spread(g.ang, [cfg[ci]["ang"] for ci in g.members])
             sa, sb = self.padded(g)
             bx = segment_boxes(sa, sb)
             g.box = np.array([bx[:, 0].min(), bx[:, 1].max(), bx[:, 2].min(), bx[:, 3].max()])
         return out
+
+    def representatives(self, groups: list[_Group]) -> tuple[list[Any], np.ndarray]:
+        """The contacts of some groups as a relaxation knows them (each normal at the middle of the
+        arm band) and their widening (contact.widening): a proof on these holds for every member
+        of the groups and every arm the contact rule allows."""
+        d, w = representative_arm(self.problem)
+        reps = [contact_from_angle(self.problem, self.fingers[g.finger], float(a), arm=d)
+                for g in groups for a in g.ang]
+        spread = np.concatenate([g.spread for g in groups]) if groups else np.zeros(0)
+        return reps, contact_widening(self.problem, reps, spread, w)
 
     def _wrench(self, i: int, a: float) -> list[float]:
         return normal_wrench(a, self.heights[i], self.cyl)
 
     def _build(self) -> None:
         m = self.m
-        margin = self.objective == "max_margin"
+        margin = self.objective == Objective.MAX_MARGIN
         plain = self.problem.frictionless
         dims = 4 if self.cyl else 2  # frictionless normal wrenches (normal_wrench), the margin's too
         bal_rows = dims if plain else len(wrench_rows(self.problem))
         rows: list[tuple[list[int], list[float]]] = [([], []) for _ in range(bal_rows)]
+        # per balance block (forces, moments): the alpha columns and their widening per unit alpha
+        wide: list[tuple[list[int], list[float]]] = [([], []), ([], [])]
         corner_rows = [[([], []) for _ in range(dims)] for _ in CORNERS]
         all_alpha: list[int] = []
         for glist in self.groups:
@@ -191,20 +219,25 @@ class _Master:
             for n_group, g in enumerate(glist):
                 if n_group % 256 == 0:
                     self.check()
-                cost = g.nphal if self.objective == "min_phalanges" else 0.0
+                cost = g.nphal if self.objective == Objective.MIN_PHALANGES else 0.0
                 g.y = m.add_col(cost, 0.0, 1.0, integer=True)
                 ys.append(g.y)
-                for a in g.ang:
+                reps, widen = self.representatives([g])
+                for a, rep, (e_f, e_m) in zip(g.ang, reps, widen, strict=True):
                     w = self._wrench(g.finger, float(a))
                     col = m.add_col(0.0, 0.0, 1.0)
                     all_alpha.append(col)
                     m.add_row(-math.inf, 0.0, [col, g.y], [1.0, -1.0])
+                    for k, e in enumerate((e_f, e_m)):
+                        if e > 0.0:
+                            wide[k][0].append(col)
+                            wide[k][1].append(float(e))
                     if plain:
                         for r in range(dims):
                             rows[r][0].append(col)
                             rows[r][1].append(w[r])
                     else:
-                        self._cone_columns(g.finger, float(a), col, rows)
+                        self._cone_columns(g.finger, rep, col, rows)
                     if margin:
                         for k in range(len(CORNERS)):
                             ck = m.add_col(0.0, 0.0, 1.0)
@@ -214,18 +247,29 @@ class _Master:
                                 corner_rows[k][r][1].append(w[r])
             if ys:
                 m.add_row(-math.inf, 1.0, ys, [1.0] * len(ys))
+
+        def balance_row(idx: list[int], val: list[float], block: int, lo: float, hi: float) -> None:
+            """``lo <= row <= hi``, widened by the block's ``sum e alpha`` (two one-sided rows)."""
+            wi, wv = wide[block]
+            if not wi:
+                m.add_row(lo, hi, idx, val)
+                return
+            m.add_row(-math.inf, hi, idx + wi, val + [-e for e in wv])
+            m.add_row(lo, math.inf, idx + wi, val + wv)
+
         if plain:
-            lim = 10.0 * self.problem.tol * (1.0 + 1e-6) + 1e-9  # the verifier's 10 tol, and float noise
-            for block in ((0, 1), (2, 3)) if self.cyl else ((0, 1),):
-                (ix, vx), (iy, vy) = rows[block[0]], rows[block[1]]
+            lim = proof_limit(self.problem)  # the verifier's 10 tol, and float noise
+            for block, pair in enumerate(((0, 1), (2, 3)) if self.cyl else ((0, 1),)):
+                (ix, vx), (iy, vy) = rows[pair[0]], rows[pair[1]]
                 for dx, dy in OCTAGON:
-                    m.add_row(-lim, lim, ix + iy, [dx * c for c in vx] + [dy * c for c in vy])
+                    balance_row(ix + iy, [dx * c for c in vx] + [dy * c for c in vy], block, -lim, lim)
         else:
             # every component of sum W x + load within the verifier's bound (a box around its balls)
-            lim = residual_limit(self.problem) * (1.0 + 1e-6) + 1e-9
+            lim = proof_limit(self.problem)
             load = load_rows(self.problem)
+            nforce = 2 if len(rows) == 3 else 3
             for r, (idx, val) in enumerate(rows):
-                m.add_row(-lim - load[r], lim - load[r], idx, val)
+                balance_row(idx, val, 0 if r < nforce else 1, -lim - load[r], lim - load[r])
         if not self.problem.has_load:
             # the largest alpha is 1: some contact is at full modulus (a binary per contact, one chosen)
             full = []
@@ -247,13 +291,13 @@ class _Master:
         self.st["master_columns"] = m.ncols
         self.st["master_rows"] = m.nrows
 
-    def _cone_columns(self, i: int, angle: float, alpha_col: int, rows: list[tuple[list[int], list[float]]]) -> None:
-        """Friction / load: the contact's force components as columns of the balance rows, with
-        its cone as linear rows: the wedge ``|beta| <= mu alpha`` exactly (circle), or the
-        octagon circumscribing the disc ``|(beta, gamma)| <= mu alpha`` (cylinder: an outer
-        pyramid, so that the master stays a relaxation; the exact cone is checked on proposals)."""
+    def _cone_columns(self, i: int, c: Any, alpha_col: int, rows: list[tuple[list[int], list[float]]]) -> None:
+        """Friction / load: the force components of contact ``c`` (a representative, see
+        :meth:`representatives`) as columns of the balance rows, with its cone as linear rows: the
+        wedge ``|beta| <= mu alpha`` exactly (circle), or the octagon circumscribing the disc
+        ``|(beta, gamma)| <= mu alpha`` (cylinder: an outer pyramid, so that the master stays a
+        relaxation; the exact cone is checked on proposals)."""
         m = self.m
-        c = contact_from_angle(self.problem, self.fingers[i], angle)
         sel = wrench_rows(self.problem)
         dirs = component_directions(self.problem, c)
         cols = [alpha_col] + [m.add_col(0.0, -c.mu, c.mu) for _d in dirs[1:]]
@@ -273,7 +317,7 @@ class _Master:
                     m.add_row(-math.inf, 0.0, [tang[0], tang[1], alpha_col], [sgn * dx, sgn * dy, -c.mu])
 
     def padded(self, g: _Group) -> tuple[np.ndarray, np.ndarray]:
-        """The group's members' segments, padded (planner.collision.pad_segments), cached."""
+        """The group's members' segments, padded (planner.geometry.pad_segments), cached."""
         key = id(g)
         hit = self._segments.get(key)
         if hit is None:
@@ -296,10 +340,10 @@ class _Master:
         for n_col, ci in enumerate(g.members):
             if n_col % 1024 == 1023:
                 self.check()
-            cost = cfg[ci]["nphal"] if self.objective == "min_phalanges" else 0.0
+            cost = cfg[ci]["nphal"] if self.objective == Objective.MIN_PHALANGES else 0.0
             g.x.append(m.add_col(cost, 0.0, 1.0, integer=True))
         m.add_row(0.0, 0.0, g.x + [g.y], [1.0] * len(g.x) + [-1.0])
-        if self.objective == "min_phalanges":
+        if self.objective == Objective.MIN_PHALANGES:
             m.set_cost(g.y, 0.0)
         self.st["expanded_groups"] += 1
         self.st["expanded_members"] += len(g.x)
@@ -380,8 +424,8 @@ class _Master:
     def signature_matches(self, chosen: list[tuple[_Group, int]], contacts) -> bool:
         """Whether the verifier's contact set of a proposal is exactly its groups' normals (a
         contact on the tolerance boundary could flip under rounding: then a group cut is no proof)."""
-        want = sorted((round(math.cos(a), 9) + 0.0, round(math.sin(a), 9) + 0.0) for g, _p in chosen for a in g.ang)
-        got = sorted((round(float(c.normal[0]), 9) + 0.0, round(float(c.normal[1]), 9) + 0.0) for c in contacts)
+        want = normal_signature(np.concatenate([g.ang for g, _p in chosen]))
+        got = tuple(sorted(normal_key_xy(c.normal[0], c.normal[1]) for c in contacts))
         return want == got
 
     def forbid_pair(self, ga: _Group, pa: int, gb: _Group, pb: int) -> None:
@@ -456,17 +500,15 @@ class MasterBackend:
             st["stopped_by"] = "time"
         st["wall_time"] = time.monotonic() - t0
         st["verifier_runs"] = verifier.runs
-        if objective in ("max_margin", "max_quality"):
+        if objective in (Objective.MAX_MARGIN, Objective.MAX_QUALITY):
             found.sort(key=lambda fm: -fm[1])  # stable: master order among equal scores
         cands = [c for c, _m in found[:nsol]]
         proven = complete and not st["unproven_cuts"]
-        if cands:
-            status = OPTIMAL if (proven or objective == "feasible") else FEASIBLE
-        else:
-            status = INFEASIBLE if proven else TIMEOUT
-        msg = {OPTIMAL: f"{len(cands)} grasp(s)", INFEASIBLE: "master MILP infeasible over complete candidate sets: "
-               "no grasp exists", FEASIBLE: "stopped by the time limit before optimality was proven",
-               TIMEOUT: "stopped by the time limit before a grasp was found or excluded"}[status]
+        status = status_of(bool(cands), proven, objective)
+        msg = {Status.OPTIMAL: f"{len(cands)} grasp(s)",
+               Status.INFEASIBLE: "master MILP infeasible over complete candidate sets: no grasp exists",
+               Status.FEASIBLE: "stopped by the time limit before optimality was proven",
+               Status.TIMEOUT: "stopped by the time limit before a grasp was found or excluded"}[status]
         if complete and not proven:
             msg = (f"search finished, but {st['unproven_cuts']} proposal(s) were cut without a proof (alphas "
                    "at the edge of the tolerance): no proof claimed")
@@ -481,12 +523,12 @@ class MasterBackend:
         while True:
             stop.check()
             state, chosen = master.solve(stop.remaining())
-            if state == _lp.INFEASIBLE:
+            if state == Status.INFEASIBLE:
                 return True
             if chosen is None:
                 st["stopped_by"] = "time"
                 return False
-            at_optimum = state == _lp.OPTIMAL
+            at_optimum = state == Status.OPTIMAL
             bad = master.crossings(chosen)
             if bad:
                 st["crossing_rounds"] += 1
@@ -510,13 +552,16 @@ class MasterBackend:
             if forces is None:
                 st["equilibrium_cuts"] += 1
                 st["rejected"] += 1
-                if master.signature_matches(chosen, contacts) and forces_excluded(problem, contacts, stop.check):
-                    master.no_good(chosen, members=False)  # proven: no member of these groups balances
-                else:
+                reps, widen = master.representatives([g for g, _p in chosen])
+                if master.signature_matches(chosen, contacts) and forces_excluded(problem, reps, stop.check, widen):
+                    # proven for every member of these groups and every arm in the band
+                    master.no_good(chosen, members=False)
+                    continue
+                if not forces_excluded(problem, contacts, stop.check):
                     st["unproven_cuts"] += 1  # this one selection only, and no proof claimed after it
-                    for g, _p in chosen:
-                        master.expand(g)
-                    master.no_good(chosen, members=True)
+                for g, _p in chosen:
+                    master.expand(g)
+                master.no_good(chosen, members=True)
                 continue
             cand = candidate_with_forces(problem, config, contacts, forces)
             report = verifier(cand)
@@ -528,16 +573,21 @@ class MasterBackend:
                     master.expand(g)
                 master.no_good(chosen, members=True)
                 continue
-            if objective == "max_quality":
-                # every group combination with a grasp is visited once: its members share the
-                # contacts, hence the quality; infeasibility after the last one proves the best
+            if objective == Objective.MAX_QUALITY:
+                # every group combination with a grasp is visited once: frictionless, its members
+                # share the wrenches, hence the quality; with friction a member's arms change its
+                # moments, so every member with a grasp is visited. Infeasibility after the last
+                # one proves the best
                 found.append((cand, verifier.quality(cand)["epsilon_l1"]))
-                master.no_good(chosen, members=False)
+                if problem.has_friction:
+                    for g, _p in chosen:
+                        master.expand(g)
+                master.no_good(chosen, members=problem.has_friction)
                 st["quality_rounds"] = st.get("quality_rounds", 0) + 1
                 continue
-            margin = verifier.margin(cand) if objective == "max_margin" else 0.0
+            margin = verifier.margin(cand) if objective == Objective.MAX_MARGIN else 0.0
             found.append((cand, margin))
-            if objective != "feasible" and not at_optimum:
+            if objective != Objective.FEASIBLE and not at_optimum:
                 st["stopped_by"] = "time"
                 return False  # the incumbent at the limit: feasible, not proven
             if len(found) >= nsol:

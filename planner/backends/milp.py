@@ -41,20 +41,45 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from ..collision import fingers_cross, self_intersections
-from ..contact import alphas_for, contact_candidates, grasp_margin
-from ..geometry import point_segment_distance
+from ..contact import alphas_for
+from ..geometry import balanced, fingers_cross, gap_eps, penetrates, proof_limit, self_intersections
 from ..kinematics import junctions, orientation_period, phalanx_lengths
-from ..result import Candidate, Status, candidate_from
+from ..methods import SOLVERS as METHOD_SOLVERS
+from ..methods import Objective, method_info
+from ..result import Candidate, candidate_from
 from ..schema import Finger, Problem
+from ..status import Status, status_of
 from ._quiet import silence_highs_banner
 from .base import BackendOutcome, BackendUnavailable, SolveOptions, require_support
-from .registry import method_info
 
-SOLVERS = {"highs": "HIGHS", "scip": "SCIP"}
+#: cvxpy's name of each MILP solver (planner.methods.SOLVERS)
+SOLVERS = {s: s.upper() for s in METHOD_SOLVERS}
 MAX_PERIOD = 64
 BIG_M_INFLATE = 1.001
 BIG_M_ABS = 1e-6
+#: HiGHS's and SCIP's feasibility tolerance for this model (MILP-NOTES pitfall 2)
+FEAS_TOL = 1e-7
+#: a ``max_margin`` round asks for a margin at least this much above the best true margin found.
+#: It must be well above ``FEAS_TOL``: a step equal to the tolerance lets the solver return the
+#: previous solution again, violating the new row by exactly the tolerance plus round-off, which
+#: HiGHS 1.16.1 and later reject after postsolve ("MIP solver claims optimality, but with primal
+#: infeasibilities" -> model status "Solve error"). Optimality is thus proven within this step.
+IMPROVE_STEP = 100.0 * FEAS_TOL
+
+
+def _cvxpy_status() -> dict[str, Status]:
+    """cvxpy's statuses, translated: an inaccurate infeasibility is no proof (TIMEOUT); every
+    column is bounded, so "infeasible or unbounded" is infeasible."""
+    from cvxpy import settings as s
+
+    return {s.OPTIMAL: Status.OPTIMAL, s.OPTIMAL_INACCURATE: Status.FEASIBLE, s.USER_LIMIT: Status.FEASIBLE,
+            s.INFEASIBLE: Status.INFEASIBLE, s.INFEASIBLE_OR_UNBOUNDED: Status.INFEASIBLE,
+            s.INFEASIBLE_INACCURATE: Status.TIMEOUT}
+
+
+class SolverFailed(RuntimeError):
+    """The MILP solver reported an error of its own (not a status of the model): no answer, and
+    no proof; the facade falls back to another exact method with this reason."""
 
 
 class MilpGarbage(RuntimeError):
@@ -370,15 +395,16 @@ class MilpBackend:
 
         # equilibrium and non-triviality
         rows = 2 if obj.shape == "circle" else 4
-        # the verifier accepts residuals up to 10 tol (2-norm): each component within 10 tol is
-        # its relaxation (moment rows are in scaled units: tol / unit)
-        slack = [10 * tol, 10 * tol, 10 * tol / unit, 10 * tol / unit]
+        # the verifier accepts residuals up to 10 tol (2-norm): each component within that bound
+        # (and float noise, geometry.proof_limit) is its relaxation (moment rows in scaled units)
+        lim = proof_limit(problem)
+        slack = [lim, lim, lim / unit, lim / unit]
         for i in range(rows):
             if force_terms[i]:
                 m.row(force_terms[i], -slack[i], slack[i])
         stats["n_alpha"] = len(alpha_vars)
         eps_var = None
-        if objective == "max_margin" and alpha_vars:
+        if objective == Objective.MAX_MARGIN and alpha_vars:
             eps_var = m.var(0.0, 1e3)
             for wx, wy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
                 blk: dict[int, int] = {}
@@ -399,7 +425,7 @@ class MilpBackend:
         return m, fms, {"alpha_vars": alpha_vars, **stats}
 
     # ------------------------------------------------------------------ solving
-    def _solve_once(self, m: _Rows, objective_vec: np.ndarray, remaining: float) -> tuple[str, np.ndarray | None]:
+    def _solve_once(self, m: _Rows, objective_vec: np.ndarray, remaining: float) -> tuple[Status, np.ndarray | None]:
         import cvxpy as cp
 
         n = m.n
@@ -447,53 +473,57 @@ class MilpBackend:
         t_call = time.monotonic()
         try:
             self._call_solver(prob, t_lim)
+        except SolverFailed:
+            raise
         except cp.error.SolverError as exc:
             # SCIP stopping at its time limit without an incumbent raises (MILP-NOTES pitfall 5)
             if "time" in str(exc).lower() or time.monotonic() - t_call >= 0.95 * t_lim:
-                return "timeout", None
-            raise
-        status = prob.status
-        if status == cp.INFEASIBLE:
-            return "infeasible", None
-        if status == cp.INFEASIBLE_INACCURATE:
-            return "timeout", None  # not a proof
-        if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE, cp.USER_LIMIT):
-            vals = np.zeros(n)
-            if xb is not None:
-                if xb.value is None:
-                    return "timeout", None
-                vals[idx_b] = xb.value
-            if xc is not None:
-                if xc.value is None:
-                    return "timeout", None
-                vals[idx_c] = xc.value
-            if status == cp.OPTIMAL:
-                return "optimal", vals
-            return "limit", vals
-        if status in (cp.INFEASIBLE_OR_UNBOUNDED,):
-            return "infeasible", None
-        raise MilpGarbage(f"solver status {status!r}")
+                return Status.TIMEOUT, None
+            raise SolverFailed(f"SCIP failed: {exc}") from exc
+        native = prob.status
+        status = _cvxpy_status().get(native)
+        if status is None:
+            raise MilpGarbage(f"solver status {native!r}")
+        if not status.has_answer:
+            return status, None
+        vals = np.zeros(n)
+        for var, idx in ((xb, idx_b), (xc, idx_c)):
+            if var is not None:
+                if var.value is None:
+                    return Status.TIMEOUT, None
+                vals[idx] = var.value
+        return status, vals
+
 
     def _call_solver(self, prob: Any, t_lim: float) -> None:
+        """Solve ``prob`` in place. HiGHS goes through cvxpy's data path (``get_problem_data``,
+        ``solve_via_data``, ``unpack_results``) so that a failure carries HiGHS's own model
+        status: :class:`SolverFailed`, which the facade turns into a fallback with that reason."""
         import cvxpy as cp
 
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "solution may be inaccurate": everything is verified
             if self.solver == "highs":
-                prob.solve(
-                    solver=cp.HIGHS,
-                    time_limit=t_lim,
-                    threads=1,  # MILP-NOTES pitfall 5: pass it on every solve
-                    mip_feasibility_tolerance=1e-7,
-                    mip_rel_gap=1e-6,
-                    random_seed=0,
-                    output_flag=False,
+                opts = {
+                    "time_limit": t_lim,
+                    "threads": 1,  # MILP-NOTES pitfall 5: pass it on every solve
+                    "mip_feasibility_tolerance": FEAS_TOL,
+                    "mip_rel_gap": 1e-6,
+                    "random_seed": 0,
+                    "output_flag": False,
                     **self.highs_options,
-                )
+                }
+                data, chain, inverse = prob.get_problem_data(cp.HIGHS)
+                raw = chain.solve_via_data(prob, data, False, False, opts)
+                try:
+                    prob.unpack_results(raw, chain, inverse)
+                except cp.error.SolverError as exc:
+                    native = raw.get("model_status") if isinstance(raw, dict) else None
+                    raise SolverFailed(f"HiGHS ended with model status {native} ({exc})") from exc
             else:
                 prob.solve(
                     solver=cp.SCIP,
-                    scip_params={"limits/time": t_lim, "numerics/feastol": 1e-7,
+                    scip_params={"limits/time": t_lim, "numerics/feastol": FEAS_TOL,
                                  "randomization/randomseedshift": 0},
                 )
 
@@ -502,7 +532,7 @@ class MilpBackend:
         ok, why = self.available()
         if not ok:
             raise BackendUnavailable(why)
-        if self.deepening and options.objective == "feasible" and options.max_solutions == 1:
+        if self.deepening and options.objective == Objective.FEASIBLE and options.max_solutions == 1:
             kmax = max(f.phalanges for f in problem.hand.fingers)
             for k_step in range(self.deepening, kmax, self.deepening):
                 sub = _truncated(problem, k_step)
@@ -533,7 +563,7 @@ class MilpBackend:
         stats["rows"] = len(m.rlo)
         stats["build_time"] = time.monotonic() - t0
         alpha_vars = info["alpha_vars"]
-        if not _normals_can_balance(fms, slack=30.0 * problem.tol):
+        if not _normals_can_balance(fms, problem.tol):
             return BackendOutcome(Status.INFEASIBLE, [], solver_name,
                                   "no contact set that geometry allows can be in equilibrium", stats)
         # not trivial: the verifier needs max alpha >= 1 - tol (non-empty by the check above)
@@ -542,11 +572,11 @@ class MilpBackend:
         m.row({cv: 1.0 for fm in fms for (cv, _a, _n) in fm.contacts.values()}, 2.0, np.inf)
 
         objective_vec = np.zeros(m.n + 0)
-        if objective == "min_phalanges":
+        if objective == Objective.MIN_PHALANGES:
             for fm in fms:
                 for uk in fm.u:
                     objective_vec[uk] = 1.0
-        elif objective == "max_margin":
+        elif objective == Objective.MAX_MARGIN:
             objective_vec[info["eps_var"]] = -1.0
 
         found: list[Candidate] = []
@@ -563,10 +593,10 @@ class MilpBackend:
                 objective_vec = np.concatenate([objective_vec, np.zeros(m.n - len(objective_vec))])
             status, vals = self._solve_once(m, objective_vec, remaining)
             stats["solves"] += 1
-            if status == "infeasible":
+            if status == Status.INFEASIBLE:
                 proven = True
                 break
-            if status == "timeout" or vals is None:
+            if status == Status.TIMEOUT or vals is None:
                 limited = True
                 break
             controls = _extract(fms, vals)
@@ -582,15 +612,16 @@ class MilpBackend:
                         if cand.pattern() not in seen:
                             seen.add(cand.pattern())
                             found.append(cand)
-                        if status == "limit":
+                        if status == Status.FEASIBLE:  # an incumbent at the solver's limit
                             limited = True
                             break
-                        if objective == "max_margin":
+                        if objective == Objective.MAX_MARGIN:
                             # the model's eps may count contacts the verifier does not: prove the
                             # best by asking for more than the n-th best true margin found so far
-                            margins = sorted((_true_margin(problem, c) for c in found), reverse=True)
+                            verifier = options.verifier_for(problem)
+                            margins = sorted((verifier.margin(c) for c in found), reverse=True)
                             if len(margins) >= options.max_solutions:
-                                m.row({info["eps_var"]: 1.0}, margins[options.max_solutions - 1] + 1e-7, np.inf)
+                                m.row({info["eps_var"]: 1.0}, margins[options.max_solutions - 1] + IMPROVE_STEP, np.inf)
                         elif len(found) >= options.max_solutions:
                             break
                         cuts = [("solution", _no_good(fms, controls))]
@@ -611,13 +642,14 @@ class MilpBackend:
                 limited = True
                 break
         stats["solve_time"] = time.monotonic() - t0
+        # a solve that ended without hitting a limit proves its optimum (the MILP minimises)
+        status = status_of(bool(found), proven or not limited, objective)
         if found:
-            found = _rank(problem, found, objective)
-            status = Status.FEASIBLE if limited and not proven else Status.OPTIMAL
+            found = _rank(found, objective, options.verifier_for(problem))
             return BackendOutcome(status, found[: options.max_solutions], solver_name, message, stats)
-        if proven:
-            return BackendOutcome(Status.INFEASIBLE, [], solver_name, "the MILP relaxation is infeasible", stats)
-        return BackendOutcome(Status.TIMEOUT, [], solver_name, "time limit reached before a grasp or a proof", stats)
+        message = {Status.INFEASIBLE: "the MILP relaxation is infeasible"}.get(
+            status, "time limit reached before a grasp or a proof")
+        return BackendOutcome(status, [], solver_name, message, stats)
 
 
 def _truncated(problem: Problem, k: int) -> Problem | None:
@@ -652,15 +684,13 @@ def _rows_of(ab, ac, xb, xc, mask):
     return expr
 
 
-def _normals_can_balance(fms: list[_FingerModel], slack: float) -> bool:
-    """False when every possible contact normal lies in one open half-plane by more than
-    ``slack`` radians (the verifier's residual tolerance leaves about that much room)."""
+def _normals_can_balance(fms: list[_FingerModel], tol: float) -> bool:
+    """The half-plane test (geometry.balanced, with its slack for the verifier's tolerance) on
+    every contact normal the model allows: False when they all lie in one open half plane."""
     normals = [n for fm in fms for (_c, _a, n) in fm.contacts.values()]
     if len(normals) < 2:
         return False
-    ang = np.sort(np.angle(np.array(normals)))
-    gaps = np.diff(np.concatenate([ang, [ang[0] + 2 * math.pi]]))
-    return bool(np.max(gaps) <= math.pi + 1e-9 + slack)
+    return bool(balanced(np.angle(np.array(normals))[None, :], eps=gap_eps(tol))[0])
 
 
 def _extract(fms: list[_FingerModel], vals: np.ndarray) -> dict[str, tuple[tuple[int, ...], tuple[int, ...]]]:
@@ -711,7 +741,7 @@ def _local_cuts(
         u, v = controls[f.name]
         x = junctions(f, u, v)
         for k in range(f.phalanges):
-            if u[k] and point_segment_distance(obj.center_c, x[k], x[k + 1]) < obj.radius - problem.tol:
+            if u[k] and penetrates(obj.center_c, obj.radius, problem.tol, x[k], x[k + 1]):
                 cuts.append(("penetration", _literal_cut(_prefix_pairs(fm, controls, k + 1))))
                 break
         for i, j in self_intersections(f, u, v):
@@ -733,14 +763,10 @@ def _local_cuts(
     return cuts
 
 
-def _true_margin(problem: Problem, c: Candidate) -> float:
-    cfg = {n: (u, v) for n, (u, v, _a) in c.fingers.items()}
-    return grasp_margin(problem, contact_candidates(problem, cfg))
-
-
-def _rank(problem: Problem, cands: list[Candidate], objective: str) -> list[Candidate]:
-    if objective == "min_phalanges":
+def _rank(cands: list[Candidate], objective: str, verifier) -> list[Candidate]:
+    """Found (verified) candidates best first; margins from the verifier's memo."""
+    if objective == Objective.MIN_PHALANGES:
         return sorted(cands, key=lambda c: c.extended())
-    if objective == "max_margin":
-        return sorted(cands, key=lambda c: _true_margin(problem, c), reverse=True)
+    if objective == Objective.MAX_MARGIN:
+        return sorted(cands, key=verifier.margin, reverse=True)
     return cands

@@ -23,11 +23,12 @@ import numpy as np
 
 from ..contact import alphas_for
 from ..kinematics import canonical_controls, phalanx_lengths
-from ..result import Status, candidate_from
+from ..methods import Objective, method_info
+from ..result import candidate_from
 from ..schema import Problem
+from ..status import Status, status_of
 from ._quiet import native_stdout_to_devnull
 from .base import BackendOutcome, BackendUnavailable, SolveOptions, require_support
-from .registry import method_info
 
 SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: bonmin's NLPs are local: a few starting points (all binaries and alphas at this value)
@@ -63,9 +64,12 @@ class MinlpBackend:
         send.close()
         try:
             if recv.poll(options.remaining() + 0.2):  # a result found at the deadline still counts
-                kind, value = recv.recv()
+                kind, value, reports = recv.recv()
                 if kind == "error":
                     raise RuntimeError(value)
+                verifier = options.verifier_for(problem)
+                for cand, report in zip(value.candidates, reports, strict=True):
+                    verifier.adopt(cand, report)  # the child verified them: not again here
                 return value
         except EOFError:
             pass
@@ -152,7 +156,7 @@ class MinlpBackend:
             cons(mx, -tol, tol)
             cons(my, -tol, tol)
         cons(alpha_sum, 1.0, ca.inf)
-        objective = n_ext if options.objective == "min_phalanges" else 0
+        objective = n_ext if options.objective == Objective.MIN_PHALANGES else 0
         nlp = {"x": ca.vertcat(*xs), "f": objective, "g": ca.vertcat(*g)}
         index = {str(v): i for i, v in enumerate(xs)}
         stats: dict[str, Any] = {"variables": len(xs), "starts": []}
@@ -170,9 +174,9 @@ class MinlpBackend:
             with native_stdout_to_devnull():
                 solver = ca.nlpsol("grasp", "bonmin", nlp, opts)
                 sol = solver(x0=[x_start] * len(xs), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-            status = str(solver.stats().get("return_status", ""))
-            stats["starts"].append({"start": x_start, "return_status": status})
-            if "success" not in status.lower() and "optimal" not in status.lower():
+            solver_stats = solver.stats()
+            stats["starts"].append({"start": x_start, "return_status": str(solver_stats.get("return_status", ""))})
+            if not solver_stats.get("success", False):
                 continue
             xval = np.array(sol["x"]).ravel()
             controls = {}
@@ -190,8 +194,7 @@ class MinlpBackend:
             if options.verifier_for(problem)(cand).valid:
                 stats["solve_time"] = time.monotonic() - t0
                 # a local method proves neither optimality for an objective nor anything else
-                st = Status.OPTIMAL if options.objective == "feasible" else Status.FEASIBLE
-                return BackendOutcome(st, [cand], "bonmin", "", stats)
+                return BackendOutcome(status_of(True, False, options.objective), [cand], "bonmin", "", stats)
         stats["solve_time"] = time.monotonic() - t0
         return BackendOutcome(Status.TIMEOUT, [], "bonmin", "bonmin found no verified grasp; that is not a proof",
                               stats)
@@ -199,8 +202,9 @@ class MinlpBackend:
 
 def _child(backend: MinlpBackend, problem: Problem, options: SolveOptions, conn) -> None:
     try:
-        conn.send(("ok", backend._solve_here(problem, options)))
+        out = backend._solve_here(problem, options)
+        conn.send(("ok", out, options.verifier_for(problem).reports(out.candidates)))
     except Exception as exc:  # noqa: BLE001 - reported to the parent, which raises it
-        conn.send(("error", f"{type(exc).__name__}: {exc}"))
+        conn.send(("error", f"{type(exc).__name__}: {exc}", []))
     finally:
         conn.close()

@@ -1,5 +1,9 @@
 """A small incremental MILP interface over highspy and pyscipopt, for models built in rounds.
 
+Each solve answers with a :class:`planner.status.Status`: ``OPTIMAL`` (solved), ``INFEASIBLE``
+(proven), ``FEASIBLE`` (an incumbent at a limit) or ``TIMEOUT`` (a limit without one); each
+solver's own codes are translated here, in one place per solver.
+
 The master (:mod:`.master`) adds columns and rows between solves (lazy candidates, crossing
 conflicts, no-good cuts); with highspy that is ``addCol`` / ``addRow`` on the live model, so a
 cut round never rebuilds it. SCIP (pyscipopt) is the second, selectable solver: it needs
@@ -13,13 +17,18 @@ from collections.abc import Sequence
 
 import numpy as np
 
-#: coefficients below this are rounding noise of cos/sin (MILP-NOTES pitfall 4): zero them
+from .status import Status
+
+#: coefficients below this are rounding noise of cos/sin (zero them: HiGHS drops them with a warning)
 COEF_EPS = 1e-13
 
-OPTIMAL = "optimal"
-INFEASIBLE = "infeasible"
-LIMIT_WITH_SOLUTION = "limit_with_solution"
-LIMIT = "limit"
+#: SCIP's own status names, translated (the limits: with an incumbent FEASIBLE, else TIMEOUT)
+SCIP_STATUS: dict[str, Status] = {
+    **dict.fromkeys(("optimal", "gaplimit"), Status.OPTIMAL),  # gaplimit: within the model's gap
+    **dict.fromkeys(("infeasible", "inforunbd"), Status.INFEASIBLE),
+    **dict.fromkeys(("timelimit", "userinterrupt", "nodelimit", "totalnodelimit", "stallnodelimit", "memlimit",
+                     "sollimit", "bestsollimit", "restartlimit"), Status.TIMEOUT),
+}
 
 
 def _clean(idx: Sequence[int], val: Sequence[float]) -> tuple[np.ndarray, np.ndarray]:
@@ -37,7 +46,7 @@ class HighsModel:
     def __init__(self, gap: float = 0.0) -> None:
         import highspy
 
-        from ._quiet import silence_highs_banner
+        from .backends._quiet import silence_highs_banner
 
         silence_highs_banner()
         self._hs = highspy
@@ -71,7 +80,7 @@ class HighsModel:
     def set_cost(self, col: int, cost: float) -> None:
         self.h.changeColCost(col, float(cost))
 
-    def solve(self, time_limit: float) -> tuple[str, np.ndarray | None]:
+    def solve(self, time_limit: float) -> tuple[Status, np.ndarray | None]:
         hs = self._hs
         # HiGHS 1.x compares time_limit with the object's run clock, which accumulates over
         # every run() of the live model: the limit of this round is its clock now plus the budget
@@ -80,15 +89,15 @@ class HighsModel:
         status = self.h.getModelStatus()
         ms = hs.HighsModelStatus
         if status == ms.kOptimal:
-            return OPTIMAL, np.asarray(self.h.getSolution().col_value, dtype=float)
+            return Status.OPTIMAL, np.asarray(self.h.getSolution().col_value, dtype=float)
         if status in (ms.kInfeasible, ms.kUnboundedOrInfeasible):
             # every column is bounded, so "unbounded or infeasible" is infeasible
-            return INFEASIBLE, None
+            return Status.INFEASIBLE, None
         if status not in (ms.kTimeLimit, ms.kInterrupt, ms.kIterationLimit, ms.kSolutionLimit):
             raise RuntimeError(f"HiGHS stopped with model status {self.h.modelStatusToString(status)}")
         if self.h.getInfo().primal_solution_status == 2:  # a feasible incumbent at the limit
-            return LIMIT_WITH_SOLUTION, np.asarray(self.h.getSolution().col_value, dtype=float)
-        return LIMIT, None
+            return Status.FEASIBLE, np.asarray(self.h.getSolution().col_value, dtype=float)
+        return Status.TIMEOUT, None
 
 
 class ScipModel:
@@ -149,22 +158,20 @@ class ScipModel:
         self._editable()
         self.m.chgVarObj(self.vars[col], float(cost))
 
-    def solve(self, time_limit: float) -> tuple[str, np.ndarray | None]:
+    def solve(self, time_limit: float) -> tuple[Status, np.ndarray | None]:
         self.m.setParam("limits/time", max(float(time_limit), 0.01))
         self.m.optimize()
         self._solved = True
-        status = self.m.getStatus()
-        if status in ("optimal", "gaplimit"):  # gaplimit: within the gap the model was made with
-            return OPTIMAL, np.array([self.m.getVal(v) for v in self.vars])
-        if status in ("infeasible", "inforunbd"):
-            return INFEASIBLE, None
-        if status not in ("timelimit", "userinterrupt", "nodelimit", "totalnodelimit", "stallnodelimit",
-                          "memlimit", "sollimit", "bestsollimit", "restartlimit"):
-            raise RuntimeError(f"SCIP stopped with status {status}")
-        if self.m.getNSols() > 0:
+        native = self.m.getStatus()
+        status = SCIP_STATUS.get(native)
+        if status is None:
+            raise RuntimeError(f"SCIP stopped with status {native}")
+        if status == Status.OPTIMAL:
+            return status, np.array([self.m.getVal(v) for v in self.vars])
+        if status == Status.TIMEOUT and self.m.getNSols() > 0:
             sol = self.m.getBestSol()
-            return LIMIT_WITH_SOLUTION, np.array([self.m.getSolVal(sol, v) for v in self.vars])
-        return LIMIT, None
+            return Status.FEASIBLE, np.array([self.m.getSolVal(sol, v) for v in self.vars])
+        return status, None
 
 
 def make_model(solver: str, gap: float = 0.0) -> HighsModel | ScipModel:

@@ -1,17 +1,37 @@
-"""The one list of planning methods: the schema, the CLI, the bench and the conformance suite read it.
+"""The one list of planning methods, objectives, solvers and the routing order of ``auto``.
 
-A method is added here and in its own module, nowhere else. Each entry names the backend class
-(imported only when the method is used, so that importing the schema stays light) and its
-capability flags (OMPL's ``PlannerSpecs``): whether its ``infeasible`` is a proof, whether its
-grasps are exact, which solvers it takes, and the hands it accepts (the schema turns a hand
-outside them into a 422 naming ``options.method``).
+The schema, the facade, the CLI, the bench, the API and the conformance suite read it; a
+method is added here and in its own module, nowhere else. It sits low in the house: it imports
+no backend (each entry names its class, imported only when the method is used), so the schema
+reads it without pulling the backends in. Capability flags follow OMPL's ``PlannerSpecs``:
+whether a method's ``infeasible`` is a proof, whether its grasps are exact, which solvers it
+takes, the hands and options it plans (the schema turns anything outside them into a 422
+naming ``options.method``).
 """
 
 from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
+from enum import StrEnum
 from typing import Any
+
+
+class Objective(StrEnum):
+    """What a plan optimises (docs/contract.md); a ``str``: it compares as its value."""
+
+    FEASIBLE = "feasible"  # any grasp
+    MIN_PHALANGES = "min_phalanges"  # fewest extended phalanges
+    MAX_MARGIN = "max_margin"  # the frictionless force-space margin
+    MAX_QUALITY = "max_quality"  # epsilon_l1
+
+
+#: every objective a problem may ask for
+OBJECTIVES: tuple[str, ...] = tuple(o.value for o in Objective)
+#: the MILP solvers, the first the default
+SOLVERS: tuple[str, ...] = ("highs", "scip")
+#: "auto" is not a backend: the facade routes it through :func:`route`
+AUTO = "auto"
 
 
 @dataclass(frozen=True)
@@ -25,9 +45,9 @@ class MethodInfo:
     #: the hands it accepts: at most this many interacting fingers, this many phalanges each
     max_fingers: int | None = None
     max_phalanges: int | None = None
-    #: plans with Coulomb friction and external loads (SPEC section 7)
+    #: plans with Coulomb friction and external loads
     friction: bool = True
-    objectives: tuple[str, ...] = ("feasible", "min_phalanges", "max_margin", "max_quality")
+    objectives: tuple[str, ...] = OBJECTIVES
 
     def accepts(self, fingers: int, phalanges: int) -> str | None:
         """None when a hand of ``fingers`` interacting fingers of up to ``phalanges`` fits, else why."""
@@ -61,22 +81,28 @@ METHODS: tuple[MethodInfo, ...] = (
     MethodInfo("master", "master:MasterBackend",
                "per-finger enumeration of candidate configurations, one per finger chosen by a MILP "
                "master (highspy, rows added between rounds); the many-finger method",
-               proves_infeasibility=True, exact=True, solvers=("highs", "scip")),
+               proves_infeasibility=True, exact=True, solvers=SOLVERS),
     MethodInfo("milp", "milp:MilpBackend",
                "the direct mixed-integer model of controls and forces (cvxpy); a cross-check",
-               proves_infeasibility=True, exact=True, solvers=("highs", "scip"), friction=False,
-               objectives=("feasible", "min_phalanges", "max_margin")),
+               proves_infeasibility=True, exact=True, solvers=SOLVERS, friction=False,
+               objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_MARGIN)),
     MethodInfo("bruteforce", "bruteforce:BruteForceBackend",
                "all 4^K patterns of one finger, vectorised; an independent oracle for small K",
                proves_infeasibility=True, exact=True, max_fingers=1, max_phalanges=14),
     MethodInfo("minlp", "minlp:MinlpBackend",
                "casadi + bonmin on the trigonometric model, multi-start; local, never a proof",
                proves_infeasibility=False, exact=False, friction=False,
-               objectives=("feasible", "min_phalanges", "max_margin")),
+               objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_MARGIN)),
 )
 
-#: "auto" is not a backend: the facade routes it (planner.plan.route)
-AUTO = "auto"
+#: the order ``auto`` tries the exact methods in, by the number of interacting fingers: the
+#: fastest first, then its fallback; methods that do not plan a problem's options are skipped
+ROUTES: dict[str, tuple[str, ...]] = {
+    "one finger": ("enumeration", "milp", "master"),
+    "several fingers": ("master", "enumeration"),
+}
+#: how many methods of the route ``auto`` uses (the first and its fallback)
+ROUTE_LENGTH = 2
 
 
 def method_names() -> tuple[str, ...]:
@@ -93,3 +119,23 @@ def method_info(name: str) -> MethodInfo:
 def make_backend(name: str, solver: str | None = None) -> Any:
     """The backend object for a registered method name."""
     return method_info(name).make(solver)
+
+
+def route_for(fingers: int, objective: str, friction: bool, load: bool) -> list[str]:
+    """The methods ``auto`` tries for a hand of ``fingers`` interacting fingers, in order."""
+    chain = ROUTES["one finger" if fingers <= 1 else "several fingers"]
+    return [m for m in chain if method_info(m).supports(objective, friction, load) is None][:ROUTE_LENGTH]
+
+
+def describe_auto() -> str:
+    """What ``auto`` does, in words, read off :data:`ROUTES` (``GET /v1/methods``)."""
+    parts = []
+    for label in ROUTES:
+        plain = route_for(1 if label == "one finger" else 2, Objective.FEASIBLE, False, False)
+        rich = route_for(1 if label == "one finger" else 2, Objective.FEASIBLE, True, True)
+        text = f"{label}: {plain[0]}" + (f" ({plain[1]} as the fallback)" if len(plain) > 1 else "")
+        if rich != plain:
+            text += (f"; with friction, a load or max_quality: {rich[0]}"
+                     + (f" ({rich[1]} as the fallback)" if len(rich) > 1 else ""))
+        parts.append(text)
+    return "; ".join(parts)

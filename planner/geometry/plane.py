@@ -1,4 +1,4 @@
-"""Plane geometry on complex numbers: segments, circles, intersections.
+"""Plane geometry on complex numbers: points, segments, lines (the primitives the rules use).
 
 Every function accepts numpy arrays and broadcasts, so the same code serves the verifier
 (one grasp) and the batch checks (all 4^K patterns at once).
@@ -86,27 +86,6 @@ def segment_segment_distance(a, b, c, d):
         np.minimum(point_segment_distance(c, a, b), point_segment_distance(d, a, b)),
     )
     return np.where(segments_intersect(a, b, c, d), 0.0, dist)
-
-
-def segment_overlap_length(a, b, c, d, eps):
-    """Length of the collinear overlap of [a, b] and [c, d] (0 if not collinear within eps)."""
-    a, b, c, d = (np.asarray(x) for x in (a, b, c, d))
-    ab = b - a
-    n = np.abs(ab)
-    safe = np.where(n > 0, n, 1.0)
-    unit = ab / safe
-    collinear = (np.abs(_cross(unit, c - a)) <= eps) & (np.abs(_cross(unit, d - a)) <= eps) & (n > 0)
-    tc = _dot(unit, c - a)
-    td = _dot(unit, d - a)
-    lo = np.maximum(0.0, np.minimum(tc, td))
-    hi = np.minimum(n, np.maximum(tc, td))
-    return np.where(collinear, np.maximum(hi - lo, 0.0), 0.0)
-
-
-def tangent_point(center, a, b):
-    """Foot p of the perpendicular from the centre to the line of [a, b], with its parameter t."""
-    t = foot_parameter(center, a, b)
-    return np.asarray(a) + t * (np.asarray(b) - np.asarray(a)), t
 
 
 def line_intersection(p1, d1, p2, d2):

@@ -1,7 +1,11 @@
-"""Self-intersection of a finger and crossing of coplanar fingers (SPEC section 3, rule 4).
+"""Self-intersection of a finger and crossing of coplanar fingers (the verifier's rule 4).
 
 "Meet" means a distance below floating-point noise, ``MEET_RTOL`` times the finger's length
-scale, not the grasp tolerance: touching counts as meeting.
+scale, not the grasp tolerance: touching counts as meeting. Two extended phalanges that are
+consecutive among the extended ones share a junction and meet illegally only when one folds
+back over the other (:func:`folds_back`); any other two must not meet (:func:`meets`). The
+per-configuration checks, the batch over patterns, the searches' incremental test of one new
+segment (:func:`new_segment_meets`) and the crossing matrix all apply these two predicates.
 """
 
 from __future__ import annotations
@@ -10,9 +14,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .geometry import point_segment_distance, segment_segment_distance
-from .kinematics import junctions, junctions_batch, phalanx_lengths
-from .schema import Finger
+from ..kinematics import junctions, junctions_batch, phalanx_lengths
+from ..schema import Finger
+from .plane import point_segment_distance, segment_segment_distance
 
 MEET_RTOL = 1e-12
 
@@ -21,6 +25,46 @@ def meet_eps(finger: Finger) -> float:
     """Distance below which two segments of this finger are said to meet."""
     size = float(np.sum(phalanx_lengths(finger))) + abs(finger.base_c)
     return MEET_RTOL * max(size, 1e-300)
+
+
+def folds_back(pa, pb, a, b, eps: float):
+    """Consecutive extended segments ``[pa, pb]`` then ``[a, b]`` (``pb == a``, the shared
+    junction) meet illegally: a far end lies on the other segment (element-wise)."""
+    return np.minimum(point_segment_distance(b, pa, pb), point_segment_distance(pa, a, b)) < eps
+
+
+def meets(a0, a1, b0, b1, eps: float):
+    """Two segments that must stay apart meet: closer than ``eps`` (element-wise)."""
+    return segment_segment_distance(a0, a1, b0, b1) < eps
+
+
+def new_segment_meets(sa: np.ndarray, sb: np.ndarray, a: np.ndarray, b: np.ndarray, eps: float) -> np.ndarray:
+    """The searches' incremental rule: does the new segment ``[a, b]`` (one per row), appended
+    after the extended segments ``sa[:, :d], sb[:, :d]`` of its chain (the last one consecutive
+    with it), make the chain self-intersect? Earlier segments never move, so this decides the
+    whole subtree. Segments whose bounding boxes are ``eps`` apart are skipped (they cannot meet)."""
+    sa, sb = np.atleast_2d(sa), np.atleast_2d(sb)
+    a, b = np.atleast_1d(a), np.atleast_1d(b)
+    n, d = sa.shape
+    bad = np.zeros(n, dtype=bool)
+    if d == 0:
+        return bad
+    bad |= folds_back(sa[:, d - 1], sb[:, d - 1], a, b, eps)
+    if d >= 2:
+        ea, eb = sa[:, : d - 1], sb[:, : d - 1]
+        minx = np.minimum(a.real, b.real)[:, None]
+        maxx = np.maximum(a.real, b.real)[:, None]
+        miny = np.minimum(a.imag, b.imag)[:, None]
+        maxy = np.maximum(a.imag, b.imag)[:, None]
+        sx0, sx1 = np.minimum(ea.real, eb.real), np.maximum(ea.real, eb.real)
+        sy0, sy1 = np.minimum(ea.imag, eb.imag), np.maximum(ea.imag, eb.imag)
+        near = (np.maximum(minx, sx0) <= np.minimum(maxx, sx1) + eps) & (
+            np.maximum(miny, sy0) <= np.minimum(maxy, sy1) + eps)
+        ii, kk = np.nonzero(near)
+        if ii.size:
+            hit = meets(ea[ii, kk], eb[ii, kk], a[ii], b[ii], eps)
+            bad[ii[hit]] = True
+    return bad
 
 
 def self_intersections(finger: Finger, u: Sequence[int], v: Sequence[int]) -> list[tuple[int, int]]:
@@ -37,15 +81,10 @@ def self_intersections(finger: Finger, u: Sequence[int], v: Sequence[int]) -> li
         i = ext[a]
         for b in range(a + 1, len(ext)):
             j = ext[b]
-            if b == a + 1:
-                # shared junction x[i+1] == x[j]; overlap iff a far end lies on the other segment
-                fold = min(
-                    point_segment_distance(x[j + 1], x[i], x[i + 1]),
-                    point_segment_distance(x[i], x[j], x[j + 1]),
-                )
-                if fold < eps:
+            if b == a + 1:  # shared junction x[i+1] == x[j]
+                if folds_back(x[i], x[i + 1], x[j], x[j + 1], eps):
                     bad.append((i + 1, j + 1))
-            elif segment_segment_distance(x[i], x[i + 1], x[j], x[j + 1]) < eps:
+            elif meets(x[i], x[i + 1], x[j], x[j + 1], eps):
                 bad.append((i + 1, j + 1))
     return bad
 
@@ -69,46 +108,44 @@ def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk:
                     continue
                 consecutive = (count[:, j - 1] - count[:, i]) == 0
                 a, b, c, d = x[:, i], x[:, i + 1], x[:, j], x[:, j + 1]
-                fold = np.minimum(point_segment_distance(d, a, b), point_segment_distance(a, c, d)) < eps
-                cross = segment_segment_distance(a, b, c, d) < eps
-                hit |= both & np.where(consecutive, fold, cross)
+                hit |= both & np.where(consecutive, folds_back(a, b, c, d, eps), meets(a, b, c, d, eps))
         out[start : start + chunk] = hit
     return out
+
+
+def crossing(a0, a1, b0, b1, base_a: complex, base_b: complex, eps: float):
+    """The crossing rule for pairs of segments of two coplanar fingers (element-wise): they meet
+    illegally when they meet, except that fingers sharing their base may share that one point:
+    two segments that both end at the shared base meet legally unless they overlap (leave it in
+    the same direction)."""
+    meet = np.asarray(meets(a0, a1, b0, b1, eps))
+    if abs(base_a - base_b) < eps and meet.any():
+        base = base_a
+        a_end0 = np.abs(a0 - base) < eps
+        a_end = np.minimum(np.abs(a0 - base), np.abs(a1 - base)) < eps
+        b_end0 = np.abs(b0 - base) < eps
+        b_end = np.minimum(np.abs(b0 - base), np.abs(b1 - base)) < eps
+        a_far = np.where(a_end0, a1, a0)
+        b_far = np.where(b_end0, b1, b0)
+        overlap = np.minimum(point_segment_distance(a_far, b0, b1), point_segment_distance(b_far, a0, a1))
+        meet = meet & ~(a_end & b_end & (overlap >= eps))
+    return meet
 
 
 def fingers_cross(
     fa: Finger, ua: Sequence[int], va: Sequence[int], fb: Finger, ub: Sequence[int], vb: Sequence[int]
 ) -> list[tuple[int, int]]:
-    """Pairs (phalanx of a, phalanx of b), 1-based, where two coplanar fingers meet.
-
-    Fingers that share their base may share that one point: two segments that both end at the
-    shared base meet legally unless they overlap (leave it in the same direction).
-    """
-    xa = junctions(fa, ua, va)
-    xb = junctions(fb, ub, vb)
-    eps = max(meet_eps(fa), meet_eps(fb))
-    shared = abs(fa.base_c - fb.base_c) < eps
-    base = fa.base_c
-    bad: list[tuple[int, int]] = []
-    for i in (k for k in range(len(ua)) if ua[k]):
-        a0, a1 = xa[i], xa[i + 1]
-        for j in (k for k in range(len(ub)) if ub[k]):
-            b0, b1 = xb[j], xb[j + 1]
-            if segment_segment_distance(a0, a1, b0, b1) >= eps:
-                continue
-            if shared:
-                a_end = min(abs(a0 - base), abs(a1 - base)) < eps
-                b_end = min(abs(b0 - base), abs(b1 - base)) < eps
-                if a_end and b_end:
-                    a_far = a1 if abs(a0 - base) < eps else a0
-                    b_far = b1 if abs(b0 - base) < eps else b0
-                    overlap = min(
-                        point_segment_distance(a_far, b0, b1), point_segment_distance(b_far, a0, a1)
-                    )
-                    if overlap >= eps:
-                        continue
-            bad.append((i + 1, j + 1))
-    return bad
+    """Pairs (phalanx of a, phalanx of b), 1-based, where two coplanar fingers meet
+    (:func:`crossing` on every pair of extended phalanges)."""
+    xa = np.asarray(junctions(fa, ua, va))
+    xb = np.asarray(junctions(fb, ub, vb))
+    ia = np.array([k for k in range(len(ua)) if ua[k]], dtype=int)
+    ib = np.array([k for k in range(len(ub)) if ub[k]], dtype=int)
+    if ia.size == 0 or ib.size == 0:
+        return []
+    i, j = (m.ravel() for m in np.meshgrid(ia, ib, indexing="ij"))
+    hit = crossing(xa[i], xa[i + 1], xb[j], xb[j + 1], fa.base_c, fb.base_c, max(meet_eps(fa), meet_eps(fb)))
+    return [(int(p) + 1, int(q) + 1) for p, q in zip(i[hit], j[hit], strict=True)]
 
 
 def pad_segments(starts: Sequence[np.ndarray], ends: Sequence[np.ndarray], check=None) -> tuple[np.ndarray, np.ndarray]:
@@ -158,7 +195,6 @@ def crossing_matrix(sa_a: np.ndarray, sb_a: np.ndarray, sa_b: np.ndarray, sb_b: 
     ii, jj = np.nonzero(near)
     if ii.size == 0:
         return out
-    shared = abs(base_a - base_b) < eps
     # per-segment boxes, NaN (no segment) compares False everywhere
     ax0, ax1 = np.fmin(sa_a.real, sb_a.real), np.fmax(sa_a.real, sb_a.real)
     ay0, ay1 = np.fmin(sa_a.imag, sb_a.imag), np.fmax(sa_a.imag, sb_a.imag)
@@ -179,17 +215,7 @@ def crossing_matrix(sa_a: np.ndarray, sb_a: np.ndarray, sa_b: np.ndarray, sb_b: 
             continue
         a0, a1 = sa_a[i[p], sa_i], sb_a[i[p], sa_i]
         b0, b1 = sa_b[j[p], sb_j], sb_b[j[p], sb_j]
-        meet = segment_segment_distance(a0, a1, b0, b1) < eps
-        if shared and meet.any():
-            base = base_a
-            a_end0 = np.abs(a0 - base) < eps
-            a_end = np.minimum(np.abs(a0 - base), np.abs(a1 - base)) < eps
-            b_end0 = np.abs(b0 - base) < eps
-            b_end = np.minimum(np.abs(b0 - base), np.abs(b1 - base)) < eps
-            a_far = np.where(a_end0, a1, a0)
-            b_far = np.where(b_end0, b1, b0)
-            overlap = np.minimum(point_segment_distance(a_far, b0, b1), point_segment_distance(b_far, a0, a1))
-            meet &= ~(a_end & b_end & (overlap >= eps))
+        meet = crossing(a0, a1, b0, b1, base_a, base_b, eps)
         hit = np.unique(p[meet])
         out[i[hit], j[hit]] = True
     return out

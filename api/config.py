@@ -1,0 +1,98 @@
+"""The service's settings: :class:`Settings`, read from ``GRASP_PLANNER_<NAME>`` environment
+variables by pydantic-settings (the ranges are its fields' constraints) when the app is created;
+:func:`settings_table` is the README's table of them."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from pydantic import Field, ValidationError, field_validator
+from pydantic_core import PydanticUseDefault
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from planner.catalog import MAX_PHALANGES as CATALOG_MAX_K
+from planner.schema import MAX_TIME_LIMIT_S
+from planner.sweep import MAX_POINTS as SWEEP_MAX_POINTS
+
+#: the prefix of every setting's environment variable
+ENV_PREFIX = "GRASP_PLANNER_"
+#: where the job store lives unless GRASP_PLANNER_DATA_DIR says otherwise
+DEFAULT_DATA_DIR = os.path.join(os.environ.get("XDG_DATA_HOME") or os.path.join("~", ".local", "share"),
+                                "grasp-planner")
+
+
+class Settings(BaseSettings):
+    """The service's settings: ``GRASP_PLANNER_<NAME>`` environment variables (an empty or blank
+    one is unset); :meth:`from_env` names the variable of a bad value."""
+
+    model_config = SettingsConfigDict(env_prefix=ENV_PREFIX, frozen=True, extra="ignore", env_ignore_empty=True)
+
+    token: str | None = Field(default=None, description="when set (non-empty), every `/v1` endpoint needs "
+                                                        "`Authorization: Bearer <token>`")
+    workers: int = Field(default=2, ge=1, le=64, description="solver worker processes (per uvicorn process: "
+                                                              "`serve --workers N` multiplies it)")
+    queue: int = Field(default=4, ge=0, le=1024, description="requests that may wait for a worker; the next gets 503")
+    max_time_limit: float = Field(default=60.0, ge=0.1, le=MAX_TIME_LIMIT_S,
+                                  description="seconds; a request's `time_limit` is capped to it (waiting counts)")
+    max_body: int = Field(default=256 * 1024, ge=1024, le=64 * 1024 * 1024,
+                          description="bytes; larger bodies get 413")
+    data_dir: str = Field(default=DEFAULT_DATA_DIR, min_length=1,
+                          description="directory of the job database (`jobs.sqlite3`) and cancellation flags")
+    database_url: str | None = Field(default=None, description="SQLAlchemy URL of the job store, e.g. "
+                                     "`postgresql+psycopg://user:pw@host/db`; unset: SQLite in the data directory")
+    job_workers: int = Field(default=2, ge=1, le=64, description="processes that run jobs' tasks (separate from "
+                             "`WORKERS`: a sweep cannot starve `/v1/plan`)")
+    running_jobs: int = Field(default=1, ge=1, le=64, description="jobs that run at once; the others wait, queued")
+    max_queued_jobs: int = Field(default=16, ge=1, le=10000,
+                                 description="queued jobs at most; the next submission gets 503 + Retry-After")
+    max_sweep_points: int = Field(default=100_000, ge=1, le=SWEEP_MAX_POINTS,
+                                  description="grid points a sweep job may have (422 beyond)")
+    max_catalog_k: int = Field(default=10, ge=1, le=CATALOG_MAX_K,
+                               description="largest K of a catalog job (422 beyond)")
+    job_ttl: float = Field(default=7 * 24 * 3600.0, ge=0.0, le=10 * 365 * 24 * 3600.0,
+                           description="seconds a finished job and its results are kept; 0: until deleted")
+    job_stale_after: float = Field(default=30.0, ge=2.0, le=3600.0,
+                                   description="seconds without a heartbeat after which a running job's process is "
+                                               "taken for dead and the job queued again (resumed)")
+    dask_scheduler: str | None = Field(default=None, description="address of a Dask scheduler "
+                                       "(`tcp://host:8786`): jobs' tasks run on that cluster instead")
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _blank_is_unset(cls, value: Any) -> Any:
+        if isinstance(value, str) and not value.strip():
+            raise PydanticUseDefault()
+        return value
+
+    @classmethod
+    def from_env(cls) -> Settings:
+        """The settings of this process's environment; a bad value raises ValueError naming the
+        variable and the rule (``GRASP_PLANNER_WORKERS=2.7`` is refused, not truncated)."""
+        try:
+            return cls()
+        except ValidationError as err:
+            e = err.errors()[0]
+            var = env_var(str(e["loc"][0]))
+            raise ValueError(f"{var}: {e['msg']} (got {e.get('input')!r})") from None
+
+
+def env_var(name: str) -> str:
+    """The environment variable of the setting ``name``."""
+    return f"{ENV_PREFIX}{name.upper()}"
+
+
+def settings_table() -> str:
+    """The README's settings table, from the class (its defaults, ranges and descriptions)."""
+    rows = ["| environment variable | default (range) | meaning |", "|---|---|---|"]
+    for name, field in Settings.model_fields.items():
+        lo = next((m.ge for m in field.metadata if getattr(m, "ge", None) is not None), None)
+        hi = next((m.le for m in field.metadata if getattr(m, "le", None) is not None), None)
+        def num(v: float) -> str:
+            return str(v) if isinstance(v, int) else f"{v:g}"
+
+        default = "unset" if field.default is None else f"`{field.default}`" if isinstance(field.default, str) \
+            else num(field.default)
+        rng = f" ({num(lo)}..{num(hi)})" if lo is not None and hi is not None else ""
+        rows.append(f"| `{env_var(name)}` | {default}{rng} | {field.description} |")
+    return "\n".join(rows)

@@ -1,0 +1,146 @@
+"""The job kinds: one :class:`JobKind` each in :data:`KINDS`, all that differs between a plan, a
+sweep and a catalog job (its spec's validation, its tasks, its progress unit, its result type).
+A new kind is one new entry; the request models' ``kind`` and ``unit`` fields come from here."""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from planner import batch
+from planner.schema import Finger, Problem
+from planner.sweep import FieldPathError, SweepSpec, set_field
+
+if TYPE_CHECKING:
+    from .config import Settings
+
+Rows = list[dict[str, Any]]
+
+
+class SpecError(ValueError):
+    """A spec the server cannot run (a server limit, a field path that leads nowhere): 422. The
+    message is ``spec.field.path: rule``."""
+
+
+@dataclass(frozen=True)
+class Work:
+    """What a job's spec becomes: its tasks and how their rows merge (into a table, or into the
+    plan result)."""
+
+    tasks: list[batch.Task]
+    merge: Callable[[list[Rows]], Any]
+
+    @property
+    def total(self) -> int:
+        """What progress counts to (each task counts its weight)."""
+        return sum(t.weight for t in self.tasks)
+
+
+@dataclass(frozen=True)
+class JobKind:
+    """One kind of job."""
+
+    name: str
+    #: the spec checked by its model (ValidationError) and the server's limits (SpecError), as stored (JSON)
+    validate: Callable[[dict[str, Any], Settings], dict[str, Any]]
+    #: the tasks of a validated spec; the same spec always gives the same tasks, so that a resumed
+    #: job recognises its saved parts
+    work: Callable[[dict[str, Any]], Work]
+    #: what progress counts
+    unit: str
+    #: the result: a table of rows (JSON lines, Parquet, an SVG map), or else one plan result (JSON)
+    table: bool
+    #: the OpenAPI example of ``POST /v1/jobs``: {"summary", "spec"}
+    example: dict[str, Any]
+
+
+class CatalogSpec(BaseModel):
+    """The spec of a catalog job."""
+
+    model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
+
+    finger: Finger
+    phalanges: int = Field(ge=1, description="K: the catalog of every circle a K-phalanx finger grasps")
+
+
+def _plan_spec(spec: dict[str, Any], _settings: Settings) -> dict[str, Any]:
+    return Problem.model_validate(spec).model_dump(mode="json")
+
+
+def _plan_work(spec: dict[str, Any]) -> Work:
+    from .tasks import plan_job_task  # the worker module (it imports the request models: not at the top)
+
+    return Work([batch.Task("plan", plan_job_task, (spec,))], lambda parts: parts[0][0])
+
+
+def _sweep_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
+    sweep = SweepSpec.model_validate(spec)
+    if sweep.size > settings.max_sweep_points:
+        raise SpecError(f"spec.axes: the grid has {sweep.size} points, more than this server's limit of "
+                        f"{settings.max_sweep_points} (GRASP_PLANNER_MAX_SWEEP_POINTS)")
+    try:
+        base = sweep.base()
+    except ValueError as exc:
+        raise SpecError(f"spec.{exc}") from None
+    for i, axis in enumerate(sweep.axes):  # a path that leads nowhere would make every row an error
+        try:
+            set_field(copy.deepcopy(base), axis.field, axis.points()[0])
+        except FieldPathError as exc:
+            raise SpecError(f"spec.axes.{i}.field: {exc}") from None
+    return sweep.model_dump(mode="json")
+
+
+def _sweep_work(spec: dict[str, Any]) -> Work:
+    from planner import sweep
+
+    return Work(sweep.tasks(sweep.parse_sweep(spec)), sweep.merge)
+
+
+def _catalog_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
+    cat = CatalogSpec.model_validate(spec)
+    if cat.phalanges > settings.max_catalog_k:
+        raise SpecError(f"spec.phalanges: K = {cat.phalanges} is more than this server's limit of "
+                        f"{settings.max_catalog_k} (GRASP_PLANNER_MAX_CATALOG_K)")
+    return cat.model_dump(mode="json")
+
+
+def _catalog_work(spec: dict[str, Any]) -> Work:
+    from planner import catalog
+
+    finger = Finger.model_validate(spec["finger"])
+    k = int(spec["phalanges"])
+    size = catalog.finger_size(finger, k)
+    return Work(catalog.tasks(finger, k), lambda parts: catalog.merge(parts, size))
+
+
+_OMEGA = 2.0943951023931953  # 2 pi / 3
+_FINGER = {"name": "f", "rho": 2.0, "omega": _OMEGA}
+
+KINDS: dict[str, JobKind] = {k.name: k for k in (
+    JobKind("plan", _plan_spec, _plan_work, unit="solve", table=False, example={
+        "summary": "a plan as a job", "spec": {
+            "hand": {"fingers": [{**_FINGER, "phalanges": 3}]},
+            "object": {"shape": "circle", "center": [-0.09622504486493764, 0.6666666666666666],
+                       "radius": 0.19245008972987526}}}),
+    JobKind("sweep", _sweep_spec, _sweep_work, unit="points", table=True, example={
+        "summary": "a 5 x 5 sweep of the primary circle's centre", "spec": {
+            "problem": "primary_2pi3_rho2", "axes": [{"field": "object.center.0", "linspace": [-0.1, 0.1, 5]},
+                                                     {"field": "object.center.1", "linspace": [0.5, 0.7, 5]}]}}),
+    JobKind("catalog", _catalog_spec, _catalog_work, unit="tasks", table=True, example={
+        "summary": "every circle a K = 5 finger (rho 2, omega 2 pi / 3) grasps",
+        "spec": {"finger": {**_FINGER, "phalanges": 5}, "phalanges": 5}}),
+)}
+#: the kinds' names and their progress units (the request and response models' Literal types)
+NAMES = tuple(KINDS)
+UNITS = tuple(dict.fromkeys(k.unit for k in KINDS.values()))
+
+
+def job_kind(name: str) -> JobKind:
+    try:
+        return KINDS[name]
+    except KeyError:
+        raise SpecError(f"kind: unknown job kind {name!r}; one of {', '.join(NAMES)}") from None

@@ -1,0 +1,106 @@
+"""A done job's result over HTTP: the media type the Accept header prefers among those its kind
+offers (:mod:`api.kinds`: a plan's result as JSON; a table as JSON lines, paged, Parquet or an SVG
+map), and the body encoded in it."""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import json
+from typing import Any
+
+from fastapi.responses import JSONResponse, Response
+from starlette.exceptions import HTTPException
+
+from .jobs import JobService
+from .kinds import job_kind
+
+JSON = "application/json"
+NDJSON = "application/x-ndjson"
+PARQUET = "application/vnd.apache.parquet"
+SVG = "image/svg+xml"
+TABLE_TYPES = (NDJSON, PARQUET, SVG)
+#: rows per page of JSON lines, by default and at most
+DEFAULT_PAGE = 1000
+MAX_PAGE = 100_000
+
+
+def media(accept: str, offered: tuple[str, ...]) -> str | None:
+    """The offered type the Accept header prefers (RFC 9110: each offered type takes the q of the
+    most specific range that matches it, q = 0 refuses it; ties go to the order of ``offered``);
+    no header: the first offered. Case-insensitive."""
+    if not accept.strip():
+        return offered[0]
+    ranges: list[tuple[str, float]] = []
+    for item in accept.lower().split(","):
+        name, *params = (p.strip() for p in item.split(";"))
+        q = 1.0
+        for p in params:
+            if p.startswith("q="):
+                try:
+                    q = float(p[2:])
+                except ValueError:
+                    q = 0.0
+                if not 0.0 <= q <= 1.0:  # also NaN
+                    q = 0.0
+        if name:
+            ranges.append((name, q))
+    best: tuple[float, int, str] | None = None
+    for n, o in enumerate(offered):
+        specificity = {o: 3, o.split("/")[0] + "/*": 2, "*/*": 1}
+        matches = [(specificity[r], q) for r, q in ranges if r in specificity]
+        if not matches:
+            continue
+        q = max(matches)[1]  # the most specific range decides
+        if q > 0 and (best is None or (q, -n) > best[:2]):
+            best = (q, -n, o)
+    return best[2] if best else None
+
+
+async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: int, limit: int | None) -> Response:
+    """The result of the done ``job`` as the Accept header asks (406 if it refuses every type)."""
+    job_id, kind = job["id"], job_kind(job["kind"])
+    types = TABLE_TYPES if kind.table else (JSON,)
+    chosen = media(accept, types)
+    if chosen is None:
+        what = types[0] if len(types) == 1 else f"one of {', '.join(types)}"
+        raise HTTPException(406, f"Accept: a {kind.name} job's result is {what} (got {accept!r})")
+    if chosen == JSON:
+        return JSONResponse(await jobs.plan_result(job_id))
+    total = int(job["row_count"] or 0)
+    headers = {"X-Total-Count": str(total)}
+    if chosen == NDJSON:
+        size = limit or DEFAULT_PAGE
+        texts = await jobs.rows(job_id, offset, size)
+        if offset + len(texts) < total:
+            headers["Link"] = f'</v1/jobs/{job_id}/result?offset={offset + len(texts)}&limit={size}>; rel="next"'
+        return Response("".join(t + "\n" for t in texts), media_type=NDJSON, headers=headers)
+    rows = [json.loads(t) for t in await jobs.rows(job_id, offset, limit or max(total, 1))]
+    if chosen == PARQUET:
+        return Response(await asyncio.to_thread(parquet, rows), media_type=PARQUET, headers=headers)
+    from planner.render_batch import table_svg
+
+    svg = await asyncio.to_thread(table_svg, rows, f"{kind.name} {job_id}") if rows else _empty_svg(kind.name)
+    return Response(svg, media_type=SVG, headers=headers)
+
+
+def parquet(rows: list[dict[str, Any]]) -> bytes:
+    """The rows as Parquet; a column whose values have mixed types (a sweep axis of ``[2, "x"]``)
+    is written as JSON text."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        table = pa.Table.from_pylist(rows) if rows else pa.table({})
+    except (pa.ArrowInvalid, pa.ArrowTypeError):
+        mixed = {k for k in rows[0] if len({type(r.get(k)) for r in rows if r.get(k) is not None}) > 1}
+        table = pa.Table.from_pylist([{k: (json.dumps(v) if k in mixed and v is not None else v) for k, v in r.items()}
+                                      for r in rows])
+    buf = io.BytesIO()
+    pq.write_table(table, buf)
+    return buf.getvalue()
+
+
+def _empty_svg(kind: str) -> str:
+    return ('<svg xmlns="http://www.w3.org/2000/svg" width="320" height="60" viewBox="0 0 320 60">'
+            f'<text x="10" y="34" font-family="sans-serif" font-size="14">no rows: an empty {kind} table</text></svg>')

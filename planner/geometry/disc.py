@@ -1,0 +1,154 @@
+"""The object's section as the rules see it: a disc (a circle, or a cylinder's section).
+
+Every rule about one segment and the object lives here: the contact rule (:func:`touch`), the
+no-penetration rule (:func:`penetrates`), the segment's depth, the normal of a contact and
+the band of arms a contact's foot can have. The verifier, every backend, the catalog and the
+renderer call these; none re-derives them. :class:`Disc` bundles them per shape, the interface
+a new shape (ellipse, polygon) implements. All broadcast over numpy arrays (centres and radii
+too, as the catalog tests many circles at once), except the one-segment fast path of
+:func:`touch`, which is bit-identical to the array path (tested).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .plane import foot_parameter, modulus, point_line_distance, point_segment_distance
+
+
+def touch(center, r, tol: float, a, b, dist=None):
+    """The contact rule, element-wise over segments ``[a, b]``: a segment is a contact when its
+    distance from ``center`` is ``r`` within ``tol`` and the foot of the perpendicular from the
+    centre to its line lies on it within ``tol`` (a tangent point exactly at a tip or junction
+    counts).
+
+    Returns ``(is_contact, foot, dist)``: whether each segment is a contact, the foot, and the
+    segment's distance from ``center`` (``dist``, when the caller has it already, is not
+    recomputed). A foot at the centre itself has no normal (only possible when ``r <= 2 tol``):
+    no contact.
+    """
+    if isinstance(a, complex) and isinstance(b, complex) and isinstance(center, complex):
+        return _touch_one(center, float(r), tol, a, b)
+    a = np.asarray(a)
+    b = np.asarray(b)
+    if dist is None:
+        dist = point_segment_distance(center, a, b)
+    length = modulus(b - a)
+    t = foot_parameter(center, a, b)
+    tl = t * length
+    foot = a + t * (b - a)
+    ok = (np.abs(dist - r) <= tol) & (tl >= -tol) & (tl <= length + tol) & (np.abs(center - foot) > 0)
+    return ok, foot, dist
+
+
+def _touch_one(center: complex, r: float, tol: float, a: complex, b: complex) -> tuple[bool, complex, float]:
+    """:func:`touch` for one segment in plain complex arithmetic (the verifier's hot path; the
+    same operations as plane.foot_parameter and point_segment_distance, bit for bit: tested)."""
+    d = b - a
+    dd = d.real * d.real + d.imag * d.imag
+    length = math.sqrt(dd)
+    w = center - a
+    t = (d.real * w.real + d.imag * w.imag) / dd if dd > 0 else 0.0
+    tc = min(max(t, 0.0), 1.0)
+    e = a + tc * d - center
+    dist = math.sqrt(e.real * e.real + e.imag * e.imag)
+    tl = t * length
+    foot = a + t * d
+    ok = abs(dist - r) <= tol and -tol <= tl <= length + tol and abs(center - foot) > 0
+    return ok, foot, dist
+
+
+def contact_miss(center: complex, r: float, tol: float, a: complex, b: complex) -> tuple[str, float]:
+    """Why one segment is not a contact, for a report: ``("foot_outside", beyond)`` when its line
+    is tangent within ``tol`` but the tangent point lies ``beyond`` past an end (more than
+    ``tol``), else ``("not_tangent", gap)`` with ``gap = dist(C, [a, b]) - r``."""
+    line_dist = float(point_line_distance(center, a, b))
+    t = float(foot_parameter(center, a, b))
+    length = abs(b - a)
+    if abs(line_dist - r) <= tol and not (-tol <= t * length <= length + tol):
+        return "foot_outside", max(-t * length, t * length - length)
+    return "not_tangent", float(point_segment_distance(center, a, b)) - r
+
+
+def penetrates(center, r, tol: float, a=None, b=None, dist=None):
+    """The no-penetration rule, element-wise: a segment enters the object when its distance from
+    the centre is below ``r - tol`` (its depth ``r - dist`` exceeds ``tol``). Give the segment
+    ``[a, b]`` or its distance ``dist``."""
+    if dist is None:
+        dist = point_segment_distance(center, np.asarray(a), np.asarray(b))
+    return dist < r - tol
+
+
+def depth(center, r, a, b):
+    """How far a segment enters the disc: ``max(0, r - dist(C, [a, b]))``."""
+    return np.maximum(0.0, r - point_segment_distance(center, np.asarray(a), np.asarray(b)))
+
+
+def normal_angle(center, foot):
+    """Angle of the contact normal ``n = (C - p) / |C - p|`` at feet ``p`` (element-wise): the
+    direction of the force a phalanx exerts on the object."""
+    return np.angle(np.asarray(center) - np.asarray(foot))
+
+
+def contact_normal(center: complex, foot: complex) -> complex:
+    """The unit contact normal ``(C - p) / |C - p|`` of one contact, as a complex number."""
+    return (center - foot) / abs(center - foot)
+
+
+def tangent(normal):
+    """The in-plane unit tangent of a contact frame: the normal ``(n_x, n_y)`` turned by +90
+    degrees, ``(-n_y, n_x)`` (a sequence of at least two components; a third stays 0)."""
+    return np.array([-float(normal[1]), float(normal[0]), 0.0])
+
+
+def arm_interval(r: float, tol: float) -> tuple[float, float]:
+    """The distances ``|C - p|`` that the foot ``p`` of a valid contact can have from the centre.
+
+    The contact rule accepts a segment at distance ``dist`` in ``[r - tol, r + tol]`` from ``C``
+    whose foot lies on it within ``tol``: the foot is on the line, at distance ``d <= dist`` from
+    ``C``, and ``dist^2 = d^2 + e^2`` with ``e <= tol`` the foot's distance to the segment. So
+    ``d`` lies in ``[sqrt(max(0, (r - tol)^2 - tol^2)), r + tol]``. With friction the moment of a
+    tangential force depends on ``d``: a relaxation must allow the whole interval.
+    """
+    lo2 = (r - tol) ** 2 - tol * tol if r > tol else 0.0
+    return (math.sqrt(lo2) if lo2 > 0.0 else 0.0, r + tol)
+
+
+@dataclass(frozen=True)
+class Disc:
+    """A disc section (centre ``C``, radius ``r``; arrays broadcast): the rules above bound to it.
+
+    This is the shape interface: a new section implements the same methods (distance of a
+    segment, the contact rule, penetration, depth, normals, the arm band)."""
+
+    center: complex
+    radius: float
+
+    @property
+    def size(self) -> float:
+        """``R = max |x - C|`` over the section (quality scales moments by it)."""
+        return self.radius
+
+    def distance(self, a, b):
+        return point_segment_distance(self.center, a, b)
+
+    def touch(self, a, b, tol: float, dist=None):
+        return touch(self.center, self.radius, tol, a, b, dist)
+
+    def penetrates(self, a, b, tol: float, dist=None):
+        return penetrates(self.center, self.radius, tol, a, b, dist)
+
+    def depth(self, a, b):
+        return depth(self.center, self.radius, a, b)
+
+    def contact_miss(self, a: complex, b: complex, tol: float) -> tuple[str, float]:
+        return contact_miss(self.center, self.radius, tol, a, b)
+
+    def normal_angle(self, foot):
+        return normal_angle(self.center, foot)
+
+    def arm_interval(self, tol: float) -> tuple[float, float]:
+        return arm_interval(self.radius, tol)
