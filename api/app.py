@@ -1,6 +1,6 @@
 """The HTTP API: ``uvicorn api.app:create_app --factory`` (or ``grasp-planner serve``).
 
-Endpoints (SPEC section 5; request and response models in :mod:`api.models`), one router per
+Endpoints (docs/contract.md; request and response models in :mod:`api.models`), one router per
 resource in :mod:`api.routers`:
 
 ============================== ===================================================================

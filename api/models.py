@@ -1,7 +1,7 @@
 """Request and response models of the HTTP API (shared by :mod:`api.app` and :mod:`api.client`).
 
 Problems, fingers and grasps are :mod:`planner.schema`'s own models, so the API accepts exactly
-what the library and the problem files accept (SPEC section 5). The response models mirror the
+what the library and the problem files accept (docs/contract.md). The response models mirror the
 ``to_dict()`` of :class:`planner.result.PlanResult` and :class:`planner.verify.Report` and the
 dictionaries of :mod:`planner.theory`.
 """
@@ -204,7 +204,7 @@ class FingerConfiguration(_Response):
     u: list[int]
     v: list[int]
     alpha: list[float]
-    tangential: list[tuple[float, float]] = Field(description="per phalanx [beta, gamma] (SPEC section 7)")
+    tangential: list[tuple[float, float]] = Field(description="per phalanx [beta, gamma] (docs/conventions.md)")
     junctions: list[Point3] = Field(description="recomputed by the verifier from u, v")
 
 
@@ -219,7 +219,7 @@ class ContactOut(_Response):
 
 
 class Quality(_Response):
-    """SPEC section 7: Ferrari-Canny epsilons in the object's wrench subspace (planner.quality)."""
+    """docs/conventions.md, friction: Ferrari-Canny epsilons in the object's wrench subspace (planner.quality)."""
 
     epsilon_l1: float
     epsilon_linf: float | None = Field(description="null when the Minkowski sum is too large (see note)")
@@ -245,7 +245,7 @@ class Certificate(_Response):
     max_alpha: float
     tolerance: float
     cone_residual: float = Field(description="largest |(beta, gamma)| - mu alpha (0: every force in its cone)")
-    residual_limit: float = Field(description="the bound the residuals were held to (SPEC section 7)")
+    residual_limit: float = Field(description="the bound the residuals were held to (docs/conventions.md, friction)")
     violations: list[ViolationOut]
 
 
@@ -259,7 +259,7 @@ class PlannedGraspOut(_Response):
 
 
 class PlanResponse(_Response):
-    """SPEC section 5's result, plus ``time_limit``: the limit the server applied."""
+    """docs/contract.md's result, plus ``time_limit``: the limit the server applied."""
 
     status: Literal["optimal", "feasible", "infeasible", "timeout"]
     method: str = Field(description="the method that produced the result (GET /v1/methods lists them); "
@@ -274,7 +274,7 @@ class PlanResponse(_Response):
 
 
 class Report(_Response):
-    """The verifier's verdict on one grasp (SPEC section 3)."""
+    """The verifier's verdict on one grasp (docs/conventions.md, what a grasp is)."""
 
     valid: bool
     violations: list[ViolationOut]

@@ -84,7 +84,7 @@ MIN_SOLVE_S = 0.01
 
 
 def timeout_result(method: str, time_limit: float, wall_time: float, message: str) -> dict[str, Any]:
-    """A SPEC section 5 result with status "timeout" for a solve that could not run or finish."""
+    """A docs/contract.md result with status "timeout" for a solve that could not run or finish."""
     return {"status": "timeout", "method": method, "solver": "", "wall_time": wall_time, "time_limit": time_limit,
             "fallback": None, "grasps": [], "message": message, "stats": {}}
 
@@ -92,7 +92,7 @@ def timeout_result(method: str, time_limit: float, wall_time: float, message: st
 def plan_task(problem: Problem | dict[str, Any], time_limit: float, deadline: float) -> tuple[str, bytes]:
     """:func:`planner.plan` until ``deadline`` (a ``time.monotonic()`` value: the clock is
     system-wide, so the time the request waited for this worker counts): the method that ran and
-    the answer's body, the result dict of SPEC section 5 plus ``time_limit`` (the limit the server
+    the answer's body, the result dict of docs/contract.md plus ``time_limit`` (the limit the server
     applied) encoded as :class:`api.models.PlanResponse` JSON, byte for byte what FastAPI would
     send for that model, so the API passes it on untouched.
 

@@ -46,7 +46,7 @@ MAX_K = {"bruteforce": 12, "minlp": 8, "milp-scip": 20}
 MILP_HANDS = {"ring3-K12", "ring5-K12", "cyl5x3-K12"}
 HANDS = ["ring3-K12", "ring3-K16", "ring5-K12", "ring5-K16", "ring7-K12", "ring7-K16", "ring10-K12", "ring10-K16",
          "cyl5x3-K12"]
-#: friction and load instances (SPEC section 7; planner.instances.friction_set)
+#: friction and load instances (docs/conventions.md, friction; planner.instances.friction_set)
 FRICTION = ["fric-K12", "fric-two-K8", "fric-cyl-K6"]
 SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6", *HANDS, *FRICTION]
 #: seeded hands per soft-contact size
@@ -168,7 +168,7 @@ def quality_rows(repeats: int = 5) -> list[tuple[str, int, int, float, float | N
 
 def primary_end_to_end(repeats: int = 30) -> tuple[float, float]:
     """The papers' primary circle (K = 3) through plan() with method auto: build, solve, verify."""
-    from .instances import PRIMARY_C, PRIMARY_R, circle_problem, finger_dict
+    from planner.instances import PRIMARY_C, PRIMARY_R, circle_problem, finger_dict
 
     data = circle_problem("primary-K3", [finger_dict(3)], PRIMARY_C, PRIMARY_R)
     plan(data)  # warm up imports

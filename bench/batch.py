@@ -24,10 +24,9 @@ from pathlib import Path
 
 from planner.batch import read_rows
 from planner.catalog import run_catalog
+from planner.instances import PRIMARY_C, PRIMARY_R, circle_problem, finger_dict
 from planner.schema import Finger
 from planner.sweep import SweepSpec, run_point, run_sweep
-
-from .instances import PRIMARY_C, PRIMARY_R, circle_problem, finger_dict
 
 
 def sweep_spec(points: int) -> dict:

@@ -4,8 +4,8 @@ The math lives here (no web code): the problem schema, kinematics, the exact ver
 papers' theory and the planning backends. Typical use::
 
     from planner import plan, verify
-    result = plan(problem_dict)          # SPEC section 5 result, grasps already verified
-    report = verify(problem_dict, grasp) # SPEC section 3 verdict
+    result = plan(problem_dict)          # docs/contract.md result, grasps already verified
+    report = verify(problem_dict, grasp) # docs/conventions.md, what a grasp is verdict
 """
 
 from .plan import plan

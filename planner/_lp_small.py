@@ -42,7 +42,7 @@ def linprog_highs(c: np.ndarray, a_ub: np.ndarray | None = None, b_ub: np.ndarra
     h = highspy.Highs()
     h.setOptionValue("output_flag", False)
     # one thread, as every HiGHS user in this process: HiGHS's thread pool is global, and a
-    # different count on a later solve makes that solve fail (MILP-NOTES pitfall 5)
+    # different count on a later solve makes that solve fail (docs/milp.md pitfall 5)
     h.setOptionValue("threads", 1)
     inf = h.getInfinity()
     lp = highspy.HighsLp()
@@ -55,7 +55,7 @@ def linprog_highs(c: np.ndarray, a_ub: np.ndarray | None = None, b_ub: np.ndarra
     lp.col_upper_ = bu
     lp.row_lower_ = np.maximum(np.concatenate(lo), -inf) if lo else np.zeros(0)
     lp.row_upper_ = np.concatenate(hi) if hi else np.zeros(0)
-    a[np.abs(a) < 1e-13] = 0.0  # cos/sin round-off (MILP-NOTES pitfall 4)
+    a[np.abs(a) < 1e-13] = 0.0  # cos/sin round-off (docs/milp.md pitfall 4)
     cols = [np.nonzero(a[:, j])[0] for j in range(n)]
     lp.a_matrix_.format_ = highspy.MatrixFormat.kColwise
     lp.a_matrix_.start_ = np.concatenate([[0], np.cumsum([len(ix) for ix in cols])]).astype(np.int32)

@@ -1,4 +1,4 @@
-"""Batch jobs on Dask (SPEC section 8): independent tasks, parts written as they finish, resumable.
+"""Batch jobs on Dask (docs/contract.md, batch work): independent tasks, parts written as they finish, resumable.
 
 A job is a list of :class:`Task` (an id, a module-level function and its arguments) whose
 results are lists of rows. :func:`run_job` runs them on ``dask.distributed``: by default on a

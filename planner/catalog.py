@@ -1,6 +1,6 @@
-"""The graspable-circle catalog of one finger (SPEC section 8): exact, complete, deduplicated.
+"""The graspable-circle catalog of one finger (docs/contract.md, batch work): exact, complete, deduplicated.
 
-Definition (SPEC section 8; frictionless, load-free, tolerance 1e-6, the finger's own base and
+Definition (docs/contract.md, batch work; frictionless, load-free, tolerance 1e-6, the finger's own base and
 heading). ``circle`` rows: for every configuration ``(u, v)`` and every three extended
 phalanges whose lines are not all parallel, each choice of sides gives at most one circle
 tangent to the three lines; each such circle with ``r > 0`` that the verifier accepts is a row.

@@ -192,7 +192,7 @@ def cmd_render(args: argparse.Namespace) -> int:
     from .render import render_problem
 
     if Path(args.file).suffix.lower() in (".parquet", ".csv", ".jsonl", ".ndjson"):
-        return _render_table(args)  # a sweep or catalog output (SPEC section 8)
+        return _render_table(args)  # a sweep or catalog output (docs/contract.md, batch work)
     problem = _validated(parse_problem, _read_json(args.file, "problem"), "problem")
     title = None
     if args.grasp is None:
@@ -278,7 +278,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--solver", choices=list(SOLVERS), help=f"MILP solver (default {SOLVERS[0]})")
     s.add_argument("--objective", choices=list(OBJECTIVES),
                    help="feasible (default), fewest extended phalanges, largest force margin, or largest "
-                        "epsilon_l1 quality (SPEC section 7)")
+                        "epsilon_l1 quality (docs/conventions.md, friction)")
     s.add_argument("--friction", type=float, metavar="MU",
                    help="Coulomb coefficient of every contact (options.friction; a finger's own overrides it)")
     s.add_argument("--load", type=_load_arg, metavar="FX,FY,FZ,MX,MY,MZ",
@@ -310,14 +310,14 @@ def build_parser() -> argparse.ArgumentParser:
     rd.add_argument("-o", "--output", metavar="OUT.svg", help="output file (default: stdout)")
     rd.set_defaults(func=cmd_render)
 
-    sw = sub.add_parser("sweep", help="plan a problem at every point of a grid (SPEC section 8) on Dask",
+    sw = sub.add_parser("sweep", help="plan a problem at every point of a grid (docs/contract.md, batch work) on Dask",
                         description="Plan a base problem at every grid point; one row per point. Local Dask "
                                     "workers by default, or --scheduler for an existing cluster.")
     sw.add_argument("file", help='sweep JSON: {"problem", "axes": [{"field", "values" | "linspace"}], "options"}')
     _batch_args(sw)
     sw.set_defaults(func=cmd_sweep)
 
-    ca = sub.add_parser("catalog", help="every circle one finger grasps with K phalanges (SPEC section 8) on Dask")
+    ca = sub.add_parser("catalog", help="every circle one finger grasps with K phalanges (docs/contract.md), on Dask")
     ca.add_argument("finger", help="JSON file with one finger object")
     ca.add_argument("--phalanges", "-K", type=int, required=True, metavar="K")
     _batch_args(ca)

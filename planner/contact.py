@@ -1,6 +1,6 @@
 """The contact model of the planner: one place for contacts, cones, wrenches and forces.
 
-SPEC section 3 (rules 2 and 5) and section 7. Every backend, the verifier, the renderer and the
+docs/conventions.md, what a grasp is (rules 2 and 5) and section 7. Every backend, the verifier, the renderer and the
 API use what is here; none re-derives a normal.
 
 * **The contact rule** (:func:`touch`, vectorised): an extended phalanx is a contact when its
@@ -27,7 +27,7 @@ at the object's centre, in the plane of the fingers, with |w|_inf <= eps (both c
 be balanced by the contacts with some alpha in [0, 1] (forces and moments). It is an
 L-infinity Ferrari-Canny epsilon on the force space; by convexity the four corners
 w = eps (+-1, +-1) suffice, so it is one LP. Two antipodal contacts balance nothing off their
-line: margin 0. No contacts: margin 0. It ignores friction and loads (SPEC section 7: use
+line: margin 0. No contacts: margin 0. It ignores friction and loads (docs/conventions.md, friction: use
 :mod:`planner.quality`).
 """
 
@@ -65,7 +65,7 @@ class ContactCandidate:
     phalanx: int  # 1-based
     point: np.ndarray  # 3-D
     normal: np.ndarray  # 3-D, z = 0
-    mu: float = 0.0  # Coulomb coefficient (SPEC section 7)
+    mu: float = 0.0  # Coulomb coefficient (docs/conventions.md, friction)
 
     @property
     def tangent(self) -> np.ndarray:
@@ -101,7 +101,7 @@ def contact_from_angle(problem: Problem, finger, angle: float, arm: float | None
 
 
 def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidate]:
-    """Every extended phalanx that touches the object within tolerance (SPEC section 3, rule 2)."""
+    """Every extended phalanx that touches the object within tolerance (the contact rule, geometry.touch)."""
     out: list[ContactCandidate] = []
     for f in problem.hand.fingers:
         if f.name not in config or not problem.interacting(f):
@@ -134,7 +134,7 @@ def wrench_matrix(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.
     """Rows: force x, force y, and (cylinder only) moment x, moment y; one column per contact.
 
     Frictionless normals lie in the planes and point at the axis, so the z-moment vanishes; for a
-    circle every moment vanishes (SPEC section 3).
+    circle every moment vanishes (docs/conventions.md, what a grasp is).
     """
     c3 = np.array(problem.object.center_3d)
     cols = []
@@ -338,7 +338,7 @@ def alphas_for(problem: Problem, config: Config) -> dict[str, list[float]] | Non
 
 
 # ----------------------------------------------------------------------------------------------
-# friction and loads (SPEC section 7)
+# friction and loads (docs/conventions.md, friction)
 
 E_Z = np.array([0.0, 0.0, 1.0])
 
@@ -515,7 +515,7 @@ def _tidy(cols: _Columns, x: np.ndarray, normalise: bool) -> np.ndarray:
 
 
 def force_residuals(problem: Problem, contacts: Sequence[ContactCandidate], forces: np.ndarray) -> tuple[float, float]:
-    """|sum F + force| and |sum M + moment| of given contact forces (SPEC section 7)."""
+    """|sum F + force| and |sum M + moment| of given contact forces (docs/conventions.md, friction)."""
     total = np.asarray(problem.options.load.vector, dtype=float).copy()
     for c, (a, b, g) in zip(contacts, forces, strict=True):
         total += wrench_of(problem, c.point, a * np.asarray(c.normal) + b * c.tangent + g * E_Z)
@@ -530,7 +530,7 @@ def _within(problem: Problem, contacts: Sequence[ContactCandidate], forces: np.n
 
 def solve_forces(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> np.ndarray | None:
     """Forces ``(n, 3)`` = (alpha, beta, gamma) per contact in their cones that the verifier
-    accepts (SPEC section 7), or None when none were found.
+    accepts (docs/conventions.md, friction), or None when none were found.
 
     The papers' model uses :func:`solve_alphas` (beta = gamma = 0). Otherwise, without a load:
     the exact balance maximising the alphas (normalised to a largest alpha of 1), else the
@@ -604,7 +604,7 @@ def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
 
 def load_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float | None:
     """The largest ``s`` such that forces within the limits (alpha <= 1, the exact cones) balance
-    ``s`` times the load exactly; None without a load (SPEC section 7)."""
+    ``s`` times the load exactly; None without a load (docs/conventions.md, friction)."""
     if not problem.has_load:
         return None
     if not contacts:

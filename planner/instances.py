@@ -1,6 +1,6 @@
 """A fixed, seeded instance set for the benchmark: graspable and ungraspable cases mixed.
 
-Per K (one finger, rho = 2, omega = 2 pi / 3, as in MILP-NOTES): the primary circle, its
+Per K (one finger, rho = 2, omega = 2 pi / 3, as in docs/milp.md): the primary circle, its
 images under random prefix maps (Proposition 19), circles tangent to three phalanx lines of
 random configurations, near misses (radius +-2 %), the primary circle scaled by 0.9, and
 random circles. Two opposing fingers and the five-finger cylinder have their own builders.
@@ -56,6 +56,13 @@ def _incircle(p: list[complex], d: list[complex]) -> tuple[complex, float] | Non
     return center, r
 
 
+def _random_pattern(rng: np.random.Generator, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Random controls ``(u, v)`` of K phalanges and the indices of the extended ones."""
+    u = rng.integers(0, 2, k)
+    v = rng.integers(0, 2, k)
+    return u, v, np.flatnonzero(u)
+
+
 def single_finger(k: int, per_kind: int = 2, seed: int = 0, rho: float = 2.0, omega: float = W) -> list[dict]:
     """One finger (geometric law, base 0, heading 0, cw) and circles of every kind above."""
     from planner.theory import primary_circle
@@ -81,9 +88,7 @@ def single_finger(k: int, per_kind: int = 2, seed: int = 0, rho: float = 2.0, om
     made = 0
     while made < per_kind and tries < 200:
         tries += 1
-        u = rng.integers(0, 2, k)
-        v = rng.integers(0, 2, k)
-        ext = np.flatnonzero(u)
+        u, v, ext = _random_pattern(rng, k)
         if len(ext) < 3:
             continue
         pick = np.sort(rng.choice(ext, 3, replace=False))
@@ -118,9 +123,7 @@ def two_fingers(k: int, count: int = 6, seed: int = 0, spread: float = math.pi /
     tries = 0
     while len(out) < count and tries < 500:
         tries += 1
-        u = rng.integers(0, 2, k)
-        v = rng.integers(0, 2, k)
-        ext = np.flatnonzero(u)
+        u, v, ext = _random_pattern(rng, k)
         if len(ext) < 2:
             continue
         k1, k2 = np.sort(rng.choice(ext, 2, replace=False))
@@ -254,7 +257,7 @@ def with_friction(data: dict, mu: float, load: tuple[float, ...] | None = None, 
 
 
 def friction_set(size: str, per_kind: int = 2) -> list[dict]:
-    """The friction and load instances of the bench (SPEC section 7), ``fric-K12``, ``fric-two-K8``
+    """The friction and load instances of the bench (docs/conventions.md, friction), ``fric-K12``, ``fric-two-K8``
     and ``fric-cyl-K6``: each base instance with mu = 0.3 and load-free, and again with a small
     planar push (one finger, two fingers) or, for the five-finger cylinder (mu = 0.5), its weight
     (0, 0, -1) along the axis."""

@@ -1,4 +1,4 @@
-"""Finger kinematics (SPEC section 1; seed 000 eq. 11; seed 001 eq. 2).
+"""Finger kinematics (docs/conventions.md, fingers; seed 000 eq. 11; seed 001 eq. 2).
 
 In-plane geometry is complex: a junction is ``x + i y`` in the finger's plane ``z = base[2]``.
 
@@ -22,7 +22,7 @@ from .schema import Finger
 
 
 def fibonacci(n: int) -> np.ndarray:
-    """F_1..F_n with F_1 = F_2 = 1 (SPEC section 1)."""
+    """F_1..F_n with F_1 = F_2 = 1 (docs/conventions.md, fingers)."""
     out = np.ones(n, dtype=float)
     for k in range(2, n):
         out[k] = out[k - 1] + out[k - 2]

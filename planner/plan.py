@@ -83,7 +83,7 @@ def _run(problem: Problem, backend: Backend, options: SolveOptions) -> tuple[Bac
 
 def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None = None,
          **overrides: Any) -> PlanResult:
-    """Plan a grasp (SPEC section 5). ``overrides`` replace fields of ``problem.options``;
+    """Plan a grasp (docs/contract.md). ``overrides`` replace fields of ``problem.options``;
     ``cancel()`` True stops the search as the time limit would (a job's cancellation flag).
 
     Examples

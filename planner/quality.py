@@ -1,4 +1,4 @@
-"""Grasp quality (SPEC section 7): Ferrari-Canny epsilons, the hull volume and the load margin.
+"""Grasp quality (docs/conventions.md, friction): Ferrari-Canny epsilons, the hull volume and the load margin.
 
 Wrenches are ``(F, M / r)``: forces and moments about the object's centre, moments divided by
 the object's radius so that the units agree. They are taken in the subspace of wrenches that
@@ -69,7 +69,7 @@ def primitive_wrenches(problem: Problem, c: ContactCandidate) -> np.ndarray:
 
 
 def subspace(problem: Problem) -> np.ndarray:
-    """An orthonormal basis (6 x d, columns) of the wrench subspace of SPEC section 7."""
+    """An orthonormal basis (6 x d, columns) of the wrench subspace of docs/conventions.md, friction."""
     eye = np.eye(6)
     if problem.object.shape == "circle":
         return eye[:, [0, 1, 5]] if problem.has_friction else eye[:, [0, 1]]
@@ -186,7 +186,7 @@ def epsilon_l1(problem: Problem, contacts: Sequence[ContactCandidate]) -> float:
 
 
 def quality(problem: Problem, contacts: Sequence[ContactCandidate]) -> dict[str, Any]:
-    """The ``quality`` object of SPEC section 7 for a grasp's contacts."""
+    """The ``quality`` object of docs/conventions.md, friction for a grasp's contacts."""
     basis = subspace(problem)
     d = basis.shape[1]
     parts = [primitive_wrenches(problem, c) @ basis for c in contacts]

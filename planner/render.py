@@ -64,7 +64,7 @@ OBJECT_FILL = "#dde6ef"
 OBJECT_STROKE = "#46586b"
 CONTACT_FILL = "#ffd400"
 FORCE_COLOUR = "#111111"
-TANGENTIAL_COLOUR = "#c2410c"  # the friction part of a force (SPEC section 7)
+TANGENTIAL_COLOUR = "#c2410c"  # the friction part of a force (docs/conventions.md, friction)
 INK = "#222222"
 FONT = "sans-serif"
 
@@ -589,7 +589,7 @@ def render_problem(problem: Problem | dict[str, Any], grasps: Any = (), title: s
     its modulus times 0.7 radius, from the contact into the object, or, for a circle under 60
     screen units of radius, that modulus times 32 screen units pushing onto the contact from
     outside; with friction, ``<path class="tangential">`` draws the part ``beta t`` alone from
-    the contact (SPEC section 7). The object is
+    the contact (docs/conventions.md, friction). The object is
     ``<circle class="object" r="radius * data-scale">``. One legend and, per panel, a scale
     bar (``data-length`` in problem units).
     """

@@ -1,4 +1,4 @@
-"""SVG pictures of batch outputs (SPEC section 8): a sweep as a status map, a catalog as circles.
+"""SVG pictures of batch outputs (docs/contract.md, batch work): a sweep as a status map, a catalog as circles.
 
 * :func:`sweep_svg`: one cell per grid point over the sweep's first two axes (a strip for one
   axis), coloured by status (optimal, feasible, infeasible, timeout, error); grasped cells are

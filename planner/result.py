@@ -1,4 +1,4 @@
-"""Result values (SPEC section 5): returned by value, never written back onto the problem."""
+"""Result values (docs/contract.md): returned by value, never written back onto the problem."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ class Candidate:
     """What a backend proposes: controls and alphas per finger, not yet trusted."""
 
     fingers: Mapping[str, tuple[tuple[int, ...], tuple[int, ...], tuple[float, ...]]]
-    #: per finger, the [beta, gamma] pair of every phalanx (SPEC section 7); None: all zero
+    #: per finger, the [beta, gamma] pair of every phalanx (docs/conventions.md, friction); None: all zero
     tangential: Mapping[str, tuple[tuple[float, float], ...]] | None = None
 
     def spec(self, problem: Problem) -> GraspSpec:
@@ -87,7 +87,7 @@ class PlannedGrasp:
     report: Report
     margin: float
     phalanges: int  # extended phalanges over the hand
-    quality: dict[str, Any] = field(default_factory=dict)  # planner.quality (SPEC section 7)
+    quality: dict[str, Any] = field(default_factory=dict)  # planner.quality (docs/conventions.md, friction)
 
     def to_dict(self) -> dict[str, Any]:
         rep = self.report

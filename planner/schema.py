@@ -1,4 +1,4 @@
-"""The problem schema of SPEC sections 1, 2 and 5, validated once and immutable.
+"""The problem schema (docs/conventions.md, docs/contract.md), validated once and immutable.
 
 Every model forbids unknown fields and non-finite numbers, so a typo or a NaN is rejected
 with the field's path and the rule it broke (see :func:`format_validation_error`).
@@ -41,7 +41,7 @@ class _Frozen(BaseModel):
 
 
 class Finger(_Frozen):
-    """One planar finger (SPEC section 1)."""
+    """One planar finger (docs/conventions.md, fingers)."""
 
     name: str = Field(min_length=1, max_length=MAX_NAME_LENGTH)
     rho: Finite = Field(gt=1.0, description="scaling ratio between consecutive phalanges, > 1")
@@ -80,7 +80,7 @@ class Finger(_Frozen):
 
     @property
     def sign(self) -> int:
-        """s = +1 for cw, -1 for ccw (SPEC section 1)."""
+        """s = +1 for cw, -1 for ccw (docs/conventions.md, fingers)."""
         return 1 if self.curl == "cw" else -1
 
     @property
@@ -113,7 +113,7 @@ class Hand(_Frozen):
 
 
 class Circle(_Frozen):
-    """A disc in the plane z (SPEC section 2)."""
+    """A disc in the plane z (docs/conventions.md, objects)."""
 
     shape: Literal["circle"]
     center: tuple[Finite, Finite]
@@ -133,7 +133,7 @@ class Circle(_Frozen):
 
 
 class Cylinder(_Frozen):
-    """A solid right cylinder with axis parallel to z (SPEC section 2)."""
+    """A solid right cylinder with axis parallel to z (docs/conventions.md, objects)."""
 
     shape: Literal["cylinder"]
     center: tuple[Finite, Finite]
@@ -170,7 +170,7 @@ Vec3 = tuple[Finite, Finite, Finite]
 
 
 class Load(_Frozen):
-    """An external wrench on the object (SPEC section 7): force units of a full normal modulus,
+    """An external wrench on the object (docs/conventions.md, friction): force units of a full normal modulus,
     moments about the object's centre."""
 
     force: Vec3 = Field(default=(0.0, 0.0, 0.0), description="[fx, fy, fz]")
@@ -195,11 +195,11 @@ class Options(_Frozen):
     tolerance: Finite = Field(default=1e-6, ge=1e-9, le=1e-2, description="absolute, problem length units")
     friction: Finite = Field(default=0.0, ge=0.0, le=MAX_FRICTION,
                              description="Coulomb coefficient mu of every contact (a finger's own overrides it)")
-    load: Load = Field(default=Load(), description="external wrench the grasp must resist (SPEC section 7)")
+    load: Load = Field(default=Load(), description="external wrench the grasp must resist (docs/conventions.md)")
 
 
 class Problem(_Frozen):
-    """A hand, an object and options (SPEC section 5)."""
+    """A hand, an object and options (docs/contract.md)."""
 
     name: str = Field(default="problem", min_length=1, max_length=MAX_NAME_LENGTH)
     description: str | None = Field(default=None, max_length=4000)
@@ -219,7 +219,7 @@ class Problem(_Frozen):
 
     @model_validator(mode="after")
     def _planar_load(self) -> Problem:
-        """A circle is planar: it takes only fx, fy and mz (SPEC section 7)."""
+        """A circle is planar: it takes only fx, fy and mz (docs/conventions.md, friction)."""
         if self.object.shape == "circle":
             load = self.options.load
             for path, value in (("force.2", load.force[2]), ("moment.0", load.moment[0]),
@@ -249,7 +249,7 @@ class Problem(_Frozen):
         return self.options.tolerance
 
     def interacting(self, finger: Finger) -> bool:
-        """Whether a finger's plane meets the object (SPEC section 2)."""
+        """Whether a finger's plane meets the object (docs/conventions.md, objects)."""
         return self.object.meets_plane(finger.plane_z, self.tol)
 
     def friction_of(self, finger: Finger) -> float:
@@ -258,7 +258,7 @@ class Problem(_Frozen):
 
     @property
     def has_friction(self) -> bool:
-        """Some interacting finger has mu > 0 (SPEC section 7)."""
+        """Some interacting finger has mu > 0 (docs/conventions.md, friction)."""
         return any(self.friction_of(f) > 0 for f in self.hand.fingers if self.interacting(f))
 
     @property
@@ -283,7 +283,7 @@ class FingerControls(_Frozen):
     alpha: list[Finite] = Field(max_length=MAX_PHALANGES)
     tangential: list[tuple[Finite, Finite]] | None = Field(
         default=None, max_length=MAX_PHALANGES,
-        description="per phalanx [beta, gamma]: tangential force components (SPEC section 7); default zeros")
+        description="per phalanx [beta, gamma]: tangential force components (docs/conventions.md); default zeros")
     junctions: list[Any] | None = Field(default=None, description="ignored: the verifier recomputes them")
 
     @model_validator(mode="after")

@@ -1,4 +1,4 @@
-"""Sweeps (SPEC section 8): one base problem planned at every point of a grid over its fields.
+"""Sweeps (docs/contract.md, batch work): one base problem planned at every point of a grid over its fields.
 
 A sweep file::
 
@@ -169,7 +169,7 @@ def _cell(value: Any) -> Any:
 
 def run_point(spec: SweepSpec, index: int, base: dict[str, Any] | None = None,
               axis_values: list[list[Any]] | None = None, cancel: Any = None) -> dict[str, Any]:
-    """One grid point planned: its row (SPEC section 8). ``cancel()`` True stops its search as
+    """One grid point planned: its row (docs/contract.md, batch work). ``cancel()`` True stops its search as
     the time limit would, and then :class:`Cancelled` is raised (a cut-short row is no row)."""
     from .plan import plan
 

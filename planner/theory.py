@@ -1,10 +1,11 @@
-"""The papers' theory as functions (seed 000 Sections 4-6; seed 001 Section 4.1; SPEC section 4).
+"""The papers' theory as functions (seed 000 Sections 4-6; seed 001 Section 4.1;
+docs/conventions.md, the papers' results).
 
 Everything here is built on :mod:`planner.kinematics` (junctions, lengths, directions),
 :mod:`planner.geometry` (lines, feet, self-intersection) and
 :mod:`planner.verify` (the grasp verifier): the theory constructs, the verifier judges.
 
-Conventions are SPEC's: directions ``d_k = exp(i (heading - s omega m_k))`` with ``s = +1`` for
+Conventions are docs/conventions.md's: directions ``d_k = exp(i (heading - s omega m_k))`` with ``s = +1`` for
 ``curl = "cw"``; lengths ``scale rho^-k`` (geometric) or ``scale F_k rho^-k`` (fibonacci).
 
 Public functions
@@ -14,7 +15,7 @@ j_omega, is_rhombus, threshold_rho, primary_exists, prop17_alphas
 primary_controls, primary_circle, primary_report, circle_problem, with_phalanges
     the primary grasping configuration and the primary grasped circle of any finger.
 prepend_map, self_similar_family
-    Proposition 19 / Remark 20 with the corrected prepend map of SPEC section 4.
+    Proposition 19 / Remark 20 with the corrected prepend map of docs/conventions.md, the papers' results.
 reachable_endpoints, asymptotic_hull
     the reachable set R_K and the convex hull of R_infinity (Lemma 12, seed 001 Section 4.1).
 """
@@ -112,7 +113,7 @@ def prop17_alphas(omega: float) -> tuple[float, float, float]:
     """Proposition 17, eq. (33): ``(t, -t sin(omega J)/sin(omega), t sin((J-1) omega)/sin(omega))``.
 
     ``t`` is the paper's normalisation, applied here as "divide by the largest", so the result is
-    in ``[0, 1]`` with maximum 1 (SPEC section 3, rule 5). Order: phalanx 1, phalanx J, chain
+    in ``[0, 1]`` with maximum 1 (docs/conventions.md, what a grasp is, rule 5). Order: phalanx 1, phalanx J, chain
     contact. ``omega = 2 pi/3 -> (1, 1, 1)``; rhombus case ``omega J = pi -> (1, 0, 1)``.
     """
     omega = _check_omega(omega)
@@ -133,7 +134,7 @@ def prop17_alphas(omega: float) -> tuple[float, float, float]:
 
 
 def primary_controls(omega: float, k: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
-    """The primary configuration of SPEC section 4 with K = ``k`` phalanges.
+    """The primary configuration of docs/conventions.md, the papers' results with K = ``k`` phalanges.
 
     ``u_1 = 1, u_j = 0 (1 < j < J), u_j = 1 (J <= j <= K)``; ``v_j = 1 (j <= J + 1)``, else 0.
     """
@@ -230,7 +231,7 @@ def _available_lengths(finger: Finger) -> np.ndarray:
 def primary_circle(finger: Finger, tol: float | None = None) -> PrimaryCircle:
     """The primary grasped circle of ``finger`` (seed 000 Section 6.1, Theorem 15, Prop. 17).
 
-    The configuration is SPEC section 4's (:func:`primary_controls`). Its junctions come from
+    The configuration is docs/conventions.md, the papers' results's (:func:`primary_controls`). Its junctions come from
     :func:`planner.kinematics.junctions`, so any base, heading, curl, scale and length law is
     handled by the same construction: the centre is the intersection of the interior angle
     bisectors at ``x_1`` (between ``-d_1`` and ``d_J``) and at ``x_J`` (between ``-d_J`` and
@@ -373,7 +374,7 @@ def primary_report(finger: Finger) -> dict[str, Any]:
 
 
 def prepend_map(finger: Finger, u: int, v: int, x: complex | np.ndarray) -> complex | np.ndarray:
-    """SPEC section 4's prepend map (the corrected seed 000 eq. 34-35; geometric law only).
+    """docs/conventions.md, the papers' results's prepend map (the corrected seed 000 eq. 34-35; geometric law only).
 
     Prepending the control pair ``(u, v)`` to a configuration maps each of its junctions by
 

@@ -1,4 +1,4 @@
-"""The exact grasp verifier (SPEC section 3).
+"""The exact grasp verifier (docs/conventions.md, what a grasp is).
 
 It trusts nothing it is given but the controls: junctions are recomputed from (u, v), contacts
 are found geometrically, and every rule is checked. The report lists every violation with the
@@ -14,20 +14,20 @@ Violation kinds:
     penetration        an extended phalanx enters the object (distance < r - tol)
     self_intersection  two phalanges of a finger meet illegally (also fold-backs)
     finger_crossing    two coplanar fingers meet
-    friction_cone      |(beta, gamma)| > mu alpha on a contact (SPEC section 7)
+    friction_cone      |(beta, gamma)| > mu alpha on a contact (docs/conventions.md, friction)
     tangential_force   a tangential force on a phalanx that is no contact, or gamma on a circle
     force_balance      |sum F + load force| > the limit (10 tol; with a load 1e-6 (1 + |load|))
     moment_balance     |sum (p - C) x F + load moment| > the limit
     trivial            no load, and the largest alpha is not 1 (no force at full modulus)
 
-Forces are ``F = alpha n + beta t + gamma e_z`` (SPEC section 7; ``tangential`` defaults to
-zeros, so a frictionless grasp is checked exactly as SPEC section 3 says). The contact rule and
+Forces are ``F = alpha n + beta t + gamma e_z`` (docs/conventions.md, friction; ``tangential`` defaults to
+zeros, so a frictionless grasp is checked exactly as docs/conventions.md, what a grasp is says). The contact rule and
 the frame are :mod:`planner.contact`'s.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -37,7 +37,7 @@ from .geometry import Disc, fingers_cross, penetrates, residual_limit, self_inte
 from .kinematics import junctions
 from .schema import GraspSpec, Problem, parse_grasp, parse_problem
 
-#: alphas are checked as SPEC section 3 states them (in [0, 1], the largest exactly 1) up to
+#: alphas are checked as docs/conventions.md, what a grasp is states them (in [0, 1], the largest exactly 1) up to
 #: floating-point noise, not up to the geometric tolerance: a planner's relaxation can then be
 #: exact about them (the tolerance is for lengths and residuals)
 ALPHA_EPS = 1e-9
@@ -52,13 +52,7 @@ class Violation:
     message: str
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "kind": self.kind,
-            "finger": self.finger,
-            "phalanx": self.phalanx,
-            "amount": self.amount,
-            "message": self.message,
-        }
+        return asdict(self)
 
 
 @dataclass(frozen=True)
@@ -68,7 +62,7 @@ class Contact:
     point: tuple[float, float, float]
     normal: tuple[float, float, float]
     alpha: float
-    tangential: tuple[float, float] = (0.0, 0.0)  # (beta, gamma), SPEC section 7
+    tangential: tuple[float, float] = (0.0, 0.0)  # (beta, gamma), docs/conventions.md, friction
     mu: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
@@ -129,7 +123,7 @@ class Report:
 
 
 def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any]) -> Report:
-    """Decide whether ``grasp`` is a valid grasp of ``problem`` (SPEC section 3)."""
+    """Decide whether ``grasp`` is a valid grasp of ``problem`` (docs/conventions.md, what a grasp is)."""
     problem = parse_problem(problem)
     grasp = parse_grasp(grasp)
     tol = problem.tol

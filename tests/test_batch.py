@@ -1,4 +1,4 @@
-"""Sweeps and the batch layer (SPEC section 8; issue 10): grids and field paths, error rows, the
+"""Sweeps and the batch layer (docs/contract.md, batch work; issue 10): grids and field paths, error rows, the
 primary circle found by a sweep, local Dask runs through the CLI, and a real Dask cluster
 (``dask scheduler`` and two ``dask worker`` processes on 127.0.0.1, started here) with a worker
 killed mid-run and a CLI killed mid-run then resumed."""

@@ -1,4 +1,4 @@
-"""The graspable-circle catalog (SPEC section 8; issue 10) against a brute force over all 4^K
+"""The graspable-circle catalog (docs/contract.md, batch work; issue 10) against a brute force over all 4^K
 configurations written here, the independent counts, and the papers' circles."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The enumeration backend against brute force and independent references (SPEC section 3).
+"""The enumeration backend against brute force and independent references (docs/conventions.md, what a grasp is).
 
 Instances are built so that about half are graspable: a random configuration and a circle tangent
 to three of its phalanx lines (feet on the segments), near misses of those (radius +-2 %, -10 %),
@@ -16,10 +16,10 @@ import pytest
 
 from planner.backends.base import BackendUnavailable, SolveOptions
 from planner.backends.bruteforce import BruteForceBackend
-from planner.backends.enumeration import EnumerationBackend, balanced, rational_period
+from planner.backends.enumeration import EnumerationBackend
 from planner.contact import contact_candidates, grasp_margin, solve_alphas
-from planner.geometry import fingers_cross, foot_parameter, point_segment_distance, self_intersecting_batch
-from planner.kinematics import all_controls, junctions, junctions_batch
+from planner.geometry import balanced, fingers_cross, foot_parameter, point_segment_distance, self_intersecting_batch
+from planner.kinematics import all_controls, junctions, junctions_batch, orientation_period
 from planner.result import candidate_from
 from planner.schema import Finger, Problem
 from planner.verify import verify
@@ -241,11 +241,11 @@ def test_balanced_half_plane_rule() -> None:
     assert got.tolist() == [False]
 
 
-def test_rational_period() -> None:
-    assert rational_period(2 * math.pi / 3) == 3
-    assert rational_period(math.pi / 2) == 4
-    assert rational_period(4 * math.pi / 5) == 5
-    assert rational_period(1.0) is None
+def test_orientation_period() -> None:
+    assert orientation_period(2 * math.pi / 3) == 3
+    assert orientation_period(math.pi / 2) == 4
+    assert orientation_period(4 * math.pi / 5) == 5
+    assert orientation_period(1.0) is None
 
 
 def test_backend_flags() -> None:
@@ -418,7 +418,7 @@ def test_cylinder_needs_three_planes() -> None:
 
 
 def test_five_fingers_on_parallel_planes_grasp_a_cylinder() -> None:
-    """A circle one finger grasps, repeated on five parallel planes (SPEC section 4, 6.3)."""
+    """A circle one finger grasps, repeated on five parallel planes (docs/conventions.md, the papers' results, 6.3)."""
     rng = np.random.default_rng(17)
     fd = {"name": "f", "rho": 2.0, "omega": math.pi / 2, "phalanges": 6}
     finger = Finger.model_validate(fd)

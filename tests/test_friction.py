@@ -1,4 +1,4 @@
-"""Friction, external loads and grasp quality (SPEC section 7; issue 9).
+"""Friction, external loads and grasp quality (docs/conventions.md, friction; issue 9).
 
 Hand-computed cases first (antipodal contacts under a tangential load, three frictionless
 contacts at 120 degrees, no force closure, rigid motions), then the verifier's cone and load

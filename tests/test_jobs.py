@@ -153,7 +153,7 @@ def test_a_plan_job_and_a_catalog_job(client: TestClient) -> None:
     assert done["status"] == "done" and done["progress"]["unit"] == "tasks"
     rows = [json.loads(line) for line in client.get(cat_job["links"]["result"]).text.splitlines()]
     assert rows == json.loads(json.dumps(catalog_mod.catalog(FINGER | {"phalanges": 4}, 4)))
-    assert sum(r["kind"] == "circle" for r in rows) == 13  # SPEC 8: K = 4 has 13 circles
+    assert sum(r["kind"] == "circle" for r in rows) == 13  # docs/contract.md: K = 4 has 13 circles
 
 
 def test_listing_is_paged_newest_first(client: TestClient) -> None:

@@ -1,8 +1,8 @@
-"""Kinematics properties (SPEC section 1): three independent forms agree, and the model's quirks.
+"""Kinematics properties (docs/conventions.md, fingers): three independent forms agree, and the model's quirks.
 
 closed form (kinematics.junctions) == an independent step loop written here == the
-Denavit-Hartenberg product (kinematics.junctions_dh); batch == single; the prepend map of SPEC
-section 4 == kinematics; invisible rotations; the length laws.
+Denavit-Hartenberg product (kinematics.junctions_dh); batch == single; the prepend map of docs/conventions.md
+(the papers' results) == kinematics; invisible rotations; the length laws.
 """
 
 from __future__ import annotations
@@ -112,7 +112,8 @@ def test_batch_equals_single(f):
 @SETTINGS
 @given(finger_and_controls(laws=("geometric",), k_max=8), st.integers(0, 1), st.integers(0, 1))
 def test_prepend_map_matches_kinematics(fuv, pu, pv):
-    """SPEC section 4: prepending (u, v) maps every junction x_k to junction k+1 of the new finger."""
+    """The papers' results (docs/conventions.md): prepending (u, v) maps every junction x_k to junction k+1 of the
+    new finger."""
     f, u, v = fuv
     longer = f.model_copy(update={"phalanges": f.phalanges + 1})
     new = junctions(longer, [pu] + u, [pv] + v)
@@ -147,7 +148,7 @@ def test_invisible_rotation(fuv, data):
 @SETTINGS
 @given(fingers(laws=("fibonacci",), k_max=30))
 def test_fibonacci_lengths(f):
-    """l_k = scale F_k rho^-k, F_1 = F_2 = 1 (SPEC section 1): the ratio to the geometric law is F_k."""
+    """l_k = scale F_k rho^-k, F_1 = F_2 = 1 (docs/conventions.md, fingers): the ratio to the geometric law is F_k."""
     k = f.phalanges
     fib = phalanx_lengths(f)
     geo = phalanx_lengths(f.model_copy(update={"lengths": "geometric"}))

@@ -1,4 +1,4 @@
-"""The plan() facade: SPEC result JSON, and the auto fallback forced through each failure."""
+"""The plan() facade: the result JSON of docs/contract.md, and the auto fallback forced through each failure."""
 
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """The bundled problems: each loads through the schema, each expected grasp passes the verifier,
 and each expected infeasibility is PROVEN by enumerating all 4^K control patterns.
 
-The proof uses the verifier's semantics (SPEC section 3) with its tolerances, relaxed where that
+The proof uses the verifier's semantics (docs/conventions.md, what a grasp is) with its tolerances, relaxed where that
 only enlarges the set of accepted grasps, so "no pattern survives" is a proof:
   * contact: extended, |dist(C, segment) - r| <= tol, foot within [-tol, L + tol];
   * rejected: penetration (an extended phalanx closer than r - tol), self-intersection
@@ -95,7 +95,7 @@ def test_expected_grasp_verifies(name):
     problem = Problem.model_validate(data)
     report = verify(problem, data["expected"]["grasp"])
     assert report.valid, str(report)
-    if not problem.has_load:  # forces are normalised only without a load (SPEC section 7)
+    if not problem.has_load:  # forces are normalised only without a load (docs/conventions.md, friction)
         assert report.max_alpha == pytest.approx(1.0)
 
 

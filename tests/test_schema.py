@@ -1,4 +1,4 @@
-"""Problem schema (SPEC sections 1, 2, 5): every rule is enforced and the error names the field."""
+"""Problem schema (docs/conventions.md, docs/contract.md): every rule is enforced and the error names the field."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
-"""The papers' claims (SPEC section 4) reproduced with planner.theory and judged by the verifier.
+"""The papers' claims (docs/conventions.md) reproduced with planner.theory and judged by the verifier.
 
-Where a paper misprints, the test says what is printed and checks what is true (SPEC section 6).
+Where a paper misprints, the test says what is printed and checks what is true (docs/conventions.md, typos).
 """
 
 from __future__ import annotations
@@ -223,7 +223,8 @@ def test_eq29_third_normal_sign():
 
 
 def test_primary_self_intersection_reported():
-    """SPEC section 4: the primary configuration may self-intersect, e.g. omega = 3 pi/4, small rho."""
+    """The papers' results (docs/conventions.md): the primary configuration may self-intersect, e.g. omega = 3 pi/4,
+    small rho."""
     f = finger(rho=1.2, omega=3 * math.pi / 4, phalanges=3)
     pc = T.primary_circle(f)
     assert pc.exists and pc.self_intersects and pc.self_intersections == ((1, 3),)
@@ -268,7 +269,7 @@ def test_theorem13_counterexample_rho15():
     """rho = 1.5: the proof's counterexample u = 1, v = (0, 1, 1, 0, ...) self-intersects for J >= 4.
 
     The text says "v_2 = v_3 = 1 and v_j = 0 for every j = 3, ..., J" (contradictory at j = 3);
-    the reading v_3 = 0 never self-intersects: the counterexample needs v_3 = 1 (SPEC section 6).
+    the reading v_3 = 0 never self-intersects: the counterexample needs v_3 = 1 (docs/conventions.md, typos).
     """
     for j in range(4, 15):
         f = finger(rho=1.5, omega=W3, phalanges=j)
@@ -306,7 +307,7 @@ def test_lemma12_hull(rho):
 
 @pytest.mark.parametrize("rho", [G + 0.05, 2.0, G + 1, 3.0, 4.0])
 def test_seed001_five_vertex_hull(rho):
-    """Seed 001 Section 4.1 (printed for omega = pi/3; true for omega = 2 pi/3, SPEC section 6), finger
+    """Seed 001 Section 4.1 (printed for omega = pi/3; true for omega = 2 pi/3, docs/conventions.md, typos), finger
     lengths='fibonacci', scale=rho. S_n = sum_{k>=n} f_k rho^-k, S_0 = rho^2/(rho^2 - rho - 1)."""
     w = np.exp(-1j * W3)
     s0 = rho**2 / (rho**2 - rho - 1)
@@ -362,8 +363,8 @@ def paper_f(d: int, rho: float, omega: float):
 
 def test_eq35_composition_order():
     """Eq. (35) prints x_J = f_{d_J} o ... o f_{d_1}(0) with the maps of eq. (34) (angle pi - omega).
-    SPEC's map g_{(u,v)} composed as g_{d_1} o ... o g_{d_J}(0) reproduces the kinematics for every
-    control of length <= 4; the printed order, and the printed angle, do not."""
+    The prepend map of docs/conventions.md, g_{(u,v)} composed as g_{d_1} o ... o g_{d_J}(0), reproduces
+    the kinematics for every control of length <= 4; the printed order, and the printed angle, do not."""
     rho = 2.0
     f = finger(rho=rho, omega=W3)
     mismatch_order = mismatch_angle = mismatch_paper = 0

@@ -1,4 +1,4 @@
-"""The exact verifier (SPEC section 3): it accepts the papers' primary grasp and rejects each
+"""The exact verifier (docs/conventions.md, what a grasp is): it accepts the papers' primary grasp and rejects each
 perturbation with the right violation kind."""
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def test_penetrating_phalanx_is_reported_with_its_depth():
 
 def test_self_intersecting_configuration_of_theorem_13_is_rejected():
     # rho = 1.5: u = 1, v = (0, 1, 1, 0, ...) curls back onto the first phalanx (seed 000 Fig. 3;
-    # the text's "v_j = 0 from j = 3" contradicts v_3 = 1: SPEC section 6)
+    # the text's "v_j = 0 from j = 3" contradicts v_3 = 1: docs/conventions.md, typos)
     k = 12
     f = finger(k=k, rho=1.5)
     obj = {"shape": "circle", "center": [10.0, 10.0], "radius": 0.1}

@@ -45,7 +45,7 @@ NS = "{http://www.w3.org/2000/svg}"
 PRIMARY = "primary_2pi3_rho2"  # one finger, optimal in a few ms
 SHOWN = "primary_2pi5"  # the screenshot: three contacts with unequal forces
 CYLINDER = "cylinder_five_fingers"
-FRICTION = "pinch_friction"  # infeasible at mu = 0, optimal at mu = 0.3 (SPEC section 7)
+FRICTION = "pinch_friction"  # infeasible at mu = 0, optimal at mu = 0.3 (docs/conventions.md, friction)
 TOKEN = "viewer-token"
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync"]
@@ -333,7 +333,7 @@ def test_page_plans_a_bundled_problem_and_draws_it(page: Any, server: Server) ->
         anonymous.render(load())
     assert err.value.status_code == 401
 
-    # friction (SPEC section 7): the form's mu replaces the JSON's, the forces get a tangential part
+    # friction (docs/conventions.md, friction): the form's mu replaces the JSON's, the forces get a tangential part
     page.select_option("#problem-select", FRICTION)
     page.wait_for_function(f"document.getElementById('problem-json').value.includes('\"{FRICTION}\"')")
     assert page.input_value("#friction") == "0.3" and page.input_value("#load") == ""  # from its options

@@ -27,7 +27,7 @@ EX = examples()
              summary="Junctions of a finger configuration")
 async def post_kinematics(body: Annotated[KinematicsRequest, Body(openapi_examples=EX["kinematics"])]
                           ) -> KinematicsResponse:
-    """Junctions x_0..x_K from the controls (SPEC section 1) and the self-intersecting pairs."""
+    """Junctions x_0..x_K from the controls (docs/conventions.md, fingers) and the self-intersecting pairs."""
     data = await run_in_threadpool(tasks.kinematics_task, body.finger.model_dump(mode="json"), body.u, body.v)
     return KinematicsResponse.model_validate(data)
 

@@ -16,7 +16,7 @@ router = APIRouter(tags=["verify"])
              summary="Check grasps with the exact verifier")
 async def post_verify(body: Annotated[VerifyRequest, Body(openapi_examples=examples()["verify"])],
                       compute: ComputeDep) -> VerifyResponse:
-    """One report per grasp (SPEC section 3), each with ``valid`` and the violations."""
+    """One report per grasp (docs/conventions.md, what a grasp is), each with ``valid`` and the violations."""
     grasps = [g.model_dump(mode="json") for g in body.grasps]
     reports = await compute(tasks.verify_task, (body.problem.model_dump(mode="json"), grasps))
     return VerifyResponse.model_validate({"reports": reports})

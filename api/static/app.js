@@ -419,7 +419,7 @@
     el.message.hidden = !r.message;
   }
 
-  // the Ferrari-Canny quality of the shown grasp (SPEC section 7)
+  // the Ferrari-Canny quality of the shown grasp (docs/conventions.md, friction)
   function showQuality(q) {
     const node = $("summary-quality");
     node.replaceChildren();

@@ -10,7 +10,7 @@ condition times the plane's height offset, so in every case a nonzero ``alpha >=
 angular gap between the sorted normal angles is ``<= pi`` (with a small angular slack; the LP
 decides). Survivors get their alphas from contact.solve_alphas and are verified.
 
-With friction or a load (SPEC section 7) it stays an independent oracle: no half-plane filter
+With friction or a load (docs/conventions.md, friction) it stays an independent oracle: no half-plane filter
 at all, every pattern with enough contacts (2, or 1 with a load) goes to the exact conic
 problem (contact.solve_forces), and a rejection that contact.forces_excluded cannot prove
 withdraws the claim of infeasibility.
@@ -160,19 +160,10 @@ class BruteForceBackend:
             if done:
                 break
 
+        ordered: list[tuple[tuple, np.ndarray, np.ndarray]] = []  # verified in this order
         if objective == Objective.MIN_PHALANGES:
-            survivors.sort(key=lambda s: (s[0], s[1]))
-            for nph, i, u, v in survivors:
-                if len(found) >= nsol:
-                    break
-                if options.expired():
-                    complete, stopped = False, "time"
-                    break
-                cand = accept(u, v)
-                if cand is not None:
-                    found.append(((nph, i), cand))
+            ordered = [((nph, i), u, v) for nph, i, u, v in survivors]
         elif objective in SCORED:
-            scored = []
             for nph, i, u, v in survivors:
                 if options.expired():
                     complete, stopped = False, "time"
@@ -186,17 +177,17 @@ class BruteForceBackend:
                     stats["lp_calls"] += 1
                     m = score(problem, objective, contacts)
                     seen_margin[sig] = m
-                scored.append((-m, nph, i, u, v))
-            scored.sort(key=lambda s: s[:3])
-            for neg, nph, i, u, v in scored:
-                if len(found) >= nsol:
-                    break
-                if options.expired():
-                    complete, stopped = False, "time"
-                    break
-                cand = accept(u, v)
-                if cand is not None:
-                    found.append(((neg, nph, i), cand))
+                ordered.append(((-m, nph, i), u, v))
+        ordered.sort(key=lambda s: s[0])
+        for key, u, v in ordered:
+            if len(found) >= nsol:
+                break
+            if options.expired():
+                complete, stopped = False, "time"
+                break
+            cand = accept(u, v)
+            if cand is not None:
+                found.append((key, cand))
         cands = [c for _k, c in found]
         if stats.get("unproven_rejections"):
             complete = False

@@ -1,4 +1,4 @@
-"""Exact, complete enumeration of grasps (SPEC section 3) by a pruned, vectorised search.
+"""Exact, complete enumeration of grasps (docs/conventions.md, what a grasp is) by a pruned, vectorised search.
 
 The search space of one finger is every control pattern ``(u, v) in {0,1}^K x {0,1}^K``
 (seed 000 eq. 11). It is explored breadth-first by *number of extended phalanges*: a node is a
@@ -7,10 +7,11 @@ their orientation counts ``m_{j_1} <= m_{j_2} <= ...``; its children extend one 
 ``j > j_last`` with ``c`` more rotations. Every node is a complete pattern (all later ``u = 0``).
 A whole layer is expanded with numpy at once (chunked), so the per-node Python cost is nil.
 
-Reductions, each exact for the verifier's definition of a grasp (planner.verify):
+Reductions, each exact for the verifier's definition of a grasp (planner.verify; the arguments
+with their tolerance bands are docs/proofs.md sections 3 and 5):
 
 * **Canonical rotations.** Only the orientation counts of extended phalanges change the
-  geometry (a retracted phalanx is no segment, SPEC section 1), so the ``v`` of a block of
+  geometry (a retracted phalanx is no segment, docs/conventions.md, fingers), so the ``v`` of a block of
   retracted phalanges and of the next extended one matter only through their sum ``c``: the
   canonical pattern puts the rotations first (``v = 1`` on the first ``c`` of them). Rotations
   after the last extended phalanx change nothing: canonical ``v = 0`` there.
@@ -41,7 +42,7 @@ Reductions, each exact for the verifier's definition of a grasp (planner.verify)
   equilibrium LP (contact.wrench_matrix) decides at the leaves. Coplanar fingers are checked
   not to cross (the rule of collision.fingers_cross).
 
-Friction and loads (SPEC section 7). The equilibrium relaxations become
+Friction and loads (docs/conventions.md, friction). The equilibrium relaxations become
 :class:`EquilibriumTest`: normals widened by the cone's half angle ``atan(mu)`` (so a gap may
 shrink by ``2 atan(mu)``), the load's in-plane direction added as one more point, and the
 residual slack of a load derived from a lower bound of the total force it requires; it only
@@ -91,6 +92,7 @@ from ..geometry import (
     GAP_EPS,
     TWO_PI,
     EquilibriumTest,
+    arm_interval,
     balanced,
     crossing_matrix,
     gap_eps,
@@ -134,7 +136,6 @@ def score(problem: Problem, objective: str, contacts: list[ContactCandidate]) ->
 DEFAULT_CHUNK = 4096
 
 
-rational_period = orientation_period  # the name this module's tests use
 
 
 # ----------------------------------------------------------------------------------------------
@@ -202,7 +203,7 @@ class _FingerModel:
         self.tol = problem.tol
         self.interacting = problem.interacting(finger)
         self.eq = EquilibriumTest.of(problem)
-        self.q = rational_period(finger.omega)
+        self.q = orientation_period(finger.omega)
         opts: list[list[tuple[int, int]]] = []
         for last in range(k + 1):
             row = []
@@ -237,15 +238,16 @@ class _FingerModel:
         return f
 
     def normal_arc(self, tip: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Centre and half width of the arc of normals of contacts within ``reach`` of ``tip``."""
+        """Centre and half width of the arc of normals of contacts within ``reach`` of ``tip``: a
+        future contact's foot lies within ``reach + tol`` of the tip, at an arm in the contact
+        rule's band (geometry.arm_interval) from the centre."""
         r, tol = self.r, self.tol
         rel = tip - self.center
         d = np.abs(rel)
         rp = reach + tol + REACH_RTOL * self.size
-        lo_r = r - tol
+        lo_r, hi_r = arm_interval(r, tol)
         if lo_r <= 1e-300:
             return np.angle(rel) + math.pi, np.full(tip.shape, math.pi)
-        hi_r = r + tol
         safe_d = np.where(d > 1e-300, d, 1.0)
         star = np.clip(np.sqrt(np.maximum(d * d - rp * rp, 0.0)), lo_r, hi_r)
         g = np.full(tip.shape, np.inf)
@@ -372,7 +374,7 @@ def finger_configurations(fm: _FingerModel, check, stats: dict[str, int],
                           chunk: int = DEFAULT_CHUNK) -> list[dict[str, Any]]:
     """Every configuration of one finger that is valid alone and ends with a contact phalanx.
 
-    Valid alone: no penetration, no self-intersection (SPEC section 3, rules 3-4). Complete up to
+    Valid alone: no penetration, no self-intersection (docs/conventions.md, what a grasp is, rules 3-4). Complete up to
     dominance: any valid configuration that touches the object has the contacts of one of these
     with a superset of its segments (drop the trailing segments after its last contact phalanx,
     and every subtree that the reach rule cuts adds only segments that touch nothing), so no grasp

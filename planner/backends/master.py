@@ -14,7 +14,7 @@ Master MILP (highspy directly, ``addCol`` / ``addRow`` between rounds; SCIP sele
 * joint equilibrium within the verifier's tolerance: the force sum, and for a cylinder the
   (x, y) moment sum about the centre (a frictionless normal in the plane ``z = h`` through the
   axis has moment ``h (-n_y, n_x, 0)``), each lie in the regular octagon circumscribing the disc
-  of radius ``10 tol`` (the verifier's 2-norm rule, SPEC section 3);
+  of radius ``10 tol`` (the verifier's 2-norm rule, docs/conventions.md, what a grasp is);
 * non-triviality: some ``alpha = 1`` (a binary ``z`` per contact, ``alpha >= z``, ``sum z >= 1``):
   the verifier's "the largest alpha is 1", so near-balanced small forces are not mistaken for a
   grasp at soft tolerances;
@@ -22,7 +22,7 @@ Master MILP (highspy directly, ``addCol`` / ``addRow`` between rounds; SCIP sele
   ``eps (+-1, +-1)`` exactly (planner.contact's L-inf margin, one LP corner per block);
 * ``min_phalanges``: cost = the fewest extended phalanges among a group's members.
 
-Friction and loads (SPEC section 7). Each contact column gets tangential columns ``beta`` (and
+Friction and loads (docs/conventions.md, friction). Each contact column gets tangential columns ``beta`` (and
 on a cylinder ``gamma``) in ``[-mu, mu]``; the planar wedge ``|beta| <= mu alpha`` is two exact
 rows, the cylinder's cone ``|(beta, gamma)| <= mu alpha`` is relaxed to the circumscribed
 octagon (8 rows), an outer pyramid, so the master stays a relaxation and ``infeasible`` a
@@ -49,23 +49,12 @@ Every proposal is checked in full: exact crossing of the chosen members, alphas 
 proposal whose contacts do not balance is cut by a no-good on its groups (all their members
 share the normals); any other rejection by a no-good on its members.
 
-Why ``infeasible`` is a proof. (1) Completeness of the columns: a valid grasp uses, on each
-finger, a configuration that is valid alone; dropping its segments after the last contact
-phalanx keeps every contact and removes segments, so it stays valid (no new penetration,
-self-intersection or crossing; the same contacts balance with the same alphas; it has fewer
-phalanges and the same margin). So some grasp uses only listed candidates, for every objective.
-The candidate search drops a configuration only by that rule (the reach rule of the
-enumeration: a subtree whose segments cannot touch the object is dominated by its root) and by
-canonical rotations (same geometry); no cone dominance between groups is used. (2) The master
-is a relaxation on those candidates: any grasp on them gives a feasible point (its groups,
-its alphas, which satisfy the octagon rows because they satisfy the 2-norm rule, and one of
-which is 1), and unexpanded groups drop the crossing rows, expanded ones state
-exactly the crossings. (3) Cuts remove only selections that the checks rejected: a group
-no-good only where the contacts of those groups cannot balance. Hence an infeasible master
-means no grasp. Likewise the master's optimum bounds every grasp's objective, so a proposal
-that passes the checks at a proven master optimum is optimal (``min_phalanges`` costs are the
-members' true phalanx counts once a group's chosen member is the cheapest one: unexpanded groups
-use their first member, which is the cheapest).
+Why ``infeasible`` is a proof (the full argument, with the tolerance bands, is docs/proofs.md
+section 4): the columns are complete (dropping a grasp's segments after its last contact keeps
+it valid); the master is a relaxation on them (contacts at the middle of the arm band,
+balance rows widened over each group's normal spread and the band); cuts remove only what was
+proven impossible (a group no-good only when forces are excluded for every member at every
+arm, else a member no-good).
 """
 
 from __future__ import annotations

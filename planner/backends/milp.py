@@ -1,6 +1,6 @@
 """The mixed-integer LINEAR grasp model, built with cvxpy, solved by HiGHS (default) or SCIP.
 
-Formulation (per interacting finger; SPEC sections 1 and 3):
+Formulation (per interacting finger; docs/conventions.md):
 
 * Kinematics as a layered graph. The orientation state after phalanx k is m_k (mod q when
   omega = 2 pi p / q, else m_k in 0..k). Each phalanx has one binary arc per
@@ -21,7 +21,7 @@ Formulation (per interacting finger; SPEC sections 1 and 3):
   sub-pattern that causes them (the geometry of phalanges i..j depends only on u_i..u_j and
   v_{i+1}..v_j up to a rigid motion; a prefix determines absolute positions). Then re-solve.
 * Big-M constants come from exact per-layer, per-state support functions of the reachable set
-  (dynamic programming), inflated by 0.1 % + 1e-6 (MILP-NOTES pitfall 1); rows and contacts that
+  (dynamic programming), inflated by 0.1 % + 1e-6 (docs/milp.md pitfall 1); rows and contacts that
   the bounds rule out are dropped before solving.
 * Symmetry breaking: inside a block of retracted phalanges rotations come first
   (v_{k+1} <= v_k + u_k), and there is no rotation after the last extended phalanx.
@@ -57,7 +57,7 @@ SOLVERS = {s: s.upper() for s in METHOD_SOLVERS}
 MAX_PERIOD = 64
 BIG_M_INFLATE = 1.001
 BIG_M_ABS = 1e-6
-#: HiGHS's and SCIP's feasibility tolerance for this model (MILP-NOTES pitfall 2)
+#: HiGHS's and SCIP's feasibility tolerance for this model (docs/milp.md pitfall 2)
 FEAS_TOL = 1e-7
 #: a ``max_margin`` round asks for a margin at least this much above the best true margin found.
 #: It must be well above ``FEAS_TOL``: a step equal to the tolerance lets the solver return the
@@ -108,7 +108,7 @@ class _Rows:
     def row(self, coefs: dict[int, float], lo: float, hi: float) -> None:
         r = len(self.rlo)
         for j, c in coefs.items():
-            if abs(c) > 1e-13:  # MILP-NOTES pitfall 4: no round-off coefficients
+            if abs(c) > 1e-13:  # docs/milp.md pitfall 4: no round-off coefficients
                 self.ri.append(r)
                 self.ci.append(j)
                 self.vals.append(float(c))
@@ -476,7 +476,7 @@ class MilpBackend:
         except SolverFailed:
             raise
         except cp.error.SolverError as exc:
-            # SCIP stopping at its time limit without an incumbent raises (MILP-NOTES pitfall 5)
+            # SCIP stopping at its time limit without an incumbent raises (docs/milp.md pitfall 5)
             if "time" in str(exc).lower() or time.monotonic() - t_call >= 0.95 * t_lim:
                 return Status.TIMEOUT, None
             raise SolverFailed(f"SCIP failed: {exc}") from exc
@@ -506,7 +506,7 @@ class MilpBackend:
             if self.solver == "highs":
                 opts = {
                     "time_limit": t_lim,
-                    "threads": 1,  # MILP-NOTES pitfall 5: pass it on every solve
+                    "threads": 1,  # docs/milp.md pitfall 5: pass it on every solve
                     "mip_feasibility_tolerance": FEAS_TOL,
                     "mip_rel_gap": 1e-6,
                     "random_seed": 0,

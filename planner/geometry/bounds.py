@@ -138,7 +138,7 @@ def gap_eps(tol: float) -> float:
 
 @dataclass(frozen=True)
 class EquilibriumTest:
-    """The half-plane relaxation of a problem's balance (SPEC sections 3 and 7), sound for
+    """The half-plane relaxation of a problem's balance (docs/conventions.md), sound for
     friction and loads.
 
     Forces ``alpha n + beta t (+ gamma e_z)`` in a cone of half angle ``phi = atan(mu)`` have
