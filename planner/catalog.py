@@ -55,7 +55,16 @@ import numpy as np
 
 from .contact import contact_candidates, grasp_margin, solve_alphas
 from .deadline import Deadline, DeadlineReached
-from .geometry import balanced, gap_eps, meet_eps, new_segment_meets, normal_angle, penetrates, touch
+from .geometry import (
+    balanced,
+    gap_eps,
+    meet_eps,
+    new_segment_meets,
+    normal_angle,
+    penetrates,
+    penetration_interval,
+    touch,
+)
 from .kinematics import direction_table, orientation_period, phalanx_lengths
 from .schema import Finger, Problem
 from .verify import verify
@@ -193,41 +202,6 @@ def _balanced_contacts(node: _Node, c: np.ndarray, r: np.ndarray) -> np.ndarray:
     return clear & balanced(ang, eps=gap_eps(TOL)) & (touching.sum(axis=1) >= 2)
 
 
-def _stadium(m0: complex, d: complex, a: complex, b: complex, rho: float) -> tuple[float, float] | None:
-    """The open interval of s with dist(m0 + s d, [a, b]) < rho, or None (|d| = 1)."""
-    if rho <= 0:
-        return None
-    lo, hi = math.inf, -math.inf
-    for q in (a, b):  # the two discs
-        s0 = ((q - m0) * d.conjugate()).real
-        perp = abs(((q - m0) * d.conjugate()).imag)
-        if perp < rho:
-            h = math.sqrt(rho * rho - perp * perp)
-            lo, hi = min(lo, s0 - h), max(hi, s0 + h)
-    seg = b - a
-    length = abs(seg)
-    if length > 0:  # the rectangle: |n_k . (c - a)| < rho and 0 <= d_k . (c - a) <= L, both linear in s
-        dk = seg / length
-        nk = dk * 1j
-        ivs = []
-        for w, lo_b, hi_b in ((nk, -rho, rho), (dk, 0.0, length)):
-            base = ((m0 - a) * w.conjugate()).real
-            slope = (d * w.conjugate()).real
-            if abs(slope) < 1e-15:
-                if not (lo_b < base < hi_b or (w is dk and lo_b <= base <= hi_b)):
-                    ivs = None
-                    break
-                ivs.append((-math.inf, math.inf))
-            else:
-                s1, s2 = (lo_b - base) / slope, (hi_b - base) / slope
-                ivs.append((min(s1, s2), max(s1, s2)))
-        if ivs:
-            rlo, rhi = max(iv[0] for iv in ivs), min(iv[1] for iv in ivs)
-            if rlo < rhi:
-                lo, hi = min(lo, rlo), max(hi, rhi)
-    return (lo, hi) if lo < hi else None
-
-
 def _family_candidates(fm: _Finger, node: _Node) -> list[tuple[complex, complex, float, complex]]:
     """Maximal centre intervals (end, end, r, middle) for every parallel pair of the node's segments."""
     e = len(node.idx)
@@ -255,7 +229,7 @@ def _family_candidates(fm: _Finger, node: _Node) -> list[tuple[complex, complex,
                 continue
             cuts = []
             for t in range(e):
-                iv = _stadium(m0, dd, sa[t], sb[t], r - TOL)
+                iv = penetration_interval(m0, dd, sa[t], sb[t], r, TOL)
                 if iv is not None:
                     cuts.append(iv)
             pieces = [(lo, hi)]

@@ -82,6 +82,47 @@ def penetrates(center, r, tol: float, a=None, b=None, dist=None):
     return dist < r - tol
 
 
+def penetration_interval(m0: complex, d: complex, a: complex, b: complex, r: float,
+                         tol: float) -> tuple[float, float] | None:
+    """The no-penetration rule for a disc of radius ``r`` whose centre moves on the line
+    ``m0 + s d`` (``|d| = 1``): the open interval of ``s`` at which the segment ``[a, b]``
+    penetrates it (its distance from the centre below ``r - tol``: the centres within
+    ``r - tol`` of a segment form a convex stadium, which a line cuts in one open interval), or
+    None. The catalog's family rows are the intervals that no segment cuts."""
+    rho = r - tol
+    if rho <= 0:
+        return None
+    lo, hi = math.inf, -math.inf
+    for q in (a, b):  # the two discs
+        s0 = ((q - m0) * d.conjugate()).real
+        perp = abs(((q - m0) * d.conjugate()).imag)
+        if perp < rho:
+            h = math.sqrt(rho * rho - perp * perp)
+            lo, hi = min(lo, s0 - h), max(hi, s0 + h)
+    seg = b - a
+    length = abs(seg)
+    if length > 0:  # the rectangle: |n_k . (c - a)| < rho and 0 <= d_k . (c - a) <= L, both linear in s
+        dk = seg / length
+        nk = dk * 1j
+        ivs = []
+        for w, lo_b, hi_b in ((nk, -rho, rho), (dk, 0.0, length)):
+            base = ((m0 - a) * w.conjugate()).real
+            slope = (d * w.conjugate()).real
+            if abs(slope) < 1e-15:
+                if not (lo_b < base < hi_b or (w is dk and lo_b <= base <= hi_b)):
+                    ivs = None
+                    break
+                ivs.append((-math.inf, math.inf))
+            else:
+                s1, s2 = (lo_b - base) / slope, (hi_b - base) / slope
+                ivs.append((min(s1, s2), max(s1, s2)))
+        if ivs:
+            rlo, rhi = max(iv[0] for iv in ivs), min(iv[1] for iv in ivs)
+            if rlo < rhi:
+                lo, hi = min(lo, rlo), max(hi, rhi)
+    return (lo, hi) if lo < hi else None
+
+
 def depth(center, r, a, b):
     """How far a segment enters the disc: ``max(0, r - dist(C, [a, b]))``."""
     return np.maximum(0.0, r - point_segment_distance(center, np.asarray(a), np.asarray(b)))

@@ -1,0 +1,78 @@
+"""planner.geometry: the rules agree with each other wherever two of them decide the same thing."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.geometry import (
+    arm_interval,
+    contact_miss,
+    depth,
+    penetrates,
+    penetration_interval,
+    point_segment_distance,
+    touch,
+)
+
+
+def test_the_penetration_interval_is_where_the_segment_penetrates():
+    """The catalog's interval of centres along a line agrees with the no-penetration rule at
+    sampled centres (away from its ends, where rounding decides)."""
+    rng = np.random.default_rng(5)
+    checked = 0
+    for _ in range(300):
+        a, b = complex(*rng.normal(size=2)), complex(*rng.normal(size=2))
+        m0 = complex(*rng.normal(size=2))
+        ang = rng.uniform(0, 2 * math.pi)
+        d = complex(math.cos(ang), math.sin(ang))
+        r, tol = float(rng.uniform(0.1, 1.5)), 1e-3
+        iv = penetration_interval(m0, d, a, b, r, tol)
+        for s in np.linspace(-4, 4, 81):
+            c = m0 + s * d
+            inside = iv is not None and iv[0] + 1e-9 < s < iv[1] - 1e-9
+            outside = iv is None or s < iv[0] - 1e-9 or s > iv[1] + 1e-9
+            hit = bool(penetrates(c, r, tol, a, b))
+            if inside:
+                assert hit
+            elif outside:
+                assert not hit
+            checked += 1
+    assert checked > 20000
+
+
+def test_depth_penetration_and_the_contact_rule_share_one_distance():
+    rng = np.random.default_rng(6)
+    a = rng.normal(size=200) + 1j * rng.normal(size=200)
+    b = a + rng.normal(size=200) + 1j * rng.normal(size=200)
+    c, r, tol = 0.1 + 0.2j, 0.8, 1e-2
+    dist = point_segment_distance(c, a, b)
+    assert np.array_equal(depth(c, r, a, b), np.maximum(0.0, r - dist))
+    assert np.array_equal(penetrates(c, r, tol, a, b), dist < r - tol)
+    ok, _foot, dist2 = touch(c, r, tol, a, b)
+    assert np.array_equal(dist, dist2)
+    for i in np.flatnonzero(~ok & (np.abs(dist - r) <= tol)):
+        kind, amount = contact_miss(c, r, tol, complex(a[i]), complex(b[i]))
+        assert kind == "foot_outside" and amount > tol
+
+
+def test_every_contacts_foot_lies_in_the_arm_band():
+    """The arm band is what the contact rule allows: feet of accepted contacts never leave it."""
+    rng = np.random.default_rng(7)
+    r, tol = 1.0, 1e-2
+    lo, hi = arm_interval(r, tol)
+    n = 20000
+    ang = rng.uniform(0, 2 * math.pi, n)
+    arm = rng.uniform(r - 2 * tol, r + 2 * tol, n)
+    normal = np.exp(1j * ang)
+    foot = -arm * normal
+    along = rng.uniform(-0.02, 0.02, n)  # the foot up to 2 tol past an end
+    t = 1j * normal
+    a = foot + along * t
+    b = a + rng.uniform(0.0, 0.5, n) * t
+    ok, feet, _dist = touch(0j, r, tol, a, b)
+    assert ok.sum() > 1000
+    d = np.abs(feet[ok])
+    assert d.min() >= lo - 1e-12 and d.max() <= hi + 1e-12
+    assert d.min() < r - tol  # the band's lower end is below r - tol: the foot can be past an end
