@@ -146,12 +146,6 @@ class _Box:
         self.add(c.real - r, c.imag - r)
         self.add(c.real + r, c.imag + r)
 
-    def union(self, other: _Box) -> None:
-        if other.empty:
-            return
-        self.add(other.xmin, other.ymin)
-        self.add(other.xmax, other.ymax)
-
     @property
     def empty(self) -> bool:
         return not self.xmin <= self.xmax

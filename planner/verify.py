@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from .contact import E_Z, contact_from_foot, wrench_of
-from .geometry import Disc, fingers_cross, penetrates, residual_limit, self_intersections, touch
+from .geometry import Disc, fingers_cross, residual_limit, self_intersections
 from .kinematics import junctions
 from .schema import GraspSpec, Problem, parse_grasp, parse_problem
 
@@ -185,10 +185,10 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
             extended = bool(fc.u[k])
             is_contact = False
             if extended and meets:
-                touching, foot, dist = touch(center, r, tol, complex(a), complex(b))  # the contact rule
+                touching, foot, dist = section.touch(complex(a), complex(b), tol)  # the contact rule
                 seg_dist = float(dist)
                 clearances.append(seg_dist - r)
-                if penetrates(center, r, tol, dist=seg_dist):
+                if section.penetrates(None, None, tol, dist=seg_dist):
                     bad("penetration", f.name, ph, r - seg_dist,
                         f"{f.name} phalanx {ph} enters the object by {r - seg_dist:.3g}")
                 is_contact = bool(touching)

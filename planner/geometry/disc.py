@@ -162,19 +162,11 @@ def arm_interval(r: float, tol: float) -> tuple[float, float]:
 class Disc:
     """A disc section (centre ``C``, radius ``r``; arrays broadcast): the rules above bound to it.
 
-    This is the shape interface: a new section implements the same methods (distance of a
-    segment, the contact rule, penetration, depth, normals, the arm band)."""
+    This is the shape interface the verifier uses: a new section implements the same methods
+    (the contact rule, penetration, depth, why a segment is no contact, the arm band)."""
 
     center: complex
     radius: float
-
-    @property
-    def size(self) -> float:
-        """``R = max |x - C|`` over the section (quality scales moments by it)."""
-        return self.radius
-
-    def distance(self, a, b):
-        return point_segment_distance(self.center, a, b)
 
     def touch(self, a, b, tol: float, dist=None):
         return touch(self.center, self.radius, tol, a, b, dist)
@@ -187,9 +179,6 @@ class Disc:
 
     def contact_miss(self, a: complex, b: complex, tol: float) -> tuple[str, float]:
         return contact_miss(self.center, self.radius, tol, a, b)
-
-    def normal_angle(self, foot):
-        return normal_angle(self.center, foot)
 
     def arm_interval(self, tol: float) -> tuple[float, float]:
         return arm_interval(self.radius, tol)
