@@ -189,9 +189,15 @@ class MethodSummary(_Response):
     max_phalanges: int | None = Field(description="largest K it accepts (null: up to the schema's limit)")
 
 
+class ObjectiveSummary(_Response):
+    name: str
+    summary: str
+
+
 class MethodList(_Response):
     auto: str = Field(description="how method auto routes")
     methods: list[MethodSummary]
+    objectives: list[ObjectiveSummary] = Field(description="every objective (options.objective)")
 
 
 class Fallback(_Response):

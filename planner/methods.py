@@ -28,6 +28,13 @@ class Objective(StrEnum):
 
 #: every objective a problem may ask for
 OBJECTIVES: tuple[str, ...] = tuple(o.value for o in Objective)
+#: what each objective means, in a few words (GET /v1/methods, the viewer's choices)
+OBJECTIVE_SUMMARIES: dict[str, str] = {
+    Objective.FEASIBLE: "any grasp",
+    Objective.MIN_PHALANGES: "fewest extended phalanges",
+    Objective.MAX_MARGIN: "largest frictionless force margin",
+    Objective.MAX_QUALITY: "largest epsilon quality (epsilon_l1, with friction and load)",
+}
 #: the MILP solvers, the first the default
 SOLVERS: tuple[str, ...] = ("highs", "scip")
 #: "auto" is not a backend: the facade routes it through :func:`route`

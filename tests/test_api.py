@@ -25,7 +25,7 @@ from api.limits import KILL_GRACE_S, MAX_FAMILY_DEPTH, MAX_REACHABLE_DEPTH
 from api.pool import Overloaded, TaskTimeout, WorkerPool
 from api.testing import serve
 from planner.kinematics import junctions_3d
-from planner.methods import method_names
+from planner.methods import OBJECTIVES, method_names
 from planner.schema import Finger
 from planner.theory import circle_problem, primary_report, reachable_endpoints
 from planner.verify import verify
@@ -113,6 +113,9 @@ def test_methods_lists_the_registry(client: TestClient) -> None:
     assert not by_name["minlp"]["proves_infeasibility"]
     assert by_name["bruteforce"]["max_fingers"] == 1 and by_name["bruteforce"]["max_phalanges"] == 14
     assert "master" in data["auto"]
+    # one finger with friction, a load or max_quality: the fallback is the master (the MILP plans none)
+    assert "with friction, a load or max_quality: enumeration (master as the fallback)" in data["auto"]
+    assert [o["name"] for o in data["objectives"]] == list(OBJECTIVES) and all(o["summary"] for o in data["objectives"])
 
 
 def test_problems(client: TestClient) -> None:

@@ -4,10 +4,10 @@ from fastapi import APIRouter
 from starlette.exceptions import HTTPException
 
 import problems
-from planner.methods import METHODS, describe_auto
+from planner.methods import METHODS, OBJECTIVE_SUMMARIES, describe_auto
 from planner.schema import Problem
 
-from ..models import ErrorResponse, MethodList, MethodSummary, ProblemList, ProblemSummary
+from ..models import ErrorResponse, MethodList, MethodSummary, ObjectiveSummary, ProblemList, ProblemSummary
 
 router = APIRouter(tags=["problems"])
 
@@ -19,7 +19,8 @@ async def get_methods() -> MethodList:
         auto=describe_auto(),
         methods=[MethodSummary(name=m.name, summary=m.summary, proves_infeasibility=m.proves_infeasibility,
                                exact=m.exact, solvers=list(m.solvers), max_fingers=m.max_fingers,
-                               max_phalanges=m.max_phalanges) for m in METHODS])
+                               max_phalanges=m.max_phalanges) for m in METHODS],
+        objectives=[ObjectiveSummary(name=name, summary=text) for name, text in OBJECTIVE_SUMMARIES.items()])
 
 
 @router.get("/problems", operation_id="list_problems", response_model=ProblemList, summary="The bundled problems")

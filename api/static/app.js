@@ -217,7 +217,7 @@
   // bundled problems
   // ------------------------------------------------------------------------------------------
 
-  // the method choices come from the server's registry (GET /v1/methods): one list of methods
+  // the method and objective choices come from the server's registry (GET /v1/methods)
   async function loadMethods() {
     const result = await api("GET", "/v1/methods");
     if (!result.ok) return;
@@ -232,6 +232,15 @@
       el.method.appendChild(option);
     }
     el.method.value = keep || "auto";
+    // the objectives too: one list, the registry's
+    const keepObjective = el.objective.value;
+    el.objective.innerHTML = "";
+    for (const o of result.data.objectives || []) {
+      const option = new Option(o.name, o.name);
+      option.title = o.summary;
+      el.objective.appendChild(option);
+    }
+    el.objective.value = keepObjective || "feasible";
   }
 
   async function loadList() {
