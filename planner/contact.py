@@ -50,6 +50,7 @@ from .geometry import (
     search_limit,
     tangent,
     touch,
+    verifier_noise,
     widening,
 )
 from .kinematics import junctions
@@ -171,6 +172,16 @@ def representative_arm(problem: Problem) -> tuple[float, float]:
     return 0.5 * (lo + hi), 0.5 * (hi - lo)
 
 
+def exclusion_limit(problem: Problem, contacts: Sequence[ContactCandidate]) -> float:
+    """The residual a proof that no forces balance these contacts must exclude: the verifier's
+    bound with float noise (geometry.proof_limit) and the verifier's per-contact slack on alphas
+    and cones (geometry.verifier_noise)."""
+    c3 = np.array(problem.object.center_3d)
+    mu = max((c.mu for c in contacts), default=0.0)
+    arm = max((float(np.linalg.norm(c.point - c3)) for c in contacts), default=0.0)
+    return proof_limit(problem) + verifier_noise(len(contacts), mu, arm)
+
+
 def contact_widening(problem: Problem, contacts: Sequence[ContactCandidate], spread: Sequence[float],
                      arm_half: float) -> np.ndarray:
     """:func:`planner.geometry.widening` of these contacts (their mu, plane heights and arms):
@@ -287,7 +298,7 @@ def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
     if not contacts:
         return True
     a = wrench_matrix(problem, contacts)
-    limit = proof_limit(problem)
+    limit = exclusion_limit(problem, contacts)
     for c in range(a.shape[1]):
         if check is not None:
             check()
@@ -584,7 +595,7 @@ def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
     are within those bounds of these: a whole group of configurations at once."""
     if problem.frictionless:
         return alphas_excluded(problem, contacts, check, widen)
-    lim = proof_limit(problem)
+    lim = exclusion_limit(problem, contacts)
     if not contacts:
         load = np.asarray(problem.options.load.vector, dtype=float)
         return bool(np.linalg.norm(load[:3]) > lim or np.linalg.norm(load[3:]) > lim) if problem.has_load else True

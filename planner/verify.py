@@ -33,14 +33,9 @@ from typing import Any
 import numpy as np
 
 from .contact import E_Z, contact_from_foot, wrench_of
-from .geometry import Disc, fingers_cross, residual_limit, self_intersections
+from .geometry import ALPHA_EPS, Disc, fingers_cross, residual_limit, self_intersections
 from .kinematics import junctions
 from .schema import GraspSpec, Problem, parse_grasp, parse_problem
-
-#: alphas are checked as docs/conventions.md, what a grasp is states them (in [0, 1], the largest exactly 1) up to
-#: floating-point noise, not up to the geometric tolerance: a planner's relaxation can then be
-#: exact about them (the tolerance is for lengths and residuals)
-ALPHA_EPS = 1e-9
 
 
 @dataclass(frozen=True)

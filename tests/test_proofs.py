@@ -133,6 +133,42 @@ def test_a_group_that_balances_only_within_the_prunes_slack_stays_an_option():
     assert all(any(u) for u, _v, _a in res.grasps[0].candidate.fingers.values())
 
 
+def _nearly_balanced_finger(delta: float, tol: float) -> dict:
+    """Finger A touches a circle with phalanges 1 and 3, whose normals miss being antipodal by
+    ``delta`` (omega = pi/2 + delta/2); finger B, far away, never touches. A alone is a grasp
+    whenever the verifier's 10 tol absorbs the residual ``delta``."""
+    from scipy.optimize import brentq
+
+    om = math.pi / 2 + delta / 2
+    lengths = [2.0, 1.0, 2.0]
+    x2 = complex(2, 0) + lengths[1] * complex(math.cos(om), -math.sin(om))
+    d3 = complex(math.cos(2 * om), -math.sin(2 * om))
+
+    def gap(r: float) -> float:
+        return abs(((complex(1.0, -r) - x2) * d3.conjugate()).imag) - r
+
+    r = brentq(gap, 0.2, 0.9)
+    a = {"name": "A", "rho": 2.0, "omega": om, "phalanges": 3, "lengths": lengths, "base": [0, 0, 0]}
+    b = {"name": "B", "rho": 2.0, "omega": 1.0, "phalanges": 1, "lengths": [0.1], "base": [50, 50, 0]}
+    return {"name": "nearly-balanced", "hand": {"fingers": [a, b]},
+            "object": {"shape": "circle", "center": [1.0, -r], "radius": r},
+            "options": {"tolerance": tol, "time_limit": 20}}
+
+
+@pytest.mark.parametrize("delta,tol", [(4e-4, 1e-4), (5e-6, 1e-6)])
+def test_a_finger_balanced_within_the_tolerance_is_tried_alone(delta, tol):
+    """(Found in review.) The combination search needs two fingers, so a finger that is a grasp
+    alone must be tried alone; the test for "may be a grasp alone" used the fixed 1e-7 rad slack,
+    not the verifier's tolerance, and the enumeration answered ``infeasible``."""
+    data = _nearly_balanced_finger(delta, tol)
+    grasp = {"fingers": [{"name": "A", "u": [1, 1, 1], "v": [0, 1, 1], "alpha": [1.0, 0.0, 1.0]},
+                         {"name": "B", "u": [0], "v": [0], "alpha": [0.0]}]}
+    from planner.verify import verify
+
+    assert verify(data, grasp).valid
+    assert answers(data) == {"master": "optimal", "enumeration": "optimal"}
+
+
 def test_the_arm_band_and_the_widening_bound_what_members_can_do():
     lo, hi = arm_interval(1.0, 0.01)
     assert hi == 1.01 and lo == pytest.approx(math.sqrt(0.99**2 - 0.01**2))

@@ -108,6 +108,7 @@ from ..geometry import (
     sector_of,
     signature_order,
     touch,
+    verifier_noise,
     widening,
 )
 from ..kinematics import direction_table, orientation_period, phalanx_lengths
@@ -478,7 +479,7 @@ class EnumerationBackend:
         self.chunk = chunk
         self._gap_eps = GAP_EPS
         self._tol = 1e-6
-        self._residual_limit = self._proof_limit = 0.0  # set per problem by solve()
+        self._residual_limit = self._proof_limit = self._radius = 0.0  # set per problem by solve()
         self._plain = True
         self._eq = EquilibriumTest(GAP_EPS, None, True, 2)
 
@@ -493,6 +494,7 @@ class EnumerationBackend:
         self._tol = problem.tol
         self._residual_limit = residual_limit(problem)
         self._proof_limit = proof_limit(problem)
+        self._radius = problem.object.radius
         self._plain = problem.frictionless
         self._eq = EquilibriumTest.of(problem)
         objective = options.objective
@@ -710,10 +712,11 @@ class EnumerationBackend:
                 g = groups.get(key)
                 if g is None:
                     lo, width, bal = sector_of(c["ang"])
-                    # "self": its normals alone balance (frictionless); "alone": it may be a grasp
-                    # by itself (friction / load: the relaxation of EquilibriumTest)
-                    alone = bal if plain else bool(eq.holds(np.asarray(c["ang"]))[0]) and (
-                        len(c["ang"]) >= eq.min_contacts)
+                    # "self": its normals span no open half plane (then its cone is the plane);
+                    # "alone": it may be a grasp by itself, by the half-plane test with the slack
+                    # for the verifier's tolerance (EquilibriumTest; with friction and loads its
+                    # relaxation), so that a finger balanced within 10 tol is tried alone
+                    alone = bool(eq.holds(np.asarray(c["ang"]))[0]) and len(c["ang"]) >= eq.min_contacts
                     g = {"finger": i, "members": [], "nphal": c["nphal"], "lo": lo, "width": width,
                          "self": bal, "alone": alone,
                          "ang": np.asarray(c["ang"], dtype=float)[signature_order(c["ang"])]}
@@ -893,7 +896,8 @@ class EnumerationBackend:
         height = np.concatenate([np.full(len(g["ang"]), heights[i]) for i, g in groups])
         e = widening(0.0, height, 0.0, spread, 0.0, True)  # frictionless: (e_F, e_M) per contact
         e_rows = np.vstack([np.tile(e[:, 0], (2, 1)), np.tile(e[:, 1], (2, 1))])
-        lim = self._proof_limit
+        arm = self._radius + self._tol + max(abs(h) for h in height)
+        lim = self._proof_limit + verifier_noise(w.shape[1], 0.0, arm)  # and the verifier's alpha slack
         a_ub = np.vstack([w - e_rows, -w - e_rows, -np.ones((1, w.shape[1]))])
         b_ub = np.concatenate([np.full(2 * w.shape[0], lim), [-1.0]])
         res = linprog(c=np.zeros(w.shape[1]), A_ub=a_ub, b_ub=b_ub, bounds=[(0.0, 1.0)] * w.shape[1],

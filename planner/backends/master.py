@@ -30,8 +30,9 @@ proof; every proposal is then solved on the exact cone (contact.solve_forces, cl
 verified. The balance rows are the object's wrench rows (a circle ``fx, fy, mz``; a cylinder
 all six) plus the load, each within the verifier's bound (a box around its 2-norm balls); with
 a load there is no full-modulus row. ``max_quality``: every group combination that has a
-grasp is visited once (its members share the contacts, hence ``epsilon_l1``; a group no-good
-follows each), so when the master turns infeasible the best one seen is optimal; at the time
+grasp is visited once without friction (its members share the wrenches, hence ``epsilon_l1``;
+a group no-good follows each), every member with friction (its arms change its moments: a
+member no-good), so when the master turns infeasible the best one seen is optimal; at the time
 limit the best so far is ``feasible``. On a cylinder with friction it is the 8-edge lower
 bound of ``epsilon_l1`` that is maximised.
 
@@ -46,8 +47,9 @@ this row is exactly "a crosses none of the chosen", one row per member instead o
 
 Every proposal is checked in full: exact crossing of the chosen members, alphas from
 :func:`planner.contact.solve_forces` on the verifier's contact set, then the verifier. A
-proposal whose contacts do not balance is cut by a no-good on its groups (all their members
-share the normals); any other rejection by a no-good on its members.
+proposal whose contacts do not balance is cut by a no-good on its groups only when that is
+proven for every member at every arm (contact.forces_excluded on the groups' representatives,
+widened), else by a no-good on its members; any other rejection by a no-good on its members.
 
 Why ``infeasible`` is a proof (the full argument, with the tolerance bands, is docs/proofs.md
 section 4): the columns are complete (dropping a grasp's segments after its last contact keeps
@@ -90,6 +92,7 @@ from ..geometry import (
     proof_limit,
     segment_boxes,
     signature_order,
+    verifier_noise,
 )
 from ..methods import Objective, method_info
 from ..result import Candidate, candidate_with_forces
@@ -247,14 +250,14 @@ class _Master:
             m.add_row(lo, math.inf, idx + wi, val + wv)
 
         if plain:
-            lim = proof_limit(self.problem)  # the verifier's 10 tol, and float noise
+            lim = self._limit()  # the verifier's 10 tol, and float noise
             for block, pair in enumerate(((0, 1), (2, 3)) if self.cyl else ((0, 1),)):
                 (ix, vx), (iy, vy) = rows[pair[0]], rows[pair[1]]
                 for dx, dy in OCTAGON:
                     balance_row(ix + iy, [dx * c for c in vx] + [dy * c for c in vy], block, -lim, lim)
         else:
             # every component of sum W x + load within the verifier's bound (a box around its balls)
-            lim = proof_limit(self.problem)
+            lim = self._limit()
             load = load_rows(self.problem)
             nforce = 2 if len(rows) == 3 else 3
             for r, (idx, val) in enumerate(rows):
@@ -279,6 +282,16 @@ class _Master:
                     m.add_row(0.0, 0.0, idx, val)
         self.st["master_columns"] = m.ncols
         self.st["master_rows"] = m.nrows
+
+    def _limit(self) -> float:
+        """The balance rows' bound: the verifier's, with float noise (geometry.proof_limit) and
+        its per-contact slack on alphas and cones for as many contacts as a selection can have
+        (geometry.verifier_noise)."""
+        problem = self.problem
+        contacts = sum(max((len(g.ang) for g in glist), default=0) for glist in self.groups)
+        mu = max((problem.friction_of(f) for f in self.fingers), default=0.0)
+        arm = problem.object.radius + problem.tol + max((abs(h) for h in self.heights), default=0.0)
+        return proof_limit(problem) + verifier_noise(contacts, mu, arm)
 
     def _cone_columns(self, i: int, c: Any, alpha_col: int, rows: list[tuple[list[int], list[float]]]) -> None:
         """Friction / load: the force components of contact ``c`` (a representative, see

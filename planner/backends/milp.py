@@ -42,7 +42,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from ..contact import alphas_for
-from ..geometry import balanced, fingers_cross, gap_eps, penetrates, proof_limit, self_intersections
+from ..geometry import balanced, fingers_cross, gap_eps, penetrates, proof_limit, self_intersections, verifier_noise
 from ..kinematics import junctions, orientation_period, phalanx_lengths
 from ..methods import SOLVERS as METHOD_SOLVERS
 from ..methods import Objective, method_info
@@ -397,7 +397,8 @@ class MilpBackend:
         rows = 2 if obj.shape == "circle" else 4
         # the verifier accepts residuals up to 10 tol (2-norm): each component within that bound
         # (and float noise, geometry.proof_limit) is its relaxation (moment rows in scaled units)
-        lim = proof_limit(problem)
+        # and the verifier's per-contact alpha slack for as many contacts as phalanges (scaled arms <= 1)
+        lim = proof_limit(problem) + verifier_noise(sum(f.phalanges for f in fingers), 0.0, 1.0)
         slack = [lim, lim, lim / unit, lim / unit]
         for i in range(rows):
             if force_terms[i]:

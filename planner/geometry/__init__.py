@@ -15,6 +15,7 @@ and the renderer call these; none re-derives a rule. The arguments are in docs/p
 """
 
 from .bounds import (
+    ALPHA_EPS,
     GAP_EPS,
     TWO_PI,
     EquilibriumTest,
@@ -29,6 +30,7 @@ from .bounds import (
     search_limit,
     sector_of,
     signature_order,
+    verifier_noise,
     widening,
 )
 from .chain import (
@@ -68,13 +70,12 @@ from .plane import (
 )
 
 __all__ = [
-    "GAP_EPS", "MEET_RTOL", "TWO_PI", "Disc", "EquilibriumTest", "arm_interval", "balanced", "contact_miss",
-    "contact_normal",
-    "crossing", "crossing_matrix", "depth", "fingers_cross", "folds_back", "foot_parameter", "gap_eps",
-    "line_intersection", "meet_eps", "meets", "modulus", "new_segment_meets", "normal_angle", "normal_key",
-    "normal_key_xy", "normal_signature", "normal_spread", "pad_segments", "penetrates",
-    "penetration_interval", "point_line_distance",
-    "point_segment_distance", "proof_limit", "residual_limit", "search_limit", "sector_of", "segment_boxes",
-    "segment_segment_distance", "segments_intersect", "self_intersecting_batch", "self_intersections",
-    "signature_order", "tangent", "touch", "widening",
+    "ALPHA_EPS", "GAP_EPS", "MEET_RTOL", "TWO_PI", "Disc", "EquilibriumTest", "arm_interval", "balanced",
+    "contact_miss", "contact_normal", "crossing", "crossing_matrix", "depth", "fingers_cross", "folds_back",
+    "foot_parameter", "gap_eps", "line_intersection", "meet_eps", "meets", "modulus", "new_segment_meets",
+    "normal_angle", "normal_key", "normal_key_xy", "normal_signature", "normal_spread", "pad_segments",
+    "penetrates", "penetration_interval", "point_line_distance", "point_segment_distance", "proof_limit",
+    "residual_limit", "search_limit", "sector_of", "segment_boxes", "segment_segment_distance",
+    "segments_intersect", "self_intersecting_batch", "self_intersections", "signature_order", "tangent",
+    "touch", "verifier_noise", "widening",
 ]

@@ -38,6 +38,9 @@ TWO_PI = 2.0 * math.pi
 #: relative and absolute float slack a proof adds to the verifier's residual bound
 PROOF_RTOL = 1e-6
 PROOF_ATOL = 1e-9
+#: the verifier checks alphas (in [0, 1], the largest 1) and the friction cones up to this float
+#: noise, per contact, not up to the geometric tolerance
+ALPHA_EPS = 1e-9
 
 
 def residual_limit(problem: Problem) -> float:
@@ -54,6 +57,15 @@ def proof_limit(problem: Problem) -> float:
     """:func:`residual_limit` widened by float noise: a proof that no forces balance must exclude
     every residual up to this, so that rounding never turns a grasp into a false proof."""
     return residual_limit(problem) * (1.0 + PROOF_RTOL) + PROOF_ATOL
+
+
+def verifier_noise(count: int, mu: float, arm: float) -> float:
+    """How far the verifier's per-contact slack (:data:`ALPHA_EPS` on an alpha's range and on its
+    cone) can move the residuals of ``count`` contacts with friction up to ``mu`` at distances up
+    to ``arm`` from the centre: a verified force moves by at most ``ALPHA_EPS (2 + mu)`` when
+    clipped into ``[0, 1]`` and its exact cone, its moment by that times its arm. A proof over
+    exact alphas and cones adds this to :func:`proof_limit`."""
+    return count * ALPHA_EPS * (2.0 + mu) * max(1.0, arm)
 
 
 def search_limit(problem: Problem) -> float:
