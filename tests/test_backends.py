@@ -65,10 +65,12 @@ def test_milp_agrees_with_enumeration_on_random_instances(chunk):
 
 
 def test_minlp_finds_the_papers_primary_grasps():
-    """bonmin (casadi) is local: it may miss grasps, but it finds the papers' primary grasps."""
+    """bonmin (casadi) is local: it may miss grasps, but it finds the papers' primary grasps. It
+    stops at the first verified grasp, so the limit is generous: under a loaded parallel run its
+    multi-start once took longer than the conformance suite's 4 s on primary_2pi5."""
     for name in ("primary_2pi3_rho2", "rhombus_pi2", "primary_2pi5"):
         problem = Problem.model_validate(problems.load(name))
-        out = solve("minlp", None, problem)
+        out = solve("minlp", None, problem, time_limit_s=30.0)
         assert out.status == "optimal", name
         assert_all_valid(problem, out)
 

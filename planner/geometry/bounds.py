@@ -105,15 +105,17 @@ def normal_signature(angles) -> tuple[tuple[float, float], ...]:
 def normal_spread(rep, members) -> np.ndarray:
     """Per contact of a group's representative (angles ``rep``, in signature order), the largest
     distance ``|n_m - n_rep|`` between its unit normal and the same contact's normal in any
-    member (``members``: angle arrays of the same signature, any order). Rounding makes members
-    of one group differ by up to about ``1e-9``; a proof over the group widens by this."""
+    member (``members``: angle arrays of the same signature, any order; vectorised over the
+    members). Rounding makes members of one group differ by up to about ``1e-9``; a proof over
+    the group widens by this."""
     rep = np.asarray(rep, dtype=float)
-    out = np.zeros(rep.size)
-    for m in members:
-        m = np.asarray(m, dtype=float)
-        m = m[signature_order(m)]
-        out = np.maximum(out, 2.0 * np.abs(np.sin(0.5 * (m - rep))))
-    return out
+    if rep.size == 0 or len(members) == 0:
+        return np.zeros(rep.size)
+    m = np.array([np.asarray(x, dtype=float) for x in members]).reshape(len(members), rep.size)
+    # each member in signature order (the keys of normal_key: rounded cos, then rounded sin)
+    order = np.lexsort((np.round(np.sin(m), SIGNATURE_DECIMALS), np.round(np.cos(m), SIGNATURE_DECIMALS)), axis=-1)
+    m = np.take_along_axis(m, order, axis=1)
+    return np.max(2.0 * np.abs(np.sin(0.5 * (m - rep))), axis=0)
 
 
 def widening(mu, height, arm, spread, arm_half: float, cylinder: bool) -> np.ndarray:
