@@ -644,12 +644,17 @@ class EnumerationBackend:
                 ctx.check()
             u, v = fm.controls(recs.idx[i], recs.ms[i])
             config = self._full_config(ctx, {name: (u, v)})
-            contacts = contact_candidates(problem, config)
-            sig = wrench_key(problem, contacts)  # with friction the points count, not only the normals
+            contacts = None
+            if problem.has_friction:  # the points count, not only the normals: the contacts' key
+                contacts = contact_candidates(problem, config)
+                sig = wrench_key(problem, contacts)
+            else:  # one finger, one plane: its normals decide the wrenches (no contact search on a hit)
+                ang = recs.ang[i]
+                sig = normal_signature(ang[~np.isnan(ang)])
             margin = ctx.margin_cache.get(sig)
             if margin is None:
                 ctx.stats["lp_calls"] += 1
-                margin = score(problem, ctx.objective, contacts)
+                margin = score(problem, ctx.objective, contacts or contact_candidates(problem, config))
                 ctx.margin_cache[sig] = margin
             ctx.pending.append((-margin, int(recs.idx.shape[1]), len(ctx.pending), config))
 
