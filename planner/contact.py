@@ -49,7 +49,6 @@ from .geometry import (
     residual_limit,
     search_limit,
     tangent,
-    touch,
     verifier_noise,
     widening,
 )
@@ -67,6 +66,9 @@ class ContactCandidate:
     point: np.ndarray  # 3-D
     normal: np.ndarray  # 3-D, z = 0
     mu: float = 0.0  # Coulomb coefficient (docs/conventions.md, friction)
+    #: 0: a point contact; 1, 2: the ends of a line contact (p1 nearer the phalanx's start), each
+    #: with its own force; the two share the phalanx's modulus, alpha_1 + alpha_2 <= 1
+    end: int = 0
 
     @property
     def tangent(self) -> np.ndarray:
@@ -74,13 +76,24 @@ class ContactCandidate:
         return tangent(self.normal)
 
 
-def contact_at(problem: Problem, finger, k: int, a: complex, b: complex) -> ContactCandidate | None:
-    """The contact of phalanx ``k`` (1-based) of ``finger`` with segment ``[a, b]``, or None."""
-    obj = problem.object
-    ok, foot, _dist = touch(obj.center_c, obj.radius, problem.tol, complex(a), complex(b))
-    if not bool(ok):
-        return None
-    return contact_from_foot(problem, finger, k, complex(foot))
+def contact_at(problem: Problem, finger, k: int, a: complex, b: complex) -> list[ContactCandidate]:
+    """The contacts of phalanx ``k`` (1-based) of ``finger`` with segment ``[a, b]``: none, one
+    point contact, or the two ends of a line contact (the section's rule, planner.geometry)."""
+    return contacts_of_touch(problem, finger, k, problem.object.section.contacts([complex(a)], [complex(b)],
+                                                                               problem.tol)[0])
+
+
+def contacts_of_touch(problem: Problem, finger, k: int, touch) -> list[ContactCandidate]:
+    """A segment's verdict (planner.geometry.shapes.Touch) as contact candidates with their frames."""
+    if not touch.contact:
+        return []
+    if problem.object.round:
+        return [contact_from_foot(problem, finger, k, touch.points[0])]
+    n = touch.normal
+    mu = problem.friction_of(finger)
+    ends = (0,) if len(touch.points) == 1 else (1, 2)
+    return [ContactCandidate(finger.name, k, np.array([p.real, p.imag, finger.plane_z]),
+                             np.array([n.real, n.imag, 0.0]), mu, e) for p, e in zip(touch.points, ends, strict=True)]
 
 
 def contact_from_foot(problem: Problem, finger, k: int, p: complex) -> ContactCandidate:
@@ -102,19 +115,40 @@ def contact_from_angle(problem: Problem, finger, angle: float, arm: float | None
 
 
 def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidate]:
-    """Every extended phalanx that touches the object within tolerance (the contact rule, geometry.touch)."""
+    """Every contact of a configuration (the section's contact rule, planner.geometry): one per
+    touching phalanx, two for a line contact."""
     out: list[ContactCandidate] = []
+    section = problem.object.section
     for f in problem.hand.fingers:
         if f.name not in config or not problem.interacting(f):
             continue
         u, v = config[f.name]
         x = junctions(f, u, v)
-        for k in range(f.phalanges):
-            if u[k]:
-                c = contact_at(problem, f, k + 1, x[k], x[k + 1])
-                if c is not None:
-                    out.append(c)
+        ks = [k for k in range(f.phalanges) if u[k]]
+        if not ks:
+            continue
+        for k, t in zip(ks, section.contacts([x[k] for k in ks], [x[k + 1] for k in ks], problem.tol), strict=True):
+            out.extend(contacts_of_touch(problem, f, k + 1, t))
     return out
+
+
+def units(contacts: Sequence[ContactCandidate]) -> list[list[int]]:
+    """The contacts grouped by phalanx: one index for a point contact, the two ends of a line
+    contact together (they share the phalanx's modulus: ``alpha_1 + alpha_2 = alpha <= 1``)."""
+    out: list[list[int]] = []
+    for i, c in enumerate(contacts):
+        if c.end == 2 and out and contacts[out[-1][0]].end == 1 and contacts[out[-1][0]].phalanx == c.phalanx \
+                and contacts[out[-1][0]].finger == c.finger:
+            out[-1].append(i)
+        else:
+            out.append([i])
+    return out
+
+
+def _pair_rows(groups: list[list[int]], n: int) -> np.ndarray:
+    """``alpha_1 + alpha_2 <= 1`` for every line contact, as rows over ``n`` variables."""
+    rows = [np.bincount(g, minlength=n).astype(float) for g in groups if len(g) == 2]
+    return np.array(rows).reshape(len(rows), n)
 
 
 def normal_wrench(angle: float, height: float, cylinder: bool) -> list[float]:
@@ -132,31 +166,46 @@ def normal_wrench(angle: float, height: float, cylinder: bool) -> list[float]:
 
 
 def wrench_matrix(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray:
-    """Rows: force x, force y, and (cylinder only) moment x, moment y; one column per contact.
+    """Rows: force x, force y, then the moment rows the object needs; one column per contact.
 
-    Frictionless normals lie in the planes and point at the axis, so the z-moment vanishes; for a
-    circle every moment vanishes (docs/conventions.md, what a grasp is).
+    A disc: frictionless normals point at the centre, so the z-moment vanishes (a circle: every
+    moment vanishes; a cylinder: moment x, moment y). Other sections: the z-moment joins (a planar
+    object: fx, fy, mz; an extruded one: fx, fy, mx, my, mz), docs/contract.md, convex objects.
     """
     c3 = np.array(problem.object.center_3d)
+    obj = problem.object
+    rows = frictionless_rows(problem)
     cols = []
     for c in contacts:
         f = c.normal
         col = [f[0], f[1]]
-        if problem.object.shape == "cylinder":
+        if obj.round:
+            if obj.extruded:
+                m = np.cross(c.point - c3, f)
+                col += [m[0], m[1]]
+        else:
             m = np.cross(c.point - c3, f)
-            col += [m[0], m[1]]
+            col += [m[i - 3] for i in rows[2:]]
         cols.append(col)
     if not cols:
-        return np.zeros((2 if problem.object.shape == "circle" else 4, 0))
+        return np.zeros((len(rows), 0))
     return np.array(cols, dtype=float).T
+
+
+def frictionless_rows(problem: Problem) -> list[int]:
+    """The rows of the 6-D wrench that a frictionless balance uses (:func:`wrench_matrix`)."""
+    obj = problem.object
+    if obj.round:
+        return [0, 1, 3, 4] if obj.extruded else [0, 1]
+    return [0, 1, 3, 4, 5] if obj.extruded else [0, 1, 5]
 
 
 def wrench_key(problem: Problem, contacts: Sequence[ContactCandidate]) -> tuple:
     """A key under which contact sets have the same wrenches, hence the same balance, margin and
-    quality: frictionless, the normals (normal signature) and the planes' heights (a normal
-    force's moment is ``h e_z x n``, whatever its point); with friction, the points too (a
-    tangential force's moment depends on its arm). Points rounded to 1e-12."""
-    if problem.has_friction:
+    quality: frictionless on a disc, the normals (normal signature) and the planes' heights (a
+    normal force's moment is ``h e_z x n``, whatever its point); with friction or on another
+    section, the points too (a force's moment depends on its arm). Points rounded to 1e-12."""
+    if problem.has_friction or not problem.object.round:
         items = [(*normal_key_xy(c.normal[0], c.normal[1]), *np.round(c.point, 12).tolist())
                  for c in contacts]
     else:
@@ -187,7 +236,7 @@ def contact_widening(problem: Problem, contacts: Sequence[ContactCandidate], spr
     """:func:`planner.geometry.widening` of these contacts (their mu, plane heights and arms):
     per contact ``(e_F, e_M)``, how far its force and moment blocks can move per unit alpha when
     its normal turns within ``spread`` and its arm within ``arm_half``."""
-    cyl = problem.object.shape == "cylinder"
+    cyl = problem.object.extruded
     c3 = np.array(problem.object.center_3d)
     mu = [c.mu for c in contacts]
     height = [float(c.point[2] - c3[2]) if cyl else 0.0 for c in contacts]
@@ -199,11 +248,12 @@ def contact_widening(problem: Problem, contacts: Sequence[ContactCandidate], spr
 
 def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> np.ndarray | None:
     """Alphas in [0, 1] with equilibrium and max alpha = 1, or None if no alphas the verifier
-    accepts exist.
+    accepts exist (the two ends of a line contact share their phalanx's modulus: their sum is in
+    [0, 1] and counts as its alpha).
 
     First the exact LP (sum alpha n = 0); when it has only alpha = 0, the verifier's tolerance
     is honoured too: it accepts |sum F| and |sum M| up to 10 tol, so near-balanced normals can
-    still be a grasp. That case is decided by a conic problem (clarabel) per contact put at full
+    still be a grasp. That case is decided by a conic problem (clarabel) per phalanx put at full
     modulus, after an LP screen (the L-inf residual bound is necessary for the 2-norm one).
     ``check()``, when given, is called before each conic problem (a deadline may stop it).
     """
@@ -211,18 +261,21 @@ def solve_alphas(problem: Problem, contacts: Sequence[ContactCandidate], check=N
     if n < 2:
         return None
     a = wrench_matrix(problem, contacts)
-    res = linprog_highs(-np.ones(n), a_eq=a, b_eq=np.zeros(a.shape[0]), bounds=[(0.0, 1.0)] * n)
+    groups = units(contacts)
+    pairs = _pair_rows(groups, n)
+    a_ub, b_ub = (pairs, np.ones(len(pairs))) if len(pairs) else (None, None)
+    res = linprog_highs(-np.ones(n), a_ub=a_ub, b_ub=b_ub, a_eq=a, b_eq=np.zeros(a.shape[0]), bounds=[(0.0, 1.0)] * n)
     if res.status == 0 and res.x is not None and np.max(res.x) >= 1e-7:
         alpha = np.clip(res.x, 0.0, 1.0)
-        alpha = alpha / alpha.max()
+        alpha = alpha / (alpha.max() if not len(pairs) else max(float(alpha[g].sum()) for g in groups))
         alpha[alpha < 1e-12] = 0.0
         return alpha
-    return _tolerant_alphas(a, search_limit(problem), check)
+    return _tolerant_alphas(a, search_limit(problem), check, groups)
 
 
 def _blocks(a: np.ndarray) -> list[slice]:
-    """Force rows, and (cylinder) moment rows: each 2-norm is bounded separately."""
-    return [slice(0, 2)] + ([slice(2, 4)] if a.shape[0] == 4 else [])
+    """Force rows, and the moment rows: each 2-norm is bounded separately."""
+    return [slice(0, 2)] + ([slice(2, a.shape[0])] if a.shape[0] > 2 else [])
 
 
 def _row_widening(a: np.ndarray, widen: np.ndarray | None) -> np.ndarray:
@@ -234,26 +287,38 @@ def _row_widening(a: np.ndarray, widen: np.ndarray | None) -> np.ndarray:
     return out
 
 
-def _screen(a: np.ndarray, c: int, limit: float, widen: np.ndarray | None = None) -> int:
-    """LP screen with contact c at full modulus: every component within ``limit`` (plus its
-    widening, :func:`widening`; necessary for the 2-norm rule). linprog status: 0 feasible, 2
-    infeasible, else undecided."""
+def _screen(a: np.ndarray, c: list[int], limit: float, widen: np.ndarray | None = None,
+            groups: list[list[int]] | None = None) -> int:
+    """LP screen with the contacts ``c`` (a phalanx) at full modulus: every component within
+    ``limit`` (plus its widening, :func:`widening`; necessary for the 2-norm rule). linprog
+    status: 0 feasible, 2 infeasible, else undecided."""
     rows, n = a.shape
     bounds = [(0.0, 1.0)] * n
-    bounds[c] = (1.0, 1.0)
     e = _row_widening(a, widen)
-    return linprog_highs(np.zeros(n), a_ub=np.vstack([a - e, -a - e]), b_ub=np.full(2 * rows, limit),
-                         bounds=bounds).status
+    a_ub, b_ub = np.vstack([a - e, -a - e]), np.full(2 * rows, limit)
+    pairs = _pair_rows(groups or [], n)
+    if len(pairs):
+        a_ub, b_ub = np.vstack([a_ub, pairs]), np.concatenate([b_ub, np.ones(len(pairs))])
+    a_eq = b_eq = None
+    if len(c) == 1:
+        bounds[c[0]] = (1.0, 1.0)
+    else:
+        a_eq, b_eq = np.bincount(c, minlength=n).astype(float)[None, :], np.ones(1)
+    return linprog_highs(np.zeros(n), a_ub=a_ub, b_ub=b_ub, a_eq=a_eq, b_eq=b_eq, bounds=bounds).status
 
 
-def _conic(a: np.ndarray, c: int, limit: float, widen: np.ndarray | None = None) -> tuple[Status, np.ndarray | None]:
-    """alpha in [0, 1], alpha_c = 1, each block's 2-norm <= limit (+ its widening), by clarabel:
-    (OPTIMAL, x), (INFEASIBLE, None) on a certificate, else (TIMEOUT, None): a solver error or an
-    inaccurate status proves nothing."""
+def _conic(a: np.ndarray, c: list[int], limit: float, widen: np.ndarray | None = None,
+           groups: list[list[int]] | None = None) -> tuple[Status, np.ndarray | None]:
+    """alpha in [0, 1] (a line contact's ends: their sum), the phalanx ``c`` at full modulus,
+    each block's 2-norm <= limit (+ its widening), by clarabel: (OPTIMAL, x), (INFEASIBLE, None)
+    on a certificate, else (TIMEOUT, None): a solver error or an inaccurate status proves nothing."""
     import cvxpy as cp
 
     x = cp.Variable(a.shape[1])
-    cons = [x >= 0, x <= 1, x[c] == 1]
+    cons = [x >= 0, x <= 1, (x[c[0]] == 1) if len(c) == 1 else (cp.sum(x[c]) == 1)]
+    for g in groups or []:
+        if len(g) == 2:
+            cons.append(x[g[0]] + x[g[1]] <= 1)
     for k, b in enumerate(_blocks(a)):
         bound = limit if widen is None else limit + widen[:, k] @ x
         cons.append(cp.norm(a[b] @ x, 2) <= bound)
@@ -267,17 +332,25 @@ def _conic(a: np.ndarray, c: int, limit: float, widen: np.ndarray | None = None)
     return (Status.INFEASIBLE if prob.status == cp.INFEASIBLE else Status.TIMEOUT), None
 
 
-def _tolerant_alphas(a: np.ndarray, limit: float, check=None) -> np.ndarray | None:
-    """alpha in [0, 1] with some alpha_c = 1, |force rows| and |moment rows| each <= limit (2-norm)."""
-    for c in range(a.shape[1]):
-        if _screen(a, c, limit) != 0:
+def _tolerant_alphas(a: np.ndarray, limit: float, check=None,
+                     groups: list[list[int]] | None = None) -> np.ndarray | None:
+    """alpha in [0, 1] with some phalanx at 1, |force rows| and |moment rows| each <= limit (2-norm)."""
+    groups = groups if groups is not None else [[i] for i in range(a.shape[1])]
+    for c in groups:
+        if _screen(a, c, limit, groups=groups) != 0:
             continue
         if check is not None:
             check()
-        status, x = _conic(a, c, limit)
+        status, x = _conic(a, c, limit, groups=groups)
         if status == Status.OPTIMAL and x is not None:
             alpha = np.clip(x, 0.0, 1.0)
-            alpha[c] = 1.0
+            if len(c) == 1:
+                alpha[c[0]] = 1.0
+            else:
+                alpha[c] = alpha[c] / alpha[c].sum()
+            for g in groups:
+                if len(g) == 2 and alpha[g].sum() > 1.0:
+                    alpha[g] = alpha[g] / alpha[g].sum()
             alpha[alpha < 1e-12] = 0.0
             if all(np.linalg.norm(a[b] @ alpha) <= limit * 1.05 for b in _blocks(a)):
                 return alpha
@@ -291,7 +364,7 @@ def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
 
     :func:`solve_alphas` searches with a little margin inside the verifier's rule (residuals up
     to 9.5 tol), so its "none" is no proof; this asks the verifier's own rule, slightly widened
-    (residual 2-norms up to 10 tol (1 + 1e-6) + 1e-9, some alpha = 1): for every contact put at
+    (residual 2-norms up to 10 tol (1 + 1e-6) + 1e-9, some phalanx at 1): for every phalanx put at
     full modulus an LP screen (the L-inf bound) or the conic problem must say infeasible. A
     solver error or an inaccurate status is not a proof (False).
     """
@@ -299,13 +372,14 @@ def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
         return True
     a = wrench_matrix(problem, contacts)
     limit = exclusion_limit(problem, contacts)
-    for c in range(a.shape[1]):
+    groups = units(contacts)
+    for c in groups:
         if check is not None:
             check()
-        screen = _screen(a, c, limit, widen)
-        if screen == 2:  # infeasible: even the L-inf box cannot be met with this contact at 1
+        screen = _screen(a, c, limit, widen, groups)
+        if screen == 2:  # infeasible: even the L-inf box cannot be met with this phalanx at 1
             continue
-        if screen != 0 or _conic(a, c, limit, widen)[0] != Status.INFEASIBLE:
+        if screen != 0 or _conic(a, c, limit, widen, groups)[0] != Status.INFEASIBLE:
             return False
     return True
 
@@ -329,7 +403,14 @@ def grasp_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> floa
     c = np.zeros(nv)
     c[0] = -1.0
     bounds = [(0.0, None)] + [(0.0, 1.0)] * (4 * n)
-    res = linprog_highs(c, a_eq=a_eq, b_eq=np.zeros(4 * rows), bounds=bounds)
+    pairs = _pair_rows(units(contacts), n)
+    a_ub = b_ub = None
+    if len(pairs):
+        a_ub = np.zeros((4 * len(pairs), nv))
+        for i in range(4):
+            a_ub[i * len(pairs):(i + 1) * len(pairs), 1 + i * n:1 + (i + 1) * n] = pairs
+        b_ub = np.ones(4 * len(pairs))
+    res = linprog_highs(c, a_ub=a_ub, b_ub=b_ub, a_eq=a_eq, b_eq=np.zeros(4 * rows), bounds=bounds)
     if res.status != 0 or res.x is None:
         return 0.0
     eps = float(res.x[0])
@@ -391,6 +472,7 @@ class _Columns:
     tang: list[list[int]]  # columns of each contact's beta (, gamma)
     mu: list[float]
     blocks: list[list[int]]  # row indices of the force block and of the moment block
+    groups: list[list[int]]  # contacts by phalanx (contact.units): a line contact's two ends share alpha <= 1
 
 
 def _columns(problem: Problem, contacts: Sequence[ContactCandidate]) -> _Columns:
@@ -408,7 +490,7 @@ def _columns(problem: Problem, contacts: Sequence[ContactCandidate]) -> _Columns
     w = np.array(cols, dtype=float).T if cols else np.zeros((len(rows), 0))
     nf = 2 if len(rows) == 3 else 3
     blocks = [list(range(nf)), list(range(nf, len(rows)))]
-    return _Columns(w, alpha, tang, [c.mu for c in contacts], blocks)
+    return _Columns(w, alpha, tang, [c.mu for c in contacts], blocks, units(contacts))
 
 
 def _conic_forces(cols: _Columns, rhs: np.ndarray, *, lim: float | None = None, fix: int | None = None,
@@ -418,7 +500,8 @@ def _conic_forces(cols: _Columns, rhs: np.ndarray, *, lim: float | None = None, 
 
     ``lim is None``: the balance ``W x (+ s scale) = rhs`` exactly; else each block's 2-norm of
     ``W x - rhs`` at most ``lim`` (plus ``sum_c widen[c, block] alpha_c`` with ``widen``).
-    ``fix``: that contact's alpha is 1. ``scale``: an extra column
+    ``fix``: that phalanx's alpha is 1 (an index of ``cols.groups``; a line contact's two ends
+    sum to it). ``scale``: an extra column
     ``s >= 0`` (the load margin). ``objective``: ``max_alpha`` / ``min_alpha`` (sum of alphas),
     ``max_s`` or ``none``. Returns (Status, x): OPTIMAL (solved), INFEASIBLE (only on a primal
     infeasibility certificate) or TIMEOUT (any other clarabel status: no answer, no proof).
@@ -451,20 +534,27 @@ def _conic_forces(cols: _Columns, rhs: np.ndarray, *, lim: float | None = None, 
             b_vals.append(float(rhs[i]))
         zero += nrow
     if fix is not None:
-        row({cols.alpha[fix]: 1.0}, 1.0)
+        row({cols.alpha[ci]: 1.0 for ci in cols.groups[fix]}, 1.0)
         zero += 1
     if zero:
         cones.append(clarabel.ZeroConeT(zero))
     nonneg = 0
+    paired = {ci for g in cols.groups if len(g) == 2 for ci in g}
     for ci, a in enumerate(cols.alpha):
         row({a: -1.0}, 0.0)
-        row({a: 1.0}, 1.0)
-        nonneg += 2
+        nonneg += 1
+        if ci not in paired:
+            row({a: 1.0}, 1.0)
+            nonneg += 1
         if len(cols.tang[ci]) == 1:  # the planar wedge |beta| <= mu alpha
             b_ = cols.tang[ci][0]
             row({a: -cols.mu[ci], b_: 1.0}, 0.0)
             row({a: -cols.mu[ci], b_: -1.0}, 0.0)
             nonneg += 2
+    for g in cols.groups:
+        if len(g) == 2:  # a line contact: alpha_1 + alpha_2 <= 1
+            row({cols.alpha[g[0]]: 1.0, cols.alpha[g[1]]: 1.0}, 1.0)
+            nonneg += 1
     if scale is not None:
         row({nx: -1.0}, 0.0)
         nonneg += 1
@@ -513,9 +603,14 @@ def _tidy(cols: _Columns, x: np.ndarray, normalise: bool) -> np.ndarray:
         for k, b_ in enumerate(cols.tang[ci]):
             out[ci, 1 + k] = x[b_]
     out[:, 0] = np.clip(out[:, 0], 0.0, None)
-    if normalise and out[:, 0].max() > 0:
-        out /= out[:, 0].max()
+    top = max(float(out[g, 0].sum()) for g in cols.groups) if n else 0.0
+    if normalise and top > 0:
+        out /= top
     out[:, 0] = np.clip(out[:, 0], 0.0, 1.0)
+    for g in cols.groups:
+        total = float(out[g, 0].sum())
+        if len(g) == 2 and total > 1.0:
+            out[g] /= total
     for ci in range(n):
         cap = cols.mu[ci] * out[ci, 0]
         norm = float(np.hypot(out[ci, 1], out[ci, 2]))
@@ -574,13 +669,16 @@ def solve_forces(problem: Problem, contacts: Sequence[ContactCandidate], check=N
         f = _tidy(cols, x, normalise=True)
         if _within(problem, contacts, f):
             return f
-    for c in range(n):
+    for c, g in enumerate(cols.groups):
         if check is not None:
             check()
         status, x = _conic_forces(cols, rhs, lim=search_limit(problem), fix=c)
         if status == Status.OPTIMAL and x is not None:
             f = _tidy(cols, x, normalise=False)
-            f[c, 0] = 1.0
+            if len(g) == 1:
+                f[g[0], 0] = 1.0
+            elif f[g, 0].sum() > 0:
+                f[g, 0] /= f[g, 0].sum()
             if _within(problem, contacts, f):
                 return f
     return None
@@ -605,7 +703,7 @@ def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
             check()
         return _conic_forces(cols, -load_rows(problem), lim=lim, widen=widen)[0] == Status.INFEASIBLE
     rhs = np.zeros(cols.w.shape[0])
-    for c in range(len(contacts)):
+    for c in range(len(cols.groups)):
         if check is not None:
             check()
         if _conic_forces(cols, rhs, lim=lim, fix=c, widen=widen)[0] != Status.INFEASIBLE:
@@ -628,12 +726,22 @@ def load_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float
     return s if s > 1e-9 else 0.0
 
 
-def split_forces(problem: Problem, contacts: Sequence[ContactCandidate],
-                 forces: np.ndarray) -> tuple[dict[str, list[float]], dict[str, list[list[float]]]]:
-    """Contact forces as the per-finger lists of a grasp: ``alpha`` and ``tangential``."""
+def split_forces(problem: Problem, contacts: Sequence[ContactCandidate], forces: np.ndarray
+                 ) -> tuple[dict[str, list[float]], dict[str, list[list[float]]], dict[str, list[Any]]]:
+    """Contact forces as the per-finger lists of a grasp: ``alpha``, ``tangential`` and ``ends``
+    (a line contact's two end forces ``[alpha, beta, gamma]``, whose sums are its phalanx's
+    alpha and tangential; None elsewhere)."""
     alphas = {f.name: [0.0] * f.phalanges for f in problem.hand.fingers}
     tang = {f.name: [[0.0, 0.0] for _ in range(f.phalanges)] for f in problem.hand.fingers}
-    for c, (a, b, g) in zip(contacts, forces, strict=True):
-        alphas[c.finger][c.phalanx - 1] = float(a)
-        tang[c.finger][c.phalanx - 1] = [float(b), float(g)]
-    return alphas, tang
+    ends: dict[str, list[Any]] = {f.name: [None] * f.phalanges for f in problem.hand.fingers}
+    for g in units(contacts):
+        c = contacts[g[0]]
+        parts = [[float(x) for x in forces[i]] for i in g]
+        if len(g) == 1:
+            alphas[c.finger][c.phalanx - 1] = parts[0][0]
+            tang[c.finger][c.phalanx - 1] = [parts[0][1], parts[0][2]]
+        else:
+            alphas[c.finger][c.phalanx - 1] = parts[0][0] + parts[1][0]
+            tang[c.finger][c.phalanx - 1] = [parts[0][1] + parts[1][1], parts[0][2] + parts[1][2]]
+            ends[c.finger][c.phalanx - 1] = parts
+    return alphas, tang, ends

@@ -276,3 +276,266 @@ def friction_set(size: str, per_kind: int = 2) -> list[dict]:
         out.append(with_friction(d, mu, tag=f"-mu{mu:g}"))
         out.append(with_friction(d, mu, push, tag=f"-mu{mu:g}-load"))
     return out
+
+
+# ----------------------------------------------------------------------------------------------
+# convex objects beyond the circle (docs/contract.md, convex objects): the bench's and the
+# cross-checks' generators, objects built flush with or tangent to a finger's phalanges
+
+
+def regular_polygon(n: int, radius: float, center: complex = 0j, angle: float = 0.0) -> list[list[float]]:
+    """The vertices of a regular n-gon (counter-clockwise) of circumradius ``radius``."""
+    pts = [center + radius * complex(math.cos(angle + 2 * math.pi * i / n), math.sin(angle + 2 * math.pi * i / n))
+           for i in range(n)]
+    return [[p.real, p.imag] for p in pts]
+
+
+def circumscribed_polygon(center: complex, r: float, normals: list[float]) -> list[list[float]]:
+    """The polygon whose edges are tangent to the circle (center, r) with outward normal angles
+    ``normals`` (every gap below pi), counter-clockwise."""
+    th = sorted(float(t) % (2 * math.pi) for t in normals)
+    out = []
+    for i, t1 in enumerate(th):
+        t2 = th[(i + 1) % len(th)] + (2 * math.pi if i + 1 == len(th) else 0.0)
+        mid, half = 0.5 * (t1 + t2), 0.5 * (t2 - t1)
+        p = center + r * complex(math.cos(mid), math.sin(mid)) / math.cos(half)
+        out.append([p.real, p.imag])
+    return out
+
+
+def _tangent_lines(rng: np.random.Generator, f: Finger, k: int) -> tuple[tuple[int, ...], tuple[int, ...], complex,
+                                                                         float, list[complex]] | None:
+    """A random configuration of ``f`` and the incircle of three of its phalanges' lines, with
+    the outward normals of the three tangent points."""
+    u, v, ext = _random_pattern(rng, k)
+    if len(ext) < 3:
+        return None
+    pick = np.sort(rng.choice(ext, 3, replace=False))
+    x = junctions(f, u, v)
+    lines = [(x[j], x[j + 1] - x[j]) for j in pick]
+    circ = _incircle([p for p, _ in lines], [d for _, d in lines])
+    if circ is None:
+        return None
+    c, r = circ
+    feet = []
+    for p, d in lines:
+        t = ((c - p) * d.conjugate()).real / abs(d) ** 2
+        feet.append(p + t * d)
+    return tuple(int(b) for b in u), tuple(int(b) for b in v), c, r, feet
+
+
+def shape_problem(name: str, fingers: list[dict], obj: dict, tolerance: float = 1e-6,
+                  time_limit: float = 30.0) -> dict:
+    return {"name": name, "hand": {"fingers": fingers}, "object": obj,
+            "options": {"time_limit": time_limit, "tolerance": tolerance}}
+
+
+def ellipse_in_lines(rng: np.random.Generator, c: complex, r: float, feet: list[complex],
+                     stretch: tuple[float, float] = (0.6, 1.6)) -> dict | None:
+    """An ellipse tangent to the three lines whose incircle is (c, r) with tangent points
+    ``feet``: the incircle of an affine image of their triangle, mapped back (tangency is
+    affine)."""
+    s = float(rng.uniform(*stretch))
+    psi = float(rng.uniform(0, math.pi))
+    rot = complex(math.cos(psi), math.sin(psi))
+
+    def fwd(z: complex) -> complex:  # stretch by s along psi
+        w = z * rot.conjugate()
+        return complex(w.real * s, w.imag) * rot
+
+    # the three lines through the feet, perpendicular to the radius there
+    lines = [(q, (q - c) * 1j) for q in feet]
+    img = [(fwd(p), fwd(p + d) - fwd(p)) for p, d in lines]
+    got = _incircle([p for p, _ in img], [d for _, d in img])
+    if got is None:
+        return None
+    c2, r2 = got
+    cw = c2 * rot.conjugate()
+    center = complex(cw.real / s, cw.imag) * rot
+    return {"shape": "ellipse", "center": [center.real, center.imag], "semi_axes": [r2 / s, r2], "angle": psi}
+
+
+def shape_single_finger(k: int, count: int = 8, seed: int = 0) -> list[dict]:
+    """One finger (geometric law, rho 2, omega 2 pi / 3) and polygons and ellipses tangent to
+    the lines of three of its phalanges (flush edges: built to be graspable), their -2 %
+    shrunk copies (near misses) and random ones."""
+    rng = np.random.default_rng(4242 + 31 * k + seed)
+    fd = finger_dict(k)
+    f = Finger.model_validate(fd)
+    out: list[dict] = []
+    tries = 0
+    while len(out) < count and tries < 50 * count:
+        tries += 1
+        got = _tangent_lines(rng, f, k)
+        if got is None:
+            continue
+        _u, _v, c, r, feet = got
+        normals = [math.atan2((q - c).imag, (q - c).real) for q in feet]
+        extra = [float(t) for t in rng.uniform(0, 2 * math.pi, int(rng.integers(0, 4)))]
+        kind = len(out) % 4
+        if kind in (0, 1):
+            obj = {"shape": "polygon", "vertices": circumscribed_polygon(c, r, normals + extra)}
+            if kind == 1:  # a near miss: the same polygon shrunk by 2 % about the incircle's centre
+                obj["vertices"] = [[c.real + 0.98 * (x - c.real), c.imag + 0.98 * (y - c.imag)]
+                                   for x, y in obj["vertices"]]
+        elif kind == 2:
+            obj = ellipse_in_lines(rng, c, r, feet)
+            if obj is None:
+                continue
+        else:
+            center = complex(rng.uniform(-0.6, 1.1), rng.uniform(-0.9, 0.4))
+            if rng.uniform() < 0.5:
+                obj = {"shape": "polygon", "vertices": regular_polygon(int(rng.integers(3, 7)),
+                                                                       float(rng.uniform(0.05, 0.3)), center,
+                                                                       float(rng.uniform(0, 2 * math.pi)))}
+            else:
+                obj = {"shape": "ellipse", "center": [center.real, center.imag],
+                       "semi_axes": [float(rng.uniform(0.05, 0.3)), float(rng.uniform(0.05, 0.3))],
+                       "angle": float(rng.uniform(0, math.pi))}
+        try:
+            from planner.schema import parse_problem
+
+            parse_problem(shape_problem("probe", [fd], obj))
+        except ValueError:
+            continue
+        out.append(shape_problem(f"shape1-K{k}-{len(out)}-{obj['shape']}", [fd], obj))
+    return out
+
+
+def flush_fingers(vertices: list[list[float]], edges: list[int], rng: np.random.Generator, k: int,
+                  z: float = 0.0) -> list[dict]:
+    """Fingers whose first phalanx lies flush along the given edges of a convex polygon (from
+    before the edge's start to around its end), curling towards the polygon; explicit lengths."""
+    v = [complex(x, y) for x, y in vertices]
+    out = []
+    for n, i in enumerate(edges):
+        a, b = v[i], v[(i + 1) % len(v)]
+        d = (b - a) / abs(b - a)
+        length = abs(b - a)
+        start = a - d * length * float(rng.uniform(0.05, 0.3))
+        first = length * float(rng.uniform(0.9, 1.4))
+        lengths = [first] + [first * 0.5 ** j * float(rng.uniform(0.6, 1.0)) for j in range(1, k)]
+        omega = float(rng.choice([math.pi / 3, math.pi / 2, 2 * math.pi / 3]))
+        out.append({"name": f"f{n}", "rho": 2.0, "omega": omega, "phalanges": k, "lengths": lengths,
+                    "base": [start.real, start.imag, z], "heading": math.atan2(d.imag, d.real), "curl": "ccw"})
+    return out
+
+
+def tangent_fingers(obj: dict, angles: list[float], rng: np.random.Generator, k: int) -> list[dict]:
+    """Fingers whose first phalanx is tangent to an ellipse at the boundary points with these
+    outward normal angles, running counter-clockwise past the tangent point."""
+    from planner.schema import parse_problem
+
+    sec = parse_problem({"hand": {"fingers": [finger_dict(1)]}, "object": obj}).object.section
+    out = []
+    for n, t in enumerate(angles):
+        nrm = complex(math.cos(t), math.sin(t))
+        p = sec.boundary_point(-nrm)  # the point with outward normal nrm
+        d = nrm * 1j
+        first = sec.size * float(rng.uniform(0.8, 1.4))
+        start = p - d * first * float(rng.uniform(0.3, 0.7))
+        lengths = [first] + [first * 0.5 ** j * float(rng.uniform(0.6, 1.0)) for j in range(1, k)]
+        omega = float(rng.choice([math.pi / 3, math.pi / 2, 2 * math.pi / 3]))
+        out.append({"name": f"f{n}", "rho": 2.0, "omega": omega, "phalanges": k, "lengths": lengths,
+                    "base": [start.real, start.imag, 0.0], "heading": math.atan2(d.imag, d.real), "curl": "ccw"})
+    return out
+
+
+def _spanning_edges(normals: list[float], m: int, rng: np.random.Generator) -> list[int] | None:
+    """``m`` edges whose outward normals positively span the plane (no open half plane holds them)."""
+    from planner.geometry import balanced
+
+    for _ in range(50):
+        pick = sorted(rng.choice(len(normals), size=m, replace=False).tolist())
+        if balanced(np.array([[normals[i] for i in pick]]), eps=0.0)[0]:
+            return pick
+    return None
+
+
+def shape_multi_finger(count: int = 8, seed: int = 0, max_k: int = 3) -> list[dict]:
+    """Two or three fingers flush with edges of a convex polygon whose normals span the plane
+    (two on opposite edges of a regular 4- or 6-gon), or tangent to an ellipse (two at the ends
+    of an axis, or three with friction): built to be graspable; a third of them with the object
+    moved off a little (near misses), some with friction and a small load."""
+    rng = np.random.default_rng(8080 + seed)
+    out: list[dict] = []
+    while len(out) < count:
+        k = int(rng.integers(1, max_k + 1))
+        mu = 0.0
+        if len(out) % 2 == 0:
+            m = int(rng.integers(2, 4))
+            n = int(rng.choice([4, 6])) if m == 2 else int(rng.integers(3, 8))
+            verts = regular_polygon(n, float(rng.uniform(0.3, 0.6)), 0j, float(rng.uniform(0, 2 * math.pi)))
+            if m == 3:  # jitter the vertices a little (kept only if still strictly convex)
+                jit = [[x * float(rng.uniform(0.92, 1.08)), y * float(rng.uniform(0.92, 1.08))] for x, y in verts]
+                try:
+                    from planner.schema import parse_problem
+
+                    probe = {"hand": {"fingers": [finger_dict(1)]}, "object": {"shape": "polygon", "vertices": jit}}
+                    parse_problem(probe)
+                    verts = jit
+                except ValueError:
+                    pass
+            obj = {"shape": "polygon", "vertices": verts}
+            v = [complex(x, y) for x, y in verts]
+            normals = [math.atan2(((v[(i + 1) % n] - v[i]) * -1j).imag, ((v[(i + 1) % n] - v[i]) * -1j).real)
+                       for i in range(n)]
+            edges = [0, n // 2] if m == 2 else _spanning_edges(normals, 3, rng)
+            if edges is None:
+                continue
+            fingers = flush_fingers(verts, edges, rng, k)
+        else:
+            obj = {"shape": "ellipse", "center": [0.0, 0.0],
+                   "semi_axes": [float(rng.uniform(0.35, 0.6)), float(rng.uniform(0.2, 0.33))],
+                   "angle": float(rng.uniform(0, math.pi))}
+            m = int(rng.integers(2, 4))
+            if m == 2:  # the ends of the major axis (outward normals along it)
+                angles = [obj["angle"], obj["angle"] + math.pi]
+            else:
+                base = float(rng.uniform(0, 2 * math.pi))
+                angles = [base + 2 * math.pi * j / 3 + float(rng.uniform(-0.2, 0.2)) for j in range(3)]
+                mu = 0.5
+            fingers = tangent_fingers(obj, angles, rng, k)
+        name = f"shapeN-{len(out)}-{obj['shape']}-{m}x{k}"
+        if len(out) % 3 == 2:  # move the object off a little: near misses
+            off = complex(*rng.uniform(-0.05, 0.05, 2))
+            if obj["shape"] == "polygon":
+                obj = {**obj, "offset": [off.real, off.imag]}
+            else:
+                obj = {**obj, "center": [obj["center"][0] + off.real, obj["center"][1] + off.imag]}
+            name += "-moved"
+        data = shape_problem(name, fingers, obj)
+        if rng.uniform() < 0.25 and not mu:
+            mu = float(rng.uniform(0.2, 0.6))
+        if mu:
+            load = None
+            if rng.uniform() < 0.5:
+                load = (float(rng.uniform(-0.1, 0.1)), float(rng.uniform(-0.1, 0.1)), 0.0, 0.0, 0.0,
+                        float(rng.uniform(-0.02, 0.02)))
+            data = with_friction(data, mu, load, tag=f"-mu{mu:.2f}" + ("-load" if load else ""))
+        out.append(data)
+    return out
+
+
+def shape_ring_hand(n_fingers: int, k: int, shape: str, seed: int = 0, tolerance: float | None = None,
+                    time_limit: float = 20.0) -> dict:
+    """:func:`soft_ring_hand` around a hexagon or an ellipse instead of the circle (the same
+    fingers; the object's size about the circle's radius)."""
+    data = soft_ring_hand(n_fingers, k, seed, tolerance, time_limit)
+    radius = data["object"]["radius"]
+    rng = np.random.default_rng(600 + seed)
+    if shape == "hexagon":
+        turn = float(rng.uniform(0, math.pi / 3))
+        obj = {"shape": "polygon", "vertices": regular_polygon(6, radius * 1.05, 0j, turn)}
+    else:
+        obj = {"shape": "ellipse", "center": [0.0, 0.0], "semi_axes": [radius * 1.15, radius * 0.85],
+               "angle": float(rng.uniform(0, math.pi))}
+    return {**data, "name": f"ring{n_fingers}-{shape}-K{k}-s{seed}", "object": obj}
+
+
+def prism_hand(k: int, seed: int = 0, tolerance: float | None = None, time_limit: float = 20.0) -> dict:
+    """:func:`soft_cylinder_hand` (five fingers on three planes) around a hexagonal prism."""
+    data = soft_cylinder_hand(k, seed, tolerance, time_limit)
+    radius = data["object"]["radius"]
+    obj = {"shape": "prism", "vertices": regular_polygon(6, radius * 1.05, 0j, 0.2), "z_min": 0.0, "z_max": 0.6}
+    return {**data, "name": f"prism5x3-K{k}-s{seed}", "object": obj}

@@ -35,6 +35,9 @@ OBJECTIVE_SUMMARIES: dict[str, str] = {
     Objective.MAX_MARGIN: "largest frictionless force margin",
     Objective.MAX_QUALITY: "largest epsilon quality (epsilon_l1, with friction and load)",
 }
+#: the object sections (planner.geometry) a method can plan
+SECTIONS: tuple[str, ...] = ("disc", "ellipse", "polygon")
+_SECTION_WORDS = {"disc": "circular sections", "ellipse": "elliptic sections", "polygon": "polygonal sections"}
 #: the MILP solvers, the first the default
 SOLVERS: tuple[str, ...] = ("highs", "scip")
 #: "auto" is not a backend: the facade routes it through :func:`route`
@@ -55,6 +58,9 @@ class MethodInfo:
     #: plans with Coulomb friction and external loads
     friction: bool = True
     objectives: tuple[str, ...] = OBJECTIVES
+    #: the sections it plans (planner.geometry): ``disc`` (circle, cylinder, ellipse with a = b),
+    #: ``ellipse``, ``polygon`` (and their extrusions)
+    sections: tuple[str, ...] = SECTIONS
 
     def accepts(self, fingers: int, phalanges: int) -> str | None:
         """None when a hand of ``fingers`` interacting fingers of up to ``phalanges`` fits, else why."""
@@ -73,6 +79,14 @@ class MethodInfo:
             return f"{self.name} plans the frictionless, load-free model only, not {what}"
         return None
 
+    def plans(self, section: str, shape: str = "") -> str | None:
+        """None when the method plans objects with this section, else why not."""
+        if section not in self.sections:
+            what = shape or section
+            return (f"{self.name} plans {', '.join(_SECTION_WORDS[s] for s in self.sections)} only, "
+                    f"not a {what} (an object with {_SECTION_WORDS[section]})")
+        return None
+
     def make(self, solver: str | None = None) -> Any:
         module, cls = self.target.split(":")
         backend_cls = getattr(importlib.import_module(f"planner.backends.{module}"), cls)
@@ -88,18 +102,18 @@ METHODS: tuple[MethodInfo, ...] = (
     MethodInfo("master", "master:MasterBackend",
                "per-finger enumeration of candidate configurations, one per finger chosen by a MILP "
                "master (highspy, rows added between rounds); the many-finger method",
-               proves_infeasibility=True, exact=True, solvers=SOLVERS),
+               proves_infeasibility=True, exact=True, solvers=SOLVERS, sections=("disc",)),
     MethodInfo("milp", "milp:MilpBackend",
                "the direct mixed-integer model of controls and forces (cvxpy); a cross-check",
                proves_infeasibility=True, exact=True, solvers=SOLVERS, friction=False,
-               objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_MARGIN)),
+               objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_MARGIN), sections=("disc",)),
     MethodInfo("bruteforce", "bruteforce:BruteForceBackend",
                "all 4^K patterns of one finger, vectorised; an independent oracle for small K",
                proves_infeasibility=True, exact=True, max_fingers=1, max_phalanges=14),
     MethodInfo("minlp", "minlp:MinlpBackend",
                "casadi + bonmin on the trigonometric model, multi-start; local, never a proof",
                proves_infeasibility=False, exact=False, friction=False,
-               objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_MARGIN)),
+               objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_MARGIN), sections=("disc",)),
 )
 
 #: the order ``auto`` tries the exact methods in, by the number of interacting fingers: the
@@ -128,10 +142,11 @@ def make_backend(name: str, solver: str | None = None) -> Any:
     return method_info(name).make(solver)
 
 
-def route_for(fingers: int, objective: str, friction: bool, load: bool) -> list[str]:
+def route_for(fingers: int, objective: str, friction: bool, load: bool, section: str = "disc") -> list[str]:
     """The methods ``auto`` tries for a hand of ``fingers`` interacting fingers, in order."""
     chain = ROUTES["one finger" if fingers <= 1 else "several fingers"]
-    return [m for m in chain if method_info(m).supports(objective, friction, load) is None][:ROUTE_LENGTH]
+    return [m for m in chain if method_info(m).supports(objective, friction, load) is None
+            and method_info(m).plans(section) is None][:ROUTE_LENGTH]
 
 
 def describe_auto() -> str:

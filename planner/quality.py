@@ -1,7 +1,7 @@
 """Grasp quality (docs/conventions.md, friction): Ferrari-Canny epsilons, the hull volume and the load margin.
 
-Wrenches are ``(F, M / r)``: forces and moments about the object's centre, moments divided by
-the object's radius so that the units agree. They are taken in the subspace of wrenches that
+Wrenches are ``(F, M / R)``: forces and moments about the object's reference point, moments
+divided by its size ``R`` (a circle's radius) so that the units agree. They are taken in the subspace of wrenches that
 the object and the contact model allow (:func:`subspace`):
 
 * a frictionless circle: ``(fx, fy)``;
@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from .contact import E_Z, ContactCandidate, contact_from_angle, load_margin
+from .contact import E_Z, ContactCandidate, contact_from_angle, load_margin, units
 from .schema import Problem
 
 #: edges of the inscribed pyramid of a cylinder's 3-D friction cone
@@ -58,27 +58,39 @@ def primitive_wrenches(problem: Problem, c: ContactCandidate) -> np.ndarray:
     n = np.asarray(c.normal, dtype=float)
     if c.mu <= 0:
         forces = [n]
-    elif problem.object.shape == "circle":
+    elif not problem.object.extruded:
         forces = [n + c.mu * c.tangent, n - c.mu * c.tangent]
     else:
         forces = [n + c.mu * (math.cos(k * 2 * math.pi / CONE_EDGES) * c.tangent
                               + math.sin(k * 2 * math.pi / CONE_EDGES) * E_Z) for k in range(CONE_EDGES)]
     f = np.array(forces)
     arm = np.asarray(c.point, dtype=float) - np.array(problem.object.center_3d)
-    return np.hstack([f, np.cross(arm[None, :], f) / problem.object.radius])
+    return np.hstack([f, np.cross(arm[None, :], f) / problem.object.size])
 
 
 def subspace(problem: Problem) -> np.ndarray:
-    """An orthonormal basis (6 x d, columns) of the wrench subspace of docs/conventions.md, friction."""
+    """An orthonormal basis (6 x d, columns) of the wrench subspace of docs/conventions.md, friction
+    and docs/contract.md, convex objects: a disc ``(fx, fy)`` frictionless, ``(fx, fy, mz / R)``
+    with friction; another planar section ``(fx, fy, mz / R)``; an extruded object the span of
+    the primitive wrenches its finger planes can produce."""
     eye = np.eye(6)
-    if problem.object.shape == "circle":
-        return eye[:, [0, 1, 5]] if problem.has_friction else eye[:, [0, 1]]
+    obj = problem.object
+    if not obj.extruded:
+        return eye[:, [0, 1, 5]] if (problem.has_friction or not obj.round) else eye[:, [0, 1]]
     samples = []
+    section = obj.section
     for f in problem.hand.fingers:
         if not problem.interacting(f):
             continue
         for k in range(12):  # the span over all normals is spanned by cos, sin and constants
-            c = contact_from_angle(problem, f, 2 * math.pi * k / 12 + 0.1)
+            angle = 2 * math.pi * k / 12 + 0.1
+            if obj.round:
+                c = contact_from_angle(problem, f, angle)
+            else:  # a contact with this normal, where the section is touched with it
+                n = complex(math.cos(angle), math.sin(angle))
+                p = section.boundary_point(n)
+                c = ContactCandidate(f.name, 0, np.array([p.real, p.imag, f.plane_z]),
+                                     np.array([n.real, n.imag, 0.0]), problem.friction_of(f))
             samples.append(primitive_wrenches(problem, c))
     if not samples:
         return eye[:, [0, 1]]
@@ -189,7 +201,8 @@ def quality(problem: Problem, contacts: Sequence[ContactCandidate]) -> dict[str,
     """The ``quality`` object of docs/conventions.md, friction for a grasp's contacts."""
     basis = subspace(problem)
     d = basis.shape[1]
-    parts = [primitive_wrenches(problem, c) @ basis for c in contacts]
+    # a line contact's two ends share their phalanx's modulus: one summand of the Minkowski sum
+    parts = [np.vstack([primitive_wrenches(problem, contacts[i]) @ basis for i in g]) for g in units(contacts)]
     note = ""
     eps1: float | None = 0.0
     vol: float | None = 0.0

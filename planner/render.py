@@ -47,7 +47,7 @@ import numpy as np
 
 from .geometry import tangent
 from .kinematics import junctions, phalanx_lengths
-from .schema import Circle, Finger, GraspSpec, Problem, parse_grasp, parse_problem
+from .schema import Finger, GraspSpec, Problem, parse_grasp, parse_problem
 from .verify import Report, verify
 
 __all__ = ["render_problem", "render_primary", "render_family", "render_reachable", "PALETTE"]
@@ -419,6 +419,52 @@ def _draw_object_circle(g: ET.Element, frame: _Frame, center: complex, radius: f
                           "stroke": OBJECT_STROKE, "stroke-width": "1", "stroke-dasharray": "2,2"})
 
 
+def _outline(obj: Any) -> list[complex] | None:
+    """The section's boundary as points (a polygon's vertices, an ellipse sampled), None for a disc."""
+    sec = obj.section
+    if sec.kind == "polygon":
+        return [complex(z) for z in sec.vertices]
+    if sec.kind == "ellipse":
+        rot = sec.rot
+        return [sec.center + rot * complex(sec.a * math.cos(t), sec.b * math.sin(t))
+                for t in np.linspace(0.0, 2 * math.pi, 97)[:-1]]
+    return None
+
+
+def _draw_object(g: ET.Element, frame: _Frame, obj: Any, cls: str, extra: dict[str, Any] | None = None) -> None:
+    """The object's section: a ``<circle>`` for a disc, else a closed ``<path>`` (``data-shape``)."""
+    pts = _outline(obj)
+    if pts is None:
+        tag = {"data-radius": _g(obj.section.size)} if cls == "object" else {}
+        _draw_object_circle(g, frame, obj.center_c, obj.section.size, cls, {**tag, **(extra or {})})
+        return
+    d = "M" + "L".join(f"{_f(a)},{_f(b)}" for a, b in (frame.c(p) for p in pts)) + "Z"
+    attrs: dict[str, Any] = {"class": cls, "data-shape": obj.shape, "data-size": _g(obj.size), **(extra or {})}
+    attrs.update({"d": d, "fill": OBJECT_FILL, "stroke": OBJECT_STROKE, "stroke-width": "1.5",
+                  "stroke-linejoin": "round"})
+    _el(g, "path", attrs)
+    cx, cy = frame.c(obj.center_c)
+    _el(g, "path", {"class": "object-centre", "d": f"M{_f(cx - 4)},{_f(cy)}h8M{_f(cx)},{_f(cy - 4)}v8",
+                    "stroke": OBJECT_STROKE, "stroke-width": "1", "fill": "none"})
+
+
+def _x_extent(obj: Any) -> tuple[float, float]:
+    pts = _outline(obj)
+    if pts is None:
+        return obj.center_c.real - obj.section.size, obj.center_c.real + obj.section.size
+    return min(p.real for p in pts), max(p.real for p in pts)
+
+
+def _shape_words(obj: Any) -> str:
+    """The object in a few words, for the subtitle."""
+    z = f", z in [{obj.z_min:g}, {obj.z_max:g}]" if obj.extruded else ""
+    if obj.shape in ("circle", "cylinder"):
+        return f"{obj.shape} r = {obj.radius:g}{z}"
+    if obj.shape in ("ellipse", "elliptic_cylinder"):
+        return f"{obj.shape.replace('_', ' ')} a = {obj.semi_axes[0]:g}, b = {obj.semi_axes[1]:g}{z}"
+    return f"{obj.shape} of {len(obj.vertices)} vertices{z}"
+
+
 def _draw_fingers(g: ET.Element, frame: _Frame, fingers: Sequence[_FingerGeom], prefix: str,
                   idle: bool = False) -> None:
     for fg in fingers:
@@ -483,6 +529,12 @@ def _draw_contacts(g: ET.Element, frame: _Frame, report: Report, radius: float, 
             scale = 0.7 * rs if inside else 32.0
             _arrow(g, px, py, px + tx * scale, py + ty * scale, f"{prefix}tangential", TANGENTIAL_COLOUR,
                    width=1.5, attrs={"data-finger": c.finger, "data-phalanx": c.phalanx, "data-beta": _g(beta)})
+    for c1, c2 in zip(contacts, contacts[1:], strict=False):  # a line contact: the overlap, end to end
+        if c1.end == 1 and c2.end == 2 and (c1.finger, c1.phalanx) == (c2.finger, c2.phalanx):
+            (ax, ay), (bx, by) = frame.xy(c1.point[0], c1.point[1]), frame.xy(c2.point[0], c2.point[1])
+            _el(g, "path", {"class": f"{prefix}line-contact", "data-finger": c1.finger, "data-phalanx": c1.phalanx,
+                            "d": f"M{_f(ax)},{_f(ay)}L{_f(bx)},{_f(by)}", "stroke": CONTACT_FILL,
+                            "stroke-width": "5", "stroke-linecap": "round", "opacity": "0.8", "fill": "none"})
     for c in contacts:
         px, py = frame.xy(c.point[0], c.point[1])
         _el(g, "circle", {"class": f"{prefix}contact", "data-finger": c.finger, "data-phalanx": c.phalanx,
@@ -494,8 +546,9 @@ def _draw_side(g: ET.Element, frame: _Frame, problem: Problem, geom: _GraspGeom 
                fingers: Sequence[_FingerGeom]) -> None:
     """Elevation on the x-z plane ("x" right, "z" up): the cylinder and every finger's plane."""
     obj = problem.object
-    x0, y0 = frame.xy(obj.center[0] - obj.radius, obj.z_max)  # type: ignore[union-attr]
-    x1, y1 = frame.xy(obj.center[0] + obj.radius, obj.z_min)  # type: ignore[union-attr]
+    xa, xb = _x_extent(obj)
+    x0, y0 = frame.xy(xa, obj.z_max)  # type: ignore[union-attr]
+    x1, y1 = frame.xy(xb, obj.z_min)  # type: ignore[union-attr]
     _el(g, "rect", {"class": "object-side", "x": _f(x0), "y": _f(y0), "width": _f(x1 - x0),
                     "height": _f(max(y1 - y0, 1.0)), "fill": OBJECT_FILL, "stroke": OBJECT_STROKE,
                     "stroke-width": "1.5"})
@@ -598,7 +651,7 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
     specs = [_to_spec(problem, g) for g in _grasp_list(grasps)]
     geoms = [_grasp_geometry(problem, s) for s in specs]
     obj = problem.object
-    cyl = not isinstance(obj, Circle)
+    cyl = obj.extruded
     tol = problem.tol
 
     rows: list[tuple[_GraspGeom | None, list[_FingerGeom]]]
@@ -606,7 +659,7 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
 
     # one scale for every main and side view: fit the union of everything drawn
     top_box = _Box()
-    top_box.add_circle(obj.center_c, obj.radius)
+    top_box.add_circle(obj.center_c, obj.size)
     side_box = _Box()
     for _gm, fingers in rows:
         for fg in fingers:
@@ -617,8 +670,9 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
     top_box = top_box.padded()
     scale = _fit_scale(top_box)
     if cyl:
-        side_box.add(obj.center[0] - obj.radius, obj.z_min)  # type: ignore[union-attr]
-        side_box.add(obj.center[0] + obj.radius, obj.z_max)  # type: ignore[union-attr]
+        xa, xb = _x_extent(obj)
+        side_box.add(xa, obj.z_min)  # type: ignore[union-attr]
+        side_box.add(xb, obj.z_max)  # type: ignore[union-attr]
         side_box = side_box.padded()
         side_box.xmin, side_box.xmax = top_box.xmin, top_box.xmax
         side_scale = min(scale, _TARGET / side_box.h)
@@ -649,7 +703,7 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
                 pf = [fg for fg in fingers if fg.index in idx]
                 box = _Box()
                 if obj.meets_plane(z, tol):
-                    box.add_circle(obj.center_c, obj.radius)
+                    box.add_circle(obj.center_c, obj.size)
                 for fg in pf:
                     box.add_points(fg.chain)
                 frame = _Frame(box.padded(), scale * _SMALL)
@@ -675,10 +729,9 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
         entries += [("idle", INK, "reach (all extended)")]
     legend_h = 30.0 + 20.0 * len(entries)
     heading = title if title is not None else problem.name
-    shape = (f"circle r = {obj.radius:g}" if not cyl else
-             f"cylinder r = {obj.radius:g}, z in [{obj.z_min:g}, {obj.z_max:g}]")  # type: ignore[union-attr]
+    shape = _shape_words(obj)
     if subtitle is None:
-        subtitle = (f"{problem.name}: {shape}, centre ({obj.center[0]:g}, {obj.center[1]:g}); "
+        subtitle = (f"{problem.name}: {shape}, centre ({obj.center_c.real:g}, {obj.center_c.imag:g}); "
                     f"{len(problem.hand.fingers)} finger(s); tolerance {tol:g}")
     total_w = max(width + _LEGEND_W + _GAP, _text_width(heading, 16), _text_width(subtitle or "", 11))
     total_h = max(y, _HEAD_H + legend_h + _GAP)
@@ -700,11 +753,10 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
             extra["data-valid"] = "true" if gm.report.valid else "false"
         if view == "top":
             g = _panel(root, px, py, frame, "top", label if not cyl else f"{label} \u2014 top view", extra)
-            _draw_object_circle(g, frame, obj.center_c, obj.radius, "object",
-                                {"data-radius": _g(obj.radius)})
+            _draw_object(g, frame, obj, "object")
             _draw_fingers(g, frame, fingers, "", idle=gm is None)
             if gm is not None:
-                _draw_contacts(g, frame, gm.report, obj.radius, {fg.finger.name for fg in fingers}, "", tol)
+                _draw_contacts(g, frame, gm.report, obj.size, {fg.finger.name for fg in fingers}, "", tol)
         elif view == "side":
             g = _panel(root, px, py, frame, "side", "side view (x, z)", extra)
             _draw_side(g, frame, problem, gm, fingers)
@@ -714,10 +766,10 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
             g = _panel(root, px, py, frame, "plane", f"z = {z:g}" + ("" if meets else " (misses object)"),
                        {**extra, "data-z": _g(z)})
             if meets:
-                _draw_object_circle(g, frame, obj.center_c, obj.radius, "section")
+                _draw_object(g, frame, obj, "section")
             _draw_fingers(g, frame, fingers, "plane-", idle=gm is None)
             if gm is not None:
-                _draw_contacts(g, frame, gm.report, obj.radius, {fg.finger.name for fg in fingers}, "plane-", tol)
+                _draw_contacts(g, frame, gm.report, obj.size, {fg.finger.name for fg in fingers}, "plane-", tol)
         _scale_bar(g, frame)
         views.append((g, frame, view))
 

@@ -18,6 +18,9 @@ class Candidate:
     fingers: Mapping[str, tuple[tuple[int, ...], tuple[int, ...], tuple[float, ...]]]
     #: per finger, the [beta, gamma] pair of every phalanx (docs/conventions.md, friction); None: all zero
     tangential: Mapping[str, tuple[tuple[float, float], ...]] | None = None
+    #: per finger, per phalanx: a line contact's two end forces ((a1, b1, g1), (a2, b2, g2)), or
+    #: None (docs/contract.md, convex objects); None: no line contacts at all
+    ends: Mapping[str, tuple[Any, ...]] | None = None
 
     def spec(self, problem: Problem) -> GraspSpec:
         fingers = []
@@ -26,6 +29,8 @@ class Candidate:
                                      "v": list(self.fingers[f.name][1]), "alpha": list(self.fingers[f.name][2])}
             if self.tangential is not None:
                 entry["tangential"] = [list(p) for p in self.tangential[f.name]]
+            if self.ends is not None:
+                entry["ends"] = self.ends_of(f.name)
             fingers.append(entry)
         return GraspSpec.model_validate({"fingers": fingers})
 
@@ -35,6 +40,13 @@ class Candidate:
             return [[0.0, 0.0] for _ in range(k)]
         return [list(p) for p in self.tangential[name]]
 
+    def ends_of(self, name: str) -> list[Any]:
+        """A finger's ``ends`` list: None per phalanx, or a line contact's two end forces."""
+        k = len(self.fingers[name][0])
+        if self.ends is None:
+            return [None] * k
+        return [None if e is None else [list(p) for p in e] for e in self.ends[name]]
+
     def pattern(self) -> tuple:
         """The control pattern (u, v of every finger), what makes two grasps distinct."""
         return tuple(sorted((name, u, v) for name, (u, v, _a) in self.fingers.items()))
@@ -42,7 +54,9 @@ class Candidate:
     def key(self) -> tuple:
         """Everything the verifier looks at: controls and forces of every finger."""
         tang = None if self.tangential is None else tuple(sorted(self.tangential.items()))
-        return tuple(sorted(self.fingers.items())), tang
+        if self.ends is None:
+            return tuple(sorted(self.fingers.items())), tang
+        return tuple(sorted(self.fingers.items())), tang, tuple(sorted(self.ends.items()))
 
     def extended(self) -> int:
         return sum(sum(u) for (u, _v, _a) in self.fingers.values())
@@ -53,6 +67,7 @@ def candidate_from(
     controls: Mapping[str, tuple[Sequence[int], Sequence[int]]],
     alphas: Mapping[str, Sequence[float]],
     tangential: Mapping[str, Sequence[Sequence[float]]] | None = None,
+    ends: Mapping[str, Sequence[Any]] | None = None,
 ) -> Candidate:
     tang = None
     if tangential is not None and any(any(p) for pairs in tangential.values() for p in pairs):
@@ -67,7 +82,15 @@ def candidate_from(
             for f in problem.hand.fingers
         },
         tang,
+        _ends(problem, ends),
     )
+
+
+def _ends(problem: Problem, ends: Mapping[str, Sequence[Any]] | None) -> dict[str, tuple[Any, ...]] | None:
+    if ends is None or not any(e is not None for lst in ends.values() for e in lst):
+        return None
+    return {f.name: tuple(None if e is None else tuple(tuple(float(x) for x in p) for p in e) for e in ends[f.name])
+            for f in problem.hand.fingers}
 
 
 def candidate_with_forces(problem: Problem, config: Mapping[str, tuple[Sequence[int], Sequence[int]]],
@@ -75,8 +98,8 @@ def candidate_with_forces(problem: Problem, config: Mapping[str, tuple[Sequence[
     """A candidate from a configuration and the forces (alpha, beta, gamma) of its contacts."""
     from .contact import split_forces
 
-    alphas, tang = split_forces(problem, contacts, forces)
-    return candidate_from(problem, config, alphas, tang)
+    alphas, tang, ends = split_forces(problem, contacts, forces)
+    return candidate_from(problem, config, alphas, tang, ends)
 
 
 @dataclass(frozen=True)
@@ -99,6 +122,7 @@ class PlannedGrasp:
                     "v": list(v),
                     "alpha": list(a),
                     "tangential": self.candidate.tangential_of(name),
+                    **({"ends": self.candidate.ends_of(name)} if self.candidate.ends is not None else {}),
                     "junctions": rep.junctions.get(name, []),
                 }
                 for name, (u, v, a) in self.candidate.fingers.items()

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 import math
 import re
-from typing import Annotated, Any, Literal
+from functools import cached_property
+from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
     BaseModel,
@@ -19,7 +20,7 @@ from pydantic import (
     model_validator,
 )
 
-from .methods import AUTO, OBJECTIVES, SOLVERS, method_info, method_names
+from .methods import AUTO, METHODS, OBJECTIVES, SOLVERS, method_info, method_names
 
 #: Hard limits, enforced by the schema and documented in the README.
 MAX_PHALANGES = 40
@@ -112,7 +113,66 @@ class Hand(_Frozen):
         raise KeyError(name)
 
 
-class Circle(_Frozen):
+class _Shape(_Frozen):
+    """What every object offers the rules (docs/contract.md, objects): its section in a finger's
+    plane (planner.geometry: the contact rule, depth, bounds), the reference point ``C`` that
+    moments are taken about, its size ``R = max |x - C|`` and whether it is extruded along z."""
+
+    #: met by every finger whose plane lies in [z_min, z_max] (equilibrium in 3-D)
+    extruded: ClassVar[bool] = False
+
+    @property
+    def round(self) -> bool:
+        """A disc section: every frictionless normal passes through ``C`` (the papers' case, where
+        contacts may be grouped by their normals)."""
+        return True
+
+    @property
+    def center_3d(self) -> tuple[float, float, float]:
+        c = self.center_c
+        z = 0.5 * (self.z_min + self.z_max) if self.extruded else self.z
+        return (c.real, c.imag, z)
+
+    def meets_plane(self, z: float, tol: float) -> bool:
+        if self.extruded:
+            return self.z_min - tol <= z <= self.z_max + tol
+        return abs(z - self.z) <= tol
+
+    @cached_property
+    def section(self) -> Any:
+        """The section as the rules see it (planner.geometry): a Disc, an EllipseSection or a
+        PolygonSection, built once per object."""
+        return self._make_section()
+
+    @property
+    def size(self) -> float:
+        """``R = max |x - C|`` over the section (a circle's radius)."""
+        return float(self.section.size)
+
+    @property
+    def kind(self) -> str:
+        """The section's kind: ``disc``, ``ellipse`` or ``polygon``."""
+        return self.section.kind
+
+
+def _ordered_heights(obj: Any) -> Any:
+    if obj.z_min > obj.z_max:
+        raise ValueError(f"z_min must be <= z_max (got z_min={obj.z_min}, z_max={obj.z_max})")
+    return obj
+
+
+class _DiscMixin:
+    @property
+    def center_c(self) -> complex:
+        return complex(self.center[0], self.center[1])
+
+    def _make_section(self) -> Any:
+        from .geometry.disc import Disc
+
+        return Disc(self.center_c, float(self.radius))
+
+
+class Circle(_DiscMixin, _Shape):
     """A disc in the plane z (docs/conventions.md, objects)."""
 
     shape: Literal["circle"]
@@ -120,19 +180,8 @@ class Circle(_Frozen):
     radius: Finite = Field(gt=0.0)
     z: Finite = 0.0
 
-    @property
-    def center_c(self) -> complex:
-        return complex(self.center[0], self.center[1])
 
-    @property
-    def center_3d(self) -> tuple[float, float, float]:
-        return (self.center[0], self.center[1], self.z)
-
-    def meets_plane(self, z: float, tol: float) -> bool:
-        return abs(z - self.z) <= tol
-
-
-class Cylinder(_Frozen):
+class Cylinder(_DiscMixin, _Shape):
     """A solid right cylinder with axis parallel to z (docs/conventions.md, objects)."""
 
     shape: Literal["cylinder"]
@@ -140,26 +189,173 @@ class Cylinder(_Frozen):
     radius: Finite = Field(gt=0.0)
     z_min: Finite
     z_max: Finite
+    extruded: ClassVar[bool] = True
 
     @model_validator(mode="after")
     def _ordered(self) -> Cylinder:
-        if self.z_min > self.z_max:
-            raise ValueError(f"z_min must be <= z_max (got z_min={self.z_min}, z_max={self.z_max})")
-        return self
+        return _ordered_heights(self)
 
+
+#: the largest coordinate or semi-axis of an ellipse or a polygon (their geometry squares lengths)
+MAX_COORDINATE = 1e9
+PositiveFinite = Annotated[float, Field(gt=0.0, le=MAX_COORDINATE, allow_inf_nan=False)]
+Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE, allow_inf_nan=False)]
+
+
+class _EllipseMixin:
     @property
     def center_c(self) -> complex:
         return complex(self.center[0], self.center[1])
 
     @property
-    def center_3d(self) -> tuple[float, float, float]:
-        return (self.center[0], self.center[1], 0.5 * (self.z_min + self.z_max))
+    def round(self) -> bool:
+        """``a = b``: a disc, with the circle's rules and results bit for bit."""
+        return self.semi_axes[0] == self.semi_axes[1]
 
-    def meets_plane(self, z: float, tol: float) -> bool:
-        return self.z_min - tol <= z <= self.z_max + tol
+    @property
+    def radius(self) -> float:
+        """A round ellipse's radius (only a disc has one)."""
+        if not self.round:
+            raise AttributeError("an ellipse with a != b has no radius")
+        return float(self.semi_axes[0])
+
+    def _make_section(self) -> Any:
+        from .geometry.disc import Disc
+        from .geometry.shapes import EllipseSection
+
+        if self.round:
+            return Disc(self.center_c, float(self.semi_axes[0]))
+        return EllipseSection(self.center_c, self.semi_axes, self.angle)
 
 
-Object = Annotated[Circle | Cylinder, Field(discriminator="shape")]
+class Ellipse(_EllipseMixin, _Shape):
+    """An ellipse in the plane z: semi-axes ``(a, b)``, the ``a`` axis at ``angle`` (docs/contract.md,
+    convex objects)."""
+
+    shape: Literal["ellipse"]
+    center: tuple[Coordinate, Coordinate]
+    semi_axes: tuple[PositiveFinite, PositiveFinite]
+    angle: Finite = 0.0
+    z: Finite = 0.0
+
+
+class EllipticCylinder(_EllipseMixin, _Shape):
+    """An ellipse extruded along z over ``[z_min, z_max]``."""
+
+    shape: Literal["elliptic_cylinder"]
+    center: tuple[Coordinate, Coordinate]
+    semi_axes: tuple[PositiveFinite, PositiveFinite]
+    angle: Finite = 0.0
+    z_min: Finite
+    z_max: Finite
+    extruded: ClassVar[bool] = True
+
+    @model_validator(mode="after")
+    def _ordered(self) -> EllipticCylinder:
+        return _ordered_heights(self)
+
+
+#: the most vertices a polygon may have
+MAX_VERTICES = 64
+
+
+def _strictly_convex_ccw(vertices: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The polygon rule (docs/contract.md, convex objects): distinct vertices, every turn strictly
+    to the left, the boundary going once around (total turning 2 pi)."""
+    n = len(vertices)
+    pts = [complex(x, y) for x, y in vertices]
+    scale = max(abs(p - q) for p in pts for q in pts)
+    if scale <= 0:
+        raise ValueError("the vertices are all the same point")
+    for i in range(n):
+        if abs(pts[i] - pts[i - 1]) <= 1e-12 * scale:
+            raise ValueError(f"vertices {(i - 1) % n} and {i} repeat a point: a polygon needs distinct vertices")
+    turning = 0.0
+    for i in range(n):
+        p, q, r = pts[i - 1], pts[i], pts[(i + 1) % n]
+        e1, e2 = q - p, r - q
+        cross = e1.real * e2.imag - e1.imag * e2.real
+        if abs(cross) <= 1e-12 * abs(e1) * max(abs(e2), 1e-300):
+            raise ValueError(f"vertices {(i - 1) % n}, {i}, {(i + 1) % n} are collinear: "
+                             "the polygon must be strictly convex")
+        if cross < 0:
+            raise ValueError(f"the turn at vertex {i} is clockwise: list the vertices counter-clockwise "
+                             "around a strictly convex polygon")
+        turning += math.atan2(cross, e1.real * e2.real + e1.imag * e2.imag)
+    if not abs(turning - 2 * math.pi) <= 1e-6:
+        raise ValueError(f"the boundary turns by {turning / math.pi:.3f} pi, not 2 pi: the vertices must go "
+                         "once around a convex polygon (no self-crossing)")
+    return vertices
+
+
+class _PolygonMixin:
+    @property
+    def placed_vertices(self) -> list[complex]:
+        """The vertices as placed: turned by ``angle`` about the listed polygon's area centroid,
+        then moved by ``offset``."""
+        from .geometry.shapes import polygon_centroid
+
+        pts = [complex(x, y) for x, y in self.vertices]
+        off = complex(self.offset[0], self.offset[1])
+        if self.angle == 0.0:
+            return [p + off for p in pts]
+        c0 = polygon_centroid(pts)
+        turn = complex(math.cos(self.angle), math.sin(self.angle))
+        return [c0 + (p - c0) * turn + off for p in pts]
+
+    @property
+    def center_c(self) -> complex:
+        """The area centroid of the placed polygon."""
+        return complex(self.section.center)
+
+    @property
+    def round(self) -> bool:
+        return False
+
+    def _make_section(self) -> Any:
+        from .geometry.shapes import PolygonSection
+
+        return PolygonSection(self.placed_vertices)
+
+
+Vertices = Annotated[list[tuple[Coordinate, Coordinate]], Field(min_length=3, max_length=MAX_VERTICES)]
+
+
+class Polygon(_PolygonMixin, _Shape):
+    """A strictly convex polygon, vertices counter-clockwise, placed by turning them by ``angle``
+    about their area centroid and moving them by ``offset`` (docs/contract.md, convex objects)."""
+
+    shape: Literal["polygon"]
+    vertices: Vertices
+    offset: tuple[Coordinate, Coordinate] = (0.0, 0.0)
+    angle: Finite = 0.0
+    z: Finite = 0.0
+
+    _convex = field_validator("vertices")(classmethod(lambda cls, v: _strictly_convex_ccw(v)))
+
+
+class Prism(_PolygonMixin, _Shape):
+    """A convex polygon extruded along z over ``[z_min, z_max]``."""
+
+    shape: Literal["prism"]
+    vertices: Vertices
+    offset: tuple[Coordinate, Coordinate] = (0.0, 0.0)
+    angle: Finite = 0.0
+    z_min: Finite
+    z_max: Finite
+    extruded: ClassVar[bool] = True
+
+    _convex = field_validator("vertices")(classmethod(lambda cls, v: _strictly_convex_ccw(v)))
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Prism:
+        return _ordered_heights(self)
+
+
+#: every object shape (docs/contract.md, objects)
+SHAPES: tuple[str, ...] = ("circle", "cylinder", "ellipse", "elliptic_cylinder", "polygon", "prism")
+
+Object = Annotated[Circle | Cylinder | Ellipse | EllipticCylinder | Polygon | Prism, Field(discriminator="shape")]
 
 #: "auto" and every registered method (planner.methods: the one list of methods)
 Method = Literal[(AUTO, *method_names())]  # type: ignore[valid-type]
@@ -209,24 +405,31 @@ class Problem(_Frozen):
     expected: dict[str, Any] | None = Field(default=None, description="known answer (problem files)")
 
     @model_validator(mode="after")
-    def _radius_above_tolerance(self) -> Problem:
-        if self.object.radius <= self.options.tolerance:
-            raise ValueError(
-                f"object.radius must be larger than options.tolerance ({self.object.radius} <= "
-                f"{self.options.tolerance}): tangency is decided within the tolerance"
-            )
+    def _thicker_than_tolerance(self) -> Problem:
+        """Tangency is decided within the tolerance: the object must be thicker than its band."""
+        obj, tol = self.object, self.options.tolerance
+        if obj.shape in ("circle", "cylinder") and obj.radius <= tol:
+            raise ValueError(f"object.radius must be larger than options.tolerance ({obj.radius} <= {tol}): "
+                             "tangency is decided within the tolerance")
+        if obj.shape in ("ellipse", "elliptic_cylinder") and min(obj.semi_axes) <= tol:
+            raise ValueError(f"object.semi_axes: both must be larger than options.tolerance ({min(obj.semi_axes)} <= "
+                             f"{tol}): tangency is decided within the tolerance")
+        if obj.shape in ("polygon", "prism") and obj.section.width <= 2 * tol:
+            raise ValueError(f"object.vertices: the polygon's width {obj.section.width:.6g} must exceed twice "
+                             f"options.tolerance ({2 * tol}): tangency is decided within the tolerance")
         return self
 
     @model_validator(mode="after")
     def _planar_load(self) -> Problem:
-        """A circle is planar: it takes only fx, fy and mz (docs/conventions.md, friction)."""
-        if self.object.shape == "circle":
+        """A planar object takes only fx, fy and mz (docs/conventions.md, friction)."""
+        if not self.object.extruded:
             load = self.options.load
             for path, value in (("force.2", load.force[2]), ("moment.0", load.moment[0]),
                                 ("moment.1", load.moment[1])):
                 if value != 0.0:
-                    raise ValueError(f"options.load.{path}: a circle is planar and takes only fx, fy and mz "
-                                     f"(got {value}); use a cylinder for a 3-D load")
+                    raise ValueError(f"options.load.{path}: a {self.object.shape} is planar and takes only fx, fy "
+                                     f"and mz (got {value}); use a cylinder, elliptic_cylinder or prism for a 3-D "
+                                     "load")
         return self
 
     @model_validator(mode="after")
@@ -235,14 +438,21 @@ class Problem(_Frozen):
         finger, K <= 14; milp: no friction)."""
         if self.options.method == AUTO:
             return self
+        why = self._unfit(method_info(self.options.method))
+        if why is not None:
+            others = [m.name for m in METHODS if m.name != self.options.method and self._unfit(m) is None]
+            raise ValueError(f"options.method: {why}; use {', '.join([AUTO, *others])}")
+        return self
+
+    def _unfit(self, info: Any) -> str | None:
+        """Why a method (its registry entry) cannot plan this problem, or None."""
         inter = [f for f in self.hand.fingers if self.interacting(f)]
-        info = method_info(self.options.method)
         why = info.accepts(len(inter), max((f.phalanges for f in inter), default=0))
         if why is None:
             why = info.supports(self.options.objective, self.has_friction, self.has_load)
-        if why is not None:
-            raise ValueError(f"options.method: {why}; use auto, enumeration or master")
-        return self
+        if why is None:
+            why = info.plans(self.object.kind, self.object.shape)
+        return why
 
     @property
     def tol(self) -> float:
@@ -284,6 +494,10 @@ class FingerControls(_Frozen):
     tangential: list[tuple[Finite, Finite]] | None = Field(
         default=None, max_length=MAX_PHALANGES,
         description="per phalanx [beta, gamma]: tangential force components (docs/conventions.md); default zeros")
+    ends: list[tuple[tuple[Finite, Finite, Finite], tuple[Finite, Finite, Finite]] | None] | None = Field(
+        default=None, max_length=MAX_PHALANGES,
+        description="per phalanx, a line contact's two end forces [[alpha1, beta1, gamma1], [alpha2, beta2, gamma2]] "
+                    "(p1 nearer the phalanx's start), null elsewhere (docs/contract.md, convex objects)")
     junctions: list[Any] | None = Field(default=None, description="ignored: the verifier recomputes them")
 
     @model_validator(mode="after")
@@ -291,6 +505,9 @@ class FingerControls(_Frozen):
         if self.tangential is not None and len(self.tangential) != len(self.alpha):
             raise ValueError(f"tangential: needs one [beta, gamma] pair per phalanx, {len(self.alpha)} "
                              f"(got {len(self.tangential)})")
+        if self.ends is not None and len(self.ends) != len(self.alpha):
+            raise ValueError(f"ends: needs one entry (null or two end forces) per phalanx, {len(self.alpha)} "
+                             f"(got {len(self.ends)})")
         return self
 
 
@@ -306,7 +523,7 @@ def _user_path(loc: tuple) -> list:
     is the JSON key ``object.radius``; ``lengths.list[...]`` is ``lengths``)."""
     out: list = []
     for p in loc:
-        if out and out[-1] == "object" and p in ("circle", "cylinder"):
+        if out and out[-1] == "object" and p in SHAPES:
             continue  # the discriminated union's tag
         if isinstance(p, str) and (p.startswith(("literal[", "list[", "function-", "tuple[")) or p in ("float", "int")):
             continue

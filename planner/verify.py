@@ -10,12 +10,13 @@ Violation kinds:
     retracted_force    alpha > 0 on a retracted phalanx
     off_plane_force    alpha > 0 on a finger whose plane misses the object
     not_tangent        alpha > 0 on an extended phalanx whose line is not at distance r
-    foot_outside       alpha > 0 on a phalanx tangent to the circle beyond the segment's ends
-    penetration        an extended phalanx enters the object (distance < r - tol)
+    foot_outside       alpha > 0 on a phalanx tangent to the object beyond the segment's ends
+    penetration        an extended phalanx enters the object (distance < r - tol; depth > tol)
+    line_ends          a line contact's ends missing or not summing to its forces, or ends elsewhere
     self_intersection  two phalanges of a finger meet illegally (also fold-backs)
     finger_crossing    two coplanar fingers meet
     friction_cone      |(beta, gamma)| > mu alpha on a contact (docs/conventions.md, friction)
-    tangential_force   a tangential force on a phalanx that is no contact, or gamma on a circle
+    tangential_force   a tangential force on a phalanx that is no contact, or gamma on a planar object
     force_balance      |sum F + load force| > the limit (10 tol; with a load 1e-6 (1 + |load|))
     moment_balance     |sum (p - C) x F + load moment| > the limit
     trivial            no load, and the largest alpha is not 1 (no force at full modulus)
@@ -32,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from .contact import E_Z, contact_from_foot, wrench_of
-from .geometry import ALPHA_EPS, Disc, fingers_cross, residual_limit, self_intersections
+from .contact import E_Z, contacts_of_touch, wrench_of
+from .geometry import ALPHA_EPS, fingers_cross, residual_limit, self_intersections
 from .kinematics import junctions
 from .schema import GraspSpec, Problem, parse_grasp, parse_problem
 
@@ -59,9 +60,10 @@ class Contact:
     alpha: float
     tangential: tuple[float, float] = (0.0, 0.0)  # (beta, gamma), docs/conventions.md, friction
     mu: float = 0.0
+    end: int = 0  # 1, 2: an end of a line contact (docs/contract.md, convex objects); 0: a point contact
 
     def to_dict(self) -> dict[str, Any]:
-        return {
+        out = {
             "finger": self.finger,
             "phalanx": self.phalanx,
             "point": list(self.point),
@@ -70,6 +72,9 @@ class Contact:
             "tangential": list(self.tangential),
             "mu": self.mu,
         }
+        if self.end:
+            out["end"] = self.end
+        return out
 
 
 @dataclass(frozen=True)
@@ -117,15 +122,32 @@ class Report:
         return "\n".join(lines)
 
 
+def _line_parts(bad, name: str, ph: int, ends: Any, alpha: float, beta: float,
+                gamma: float) -> list[tuple[float, float, float]]:
+    """A line contact's two end forces, checked against the phalanx's totals (their sums are its
+    alpha and tangential); none (no force) when the grasp gives no ``ends`` for it."""
+    if ends is None:
+        if abs(alpha) > ALPHA_EPS or abs(beta) > ALPHA_EPS or abs(gamma) > ALPHA_EPS:
+            bad("line_ends", name, ph, abs(alpha),
+                f"{name} phalanx {ph} is a line contact (flush with an edge): its force needs ends, the two end "
+                "forces [[alpha1, beta1, gamma1], [alpha2, beta2, gamma2]]")
+        return []
+    parts = [tuple(float(x) for x in e) for e in ends]
+    for i, (label, total) in enumerate((("alpha", alpha), ("beta", beta), ("gamma", gamma))):
+        got = parts[0][i] + parts[1][i]
+        if abs(got - total) > ALPHA_EPS:
+            bad("line_ends", name, ph, abs(got - total),
+                f"{name} phalanx {ph}: the ends' {label} sum to {got:.9g}, not the phalanx's {total:.9g}")
+    return parts
+
+
 def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any]) -> Report:
     """Decide whether ``grasp`` is a valid grasp of ``problem`` (docs/conventions.md, what a grasp is)."""
     problem = parse_problem(problem)
     grasp = parse_grasp(grasp)
     tol = problem.tol
     obj = problem.object
-    center = obj.center_c
-    r = obj.radius
-    section = Disc(center, r)
+    section = obj.section
     violations: list[Violation] = []
     contacts: list[Contact] = []
     contact_set: list[Any] = []
@@ -162,13 +184,19 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
     clearances: list[float] = []
     max_alpha = 0.0
     cone_res = 0.0
-    planar = obj.shape == "circle"
+    planar = not obj.extruded
     for f, fc in usable:
         x = junctions(f, fc.u, fc.v)
         junction_out[f.name] = [[float(p.real), float(p.imag), f.plane_z] for p in x]
         meets = problem.interacting(f)
         mu = problem.friction_of(f)
         tangential = fc.tangential or [(0.0, 0.0)] * f.phalanges
+        ends = fc.ends or [None] * f.phalanges
+        ext = [k for k in range(f.phalanges) if fc.u[k]]
+        touches = {}
+        if meets and ext:  # the section's contact rule, every extended phalanx at once
+            touches = dict(zip(ext, section.contacts([complex(x[k]) for k in ext], [complex(x[k + 1]) for k in ext],
+                                                     tol), strict=True))
         for k in range(f.phalanges):
             alpha = float(fc.alpha[k])
             beta, gamma = (float(t) for t in tangential[k])
@@ -176,35 +204,47 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
             ph = k + 1
             if alpha < -ALPHA_EPS or alpha > 1 + ALPHA_EPS:
                 bad("alpha_range", f.name, ph, alpha, f"{f.name} phalanx {ph}: alpha = {alpha} not in [0, 1]")
-            a, b = x[k], x[k + 1]
             extended = bool(fc.u[k])
             is_contact = False
-            if extended and meets:
-                touching, foot, dist = section.touch(complex(a), complex(b), tol)  # the contact rule
-                seg_dist = float(dist)
-                clearances.append(seg_dist - r)
-                if section.penetrates(None, None, tol, dist=seg_dist):
-                    bad("penetration", f.name, ph, r - seg_dist,
-                        f"{f.name} phalanx {ph} enters the object by {r - seg_dist:.3g}")
-                is_contact = bool(touching)
+            line = False
+            touch = touches.get(k)
+            if touch is not None:
+                clearances.append(touch.clearance)
+                if touch.penetrating:
+                    bad("penetration", f.name, ph, touch.depth,
+                        f"{f.name} phalanx {ph} enters the object by {touch.depth:.3g}")
+                is_contact = touch.contact
                 if is_contact:
-                    cc = contact_from_foot(problem, f, ph, complex(foot))  # its frame (planner.contact)
-                    point = (float(cc.point[0]), float(cc.point[1]), float(cc.point[2]))
-                    normal = (float(cc.normal[0]), float(cc.normal[1]), 0.0)
-                    contacts.append(Contact(f.name, ph, point, normal, alpha, (beta, gamma), mu))
-                    contact_set.append(cc)
-                    force_vec = alpha * cc.normal + beta * cc.tangent + gamma * E_Z
-                    wrench += wrench_of(problem, cc.point, force_vec)
-                    excess = float(np.hypot(beta, gamma)) - mu * max(alpha, 0.0)
-                    if excess > ALPHA_EPS:
-                        cone_res = max(cone_res, excess)
-                        bad("friction_cone", f.name, ph, excess,
-                            f"{f.name} phalanx {ph}: |(beta, gamma)| = {np.hypot(beta, gamma):.6g} exceeds "
-                            f"mu alpha = {mu * alpha:.6g} (mu = {mu})")
+                    ccs = contacts_of_touch(problem, f, ph, touch)  # their frames (planner.contact)
+                    line = len(ccs) == 2
+                    parts = [(alpha, beta, gamma)]
+                    if line:
+                        parts = _line_parts(bad, f.name, ph, ends[k], alpha, beta, gamma)
+                    for cc, (pa, pb, pg) in zip(ccs, parts, strict=False):
+                        point = (float(cc.point[0]), float(cc.point[1]), float(cc.point[2]))
+                        normal = (float(cc.normal[0]), float(cc.normal[1]), 0.0)
+                        contacts.append(Contact(f.name, ph, point, normal, pa, (pb, pg), mu, cc.end))
+                        contact_set.append(cc)
+                        force_vec = pa * cc.normal + pb * cc.tangent + pg * E_Z
+                        wrench += wrench_of(problem, cc.point, force_vec)
+                        if line and pa < -ALPHA_EPS:
+                            bad("alpha_range", f.name, ph, pa,
+                                f"{f.name} phalanx {ph}, end {cc.end}: alpha = {pa} is negative")
+                        excess = float(np.hypot(pb, pg)) - mu * max(pa, 0.0)
+                        if excess > ALPHA_EPS:
+                            cone_res = max(cone_res, excess)
+                            where = f" end {cc.end}" if line else ""
+                            bad("friction_cone", f.name, ph, excess,
+                                f"{f.name} phalanx {ph}{where}: |(beta, gamma)| = {np.hypot(pb, pg):.6g} exceeds "
+                                f"mu alpha = {mu * pa:.6g} (mu = {mu})")
                     if planar and abs(gamma) > ALPHA_EPS:
                         bad("tangential_force", f.name, ph, abs(gamma),
-                            f"{f.name} phalanx {ph}: gamma = {gamma} on a circle (a planar object takes no "
+                            f"{f.name} phalanx {ph}: gamma = {gamma} on a planar {obj.shape} (it takes no "
                             "force along z)")
+            if ends[k] is not None and not line:
+                bad("line_ends", f.name, ph, 1.0,
+                    f"{f.name} phalanx {ph} carries ends, but it is no line contact (only a phalanx flush with a "
+                    "polygon's edge has two end forces)")
             if not is_contact and (abs(beta) > ALPHA_EPS or abs(gamma) > ALPHA_EPS):
                 bad("tangential_force", f.name, ph, float(np.hypot(beta, gamma)),
                     f"{f.name} phalanx {ph} is no contact but carries tangential = [{beta}, {gamma}]")
@@ -216,7 +256,7 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
                 bad("off_plane_force", f.name, ph, alpha,
                     f"{f.name} lies in z = {f.plane_z}, off the object, but phalanx {ph} has alpha = {alpha}")
             else:
-                kind, amount = section.contact_miss(complex(a), complex(b), tol)
+                kind, amount = touch.miss
                 if kind == "foot_outside":
                     bad(kind, f.name, ph, amount,
                         f"{f.name} phalanx {ph}: the tangent point lies {amount:.3g} beyond the segment")

@@ -81,7 +81,8 @@ class BruteForceBackend:
         total = 4**k
         stats["patterns_total"] = total
         obj = problem.object
-        center, r, tol = obj.center_c, float(obj.radius), problem.tol
+        section = obj.section
+        center, r, tol = obj.center_c, float(obj.size), problem.tol
         shifts = 2 * np.arange(k, dtype=np.int64)[::-1]
         lengths = phalanx_lengths(finger)
         dirs = direction_table(finger, k)
@@ -129,14 +130,21 @@ class BruteForceBackend:
             x[:, 1:] = finger.base_c + np.cumsum(steps, axis=1)
             a, b = x[:, :-1], x[:, 1:]
             ext = uu.astype(bool)
-            dist = point_segment_distance(center, a, b)  # the verifier's distance, bit for bit
-            pen = np.any(ext & penetrates(center, r, tol, dist=dist), axis=1)
-            touching, foot, _d = touch(center, r, tol, a, b, dist)
+            if obj.round:
+                dist = point_segment_distance(center, a, b)  # the verifier's distance, bit for bit
+                pen = np.any(ext & penetrates(center, r, tol, dist=dist), axis=1)
+                touching, foot, _d = touch(center, r, tol, a, b, dist)
+            else:  # the section's rules (planner.geometry.shapes), on every segment
+                pen = np.any(ext & section.penetrates(a, b, tol), axis=1)
+                touching, normal, _p1, _p2, _line = section.arrays(a, b, tol)
             contact = ext & touching
             ok = ~pen & (contact.sum(axis=1) >= min_contacts)
             sel = np.nonzero(ok)[0]
             if sel.size and plain:
-                ang = np.where(contact[sel], normal_angle(center, foot[sel]), np.nan)
+                if obj.round:
+                    ang = np.where(contact[sel], normal_angle(center, foot[sel]), np.nan)
+                else:  # the force condition alone (the moments are the LP's)
+                    ang = np.where(contact[sel], np.angle(normal[sel]), np.nan)
                 bal = balanced(ang, eps=gap_eps(tol))
                 sel = sel[bal]
             if sel.size:

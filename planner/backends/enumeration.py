@@ -200,7 +200,11 @@ class _FingerModel:
         self.size = float(np.sum(lengths)) + abs(self.base)
         obj = problem.object
         self.center = obj.center_c
-        self.r = float(obj.radius)
+        #: a disc: the circle's own rules and bounds (the arc of future normals); another section:
+        #: its contact rule and distance bounds, no arc (docs/proofs.md, convex objects)
+        self.round = obj.round
+        self.section = obj.section
+        self.r = float(obj.radius) if obj.round else float(obj.size)
         self.tol = problem.tol
         self.interacting = problem.interacting(finger)
         self.eq = EquilibriumTest.of(problem)
@@ -272,7 +276,10 @@ class _FingerModel:
         # children that extend phalanx j start at the node's tip; when even the whole remaining
         # chain l_j + ... + l_K = reach[j-1] cannot bring them within r + tol of the centre they
         # neither touch nor can reach (the rule below): they are not generated at all
-        gap = np.abs(self.base + fr.y[lo:hi] - self.center) - (self.r + self.tol + 4.0 * REACH_RTOL * self.size)
+        if self.round:
+            gap = np.abs(self.base + fr.y[lo:hi] - self.center) - (self.r + self.tol + 4.0 * REACH_RTOL * self.size)
+        else:
+            gap = self.section.distance_lower(self.base + fr.y[lo:hi]) - (self.tol + 4.0 * REACH_RTOL * self.size)
         jmax = np.minimum(np.searchsorted(-self.reach, -gap, side="right"), self.k)
         nopt = self.upto[last, jmax]
         total = int(nopt.sum())
@@ -288,8 +295,12 @@ class _FingerModel:
         b = self.base + y1
         center, r, tol = self.center, self.r, self.tol
 
-        dist = point_segment_distance(center, a, b)
-        keep = ~penetrates(center, r, tol, dist=dist)
+        if self.round:
+            dist = point_segment_distance(center, a, b)
+            keep = ~penetrates(center, r, tol, dist=dist)
+        else:
+            dist = np.zeros(a.shape)
+            keep = ~self.section.penetrates(a, b, tol)
         st["dead_penetration"] += int(total - keep.sum())
         sel = np.nonzero(keep)[0]
         node, j, mc, y1, a, b, dist = node[sel], j[sel], mc[sel], y1[sel], a[sel], b[sel], dist[sel]
@@ -300,10 +311,15 @@ class _FingerModel:
             sel = np.nonzero(~bad)[0]
             node, j, mc, y1, a, b, dist = node[sel], j[sel], mc[sel], y1[sel], a[sel], b[sel], dist[sel]
 
-        contact, foot, _dist = touch(center, r, tol, a, b, dist)
-        new_ang = np.where(contact, normal_angle(center, foot), np.nan)
         reach = self.reach[j]
-        reach_ok = (np.abs(b - center) - reach <= r + tol + REACH_RTOL * self.size) & (j < self.k)
+        if self.round:
+            contact, foot, _dist = touch(center, r, tol, a, b, dist)
+            new_ang = np.where(contact, normal_angle(center, foot), np.nan)
+            reach_ok = (np.abs(b - center) - reach <= r + tol + REACH_RTOL * self.size) & (j < self.k)
+        else:
+            contact, normal, _p1, _p2, _line = self.section.arrays(a, b, tol)
+            new_ang = np.where(contact, np.angle(normal), np.nan)
+            reach_ok = (self.section.distance_lower(b) - reach <= tol + REACH_RTOL * self.size) & (j < self.k)
         if d + 1 >= max_depth:
             reach_ok[:] = False
         alive = contact | reach_ok
@@ -311,7 +327,10 @@ class _FingerModel:
         ang = np.concatenate([fr.ang[node], new_ang[:, None]], axis=1)
 
         if single and alive.any():
-            cen, half = self.normal_arc(b, reach)
+            if self.round:
+                cen, half = self.normal_arc(b, reach)
+            else:  # any normal may follow (the force test alone, on the node's own normals, cuts)
+                cen, half = np.zeros(b.shape), np.full(b.shape, math.pi)
             half = np.where(reach_ok, half, np.nan)
             possible = np.zeros(alive.shape, dtype=bool)
             ai = np.nonzero(alive)[0]
@@ -494,8 +513,8 @@ class EnumerationBackend:
         self._tol = problem.tol
         self._residual_limit = residual_limit(problem)
         self._proof_limit = proof_limit(problem)
-        self._radius = problem.object.radius
-        self._plain = problem.frictionless
+        self._radius = problem.object.size
+        self._plain = problem.frictionless and problem.object.round
         self._eq = EquilibriumTest.of(problem)
         objective = options.objective
         ctx = _Ctx(problem, options, objective, max(1, int(options.max_solutions)), self.node_limit, self.chunk)
@@ -645,7 +664,7 @@ class EnumerationBackend:
             u, v = fm.controls(recs.idx[i], recs.ms[i])
             config = self._full_config(ctx, {name: (u, v)})
             contacts = None
-            if problem.has_friction:  # the points count, not only the normals: the contacts' key
+            if problem.has_friction or not problem.object.round:  # the points count: the contacts' key
                 contacts = contact_candidates(problem, config)
                 sig = wrench_key(problem, contacts)
             else:  # one finger, one plane: its normals decide the wrenches (no contact search on a hit)
@@ -692,13 +711,14 @@ class EnumerationBackend:
         st = ctx.stats
         objective, nsol = ctx.objective, ctx.nsol
         tol = problem.tol
-        cyl = problem.object.shape == "cylinder"
+        cyl = problem.object.extruded
         zc = problem.object.center_3d[2]
         models = [_FingerModel(f, problem) for f in fingers]
         coplanar = [[i2 for i2, g in enumerate(fingers) if i2 != i and abs(g.plane_z - f.plane_z) <= tol]
                     for i, f in enumerate(fingers)]
-        # the papers' model: the cone-dominance and self-balance reductions (frictionless normals)
-        plain = problem.frictionless
+        # the papers' model: the cone-dominance and self-balance reductions (frictionless normals
+        # through the centre: a disc)
+        plain = problem.frictionless and problem.object.round
         eq = EquilibriumTest.of(problem)
         self._eq = eq
         dominate = nsol == 1 and objective in (Objective.FEASIBLE, Objective.MIN_PHALANGES) and plain
@@ -757,7 +777,7 @@ class EnumerationBackend:
                 # most normals first (strong incumbents early); a group whose normals are a
                 # sub-multiset of another's (with no fewer phalanges) has no larger margin
                 keep = sorted(glist, key=lambda g: (-len(g["ang"]), g["nphal"], g["members"][0]))
-                if nsol == 1 and not coplanar[i] and not problem.has_friction:  # normals decide the score
+                if nsol == 1 and not coplanar[i] and not _points_matter(problem):  # normals decide the score
                     keep = self._undominated_sets(keep)
             else:
                 # a combination containing a self-balanced group is dominated by that finger alone
@@ -942,7 +962,7 @@ class EnumerationBackend:
 
         # with friction a contact's quality depends on its arm, which its normal does not fix:
         # the bound by normals is no bound, and every combination is scored (docs/proofs.md)
-        bounded = margin_mode and not ctx.problem.has_friction
+        bounded = margin_mode and not _points_matter(ctx.problem)
         global_ub = math.inf
         if bounded:
             global_ub = self._margin_of(ctx, fingers, [(k, rest_normals[k]) for k in range(nf)])
@@ -1050,7 +1070,7 @@ class EnumerationBackend:
         def enough() -> bool:
             if ctx.objective == Objective.FEASIBLE:
                 return len(ctx.found) >= nsol
-            if ctx.objective in SCORED and ctx.problem.has_friction:
+            if ctx.objective in SCORED and _points_matter(ctx.problem):
                 return False  # members' arms change their scores: every member is scored
             return accepted[0] >= nsol
 
@@ -1077,6 +1097,12 @@ class EnumerationBackend:
             return False
 
         rec(0)
+
+
+def _points_matter(problem: Problem) -> bool:
+    """Whether a contact's wrench depends on its point, not on its normal alone: with friction (a
+    tangential force's arm) or on a section other than a disc (a normal force's arm)."""
+    return problem.has_friction or not problem.object.round
 
 
 def _configs_cross(fa: _FingerModel, ca: dict[str, Any], fb: _FingerModel, cb: dict[str, Any]) -> bool:

@@ -164,7 +164,9 @@ class EquilibriumTest:
     of those in-plane vectors: directions inside an arc narrower than ``pi - e`` sum to at least
     ``M sin(e / 2)``, which must stay below ``e_L``; ``M = |L_xy| + max((|L_z| - e_L) / mu,
     (|L_mz| - e_L) / ((r + tol) mu))`` (an axial force or a twist needs normal forces of at
-    least that total; ``r + tol`` is the longest arm a contact can have, geometry.arm_interval).
+    least that total; ``r + tol`` is the longest arm a contact can have, geometry.arm_interval);
+    on a section other than a disc every force twists, at an arm of at most ``R + tol``, so the
+    twist's term is ``(|L_mz| - e_L) / (R + tol)``.
     When ``e_L / M >= 1`` nothing is pruned (``prune = False``).
     """
 
@@ -184,10 +186,16 @@ class EquilibriumTest:
         e_l = residual_limit(problem)
         lxy = math.hypot(load[0], load[1])
         extra = 0.0
-        if mu > 0:
+        obj = problem.object
+        if mu > 0 and obj.round:
             # a twist is carried by tangential forces at arms of at most arm_interval's upper end
-            arm = arm_interval(problem.object.radius, problem.tol)[1]
+            arm = arm_interval(obj.radius, problem.tol)[1]
             extra = max(0.0, (abs(load[2]) - e_l) / mu, (abs(load[5]) - e_l) / (arm * mu))
+        elif not obj.round:
+            # any in-plane force twists at an arm of at most R + tol: |mz| <= (R + tol) sum |F_xy|
+            extra = max(0.0, (abs(load[5]) - e_l) / (obj.size + problem.tol))
+            if mu > 0:
+                extra = max(extra, (abs(load[2]) - e_l) / mu)
         bound = lxy + extra
         angle = math.atan2(load[1], load[0]) if lxy > 0 else None
         if bound <= 0 or e_l / bound >= 1.0:

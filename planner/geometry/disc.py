@@ -162,11 +162,24 @@ def arm_interval(r: float, tol: float) -> tuple[float, float]:
 class Disc:
     """A disc section (centre ``C``, radius ``r``; arrays broadcast): the rules above bound to it.
 
-    This is the shape interface the verifier uses: a new section implements the same methods
-    (the contact rule, penetration, depth, why a segment is no contact, the arm band)."""
+    The section interface every caller uses (planner.geometry.shapes has the ellipse and the
+    polygon): the contact rule per segment (:meth:`contacts`) and over arrays (:meth:`arrays`),
+    penetration and depth, distance bounds, the arm band. A disc's contacts are point contacts
+    at the foot, normal ``(C - p) / |C - p|``: the papers' rule, bit for bit."""
 
     center: complex
     radius: float
+
+    round = True
+    kind = "disc"
+
+    @property
+    def size(self) -> float:
+        return float(self.radius)
+
+    @property
+    def width(self) -> float:
+        return 2.0 * float(self.radius)
 
     def touch(self, a, b, tol: float, dist=None):
         return touch(self.center, self.radius, tol, a, b, dist)
@@ -182,3 +195,39 @@ class Disc:
 
     def arm_interval(self, tol: float) -> tuple[float, float]:
         return arm_interval(self.radius, tol)
+
+    def contacts(self, a, b, tol: float) -> list:
+        """The contact rule per segment (:class:`planner.geometry.shapes.Touch`), in plain complex
+        arithmetic (the verifier's path; :func:`touch`'s one-segment path, bit for bit)."""
+        from .shapes import Touch
+
+        out = []
+        r = float(self.radius)
+        for ai, bi in zip(np.ravel(a).tolist(), np.ravel(b).tolist(), strict=True):
+            ok, foot, dist = _touch_one(complex(self.center), r, tol, complex(ai), complex(bi))
+            pen = bool(dist < r - tol)  # the rule of penetrates(), on the same distance
+            if ok:
+                out.append(Touch(True, contact_normal(self.center, foot), (foot,), max(0.0, r - dist), dist - r, pen))
+            else:
+                out.append(Touch(False, None, (), max(0.0, r - dist), dist - r, pen,
+                                 contact_miss(self.center, r, tol, complex(ai), complex(bi))))
+        return out
+
+    def arrays(self, a, b, tol: float, full: bool = False):
+        """The contact rule over arrays: ``(contact, normal, p1, p2, line)`` (a disc has no line
+        contacts: ``p2 = p1`` and ``line`` is all False)."""
+        ok, foot, _dist = touch(self.center, self.radius, tol, a, b)
+        rel = self.center - foot
+        normal = np.where(ok, rel / np.where(ok, modulus(rel), 1.0), 0.0)
+        return ok, normal, foot, foot, np.zeros(np.shape(ok), dtype=bool)
+
+    def clearance(self, a, b, depth=None):
+        return point_segment_distance(self.center, np.asarray(a), np.asarray(b)) - self.radius
+
+    def distance_lower(self, p):
+        """The distance from points to the disc (0 inside)."""
+        return np.maximum(0.0, modulus(np.asarray(p) - self.center) - self.radius)
+
+    def boundary_point(self, normal: complex) -> complex:
+        """Where a contact whose force has direction ``normal`` touches: ``C - r n``."""
+        return self.center - self.radius * normal
