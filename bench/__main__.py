@@ -15,6 +15,7 @@ in it, and how long after the limit it returned. The methods are the registry's
 from __future__ import annotations
 
 import argparse
+import math
 import platform
 import statistics
 import time
@@ -24,6 +25,10 @@ from planner.backends.base import SolveOptions
 from planner.instances import (
     five_finger_cylinder,
     friction_set,
+    prism_hand,
+    regular_polygon,
+    shape_ring_hand,
+    shape_single_finger,
     single_finger,
     soft_cylinder_hand,
     soft_ring_hand,
@@ -48,12 +53,25 @@ HANDS = ["ring3-K12", "ring3-K16", "ring5-K12", "ring5-K16", "ring7-K12", "ring7
          "cyl5x3-K12"]
 #: friction and load instances (docs/conventions.md, friction; planner.instances.friction_set)
 FRICTION = ["fric-K12", "fric-two-K8", "fric-cyl-K6"]
-SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6", *HANDS, *FRICTION]
+#: convex objects (docs/contract.md, convex objects; planner.instances: shape_single_finger,
+#: shape_ring_hand, prism_hand)
+SHAPES = ["polygon-K12", "ellipse-K12", "ring5-hexagon-K12", "ring7-hexagon-K12", "ring5-ellipse-K12",
+          "ring7-ellipse-K12", "prism5x3-K12"]
+SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6", *HANDS, *FRICTION, *SHAPES]
 #: seeded hands per soft-contact size
 HANDS_PER_SIZE = 6
 
 
 def instances(size: str, per_kind: int) -> list[dict]:
+    if size in ("polygon-K12", "ellipse-K12"):
+        shape = size.split("-")[0]
+        pool = shape_single_finger(12, count=24, seed=0) + shape_single_finger(12, count=24, seed=1)
+        return [d for d in pool if d["object"]["shape"] == shape][:12]
+    if size.startswith("ring") and size.count("-") == 2:
+        n, shape, k = size[4:].split("-")
+        return [shape_ring_hand(int(n), int(k[1:]), shape, seed) for seed in range(HANDS_PER_SIZE)]
+    if size.startswith("prism5x3-K"):
+        return [prism_hand(int(size[10:]), seed) for seed in range(HANDS_PER_SIZE)]
     if size in FRICTION:
         return friction_set(size, per_kind)
     if size.startswith("two-K"):
@@ -82,7 +100,9 @@ def runs(method: str, size: str) -> bool:
         return True
     if size in FRICTION and method_info(kind).supports("feasible", True, True) is not None:
         return False  # it plans the papers' frictionless model only
-    many = not (size.isdigit() or size.startswith("fric-K"))
+    if size in SHAPES and method_info(kind).plans("polygon") is not None:
+        return False  # it plans circular sections only
+    many = not (size.isdigit() or size.startswith("fric-K") or size in ("polygon-K12", "ellipse-K12"))
     if many and method_info(kind).max_fingers == 1:
         return False
     if many and kind == "minlp":
@@ -181,6 +201,24 @@ def primary_end_to_end(repeats: int = 30) -> tuple[float, float]:
     return statistics.median(times), max(times)
 
 
+def verify_polygon_64(repeats: int = 200) -> tuple[float, float]:
+    """The verifier on a 64-vertex polygon: every rule of docs/conventions.md (quality apart)."""
+    from planner.schema import parse_grasp
+
+    data = {"hand": {"fingers": [{"name": "f", "rho": 2.0, "omega": 2 * math.pi / 3, "phalanges": 12,
+                                  "base": [1.2, -1.5, 0.0], "heading": 1.6}]},
+            "object": {"shape": "polygon", "vertices": regular_polygon(64, 1.0)}}
+    problem = Problem.model_validate(data)
+    grasp = parse_grasp({"fingers": [{"name": "f", "u": [1] * 12, "v": [0, 1] * 6, "alpha": [0.0] * 12}]})
+    verify(problem, grasp)
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        verify(problem, grasp)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), max(times)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench", description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", nargs="*", default=None, help=f"subset of {SIZES}")
@@ -242,6 +280,9 @@ def main(argv: list[str] | None = None) -> int:
     print(f"primary circle K = 3 end to end through plan(), method auto (build, solve, verify): "
           f"median {med * 1000:.1f} ms, worst {worst * 1000:.1f} ms")
     print(f"disagreements between methods on grasp / no grasp: {len(disagreements)}")
+    med, worst = verify_polygon_64()
+    print(f"verify one grasp on a 64-vertex polygon (one finger, K = 12, every phalanx extended): "
+          f"median {med * 1000:.2f} ms, worst {worst * 1000:.2f} ms")
     if not args.no_quality_rows:
         print()
         print("quality of the first grasp (planner.quality), per grasp, in-process:")

@@ -118,7 +118,8 @@ def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidat
     """Every contact of a configuration (the section's contact rule, planner.geometry): one per
     touching phalanx, two for a line contact."""
     out: list[ContactCandidate] = []
-    section = problem.object.section
+    obj = problem.object
+    section = obj.section
     for f in problem.hand.fingers:
         if f.name not in config or not problem.interacting(f):
             continue
@@ -127,8 +128,18 @@ def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidat
         ks = [k for k in range(f.phalanges) if u[k]]
         if not ks:
             continue
-        for k, t in zip(ks, section.contacts([x[k] for k in ks], [x[k + 1] for k in ks], problem.tol), strict=True):
-            out.extend(contacts_of_touch(problem, f, k + 1, t))
+        a, b = [x[k] for k in ks], [x[k + 1] for k in ks]
+        if obj.round:  # the disc's one-segment path (the verifier's, bit for bit)
+            for k, t in zip(ks, section.contacts(a, b, problem.tol), strict=True):
+                out.extend(contacts_of_touch(problem, f, k + 1, t))
+            continue
+        ok, normal, p1, p2, line = section.arrays(np.array(a), np.array(b), problem.tol)  # the same rule
+        mu = problem.friction_of(f)
+        for i in np.flatnonzero(ok).tolist():
+            n = complex(normal[i])
+            ends = ((complex(p1[i]), 1), (complex(p2[i]), 2)) if line[i] else ((complex(p1[i]), 0),)
+            out.extend(ContactCandidate(f.name, ks[i] + 1, np.array([p.real, p.imag, f.plane_z]),
+                                        np.array([n.real, n.imag, 0.0]), mu, e) for p, e in ends)
     return out
 
 
@@ -175,20 +186,22 @@ def wrench_matrix(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.
     c3 = np.array(problem.object.center_3d)
     obj = problem.object
     rows = frictionless_rows(problem)
+    if not contacts:
+        return np.zeros((len(rows), 0))
+    if not obj.round:  # (p - C) x n with n in the plane: (-dz n_y, dz n_x, dx n_y - dy n_x), vectorised
+        pts = np.array([c.point for c in contacts], dtype=float) - c3
+        nrm = np.array([c.normal for c in contacts], dtype=float)
+        m = np.stack([-pts[:, 2] * nrm[:, 1], pts[:, 2] * nrm[:, 0],
+                      pts[:, 0] * nrm[:, 1] - pts[:, 1] * nrm[:, 0]], axis=1)
+        return np.vstack([nrm[:, 0], nrm[:, 1], *(m[:, i - 3] for i in rows[2:])])
     cols = []
     for c in contacts:
         f = c.normal
         col = [f[0], f[1]]
-        if obj.round:
-            if obj.extruded:
-                m = np.cross(c.point - c3, f)
-                col += [m[0], m[1]]
-        else:
+        if obj.extruded:
             m = np.cross(c.point - c3, f)
-            col += [m[i - 3] for i in rows[2:]]
+            col += [m[0], m[1]]
         cols.append(col)
-    if not cols:
-        return np.zeros((len(rows), 0))
     return np.array(cols, dtype=float).T
 
 
@@ -307,6 +320,21 @@ def _screen(a: np.ndarray, c: list[int], limit: float, widen: np.ndarray | None 
     return linprog_highs(np.zeros(n), a_ub=a_ub, b_ub=b_ub, a_eq=a_eq, b_eq=b_eq, bounds=bounds).status
 
 
+def _screen_any(a: np.ndarray, limit: float, widen: np.ndarray | None = None,
+                groups: list[list[int]] | None = None) -> int:
+    """The relaxation of every :func:`_screen` at once: alphas in [0, 1] summing to at least 1
+    (some phalanx at full modulus implies it), every component within ``limit``. Infeasible
+    (status 2) means every screen is: one LP instead of one per phalanx."""
+    rows, n = a.shape
+    e = _row_widening(a, widen)
+    a_ub = np.vstack([a - e, -a - e, -np.ones((1, n))])
+    b_ub = np.concatenate([np.full(2 * rows, limit), [-1.0]])
+    pairs = _pair_rows(groups or [], n)
+    if len(pairs):
+        a_ub, b_ub = np.vstack([a_ub, pairs]), np.concatenate([b_ub, np.ones(len(pairs))])
+    return linprog_highs(np.zeros(n), a_ub=a_ub, b_ub=b_ub, bounds=[(0.0, 1.0)] * n).status
+
+
 def _conic(a: np.ndarray, c: list[int], limit: float, widen: np.ndarray | None = None,
            groups: list[list[int]] | None = None) -> tuple[Status, np.ndarray | None]:
     """alpha in [0, 1] (a line contact's ends: their sum), the phalanx ``c`` at full modulus,
@@ -336,6 +364,8 @@ def _tolerant_alphas(a: np.ndarray, limit: float, check=None,
                      groups: list[list[int]] | None = None) -> np.ndarray | None:
     """alpha in [0, 1] with some phalanx at 1, |force rows| and |moment rows| each <= limit (2-norm)."""
     groups = groups if groups is not None else [[i] for i in range(a.shape[1])]
+    if len(groups) > 2 and _screen_any(a, limit, groups=groups) == 2:
+        return None  # no phalanx can be at full modulus within the limit
     for c in groups:
         if _screen(a, c, limit, groups=groups) != 0:
             continue
@@ -373,6 +403,8 @@ def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
     a = wrench_matrix(problem, contacts)
     limit = exclusion_limit(problem, contacts)
     groups = units(contacts)
+    if len(groups) > 2 and _screen_any(a, limit, widen, groups) == 2:
+        return True  # even the relaxation (alphas summing to 1 or more) misses the box
     for c in groups:
         if check is not None:
             check()
@@ -638,13 +670,14 @@ def solve_forces(problem: Problem, contacts: Sequence[ContactCandidate], check=N
     """Forces ``(n, 3)`` = (alpha, beta, gamma) per contact in their cones that the verifier
     accepts (docs/conventions.md, friction), or None when none were found.
 
-    The papers' model uses :func:`solve_alphas` (beta = gamma = 0). Otherwise, without a load:
+    The papers' model on a disc uses :func:`solve_alphas` (beta = gamma = 0); everything else the conic
+    path (clarabel; frictionless on another section: alphas only, with the moment rows). Without a load:
     the exact balance maximising the alphas (normalised to a largest alpha of 1), else the
     verifier's tolerance per contact at full modulus; with a load: the exact balance with the
     smallest total normal force, else within 0.9 of the residual bound.
     """
     n = len(contacts)
-    if problem.frictionless:
+    if problem.frictionless and problem.object.round:
         alpha = solve_alphas(problem, contacts, check)
         return None if alpha is None else np.column_stack([alpha, np.zeros(n), np.zeros(n)])
     if n == 0:
@@ -691,7 +724,7 @@ def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
 
     ``widen`` (:func:`widening`) makes it a proof for every contact set whose normals and arms
     are within those bounds of these: a whole group of configurations at once."""
-    if problem.frictionless:
+    if problem.frictionless and problem.object.round:
         return alphas_excluded(problem, contacts, check, widen)
     lim = exclusion_limit(problem, contacts)
     if not contacts:
@@ -709,6 +742,23 @@ def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
         if _conic_forces(cols, rhs, lim=lim, fix=c, widen=widen)[0] != Status.INFEASIBLE:
             return False
     return True
+
+
+def settle(problem: Problem, contacts: Sequence[ContactCandidate], check=None) -> tuple[np.ndarray | None, bool]:
+    """``(forces, True)`` when :func:`solve_forces` finds forces the verifier accepts, else
+    ``(None, proven)``: whether :func:`forces_excluded` proves that none exist. Frictionless on a
+    section other than a disc (moments that normals through no common point make), most
+    configurations that a search hands over fail the moments: one LP relaxation of the whole
+    rule decides them first (:func:`_screen_any`, infeasible: a proof, at the exclusion limit)."""
+    if problem.frictionless and not problem.object.round and contacts:
+        groups = units(contacts)
+        if len(groups) > 2 and _screen_any(wrench_matrix(problem, contacts), exclusion_limit(problem, contacts),
+                                           None, groups) == 2:
+            return None, True
+    forces = solve_forces(problem, contacts, check)
+    if forces is not None:
+        return forces, True
+    return None, forces_excluded(problem, contacts, check)
 
 
 def load_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float | None:

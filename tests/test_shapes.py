@@ -222,10 +222,14 @@ def test_square_balances_with_opposite_application_points(method):
     assert res.status == "optimal"
     g = res.grasps[0]
     assert g.report.valid
-    loaded = [c for c in g.report.contacts if c.alpha > 1e-9]
-    assert len(loaded) == 2 and {c.end for c in g.report.contacts} == {1, 2}
-    p, q = (complex(*c.point[:2]) for c in loaded)
-    assert p.imag == pytest.approx(q.imag)  # opposite each other, on one line across the square
+    assert {c.end for c in g.report.contacts} == {1, 2}  # two line contacts, both ends reported
+    resultant = {}  # each finger's force acts, in total, at the weighted mean of its ends
+    for name in ("L", "R"):
+        ends = [c for c in g.report.contacts if c.finger == name]
+        total = sum(c.alpha for c in ends)
+        assert total == pytest.approx(1.0, abs=1e-8)
+        resultant[name] = sum(c.alpha * complex(*c.point[:2]) for c in ends) / total
+    assert resultant["L"].imag == pytest.approx(resultant["R"].imag, abs=1e-7)  # opposite each other
 
 
 @pytest.mark.parametrize("w", [1.0, 0.5])
@@ -337,9 +341,11 @@ def test_the_verifier_checks_line_contact_ends():
     f = next(f for f in wrong["fingers"] if f["ends"][0] is not None)
     f["ends"][0][0][0] += 0.25  # the ends no longer sum to the phalanx's alpha
     assert "line_ends" in verify(data, wrong).kinds()
-    moved = copy.deepcopy(grasp)  # one finger's force at its other end: a couple the square does not balance
+    moved = copy.deepcopy(grasp)  # one finger's whole force at its far end: a couple the square does not balance
     f = moved["fingers"][0]
-    f["ends"][0] = [f["ends"][0][1], f["ends"][0][0]]
+    (a1, b1, g1), (a2, b2, g2) = f["ends"][0]
+    f["ends"][0] = [[0.0, 0.0, 0.0], [a1 + a2, b1 + b2, g1 + g2]] if a1 >= a2 else [[a1 + a2, b1 + b2, g1 + g2],
+                                                                                   [0.0, 0.0, 0.0]]
     kinds = verify(data, moved).kinds()
     assert "moment_balance" in kinds
 

@@ -24,7 +24,7 @@ import time
 
 import numpy as np
 
-from ..contact import contact_candidates, forces_excluded, solve_forces, wrench_key
+from ..contact import contact_candidates, settle, wrench_key
 from ..geometry import (
     balanced,
     gap_eps,
@@ -99,10 +99,10 @@ class BruteForceBackend:
             cfg[finger.name] = (tuple(int(b) for b in u), tuple(int(b) for b in v))
             contacts = contact_candidates(problem, cfg)
             stats["lp_calls"] += 1
-            forces = solve_forces(problem, contacts)
+            forces, proven = settle(problem, contacts)
             if forces is None:
                 stats["rejected"] += 1
-                if not plain and not forces_excluded(problem, contacts):
+                if not (plain and obj.round) and not proven:
                     stats["unproven_rejections"] = stats.get("unproven_rejections", 0) + 1
                 return None
             cand = candidate_with_forces(problem, cfg, contacts, forces)

@@ -73,20 +73,17 @@ def self_intersections(finger: Finger, u: Sequence[int], v: Sequence[int]) -> li
     Consecutive extended phalanges share a junction and may meet only there: they self-intersect
     when one folds back over the other (possible when m omega = pi). Any other pair must not meet.
     """
-    x = junctions(finger, u, v)
+    x = np.asarray(junctions(finger, u, v))
     eps = meet_eps(finger)
-    ext = [k for k in range(len(u)) if u[k]]
-    bad: list[tuple[int, int]] = []
-    for a in range(len(ext)):
-        i = ext[a]
-        for b in range(a + 1, len(ext)):
-            j = ext[b]
-            if b == a + 1:  # shared junction x[i+1] == x[j]
-                if folds_back(x[i], x[i + 1], x[j], x[j + 1], eps):
-                    bad.append((i + 1, j + 1))
-            elif meets(x[i], x[i + 1], x[j], x[j + 1], eps):
-                bad.append((i + 1, j + 1))
-    return bad
+    ext = np.array([k for k in range(len(u)) if u[k]], dtype=np.int64)
+    if ext.size < 2:
+        return []
+    ia, ib = np.triu_indices(ext.size, 1)  # every pair of extended phalanges, at once
+    i, j = ext[ia], ext[ib]
+    consecutive = ib == ia + 1  # shared junction x[i+1] == x[j]
+    hit = np.where(consecutive, folds_back(x[i], x[i + 1], x[j], x[j + 1], eps),
+                   meets(x[i], x[i + 1], x[j], x[j + 1], eps))
+    return [(int(p) + 1, int(q) + 1) for p, q in zip(i[hit], j[hit], strict=True)]
 
 
 def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:

@@ -36,8 +36,9 @@ from .plane import _cross, _dot, modulus, point_segment_distance
 
 #: golden-section steps of the ellipse's general depth (the concave distance along a chord) and
 #: bisection steps of the distance from a point to an ellipse: both reach double precision
-GOLDEN_STEPS = 90
-BISECTION_STEPS = 110
+GOLDEN_STEPS = 70
+BISECTION_STEPS = 120
+NEWTON_STEPS = 8
 
 
 @dataclass(frozen=True)
@@ -167,8 +168,9 @@ class PolygonSection:
         tmin = np.where(sigma, t, np.inf).min(axis=1)
         tmax = np.where(sigma, t, -np.inf).max(axis=1)
         within = (tmax >= -tol) & (tmin <= length + tol)
-        depth = np.maximum(0.0, self._inner(a1, b1))
-        ok = (np.abs(h) <= tol) & within & (depth <= tol)
+        # |h| <= tol implies depth <= tol (the polygon lies beyond -tol of the line: every point of
+        # the line is within -h of its outside), so the rule's depth condition needs no computation
+        ok = (np.abs(h) <= tol) & within
         lo = np.maximum(tmin, 0.0)
         hi = np.minimum(tmax, length)
         line = ok & (hi > lo)
@@ -179,6 +181,7 @@ class PolygonSection:
         res = [x.reshape(shape) for x in (ok, normal, p1, p2, line)]
         if not full:
             return tuple(res)
+        depth = np.maximum(0.0, self._inner(a1, b1))
         tangent_ok = np.abs(h) <= tol
         kind = np.where(tangent_ok & ~within, "foot_outside", "not_tangent")
         beyond = np.maximum(-tmax, tmin - length)
@@ -292,12 +295,23 @@ class EllipseSection:
             lo = z1.copy()
             hi = np.where(g < 0, 1.0, np.hypot(n0, z1))
             hi = np.maximum(hi, lo)
-            for _ in range(BISECTION_STEPS):
+            for _ in range(BISECTION_STEPS):  # until the bracket is within 1e-3 (relative)
+                if not np.any(hi - lo > 1e-3 * hi):
+                    break
                 mid = np.where(hi > 4.0 * lo, np.sqrt(lo * hi), 0.5 * (lo + hi))
                 ra, rb = n0 / (mid + d0), z1 / mid
                 gs = ra * ra + rb * rb - 1.0
                 lo = np.where(gs > 0, mid, lo)
                 hi = np.where(gs > 0, hi, mid)
+            # Newton from the left end: G is convex and decreasing in sigma, so its iterates stay
+            # left of the root and converge to it monotonically (quadratically from this close)
+            for _ in range(NEWTON_STEPS):
+                ra, rb = n0 / (lo + d0), z1 / lo
+                gs = ra * ra + rb * rb - 1.0
+                dg = -2.0 * (ra * ra / (lo + d0) + rb * rb / lo)
+                step = np.where(gs > 0, -gs / dg, 0.0)
+                lo = np.minimum(lo + step, hi)
+            hi = lo
             sig = 0.5 * (lo + hi)
             on = g == 0.0
             x0[pos] = np.where(on, y0[pos], r0 * y0[pos] / (sig + d0))
@@ -354,7 +368,22 @@ class EllipseSection:
             pts = a1[ends] + te * (b1[ends] - a1[ends])
             out[ends] = self._inside_distance(pts)
         rough = todo & ~smooth
-        if np.any(rough):  # a deep cut: maximise the concave distance along the chord
+        if np.any(rough):
+            # a deep cut: the distance is concave along the chord, so when it still rises at the
+            # segment's inner end (or falls from its start) that end is the deepest point, up to
+            # the step's length (1e-12 of the object's size); else maximise it (golden section)
+            idx = np.nonzero(rough)[0]
+            x0, x1 = lo[idx], hi[idx]
+            aa, dd = a1[idx], b1[idx] - a1[idx]
+            step = np.minimum(1e-12 * self.size / length[idx], 0.5 * (x1 - x0))
+            f_hi, f_him = self._inside_distance(aa + x1 * dd), self._inside_distance(aa + (x1 - step) * dd)
+            f_lo, f_lop = self._inside_distance(aa + x0 * dd), self._inside_distance(aa + (x0 + step) * dd)
+            at_hi, at_lo = f_hi >= f_him, f_lo >= f_lop
+            out[idx] = np.where(at_hi & at_lo, np.maximum(f_hi, f_lo), np.where(at_hi, f_hi, f_lo))
+            inner = ~(at_hi | at_lo)
+            rough = np.zeros(rough.shape, dtype=bool)
+            rough[idx[inner]] = True
+        if np.any(rough):  # the deepest point inside the segment: maximise the concave distance
             x0, x1 = lo[rough], hi[rough]
             aa, dd = a1[rough], b1[rough] - a1[rough]
             g = 0.5 * (math.sqrt(5.0) - 1.0)
@@ -388,7 +417,36 @@ class EllipseSection:
             return np.nan_to_num(self._depth(a1, b1, u, length, np.abs(k), s, tf), nan=0.0).reshape(shape)
 
     def penetrates(self, a, b, tol: float) -> np.ndarray:
-        return self.depth(a, b) > tol
+        """``depth > tol``, with sound screens first: a line at most ``tol`` deep cannot be deeper
+        anywhere; the distance to the outside at a point of gauge ``g`` lies in
+        ``[(1 - g) B, (1 - g) A]`` (``B <= A`` the semi-axes: the ellipse scaled by ``g`` about its
+        centre and a disc of radius ``(1 - g) B`` fit inside), so the segment's smallest gauge
+        decides unless ``tol`` falls between the two bounds; only then the exact depth."""
+        a1, b1, shape = _as_arrays(a, b)
+        out = np.zeros(a1.shape, dtype=bool)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            _d, length, u, k, _side, _nu, s, _xs, tf = self._frame(a1, b1)
+            cand = (s - np.abs(k)) > tol
+            if np.any(cand):
+                gmin = self._min_gauge(a1[cand], b1[cand])
+                lo_b, hi_b = (1.0 - gmin) * self.small, (1.0 - gmin) * self.size
+                sure = lo_b > tol * (1.0 + 1e-9)
+                maybe = ~sure & (hi_b > tol * (1.0 - 1e-9))
+                res = sure.copy()
+                if np.any(maybe):
+                    idx = np.nonzero(cand)[0][maybe]
+                    res[maybe] = self._depth(a1[idx], b1[idx], u[idx], length[idx], np.abs(k[idx]), s[idx],
+                                             tf[idx]) > tol
+                out[cand] = res
+        return out.reshape(shape)
+
+    def _min_gauge(self, a1, b1) -> np.ndarray:
+        """The smallest gauge over each segment (a quadratic in the segment's parameter)."""
+        qa, qd = self._local(a1), (b1 - a1) * self.rot.conjugate()
+        ax, ay, dx, dy = qa.real / self.a, qa.imag / self.b, qd.real / self.a, qd.imag / self.b
+        dd = dx * dx + dy * dy
+        t = np.clip(np.where(dd > 0, -(ax * dx + ay * dy) / np.where(dd > 0, dd, 1.0), 0.0), 0.0, 1.0)
+        return np.hypot(ax + t * dx, ay + t * dy)
 
     def arrays(self, a, b, tol: float, full: bool = False):
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -399,13 +457,15 @@ class EllipseSection:
         _d, length, u, k, _side, nu, s, _xs, tf = self._frame(a1, b1)
         h = np.abs(k) - s  # min over E of nu . (x - a), on the centre's side
         within = (tf >= -tol) & (tf <= length + tol)
-        depth = self._depth(a1, b1, u, length, np.abs(k), s, tf)
-        ok = (np.abs(h) <= tol) & within & (depth <= tol)
+        # |h| <= tol implies depth <= tol (a convex object beyond -tol of the line leaves every point
+        # of it within -h of the outside): the rule's depth condition needs no computation
+        ok = (np.abs(h) <= tol) & within
         p = a1 + tf * u
         line = np.zeros(a1.shape, dtype=bool)
         res = [x.reshape(shape) for x in (ok, nu, p, p, line)]
         if not full:
             return tuple(res)
+        depth = self._depth(a1, b1, u, length, np.abs(k), s, tf)
         tangent_ok = np.abs(h) <= tol
         kind = np.where(tangent_ok & ~within, "foot_outside", "not_tangent")
         amount = np.where(tangent_ok & ~within, np.maximum(-tf, tf - length), np.abs(h))
