@@ -211,6 +211,9 @@ class FingerConfiguration(_Response):
     v: list[int]
     alpha: list[float]
     tangential: list[tuple[float, float]] = Field(description="per phalanx [beta, gamma] (docs/conventions.md)")
+    ends: list[tuple[tuple[float, float, float], tuple[float, float, float]] | None] | None = Field(
+        default=None, description="only with line contacts: per phalanx null or the two end forces "
+                                  "[[alpha1, beta1, gamma1], [alpha2, beta2, gamma2]] (docs/contract.md)")
     junctions: list[Point3] = Field(description="recomputed by the verifier from u, v")
 
 
@@ -222,6 +225,8 @@ class ContactOut(_Response):
     alpha: float
     tangential: tuple[float, float] = Field(description="[beta, gamma]: force along the tangent and the axis")
     mu: float = Field(description="the Coulomb coefficient of this contact")
+    end: int | None = Field(default=None, description="1 or 2: an end of a line contact (p1 nearer the phalanx's "
+                                                       "start); absent for a point contact")
 
 
 class Quality(_Response):

@@ -66,6 +66,14 @@ def test_http_plans_verifies_renders_and_refuses_bad_shapes():
         assert v.status_code == 200 and v.json()["reports"][0]["valid"]
         svg = client.post("/v1/render", json={"problem": data, "grasps": [grasp]})
         assert svg.status_code == 200 and 'data-shape="ellipse"' in svg.text
+        square = problems.load("square_flush")
+        square.pop("expected")
+        r = client.post("/v1/plan", json=square)
+        assert r.status_code == 200
+        sq = r.json()["grasps"][0]
+        assert any(f.get("ends") for f in sq["fingers"]) and {c.get("end") for c in sq["contacts"]} == {1, 2}
+        v = client.post("/v1/verify", json={"problem": square, "grasps": [sq]})
+        assert v.json()["reports"][0]["valid"]  # the line contacts' ends survive the round trip
         bad = {**data, "object": {"shape": "polygon", "vertices": [[0, 0], [0, 1], [1, 1], [1, 0]]}}
         r = client.post("/v1/plan", json=bad)
         assert r.status_code == 422 and "object.vertices" in r.text and "clockwise" in r.text

@@ -1041,7 +1041,8 @@ class EnumerationBackend:
         mu alpha``); every balance row within the exclusion limit (the box around the verifier's
         2-norm ball, float noise included); the moduli summing to at least 1 without a load. It is
         a relaxation of every combination, so infeasible is a proof. Each solution is checked for
-        crossing (a crossing pair is then excluded for good, lazily), decided exactly
+        crossing (the first crossing of two fingers adds every crossing pair of their configurations
+        as rows, lazily), decided exactly
         (contact.settle, the verifier) and cut off by a no-good on the whole selection, so
         supersets stay possible. min_phalanges minimises the extended phalanges (the first
         verified solution is optimal); the scored objectives score every verified solution.
@@ -1050,6 +1051,7 @@ class EnumerationBackend:
         from scipy.sparse import coo_matrix, csr_matrix, hstack, vstack
 
         from ..contact import _columns, exclusion_limit, load_rows
+        from ..geometry import pad_segments
 
         problem = ctx.problem
         st = ctx.stats
@@ -1124,7 +1126,7 @@ class EnumerationBackend:
         integrality = np.zeros(nvar)
         integrality[:ny] = 1
         upper = np.ones(nvar)
-        crossed: dict[tuple[int, int], bool] = {}
+        crossed: dict[tuple[int, int], bool] = {}  # finger pairs whose crossing rows are in
         rejected = 0
         exact_norm = problem.has_load  # with a load there is no normalisation to make exact
 
@@ -1168,7 +1170,7 @@ class EnumerationBackend:
             if not exact_norm and rejected >= NORMALISE_AFTER:
                 normalise_exactly()
                 exact_norm = True
-            rows_y = [hstack([r, csr_matrix((1, nvar - r.shape[1]))]) if r.shape[1] < nvar else r
+            rows_y = [hstack([r, csr_matrix((r.shape[0], nvar - r.shape[1]))]) if r.shape[1] < nvar else r
                       for r in extra_rows]
             a_all = vstack([base, *rows_y]) if rows_y else base
             cons = LinearConstraint(a_all, np.concatenate([lo_b, extra_lo]), np.concatenate([hi_b, extra_hi]))
@@ -1182,22 +1184,28 @@ class EnumerationBackend:
                 st["unproven_rejections"] = st.get("unproven_rejections", 0) + 1
                 return True
             pick = [n for n in range(ny) if res.x[n] > 0.5]
-            cross = []
+            cross = set()
             for n1 in pick:
                 for n2 in pick:
                     (i1, c1), (i2, c2) = ybin[n1], ybin[n2]
-                    if n1 < n2 and i2 in coplanar[i1]:
-                        hit = crossed.get((n1, n2))
-                        if hit is None:
-                            hit = crossed[(n1, n2)] = _configs_cross(models[i1], configs[i1][c1], models[i2],
-                                                                     configs[i2][c2])
-                        if hit:
-                            cross.append((n1, n2))
-            if cross:  # the pair never goes together: exclude it for good, then solve again
-                for n1, n2 in cross:
-                    extra_rows.append(coo_matrix(([1.0, 1.0], ([0, 0], [n1, n2])), shape=(1, ny)).tocsr())
-                    extra_lo.append(-np.inf)
-                    extra_hi.append(1.0)
+                    if n1 < n2 and i2 in coplanar[i1] and (min(i1, i2), max(i1, i2)) not in crossed and \
+                            _configs_cross(models[i1], configs[i1][c1], models[i2], configs[i2][c2]):
+                        cross.add((min(i1, i2), max(i1, i2)))
+            if cross:  # these fingers can cross: every crossing pair of their configurations, as rows, at once
+                for i1, i2 in cross:
+                    crossed[(i1, i2)] = True
+                    sa1, sb1 = pad_segments([c["sa"] for c in configs[i1]], [c["sb"] for c in configs[i1]], ctx.check)
+                    sa2, sb2 = pad_segments([c["sa"] for c in configs[i2]], [c["sb"] for c in configs[i2]], ctx.check)
+                    hit = crossing_matrix(sa1, sb1, sa2, sb2, models[i1].base, models[i2].base,
+                                          max(models[i1].eps, models[i2].eps), ctx.check)
+                    m1, m2 = np.nonzero(hit)
+                    if m1.size:
+                        cols_ = np.concatenate([[yidx[(i1, int(a))] for a in m1], [yidx[(i2, int(b))] for b in m2]])
+                        rows_ = np.concatenate([np.arange(m1.size), np.arange(m1.size)])
+                        pairs = coo_matrix((np.ones(2 * m1.size), (rows_, cols_)), shape=(m1.size, ny))
+                        extra_rows.append(pairs.tocsr())
+                        extra_lo.extend([-np.inf] * m1.size)
+                        extra_hi.extend([1.0] * m1.size)
                 continue
             part = {}
             for n in pick:
