@@ -602,3 +602,43 @@ def test_missing_browser_fails_and_says_so(monkeypatch: pytest.MonkeyPatch) -> N
     monkeypatch.setattr(os, "geteuid", lambda: 1000)
     with pytest.raises(pytest.fail.Exception, match="needs Chromium and cannot install it"):
         ensure_chromium()
+
+
+def test_page_edits_the_object_shape_and_its_vertices(page: Any) -> None:
+    """The object editor (docs/contract.md, convex objects): a bundled polygon fills it, a new
+    shape rewrites the JSON's object and is planned and drawn; a clockwise polygon's 422 sits
+    next to the vertices; a vertex line that is no number is caught before anything is sent."""
+    _enter_token(page)
+    _plan(page, "square_flush")
+    page.wait_for_selector('#drawing svg path.object[data-shape="polygon"]', state="attached")
+    assert page.input_value("#object-shape") == "polygon"
+    assert page.input_value("#object-vertices").splitlines()[0] == "-1, -1"
+    assert page.locator("#object-radius").is_hidden() and page.locator("#object-vertices").is_visible()
+    page.wait_for_selector("#drawing svg path.line-contact", state="attached")
+
+    # an ellipse in its place: the JSON follows, the plan draws it
+    page.select_option("#object-shape", "ellipse")
+    assert json.loads(page.input_value("#problem-json"))["object"]["shape"] == "ellipse"
+    assert page.locator("#object-semi-axes").is_visible() and page.locator("#object-vertices").is_hidden()
+    page.fill("#object-semi-axes", "1, 0.8")
+    page.click("#plan-button")
+    page.wait_for_selector('#drawing svg path.object[data-shape="ellipse"]', state="attached")
+    assert json.loads(page.input_value("#problem-json"))["object"]["semi_axes"] == [1, 0.8]
+
+    # back to a polygon, listed clockwise: the server's 422 names object.vertices, shown there
+    page.select_option("#object-shape", "polygon")
+    page.fill("#object-vertices", "-1, -1\n-1, 1\n1, 1\n1, -1")
+    page.click("#plan-button")
+    err = page.locator("#object-vertices-error")
+    err.wait_for(state="visible")
+    assert "clockwise" in err.inner_text()
+    assert page.get_attribute("#object-vertices", "aria-invalid") == "true"
+
+    # a line that is no pair of numbers: refused in the page, next to the vertices, as soon as the
+    # field is left, and planning is refused until it is fixed
+    page.fill("#object-vertices", "-1, -1\n1, x\n1, 1")
+    page.locator("#object-vertices").blur()
+    err.wait_for(state="visible")
+    assert "line 2" in err.inner_text() and "not a number" in err.inner_text()
+    page.click("#plan-button")
+    page.wait_for_function("document.getElementById('status').textContent.includes('Fix the object first')")
