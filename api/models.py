@@ -225,8 +225,8 @@ class ContactOut(_Response):
     alpha: float
     tangential: tuple[float, float] = Field(description="[beta, gamma]: force along the tangent and the axis")
     mu: float = Field(description="the Coulomb coefficient of this contact")
-    end: int | None = Field(default=None, description="1 or 2: an end of a line contact (p1 nearer the phalanx's "
-                                                       "start); absent for a point contact")
+    end: int = Field(default=0, description="1 or 2: an end of a line contact (p1 nearer the phalanx's start); "
+                                            "0: a point contact")
 
 
 class Quality(_Response):

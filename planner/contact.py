@@ -470,7 +470,7 @@ E_Z = np.array([0.0, 0.0, 1.0])
 def wrench_rows(problem: Problem) -> list[int]:
     """The rows of the 6-D wrench ``(fx, fy, fz, mx, my, mz)`` that the object's balance uses: a
     circle is planar, ``(fx, fy, mz)``; a cylinder all six."""
-    return [0, 1, 5] if problem.object.shape == "circle" else [0, 1, 2, 3, 4, 5]
+    return [0, 1, 2, 3, 4, 5] if problem.object.extruded else [0, 1, 5]
 
 
 def component_directions(problem: Problem, c: ContactCandidate) -> list[np.ndarray]:
@@ -479,7 +479,7 @@ def component_directions(problem: Problem, c: ContactCandidate) -> list[np.ndarr
     dirs = [np.asarray(c.normal, dtype=float)]
     if c.mu > 0:
         dirs.append(c.tangent)
-        if problem.object.shape == "cylinder":
+        if problem.object.extruded:
             dirs.append(E_Z)
     return dirs
 

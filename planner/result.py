@@ -122,7 +122,7 @@ class PlannedGrasp:
                     "v": list(v),
                     "alpha": list(a),
                     "tangential": self.candidate.tangential_of(name),
-                    **({"ends": self.candidate.ends_of(name)} if self.candidate.ends is not None else {}),
+                    "ends": self.candidate.ends_of(name) if self.candidate.ends is not None else None,
                     "junctions": rep.junctions.get(name, []),
                 }
                 for name, (u, v, a) in self.candidate.fingers.items()

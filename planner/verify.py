@@ -71,9 +71,8 @@ class Contact:
             "alpha": self.alpha,
             "tangential": list(self.tangential),
             "mu": self.mu,
+            "end": self.end,
         }
-        if self.end:
-            out["end"] = self.end
         return out
 
 

@@ -358,3 +358,49 @@ def test_verify_64_vertex_polygon_reports_every_rule():
     rep = verify(data, grasp)
     assert rep.min_clearance is not None
     assert not rep.valid  # no force at full modulus
+
+
+# -- found in review ------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("method", ["enumeration", "auto"])
+def test_a_prism_takes_axial_friction(method):
+    """An axial load on a prism needs gamma, the friction along the axis: the contact model gave
+    only a cylinder its e_z direction, and the enumeration claimed a proof of infeasibility."""
+    data = _square_hand()
+    data["object"] = {"shape": "prism", "vertices": [[-1, -1], [1, -1], [1, 1], [-1, 1]], "z_min": -0.5,
+                      "z_max": 0.5}
+    data["options"] = {"friction": 0.5, "load": {"force": [0, 0, -0.5]}, "method": method}
+    hand_made = {"fingers": [{"name": n, "u": [1], "v": [0], "alpha": [1.0], "tangential": [[0.0, 0.25]],
+                              "ends": [[[0.5, 0.0, 0.125], [0.5, 0.0, 0.125]]]} for n in ("L", "R")]}
+    assert verify(data, hand_made).valid
+    res = plan(data)
+    assert res.status == "optimal" and res.grasps[0].report.valid
+
+
+def test_an_elliptic_cylinder_with_equal_axes_is_the_cylinder():
+    import problems
+
+    base = problems.load("cylinder_weight_friction")
+    o = base["object"]
+    same = {**base, "object": {"shape": "elliptic_cylinder", "center": o["center"], "semi_axes": [o["radius"]] * 2,
+                               "z_min": o["z_min"], "z_max": o["z_max"]}}
+    assert plan(base).status == plan(same).status == "optimal"
+
+
+def test_the_reach_prune_keeps_contacts_up_to_the_rules_slack():
+    """A polygon contact may lie up to sqrt(5) tol from the phalanx (support vertices within tol of
+    the line's support value, projections within tol of its ends): the reach prune used tol."""
+    tol, length = 0.01, 0.02
+    ax, ay = 1 + 0.9 * tol, 1 + 0.9 * tol + length  # a short phalanx ending just above the corner (1, 1)
+    dx, dy = -(ay - 1), (ax - 1)
+    yt = 1 + (2 / -dx) * dy
+    data = {"hand": {"fingers": [_finger("left", complex(-1.0, -1.5), math.pi / 2, [yt + 2.0]),
+                                 _finger("right", complex(ax, ay), -math.pi / 2, [length])]},
+            "object": {"shape": "polygon", "vertices": [[-1, -1], [1, -1], [1, 1], [-1, yt]]},
+            "options": {"tolerance": tol, "method": "enumeration"}}
+    a2 = 2 / (1 + yt)
+    left = {"name": "left", "u": [1], "v": [0], "alpha": [1.0], "ends": [[[1 - a2, 0, 0], [a2, 0, 0]]]}
+    hand_made = {"fingers": [left, {"name": "right", "u": [1], "v": [0], "alpha": [1.0]}]}
+    assert verify(data, hand_made).valid
+    assert plan(data).status == "optimal"

@@ -128,6 +128,10 @@ DEFAULT_NODE_LIMIT = 200_000_000
 #: several fingers on a section other than a disc: after this many proposals of the MILP with the
 #: relaxed normalisation (sum alpha >= 1) fail the exact check, the exact one is added
 NORMALISE_AFTER = 2
+#: verifier violations about forces only: a configuration rejected for these alone may still be a
+#: grasp with other forces, so its rejection proves nothing
+FORCE_VIOLATIONS = frozenset({"alpha_range", "friction_cone", "force_balance", "moment_balance", "trivial",
+                              "line_ends", "tangential_force"})
 #: objectives that rank grasps by a score of their contact set, which only grows with it
 SCORED = (Objective.MAX_MARGIN, Objective.MAX_QUALITY)
 
@@ -209,6 +213,8 @@ class _FingerModel:
         self.section = obj.section
         self.r = float(obj.radius) if obj.round else float(obj.size)
         self.tol = problem.tol
+        #: how far from the section a contact phalanx can be (the reach prunes' margin)
+        self.slack = self.section.contact_slack(problem.tol)
         self.interacting = problem.interacting(finger)
         self.eq = EquilibriumTest.of(problem)
         self.q = orientation_period(finger.omega)
@@ -282,7 +288,7 @@ class _FingerModel:
         if self.round:
             gap = np.abs(self.base + fr.y[lo:hi] - self.center) - (self.r + self.tol + 4.0 * REACH_RTOL * self.size)
         else:
-            gap = self.section.distance_lower(self.base + fr.y[lo:hi]) - (self.tol + 4.0 * REACH_RTOL * self.size)
+            gap = self.section.distance_lower(self.base + fr.y[lo:hi]) - (self.slack + 4.0 * REACH_RTOL * self.size)
         jmax = np.minimum(np.searchsorted(-self.reach, -gap, side="right"), self.k)
         nopt = self.upto[last, jmax]
         total = int(nopt.sum())
@@ -322,7 +328,7 @@ class _FingerModel:
         else:
             contact, normal, _p1, _p2, _line = self.section.arrays(a, b, tol)
             new_ang = np.where(contact, np.angle(normal), np.nan)
-            reach_ok = (self.section.distance_lower(b) - reach <= tol + REACH_RTOL * self.size) & (j < self.k)
+            reach_ok = (self.section.distance_lower(b) - reach <= self.slack + REACH_RTOL * self.size) & (j < self.k)
         if d + 1 >= max_depth:
             reach_ok[:] = False
         alive = contact | reach_ok
@@ -597,6 +603,8 @@ class EnumerationBackend:
         report = ctx.verifier(cand)
         if not report.valid:
             ctx.stats["rejected"] += 1
+            if report.kinds() <= FORCE_VIOLATIONS:  # the geometry holds, the forces found did not: no proof
+                ctx.stats["unproven_rejections"] = ctx.stats.get("unproven_rejections", 0) + 1
             return None
         ctx.stats["verified"] += 1
         margin = 0.0

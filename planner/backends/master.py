@@ -146,7 +146,7 @@ class _Master:
         self.check = check
         self.st = stats
         tol = problem.tol
-        self.cyl = problem.object.shape == "cylinder"
+        self.cyl = problem.object.extruded
         zc = problem.object.center_3d[2]
         self.heights = [f.plane_z - zc for f in fingers]
         self.coplanar = [[j for j, g in enumerate(fingers) if j != i and abs(g.plane_z - f.plane_z) <= tol]

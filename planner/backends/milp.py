@@ -394,7 +394,7 @@ class MilpBackend:
             add_finger(f)
 
         # equilibrium and non-triviality
-        rows = 2 if obj.shape == "circle" else 4
+        rows = 4 if obj.extruded else 2
         # the verifier accepts residuals up to 10 tol (2-norm): each component within that bound
         # (and float noise, geometry.proof_limit) is its relaxation (moment rows in scaled units)
         # and the verifier's per-contact alpha slack for as many contacts as phalanges (scaled arms <= 1)

@@ -152,7 +152,7 @@ class MinlpBackend:
             handles[f.name] = (us, vs)
         cons(fx, -tol, tol)
         cons(fy, -tol, tol)
-        if obj.shape == "cylinder":
+        if obj.extruded:
             cons(mx, -tol, tol)
             cons(my, -tol, tol)
         cons(alpha_sum, 1.0, ca.inf)

@@ -224,6 +224,11 @@ class Disc:
     def clearance(self, a, b, depth=None):
         return point_segment_distance(self.center, np.asarray(a), np.asarray(b)) - self.radius
 
+    @staticmethod
+    def contact_slack(tol: float) -> float:
+        """How far a contact phalanx can be from the disc: within ``tol`` of its circle."""
+        return tol
+
     def distance_lower(self, p):
         """The distance from points to the disc (0 inside)."""
         return np.maximum(0.0, modulus(np.asarray(p) - self.center) - self.radius)

@@ -202,6 +202,13 @@ class PolygonSection:
 
     # -- bounds -------------------------------------------------------------------------------
 
+    @staticmethod
+    def contact_slack(tol: float) -> float:
+        """How far a contact phalanx can be from the polygon: its line within ``tol`` of the
+        support value, a support vertex up to ``2 tol`` from the line and its projection up to
+        ``tol`` past the segment's end: ``sqrt(5) tol`` (the reach prunes use it)."""
+        return math.sqrt(5.0) * tol
+
     def distance_lower(self, p) -> np.ndarray:
         """A lower bound of the distance from points to the polygon: the largest signed distance
         to an edge's line (0 inside)."""
@@ -488,6 +495,12 @@ class EllipseSection:
 
     def _outside(self, z) -> np.ndarray:
         return np.where(self.gauge(z) > 1.0, self.point_distance(z), 0.0)
+
+    @staticmethod
+    def contact_slack(tol: float) -> float:
+        """How far a contact phalanx can be from the ellipse: the support point within ``tol`` of
+        its line, its projection up to ``tol`` past the segment's end: ``sqrt(2) tol``."""
+        return math.sqrt(2.0) * tol
 
     def distance_lower(self, p) -> np.ndarray:
         """A lower bound of the distance from points to the ellipse: to its bounding disc and
