@@ -68,10 +68,7 @@ def solve(method: str, solver: str | None, problem: Problem, **kw: Any) -> Backe
 
 def refusal(method: str, problem: Problem) -> str | None:
     """Why ``method`` does not plan ``problem`` (its registry entry), or None."""
-    inter = [f for f in problem.hand.fingers if problem.interacting(f)]
-    info = method_info(method)
-    return info.accepts(len(inter), max((f.phalanges for f in inter), default=0)) or info.supports(
-        problem.options.objective, problem.has_friction, problem.has_load)
+    return problem.unfit(method_info(method))
 
 
 def assert_all_valid(problem: Problem, outcome: BackendOutcome) -> None:

@@ -87,6 +87,13 @@ class MethodInfo:
                     f"not a {what} (an object with {_SECTION_WORDS[section]})")
         return None
 
+    def why_not(self, fingers: int, phalanges: int, objective: str, friction: bool, load: bool, section: str,
+                shape: str = "") -> str | None:
+        """Why the method does not plan a problem with these features (hand, options, object), or
+        None: the one rule the schema (a 422 on ``options.method``) and the conformance suite use."""
+        return (self.accepts(fingers, phalanges) or self.supports(objective, friction, load)
+                or self.plans(section, shape))
+
     def make(self, solver: str | None = None) -> Any:
         module, cls = self.target.split(":")
         backend_cls = getattr(importlib.import_module(f"planner.backends.{module}"), cls)
@@ -102,7 +109,7 @@ METHODS: tuple[MethodInfo, ...] = (
     MethodInfo("master", "master:MasterBackend",
                "per-finger enumeration of candidate configurations, one per finger chosen by a MILP "
                "master (highspy, rows added between rounds); the many-finger method",
-               proves_infeasibility=True, exact=True, solvers=SOLVERS, sections=("disc",)),
+               proves_infeasibility=True, exact=True, solvers=SOLVERS),
     MethodInfo("milp", "milp:MilpBackend",
                "the direct mixed-integer model of controls and forces (cvxpy); a cross-check",
                proves_infeasibility=True, exact=True, solvers=SOLVERS, friction=False,

@@ -438,21 +438,17 @@ class Problem(_Frozen):
         finger, K <= 14; milp: no friction)."""
         if self.options.method == AUTO:
             return self
-        why = self._unfit(method_info(self.options.method))
+        why = self.unfit(method_info(self.options.method))
         if why is not None:
-            others = [m.name for m in METHODS if m.name != self.options.method and self._unfit(m) is None]
+            others = [m.name for m in METHODS if m.name != self.options.method and self.unfit(m) is None]
             raise ValueError(f"options.method: {why}; use {', '.join([AUTO, *others])}")
         return self
 
-    def _unfit(self, info: Any) -> str | None:
+    def unfit(self, info: Any) -> str | None:
         """Why a method (its registry entry) cannot plan this problem, or None."""
         inter = [f for f in self.hand.fingers if self.interacting(f)]
-        why = info.accepts(len(inter), max((f.phalanges for f in inter), default=0))
-        if why is None:
-            why = info.supports(self.options.objective, self.has_friction, self.has_load)
-        if why is None:
-            why = info.plans(self.object.kind, self.object.shape)
-        return why
+        return info.why_not(len(inter), max((f.phalanges for f in inter), default=0), self.options.objective,
+                            self.has_friction, self.has_load, self.object.kind, self.object.shape)
 
     @property
     def tol(self) -> float:

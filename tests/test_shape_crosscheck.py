@@ -3,7 +3,8 @@ and ellipse instances from planner.instances (the bench's generators), built flu
 tangent to the fingers, with near misses, friction and loads in part.
 
 * one finger: enumeration and bruteforce give the same status, every grasp verified;
-* two or three fingers: enumeration against an exhaustive oracle written here, which tries
+* two or three fingers: the master (one MILP over every configuration) and the enumeration (its
+  combination search) against an exhaustive oracle written here, which tries
   every combination of every finger's valid configurations (each finger's 4^K patterns, with
   the section's rules) with the exact forces and the verifier.
 """
@@ -123,18 +124,19 @@ def _oracle(data: dict) -> str:
 
 
 @pytest.mark.parametrize("chunk", range(4))
-def test_several_fingers_enumeration_agrees_with_an_exhaustive_oracle(chunk):
+def test_several_fingers_master_and_enumeration_agree_with_an_exhaustive_oracle(chunk):
     part = MULTI[chunk::4]
     decided = 0
     for data in part:
-        res = plan({**data, "options": {**data["options"], "method": "enumeration", "time_limit": 120}})
-        assert all(g.report.valid for g in res.grasps)
         truth = _oracle(data)
-        if truth == "grasp":
-            assert res.grasps, (data["name"], res.status, res.message)
-        if res.status == "infeasible":
-            assert truth != "grasp", data["name"]
-        if truth == "none":
-            assert res.status == "infeasible", (data["name"], res.status, res.message)
+        for method in ("master", "enumeration"):
+            res = plan({**data, "options": {**data["options"], "method": method, "time_limit": 120}})
+            assert all(g.report.valid for g in res.grasps)
+            if truth == "grasp":
+                assert res.grasps, (data["name"], method, res.status, res.message)
+            if res.status == "infeasible":
+                assert truth != "grasp", (data["name"], method)
+            if truth == "none":
+                assert res.status == "infeasible", (data["name"], method, res.status, res.message)
         decided += truth != "unknown"
     assert decided >= len(part) // 2

@@ -216,7 +216,7 @@ def _square_hand(w: float = 1.0) -> dict:
             "object": {"shape": "polygon", "vertices": [[-w, -w], [w, -w], [w, w], [-w, w]]}}
 
 
-@pytest.mark.parametrize("method", ["enumeration", "auto"])
+@pytest.mark.parametrize("method", ["enumeration", "master", "auto"])
 def test_square_balances_with_opposite_application_points(method):
     res = plan({**_square_hand(), "options": {"method": method}})
     assert res.status == "optimal"

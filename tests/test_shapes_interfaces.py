@@ -80,7 +80,7 @@ def test_http_plans_verifies_renders_and_refuses_bad_shapes():
         bad = {**data, "object": {"shape": "ellipse", "center": [0, 0], "semi_axes": [1, -1]}}
         r = client.post("/v1/plan", json=bad)
         assert r.status_code == 422 and "object.semi_axes" in r.text
-        bad = {**data, "options": {"method": "master"}}
+        bad = {**data, "options": {"method": "milp"}}
         r = client.post("/v1/plan", json=bad)
         assert r.status_code == 422 and "options.method" in r.text
 

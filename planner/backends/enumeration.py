@@ -719,8 +719,6 @@ class EnumerationBackend:
         return finger_configurations(fm, ctx.check, ctx.stats, ctx.chunk)
 
     def _multi(self, ctx: _Ctx, fingers: list[Finger]) -> bool:
-        if not ctx.problem.object.round:
-            return self._multi_milp(ctx, fingers)
         problem = ctx.problem
         st = ctx.stats
         objective, nsol = ctx.objective, ctx.nsol
@@ -1039,7 +1037,10 @@ class EnumerationBackend:
         st["combo_nodes"] = counter[0]
 
     def _multi_milp(self, ctx: _Ctx, fingers: list[Finger]) -> bool:
-        """Several fingers on a section other than a disc (docs/proofs.md, convex objects).
+        """Several fingers on a section other than a disc: the master's method there
+        (:class:`ShapeMaster`; docs/proofs.md, convex objects). The enumeration itself keeps its
+        combination search (its groups by normals only relax; every member combination of a
+        balanced group choice is decided exactly), so the two cross-check.
 
         Contacts with equal normals have different points, so grouping by normals decides
         nothing: every finger's configurations (valid alone, ending with a contact phalanx, the
@@ -1327,3 +1328,14 @@ def _configs_cross(fa: _FingerModel, ca: dict[str, Any], fb: _FingerModel, cb: d
     hit = crossing_matrix(ca["sa"][None, :], ca["sb"][None, :], cb["sa"][None, :], cb["sb"][None, :], fa.base,
                           fb.base, max(fa.eps, fb.eps))
     return bool(hit[0, 0])
+
+
+class ShapeMaster(EnumerationBackend):
+    """The master on a section other than a disc: the per-finger enumeration of configurations
+    (the same complete columns) and one MILP over all of them (:meth:`_multi_milp`, HiGHS
+    through scipy), instead of the disc's normal groups, which decide nothing there."""
+
+    name = "master"
+
+    def _multi(self, ctx: _Ctx, fingers: list[Finger]) -> bool:
+        return self._multi_milp(ctx, fingers)

@@ -473,6 +473,14 @@ class MasterBackend:
         ok, why = self.available()
         if not ok:
             raise BackendUnavailable(why)
+        if not problem.object.round:  # docs/proofs.md, convex objects: one MILP over the columns
+            from .enumeration import ShapeMaster
+
+            out = ShapeMaster().solve(problem, options)
+            note = "" if self.solver == "highs" else " (convex objects: the MILP is solved by HiGHS)"
+            return BackendOutcome(status=out.status, candidates=out.candidates, solver="highs",
+                                  message=out.message.replace("exhaustive enumeration", "master MILP") + note,
+                                  stats=out.stats)
         t0 = time.monotonic()
         stop = options.stop
         verifier = options.verifier_for(problem)
