@@ -29,6 +29,7 @@ from api.testing import DaskCluster, serve
 from planner import catalog as catalog_mod
 from planner.plan import plan
 from planner.sweep import SweepSpec, run_points
+from planner.verify import verify
 
 PRIMARY = problems.load("primary_2pi3_rho2")
 C0 = PRIMARY["object"]["center"]
@@ -477,3 +478,19 @@ def test_the_token_holds_behind_a_root_path(tmp_path: Path) -> None:
     with TestClient(app, root_path="/grasp") as c:
         assert c.get("/grasp/v1/jobs").status_code == 401
         assert c.get("/grasp/v1/jobs", headers={"Authorization": "Bearer s3cret"}).status_code == 200
+
+
+def test_a_plan_job_and_a_sweep_job_on_a_polygon(client: TestClient) -> None:
+    """Convex objects as durable jobs: the plan job's result keeps the line contacts' ends (it
+    verifies again), the sweep moves the square by its offset."""
+    square = {k: v for k, v in problems.load("square_flush").items() if k != "expected"}
+    job = client.post("/v1/jobs", json={"kind": "plan", "spec": square}).json()
+    assert wait(client, job["id"])["status"] == "done"
+    got = client.get(job["links"]["result"]).json()
+    assert got["status"] == "optimal"
+    assert verify(square, got["grasps"][0]).valid
+    spec = {"problem": square, "axes": [{"field": "object.offset.0", "values": [0.0, 0.5]}]}
+    job = client.post("/v1/jobs", json={"kind": "sweep", "spec": spec}).json()
+    assert wait(client, job["id"])["status"] == "done"
+    rows = [json.loads(line) for line in client.get(job["links"]["result"]).text.splitlines()]
+    assert [r["status"] for r in rows] == ["optimal", "infeasible"]

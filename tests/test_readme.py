@@ -60,6 +60,16 @@ def test_cli_examples(tmp_path):
     assert '"exists": true' in proc.stdout
 
 
+def test_shapes_example(tmp_path):
+    shutil.copytree(ROOT / "problems", tmp_path / "problems")
+    proc = run_shell(example("shapes"), tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    square = json.loads((tmp_path / "square.json").read_text())
+    assert square["status"] == "optimal" and any(f.get("ends") for f in square["grasps"][0]["fingers"])
+    assert json.loads((tmp_path / "ellipse.json").read_text())["status"] == "optimal"
+    assert 'data-shape="polygon"' in (tmp_path / "card.svg").read_text()
+
+
 def test_friction_example(tmp_path):
     proc = run_shell(example("friction"), tmp_path)
     assert proc.returncode == 0, proc.stderr
