@@ -45,7 +45,7 @@ from planner import __version__
 from . import errors, tasks
 from .config import Settings
 from .deps import Compute
-from .guard import Guard
+from .guard import Guard, SecurityHeaders
 from .jobs import JobService
 from .logging import RequestLog, configure
 from .models import ErrorResponse
@@ -119,6 +119,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.jobs = JobService(settings)
     errors.install(app)
     app.add_middleware(Guard, token=settings.token, max_body=settings.max_body)
+    app.add_middleware(SecurityHeaders)
     app.add_middleware(RequestLog)
 
     responses = dict(errors.ERRORS)

@@ -9,6 +9,39 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from .errors import error_response
 from .models import FieldError
 
+#: headers on every response; the content-security policy by the response's media type: an SVG
+#: is an image that runs nothing and loads nothing, a page of ours is never framed
+NOSNIFF = (b"x-content-type-options", b"nosniff")
+CSP = {
+    b"image/svg+xml": b"default-src 'none'; style-src 'unsafe-inline'; frame-ancestors 'none'",
+    b"text/html": b"frame-ancestors 'none'",
+}
+
+
+class SecurityHeaders:
+    """Adds ``X-Content-Type-Options: nosniff`` to every response and a ``Content-Security-Policy``
+    to SVG drawings and to the HTML pages (the viewer, the docs)."""
+
+    def __init__(self, app: ASGIApp) -> None:
+        self.app = app
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+
+        async def send_with_headers(message: Message) -> None:
+            if message["type"] == "http.response.start":
+                headers = list(message.get("headers") or [])
+                media = next((v for k, v in headers if k.lower() == b"content-type"), b"").split(b";")[0].strip()
+                headers.append(NOSNIFF)
+                if media in CSP:
+                    headers.append((b"content-security-policy", CSP[media]))
+                message = {**message, "headers": headers}
+            await send(message)
+
+        await self.app(scope, receive, send_with_headers)
+
 
 class Guard:
     """Checks what can be checked before the body is parsed: the token, the body size, then that a

@@ -12,6 +12,7 @@ from functools import cached_property
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
+    AfterValidator,
     BaseModel,
     ConfigDict,
     Field,
@@ -35,6 +36,22 @@ MAX_SCALE = 1e6
 BRUTEFORCE_MAX_K = method_info("bruteforce").max_phalanges
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
+#: the largest coordinate, length or radius a problem may use: its squares and sums stay finite
+#: (1e308 lengths made 500s: issue 18), far beyond any hand
+MAX_COORDINATE = 1e9
+#: the shortest explicit phalanx length (below it, lengths underflow against coordinates)
+MIN_LENGTH = 1e-9
+Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE, allow_inf_nan=False)]
+Length = Annotated[float, Field(le=MAX_COORDINATE, allow_inf_nan=False)]
+#: names show up in SVG, logs and error messages: printable text only (no control characters)
+def _printable(name: str) -> str:
+    bad = next((c for c in name if ord(c) < 32 or 127 <= ord(c) < 160), None)
+    if bad is not None:
+        raise ValueError(f"must not contain control characters (found U+{ord(bad):04X})")
+    return name
+
+
+Name = Annotated[str, Field(min_length=1, max_length=MAX_NAME_LENGTH), AfterValidator(_printable)]
 
 
 class _Frozen(BaseModel):
@@ -44,17 +61,17 @@ class _Frozen(BaseModel):
 class Finger(_Frozen):
     """One planar finger (docs/conventions.md, fingers)."""
 
-    name: str = Field(min_length=1, max_length=MAX_NAME_LENGTH)
+    name: Name
     rho: Finite = Field(gt=1.0, description="scaling ratio between consecutive phalanges, > 1")
     omega: Finite = Field(gt=0.0, lt=math.pi, description="fixed rotation angle (rad), 0 < omega < pi")
     phalanges: int = Field(ge=1, le=MAX_PHALANGES, description="number K of phalanges, 1..40")
-    lengths: Literal["geometric", "fibonacci"] | list[Finite] = Field(
+    lengths: Literal["geometric", "fibonacci"] | list[Length] = Field(
         default="geometric",
         description='"geometric" (scale*rho^-k), "fibonacci" (scale*F_k*rho^-k) or K positive lengths',
     )
     scale: Finite = Field(default=1.0, ge=MIN_SCALE, le=MAX_SCALE,
                           description="length unit multiplying the law, 1e-6..1e6")
-    base: tuple[Finite, Finite, Finite] = Field(default=(0.0, 0.0, 0.0), description="first junction x_0")
+    base: tuple[Coordinate, Coordinate, Coordinate] = Field(default=(0.0, 0.0, 0.0), description="first junction x_0")
     heading: Finite = Field(default=0.0, description="angle of the un-rotated finger direction (rad)")
     curl: Literal["cw", "ccw"] = Field(default="cw", description="cw: rotations by e^{-i omega}")
     friction: Finite | None = Field(
@@ -66,8 +83,8 @@ class Finger(_Frozen):
     def _positive_lengths(cls, value: Any) -> Any:
         if isinstance(value, list):
             for k, length in enumerate(value, start=1):
-                if not length > 0:
-                    raise ValueError(f"phalanx {k} length must be > 0 (got {length})")
+                if not length >= MIN_LENGTH:
+                    raise ValueError(f"phalanx {k} length must be >= {MIN_LENGTH:g} (got {length})")
         return value
 
     @model_validator(mode="after")
@@ -176,19 +193,19 @@ class Circle(_DiscMixin, _Shape):
     """A disc in the plane z (docs/conventions.md, objects)."""
 
     shape: Literal["circle"]
-    center: tuple[Finite, Finite]
-    radius: Finite = Field(gt=0.0)
-    z: Finite = 0.0
+    center: tuple[Coordinate, Coordinate]
+    radius: Finite = Field(gt=0.0, le=MAX_COORDINATE)
+    z: Coordinate = 0.0
 
 
 class Cylinder(_DiscMixin, _Shape):
     """A solid right cylinder with axis parallel to z (docs/conventions.md, objects)."""
 
     shape: Literal["cylinder"]
-    center: tuple[Finite, Finite]
-    radius: Finite = Field(gt=0.0)
-    z_min: Finite
-    z_max: Finite
+    center: tuple[Coordinate, Coordinate]
+    radius: Finite = Field(gt=0.0, le=MAX_COORDINATE)
+    z_min: Coordinate
+    z_max: Coordinate
     extruded: ClassVar[bool] = True
 
     @model_validator(mode="after")
@@ -196,10 +213,7 @@ class Cylinder(_DiscMixin, _Shape):
         return _ordered_heights(self)
 
 
-#: the largest coordinate or semi-axis of an ellipse or a polygon (their geometry squares lengths)
-MAX_COORDINATE = 1e9
 PositiveFinite = Annotated[float, Field(gt=0.0, le=MAX_COORDINATE, allow_inf_nan=False)]
-Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE, allow_inf_nan=False)]
 
 
 class _EllipseMixin:
@@ -236,7 +250,7 @@ class Ellipse(_EllipseMixin, _Shape):
     center: tuple[Coordinate, Coordinate]
     semi_axes: tuple[PositiveFinite, PositiveFinite]
     angle: Finite = 0.0
-    z: Finite = 0.0
+    z: Coordinate = 0.0
 
 
 class EllipticCylinder(_EllipseMixin, _Shape):
@@ -246,8 +260,8 @@ class EllipticCylinder(_EllipseMixin, _Shape):
     center: tuple[Coordinate, Coordinate]
     semi_axes: tuple[PositiveFinite, PositiveFinite]
     angle: Finite = 0.0
-    z_min: Finite
-    z_max: Finite
+    z_min: Coordinate
+    z_max: Coordinate
     extruded: ClassVar[bool] = True
 
     @model_validator(mode="after")
@@ -329,7 +343,7 @@ class Polygon(_PolygonMixin, _Shape):
     vertices: Vertices
     offset: tuple[Coordinate, Coordinate] = (0.0, 0.0)
     angle: Finite = 0.0
-    z: Finite = 0.0
+    z: Coordinate = 0.0
 
     _convex = field_validator("vertices")(classmethod(lambda cls, v: _strictly_convex_ccw(v)))
 
@@ -341,8 +355,8 @@ class Prism(_PolygonMixin, _Shape):
     vertices: Vertices
     offset: tuple[Coordinate, Coordinate] = (0.0, 0.0)
     angle: Finite = 0.0
-    z_min: Finite
-    z_max: Finite
+    z_min: Coordinate
+    z_max: Coordinate
     extruded: ClassVar[bool] = True
 
     _convex = field_validator("vertices")(classmethod(lambda cls, v: _strictly_convex_ccw(v)))
@@ -362,7 +376,7 @@ Method = Literal[(AUTO, *method_names())]  # type: ignore[valid-type]
 Objective = Literal[OBJECTIVES]  # type: ignore[valid-type]
 Solver = Literal[SOLVERS]  # type: ignore[valid-type]
 
-Vec3 = tuple[Finite, Finite, Finite]
+Vec3 = tuple[Coordinate, Coordinate, Coordinate]
 
 
 class Load(_Frozen):
@@ -397,7 +411,7 @@ class Options(_Frozen):
 class Problem(_Frozen):
     """A hand, an object and options (docs/contract.md)."""
 
-    name: str = Field(default="problem", min_length=1, max_length=MAX_NAME_LENGTH)
+    name: Name = "problem"
     description: str | None = Field(default=None, max_length=4000)
     hand: Hand
     object: Object
@@ -483,7 +497,7 @@ Bit = Literal[0, 1]
 class FingerControls(_Frozen):
     """One finger of a grasp: binary controls and force moduli."""
 
-    name: str = Field(min_length=1, max_length=MAX_NAME_LENGTH)
+    name: Name
     u: list[Bit] = Field(max_length=MAX_PHALANGES)
     v: list[Bit] = Field(max_length=MAX_PHALANGES)
     alpha: list[Finite] = Field(max_length=MAX_PHALANGES)

@@ -538,3 +538,18 @@ def test_operation_ids_read_as_verbs_and_every_operation_has_a_tag() -> None:
     assert {"plan", "verify", "render", "list_problems", "get_problem", "list_methods", "health"} <= set(ids)
     assert all("_v1_" not in i and not i.endswith(("_post", "_get")) for i in ids)
     assert all(op.get("tags") for op in ops)
+
+
+def test_security_headers_and_head_health(client: TestClient) -> None:
+    """Every response says nosniff; SVG drawings run and load nothing; pages are never framed;
+    HEAD /health answers (issue 18, item 5)."""
+    health = client.head("/health")
+    assert health.status_code == 200 and health.headers["x-content-type-options"] == "nosniff"
+    data = {k: v for k, v in load().items() if k != "expected"}
+    svg = client.post("/v1/render", json={"problem": data, "grasps": []})
+    assert svg.status_code == 200
+    assert "default-src 'none'" in svg.headers["content-security-policy"]
+    page = client.get("/")
+    assert page.headers["content-security-policy"] == "frame-ancestors 'none'"
+    bad = client.post("/v1/plan", json={**data, "name": "a\x1bb"})
+    assert bad.status_code == 422 and bad.json()["errors"][0]["field"] == "name"

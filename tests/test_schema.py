@@ -36,7 +36,7 @@ def error_of(data) -> str:
         ({"scale": 0.0}, "hand.fingers.0.scale", "greater than or equal to 0.000001"),
         ({"curl": "left"}, "hand.fingers.0.curl", "'cw' or 'ccw'"),
         ({"lengths": [1.0, 2.0]}, "hand.fingers.0", "exactly phalanges = 3"),
-        ({"lengths": [1.0, -2.0, 1.0]}, "hand.fingers.0.lengths", "phalanx 2 length must be > 0"),
+        ({"lengths": [1.0, -2.0, 1.0]}, "hand.fingers.0.lengths", "phalanx 2 length must be >= 1e-09"),
         ({"lengths": "cubic"}, "hand.fingers.0.lengths", "geometric"),
         ({"base": [0.0, 0.0]}, "hand.fingers.0.base", ""),
         ({"colour": "red"}, "hand.fingers.0.colour", "Extra inputs are not permitted"),
@@ -141,3 +141,29 @@ def test_error_paths_are_the_json_keys_the_user_wrote():
     text = format_validation_error(err.value)
     assert "object.radius:" in text and "object.circle" not in text
     assert "hand.fingers.0.lengths" in text and "list[" not in text and "literal[" not in text
+
+
+# -- nothing unbounded reaches the math (issue 18, item 2) -----------------------------------------
+
+
+@pytest.mark.parametrize("path, value, field", [
+    (("hand", "fingers", 0, "lengths"), [1e308, 1e308], "hand.fingers.0.lengths.0"),
+    (("hand", "fingers", 0, "lengths"), [1.0, 1e-12], "hand.fingers.0.lengths"),
+    (("hand", "fingers", 0, "base"), [1e300, 0.0, 0.0], "hand.fingers.0.base.0"),
+    (("object", "center"), [0.0, -1e200], "object.center.1"),
+    (("object", "radius"), 1e300, "object.radius"),
+    (("hand", "fingers", 0, "name"), "a\x07b", "hand.fingers.0.name"),
+    (("name",), "line\nbreak", "name"),
+])
+def test_huge_numbers_and_control_characters_are_422s_naming_the_field(path, value, field):
+    from planner.schema import format_validation_error, parse_problem
+
+    data = {"hand": {"fingers": [{"name": "f", "rho": 2.0, "omega": 2.0943951023931957, "phalanges": 2}]},
+            "object": {"shape": "circle", "center": [0.0, 0.0], "radius": 1.0}}
+    node = data
+    for key in path[:-1]:
+        node = node[key]
+    node[path[-1]] = value
+    with pytest.raises(ValidationError) as info:
+        parse_problem(data)
+    assert any(line.startswith(field + ":") for line in format_validation_error(info.value).splitlines())

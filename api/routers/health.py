@@ -12,7 +12,8 @@ from ..models import Health, VersionInfo
 router = APIRouter(tags=["health"])
 
 
-@router.get("/health", operation_id="health", response_model=Health, summary="Liveness (no token needed)")
+@router.api_route("/health", methods=["GET", "HEAD"], operation_id="health", response_model=Health,
+                  summary="Liveness (no token needed; HEAD too)")
 async def get_health(pool: PoolDep) -> Health:
     return Health(status="ok", workers=pool.size, idle=pool.idle, busy=pool.busy, waiting=pool.waiting)
 
