@@ -12,10 +12,13 @@ from ..models import Health, VersionInfo
 router = APIRouter(tags=["health"])
 
 
-@router.api_route("/health", methods=["GET", "HEAD"], operation_id="health", response_model=Health,
-                  summary="Liveness (no token needed; HEAD too)")
+@router.get("/health", operation_id="health", response_model=Health, summary="Liveness (no token needed; HEAD too)")
 async def get_health(pool: PoolDep) -> Health:
     return Health(status="ok", workers=pool.size, idle=pool.idle, busy=pool.busy, waiting=pool.waiting)
+
+
+# HEAD /health: the same answer without a body (monitors and load balancers probe with it)
+router.add_api_route("/health", get_health, methods=["HEAD"], include_in_schema=False)
 
 
 @router.get("/version", operation_id="version", response_model=VersionInfo, summary="Package version")
