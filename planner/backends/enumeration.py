@@ -1076,6 +1076,8 @@ class EnumerationBackend:
         yidx = {key: n for n, key in enumerate(ybin)}
         col_blocks, nvar, contacts_all = [], ny, []
         for n, (i, ci) in enumerate(ybin):
+            if n % 256 == 255:
+                ctx.check()  # the deadline: thousands of columns take a while to build
             cts = self._member_contacts(ctx, models[i], configs[i][ci], (i, ci))
             cols = _columns(problem, cts)
             col_blocks.append((n, nvar, cols))
@@ -1100,6 +1102,8 @@ class EnumerationBackend:
         balance: list[dict[int, float]] = [{} for _ in range(nrow)]
         alphas, lb = [], np.zeros(nvar)
         for n, off, cols in col_blocks:
+            if n % 256 == 255:
+                ctx.check()
             for g in cols.groups:  # a phalanx's modulus, bounded by its configuration's binary
                 add({**{off + cols.alpha[c]: 1.0 for c in g}, n: -1.0}, -np.inf, 0.0)
             for ci, a in enumerate(cols.alpha):
