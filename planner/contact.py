@@ -76,24 +76,24 @@ class ContactCandidate:
         return tangent(self.normal)
 
 
-def contact_at(problem: Problem, finger, k: int, a: complex, b: complex) -> list[ContactCandidate]:
-    """The contacts of phalanx ``k`` (1-based) of ``finger`` with segment ``[a, b]``: none, one
-    point contact, or the two ends of a line contact (the section's rule, planner.geometry)."""
-    return contacts_of_touch(problem, finger, k, problem.object.section.contacts([complex(a)], [complex(b)],
-                                                                               problem.tol)[0])
-
-
 def contacts_of_touch(problem: Problem, finger, k: int, touch) -> list[ContactCandidate]:
     """A segment's verdict (planner.geometry.shapes.Touch) as contact candidates with their frames."""
     if not touch.contact:
         return []
     if problem.object.round:
         return [contact_from_foot(problem, finger, k, touch.points[0])]
-    n = touch.normal
+    return contacts_on_section(problem, finger, k, touch.normal, touch.points)
+
+
+def contacts_on_section(problem: Problem, finger, k: int, normal: complex,
+                        points: Sequence[complex]) -> list[ContactCandidate]:
+    """The contacts of phalanx ``k`` on a section other than a disc: its normal (the force's
+    direction) and one point, or a line contact's two ends (``end`` 1 and 2)."""
     mu = problem.friction_of(finger)
-    ends = (0,) if len(touch.points) == 1 else (1, 2)
-    return [ContactCandidate(finger.name, k, np.array([p.real, p.imag, finger.plane_z]),
-                             np.array([n.real, n.imag, 0.0]), mu, e) for p, e in zip(touch.points, ends, strict=True)]
+    ends = (0,) if len(points) == 1 else (1, 2)
+    n = np.array([normal.real, normal.imag, 0.0])
+    return [ContactCandidate(finger.name, k, np.array([p.real, p.imag, finger.plane_z]), n.copy(), mu, e)
+            for p, e in zip(points, ends, strict=True)]
 
 
 def contact_from_foot(problem: Problem, finger, k: int, p: complex) -> ContactCandidate:
@@ -134,12 +134,9 @@ def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidat
                 out.extend(contacts_of_touch(problem, f, k + 1, t))
             continue
         ok, normal, p1, p2, line = section.arrays(np.array(a), np.array(b), problem.tol)  # the same rule
-        mu = problem.friction_of(f)
         for i in np.flatnonzero(ok).tolist():
-            n = complex(normal[i])
-            ends = ((complex(p1[i]), 1), (complex(p2[i]), 2)) if line[i] else ((complex(p1[i]), 0),)
-            out.extend(ContactCandidate(f.name, ks[i] + 1, np.array([p.real, p.imag, f.plane_z]),
-                                        np.array([n.real, n.imag, 0.0]), mu, e) for p, e in ends)
+            pts = (complex(p1[i]), complex(p2[i])) if line[i] else (complex(p1[i]),)
+            out.extend(contacts_on_section(problem, f, ks[i] + 1, complex(normal[i]), pts))
     return out
 
 

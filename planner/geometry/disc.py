@@ -181,20 +181,11 @@ class Disc:
     def width(self) -> float:
         return 2.0 * float(self.radius)
 
-    def touch(self, a, b, tol: float, dist=None):
-        return touch(self.center, self.radius, tol, a, b, dist)
-
     def penetrates(self, a, b, tol: float, dist=None):
         return penetrates(self.center, self.radius, tol, a, b, dist)
 
     def depth(self, a, b):
         return depth(self.center, self.radius, a, b)
-
-    def contact_miss(self, a: complex, b: complex, tol: float) -> tuple[str, float]:
-        return contact_miss(self.center, self.radius, tol, a, b)
-
-    def arm_interval(self, tol: float) -> tuple[float, float]:
-        return arm_interval(self.radius, tol)
 
     def contacts(self, a, b, tol: float) -> list:
         """The contact rule per segment (:class:`planner.geometry.shapes.Touch`), in plain complex
