@@ -21,12 +21,15 @@ resource in :mod:`api.routers`:
 ``GET /``                      the viewer page (``api/static``; never needs the token, its calls do)
 ============================== ===================================================================
 
-Requests compute in a bounded pool of worker processes (:mod:`api.pool`); jobs run in a pool
+Plans compute in a bounded pool of worker processes (:mod:`api.pool`); verify, render,
+kinematics and the theory endpoints in a second, smaller pool with a short time limit
+(``GRASP_PLANNER_ANALYSIS_*``: a heavy check never holds up ``/v1/plan``); jobs run in a pool
 of their own (or on a Dask cluster) and are stored in a database (:mod:`api.jobs`,
 :mod:`api.store`). Settings come from the environment (:class:`api.config.Settings`), injected
 with ``Depends`` (:mod:`api.deps`). Errors are ``{"detail", "errors"}`` with the field named
-(:mod:`api.errors`): 401 no/wrong token, 404 unknown, 413 body too large, 415 not JSON,
-422 invalid input, 503 over capacity (with ``Retry-After``).
+(:mod:`api.errors`): 400 a ``Host`` not served, 401 no/wrong token, 404 unknown (also another
+token name's job), 413 body too large, 415 not JSON, 422 invalid
+input, 503 over capacity (with ``Retry-After``). README, "Security", says what is promised.
 """
 
 import gc
@@ -45,11 +48,12 @@ from planner import __version__
 from . import errors, tasks
 from .config import Settings
 from .deps import Compute
-from .guard import Guard, SecurityHeaders
+from .guard import Guard, SecurityHeaders, TrustedHosts
 from .jobs import JobService
+from .limits import KILL_GRACE_S
 from .logging import RequestLog, configure
 from .models import ErrorResponse
-from .pool import WorkerPool
+from .pool import ANALYSIS_WORKER_NICE, WorkerPool
 from .routers import health, jobs, plan, problems, render, theory, verify
 
 log = configure()
@@ -84,19 +88,23 @@ async def _index() -> FileResponse:
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
     await app.state.pool.start()
+    await app.state.analysis_pool.start()
     await app.state.jobs.start()
     # the modules loaded so far live as long as the process: keep them out of the garbage
     # collector's full passes, which would otherwise stall the event loop for tens of ms
     gc.collect()
     gc.freeze()
     log.info("ready", extra={"fields": {"event": "startup", "workers": settings.workers, "queue": settings.queue,
+                                        "analysis_workers": settings.analysis_workers,
                                         "job_workers": settings.job_workers, "max_time_limit": settings.max_time_limit,
-                                        "max_body": settings.max_body, "auth": settings.token is not None,
+                                        "max_body": settings.max_body, "hosts": settings.hosts,
+                                        "auth": sorted(settings.principals or ()),
                                         "database": app.state.jobs.store.describe()}})
     try:
         yield
     finally:
         await app.state.jobs.close()
+        await app.state.analysis_pool.close()
         await app.state.pool.close()
 
 
@@ -113,21 +121,28 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     _offline_docs(app)
     pool = WorkerPool(settings.workers, settings.queue, warmup=tasks.warmup)
+    analysis = WorkerPool(settings.analysis_workers, settings.queue, warmup=tasks.warmup, nice=ANALYSIS_WORKER_NICE,
+                          name="analysis-worker")
     app.state.settings = settings
     app.state.pool = pool
-    app.state.compute = Compute(pool)
+    app.state.analysis_pool = analysis
+    app.state.compute = Compute(pool, settings.max_time_limit + KILL_GRACE_S, "GRASP_PLANNER_MAX_TIME_LIMIT")
+    app.state.analysis = Compute(analysis, settings.analysis_time_limit, "GRASP_PLANNER_ANALYSIS_TIME_LIMIT")
     app.state.jobs = JobService(settings)
     errors.install(app)
-    app.add_middleware(Guard, token=settings.token, max_body=settings.max_body)
+    principals = settings.principals
+    # outermost last: the log line sees every answer, the hosts are checked before the token
+    app.add_middleware(Guard, principals=principals, max_body=settings.max_body)
+    app.add_middleware(TrustedHosts, hosts=settings.hosts)
     app.add_middleware(SecurityHeaders)
     app.add_middleware(RequestLog)
 
     responses = dict(errors.ERRORS)
     dependencies = []
-    if settings.token is not None:
+    if principals is not None:
         responses[401] = {"model": ErrorResponse, "description": "missing or wrong bearer token"}
         # documents the scheme in OpenAPI; Guard enforces it before the body is read
-        dependencies.append(Security(HTTPBearer(auto_error=False, description="GRASP_PLANNER_TOKEN")))
+        dependencies.append(Security(HTTPBearer(auto_error=False, description="GRASP_PLANNER_TOKEN(S)")))
     for router in V1_ROUTERS:
         app.include_router(router, prefix="/v1", responses=responses, dependencies=dependencies)
     app.include_router(health.router)

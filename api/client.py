@@ -103,7 +103,10 @@ class PlannerClient:
         self.close()
 
     def _call(self, model: type[M], method: str, path: str, body: Json | None = None) -> M:
-        response = self._http.request(method, path, json=body)
+        if body is None and method == "POST":  # the server takes only JSON POSTs, also empty ones
+            response = self._http.request(method, path, headers={"Content-Type": "application/json"})
+        else:
+            response = self._http.request(method, path, json=body)
         if response.status_code >= 400:
             raise self._error(response)
         return model.model_validate(response.json())

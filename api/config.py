@@ -4,19 +4,25 @@ variables by pydantic-settings (the ranges are its fields' constraints) when the
 
 from __future__ import annotations
 
+import json
 import os
 from typing import Any
 
-from pydantic import Field, ValidationError, field_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 from pydantic_core import PydanticUseDefault
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from planner.catalog import MAX_PHALANGES as CATALOG_MAX_K
 from planner.schema import MAX_TIME_LIMIT_S
 from planner.sweep import MAX_POINTS as SWEEP_MAX_POINTS
+from planner.verify import MAX_WORK as MAX_VERIFY_WORK
 
 #: the prefix of every setting's environment variable
 ENV_PREFIX = "GRASP_PLANNER_"
+#: the name of the single GRASP_PLANNER_TOKEN among named tokens (and of jobs stored before owners)
+DEFAULT_NAME = "default"
+#: longest token name
+MAX_NAME = 64
 #: where the job store lives unless GRASP_PLANNER_DATA_DIR says otherwise
 DEFAULT_DATA_DIR = os.path.join(os.environ.get("XDG_DATA_HOME") or os.path.join("~", ".local", "share"),
                                 "grasp-planner")
@@ -29,7 +35,12 @@ class Settings(BaseSettings):
     model_config = SettingsConfigDict(env_prefix=ENV_PREFIX, frozen=True, extra="ignore", env_ignore_empty=True)
 
     token: str | None = Field(default=None, description="when set (non-empty), every `/v1` endpoint needs "
-                                                        "`Authorization: Bearer <token>`")
+                                                        "`Authorization: Bearer <token>`; its name is `default`")
+    tokens: str | None = Field(default=None, description="named tokens, a JSON object `{\"name\": \"token\", ...}`: "
+                               "each job belongs to the name that submitted it and is invisible to the others")
+    allowed_hosts: str = Field(default="localhost,127.0.0.1", min_length=1,
+                               description="comma-separated `Host` names served (others get 400; `*` any): "
+                                           "add the name clients use, e.g. the service's DNS name")
     workers: int = Field(default=2, ge=1, le=64, description="solver worker processes (per uvicorn process: "
                                                               "`serve --workers N` multiplies it)")
     queue: int = Field(default=4, ge=0, le=1024, description="requests that may wait for a worker; the next gets 503")
@@ -37,6 +48,23 @@ class Settings(BaseSettings):
                                   description="seconds; a request's `time_limit` is capped to it (waiting counts)")
     max_body: int = Field(default=256 * 1024, ge=1024, le=64 * 1024 * 1024,
                           description="bytes; larger bodies get 413")
+    analysis_workers: int = Field(default=1, ge=1, le=64, description="processes for verify, render, kinematics "
+                                  "and the theory endpoints (apart from the solver workers: they cannot hold up "
+                                  "`/v1/plan`)")
+    analysis_time_limit: float = Field(default=10.0, ge=0.5, le=MAX_TIME_LIMIT_S,
+                                       description="seconds a verify, render, kinematics or theory request may take "
+                                                   "(waiting included); then 503")
+    max_analysis_work: int = Field(default=MAX_VERIFY_WORK, ge=1000, le=10**9,
+                                   description="segment pairs a verify or render request may check: grasps x "
+                                               "(phalanges of the hand)^2 (422 beyond; the default admits every "
+                                               "request the schema allows, about 4 s at most here)")
+    request_timeout: float = Field(default=30.0, ge=1.0, le=3600.0,
+                                   description="seconds a client has to send a whole request, headers and body; "
+                                               "then the connection is closed")
+    keep_alive: float = Field(default=5.0, ge=0.5, le=600.0,
+                              description="seconds an idle keep-alive connection is kept open")
+    max_connections: int = Field(default=512, ge=8, le=100_000,
+                                 description="open connections and requests at most per process; beyond, 503")
     data_dir: str = Field(default=DEFAULT_DATA_DIR, min_length=1,
                           description="directory of the job database (`jobs.sqlite3`) and cancellation flags")
     database_url: str | None = Field(default=None, description="SQLAlchemy URL of the job store, e.g. "
@@ -48,6 +76,12 @@ class Settings(BaseSettings):
                                  description="queued jobs at most; the next submission gets 503 + Retry-After")
     max_sweep_points: int = Field(default=100_000, ge=1, le=SWEEP_MAX_POINTS,
                                   description="grid points a sweep job may have (422 beyond)")
+    max_job_seconds: float = Field(default=100_000.0, ge=1.0, le=10**9,
+                                   description="a job's worst-case solve time: a sweep's points x its time limit "
+                                               "per point (422 beyond)")
+    max_running_per_owner: int = Field(default=2, ge=1, le=1024,
+                                       description="jobs of one token name (or, without tokens, of everyone) that "
+                                                   "run at once across the processes on the store; the others wait")
     max_catalog_k: int = Field(default=10, ge=1, le=CATALOG_MAX_K,
                                description="largest K of a catalog job (422 beyond)")
     job_ttl: float = Field(default=7 * 24 * 3600.0, ge=0.0, le=10 * 365 * 24 * 3600.0,
@@ -65,6 +99,48 @@ class Settings(BaseSettings):
             raise PydanticUseDefault()
         return value
 
+    @field_validator("tokens")
+    @classmethod
+    def _named_tokens(cls, value: str | None) -> str | None:
+        if value is None:
+            return None
+        try:
+            named = json.loads(value)
+        except ValueError:
+            raise ValueError('must be a JSON object {"name": "token", ...}') from None
+        if not isinstance(named, dict) or not named:
+            raise ValueError('must be a non-empty JSON object {"name": "token", ...}')
+        for name, token in named.items():
+            if not (0 < len(name) <= MAX_NAME) or not name.isprintable():
+                raise ValueError(f"name {name[:MAX_NAME]!r}: 1 to {MAX_NAME} printable characters")
+            if not isinstance(token, str) or not token.strip() or token != token.strip():
+                raise ValueError(f"the token of {name!r} must be a non-empty string without surrounding blanks")
+        if len(set(named.values())) != len(named):
+            raise ValueError("two names have the same token")
+        return value
+
+    @model_validator(mode="after")
+    def _one_owner_per_token(self) -> Settings:
+        names = json.loads(self.tokens) if self.tokens else {}
+        if self.token is not None and (DEFAULT_NAME in names or self.token in names.values()):
+            raise ValueError(f"tokens: GRASP_PLANNER_TOKEN is the name {DEFAULT_NAME!r}: that name or its token "
+                             "is in GRASP_PLANNER_TOKENS as well")
+        return self
+
+    @property
+    def principals(self) -> dict[str, str] | None:
+        """``{name: token}`` of every accepted token (``GRASP_PLANNER_TOKEN`` as ``default``); None
+        when no token is set (local use: no authentication, no owners)."""
+        named = dict(json.loads(self.tokens)) if self.tokens else {}
+        if self.token is not None:
+            named[DEFAULT_NAME] = self.token
+        return named or None
+
+    @property
+    def hosts(self) -> list[str]:
+        """The ``Host`` names served (``["*"]``: any)."""
+        return [h.strip() for h in self.allowed_hosts.split(",") if h.strip()] or ["*"]
+
     @classmethod
     def from_env(cls) -> Settings:
         """The settings of this process's environment; a bad value raises ValueError naming the
@@ -73,7 +149,7 @@ class Settings(BaseSettings):
             return cls()
         except ValidationError as err:
             e = err.errors()[0]
-            var = env_var(str(e["loc"][0]))
+            var = env_var(str(e["loc"][0])) if e["loc"] else env_var("tokens")
             raise ValueError(f"{var}: {e['msg']} (got {e.get('input')!r})") from None
 
 

@@ -10,7 +10,7 @@ from fastapi.responses import JSONResponse
 from pydantic import ValidationError
 from starlette.exceptions import HTTPException
 
-from planner.schema import format_validation_error
+from planner.schema import format_validation_error, shown
 
 from .logging import configure
 from .models import ErrorResponse, FieldError
@@ -89,7 +89,7 @@ async def _on_bad_input(_request: Request, exc: Exception) -> JSONResponse:
 
 
 async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:
-    log.error("unhandled error on %s", request.url.path, exc_info=exc)
+    log.error("unhandled error on %s", shown(request.url.path, 200), exc_info=exc)
     return error_response(500, "internal server error (logged)")
 
 
@@ -104,6 +104,7 @@ def install(app: FastAPI) -> None:
 ERRORS: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorResponse, "description": text}
     for code, text in (
+        (400, "the Host header names a host this server does not serve"),
         (413, "request body larger than the server limit"),
         (415, "the body is not Content-Type: application/json"),
         (422, "invalid input: each line names the field and the rule"),

@@ -1,7 +1,9 @@
-"""ASGI middleware that checks what can be checked before a body is parsed: the bearer token, the
-body size and that a /v1 body is JSON."""
+"""ASGI middleware that checks what can be checked before a body is parsed: the ``Host`` header,
+the bearer token (and so the caller's name), the body size and that a /v1 body is JSON; and the
+headers every response gets."""
 
 import secrets
+from collections.abc import Mapping
 from typing import Any
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
@@ -43,27 +45,65 @@ class SecurityHeaders:
         await self.app(scope, receive, send_with_headers)
 
 
+class TrustedHosts:
+    """Serves only requests whose ``Host`` header names one of ``hosts`` (``*.example.org``: any
+    subdomain; ``*``: any host), as Starlette's ``TrustedHostMiddleware`` does, with the error in
+    the service's shape: a page of ours fetched through a rebound DNS name is refused (400)."""
+
+    def __init__(self, app: ASGIApp, hosts: list[str]) -> None:
+        self.app = app
+        self.any = "*" in hosts
+        self.exact = {h.lower() for h in hosts if not h.startswith("*.")}
+        self.suffixes = tuple(h[1:].lower() for h in hosts if h.startswith("*."))
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if self.any or scope["type"] not in ("http", "websocket") or self.allowed(_host(scope)):
+            await self.app(scope, receive, send)
+            return
+        rule = "this server does not serve that host name (GRASP_PLANNER_ALLOWED_HOSTS)"
+        await error_response(400, f"Host: {rule}", [FieldError(field="Host", message=rule)])(scope, receive, send)
+
+    def allowed(self, host: str) -> bool:
+        return host in self.exact or (bool(self.suffixes) and host.endswith(self.suffixes))
+
+
+def _host(scope: Scope) -> str:
+    """The ``Host`` header's name, lower case, without the port (``[::1]:8000`` -> ``::1``)."""
+    value = next((v for k, v in scope.get("headers") or [] if k == b"host"), b"").decode("latin-1").strip().lower()
+    if value.startswith("["):
+        return value[1:].partition("]")[0]
+    return value.rpartition(":")[0] if value.count(":") == 1 else value
+
+
 class Guard:
     """Checks what can be checked before the body is parsed: the token, the body size, then that a
-    /v1 body is JSON (415 naming ``Content-Type: application/json`` otherwise).
+    /v1 POST is JSON (415 naming ``Content-Type: application/json`` otherwise, also when empty:
+    a cross-site form cannot send that type without the browser asking first).
 
-    The body is read here, at most ``max_body`` bytes, and handed on; an unauthenticated
-    request to ``/v1`` gets 401 whatever its body.
+    ``principals`` maps names to tokens (None: no authentication); the caller's name is put in
+    ``scope["state"]["principal"]`` (``request.state.principal``; None without tokens). The body
+    is read here, at most ``max_body`` bytes, and handed on; an unauthenticated request to
+    ``/v1`` gets 401 whatever its body.
     """
 
-    def __init__(self, app: ASGIApp, token: str | None, max_body: int) -> None:
+    def __init__(self, app: ASGIApp, principals: Mapping[str, str] | None, max_body: int) -> None:
         self.app = app
-        self.token = token
+        #: (token as UTF-8 bytes, name): a token is compared as the bytes a client sends
+        self.tokens = [(token.encode("utf-8"), name) for name, token in (principals or {}).items()]
         self.max_body = max_body
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
-        if self.token is not None and _route_path(scope).startswith("/v1") and not self._authorized(scope):
-            await error_response(401, "missing or wrong bearer token (Authorization: Bearer <token>)",
-                                 headers={"WWW-Authenticate": "Bearer"})(scope, receive, send)
-            return
+        path = _route_path(scope)
+        if self.tokens and path.startswith("/v1"):
+            principal = self._principal(scope)
+            if principal is None:
+                await error_response(401, "missing or wrong bearer token (Authorization: Bearer <token>)",
+                                     headers={"WWW-Authenticate": "Bearer"})(scope, receive, send)
+                return
+            scope.setdefault("state", {})["principal"] = principal
         headers = dict(scope.get("headers") or [])
         too_large = self._too_large
         try:
@@ -87,7 +127,7 @@ class Guard:
                 return
             chunks.append(chunk)
             more = message.get("more_body", False)
-        if size and scope.get("method") in ("POST", "PUT", "PATCH") and _route_path(scope).startswith("/v1"):
+        if scope.get("method") in ("POST", "PUT", "PATCH") and path.startswith("/v1"):
             media = headers.get(b"content-type", b"").split(b";")[0].strip().lower()
             if media != b"application/json":
                 got = media.decode("latin-1") or "none"
@@ -111,14 +151,21 @@ class Guard:
         limit = f"larger than the server limit of {self.max_body} bytes"
         return error_response(413, f"body: {limit}", [FieldError(field="body", message=limit)])(scope, receive, send)
 
-    def _authorized(self, scope: Scope) -> bool:
-        assert self.token is not None
-        for name, value in scope.get("headers") or []:
-            if name == b"authorization":
-                scheme, _, credentials = value.decode("latin-1").partition(" ")
-                return scheme.lower() == "bearer" and secrets.compare_digest(
-                    credentials.strip().encode(), self.token.encode())
-        return False
+    def _principal(self, scope: Scope) -> str | None:
+        """The name whose token the request carries, or None. Every token is compared (in constant
+        time each), so the answer's timing tells nothing about which one came close."""
+        value = next((v for k, v in scope.get("headers") or [] if k == b"authorization"), None)
+        if value is None:
+            return None
+        scheme, _, credentials = value.partition(b" ")
+        if scheme.lower() != b"bearer":
+            return None
+        credentials = credentials.strip()
+        found = None
+        for token, name in self.tokens:
+            if secrets.compare_digest(credentials, token):
+                found = name
+        return found
 
 
 def _route_path(scope: Scope) -> str:

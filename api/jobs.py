@@ -47,7 +47,7 @@ from sqlalchemy.exc import SQLAlchemyError
 from planner import batch
 from planner.schema import MAX_TIME_LIMIT_S
 
-from .config import Settings
+from .config import DEFAULT_NAME, Settings
 from .kinds import SpecError, job_kind
 from .pool import JOB_WORKER_NICE, TaskError, WorkerPool
 from .store import CANCELLED, FAILED, Store, sqlite_url
@@ -195,9 +195,10 @@ class JobService:
 
     # -- requests ------------------------------------------------------------------------------
 
-    async def submit(self, kind: str, spec: dict[str, Any]) -> dict[str, Any]:
-        """A new queued job, its spec validated by its kind (pydantic's ValidationError, SpecError;
-        QueueFull past the limit); its id is random (128 bits)."""
+    async def submit(self, kind: str, spec: dict[str, Any], name: str | None = None) -> dict[str, Any]:
+        """A new queued job of the token name ``name`` (None: no tokens), its spec validated by its
+        kind (pydantic's ValidationError, SpecError; QueueFull past the limit); its id is random
+        (128 bits)."""
         entry = job_kind(kind)
         spec = entry.validate(spec, self.settings)
         try:
@@ -206,7 +207,7 @@ class JobService:
             raise SpecError(f"spec: {exc}") from None
         job_id = secrets.token_urlsafe(16)
         job = await asyncio.to_thread(self.store.create, job_id, kind, spec, work.total, entry.unit,
-                                      self.settings.max_queued_jobs)
+                                      self.settings.max_queued_jobs, name)
         if job is None:
             raise QueueFull(f"{self.settings.max_queued_jobs} jobs are queued already "
                             "(GRASP_PLANNER_MAX_QUEUED_JOBS)")
@@ -214,13 +215,19 @@ class JobService:
             self._wake.set()
         return job
 
-    async def get(self, job_id: str) -> dict[str, Any] | None:
-        """A job's record; None if there is none (never was, deleted, expired, not an id)."""
-        return await asyncio.to_thread(self.store.get, job_id) if JOB_ID.fullmatch(job_id) else None
+    async def get(self, job_id: str, name: str | None = None) -> dict[str, Any] | None:
+        """A job's record; None if there is none (never was, deleted, expired, not an id) or it is
+        not the token name ``name``'s (given when tokens are configured)."""
+        job = await asyncio.to_thread(self.store.get, job_id) if JOB_ID.fullmatch(job_id) else None
+        if job is None or (name is not None and (job["submitted_by"] or DEFAULT_NAME) != name):
+            return None
+        return job
 
-    async def list(self, offset: int, limit: int, status: str | None) -> tuple[list[dict[str, Any]], int]:
-        """One page of the records, newest first, and how many there are."""
-        return await asyncio.to_thread(self.store.list, offset, limit, status)
+    async def list(self, offset: int, limit: int, status: str | None,
+                   name: str | None = None) -> tuple[list[dict[str, Any]], int]:
+        """One page of the records (the token name ``name``'s only, when given), newest first, and
+        how many there are."""
+        return await asyncio.to_thread(self.store.list, offset, limit, status, name)
 
     async def plan_result(self, job_id: str) -> Any:
         """A done plan job's result."""
@@ -252,7 +259,7 @@ class JobService:
         assert self._wake is not None
         while True:
             try:
-                job = await asyncio.to_thread(self.store.claim, self.owner)
+                job = await asyncio.to_thread(self.store.claim, self.owner, self.settings.max_running_per_owner)
             except Exception:  # noqa: BLE001 - e.g. the database is briefly unavailable
                 log.exception("claiming a job failed")
                 job = None

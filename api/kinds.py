@@ -9,10 +9,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from planner import batch
-from planner.schema import Finger, Problem
+from planner.schema import Finger, Problem, format_validation_error, shown
 from planner.sweep import FieldPathError, SweepSpec, set_field
 
 if TYPE_CHECKING:
@@ -67,8 +67,20 @@ class CatalogSpec(BaseModel):
     phalanges: int = Field(ge=1, description="K: the catalog of every circle a K-phalanx finger grasps")
 
 
-def _plan_spec(spec: dict[str, Any], _settings: Settings) -> dict[str, Any]:
-    return Problem.model_validate(spec).model_dump(mode="json")
+def _within_budget(points: int, problem: Problem, settings: Settings) -> None:
+    """A job's worst-case solve time, ``points`` plans of ``problem``'s time limit each, within
+    ``GRASP_PLANNER_MAX_JOB_SECONDS``."""
+    seconds = points * problem.options.time_limit
+    if seconds > settings.max_job_seconds:
+        raise SpecError(f"spec.options.time_limit: {points} plan(s) x {problem.options.time_limit:g} s are up to "
+                        f"{seconds:g} s of solving, more than this server's limit of {settings.max_job_seconds:g} s "
+                        "(GRASP_PLANNER_MAX_JOB_SECONDS): fewer points or a shorter time limit")
+
+
+def _plan_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
+    problem = Problem.model_validate(spec)
+    _within_budget(1, problem, settings)
+    return problem.model_dump(mode="json")
 
 
 def _plan_work(spec: dict[str, Any]) -> Work:
@@ -86,12 +98,32 @@ def _sweep_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
         base = sweep.base()
     except ValueError as exc:
         raise SpecError(f"spec.{exc}") from None
-    for i, axis in enumerate(sweep.axes):  # a path that leads nowhere would make every row an error
+    # a path that leads nowhere, or to a field the problem does not have, would make every row
+    # an error: the grid's first and last points must be problems
+    for end in (0, -1):
+        data = copy.deepcopy(base)
+        for i, axis in enumerate(sweep.axes):
+            try:
+                set_field(data, axis.field, axis.points()[end])
+            except FieldPathError as exc:
+                raise SpecError(f"spec.axes.{i}.field: {exc}") from None
         try:
-            set_field(copy.deepcopy(base), axis.field, axis.points()[0])
-        except FieldPathError as exc:
-            raise SpecError(f"spec.axes.{i}.field: {exc}") from None
+            problem = Problem.model_validate(data)
+        except ValidationError as exc:
+            raise SpecError(_point_error(sweep, exc, end)) from None
+    _within_budget(sweep.size, problem, settings)
     return sweep.model_dump(mode="json")
+
+
+def _point_error(sweep: SweepSpec, exc: ValidationError, end: int) -> str:
+    """``spec.axes.N.field: ...`` when the first error is at an axis's field (the axis's value does
+    not fit there, or the problem has no such field), else ``spec.problem.<field>: ...``."""
+    loc, _, msg = format_validation_error(exc).split("\n")[0].partition(": ")
+    point = "first" if end == 0 else "last"
+    for i, axis in enumerate(sweep.axes):
+        if loc == axis.field or loc.startswith(axis.field + ".") or axis.field.startswith(loc + "."):
+            return f"spec.axes.{i}.field: {axis.field} at the grid's {point} point: {msg}"
+    return f"spec.problem.{loc}: {msg} (at the grid's {point} point)"
 
 
 def _sweep_work(spec: dict[str, Any]) -> Work:
@@ -143,4 +175,4 @@ def job_kind(name: str) -> JobKind:
     try:
         return KINDS[name]
     except KeyError:
-        raise SpecError(f"kind: unknown job kind {name!r}; one of {', '.join(NAMES)}") from None
+        raise SpecError(f"kind: unknown job kind {shown(name)}; one of {', '.join(NAMES)}") from None

@@ -6,7 +6,13 @@ The schema's own limits (:mod:`planner.schema`) apply on top: K <= 40 phalanges,
 
 from __future__ import annotations
 
-from planner.schema import MAX_FINGERS, MAX_PHALANGES, MAX_SOLUTIONS, MAX_TIME_LIMIT_S
+from typing import TYPE_CHECKING
+
+from planner.schema import MAX_FINGERS, MAX_PHALANGES, MAX_SOLUTIONS, MAX_TIME_LIMIT_S, Problem
+from planner.verify import work
+
+if TYPE_CHECKING:
+    from .config import Settings
 
 #: POST /v1/family: largest number of prepended control pairs (4 + 16 + 64 + 256 circles)
 MAX_FAMILY_DEPTH = 4
@@ -17,15 +23,25 @@ DEFAULT_MAX_POINTS = 4096
 MAX_POINTS = 65536
 #: POST /v1/verify: grasps per request
 MAX_GRASPS = MAX_SOLUTIONS
-#: bound on the other computations (verify, primary, family, reachable), whose inputs are
-#: bounded by the limits above: a worker still busy after it is replaced, the request gets 503
-COMPUTE_TIMEOUT_S = 120.0
 #: a worker still busy this long after its deadline is killed and replaced
 KILL_GRACE_S = 1.0
 #: Retry-After (seconds) sent with a 503
 RETRY_AFTER_S = 1
 
-__all__ = [
+
+
+def check_work(problem: Problem, grasps: int, settings: Settings) -> None:
+    """A verify or render request's cost (:func:`planner.verify.work`) within
+    ``GRASP_PLANNER_MAX_ANALYSIS_WORK``, else a 422 naming the setting."""
+    from .errors import BadInput  # errors -> models -> limits: imported when first needed
+
+    cost = work(problem, grasps)
+    if cost > settings.max_analysis_work:
+        raise BadInput(f"grasps: {grasps} grasp(s) of this hand are {cost:,} segment pairs to check, more than "
+                       f"this server's limit of {settings.max_analysis_work:,} (GRASP_PLANNER_MAX_ANALYSIS_WORK)")
+
+
+__all__ = ["check_work",
     "MAX_FAMILY_DEPTH", "MAX_REACHABLE_DEPTH", "DEFAULT_MAX_POINTS", "MAX_POINTS", "MAX_GRASPS",
-    "COMPUTE_TIMEOUT_S", "KILL_GRACE_S", "RETRY_AFTER_S", "MAX_FINGERS", "MAX_PHALANGES", "MAX_TIME_LIMIT_S",
+    "KILL_GRACE_S", "RETRY_AFTER_S", "MAX_FINGERS", "MAX_PHALANGES", "MAX_TIME_LIMIT_S",
 ]

@@ -1,8 +1,11 @@
 """Structured logs: one JSON object per line on stderr.
 
-Every request gives one line (``"event": "request"``) with the endpoint (the route's path
-template), the HTTP method, the status code, the planner method used (``null`` when no solve ran)
-and the wall time in seconds. Warnings and errors (a worker restarted, a 500) use the same format.
+Every request gives one line (``"event": "request"``) with the client's address (as uvicorn
+sees it: behind a proxy, the one ``--forwarded-allow-ips`` trusts), the endpoint (the route's
+path template; an unrouted path cut to 200 characters), the HTTP method, the status code (null:
+the client went away before an answer, e.g. a request not sent in time), the
+token name (``null`` without tokens), the planner method used (``null`` when no solve ran) and
+the wall time in seconds. Warnings and errors (a worker restarted, a 500) use the same format.
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ from typing import Any
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 LOGGER_NAME = "grasp_planner.api"
+#: characters of an unrouted path logged at most
+MAX_PATH = 200
 log = logging.getLogger(LOGGER_NAME)
 
 
@@ -60,7 +65,7 @@ class RequestLog:
             await self.app(scope, receive, send)
             return
         t0 = time.monotonic()
-        status = 500  # if the app dies before answering
+        status: int | None = None  # stays None when the client went away before an answer
 
         async def send_status(message: Message) -> None:
             nonlocal status
@@ -70,14 +75,20 @@ class RequestLog:
 
         try:
             await self.app(scope, receive, send_status)
+        except BaseException:
+            status = status or 500  # the app died before answering: the server answers 500
+            raise
         finally:
             route = scope.get("route")
             state = scope.get("state") or {}
+            client = scope.get("client")
             log.info("request", extra={"fields": {
                 "event": "request",
+                "client": f"{client[0]}:{client[1]}" if client else None,
                 "http_method": scope.get("method"),
-                "endpoint": _template(scope) if route is not None else scope.get("path"),
+                "endpoint": _template(scope) if route is not None else str(scope.get("path", ""))[:MAX_PATH],
                 "status": status,
+                "principal": state.get("principal"),
                 "planner_method": state.get("planner_method"),
                 "wall_time": round(time.monotonic() - t0, 6),
             }})

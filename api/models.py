@@ -154,12 +154,19 @@ class ErrorResponse(_Response):
     errors: list[FieldError] = Field(default_factory=list)
 
 
-class Health(_Response):
-    status: Literal["ok"]
-    workers: int = Field(description="solver worker processes")
+class PoolLoad(_Response):
+    workers: int = Field(description="worker processes")
     idle: int = Field(description="workers ready for a request now (a replaced worker is not, until it is up)")
     busy: int = Field(description="requests being computed")
     waiting: int = Field(description="requests waiting for a worker")
+
+
+class Health(PoolLoad):
+    """The solver pool's load (``/v1/plan``) and, under ``analysis``, the analysis pool's (verify,
+    render, kinematics, theory)."""
+
+    status: Literal["ok"]
+    analysis: PoolLoad
 
 
 class VersionInfo(_Response):
@@ -432,6 +439,8 @@ class Job(_Response):
     rows: int | None = Field(description="rows of a finished sweep or catalog")
     cancel_requested: bool
     runs: int = Field(description="times it was started (more than 1: resumed after a restart)")
+    submitted_by: str | None = Field(default=None, description="the token name that submitted it (null: the "
+                                     "server had no tokens); only that name sees it")
     links: JobLinks
 
 

@@ -43,6 +43,9 @@ THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "
 START_TIMEOUT_S = 120.0
 #: CPU priority offset of the workers: a busy machine still answers /health at once
 WORKER_NICE = 10
+#: ... of the analysis workers (verify, render, kinematics, theory): a heavy check leaves the CPU
+#: to plans first
+ANALYSIS_WORKER_NICE = 12
 #: ... and of the job workers (api.jobs): a running sweep leaves the CPU to requests first
 JOB_WORKER_NICE = 15
 

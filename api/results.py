@@ -12,6 +12,8 @@ from typing import Any
 from fastapi.responses import JSONResponse, Response
 from starlette.exceptions import HTTPException
 
+from planner.schema import shown
+
 from .jobs import JobService
 from .kinds import job_kind
 
@@ -64,7 +66,7 @@ async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: i
     chosen = media(accept, types)
     if chosen is None:
         what = types[0] if len(types) == 1 else f"one of {', '.join(types)}"
-        raise HTTPException(406, f"Accept: a {kind.name} job's result is {what} (got {accept!r})")
+        raise HTTPException(406, f"Accept: a {kind.name} job's result is {what} (got {shown(accept)})")
     if chosen == JSON:
         return JSONResponse(await jobs.plan_result(job_id))
     total = int(job["row_count"] or 0)

@@ -9,7 +9,8 @@ statements are used.
 Tables:
 
 * ``jobs``: one row per job (id, kind, spec, status, progress, timestamps, error, the plan result,
-  the owner that runs it and its heartbeat, a cancellation request);
+  the token name that submitted it, the owner process that runs it and its heartbeat, a
+  cancellation request);
 * ``job_parts``: the rows of each finished task of a running job (zlib-compressed JSON), written
   in one transaction with the job's progress: a task's rows are there once or not at all;
 * ``job_rows``: the merged table of a finished sweep or catalog, one row each, for paging.
@@ -44,12 +45,15 @@ from sqlalchemy import (
     event,
     func,
     insert,
+    inspect,
     select,
     true,
     update,
 )
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import IntegrityError, SQLAlchemyError
+
+from .config import DEFAULT_NAME
 
 QUEUED, RUNNING, DONE, FAILED, CANCELLED = "queued", "running", "done", "failed", "cancelled"
 FINISHED = (DONE, FAILED, CANCELLED)
@@ -76,7 +80,11 @@ jobs = Table(
     Column("owner", String(128)),
     Column("heartbeat_at", Float),
     Column("runs", Integer, nullable=False, default=0),
+    # the token name that submitted it (None: no tokens were configured); not the owner process
+    Column("submitted_by", String(128), index=True),
 )
+#: columns added after the first release, each with its DDL type: :meth:`Store.init` adds those missing
+ADDED_COLUMNS = {"submitted_by": "VARCHAR(128)"}
 
 job_parts = Table(
     "job_parts", metadata,
@@ -94,7 +102,9 @@ job_rows = Table(
 )
 
 _PUBLIC = ("id", "kind", "status", "created_at", "started_at", "finished_at", "done", "total", "unit", "error",
-           "row_count", "cancel_requested", "runs")
+           "row_count", "cancel_requested", "runs", "submitted_by")
+#: whose a job is, for the per-name rules: a job stored before names (or without tokens) is ``default``'s
+_NAME = func.coalesce(jobs.c.submitted_by, DEFAULT_NAME)
 
 
 def sqlite_url(data_dir: str) -> str:
@@ -142,11 +152,21 @@ class Store:
         for attempt in range(3):
             try:
                 metadata.create_all(self.engine)
+                self._add_columns()
                 return
             except SQLAlchemyError:  # SQLite: "already exists"; PostgreSQL: a unique violation
                 if attempt == 2:
                     raise
                 time.sleep(0.2)
+
+    def _add_columns(self) -> None:
+        """Columns of :data:`ADDED_COLUMNS` missing from a store made by an older release (nullable:
+        old rows read as None)."""
+        have = {c["name"] for c in inspect(self.engine).get_columns("jobs")}
+        for name, ddl in ADDED_COLUMNS.items():
+            if name not in have:
+                with self.engine.begin() as conn:
+                    conn.exec_driver_sql(f"ALTER TABLE jobs ADD COLUMN {name} {ddl}")
 
     def describe(self) -> str:
         """The URL without its password (for the logs)."""
@@ -164,11 +184,11 @@ class Store:
     # -- records -------------------------------------------------------------------------------
 
     def create(self, job_id: str, kind: str, spec: Any, total: int, unit: str,
-               max_queued: int) -> dict[str, Any] | None:
+               max_queued: int, submitted_by: str | None = None) -> dict[str, Any] | None:
         """A queued job's record; None (nothing written) when ``max_queued`` jobs are queued already."""
         record = {"id": job_id, "kind": kind, "status": QUEUED, "created_at": time.time(), "started_at": None,
                   "finished_at": None, "done": 0, "total": total, "unit": unit, "error": None, "row_count": None,
-                  "cancel_requested": False, "runs": 0}
+                  "cancel_requested": False, "runs": 0, "submitted_by": submitted_by}
         with self.engine.begin() as conn:
             queued = conn.execute(select(func.count()).select_from(jobs).where(jobs.c.status == QUEUED)).scalar_one()
             if queued >= max_queued:
@@ -192,9 +212,10 @@ class Store:
             text = conn.execute(select(jobs.c.result).where(jobs.c.id == job_id)).scalar()
         return None if text is None else json.loads(text)
 
-    def list(self, offset: int, limit: int, status: str | None = None) -> tuple[list[dict[str, Any]], int]:
-        """Newest first."""
-        where = jobs.c.status == status if status else true()
+    def list(self, offset: int, limit: int, status: str | None = None,
+             name: str | None = None) -> tuple[list[dict[str, Any]], int]:
+        """Newest first; only the token name ``name``'s jobs when given."""
+        where = and_(jobs.c.status == status if status else true(), _NAME == name if name is not None else true())
         with self.engine.connect() as conn:
             total = conn.execute(select(func.count()).select_from(jobs).where(where)).scalar_one()
             rows = conn.execute(select(*[jobs.c[n] for n in _PUBLIC]).where(where)
@@ -221,17 +242,24 @@ class Store:
 
     # -- running -------------------------------------------------------------------------------
 
-    def claim(self, owner: str) -> dict[str, Any] | None:
-        """The oldest queued job, now running under ``owner`` (None when none is queued)."""
+    def claim(self, owner: str, per_name: int = 1 << 30) -> dict[str, Any] | None:
+        """The oldest queued job of a token name with fewer than ``per_name`` jobs running (on any
+        process of the store), now running under ``owner``; None when there is none."""
+        other = jobs.alias("running")
+        running = (select(func.count()).select_from(other)
+                   .where(and_(other.c.status == RUNNING,
+                               func.coalesce(other.c.submitted_by, DEFAULT_NAME) == _NAME))
+                   .scalar_subquery())
+        room = running < per_name
         while True:
             with self.engine.begin() as conn:
-                job_id = conn.execute(select(jobs.c.id).where(jobs.c.status == QUEUED)
+                job_id = conn.execute(select(jobs.c.id).where(and_(jobs.c.status == QUEUED, room))
                                       .order_by(jobs.c.created_at, jobs.c.id).limit(1)).scalar()
                 if job_id is None:
                     return None
                 now = time.time()
                 taken = conn.execute(
-                    update(jobs).where(and_(jobs.c.id == job_id, jobs.c.status == QUEUED))
+                    update(jobs).where(and_(jobs.c.id == job_id, jobs.c.status == QUEUED, room))
                     .values(status=RUNNING, owner=owner, heartbeat_at=now, runs=jobs.c.runs + 1,
                             started_at=func.coalesce(jobs.c.started_at, now))).rowcount
             if taken:

@@ -6,7 +6,7 @@
     cluster = DaskCluster(2)      # `dask scheduler` + 2 `dask worker` processes on 127.0.0.1
     ...; cluster.close()
 
-The server is a uvicorn subprocess (``python -m uvicorn api.app:create_app --factory``), so it
+The server is a uvicorn subprocess (``python -m api.server``, as ``grasp-planner serve``), so it
 has its own interpreter, event loop and worker pool, as in production.
 """
 
@@ -49,11 +49,11 @@ def serve(env: Mapping[str, str] | None = None, *, command: list[str] | None = N
           startup_timeout: float = 90.0) -> Iterator[Server]:
     """Start the service, wait until ``GET /health`` answers 200, yield it, stop it.
 
-    ``command`` replaces the default ``python -m uvicorn ...``; ``{port}`` in it is filled in.
+    ``command`` replaces the default ``python -m api.server ...`` (what ``grasp-planner serve``
+    runs); ``{port}`` in it is filled in.
     """
     port = free_port()
-    cmd = command or [python, "-m", "uvicorn", "api.app:create_app", "--factory", "--host", "127.0.0.1",
-                      "--port", "{port}", "--no-access-log"]
+    cmd = command or [python, "-m", "api.server", "--host", "127.0.0.1", "--port", "{port}"]
     cmd = [part.replace("{port}", str(port)) for part in cmd]
     url = f"http://127.0.0.1:{port}"
     with tempfile.TemporaryDirectory(prefix="grasp-planner-serve-") as tmp:

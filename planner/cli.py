@@ -255,11 +255,9 @@ def _batch_args(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    import uvicorn
+    from api.server import run
 
-    # the app writes one JSON log line per request itself: no second access log
-    uvicorn.run("api.app:create_app", factory=True, host=args.host, port=args.port, workers=args.workers,
-                log_level="info", access_log=False)
+    run(args.host, args.port, args.workers)
     return 0
 
 

@@ -544,6 +544,16 @@ def _user_path(loc: tuple) -> list:
 _PATH_IN_MESSAGE = re.compile(r"^([A-Za-z_]\w*(?:\.\w+)*): (.*)$", re.S)
 
 
+#: characters of a caller's value echoed in an error message (or a log line) at most
+ECHO_LIMIT = 60
+
+
+def shown(value: str, limit: int = ECHO_LIMIT) -> str:
+    """``value`` quoted for an error message or a log line, cut to ``limit`` characters (a
+    70,000-character name is not sent back, nor logged, whole)."""
+    return repr(value) if len(value) <= limit else repr(value[:limit]) + f"... ({len(value)} characters)"
+
+
 def format_validation_error(err: ValidationError) -> str:
     """One line per problem: ``field.path: rule``. A rule checked across fields (a model
     validator) names its field at the start of its message: that path is the line's field."""

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .schema import format_validation_error
+from .schema import format_validation_error, shown
 
 #: the largest grid a sweep may have (README "Limits")
 MAX_POINTS = 1_000_000
@@ -95,7 +95,7 @@ class SweepSpec(BaseModel):
             try:
                 data = problems.load(self.problem)
             except KeyError:
-                raise ValueError(f"problem: no bundled problem named {self.problem!r} "
+                raise ValueError(f"problem: no bundled problem named {shown(self.problem)} "
                                  f"(one of {', '.join(problems.names())})") from None
         else:
             data = copy.deepcopy(self.problem)
@@ -143,7 +143,7 @@ def set_field(data: Any, path: str, value: Any) -> None:
             try:
                 k = int(key)
             except ValueError:
-                raise FieldPathError(f"{where or '(root)'}: {key!r} is not a list index") from None
+                raise FieldPathError(f"{where or '(root)'}: {shown(key)} is not a list index") from None
             if not -len(node) <= k < len(node):
                 raise FieldPathError(f"{where or '(root)'}: index {k} is out of range (length {len(node)})")
             targets = [k]

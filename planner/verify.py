@@ -36,7 +36,19 @@ import numpy as np
 from .contact import E_Z, contacts_of_touch, wrench_of
 from .geometry import ALPHA_EPS, fingers_cross, residual_limit, self_intersections
 from .kinematics import junctions
-from .schema import GraspSpec, Problem, parse_grasp, parse_problem
+from .schema import MAX_FINGERS, MAX_PHALANGES, MAX_SOLUTIONS, GraspSpec, Problem, parse_grasp, parse_problem
+
+#: the largest :func:`work` the schema allows: 50 grasps of 10 fingers of 40 phalanges
+MAX_WORK = MAX_SOLUTIONS * (MAX_FINGERS * MAX_PHALANGES) ** 2
+
+
+def work(problem: Problem, grasps: int) -> int:
+    """What verifying (or drawing) ``grasps`` grasps of ``problem`` costs, in segment pairs: the
+    crossing checks of every pair of fingers and each finger's self-intersection check together
+    look at (phalanges of the hand)^2 pairs per grasp (about 0.3 us a pair on this machine's
+    cores, contacts included; docs/contract.md, limits)."""
+    phalanges = sum(f.phalanges for f in problem.hand.fingers)
+    return max(grasps, 1) * phalanges * phalanges
 
 
 @dataclass(frozen=True)

@@ -13,6 +13,8 @@ from importlib.resources import files
 from importlib.resources.abc import Traversable
 from typing import Any
 
+from planner.schema import shown
+
 __all__ = ["names", "path", "load"]
 
 
@@ -30,11 +32,12 @@ def names() -> list[str]:
 
 
 def path(name: str) -> Traversable:
-    """The resource of problem ``name`` (with or without ``.json``); KeyError if unknown."""
-    resource = _root() / f"{_stem(name)}.json"
-    if not resource.is_file():
-        raise KeyError(f"unknown problem {name!r}; known: {', '.join(names())}")
-    return resource
+    """The resource of problem ``name`` (with or without ``.json``); KeyError if unknown. Only a
+    bundled name is looked up: ``../x`` or a 70,000-character name is unknown, not a path."""
+    stem = _stem(name)
+    if stem not in names():
+        raise KeyError(f"unknown problem {shown(name)}; known: {', '.join(names())}")
+    return _root() / f"{stem}.json"
 
 
 def load(name: str) -> dict[str, Any]:

@@ -73,7 +73,8 @@ def detail(response: httpx.Response) -> str:
 
 
 def test_health_version_docs(client: TestClient) -> None:
-    assert client.get("/health").json() == {"status": "ok", "workers": 2, "idle": 2, "busy": 0, "waiting": 0}
+    assert client.get("/health").json() == {"status": "ok", "workers": 2, "idle": 2, "busy": 0, "waiting": 0,
+                                         "analysis": {"workers": 1, "idle": 1, "busy": 0, "waiting": 0}}
     version = client.get("/version").json()
     assert version["name"] == "grasp-planner" and version["api"] == "v1"
     assert client.get("/docs").status_code == 200
@@ -268,7 +269,7 @@ def test_too_many_fingers(client: TestClient) -> None:
 def test_bad_json_missing_body_and_wrong_type(client: TestClient) -> None:
     broken = client.post("/v1/plan", content=b'{"name": ', headers={"content-type": "application/json"})
     assert broken.status_code == 422 and detail(broken).startswith("body: invalid JSON")
-    assert client.post("/v1/plan").status_code == 422
+    assert client.post("/v1/plan", headers={"content-type": "application/json"}).status_code == 422  # no body
     assert client.post("/v1/plan", json=[1, 2]).status_code == 422
     assert client.post("/v1/verify", json={"problem": load()}).status_code == 422
     nan = client.post("/v1/plan", content=json.dumps(_with("object.radius", float("nan"))).encode(),

@@ -37,6 +37,8 @@ SMALL_SWEEP = {"problem": "primary_2pi3_rho2", "axes": [
     {"field": "object.center.0", "linspace": [C0[0] - 0.05, C0[0] + 0.05, 5]},
     {"field": "object.center.1", "linspace": [C0[1] - 0.05, C0[1] + 0.05, 4]}]}
 FINGER = {"name": "f", "rho": 2.0, "omega": 2.0943951023931953, "phalanges": 5}
+#: the header of a POST without a body (the server takes only JSON POSTs)
+JSON = {"Content-Type": "application/json"}
 
 
 def slow_sweep(points: int) -> dict[str, Any]:
@@ -175,14 +177,14 @@ def test_listing_is_paged_newest_first(client: TestClient) -> None:
 def test_unknown_jobs_are_404_and_unfinished_results_409(client: TestClient) -> None:
     for method, path in (("GET", "/v1/jobs/nope"), ("GET", "/v1/jobs/nope/result"),
                          ("POST", "/v1/jobs/nope/cancel"), ("DELETE", "/v1/jobs/nope")):
-        r = client.request(method, path)
+        r = client.request(method, path, headers=JSON)
         assert r.status_code == 404 and r.json()["detail"].startswith("job_id: no job"), (method, path)
     job = client.post("/v1/jobs", json={"kind": "sweep", "spec": slow_sweep(40)}).json()
     early = client.get(job["links"]["result"])
     assert early.status_code == 409 and "poll the job" in early.json()["detail"]
-    client.post(job["links"]["cancel"])
+    client.post(job["links"]["cancel"], headers=JSON)
     assert wait(client, job["id"])["status"] == "cancelled"
-    again = client.post(job["links"]["cancel"])  # a no-op
+    again = client.post(job["links"]["cancel"], headers=JSON)  # a no-op
     assert again.status_code == 202 and again.json()["status"] == "cancelled"
     assert client.get(job["links"]["result"]).status_code == 409
 
@@ -231,7 +233,7 @@ def test_cancel_stops_a_running_job_within_seconds(client: TestClient) -> None:
     job_nice = {os.getpriority(os.PRIO_PROCESS, w.process.pid) for w in state.jobs._pool._workers}
     assert request_nice == {min(19, base + 10)} and job_nice == {min(19, base + 15)}
     t0 = time.monotonic()
-    r = client.post(job["links"]["cancel"])
+    r = client.post(job["links"]["cancel"], headers=JSON)
     assert r.status_code == 202 and r.json()["cancel_requested"]
     final = wait(client, job["id"])
     stopped = time.monotonic() - t0
@@ -269,7 +271,7 @@ def test_a_full_queue_is_503_with_retry_after(client: TestClient) -> None:
     full = client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP})
     assert full.status_code == 503 and full.headers["Retry-After"] == "1"
     assert "GRASP_PLANNER_MAX_QUEUED_JOBS" in full.json()["detail"]
-    cancelled = client.post(queued[0].json()["links"]["cancel"]).json()  # a queued job ends at once
+    cancelled = client.post(queued[0].json()["links"]["cancel"], headers=JSON).json()  # a queued job ends at once
     assert cancelled["status"] == "cancelled"
     for job in (running, *(r.json() for r in queued)):
         client.delete(job["links"]["self"])
@@ -451,15 +453,15 @@ def test_results_of_odd_tables_and_accept_rules(client: TestClient) -> None:
     empty = client.post("/v1/jobs", json={"kind": "catalog", "spec": {"finger": {**FINGER, "phalanges": 1},
                                                                        "phalanges": 1}}).json()
     mixed = client.post("/v1/jobs", json={"kind": "sweep", "spec": {"problem": "primary_2pi3_rho2", "axes": [
-        {"field": "hand.fingers.0.rho", "values": [2, "x", None]}]}}).json()
+        {"field": "hand.fingers.0.rho", "values": [2, "x", 3]}]}}).json()  # the grid's ends are problems
     assert wait(client, empty["id"])["rows"] == 0 and wait(client, mixed["id"])["rows"] == 3
     svg = client.get(empty["links"]["result"], headers={"Accept": "image/svg+xml"})
     assert svg.status_code == 200 and "no rows" in svg.text
     assert client.get(empty["links"]["result"]).text == ""
     parquet = client.get(mixed["links"]["result"], headers={"Accept": "application/vnd.apache.parquet"})
     table = pq.read_table(io.BytesIO(parquet.content)).to_pylist()
-    assert [r["hand.fingers.0.rho"] for r in table] == ["2", '"x"', None]  # mixed types: JSON text
-    assert [r["status"] is None for r in table] == [False, True, True]  # "x" and null: error rows
+    assert [r["hand.fingers.0.rho"] for r in table] == ["2", '"x"', "3"]  # mixed types: JSON text
+    assert [r["status"] is None for r in table] == [False, True, False]  # "x": an error row
     past = client.get(mixed["links"]["result"], params={"offset": 10}, headers={"Accept": "image/svg+xml"})
     assert past.status_code == 200 and "no rows" in past.text
     for accept, media in (("application/x-ndjson;q=0, */*", "application/vnd.apache.parquet"),

@@ -196,7 +196,7 @@ def run_pool(scenario: Any, size: int = 1, queue: int = 2) -> None:
 
 def test_pool_compute_maps_full_to_503() -> None:
     async def scenario(pool: WorkerPool) -> None:
-        compute = Compute(pool)
+        compute = Compute(pool, 5.0, "GRASP_PLANNER_MAX_TIME_LIMIT")
         first = asyncio.create_task(compute(time.sleep, (0.5,), 5.0))
         await asyncio.sleep(0.05)
         with pytest.raises(HTTPException) as err:

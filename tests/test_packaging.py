@@ -45,7 +45,8 @@ def test_dockerfile_lints_clean_and_matches_compose() -> None:
     assert done.returncode == 0, done.stdout + done.stderr
     dockerfile = (ROOT / "Dockerfile").read_text()
     assert dockerfile.startswith("#") and "FROM python:3.11-slim" in dockerfile
-    for needle in ("USER 10001", "EXPOSE 8000", "HEALTHCHECK", "pip install -c constraints.txt .", '"--factory"'):
+    for needle in ("USER 10001", "EXPOSE 8000", "HEALTHCHECK", "pip install -c constraints.txt .",
+                   '["grasp-planner", "serve", "--host", "0.0.0.0", "--port", "8000"]'):
         assert needle in dockerfile, needle
     assert "[test]" not in dockerfile
     compose = (ROOT / "compose.yaml").read_text()
@@ -88,8 +89,7 @@ def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
     result = json.loads(solved.stdout)
     assert result["status"] == "optimal" and result["grasps"][0]["certificate"]["valid"]
 
-    command = [str(bindir / "uvicorn"), "api.app:create_app", "--factory", "--host", "127.0.0.1",
-               "--port", "{port}", "--no-access-log"]
+    command = [str(bindir / "grasp-planner"), "serve", "--host", "127.0.0.1", "--port", "{port}"]  # the image's CMD
     with serve({"GRASP_PLANNER_WORKERS": "1"}, command=command, cwd=app) as server:
         assert httpx.get(f"{server.url}/health", timeout=5).json()["status"] == "ok"
         assert "<html" in httpx.get(f"{server.url}/", timeout=5).text.lower()  # the viewer ships

@@ -537,26 +537,19 @@ def test_page_sweep_shows_the_servers_errors(page: Any, server: Server) -> None:
     page.wait_for_function("document.getElementById('sweep-num-0').getAttribute('aria-invalid') === 'true'")
     assert "integer" in page.inner_text("#sweep-axis-0-error")
 
-    # a field that is not in the problem: the job runs, every point says why it was not planned
+    # a field that is not in the problem: refused at submit (every point would fail), next to its axis
     _set_axis(page, 0, num="3")
     _set_axis(page, 1, field="object.nope")
     with page.expect_response(_is_job_post) as answered:
         page.click("#sweep-run")
-    assert answered.value.status == 202  # known only when the field is set in the problem
-    page.wait_for_function("document.querySelectorAll('#sweep-map svg rect.cell').length === 9")
+    assert answered.value.status == 422
+    assert answered.value.json()["errors"][0]["field"] == "spec.axes.1.field"
+    field_error = page.locator("#sweep-axis-1-error")
+    field_error.wait_for(state="visible")
+    assert "object.nope" in field_error.inner_text() and "Extra inputs are not permitted" in field_error.inner_text()
     assert page.locator("#sweep-axis-0-error").is_hidden()
-    assert page.get_attribute("#sweep-num-0", "aria-invalid") is None
-    statuses = page.eval_on_selector_all("#sweep-map svg rect.cell", "els => els.map(e => e.dataset.status)")
-    assert statuses == ["error"] * 9
-    sweep_error = page.locator("#sweep-error")
-    assert sweep_error.is_visible()
-    text = sweep_error.inner_text()
-    with PlannerClient(server.url, token=TOKEN) as planner:
-        (reason,) = {r["error"] for r in planner.result(answered.value.json()["id"])}
-    assert reason == "object.nope: Extra inputs are not permitted"
-    assert "9 of 9 points could not be planned" in text and f"{reason} (9 points)" in text
-    assert page.get_attribute("#sweep-status", "data-kind") == "error"
-    assert page.inner_text("#sweep-summary") == "9 error"
+    assert "rejected" in page.inner_text("#sweep-status")
+    assert page.locator("#sweep-map svg").count() == 0 and page.locator("#sweep-run").is_enabled()
 
 
 def test_page_sweep_can_be_cancelled(page: Any, server: Server) -> None:

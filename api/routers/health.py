@@ -2,19 +2,24 @@
 
 import platform
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Request
 
 from planner import __version__
 
-from ..deps import PoolDep
-from ..models import Health, VersionInfo
+from ..models import Health, PoolLoad, VersionInfo
+from ..pool import WorkerPool
 
 router = APIRouter(tags=["health"])
 
 
 @router.get("/health", operation_id="health", response_model=Health, summary="Liveness (no token needed; HEAD too)")
-async def get_health(pool: PoolDep) -> Health:
-    return Health(status="ok", workers=pool.size, idle=pool.idle, busy=pool.busy, waiting=pool.waiting)
+async def get_health(request: Request) -> Health:
+    state = request.app.state
+    return Health(status="ok", **_load(state.pool).model_dump(), analysis=_load(state.analysis_pool))
+
+
+def _load(pool: WorkerPool) -> PoolLoad:
+    return PoolLoad(workers=pool.size, idle=pool.idle, busy=pool.busy, waiting=pool.waiting)
 
 
 # HEAD /health: the same answer without a body (monitors and load balancers probe with it)

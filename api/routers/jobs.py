@@ -10,8 +10,8 @@ from starlette.exceptions import HTTPException
 
 from .. import results
 from ..config import Settings
-from ..deps import JobsDep, SettingsDep
-from ..errors import BadInput, field_errors, invalid
+from ..deps import JobsDep, PrincipalDep, SettingsDep
+from ..errors import BadInput, field_errors, invalid, shown
 from ..jobs import JobService, QueueFull
 from ..kinds import KINDS, SpecError
 from ..limits import RETRY_AFTER_S
@@ -24,7 +24,8 @@ router = APIRouter(tags=["jobs"])
 DEFAULT_LIST = 20
 MAX_LIST = 100
 
-NOT_FOUND = {404: {"model": ErrorResponse, "description": "no job with this id (never was, deleted or expired)"}}
+NOT_FOUND = {404: {"model": ErrorResponse, "description": "no job with this id (never was, deleted, expired, or "
+                                                         "another token name's)"}}
 EXAMPLES = {k.name: {"summary": k.example["summary"], "value": {"kind": k.name, "spec": k.example["spec"]}}
             for k in KINDS.values()}
 
@@ -44,17 +45,18 @@ def _job_out(job: dict[str, Any], settings: Settings) -> Job:
         "created_at": _time(job["created_at"]), "started_at": _time(job["started_at"]),
         "finished_at": _time(job["finished_at"]), "expires_at": _time(expires), "error": job["error"],
         "rows": job["row_count"], "cancel_requested": bool(job["cancel_requested"]), "runs": job["runs"],
+        "submitted_by": job["submitted_by"],
         "links": {"self": base, "result": f"{base}/result", "cancel": f"{base}/cancel"},
     })
 
 
 def _no_job(job_id: str) -> HTTPException:
-    shown = job_id if len(job_id) <= 40 else job_id[:40] + "..."
-    return HTTPException(404, f"job_id: no job {shown!r} (never was, deleted or expired)")
+    return HTTPException(404, f"job_id: no job {shown(job_id)} (never was, deleted or expired)")
 
 
-async def _job(jobs: JobService, job_id: str) -> dict[str, Any]:
-    job = await jobs.get(job_id)
+async def _job(jobs: JobService, job_id: str, name: str | None) -> dict[str, Any]:
+    """The job, if the caller's token name may see it (another name's job is "no job": 404)."""
+    job = await jobs.get(job_id, name)
     if job is None:
         raise _no_job(job_id)
     return job
@@ -64,13 +66,13 @@ async def _job(jobs: JobService, job_id: str) -> dict[str, Any]:
              responses={202: {"description": "queued; poll its links.self", "headers": {
                  "Location": {"description": "the job's URL", "schema": {"type": "string"}}}}})
 async def post_job(body: Annotated[JobRequest, Body(openapi_examples=EXAMPLES)], settings: SettingsDep,
-                   jobs: JobsDep) -> Response:
+                   jobs: JobsDep, name: PrincipalDep) -> Response:
     """Queue a plan, a sweep or a catalog; it runs on the job workers (or the Dask cluster)
     and its results are stored until deleted or ``GRASP_PLANNER_JOB_TTL`` after it ends.
     Limits: ``GRASP_PLANNER_MAX_SWEEP_POINTS``, ``GRASP_PLANNER_MAX_CATALOG_K`` (422) and
     ``GRASP_PLANNER_MAX_QUEUED_JOBS`` (503 + Retry-After)."""
     try:
-        job = await jobs.submit(body.kind, body.spec)
+        job = await jobs.submit(body.kind, body.spec, name)
     except ValidationError as exc:
         return invalid(field_errors(exc.errors(), prefix=("spec",)))
     except SpecError as exc:
@@ -83,21 +85,21 @@ async def post_job(body: Annotated[JobRequest, Body(openapi_examples=EXAMPLES)],
 
 
 @router.get("/jobs", operation_id="list_jobs", response_model=JobList, summary="List the jobs, newest first")
-async def get_jobs_list(settings: SettingsDep, jobs: JobsDep,
+async def get_jobs_list(settings: SettingsDep, jobs: JobsDep, name: PrincipalDep,
                         offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
                         limit: Annotated[int, Query(ge=1, le=MAX_LIST)] = DEFAULT_LIST,
                         status: Annotated[str | None, Query(description=f"one of {', '.join(STATUSES)}")] = None,
                         ) -> JobList:
     if status is not None and status not in STATUSES:
-        raise BadInput(f"status: must be one of {', '.join(STATUSES)} (got {status!r})")
-    rows, total = await jobs.list(offset, limit, status)
+        raise BadInput(f"status: must be one of {', '.join(STATUSES)} (got {shown(status)})")
+    rows, total = await jobs.list(offset, limit, status, name)
     return JobList(jobs=[_job_out(r, settings) for r in rows], total=total, offset=offset, limit=limit)
 
 
 @router.get("/jobs/{job_id}", operation_id="get_job", response_model=Job, summary="A job's status and progress",
             responses=NOT_FOUND)
-async def get_job(job_id: str, settings: SettingsDep, jobs: JobsDep) -> Job:
-    return _job_out(await _job(jobs, job_id), settings)
+async def get_job(job_id: str, settings: SettingsDep, jobs: JobsDep, name: PrincipalDep) -> Job:
+    return _job_out(await _job(jobs, job_id, name), settings)
 
 
 @router.get("/jobs/{job_id}/result", operation_id="get_job_result", summary="A finished job's result",
@@ -113,10 +115,10 @@ async def get_job(job_id: str, settings: SettingsDep, jobs: JobsDep) -> Job:
                 409: {"model": ErrorResponse, "description": "the job is not done (queued, running, failed, "
                                                              "cancelled)"},
                 **NOT_FOUND})
-async def get_job_result(job_id: str, request: Request, jobs: JobsDep,
+async def get_job_result(job_id: str, request: Request, jobs: JobsDep, name: PrincipalDep,
                          offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
                          limit: Annotated[int | None, Query(ge=1, le=results.MAX_PAGE)] = None) -> Response:
-    job = await _job(jobs, job_id)
+    job = await _job(jobs, job_id, name)
     if job["status"] != DONE:
         why = f": {job['error']}" if job["error"] else ""
         when = "" if job["status"] in (CANCELLED, FAILED) else " (poll the job until status is done)"
@@ -127,10 +129,10 @@ async def get_job_result(job_id: str, request: Request, jobs: JobsDep,
 @router.post("/jobs/{job_id}/cancel", operation_id="cancel_job", status_code=202, response_model=Job,
              summary="Cancel a job", responses={**NOT_FOUND, 409: {"model": ErrorResponse,
                                                                     "description": "the job has ended already"}})
-async def post_cancel(job_id: str, settings: SettingsDep, jobs: JobsDep) -> Job:
+async def post_cancel(job_id: str, settings: SettingsDep, jobs: JobsDep, name: PrincipalDep) -> Job:
     """A queued job is cancelled at once; a running one stops within about 2 s (its tasks
     watch a flag), its saved parts dropped. Cancelling a cancelled job is a no-op."""
-    job = await _job(jobs, job_id)
+    job = await _job(jobs, job_id, name)
     if job["status"] in (DONE, FAILED):
         raise HTTPException(409, f"job_id: the job is {job['status']} already: nothing to cancel")
     job = await jobs.cancel(job_id)
@@ -141,8 +143,9 @@ async def post_cancel(job_id: str, settings: SettingsDep, jobs: JobsDep) -> Job:
 
 @router.delete("/jobs/{job_id}", operation_id="delete_job", status_code=204, response_class=Response,
                summary="Delete a job and its results", responses=NOT_FOUND)
-async def delete_job(job_id: str, jobs: JobsDep) -> Response:
+async def delete_job(job_id: str, jobs: JobsDep, name: PrincipalDep) -> Response:
     """Cancels it first if it runs."""
+    await _job(jobs, job_id, name)
     if not await jobs.delete(job_id):
         raise _no_job(job_id)
     return Response(status_code=204)

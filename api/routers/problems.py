@@ -7,6 +7,7 @@ import problems
 from planner.methods import METHODS, OBJECTIVE_SUMMARIES, describe_auto
 from planner.schema import Problem
 
+from ..errors import shown
 from ..models import ErrorResponse, MethodList, MethodSummary, ObjectiveSummary, ProblemList, ProblemSummary
 
 router = APIRouter(tags=["problems"])
@@ -37,5 +38,5 @@ async def get_problems() -> ProblemList:
             responses={404: {"model": ErrorResponse, "description": "unknown problem"}})
 async def get_problem(name: str) -> Problem:
     if name not in problems.names():
-        raise HTTPException(404, f"name: unknown problem {name!r}; known: {', '.join(problems.names())}")
+        raise HTTPException(404, f"name: unknown problem {shown(name)}; known: {', '.join(problems.names())}")
     return Problem.model_validate(problems.load(name))

@@ -6,8 +6,9 @@ from fastapi import APIRouter, Body
 from fastapi.responses import Response
 
 from .. import tasks
-from ..deps import ComputeDep
+from ..deps import AnalysisDep, SettingsDep
 from ..examples import examples
+from ..limits import check_work
 from ..models import RenderRequest
 
 router = APIRouter(tags=["render"])
@@ -18,11 +19,12 @@ router = APIRouter(tags=["render"])
              responses={200: {"description": "the SVG document (no XML declaration)",
                               "content": {"image/svg+xml": {"schema": {"type": "string"}}}}})
 async def post_render(body: Annotated[RenderRequest, Body(openapi_examples=examples()["render"])],
-                      compute: ComputeDep) -> Response:
+                      analysis: AnalysisDep, settings: SettingsDep) -> Response:
     """The object, each finger's extended phalanges and junctions, contacts, force arrows
     scaled by alpha, bases, headings, a legend and a scale bar (:func:`planner.render.render_problem`):
     one panel per grasp, or the problem alone without grasps. Every grasp is checked by the
     exact verifier: contacts and forces are its, the panel title its verdict."""
+    check_work(body.problem, len(body.grasps), settings)
     grasps = [g.model_dump(mode="json") for g in body.grasps]
-    svg = await compute(tasks.render_task, (body.problem.model_dump(mode="json"), grasps))
+    svg = await analysis(tasks.render_task, (body.problem.model_dump(mode="json"), grasps))
     return Response(content=svg, media_type="image/svg+xml")

@@ -5,8 +5,9 @@ from typing import Annotated
 from fastapi import APIRouter, Body
 
 from .. import tasks
-from ..deps import ComputeDep
+from ..deps import AnalysisDep, SettingsDep
 from ..examples import examples
+from ..limits import check_work
 from ..models import VerifyRequest, VerifyResponse
 
 router = APIRouter(tags=["verify"])
@@ -15,8 +16,9 @@ router = APIRouter(tags=["verify"])
 @router.post("/verify", operation_id="verify", response_model=VerifyResponse,
              summary="Check grasps with the exact verifier")
 async def post_verify(body: Annotated[VerifyRequest, Body(openapi_examples=examples()["verify"])],
-                      compute: ComputeDep) -> VerifyResponse:
+                      analysis: AnalysisDep, settings: SettingsDep) -> VerifyResponse:
     """One report per grasp (docs/conventions.md, what a grasp is), each with ``valid`` and the violations."""
+    check_work(body.problem, len(body.grasps), settings)
     grasps = [g.model_dump(mode="json") for g in body.grasps]
-    reports = await compute(tasks.verify_task, (body.problem.model_dump(mode="json"), grasps))
+    reports = await analysis(tasks.verify_task, (body.problem.model_dump(mode="json"), grasps))
     return VerifyResponse.model_validate({"reports": reports})

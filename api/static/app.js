@@ -90,7 +90,8 @@
     const headers = { Accept: accept || "application/json, image/svg+xml" };
     const token = el.token.value.trim();
     if (token) headers.Authorization = "Bearer " + token;
-    if (body !== undefined) headers["Content-Type"] = "application/json";
+    // every POST is JSON, also an empty one (the server refuses others: no cross-site form posts)
+    if (body !== undefined || method === "POST") headers["Content-Type"] = "application/json";
     let response;
     try {
       response = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
