@@ -86,7 +86,8 @@ class PlannerClient:
 
     def __init__(self, base_url: str, token: str | None = None, timeout: float = 90.0,
                  transport: httpx.BaseTransport | None = None) -> None:
-        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        # as UTF-8 bytes: the server compares a token as the bytes of its UTF-8 encoding
+        headers = {"Authorization": f"Bearer {token}".encode()} if token else {}
         self._http = httpx.Client(base_url=base_url.rstrip("/"), headers=headers, timeout=timeout,
                                   transport=transport)
 

@@ -539,3 +539,19 @@ def prism_hand(k: int, seed: int = 0, tolerance: float | None = None, time_limit
     radius = data["object"]["radius"]
     obj = {"shape": "prism", "vertices": regular_polygon(6, radius * 1.05, 0j, 0.2), "z_min": 0.0, "z_max": 0.6}
     return {**data, "name": f"prism5x3-K{k}-s{seed}", "object": obj}
+
+
+def heavy_check(grasps: int = 50) -> dict:
+    """A ``/v1/verify`` (or render) body at the schema's limits: 10 fingers of K = 40 around an
+    ellipse, ``grasps`` grasps of alternating controls: the most a verify or render request can
+    ask (issue 18's probe; about 2 s of checks here for 50 grasps)."""
+    fingers = [{**finger_dict(40, name=f"f{i}", rho=1.05), "heading": 2 * math.pi * i / 10 + math.pi,
+                "base": [3 * math.cos(2 * math.pi * i / 10), 3 * math.sin(2 * math.pi * i / 10), 0.0]}
+               for i in range(10)]
+    problem = {"hand": {"fingers": fingers}, "object": {"shape": "ellipse", "center": [0, 0], "semi_axes": [1.2, 0.8]},
+               "options": {"time_limit": 10}}
+    out = []
+    for g in range(grasps):
+        u = [(g + k) % 2 for k in range(40)]
+        out.append({"fingers": [{"name": f"f{i}", "u": u, "v": u[::-1], "alpha": [0.5] * 40} for i in range(10)]})
+    return {"problem": problem, "grasps": out}

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import http.client
 import json
-import math
 import socket
 import sqlite3
 import threading
@@ -22,28 +21,14 @@ from fastapi.testclient import TestClient
 
 import problems
 from api.app import create_app
+from api.client import PlannerClient, PlannerError
 from api.config import Settings
 from api.store import Store, sqlite_url
 from api.testing import Server, serve
-from planner.instances import finger_dict
+from planner.instances import finger_dict, heavy_check
 
 JSON = {"Content-Type": "application/json"}
 PRIMARY = problems.load("primary_2pi3_rho2")
-
-
-def heavy_verify(grasps: int = 50) -> dict[str, Any]:
-    """A ``/v1/verify`` body at the schema's limits: 10 fingers of K = 40 around an ellipse, ``grasps``
-    grasps of alternating controls (a few seconds of checks: the probe's body)."""
-    fingers = [{**finger_dict(40, name=f"f{i}", rho=1.05), "heading": 2 * math.pi * i / 10 + math.pi,
-                "base": [3 * math.cos(2 * math.pi * i / 10), 3 * math.sin(2 * math.pi * i / 10), 0.0]}
-               for i in range(10)]
-    problem = {"hand": {"fingers": fingers}, "object": {"shape": "ellipse", "center": [0, 0], "semi_axes": [1.2, 0.8]},
-               "options": {"time_limit": 10}}
-    out = []
-    for g in range(grasps):
-        u = [(g + k) % 2 for k in range(40)]
-        out.append({"fingers": [{"name": f"f{i}", "u": u, "v": u[::-1], "alpha": [0.5] * 40} for i in range(10)]})
-    return {"problem": problem, "grasps": out}
 
 
 # -- bounded work per request ------------------------------------------------------------------
@@ -57,7 +42,7 @@ def server() -> Iterator[Server]:
 
 
 def test_plan_is_answered_while_heavy_verify_and_render_requests_run(server: Server) -> None:
-    body = heavy_verify()
+    body = heavy_check()
     answers: dict[str, httpx.Response] = {}
 
     def post(path: str) -> None:
@@ -131,7 +116,7 @@ def test_echoes_and_log_lines_are_cut_and_carry_the_client(server: Server) -> No
 
 
 def test_the_analysis_budget_and_time_limit_name_their_settings() -> None:
-    body = heavy_verify(grasps=5)
+    body = heavy_check(grasps=5)
     with TestClient(create_app(Settings(workers=1, max_analysis_work=100_000))) as c:
         refused = c.post("/v1/verify", json=body)
         assert refused.status_code == 422
@@ -142,7 +127,7 @@ def test_the_analysis_budget_and_time_limit_name_their_settings() -> None:
         assert c.post("/v1/render", json=one).status_code == 422  # the hand alone: 400^2 segment pairs
     with TestClient(create_app(Settings(workers=1, analysis_time_limit=0.5))) as c:
         t0 = time.monotonic()
-        stopped = c.post("/v1/verify", json=heavy_verify())
+        stopped = c.post("/v1/verify", json=heavy_check())
         assert stopped.status_code == 503 and "GRASP_PLANNER_ANALYSIS_TIME_LIMIT" in stopped.json()["detail"]
         assert time.monotonic() - t0 < 30
         assert c.post("/v1/kinematics", json={"finger": finger_dict(3), "u": [1] * 3, "v": [0] * 3}).status_code == 200
@@ -175,6 +160,18 @@ def test_jobs_belong_to_the_token_name_that_submitted_them(tmp_path: Path) -> No
         assert c.get("/v1/jobs", headers={"Authorization": "Bearer nobody"}).status_code == 401
         assert c.get("/v1/jobs", headers={"Authorization": "Bearer " + TOKENS["alice"] + "x"}).status_code == 401
         assert c.delete(f"/v1/jobs/{job['id']}", headers=auth("alice")).status_code == 204
+
+
+def test_the_client_sends_a_non_ascii_token(tmp_path: Path) -> None:
+    env = {"GRASP_PLANNER_TOKENS": json.dumps(TOKENS), "GRASP_PLANNER_DATA_DIR": str(tmp_path),
+           "GRASP_PLANNER_WORKERS": "1"}
+    with serve(env) as s, PlannerClient(s.url, token=TOKENS["zoë"]) as client:
+        job = client.submit("plan", PRIMARY)
+        assert job.submitted_by == "zoë" and [j.id for j in client.jobs().jobs] == [job.id]
+        client.wait(job.id, timeout=60)
+        with PlannerClient(s.url, token=TOKENS["bob"]) as other, pytest.raises(PlannerError) as err:
+            other.job(job.id)
+        assert err.value.status_code == 404
 
 
 def test_named_tokens_are_checked_at_start_up() -> None:

@@ -133,15 +133,22 @@ def fingers_cross(
     fa: Finger, ua: Sequence[int], va: Sequence[int], fb: Finger, ub: Sequence[int], vb: Sequence[int]
 ) -> list[tuple[int, int]]:
     """Pairs (phalanx of a, phalanx of b), 1-based, where two coplanar fingers meet
-    (:func:`crossing` on every pair of extended phalanges)."""
+    (:func:`crossing` on every pair of extended phalanges, unless the bounding boxes of the two
+    fingers are ``eps`` apart)."""
     xa = np.asarray(junctions(fa, ua, va))
     xb = np.asarray(junctions(fb, ub, vb))
     ia = np.array([k for k in range(len(ua)) if ua[k]], dtype=int)
     ib = np.array([k for k in range(len(ub)) if ub[k]], dtype=int)
     if ia.size == 0 or ib.size == 0:
         return []
+    eps = max(meet_eps(fa), meet_eps(fb))
+    pa = np.concatenate([xa[ia], xa[ia + 1]])
+    pb = np.concatenate([xb[ib], xb[ib + 1]])
+    if (pa.real.min() > pb.real.max() + eps or pb.real.min() > pa.real.max() + eps
+            or pa.imag.min() > pb.imag.max() + eps or pb.imag.min() > pa.imag.max() + eps):
+        return []  # the fingers' boxes are apart: no pair of their segments can meet
     i, j = (m.ravel() for m in np.meshgrid(ia, ib, indexing="ij"))
-    hit = crossing(xa[i], xa[i + 1], xb[j], xb[j + 1], fa.base_c, fb.base_c, max(meet_eps(fa), meet_eps(fb)))
+    hit = crossing(xa[i], xa[i + 1], xb[j], xb[j + 1], fa.base_c, fb.base_c, eps)
     return [(int(p) + 1, int(q) + 1) for p, q in zip(i[hit], j[hit], strict=True)]
 
 
