@@ -8,7 +8,7 @@ import json
 import os
 from typing import Any
 
-from pydantic import Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
 from pydantic_core import PydanticUseDefault
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
@@ -21,6 +21,8 @@ from planner.verify import MAX_WORK as MAX_VERIFY_WORK
 ENV_PREFIX = "GRASP_PLANNER_"
 #: the name of the single GRASP_PLANNER_TOKEN among named tokens (and of jobs stored before owners)
 DEFAULT_NAME = "default"
+#: settings whose values are secrets: never echoed in an error
+SECRETS = ("token", "tokens")
 #: longest token name
 MAX_NAME = 64
 #: where the job store lives unless GRASP_PLANNER_DATA_DIR says otherwise
@@ -79,6 +81,9 @@ class Settings(BaseSettings):
     max_job_seconds: float = Field(default=100_000.0, ge=1.0, le=10**9,
                                    description="a job's worst-case solve time: a sweep's points x its time limit "
                                                "per point (422 beyond)")
+    max_queued_per_owner: int = Field(default=8, ge=1, le=10000,
+                                      description="queued jobs of one token name at most (with tokens), so that "
+                                                  "one name cannot fill the queue; the next gets 503 + Retry-After")
     max_running_per_owner: int = Field(default=2, ge=1, le=1024,
                                        description="jobs of one token name (or, without tokens, of everyone) that "
                                                    "run at once across the processes on the store; the others wait")
@@ -94,9 +99,18 @@ class Settings(BaseSettings):
 
     @field_validator("*", mode="before")
     @classmethod
-    def _blank_is_unset(cls, value: Any) -> Any:
+    def _blank_is_unset(cls, value: Any, info: ValidationInfo) -> Any:
         if isinstance(value, str) and not value.strip():
+            if value and info.field_name in SECRETS:  # "  " as a token would silently turn auth off
+                raise ValueError("is blank: leave it empty (or unset) for no authentication")
             raise PydanticUseDefault()
+        return value
+
+    @field_validator("token")
+    @classmethod
+    def _no_blanks(cls, value: str | None) -> str | None:
+        if value is not None and value != value.strip():
+            raise ValueError("must not start or end with blanks (a client's token never would)")
         return value
 
     @field_validator("tokens")
@@ -123,8 +137,8 @@ class Settings(BaseSettings):
     def _one_owner_per_token(self) -> Settings:
         names = json.loads(self.tokens) if self.tokens else {}
         if self.token is not None and (DEFAULT_NAME in names or self.token in names.values()):
-            raise ValueError(f"tokens: GRASP_PLANNER_TOKEN is the name {DEFAULT_NAME!r}: that name or its token "
-                             "is in GRASP_PLANNER_TOKENS as well")
+            raise ValueError(f"GRASP_PLANNER_TOKEN is the name {DEFAULT_NAME!r}: that name or its token is in "
+                             "GRASP_PLANNER_TOKENS as well")
         return self
 
     @property
@@ -149,8 +163,10 @@ class Settings(BaseSettings):
             return cls()
         except ValidationError as err:
             e = err.errors()[0]
-            var = env_var(str(e["loc"][0])) if e["loc"] else env_var("tokens")
-            raise ValueError(f"{var}: {e['msg']} (got {e.get('input')!r})") from None
+            name = str(e["loc"][0]) if e["loc"] else "tokens"
+            # a token's value is never printed (the message goes to logs)
+            got = "" if name in SECRETS or not e["loc"] else f" (got {e.get('input')!r})"
+            raise ValueError(f"{env_var(name)}: {e['msg'].removeprefix('Value error, ')}{got}") from None
 
 
 def env_var(name: str) -> str:

@@ -18,6 +18,11 @@ from .models import ErrorResponse, FieldError
 log = configure()
 
 
+#: the value of the X-Content-Type-Options header on every answer (also a 500's, which is sent
+#: from outside the app's middleware)
+NOSNIFF_VALUE = "nosniff"
+
+
 def error_response(status: int, detail: str, errors: Sequence[FieldError] = (),
                    headers: Mapping[str, str] | None = None) -> JSONResponse:
     body = ErrorResponse(detail=detail, errors=list(errors))
@@ -90,7 +95,7 @@ async def _on_bad_input(_request: Request, exc: Exception) -> JSONResponse:
 
 async def _on_unexpected(request: Request, exc: Exception) -> JSONResponse:
     log.error("unhandled error on %s", shown(request.url.path, 200), exc_info=exc)
-    return error_response(500, "internal server error (logged)")
+    return error_response(500, "internal server error (logged)", headers={"X-Content-Type-Options": NOSNIFF_VALUE})
 
 
 def install(app: FastAPI) -> None:

@@ -8,12 +8,12 @@ from typing import Any
 
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from .errors import error_response
+from .errors import NOSNIFF_VALUE, error_response
 from .models import FieldError
 
 #: headers on every response; the content-security policy by the response's media type: an SVG
 #: is an image that runs nothing and loads nothing, a page of ours is never framed
-NOSNIFF = (b"x-content-type-options", b"nosniff")
+NOSNIFF = (b"x-content-type-options", NOSNIFF_VALUE.encode())
 CSP = {
     b"image/svg+xml": b"default-src 'none'; style-src 'unsafe-inline'; frame-ancestors 'none'",
     b"text/html": b"frame-ancestors 'none'",
@@ -48,7 +48,8 @@ class SecurityHeaders:
 class TrustedHosts:
     """Serves only requests whose ``Host`` header names one of ``hosts`` (``*.example.org``: any
     subdomain; ``*``: any host), as Starlette's ``TrustedHostMiddleware`` does, with the error in
-    the service's shape: a page of ours fetched through a rebound DNS name is refused (400)."""
+    the service's shape: a page of ours fetched through a rebound DNS name is refused (400).
+    ``GET`` / ``HEAD /health`` is served to any host (liveness probes)."""
 
     def __init__(self, app: ASGIApp, hosts: list[str]) -> None:
         self.app = app
@@ -57,7 +58,9 @@ class TrustedHosts:
         self.suffixes = tuple(h[1:].lower() for h in hosts if h.startswith("*."))
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if self.any or scope["type"] not in ("http", "websocket") or self.allowed(_host(scope)):
+        if (self.any or scope["type"] not in ("http", "websocket") or self.allowed(_host(scope))
+                or (_route_path(scope) == "/health" and scope.get("method") in ("GET", "HEAD"))):
+            # liveness probes ask by address (a pod IP, a load balancer): /health says only "ok"
             await self.app(scope, receive, send)
             return
         rule = "this server does not serve that host name (GRASP_PLANNER_ALLOWED_HOSTS)"

@@ -50,7 +50,7 @@ from planner.schema import MAX_TIME_LIMIT_S
 from .config import DEFAULT_NAME, Settings
 from .kinds import SpecError, job_kind
 from .pool import JOB_WORKER_NICE, TaskError, WorkerPool
-from .store import CANCELLED, FAILED, Store, sqlite_url
+from .store import CANCELLED, FAILED, NameFull, Store, sqlite_url
 
 log = logging.getLogger("grasp_planner.api")
 
@@ -206,8 +206,13 @@ class JobService:
         except ValueError as exc:
             raise SpecError(f"spec: {exc}") from None
         job_id = secrets.token_urlsafe(16)
-        job = await asyncio.to_thread(self.store.create, job_id, kind, spec, work.total, entry.unit,
-                                      self.settings.max_queued_jobs, name)
+        try:
+            job = await asyncio.to_thread(self.store.create, job_id, kind, spec, work.total, entry.unit,
+                                          self.settings.max_queued_jobs, name,
+                                          self.settings.max_queued_per_owner if name is not None else None)
+        except NameFull as full:
+            raise QueueFull(f"{self.settings.max_queued_per_owner} jobs of {full} are queued already "
+                            "(GRASP_PLANNER_MAX_QUEUED_PER_OWNER)") from None
         if job is None:
             raise QueueFull(f"{self.settings.max_queued_jobs} jobs are queued already "
                             "(GRASP_PLANNER_MAX_QUEUED_JOBS)")

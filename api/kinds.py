@@ -5,14 +5,15 @@ A new kind is one new entry; the request models' ``kind`` and ``unit`` fields co
 from __future__ import annotations
 
 import copy
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from planner import batch
-from planner.schema import Finger, Problem, format_validation_error, shown
+from planner.schema import MAX_COORDINATE, Finger, Options, Problem, format_validation_error, shown
 from planner.sweep import FieldPathError, SweepSpec, set_field
 
 if TYPE_CHECKING:
@@ -66,20 +67,32 @@ class CatalogSpec(BaseModel):
     finger: Finger
     phalanges: int = Field(ge=1, description="K: the catalog of every circle a K-phalanx finger grasps")
 
+    @model_validator(mode="after")
+    def _circles_in_range(self) -> CatalogSpec:
+        """The catalog's circles lie within the finger's reach of its base: they must be problems
+        (coordinates within +-1e9), or every task would fail."""
+        from planner import catalog
 
-def _within_budget(points: int, problem: Problem, settings: Settings) -> None:
-    """A job's worst-case solve time, ``points`` plans of ``problem``'s time limit each, within
+        reach = catalog.finger_size(self.finger, self.phalanges)
+        if max(map(abs, self.finger.base)) + 2 * reach > MAX_COORDINATE:
+            raise ValueError(f"finger.base: the finger reaches {reach:g} from its base, so its circles would lie "
+                             f"beyond +-{MAX_COORDINATE:g}: move the base nearer the origin")
+        return self
+
+
+def _within_budget(points: int, time_limit: float, settings: Settings) -> None:
+    """A job's worst-case solve time, ``points`` plans of ``time_limit`` seconds each, within
     ``GRASP_PLANNER_MAX_JOB_SECONDS``."""
-    seconds = points * problem.options.time_limit
+    seconds = points * time_limit
     if seconds > settings.max_job_seconds:
-        raise SpecError(f"spec.options.time_limit: {points} plan(s) x {problem.options.time_limit:g} s are up to "
+        raise SpecError(f"spec.options.time_limit: {points} plan(s) x {time_limit:g} s are up to "
                         f"{seconds:g} s of solving, more than this server's limit of {settings.max_job_seconds:g} s "
                         "(GRASP_PLANNER_MAX_JOB_SECONDS): fewer points or a shorter time limit")
 
 
 def _plan_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
     problem = Problem.model_validate(spec)
-    _within_budget(1, problem, settings)
+    _within_budget(1, problem.options.time_limit, settings)
     return problem.model_dump(mode="json")
 
 
@@ -100,6 +113,7 @@ def _sweep_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
         raise SpecError(f"spec.{exc}") from None
     # a path that leads nowhere, or to a field the problem does not have, would make every row
     # an error: the grid's first and last points must be problems
+    limits = []
     for end in (0, -1):
         data = copy.deepcopy(base)
         for i, axis in enumerate(sweep.axes):
@@ -108,11 +122,27 @@ def _sweep_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
             except FieldPathError as exc:
                 raise SpecError(f"spec.axes.{i}.field: {exc}") from None
         try:
-            problem = Problem.model_validate(data)
+            limits.append(Problem.model_validate(data).options.time_limit)
         except ValidationError as exc:
             raise SpecError(_point_error(sweep, exc, end)) from None
-    _within_budget(sweep.size, problem, settings)
+    _within_budget(sweep.size, max(limits + _axis_time_limits(sweep)), settings)
     return sweep.model_dump(mode="json")
+
+
+def _axis_time_limits(sweep: SweepSpec) -> list[float]:
+    """The time limits the sweep's axes may set (``options.time_limit`` itself, or ``options``
+    whole: a dict without one has the default): the budget takes the longest for every point."""
+    out: list[float] = []
+    default = Options().time_limit
+    for axis in sweep.axes:
+        if axis.field == "options.time_limit":
+            values = [axis.linspace[0], axis.linspace[1]] if axis.linspace is not None else axis.values or []
+        elif axis.field == "options":
+            values = [v.get("time_limit", default) for v in axis.values or [] if isinstance(v, dict)]
+        else:
+            continue
+        out += [float(v) for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
+    return out
 
 
 def _point_error(sweep: SweepSpec, exc: ValidationError, end: int) -> str:

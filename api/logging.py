@@ -20,8 +20,9 @@ from typing import Any
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 LOGGER_NAME = "grasp_planner.api"
-#: characters of an unrouted path logged at most
+#: characters of an unrouted path, and of the client's address, logged at most
 MAX_PATH = 200
+MAX_CLIENT = 64
 log = logging.getLogger(LOGGER_NAME)
 
 
@@ -84,7 +85,8 @@ class RequestLog:
             client = scope.get("client")
             log.info("request", extra={"fields": {
                 "event": "request",
-                "client": f"{client[0]}:{client[1]}" if client else None,
+                # what uvicorn took from X-Forwarded-For (a trusted proxy's header) is cut too
+                "client": f"{client[0]}:{client[1]}"[:MAX_CLIENT] if client else None,
                 "http_method": scope.get("method"),
                 "endpoint": _template(scope) if route is not None else str(scope.get("path", ""))[:MAX_PATH],
                 "status": status,

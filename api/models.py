@@ -12,7 +12,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
 
-from planner.schema import MAX_NAME_LENGTH, Bit, Finger, Finite, GraspSpec, Problem
+from planner.schema import MAX_COORDINATE, MAX_NAME_LENGTH, Bit, Coordinate, Finger, Finite, Force, GraspSpec, Problem
 
 from .kinds import NAMES as JOB_KINDS
 from .kinds import UNITS as JOB_UNITS
@@ -86,9 +86,9 @@ class FamilyBase(_Request):
 
     u: list[Bit]
     v: list[Bit]
-    alpha: list[Finite]
-    center: tuple[Finite, Finite]
-    radius: Finite = Field(gt=0.0)
+    alpha: list[Force]
+    center: tuple[Coordinate, Coordinate]
+    radius: Finite = Field(gt=0.0, le=MAX_COORDINATE)
 
 
 class FamilyRequest(_Request):

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import logging
+import sys
 from functools import cache
 from typing import Any
 
@@ -108,7 +109,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--workers", type=int, default=1, help="uvicorn processes")
     args = p.parse_args(argv)
-    run(args.host, args.port, args.workers)
+    return serve_command(args.host, args.port, args.workers)
+
+
+def serve_command(host: str, port: int, workers: int) -> int:
+    """``grasp-planner serve``: a bad setting is one line naming the variable and exit code 2
+    (not uvicorn's traceback of the app factory)."""
+    try:
+        settings = Settings.from_env()
+    except ValueError as exc:
+        print(f"grasp-planner serve: {exc}", file=sys.stderr)
+        return 2
+    run(host, port, workers, settings)
     return 0
 
 

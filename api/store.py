@@ -107,6 +107,10 @@ _PUBLIC = ("id", "kind", "status", "created_at", "started_at", "finished_at", "d
 _NAME = func.coalesce(jobs.c.submitted_by, DEFAULT_NAME)
 
 
+class NameFull(Exception):
+    """A token name has as many jobs queued as it may (:meth:`Store.create`)."""
+
+
 def sqlite_url(data_dir: str) -> str:
     path = os.path.join(os.path.abspath(os.path.expanduser(data_dir)), "jobs.sqlite3")
     return f"sqlite:///{path}"
@@ -183,9 +187,10 @@ class Store:
 
     # -- records -------------------------------------------------------------------------------
 
-    def create(self, job_id: str, kind: str, spec: Any, total: int, unit: str,
-               max_queued: int, submitted_by: str | None = None) -> dict[str, Any] | None:
-        """A queued job's record; None (nothing written) when ``max_queued`` jobs are queued already."""
+    def create(self, job_id: str, kind: str, spec: Any, total: int, unit: str, max_queued: int,
+               submitted_by: str | None = None, max_queued_per_name: int | None = None) -> dict[str, Any] | None:
+        """A queued job's record; None (nothing written) when ``max_queued`` jobs are queued already;
+        :class:`NameFull` when ``max_queued_per_name`` of its token name's are."""
         record = {"id": job_id, "kind": kind, "status": QUEUED, "created_at": time.time(), "started_at": None,
                   "finished_at": None, "done": 0, "total": total, "unit": unit, "error": None, "row_count": None,
                   "cancel_requested": False, "runs": 0, "submitted_by": submitted_by}
@@ -193,6 +198,12 @@ class Store:
             queued = conn.execute(select(func.count()).select_from(jobs).where(jobs.c.status == QUEUED)).scalar_one()
             if queued >= max_queued:
                 return None
+            if max_queued_per_name is not None:
+                name = submitted_by if submitted_by is not None else DEFAULT_NAME
+                mine = conn.execute(select(func.count()).select_from(jobs)
+                                    .where(and_(jobs.c.status == QUEUED, _NAME == name))).scalar_one()
+                if mine >= max_queued_per_name:
+                    raise NameFull(name)
             values = {k: v for k, v in record.items() if v is not None}
             conn.execute(insert(jobs).values(spec=json.dumps(spec), **values))
         return record

@@ -255,10 +255,9 @@ def _batch_args(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    from api.server import run
+    from api.server import serve_command
 
-    run(args.host, args.port, args.workers)
-    return 0
+    return serve_command(args.host, args.port, args.workers)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -43,11 +43,18 @@ MAX_COORDINATE = 1e9
 MIN_LENGTH = 1e-9
 Coordinate = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE, allow_inf_nan=False)]
 Length = Annotated[float, Field(le=MAX_COORDINATE, allow_inf_nan=False)]
-#: names show up in SVG, logs and error messages: printable text only (no control characters)
+#: a force component of a grasp (alpha, beta, gamma) given to the verifier: bounded like a
+#: coordinate, so that residuals and moments stay finite (alpha 1e155 made 500s)
+Force = Annotated[float, Field(ge=-MAX_COORDINATE, le=MAX_COORDINATE, allow_inf_nan=False)]
+#: names show up in SVG, logs and error messages: printable text only, each character one that
+#: XML 1.0 allows (no control characters, no U+FFFE / U+FFFF, no lone surrogates)
 def _printable(name: str) -> str:
     bad = next((c for c in name if ord(c) < 32 or 127 <= ord(c) < 160), None)
     if bad is not None:
         raise ValueError(f"must not contain control characters (found U+{ord(bad):04X})")
+    bad = next((c for c in name if 0xD800 <= ord(c) <= 0xDFFF or ord(c) in (0xFFFE, 0xFFFF)), None)
+    if bad is not None:
+        raise ValueError(f"must not contain characters that XML does not allow (found U+{ord(bad):04X})")
     return name
 
 
@@ -500,11 +507,11 @@ class FingerControls(_Frozen):
     name: Name
     u: list[Bit] = Field(max_length=MAX_PHALANGES)
     v: list[Bit] = Field(max_length=MAX_PHALANGES)
-    alpha: list[Finite] = Field(max_length=MAX_PHALANGES)
-    tangential: list[tuple[Finite, Finite]] | None = Field(
+    alpha: list[Force] = Field(max_length=MAX_PHALANGES)
+    tangential: list[tuple[Force, Force]] | None = Field(
         default=None, max_length=MAX_PHALANGES,
         description="per phalanx [beta, gamma]: tangential force components (docs/conventions.md); default zeros")
-    ends: list[tuple[tuple[Finite, Finite, Finite], tuple[Finite, Finite, Finite]] | None] | None = Field(
+    ends: list[tuple[tuple[Force, Force, Force], tuple[Force, Force, Force]] | None] | None = Field(
         default=None, max_length=MAX_PHALANGES,
         description="per phalanx, a line contact's two end forces [[alpha1, beta1, gamma1], [alpha2, beta2, gamma2]] "
                     "(p1 nearer the phalanx's start), null elsewhere (docs/contract.md, convex objects)")

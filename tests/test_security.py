@@ -7,8 +7,11 @@ from __future__ import annotations
 
 import http.client
 import json
+import os
 import socket
 import sqlite3
+import subprocess
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -23,7 +26,7 @@ import problems
 from api.app import create_app
 from api.client import PlannerClient, PlannerError
 from api.config import Settings
-from api.store import Store, sqlite_url
+from api.store import NameFull, Store, sqlite_url
 from api.testing import Server, serve
 from planner.instances import finger_dict, heavy_check
 
@@ -174,6 +177,19 @@ def test_the_client_sends_a_non_ascii_token(tmp_path: Path) -> None:
         assert err.value.status_code == 404
 
 
+def test_bad_token_settings_stop_the_server_in_one_line_without_the_tokens(monkeypatch: pytest.MonkeyPatch) -> None:
+    secret = "s3cret-alice"
+    for env in ({"GRASP_PLANNER_TOKENS": json.dumps({"alice": secret, "bob": secret})},
+                {"GRASP_PLANNER_TOKENS": "{" + secret}, {"GRASP_PLANNER_TOKEN": f" {secret} "},
+                {"GRASP_PLANNER_TOKEN": "   "},
+                {"GRASP_PLANNER_TOKEN": secret, "GRASP_PLANNER_TOKENS": json.dumps({"default": secret + "2"})}):
+        done = subprocess.run([sys.executable, "-m", "api.server", "--port", "1"], env={**os.environ, **env},
+                              capture_output=True, text=True, timeout=60)
+        assert done.returncode == 2, done.stderr
+        (line,) = done.stderr.strip().splitlines()
+        assert line.startswith("grasp-planner serve: GRASP_PLANNER_TOKEN") and secret not in line, line
+
+
 def test_named_tokens_are_checked_at_start_up() -> None:
     for bad in ("not json", "[]", "{}", '{"a": ""}', '{"a": "t", "b": "t"}', '{"": "t"}', '{"a": " t"}'):
         with pytest.raises(ValueError, match="tokens"):
@@ -195,6 +211,21 @@ def test_without_tokens_a_post_must_be_json_even_when_empty(tmp_path: Path) -> N
         assert c.post(job["links"]["cancel"], headers=JSON).status_code in (202, 409)
 
 
+def test_unbounded_forces_names_xml_cannot_hold_and_far_catalogs_are_422(tmp_path: Path) -> None:
+    body = heavy_check(1)
+    body["grasps"][0]["fingers"][0]["alpha"][0] = 1e155
+    with TestClient(create_app(Settings(data_dir=str(tmp_path), workers=1, job_workers=1))) as c:
+        huge = c.post("/v1/verify", json=body)
+        assert huge.status_code == 422 and huge.json()["errors"][0]["field"] == "grasps.0.fingers.0.alpha.0"
+        assert c.post("/v1/render", json=body).status_code == 422
+        for name in ("\ufffe", "a\uffffb"):
+            odd = c.post("/v1/render", json={"problem": {**PRIMARY, "name": name}, "grasps": []})
+            assert odd.status_code == 422 and odd.json()["errors"][0]["field"] == "problem.name", name
+        far = {"finger": {**finger_dict(3), "base": [1e9, 0, 0]}, "phalanges": 3}
+        refused = c.post("/v1/jobs", json={"kind": "catalog", "spec": far})
+        assert refused.status_code == 422 and refused.json()["errors"][0]["field"] == "spec.finger.base"
+
+
 def test_only_the_configured_hosts_are_served() -> None:
     app = create_app(Settings(workers=1, allowed_hosts="planner.example, *.lab.example"))
     with TestClient(app, base_url="http://rebound.attacker.example") as c:
@@ -202,6 +233,7 @@ def test_only_the_configured_hosts_are_served() -> None:
         assert refused.status_code == 400 and refused.json()["errors"] == [
             {"field": "Host", "message": "this server does not serve that host name (GRASP_PLANNER_ALLOWED_HOSTS)"}]
         assert c.get("/").status_code == 400
+        assert c.get("/health").status_code == 200 and c.head("/health").status_code == 200  # probes ask by address
     for base in ("http://planner.example:8000", "http://a.lab.example"):
         with TestClient(app, base_url=base) as c:
             assert c.get("/v1/problems").status_code == 200, base
@@ -220,6 +252,11 @@ def test_job_budgets_name_their_settings(tmp_path: Path) -> None:
         script = {"problem": "primary_2pi3_rho2", "axes": [{"field": "<script>", "values": [1, 2]}]}
         bad_axis = c.post("/v1/jobs", json={"kind": "sweep", "spec": script})
         assert bad_axis.status_code == 422 and bad_axis.json()["errors"][0]["field"] == "spec.axes.0.field"
+        for axis in ({"field": "options.time_limit", "values": [300] * 999 + [0.1]},
+                     {"field": "options.time_limit", "linspace": [300, 0.1, 1000]},
+                     {"field": "options", "values": [{"time_limit": 300}] * 999 + [{"time_limit": 0.1}]}):
+            varied = {"problem": "primary_2pi3_rho2", "axes": [axis]}  # the longest limit counts for every point
+            assert c.post("/v1/jobs", json={"kind": "sweep", "spec": varied}).status_code == 422, axis
         out_of_range = {"problem": "primary_2pi3_rho2", "axes": [{"field": "object.radius", "values": [0.1, -1]}]}
         last = c.post("/v1/jobs", json={"kind": "sweep", "spec": out_of_range}).json()
         assert last["errors"][0]["field"] == "spec.axes.0.field" and "last point" in last["detail"]
@@ -239,6 +276,17 @@ def test_at_most_n_jobs_of_one_name_run_at_once(tmp_path: Path) -> None:
     assert taken == ["job0", "job1", "job3", "job4", None]  # alice's third waits; bob and the unnamed run
     store.end("job0", "p1", "failed", "test")
     assert store.claim("p2", per_name=2)["id"] == "job2"
+    store.close()
+
+
+def test_one_name_cannot_fill_the_queue(tmp_path: Path) -> None:
+    store = Store(sqlite_url(str(tmp_path)))
+    store.init()
+    assert store.create("a1", "plan", {}, 1, "solve", 10, "alice", max_queued_per_name=1) is not None
+    with pytest.raises(NameFull):
+        store.create("a2", "plan", {}, 1, "solve", 10, "alice", max_queued_per_name=1)
+    assert store.create("b1", "plan", {}, 1, "solve", 10, "bob", max_queued_per_name=1) is not None
+    assert store.create("x", "plan", {}, 1, "solve", 2, "carol", max_queued_per_name=1) is None  # the whole queue
     store.close()
 
 
