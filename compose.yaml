@@ -2,6 +2,9 @@ services:
   planner:
     build: .
     image: grasp-planner:latest
+    # a lasting host name: a re-created container is the same service instance and takes its
+    # running jobs back at once (GRASP_PLANNER_INSTANCE_ID is made of it)
+    hostname: grasp-planner
     ports:
       - "8000:8000"
     environment:
@@ -30,6 +33,7 @@ services:
       GRASP_PLANNER_MAX_CATALOG_K: ${GRASP_PLANNER_MAX_CATALOG_K:-10}
       GRASP_PLANNER_JOB_TTL: ${GRASP_PLANNER_JOB_TTL:-604800}
       GRASP_PLANNER_JOB_STALE_AFTER: ${GRASP_PLANNER_JOB_STALE_AFTER:-30}
+      GRASP_PLANNER_INSTANCE_ID: ${GRASP_PLANNER_INSTANCE_ID:-}
       GRASP_PLANNER_DASK_SCHEDULER: ${GRASP_PLANNER_DASK_SCHEDULER:-}
     volumes:
       - planner-data:/data

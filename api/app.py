@@ -99,6 +99,9 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
                                         "job_workers": settings.job_workers, "max_time_limit": settings.max_time_limit,
                                         "max_body": settings.max_body, "hosts": settings.hosts,
                                         "auth": sorted(settings.principals or ()),
+                                        "jobs": f"dask {settings.dask_scheduler}" if settings.dask_scheduler
+                                        else f"{settings.job_workers} local job workers",
+                                        "instance": app.state.jobs.instance,
                                         "database": app.state.jobs.store.describe()}})
     try:
         yield

@@ -44,7 +44,7 @@ from .models import (
     VersionInfo,
 )
 
-__all__ = ["PlannerClient", "PlannerError", "JobFailed"]
+__all__ = ["PlannerClient", "PlannerError", "JobFailed", "Unreachable"]
 
 #: the job statuses after which nothing changes
 FINISHED = ("done", "failed", "cancelled")
@@ -64,6 +64,17 @@ class PlannerError(Exception):
         self.message = message
         self.errors = [dict(e) for e in errors]
         self.retry_after = retry_after
+
+
+class Unreachable(ConnectionError):
+    """The service did not answer at all (not running, wrong address, a network error): ``url``
+    and the transport's ``reason``."""
+
+    def __init__(self, url: str, reason: str) -> None:
+        super().__init__(f"cannot reach the grasp-planner service at {url} (is `grasp-planner serve` running "
+                         f"there?): {reason}")
+        self.url = url
+        self.reason = reason
 
 
 class JobFailed(Exception):
@@ -96,6 +107,13 @@ class PlannerClient:
     def close(self) -> None:
         self._http.close()
 
+    def _request(self, method: str, path: str, **kwargs: Any) -> httpx.Response:
+        """One HTTP call; no answer at all (refused, unresolvable, timed out) is :class:`Unreachable`."""
+        try:
+            return self._http.request(method, path, **kwargs)
+        except httpx.TransportError as exc:
+            raise Unreachable(str(self._http.base_url), f"{type(exc).__name__}: {exc}") from None
+
     def __enter__(self) -> PlannerClient:
         return self
 
@@ -105,9 +123,9 @@ class PlannerClient:
 
     def _call(self, model: type[M], method: str, path: str, body: Json | None = None) -> M:
         if body is None and method == "POST":  # the server takes only JSON POSTs, also empty ones
-            response = self._http.request(method, path, headers={"Content-Type": "application/json"})
+            response = self._request(method, path, headers={"Content-Type": "application/json"})
         else:
-            response = self._http.request(method, path, json=body)
+            response = self._request(method, path, json=body)
         if response.status_code >= 400:
             raise self._error(response)
         return model.model_validate(response.json())
@@ -170,7 +188,7 @@ class PlannerClient:
         """``POST /v1/render``: the SVG document of the problem and its grasps (a result's
         ``grasps`` entries work as they are; none: the problem alone)."""
         body = {"problem": _json(problem), "grasps": [_json(g) for g in grasps]}
-        response = self._http.post("/v1/render", json=body)
+        response = self._request("POST", "/v1/render", json=body)
         if response.status_code >= 400:
             raise self._error(response)
         return response.text
@@ -219,7 +237,7 @@ class PlannerClient:
         params: dict[str, Any] = {"offset": offset, "limit": limit}
         if status is not None:
             params["status"] = status
-        response = self._http.get("/v1/jobs", params=params)
+        response = self._request("GET", "/v1/jobs", params=params)
         if response.status_code >= 400:
             raise self._error(response)
         return JobList.model_validate(response.json())
@@ -246,7 +264,7 @@ class PlannerClient:
         """A done job's result: a plan job's result as :class:`PlanResponse`; a sweep's or a
         catalog's rows (dicts), all of them (fetched page by page) unless ``limit``."""
         path = f"/v1/jobs/{quote(job_id, safe='')}/result"
-        response = self._http.get(path, params={"offset": offset, **({"limit": limit} if limit else {})},
+        response = self._request("GET", path, params={"offset": offset, **({"limit": limit} if limit else {})},
                                   headers={"Accept": "application/json, application/x-ndjson"})
         if response.status_code >= 400:
             raise self._error(response)
@@ -259,7 +277,7 @@ class PlannerClient:
 
     def _pages(self, path: str, offset: int, total: int) -> Iterator[dict[str, Any]]:
         while offset < total:
-            response = self._http.get(path, params={"offset": offset}, headers={"Accept": "application/x-ndjson"})
+            response = self._request("GET", path, params={"offset": offset}, headers={"Accept": "application/x-ndjson"})
             if response.status_code >= 400:
                 raise self._error(response)
             page = [json.loads(line) for line in response.text.splitlines() if line.strip()]
@@ -270,7 +288,7 @@ class PlannerClient:
 
     def result_parquet(self, job_id: str) -> bytes:
         """A done sweep's or catalog's table as Parquet bytes (``pyarrow.parquet.read_table(io.BytesIO(b))``)."""
-        response = self._http.get(f"/v1/jobs/{quote(job_id, safe='')}/result",
+        response = self._request("GET", f"/v1/jobs/{quote(job_id, safe='')}/result",
                                   headers={"Accept": "application/vnd.apache.parquet"})
         if response.status_code >= 400:
             raise self._error(response)
@@ -282,6 +300,6 @@ class PlannerClient:
 
     def delete(self, job_id: str) -> None:
         """``DELETE /v1/jobs/{id}``: the job and its results (cancelled first if it runs)."""
-        response = self._http.delete(f"/v1/jobs/{quote(job_id, safe='')}")
+        response = self._request("DELETE", f"/v1/jobs/{quote(job_id, safe='')}")
         if response.status_code >= 400:
             raise self._error(response)

@@ -94,6 +94,10 @@ class Settings(BaseSettings):
     job_stale_after: float = Field(default=30.0, ge=2.0, le=3600.0,
                                    description="seconds without a heartbeat after which a running job's process is "
                                                "taken for dead and the job queued again (resumed)")
+    instance_id: str | None = Field(default=None, max_length=64, pattern=r"^[A-Za-z0-9._-]+$",
+                                    description="a lasting id of this service process (letters, digits, `._-`): a "
+                                                "restart with the same id takes its running jobs back at once; unset: "
+                                                "the host, the data directory and a slot of it")
     dask_scheduler: str | None = Field(default=None, description="address of a Dask scheduler "
                                        "(`tcp://host:8786`): jobs' tasks run on that cluster instead")
 

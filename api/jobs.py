@@ -62,6 +62,8 @@ HEARTBEAT_S = 1.0
 TASK_TIMEOUT_S = 6 * 3600.0
 #: a database call that fails is tried this many times more, after these pauses (seconds)
 DB_RETRIES = (0.5, 1.0, 2.0)
+#: service processes that may share one data directory (each holds an instance slot)
+MAX_INSTANCES = 256
 #: what a job id looks like (:func:`secrets.token_urlsafe` of 16 bytes); anything else is no job
 JOB_ID = re.compile(r"[A-Za-z0-9_-]{22}")
 
@@ -130,7 +132,10 @@ class JobService:
         self.settings = settings
         self.data_dir = Path(os.path.expanduser(settings.data_dir)).resolve()
         self.store = Store(settings.database_url or sqlite_url(str(self.data_dir)))
-        self.owner = f"{socket.gethostname()}:{os.getpid()}:{secrets.token_hex(4)}"
+        #: this service instance's lasting id (:meth:`_take_instance`) and this start's owner id
+        self.instance = ""
+        self.owner = ""
+        self._instance_lock: Any = None
         self.flags = self.data_dir / "cancel"
         self._pool: WorkerPool | None = None
         self._pool_lock: asyncio.Lock | None = None
@@ -156,6 +161,36 @@ class JobService:
     def _init(self) -> None:
         self.flags.mkdir(parents=True, exist_ok=True)
         self.store.init()
+        self.instance = self.settings.instance_id or self._take_instance()
+        self.owner = f"{self.instance}:{secrets.token_hex(4)}"
+        for job_id, old in self.store.running_of(self.instance):
+            # this instance ran it before it was killed: no other process can still be running it
+            self.store.release(job_id, old)
+            log.info("job taken back after a restart", extra={"fields": {
+                "event": "job_reclaimed", "job": job_id, "previous_owner": old, "owner": self.owner}})
+
+    def _take_instance(self) -> str:
+        """The lasting id of this service instance: the host, the data directory and the first
+        free slot ``n`` of that directory, held by an exclusive lock on ``instances/n.lock`` for
+        the process's life. A process killed with -9 frees its slot; the next start on the same
+        host and directory takes it and with it the runs the dead one owned, at once, instead of
+        waiting ``GRASP_PLANNER_JOB_STALE_AFTER`` for them to look stale."""
+        import fcntl
+        import hashlib
+
+        slots = self.data_dir / "instances"
+        slots.mkdir(parents=True, exist_ok=True)
+        where = hashlib.sha256(str(self.data_dir).encode()).hexdigest()[:8]
+        for n in range(MAX_INSTANCES):
+            handle = open(slots / f"{n}.lock", "a+")  # noqa: SIM115 - held open for the process's life
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.close()
+                continue
+            self._instance_lock = handle
+            return f"{socket.gethostname()[:64]}-{where}-{n}"
+        raise RuntimeError(f"{MAX_INSTANCES} service processes hold {slots}: no instance slot is free")
 
     async def close(self) -> None:
         """Stop the loops and the running tasks; running jobs go back to the queue (the next

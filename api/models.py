@@ -167,6 +167,8 @@ class Health(PoolLoad):
 
     status: Literal["ok"]
     analysis: PoolLoad
+    jobs: Literal["local", "dask"] = Field(description="where jobs' tasks run: this server's job workers, or the "
+                                                       "Dask cluster of GRASP_PLANNER_DASK_SCHEDULER")
 
 
 class VersionInfo(_Response):

@@ -98,9 +98,19 @@ def run(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, settings: S
     """Serve until stopped (SIGINT, SIGTERM); ``settings`` from the environment unless given."""
     settings = settings or Settings.from_env()
     # the app writes one JSON log line per request itself: no second access log
-    uvicorn.run("api.app:create_app", factory=True, host=host, port=port, workers=workers, http=TimedH11Protocol,
-                timeout_keep_alive=settings.keep_alive, limit_concurrency=settings.max_connections,  # type: ignore[arg-type]
-                log_level="info", access_log=False)
+    config = uvicorn.Config("api.app:create_app", factory=True, host=host, port=port, workers=workers,
+                            http=TimedH11Protocol, timeout_keep_alive=settings.keep_alive,  # type: ignore[arg-type]
+                            limit_concurrency=settings.max_connections, log_level="info", access_log=False)
+    # the port first: a busy one ends here with uvicorn's one error line, before the app starts
+    # its pools and logs "ready" (uvicorn binds only after the app's start-up)
+    sock = config.bind_socket()
+    server = uvicorn.Server(config)
+    if config.workers > 1:
+        from uvicorn.supervisors import Multiprocess
+
+        Multiprocess(config, target=server.run, sockets=[sock]).run()
+    else:
+        server.run(sockets=[sock])
 
 
 def main(argv: list[str] | None = None) -> int:

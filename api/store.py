@@ -387,6 +387,14 @@ class Store:
                 conn.execute(delete(job_parts).where(job_parts.c.job_id == job_id))
         return bool(mine)
 
+    def running_of(self, instance: str) -> list[tuple[str, str]]:
+        """(job id, owner) of the running jobs whose owner is a run of ``instance`` (owners are
+        ``instance:boot``): what an instance that restarted finds of its previous life."""
+        prefix = f"{instance}:"
+        with self.engine.connect() as conn:
+            rows = conn.execute(select(jobs.c.id, jobs.c.owner).where(jobs.c.status == RUNNING))
+            return [(str(i), str(o)) for i, o in rows if o is not None and str(o).startswith(prefix)]
+
     def release(self, job_id: str, owner: str) -> None:
         """Give a running job back to the queue (this process is shutting down, or its cluster
         went away); one whose cancellation was requested ends cancelled instead."""

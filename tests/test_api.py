@@ -74,7 +74,8 @@ def detail(response: httpx.Response) -> str:
 
 def test_health_version_docs(client: TestClient) -> None:
     assert client.get("/health").json() == {"status": "ok", "workers": 2, "idle": 2, "busy": 0, "waiting": 0,
-                                         "analysis": {"workers": 1, "idle": 1, "busy": 0, "waiting": 0}}
+                                         "analysis": {"workers": 1, "idle": 1, "busy": 0, "waiting": 0},
+                                         "jobs": "local"}
     version = client.get("/version").json()
     assert version["name"] == "grasp-planner" and version["api"] == "v1"
     assert client.get("/docs").status_code == 200

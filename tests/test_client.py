@@ -6,9 +6,9 @@ from collections.abc import Iterator
 
 import pytest
 
-from api.client import PlannerClient, PlannerError
+from api.client import PlannerClient, PlannerError, Unreachable
 from api.models import FamilyResponse, PlanResponse, PrimaryResponse, ReachableResponse
-from api.testing import Server, serve
+from api.testing import Server, free_port, serve
 from planner.schema import Finger, Problem
 from planner.verify import verify
 
@@ -94,3 +94,11 @@ def test_errors_carry_the_server_message(client: PlannerClient) -> None:
     with pytest.raises(PlannerError) as err:
         client.reachable(client.problem(PRIMARY).hand.fingers[0], depth=13)
     assert err.value.status_code == 422 and err.value.message.startswith("depth:")
+
+
+def test_a_server_that_is_not_there_is_unreachable_not_a_transport_error() -> None:
+    url = f"http://127.0.0.1:{free_port()}"
+    with PlannerClient(url) as client, pytest.raises(Unreachable) as err:
+        client.health()
+    assert err.value.url == url and "is `grasp-planner serve` running there?" in str(err.value)
+    assert isinstance(err.value, ConnectionError) and "ConnectError" in err.value.reason

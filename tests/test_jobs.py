@@ -184,8 +184,8 @@ def test_unknown_jobs_are_404_and_unfinished_results_409(client: TestClient) -> 
     assert early.status_code == 409 and "poll the job" in early.json()["detail"]
     client.post(job["links"]["cancel"], headers=JSON)
     assert wait(client, job["id"])["status"] == "cancelled"
-    again = client.post(job["links"]["cancel"], headers=JSON)  # a no-op
-    assert again.status_code == 202 and again.json()["status"] == "cancelled"
+    again = client.post(job["links"]["cancel"], headers=JSON)  # it has ended: nothing to cancel
+    assert again.status_code == 409 and again.json()["detail"] == "job_id: the job is cancelled already: nothing to cancel"
     assert client.get(job["links"]["result"]).status_code == 409
 
 
@@ -335,8 +335,9 @@ def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_p
     """The issue's scenario: submit over HTTP, kill -9 the server mid-sweep, start it again on the
     same SQLite file; the job is resumed from its saved parts and the table has each point once."""
     spec = slow_sweep(160)
+    # stale after an hour: the restarted instance (same host and data directory) takes its run back at once
     env = {"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1",
-           "GRASP_PLANNER_JOB_STALE_AFTER": "3"}
+           "GRASP_PLANNER_JOB_STALE_AFTER": "3600"}
     with serve(env) as server, PlannerClient(server.url) as client:
         job = client.submit("sweep", spec)
         end = time.monotonic() + 120
@@ -353,6 +354,8 @@ def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_p
     with serve(env) as server, PlannerClient(server.url) as client:
         final = client.wait(job.id, timeout=240)
         rows = client.result(job.id)
+        taken = [json.loads(line) for line in server.log_lines() if '"job_reclaimed"' in line]
+    assert [t["job"] for t in taken] == [job.id]
     assert final.runs == 2 and final.rows == 160
     assert [r["point"] for r in rows] == list(range(160))  # every row exactly once, in grid order
     assert comparable(rows) == comparable(expected_rows(spec))
@@ -364,6 +367,9 @@ def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path) -> N
         env = {"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_DASK_SCHEDULER": cluster.address,
                "GRASP_PLANNER_WORKERS": "1"}
         with serve(env) as server, PlannerClient(server.url) as client:
+            assert client.health().jobs == "dask"
+            ready = next(json.loads(line) for line in server.log_lines() if '"event": "startup"' in line)
+            assert ready["jobs"] == f"dask {cluster.address}"
             sweep = client.submit("sweep", SMALL_SWEEP)
             cat = client.submit("catalog", {"finger": FINGER, "phalanges": 4})
             client.wait(sweep.id, timeout=120)

@@ -190,6 +190,17 @@ def test_bad_token_settings_stop_the_server_in_one_line_without_the_tokens(monke
         assert line.startswith("grasp-planner serve: GRASP_PLANNER_TOKEN") and secret not in line, line
 
 
+def test_serve_on_a_busy_port_fails_before_the_app_starts(tmp_path: Path) -> None:
+    with socket.socket() as busy:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = busy.getsockname()[1]
+        done = subprocess.run([sys.executable, "-m", "api.server", "--port", str(port)], capture_output=True,
+                              text=True, timeout=60, env={**os.environ, "GRASP_PLANNER_DATA_DIR": str(tmp_path)})
+    assert done.returncode != 0 and "Address already in use" in done.stderr
+    assert '"ready"' not in done.stderr + done.stdout  # no pools were started, no "ready" was logged
+
+
 def test_named_tokens_are_checked_at_start_up() -> None:
     for bad in ("not json", "[]", "{}", '{"a": ""}', '{"a": "t", "b": "t"}', '{"": "t"}', '{"a": " t"}'):
         with pytest.raises(ValueError, match="tokens"):

@@ -16,7 +16,7 @@ from ..jobs import JobService, QueueFull
 from ..kinds import KINDS, SpecError
 from ..limits import RETRY_AFTER_S
 from ..models import ErrorResponse, Job, JobList, JobRequest
-from ..store import CANCELLED, DONE, FAILED, STATUSES
+from ..store import CANCELLED, DONE, FAILED, FINISHED, STATUSES
 
 router = APIRouter(tags=["jobs"])
 
@@ -131,9 +131,10 @@ async def get_job_result(job_id: str, request: Request, jobs: JobsDep, name: Pri
                                                                     "description": "the job has ended already"}})
 async def post_cancel(job_id: str, settings: SettingsDep, jobs: JobsDep, name: PrincipalDep) -> Job:
     """A queued job is cancelled at once; a running one stops within about 2 s (its tasks
-    watch a flag), its saved parts dropped. Cancelling a cancelled job is a no-op."""
+    watch a flag), its saved parts dropped. A job that has ended (done, failed, cancelled) is a
+    409 naming its status."""
     job = await _job(jobs, job_id, name)
-    if job["status"] in (DONE, FAILED):
+    if job["status"] in FINISHED:
         raise HTTPException(409, f"job_id: the job is {job['status']} already: nothing to cancel")
     job = await jobs.cancel(job_id)
     if job is None:
