@@ -8,13 +8,13 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
 
 WORKDIR /app
 
-# runtime dependencies only (no test extra), at the versions locked in constraints.txt; the
-# problems/*.json are package data
+# runtime dependencies only (no test extra; the postgres extra, psycopg, for a PostgreSQL job
+# store), at the versions locked in constraints.txt; the problems/*.json are package data
 COPY pyproject.toml README.md constraints.txt ./
 COPY planner ./planner
 COPY api ./api
 COPY problems ./problems
-RUN pip install -c constraints.txt . \
+RUN pip install -c constraints.txt ".[postgres]" \
     && useradd --create-home --uid 10001 planner \
     && mkdir /data && chown planner /data
 

@@ -13,7 +13,8 @@ Tables:
   cancellation request);
 * ``job_parts``: the rows of each finished task of a running job (zlib-compressed JSON), written
   in one transaction with the job's progress: a task's rows are there once or not at all;
-* ``job_rows``: the merged table of a finished sweep or catalog, one row each, for paging.
+* ``job_rows``: the merged table of a finished sweep or catalog, one row each, for paging;
+* ``job_locks``: one row, the lock that makes a submission's and a claim's count-then-write atomic.
 
 Every write that belongs to a running job names its owner (``WHERE status = 'running' AND owner = ?``):
 once a job was taken over (its owner died and it was queued again) or deleted, the old owner's
@@ -83,6 +84,14 @@ jobs = Table(
     # the token name that submitted it (None: no tokens were configured); not the owner process
     Column("submitted_by", String(128), index=True),
 )
+job_locks = Table(
+    "job_locks", metadata,
+    Column("name", String(32), primary_key=True),
+    Column("n", Integer, nullable=False, default=0),
+)
+#: the lock row that serialises submissions and claims (:meth:`Store._lock`)
+QUEUE_LOCK = "queue"
+
 #: columns added after the first release, each with its DDL type: :meth:`Store.init` adds those missing
 ADDED_COLUMNS = {"submitted_by": "VARCHAR(128)"}
 
@@ -157,11 +166,25 @@ class Store:
             try:
                 metadata.create_all(self.engine)
                 self._add_columns()
+                self._add_lock_row()
                 return
             except SQLAlchemyError:  # SQLite: "already exists"; PostgreSQL: a unique violation
                 if attempt == 2:
                     raise
                 time.sleep(0.2)
+
+    def _add_lock_row(self) -> None:
+        with self.engine.begin() as conn:
+            if conn.execute(select(job_locks.c.name).where(job_locks.c.name == QUEUE_LOCK)).first() is None:
+                conn.execute(insert(job_locks).values(name=QUEUE_LOCK, n=0))  # a racing init: IntegrityError, retried
+
+    @staticmethod
+    def _lock(conn: Any) -> None:
+        """Take the queue's lock for the rest of the transaction, as its first statement: a write
+        to one row (PostgreSQL: a row lock; SQLite: the database's write lock, taken before any
+        read, so no stale snapshot). Submissions and claims then count and write one at a time:
+        the queued-job limits and the per-name running limit hold under concurrent processes."""
+        conn.execute(update(job_locks).where(job_locks.c.name == QUEUE_LOCK).values(n=job_locks.c.n + 1))
 
     def _add_columns(self) -> None:
         """Columns of :data:`ADDED_COLUMNS` missing from a store made by an older release (nullable:
@@ -195,6 +218,7 @@ class Store:
                   "finished_at": None, "done": 0, "total": total, "unit": unit, "error": None, "row_count": None,
                   "cancel_requested": False, "runs": 0, "submitted_by": submitted_by}
         with self.engine.begin() as conn:
+            self._lock(conn)
             queued = conn.execute(select(func.count()).select_from(jobs).where(jobs.c.status == QUEUED)).scalar_one()
             if queued >= max_queued:
                 return None
@@ -263,7 +287,11 @@ class Store:
                    .scalar_subquery())
         room = running < per_name
         while True:
+            with self.engine.connect() as conn:  # nothing queued (the usual answer): no lock taken
+                if conn.execute(select(jobs.c.id).where(jobs.c.status == QUEUED).limit(1)).first() is None:
+                    return None
             with self.engine.begin() as conn:
+                self._lock(conn)
                 job_id = conn.execute(select(jobs.c.id).where(and_(jobs.c.status == QUEUED, room))
                                       .order_by(jobs.c.created_at, jobs.c.id).limit(1)).scalar()
                 if job_id is None:

@@ -6,13 +6,19 @@
     cluster = DaskCluster(2)      # `dask scheduler` + 2 `dask worker` processes on 127.0.0.1
     ...; cluster.close()
 
+    pg = PostgresServer()         # initdb + pg_ctl (Debian's postgresql package) on 127.0.0.1
+    url = pg.database()           # a new, empty database: GRASP_PLANNER_DATABASE_URL
+    ...; pg.close()
+
 The server is a uvicorn subprocess (``python -m api.server``, as ``grasp-planner serve``), so it
 has its own interpreter, event loop and worker pool, as in production.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import socket
 import subprocess
 import sys
@@ -119,3 +125,66 @@ class DaskCluster:
             if p.poll() is None:
                 p.kill()
             p.wait(timeout=30)
+
+
+class PostgresServer:
+    """A throwaway PostgreSQL server on a free loopback port: ``initdb`` and ``pg_ctl`` of the
+    installed server (Debian's ``postgresql`` package: ``/usr/lib/postgresql/<v>/bin``, or on the
+    PATH), run as the ``postgres`` user when this process is root (the server refuses root), its
+    data in a temporary directory, trust authentication on 127.0.0.1 only, no fsync (a test
+    server). :meth:`database` makes a new empty database and returns its SQLAlchemy URL."""
+
+    def __init__(self) -> None:
+        self.bindir = self.find()
+        if self.bindir is None:
+            raise FileNotFoundError("no PostgreSQL server (initdb, pg_ctl) is installed: apt install postgresql")
+        self.port = free_port()
+        self.dir = Path(tempfile.mkdtemp(prefix="grasp-planner-pg-"))
+        self._as = []
+        if os.geteuid() == 0:  # initdb and postgres refuse to run as root
+            import pwd
+
+            user = pwd.getpwnam("postgres")
+            os.chown(self.dir, user.pw_uid, user.pw_gid)
+            self._as = ["runuser", "-u", "postgres", "--"]
+        data = self.dir / "data"
+        self._run("initdb", "-D", str(data), "-U", "postgres", "--auth=trust", "-E", "UTF8", "--no-sync")
+        options = (f"-p {self.port} -k {self.dir} -c listen_addresses=127.0.0.1 -c fsync=off "
+                   "-c synchronous_commit=off -c full_page_writes=off -c max_connections=200")
+        self._run("pg_ctl", "-D", str(data), "-o", options, "-l", str(self.dir / "server.log"), "-w", "-t", "60",
+                  "start")
+        self._count = 0
+
+    @staticmethod
+    def find() -> Path | None:
+        """The directory of ``initdb`` and ``pg_ctl`` (the newest installed version), or None."""
+        versions = sorted(Path("/usr/lib/postgresql").glob("*/bin/pg_ctl"), key=lambda p: float(p.parts[-3]))
+        if versions:
+            return versions[-1].parent
+        found = shutil.which("pg_ctl")
+        return Path(found).resolve().parent if found else None
+
+    def _run(self, tool: str, *args: str) -> None:
+        done = subprocess.run([*self._as, str(self.bindir / tool), *args], capture_output=True, text=True,
+                              timeout=120, cwd=self.dir)
+        if done.returncode != 0:
+            raise RuntimeError(f"{tool} failed ({done.returncode}):\n{done.stdout}\n{done.stderr}")
+
+    def url(self, database: str = "postgres") -> str:
+        return f"postgresql+psycopg://postgres@127.0.0.1:{self.port}/{database}"
+
+    def database(self) -> str:
+        """A new, empty database's URL."""
+        import psycopg
+
+        self._count += 1
+        name = f"grasp_{os.getpid()}_{self._count}"
+        with psycopg.connect(f"host=127.0.0.1 port={self.port} user=postgres dbname=postgres",
+                             autocommit=True) as conn:
+            conn.execute(f'CREATE DATABASE "{name}"')
+        return self.url(name)
+
+    def close(self) -> None:
+        with contextlib.suppress(Exception):
+            self._run("pg_ctl", "-D", str(self.dir / "data"), "-m", "immediate", "-w", "stop")
+        shutil.rmtree(self.dir, ignore_errors=True)

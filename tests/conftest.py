@@ -4,6 +4,12 @@ process (not the user's ``~/.local/share/grasp-planner``); a test that needs its
 
 import os
 import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pytest
 
 if "GRASP_PLANNER_DATA_DIR" not in os.environ or os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ["GRASP_PLANNER_DATA_DIR"] = tempfile.mkdtemp(prefix="grasp-planner-test-data-")
@@ -11,3 +17,75 @@ if "GRASP_PLANNER_DATA_DIR" not in os.environ or os.environ.get("PYTEST_XDIST_WO
 # Starlette's TestClient sends "Host: testserver"; the servers the tests start are reached as
 # 127.0.0.1 (in the default list). A test of the host rule passes allowed_hosts itself.
 os.environ.setdefault("GRASP_PLANNER_ALLOWED_HOSTS", "localhost,127.0.0.1,testserver")
+
+
+# -- job stores: every jobs test runs on SQLite and on a real PostgreSQL server --------------------
+
+
+
+@pytest.fixture(scope="session")
+def postgres() -> Iterator[Any]:
+    """One PostgreSQL server per test process (api.testing.PostgresServer), started on first use."""
+    from api.testing import PostgresServer
+
+    if PostgresServer.find() is None:
+        pytest.skip("no PostgreSQL server is installed (apt install postgresql): the PostgreSQL runs are skipped")
+    server = PostgresServer()
+    yield server
+    server.close()
+
+
+@dataclass
+class Backend:
+    """A job store to run a test on: ``sqlite`` (the data directory's file) or ``postgresql`` (a
+    new database on the session's server for each data directory)."""
+
+    name: str
+    server: Any = None
+
+    def url(self, data_dir: Path) -> str:
+        from api.store import sqlite_url
+
+        return sqlite_url(str(data_dir)) if self.server is None else self.server.database()
+
+    def settings(self, data_dir: Path, **kw: Any) -> Any:
+        from api.config import Settings
+
+        url = None if self.server is None else self.url(data_dir)
+        return Settings(data_dir=str(data_dir), database_url=url, **kw)
+
+    def env(self, data_dir: Path) -> dict[str, str]:
+        env = {"GRASP_PLANNER_DATA_DIR": str(data_dir)}
+        if self.server is not None:
+            env["GRASP_PLANNER_DATABASE_URL"] = self.url(data_dir)
+        return env
+
+    @staticmethod
+    def store_url(settings_or_env: Any) -> str:
+        """The store of a Settings or of a server environment made by this backend."""
+        from api.store import sqlite_url
+
+        if isinstance(settings_or_env, dict):
+            env = settings_or_env
+            return env.get("GRASP_PLANNER_DATABASE_URL") or sqlite_url(env["GRASP_PLANNER_DATA_DIR"])
+        return settings_or_env.database_url or sqlite_url(settings_or_env.data_dir)
+
+    @staticmethod
+    def sql(url: str, query: str, **params: Any) -> list[tuple[Any, ...]]:
+        """Rows of one portable SQL statement (``:name`` parameters) on the store, committed."""
+        from sqlalchemy import create_engine, text
+
+        engine = create_engine(url)
+        try:
+            with engine.begin() as conn:
+                result = conn.execute(text(query), params)
+                return [tuple(r) for r in result] if result.returns_rows else []
+        finally:
+            engine.dispose()
+
+
+@pytest.fixture(scope="module", params=["sqlite", "postgresql"])
+def backend(request: pytest.FixtureRequest) -> Backend:
+    if request.param == "sqlite":
+        return Backend("sqlite")
+    return Backend("postgresql", request.getfixturevalue("postgres"))

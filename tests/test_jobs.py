@@ -11,7 +11,7 @@ import json
 import os
 import re
 import signal
-import sqlite3
+import threading
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -19,12 +19,14 @@ from typing import Any
 
 import pyarrow.parquet as pq
 import pytest
+from conftest import Backend
 from fastapi.testclient import TestClient
 
 import problems
 from api.app import create_app
 from api.client import JobFailed, PlannerClient
 from api.config import Settings
+from api.store import NameFull, Store
 from api.testing import DaskCluster, serve
 from planner import catalog as catalog_mod
 from planner.plan import plan
@@ -82,8 +84,10 @@ def data_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def client(data_dir: Path) -> Iterator[TestClient]:
-    settings = Settings(data_dir=str(data_dir), workers=1, job_workers=2, max_sweep_points=2000, max_catalog_k=6,
+def client(data_dir: Path, backend: Backend) -> Iterator[TestClient]:
+    """The app on a store of each kind (the tests that take it run once on SQLite, once on PostgreSQL)."""
+    settings = backend.settings(data_dir / backend.name, workers=1, job_workers=2, max_sweep_points=2000,
+                                max_catalog_k=6,
                         max_queued_jobs=3)
     with TestClient(create_app(settings)) as c:
         yield c
@@ -132,13 +136,13 @@ def test_a_sweep_job_from_submit_to_every_result_format(client: TestClient, data
     refused = client.get(url, headers={"Accept": "text/csv"})
     assert refused.status_code == 406 and "application/x-ndjson" in refused.json()["detail"]
 
-    # the store: a SQLite file in the data directory, WAL journal, the rows saved once each
-    db = data_dir / "jobs.sqlite3"
-    with sqlite3.connect(db) as conn:
-        assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
-        assert conn.execute("SELECT count(*), count(DISTINCT idx) FROM job_rows WHERE job_id = ?",
-                            (job["id"],)).fetchone() == (20, 20)
-        assert conn.execute("SELECT count(*) FROM job_parts WHERE job_id = ?", (job["id"],)).fetchone() == (0,)
+    # the store (SQLite: a file in the data directory, WAL journal): the rows saved once each
+    db = Backend.store_url(client.app.state.settings)
+    if db.startswith("sqlite"):
+        assert Backend.sql(db, "PRAGMA journal_mode") == [("wal",)]
+    assert Backend.sql(db, "SELECT count(*), count(DISTINCT idx) FROM job_rows WHERE job_id = :id",
+                       id=job["id"]) == [(20, 20)]
+    assert Backend.sql(db, "SELECT count(*) FROM job_parts WHERE job_id = :id", id=job["id"]) == [(0,)]
 
 
 def test_a_plan_job_and_a_catalog_job(client: TestClient) -> None:
@@ -185,7 +189,8 @@ def test_unknown_jobs_are_404_and_unfinished_results_409(client: TestClient) -> 
     client.post(job["links"]["cancel"], headers=JSON)
     assert wait(client, job["id"])["status"] == "cancelled"
     again = client.post(job["links"]["cancel"], headers=JSON)  # it has ended: nothing to cancel
-    assert again.status_code == 409 and again.json()["detail"] == "job_id: the job is cancelled already: nothing to cancel"
+    assert again.status_code == 409
+    assert again.json()["detail"] == "job_id: the job is cancelled already: nothing to cancel"
     assert client.get(job["links"]["result"]).status_code == 409
 
 
@@ -251,10 +256,10 @@ def test_delete_cancels_and_removes_everything(client: TestClient, data_dir: Pat
     assert client.delete(job["links"]["self"]).status_code == 204
     assert client.get(job["links"]["self"]).status_code == 404
     time.sleep(1.5)  # the runner stops writing for a deleted job
-    with sqlite3.connect(data_dir / "jobs.sqlite3") as conn:
-        for table in ("jobs", "job_parts", "job_rows"):
-            key = "id" if table == "jobs" else "job_id"
-            assert conn.execute(f"SELECT count(*) FROM {table} WHERE {key} = ?", (job["id"],)).fetchone() == (0,)
+    db = Backend.store_url(client.app.state.settings)
+    for table in ("jobs", "job_parts", "job_rows"):
+        key = "id" if table == "jobs" else "job_id"
+        assert Backend.sql(db, f"SELECT count(*) FROM {table} WHERE {key} = :id", id=job["id"]) == [(0,)]
     done = client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}).json()
     assert wait(client, done["id"])["status"] == "done"
     assert client.delete(done["links"]["self"]).status_code == 204
@@ -277,8 +282,8 @@ def test_a_full_queue_is_503_with_retry_after(client: TestClient) -> None:
         client.delete(job["links"]["self"])
 
 
-def test_retention_deletes_finished_jobs_after_the_ttl(tmp_path: Path) -> None:
-    with TestClient(create_app(Settings(data_dir=str(tmp_path), workers=1, job_workers=1, job_ttl=1.0))) as c:
+def test_retention_deletes_finished_jobs_after_the_ttl(tmp_path: Path, backend: Backend) -> None:
+    with TestClient(create_app(backend.settings(tmp_path, workers=1, job_workers=1, job_ttl=1.0))) as c:
         job = c.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}).json()
         done = wait(c, job["id"])
         assert done["status"] == "done"
@@ -307,8 +312,8 @@ def test_every_job_endpoint_needs_the_token(tmp_path: Path) -> None:
 # -- a real server: the client, kill -9 and resume, Dask ------------------------------------------
 
 
-def test_the_client_submits_waits_and_reads_results(tmp_path: Path) -> None:
-    with serve({"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "1",
+def test_the_client_submits_waits_and_reads_results(tmp_path: Path, backend: Backend) -> None:
+    with serve({**backend.env(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "1",
                 "GRASP_PLANNER_WORKERS": "1"}) as server, PlannerClient(server.url) as client:
         job = client.submit("sweep", SMALL_SWEEP)
         seen: list[tuple[str, int]] = []
@@ -331,12 +336,12 @@ def test_the_client_submits_waits_and_reads_results(tmp_path: Path) -> None:
             client.job(job.id)
 
 
-def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_path: Path) -> None:
+def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_path: Path, backend: Backend) -> None:
     """The issue's scenario: submit over HTTP, kill -9 the server mid-sweep, start it again on the
     same SQLite file; the job is resumed from its saved parts and the table has each point once."""
     spec = slow_sweep(160)
     # stale after an hour: the restarted instance (same host and data directory) takes its run back at once
-    env = {"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1",
+    env = {**backend.env(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1",
            "GRASP_PLANNER_JOB_STALE_AFTER": "3600"}
     with serve(env) as server, PlannerClient(server.url) as client:
         job = client.submit("sweep", spec)
@@ -346,9 +351,9 @@ def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_p
         os.kill(server.process.pid, signal.SIGKILL)
         server.process.wait(10)
     assert 0 < done < 160, f"killed at {done} of 160 points: the sweep must be mid-run"
-    with sqlite3.connect(tmp_path / "jobs.sqlite3") as conn:
-        status, saved = conn.execute("SELECT status, done FROM jobs WHERE id = ?", (job.id,)).fetchone()
-        parts = conn.execute("SELECT count(*) FROM job_parts WHERE job_id = ?", (job.id,)).fetchone()[0]
+    db = Backend.store_url(env)
+    ((status, saved),) = Backend.sql(db, "SELECT status, done FROM jobs WHERE id = :id", id=job.id)
+    ((parts,),) = Backend.sql(db, "SELECT count(*) FROM job_parts WHERE job_id = :id", id=job.id)
     assert status == "running" and saved >= done and parts > 0  # died running, its finished parts kept
 
     with serve(env) as server, PlannerClient(server.url) as client:
@@ -413,16 +418,16 @@ def test_a_sweep_of_a_problem_object_with_option_overrides(client: TestClient) -
     assert [r["method"] for r in rows] == ["master"] * 3 and rows[1]["status"] == "optimal"
 
 
-def test_a_graceful_stop_queues_running_jobs_and_the_next_start_resumes_them(tmp_path: Path) -> None:
-    settings = Settings(data_dir=str(tmp_path), workers=1, job_workers=2)
+def test_a_graceful_stop_queues_running_jobs_and_the_next_start_resumes_them(tmp_path: Path, backend: Backend) -> None:
+    settings = backend.settings(tmp_path, workers=1, job_workers=2)
     spec = slow_sweep(120)
     with TestClient(create_app(settings)) as c:
         job = c.post("/v1/jobs", json={"kind": "sweep", "spec": spec}).json()
         end = time.monotonic() + 60
         while c.get(job["links"]["self"]).json()["progress"]["done"] < 10 and time.monotonic() < end:
             time.sleep(0.05)
-    with sqlite3.connect(tmp_path / "jobs.sqlite3") as conn:
-        status, owner, done = conn.execute("SELECT status, owner, done FROM jobs WHERE id = ?", (job["id"],)).fetchone()
+    ((status, owner, done),) = Backend.sql(Backend.store_url(settings), "SELECT status, owner, done FROM jobs "
+                                           "WHERE id = :id", id=job["id"])
     assert status == "queued" and owner is None and 0 < done < 120  # given back at once, its parts kept
     with TestClient(create_app(settings)) as c:
         final = wait(c, job["id"])
@@ -439,16 +444,15 @@ def test_a_run_that_lost_its_job_stops_and_the_next_run_finishes_it(client: Test
     end = time.monotonic() + 60
     while client.get(job["links"]["self"]).json()["progress"]["done"] < 10 and time.monotonic() < end:
         time.sleep(0.05)
-    db = data_dir / "jobs.sqlite3"
-    with sqlite3.connect(db) as conn:  # as another process's takeover does it
-        conn.execute("UPDATE jobs SET owner = 'elsewhere', heartbeat_at = ? WHERE id = ?", (time.time(), job["id"]))
+    db = Backend.store_url(client.app.state.settings)
+    Backend.sql(db, "UPDATE jobs SET owner = 'elsewhere', heartbeat_at = :t WHERE id = :id",  # as a takeover does it
+                t=time.time(), id=job["id"])
     time.sleep(3)  # this process notices at its next heartbeat and stops the run
-    with sqlite3.connect(db) as conn:
-        done_then = conn.execute("SELECT done FROM jobs WHERE id = ?", (job["id"],)).fetchone()[0]
-        time.sleep(1.5)
-        done_later, owner = conn.execute("SELECT done, owner FROM jobs WHERE id = ?", (job["id"],)).fetchone()
-        assert done_later == done_then and owner == "elsewhere"  # nothing written by the old run
-        conn.execute("UPDATE jobs SET status = 'queued', owner = NULL WHERE id = ?", (job["id"],))  # it gives up
+    ((done_then,),) = Backend.sql(db, "SELECT done FROM jobs WHERE id = :id", id=job["id"])
+    time.sleep(1.5)
+    ((done_later, owner),) = Backend.sql(db, "SELECT done, owner FROM jobs WHERE id = :id", id=job["id"])
+    assert done_later == done_then and owner == "elsewhere"  # nothing written by the old run
+    Backend.sql(db, "UPDATE jobs SET status = 'queued', owner = NULL WHERE id = :id", id=job["id"])  # it gives up
     final = wait(client, job["id"])
     assert final["status"] == "done" and final["runs"] == 2
     rows = [json.loads(line) for line in client.get(job["links"]["result"], params={"limit": 1000}).text.splitlines()]
@@ -502,3 +506,36 @@ def test_a_plan_job_and_a_sweep_job_on_a_polygon(client: TestClient) -> None:
     assert wait(client, job["id"])["status"] == "done"
     rows = [json.loads(line) for line in client.get(job["links"]["result"]).text.splitlines()]
     assert [r["status"] for r in rows] == ["optimal", "infeasible"]
+
+
+def test_parallel_submissions_never_pass_the_queue_limits(tmp_path: Path, backend: Backend) -> None:
+    """Twelve processes' worth of submissions at once (a Store each, threads on separate
+    connections) against a limit of 5 queued jobs, and of 2 per name: exactly the limits pass."""
+    url = backend.url(tmp_path)
+    Store(url).init()
+    stores = [Store(url) for _ in range(12)]
+    start = threading.Barrier(len(stores))
+    made: list[str] = []
+    full: list[str] = []
+
+    def submit(i: int, store: Store) -> None:
+        start.wait()
+        try:
+            if store.create(f"job{i}", "plan", {}, 1, "solve", 5, f"name{i % 3}", max_queued_per_name=2) is not None:
+                made.append(f"name{i % 3}")
+        except NameFull:
+            full.append(f"name{i % 3}")
+
+    threads = [threading.Thread(target=submit, args=(i, s)) for i, s in enumerate(stores)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert len(made) == 5 and max(made.count(n) for n in set(made)) <= 2, made
+    ((queued,),) = Backend.sql(url, "SELECT count(*) FROM jobs WHERE status = 'queued'")
+    assert queued == 5
+    claimed = [s.claim(f"owner{i}", per_name=1) for i, s in enumerate(stores[:6])]
+    names = [Backend.sql(url, "SELECT submitted_by FROM jobs WHERE id = :id", id=j["id"])[0][0] for j in claimed if j]
+    assert len(names) == len(set(names)) == 3  # one running per name, the rest wait
+    for s in stores:
+        s.close()

@@ -80,5 +80,5 @@ def test_every_install_path_uses_the_lock():
     assert readme.count("pip install -c constraints.txt -e .") == 1
     assert readme.count('pip install -q -c constraints.txt -e ".[test]"') == 1
     assert '.venv/bin/pip install -q -c constraints.txt -e ".[test]"' in ci
-    assert "pip install -c constraints.txt ." in (ROOT / "Dockerfile").read_text()
+    assert 'pip install -c constraints.txt ".[postgres]"' in (ROOT / "Dockerfile").read_text()
     assert "uv pip compile pyproject.toml" in LOCK.read_text()  # generated, not written by hand

@@ -45,7 +45,7 @@ def test_dockerfile_lints_clean_and_matches_compose() -> None:
     assert done.returncode == 0, done.stdout + done.stderr
     dockerfile = (ROOT / "Dockerfile").read_text()
     assert dockerfile.startswith("#") and "FROM python:3.11-slim" in dockerfile
-    for needle in ("USER 10001", "EXPOSE 8000", "HEALTHCHECK", "pip install -c constraints.txt .",
+    for needle in ("USER 10001", "EXPOSE 8000", "HEALTHCHECK", 'pip install -c constraints.txt ".[postgres]"',
                    '["grasp-planner", "serve", "--host", "0.0.0.0", "--port", "8000"]'):
         assert needle in dockerfile, needle
     assert "[test]" not in dockerfile
@@ -73,13 +73,14 @@ def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
     venv = tmp_path / "venv"
     _run([sys.executable, "-m", "venv", str(venv)], cwd=tmp_path)
     bindir = venv / "bin"
-    # runtime dependencies only, from the lock, as the image's "pip install -c constraints.txt ."
+    # runtime dependencies only, from the lock, as the image's 'pip install -c constraints.txt ".[postgres]"'
     # (pip's cache keeps this quick)
-    _run([str(bindir / "python"), "-m", "pip", "install", "--quiet", "-c", str(ROOT / "constraints.txt"), str(wheel)],
-         cwd=tmp_path)
+    _run([str(bindir / "python"), "-m", "pip", "install", "--quiet", "-c", str(ROOT / "constraints.txt"),
+          f"grasp-planner[postgres] @ {wheel.as_uri()}"], cwd=tmp_path)
     listed = _run([str(bindir / "python"), "-m", "pip", "list", "--format=json"], cwd=tmp_path)
     installed = {p["name"].lower() for p in json.loads(listed.stdout)}
-    assert "grasp-planner" in installed and not {"pytest", "schemathesis", "hypothesis"} & installed
+    assert "grasp-planner" in installed and "psycopg" in installed
+    assert not {"pytest", "schemathesis", "hypothesis"} & installed
 
     app = tmp_path / "app"  # like the image's /app: problems/ as files, no source tree
     shutil.copytree(ROOT / "problems", app / "problems", ignore=shutil.ignore_patterns("*.py", "__pycache__"))
