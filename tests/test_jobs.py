@@ -539,3 +539,40 @@ def test_parallel_submissions_never_pass_the_queue_limits(tmp_path: Path, backen
     assert len(names) == len(set(names)) == 3  # one running per name, the rest wait
     for s in stores:
         s.close()
+
+
+def test_two_service_processes_on_one_store_and_cluster_survive_kill_9_of_either(tmp_path: Path,
+                                                                                 backend: Backend) -> None:
+    """Two replicas (own data directories: two hosts) on one store and one Dask cluster. The one
+    that runs the sweep is killed with -9; the other finds its heartbeat stale and finishes the
+    job from the saved parts: every row once."""
+    cluster = DaskCluster(2)
+    url = backend.url(tmp_path)
+    spec = slow_sweep(160)
+    try:
+        envs = [{"GRASP_PLANNER_DATA_DIR": str(tmp_path / name), "GRASP_PLANNER_DATABASE_URL": url,
+                 "GRASP_PLANNER_DASK_SCHEDULER": cluster.address, "GRASP_PLANNER_JOB_STALE_AFTER": "3",
+                 "GRASP_PLANNER_WORKERS": "1"} for name in ("a", "b")]
+        with serve(envs[0]) as a, serve(envs[1]) as b:
+            servers = {}
+            for server in (a, b):
+                ready = next(json.loads(line) for line in server.log_lines() if '"event": "startup"' in line)
+                servers[ready["instance"]] = server
+            with PlannerClient(a.url) as client:
+                job = client.submit("sweep", spec)
+                end = time.monotonic() + 120
+                while (done := client.job(job.id).progress.done) < 20 and time.monotonic() < end:
+                    time.sleep(0.05)
+            ((owner,),) = Backend.sql(url, "SELECT owner FROM jobs WHERE id = :id", id=job.id)
+            running = servers[owner.rsplit(":", 1)[0]]
+            survivor = b if running is a else a
+            os.kill(running.process.pid, signal.SIGKILL)
+            running.process.wait(10)
+            assert 0 < done < 160
+            with PlannerClient(survivor.url) as client:
+                final = client.wait(job.id, timeout=240)
+                rows = client.result(job.id)
+        assert final.runs == 2 and [r["point"] for r in rows] == list(range(160))
+        assert comparable(rows) == comparable(expected_rows(spec))
+    finally:
+        cluster.close()
