@@ -1,3 +1,28 @@
+# the replicas of the "scale" profile: one store (PostgreSQL) and one Dask cluster for both
+x-replica: &replica
+  build: .
+  image: grasp-planner:latest
+  profiles: ["scale"]
+  environment:
+    GRASP_PLANNER_TOKEN: ${GRASP_PLANNER_TOKEN:-}
+    GRASP_PLANNER_TOKENS: ${GRASP_PLANNER_TOKENS:-}
+    GRASP_PLANNER_DATA_DIR: /data
+    GRASP_PLANNER_DATABASE_URL: postgresql+psycopg://grasp:${GRASP_PLANNER_PG_PASSWORD:-grasp}@postgres:5432/grasp
+    GRASP_PLANNER_DASK_SCHEDULER: tcp://scheduler:8786
+    GRASP_PLANNER_RUNNING_JOBS: ${GRASP_PLANNER_RUNNING_JOBS:-1}
+  depends_on:
+    postgres:
+      condition: service_healthy
+    scheduler:
+      condition: service_started
+  healthcheck:
+    test: ["CMD", "python", "-c", "import sys, urllib.request; sys.exit(0 if urllib.request.urlopen('http://127.0.0.1:8000/health', timeout=4).status == 200 else 1)"]
+    interval: 30s
+    timeout: 5s
+    start_period: 30s
+    retries: 3
+  restart: unless-stopped
+
 services:
   planner:
     build: .
@@ -45,5 +70,60 @@ services:
       retries: 3
     restart: unless-stopped
 
+  # --- docker compose --profile scale up: PostgreSQL, a Dask scheduler and worker, and two
+  # service replicas on ports 8001 and 8002 sharing the store and the cluster (README, "Jobs")
+  postgres:
+    image: postgres:15
+    profiles: ["scale"]
+    environment:
+      POSTGRES_USER: grasp
+      POSTGRES_PASSWORD: ${GRASP_PLANNER_PG_PASSWORD:-grasp}
+      POSTGRES_DB: grasp
+    volumes:
+      - pg-data:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD", "pg_isready", "-U", "grasp", "-d", "grasp"]
+      interval: 5s
+      timeout: 5s
+      retries: 10
+    restart: unless-stopped
+
+  scheduler:
+    build: .
+    image: grasp-planner:latest
+    profiles: ["scale"]
+    # the scheduler runs what its clients send: on the compose network only, its dashboard in the container
+    command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--dashboard-address", "127.0.0.1:8787"]
+    restart: unless-stopped
+
+  dask-worker:
+    build: .
+    image: grasp-planner:latest
+    profiles: ["scale"]
+    command: ["dask", "worker", "tcp://scheduler:8786", "--nthreads", "1", "--nworkers", "2",
+              "--local-directory", "/tmp", "--dashboard-address", "127.0.0.1:0"]
+    depends_on:
+      - scheduler
+    restart: unless-stopped
+
+  replica-1:
+    <<: *replica
+    hostname: grasp-planner-1
+    ports:
+      - "8001:8000"
+    volumes:
+      - replica-1-data:/data
+
+  replica-2:
+    <<: *replica
+    hostname: grasp-planner-2
+    ports:
+      - "8002:8000"
+    volumes:
+      - replica-2-data:/data
+
 volumes:
   planner-data:
+  pg-data:
+  replica-1-data:
+  replica-2-data:

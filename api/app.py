@@ -37,9 +37,9 @@ from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 
-from fastapi import FastAPI, Security
+from fastapi import FastAPI, Request, Security
 from fastapi.openapi.docs import get_swagger_ui_html
-from fastapi.responses import FileResponse, HTMLResponse
+from fastapi.responses import FileResponse, HTMLResponse, Response
 from fastapi.security import HTTPBearer
 from fastapi.staticfiles import StaticFiles
 
@@ -52,6 +52,8 @@ from .guard import Guard, SecurityHeaders, TrustedHosts
 from .jobs import JobService
 from .limits import KILL_GRACE_S
 from .logging import RequestLog, configure
+from .metrics import CONTENT_TYPE as METRICS_TYPE
+from .metrics import Metrics
 from .models import ErrorResponse
 from .pool import ANALYSIS_WORKER_NICE, WorkerPool
 from .routers import health, jobs, plan, problems, render, theory, verify
@@ -82,6 +84,12 @@ def _offline_docs(app: FastAPI) -> None:
 async def _index() -> FileResponse:
     """The viewer: plan a bundled or edited problem and see the grasp drawn."""
     return FileResponse(STATIC_DIR / "index.html", media_type="text/html", headers={"Cache-Control": "no-cache"})
+
+
+async def _metrics(request: Request) -> Response:
+    """Requests by route and status and their latency, plans by status and method, jobs by state
+    and the queue's depth, the pools' load and worker restarts (:mod:`api.metrics`)."""
+    return Response(await request.app.state.metrics.render(), media_type=METRICS_TYPE)
 
 
 @asynccontextmanager
@@ -138,7 +146,9 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(Guard, principals=principals, max_body=settings.max_body)
     app.add_middleware(TrustedHosts, hosts=settings.hosts)
     app.add_middleware(SecurityHeaders)
-    app.add_middleware(RequestLog)
+    app.state.metrics = Metrics(lambda: {"solver": pool, "analysis": analysis, "jobs": app.state.jobs.pool},
+                                app.state.jobs.store.counts)
+    app.add_middleware(RequestLog, observe=app.state.metrics.observe)
 
     responses = dict(errors.ERRORS)
     dependencies = []
@@ -149,6 +159,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for router in V1_ROUTERS:
         app.include_router(router, prefix="/v1", responses=responses, dependencies=dependencies)
     app.include_router(health.router)
+    app.add_api_route("/metrics", _metrics, methods=["GET"], operation_id="metrics", tags=["health"],
+                      summary="Prometheus metrics (needs the token when one is set)", response_class=Response,
+                      responses={200: {"description": "the Prometheus text format",
+                                       "content": {"text/plain": {"schema": {"type": "string"}}}},
+                                 **({401: responses[401]} if principals is not None else {})},
+                      dependencies=dependencies)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     app.add_api_route("/", _index, methods=["GET"], include_in_schema=False)
     return app

@@ -100,7 +100,7 @@ class Guard:
             await self.app(scope, receive, send)
             return
         path = _route_path(scope)
-        if self.tokens and path.startswith("/v1"):
+        if self.tokens and (path.startswith("/v1") or path == "/metrics"):
             principal = self._principal(scope)
             if principal is None:
                 await error_response(401, "missing or wrong bearer token (Authorization: Bearer <token>)",

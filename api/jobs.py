@@ -214,6 +214,11 @@ class JobService:
         self._dask_threads.shutdown(wait=False, cancel_futures=True)
         await asyncio.to_thread(self.store.close)
 
+    @property
+    def pool(self) -> WorkerPool | None:
+        """The job workers, once the first job started them (None on a Dask cluster or before)."""
+        return self._pool
+
     async def _job_pool(self) -> WorkerPool:
         """The job workers, started with the first job (an idle service does not hold them)."""
         assert self._pool_lock is not None

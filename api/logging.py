@@ -14,6 +14,7 @@ import json
 import logging
 import sys
 import time
+from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Any
 
@@ -58,8 +59,10 @@ class RequestLog:
     The endpoint stores the planner method it used in ``request.state.planner_method``.
     """
 
-    def __init__(self, app: ASGIApp) -> None:
+    def __init__(self, app: ASGIApp, observe: Callable[..., None] | None = None) -> None:
         self.app = app
+        #: ``observe(method, endpoint, status, seconds, state)`` per request (the metrics)
+        self.observe = observe
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -83,6 +86,10 @@ class RequestLog:
             route = scope.get("route")
             state = scope.get("state") or {}
             client = scope.get("client")
+            seconds = time.monotonic() - t0
+            if self.observe is not None:  # an unrouted path is one label, whatever was asked
+                self.observe(scope.get("method"), _template(scope) if route is not None else "(unrouted)", status,
+                             seconds, state)
             log.info("request", extra={"fields": {
                 "event": "request",
                 # what uvicorn took from X-Forwarded-For (a trusted proxy's header) is cut too
@@ -92,7 +99,7 @@ class RequestLog:
                 "status": status,
                 "principal": state.get("principal"),
                 "planner_method": state.get("planner_method"),
-                "wall_time": round(time.monotonic() - t0, 6),
+                "wall_time": round(seconds, 6),
             }})
 
 

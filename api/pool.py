@@ -286,6 +286,8 @@ class WorkerPool:
         self._inflight = 0
         self._busy = 0
         self._closing = False
+        #: workers killed (a deadline, a crash) and started again since the pool started
+        self.restarts = 0
 
     @property
     def busy(self) -> int:
@@ -371,6 +373,7 @@ class WorkerPool:
         if self._closing:
             return
         log.warning("restarting worker %d", worker.index)
+        self.restarts += 1
         idle = self._idle
         loop = asyncio.get_running_loop()
 

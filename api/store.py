@@ -3,7 +3,7 @@ in a database through SQLAlchemy (Core; no ORM).
 
 SQLite by default (``jobs.sqlite3`` in ``GRASP_PLANNER_DATA_DIR``, WAL journal, ``synchronous=NORMAL``,
 a busy timeout), any SQLAlchemy URL otherwise (``GRASP_PLANNER_DATABASE_URL``; PostgreSQL with
-``pip install "psycopg[binary]"`` and ``postgresql+psycopg://...``): only portable types and
+``pip install ".[postgres]"`` and ``postgresql+psycopg://...``): only portable types and
 statements are used.
 
 Tables:
@@ -231,6 +231,12 @@ class Store:
             values = {k: v for k, v in record.items() if v is not None}
             conn.execute(insert(jobs).values(spec=json.dumps(spec), **values))
         return record
+
+    def counts(self) -> dict[str, int]:
+        """How many jobs are in each state."""
+        with self.engine.connect() as conn:
+            return {str(state): int(n) for state, n in
+                    conn.execute(select(jobs.c.status, func.count()).group_by(jobs.c.status))}
 
     def get(self, job_id: str) -> dict[str, Any] | None:
         with self.engine.connect() as conn:

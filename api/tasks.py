@@ -89,10 +89,10 @@ def timeout_result(method: str, time_limit: float, wall_time: float, message: st
             "fallback": None, "grasps": [], "message": message, "stats": {}}
 
 
-def plan_task(problem: Problem | dict[str, Any], time_limit: float, deadline: float) -> tuple[str, bytes]:
+def plan_task(problem: Problem | dict[str, Any], time_limit: float, deadline: float) -> tuple[str, str, bytes]:
     """:func:`planner.plan` until ``deadline`` (a ``time.monotonic()`` value: the clock is
-    system-wide, so the time the request waited for this worker counts): the method that ran and
-    the answer's body, the result dict of docs/contract.md plus ``time_limit`` (the limit the server
+    system-wide, so the time the request waited for this worker counts): the method that ran, the
+    status and the answer's body, the result dict of docs/contract.md plus ``time_limit`` (the limit the server
     applied) encoded as :class:`api.models.PlanResponse` JSON, byte for byte what FastAPI would
     send for that model, so the API passes it on untouched.
 
@@ -110,7 +110,7 @@ def plan_task(problem: Problem | dict[str, Any], time_limit: float, deadline: fl
         result = plan(problem.model_copy(update={"options": options})).to_dict()
         result["time_limit"] = time_limit
         result = json_ready(result)
-    return result["method"], plan_response_json(result)
+    return result["method"], result["status"], plan_response_json(result)
 
 
 #: the serialiser FastAPI uses for a ``response_model`` (a TypeAdapter's ``dump_json``)

@@ -84,7 +84,7 @@ def test_health_version_docs(client: TestClient) -> None:
 def test_openapi_has_examples_and_models(client: TestClient) -> None:
     spec = client.get("/openapi.json").json()
     operations = [(path, verb, op) for path, item in spec["paths"].items() for verb, op in item.items()]
-    assert len(operations) == 18
+    assert len(operations) == 19
     for path, verb, op in operations:
         if verb == "post" and not path.endswith("/cancel"):  # cancel has no body
             examples = op["requestBody"]["content"]["application/json"]["examples"]
@@ -97,6 +97,8 @@ def test_openapi_has_examples_and_models(client: TestClient) -> None:
                 "application/json", "application/x-ndjson", "application/vnd.apache.parquet", "image/svg+xml"}
         elif verb == "delete":
             assert success == "204"
+        elif path == "/metrics":  # the Prometheus text format
+            assert list(op["responses"][success]["content"]) == ["text/plain"]
         else:
             ok = op["responses"][success]["content"]["application/json"]["schema"]
             assert "$ref" in ok, f"{verb} {path}: the {success} response has no model"

@@ -81,13 +81,14 @@ def test_plan_task_takes_a_dict_or_the_model() -> None:
     from planner.schema import Problem
 
     deadline = time.monotonic() + 30
-    method, body = api.tasks.plan_task(data, 30.0, deadline)
-    method2, body2 = api.tasks.plan_task(Problem.model_validate(data), 30.0, deadline)
-    assert method == method2 == json.loads(body)["method"]
+    method, status, body = api.tasks.plan_task(data, 30.0, deadline)
+    method2, _, body2 = api.tasks.plan_task(Problem.model_validate(data), 30.0, deadline)
+    assert method == method2 == json.loads(body)["method"] and status == json.loads(body)["status"] == "optimal"
     assert without_wall_times(body) == without_wall_times(body2)
     # no time left: a timeout answer, in the same encoding
-    method, body = api.tasks.plan_task(data, 5.0, time.monotonic())
+    method, status, body = api.tasks.plan_task(data, 5.0, time.monotonic())
     result = json.loads(body)
+    assert status == "timeout"
     assert result["status"] == "timeout" and result["time_limit"] == 5.0 and method == "auto"
 
 

@@ -97,3 +97,35 @@ def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
         problem = json.loads((app / "problems" / "primary_2pi3_rho2.json").read_text())
         planned = httpx.post(f"{server.url}/v1/plan", json=problem, timeout=60).json()
         assert planned["status"] == "optimal"
+
+
+def test_the_compose_file_is_a_valid_compose_file_and_its_scale_profile_is_wired() -> None:
+    """No Docker engine here: the file is parsed by compose_spec (a spec-complete parser of the
+    Compose format; YAML anchors resolved first, as Compose does) and its cross references
+    checked: the scale profile's replicas on their own ports, on the postgres service's store and
+    the scheduler service's cluster."""
+    import yaml
+    from compose_spec import PyCompose
+
+    data = yaml.safe_load((ROOT / "compose.yaml").read_text())  # merge keys (<<: *replica) resolved
+    PyCompose.from_yaml(yaml.safe_dump(data))  # raises on anything the Compose spec does not allow
+    services = data["services"]
+    scale = {name for name, s in services.items() if "scale" in s.get("profiles", [])}
+    assert scale == {"postgres", "scheduler", "dask-worker", "replica-1", "replica-2"}
+    assert "profiles" not in services["planner"]  # `docker compose up` alone: the single service
+    host_ports = [p.split(":")[0] for s in services.values() for p in s.get("ports", [])]
+    assert sorted(host_ports) == ["8000", "8001", "8002"]  # each replica on its own port
+    for name in ("replica-1", "replica-2"):
+        env = services[name]["environment"]
+        assert env["GRASP_PLANNER_DATABASE_URL"].startswith("postgresql+psycopg://")
+        assert env["GRASP_PLANNER_DATABASE_URL"].split("@")[1].split(":")[0] in services
+        assert env["GRASP_PLANNER_DASK_SCHEDULER"].split("//")[1].split(":")[0] in services
+        assert services[name]["hostname"] != services["planner"]["hostname"]  # distinct instance ids
+    assert services["replica-1"]["volumes"] != services["replica-2"]["volumes"]  # own data dirs (flags, slots)
+    for s in services.values():
+        for target in s.get("depends_on", []):
+            assert target in services, target
+        for volume in s.get("volumes", []):
+            assert volume.split(":")[0] in data["volumes"], volume
+    worker = services["dask-worker"]["command"]
+    assert worker[:3] == ["dask", "worker", "tcp://scheduler:8786"] and "--local-directory" in worker

@@ -133,6 +133,9 @@ def test_the_analysis_budget_and_time_limit_name_their_settings() -> None:
         stopped = c.post("/v1/verify", json=heavy_check())
         assert stopped.status_code == 503 and "GRASP_PLANNER_ANALYSIS_TIME_LIMIT" in stopped.json()["detail"]
         assert time.monotonic() - t0 < 30
+        end = time.monotonic() + 60  # its worker was killed: a new one serves the next request
+        while c.get("/health").json()["analysis"]["idle"] < 1 and time.monotonic() < end:
+            time.sleep(0.05)
         assert c.post("/v1/kinematics", json={"finger": finger_dict(3), "u": [1] * 3, "v": [0] * 3}).status_code == 200
 
 

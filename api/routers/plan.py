@@ -41,7 +41,9 @@ async def post_plan(request: Request, problem: Annotated[Problem, Body(openapi_e
     out = await compute(tasks.plan_task, (problem, limit, t0 + limit), limit + KILL_GRACE_S, on_timeout=stopped)
     if isinstance(out, PlanResponse):  # stopped: FastAPI encodes it (the rare path)
         request.state.planner_method = out.method
+        request.state.planner_status = str(out.status)
         return out
-    method, body = out
+    method, status, body = out
     request.state.planner_method = method
+    request.state.planner_status = status
     return Response(body, media_type="application/json")
