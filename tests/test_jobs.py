@@ -366,10 +366,10 @@ def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_p
     assert comparable(rows) == comparable(expected_rows(spec))
 
 
-def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path) -> None:
+def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path, backend: Backend) -> None:
     cluster = DaskCluster(1)
     try:
-        env = {"GRASP_PLANNER_DATA_DIR": str(tmp_path), "GRASP_PLANNER_DASK_SCHEDULER": cluster.address,
+        env = {**backend.env(tmp_path), "GRASP_PLANNER_DASK_SCHEDULER": cluster.address,
                "GRASP_PLANNER_WORKERS": "1"}
         with serve(env) as server, PlannerClient(server.url) as client:
             assert client.health().jobs == "dask"
