@@ -291,14 +291,20 @@ def run_on_dask(client: Any, tasks: Sequence[Task], flag: str, key: str,
                 client.cancel(list(pending))
 
 
+def _row_label(row: dict[str, Any]) -> str:
+    return str(row.get("status") or row.get("kind") or ("error" if row.get("error") else "none"))
+
+
 def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLike[str], *,
             merge: Callable[[list[list[dict[str, Any]]]], list[dict[str, Any]]],
             workers: int | None = None, scheduler: str | None = None, resume: bool = False,
             progress: bool | None = None, retries: int = 3, unit: str = "task",
-            on_part: Callable[[Task, list[dict[str, Any]]], None] | None = None) -> Summary:
+            on_part: Callable[[Task, list[dict[str, Any]]], None] | None = None,
+            label: Callable[[dict[str, Any]], str] | None = None) -> Summary:
     """Run ``tasks`` on Dask and write the merged rows to ``output`` (see the module docstring).
 
-    ``merge`` turns the per-task row lists (in task order) into the final rows. ``progress``:
+    ``merge`` turns the per-task row lists (in task order) into the final rows; ``label(row)``
+    what the summary counts rows by (default: their status, or kind). ``progress``:
     a tqdm bar on stderr (default: when stderr is a terminal) counting ``unit``s (task weights).
     Raises what a task raised, ClusterLost, or KeyboardInterrupt after a cancellation (the
     finished parts are kept)."""
@@ -354,6 +360,6 @@ def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLi
     rows = merge(per_task)
     _write_rows(Path(output), rows, fmt)
     shutil.rmtree(pdir, ignore_errors=True)
-    counts = Counter(str(r.get("status") or r.get("kind") or ("error" if r.get("error") else "none")) for r in rows)
+    counts = Counter((label or _row_label)(r) for r in rows)
     return Summary(str(output), len(rows), len(tasks), len(todo), len(done), workers_used,
                    time.monotonic() - t0, dict(counts), cancelled)

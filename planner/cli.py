@@ -173,7 +173,7 @@ def _render_table(args: argparse.Namespace) -> int:
         rows = read_rows(args.file)
         svg = table_svg(rows, Path(args.file).name)
     except (OSError, ValueError, KeyError) as exc:
-        raise BadInput(f"{args.file}: not a sweep or catalog table ({exc})") from exc
+        raise BadInput(f"{args.file}: not a sweep, catalog or atlas table ({exc})") from exc
     return _emit_svg(args, svg)
 
 
@@ -243,6 +243,22 @@ def cmd_catalog(args: argparse.Namespace) -> int:
         raise BadInput(f"--phalanges: the catalog takes 1 <= K <= {MAX_PHALANGES} (got {args.phalanges})")
     kw = _batch_kw(args)
     return _run_batch(lambda: run_catalog(finger, args.phalanges, args.output, **kw), "catalog")
+
+
+def cmd_atlas(args: argparse.Namespace) -> int:
+    from .atlas import MAX_PHALANGES, grid_axis, run_atlas, tasks
+
+    finger = _validated(Finger.model_validate, _read_json(args.finger, "finger"), "finger")
+    if not 1 <= args.phalanges <= MAX_PHALANGES:
+        raise BadInput(f"--phalanges: the atlas takes 1 <= K <= {MAX_PHALANGES} (got {args.phalanges})")
+    try:
+        rhos = grid_axis(args.rho, "--rho") if args.rho else [finger.rho]
+        omegas = grid_axis(args.omega, "--omega") if args.omega else [finger.omega]
+        tasks(finger, args.phalanges, rhos, omegas)  # every grid point must be a finger
+    except ValueError as exc:
+        raise BadInput(str(exc)) from None
+    kw = _batch_kw(args)
+    return _run_batch(lambda: run_atlas(finger, args.phalanges, rhos, omegas, args.output, **kw), "atlas")
 
 
 def _batch_args(p: argparse.ArgumentParser) -> None:
@@ -319,6 +335,18 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--phalanges", "-K", type=int, required=True, metavar="K")
     _batch_args(ca)
     ca.set_defaults(func=cmd_catalog)
+
+    at = sub.add_parser("atlas", help="the exact fraction of a finger's 4^K configurations that self-intersect, "
+                                      "over a (rho, omega) grid, on Dask",
+                        description="The self-intersection atlas: for every (rho, omega) of the grid, how many of "
+                                    "the finger's 4^K configurations self-intersect (exact counts; K <= 16). "
+                                    "`grasp-planner render OUT.parquet` draws its heat map.")
+    at.add_argument("finger", help="JSON file with one finger object (its other fields: lengths, scale, ...)")
+    at.add_argument("--phalanges", "-K", type=int, required=True, metavar="K")
+    at.add_argument("--rho", metavar="A:B:N", help="N values of rho from A to B (default: the finger's)")
+    at.add_argument("--omega", metavar="A:B:N", help="N values of omega (rad) from A to B (default: the finger's)")
+    _batch_args(at)
+    at.set_defaults(func=cmd_atlas)
 
     sv = sub.add_parser("serve", help="run the HTTP service and viewer (uvicorn)",
                         description="Run the HTTP service (API under /v1, docs at /docs, viewer at /). "

@@ -9,6 +9,11 @@
   scale, over the finger's base (a square at the origin of its frame, ``x_0``); the
   self-similar structure shows as nested copies. Elements ``<circle class="catalog-circle">``,
   ``<path class="catalog-family">``.
+* :func:`atlas_svg`: the self-intersection atlas, one cell per ``(rho, omega)`` (rho across,
+  omega up), coloured by the fraction of configurations that self-intersect (white 0, then a
+  sequential scale to dark red at the table's largest), with the exact zero cells outlined,
+  axes with their values, and a colour bar. Cells are ``<rect class="atlas-cell"
+  data-rho=... data-omega=... data-fraction=...>``.
 """
 
 from __future__ import annotations
@@ -165,8 +170,69 @@ def catalog_svg(rows: list[dict[str, Any]], title: str = "catalog", base: tuple[
     return ET.tostring(root, encoding="unicode")
 
 
+def _heat(t: float) -> str:
+    """0 -> white, 1 -> dark red (a sequential scale)."""
+    stops = ((1.0, 1.0, 1.0), (0.99, 0.73, 0.45), (0.89, 0.29, 0.2), (0.5, 0.0, 0.05))
+    t = min(1.0, max(0.0, t)) * (len(stops) - 1)
+    i = min(int(t), len(stops) - 2)
+    a, b = stops[i], stops[i + 1]
+    f = t - i
+    return "#" + "".join(f"{round(255 * (x + (y - x) * f)):02x}" for x, y in zip(a, b, strict=True))
+
+
+def atlas_svg(rows: list[dict[str, Any]], title: str = "atlas") -> str:
+    """The heat map of an atlas table (rho across, omega up)."""
+    rhos = sorted({float(r["rho"]) for r in rows})
+    omegas = sorted({float(r["omega"]) for r in rows})
+    if not rows:
+        raise ValueError("not an atlas table: no rows")
+    top = max(float(r["fraction"]) for r in rows) or 1.0
+    cell = max(8.0, min(40.0, 560.0 / max(len(rhos), len(omegas))))
+    x0, y0 = 90.0, 50.0
+    width, height = x0 + cell * len(rhos) + 190, y0 + cell * len(omegas) + 80
+    ks = sorted({int(r["phalanges"]) for r in rows})
+    root = _svg(width, height, title)
+    _text(root, x0, 22, f"{title}: self-intersecting share of the 4^K configurations (K = "
+          f"{', '.join(map(str, ks))})", **{"font-size": "14", "font-weight": "bold"})
+    for r in rows:
+        i, j = rhos.index(float(r["rho"])), omegas.index(float(r["omega"]))
+        x, y = x0 + cell * i, y0 + cell * (len(omegas) - 1 - j)
+        frac = float(r["fraction"])
+        attrs = {"class": "atlas-cell", "data-rho": f"{float(r['rho']):.6g}", "data-omega": f"{float(r['omega']):.6g}",
+                 "data-fraction": f"{frac:.6g}", "x": f"{x:.2f}", "y": f"{y:.2f}", "width": f"{cell:.2f}",
+                 "height": f"{cell:.2f}", "fill": _heat(frac / top), "stroke": "#ffffff", "stroke-width": "0.5"}
+        if int(r["self_intersecting"]) == 0:  # exactly none: outlined
+            attrs.update({"stroke": "#1565c0", "stroke-width": "1.5"})
+        rect = ET.SubElement(root, "rect", attrs)
+        ET.SubElement(rect, "title").text = (f"rho {float(r['rho']):.4g}, omega {float(r['omega']):.4g}: "
+                                             f"{int(r['self_intersecting'])} of {int(r['configurations'])}")
+    ybot = y0 + cell * len(omegas)
+    step = max(1, len(rhos) // 6)
+    for i in range(0, len(rhos), step):
+        _text(root, x0 + cell * (i + 0.5), ybot + 16, f"{rhos[i]:.3g}", **{"text-anchor": "middle"})
+    _text(root, x0 + cell * len(rhos) / 2, ybot + 36, "rho", **{"text-anchor": "middle"})
+    step = max(1, len(omegas) // 8)
+    for j in range(0, len(omegas), step):
+        _text(root, x0 - 6, y0 + cell * (len(omegas) - j - 0.5) + 4, f"{omegas[j]:.3g}", **{"text-anchor": "end"})
+    _text(root, 14, y0 + cell * len(omegas) / 2, "omega (rad)",
+          transform=f"rotate(-90 14 {y0 + cell * len(omegas) / 2:.1f})", **{"text-anchor": "middle"})
+    lx = x0 + cell * len(rhos) + 30
+    for n in range(11):  # the colour bar, 0 at the bottom
+        ET.SubElement(root, "rect", {"x": f"{lx:.1f}", "y": f"{y0 + 200 - 20 * (n + 1):.1f}", "width": "16",
+                                     "height": "20", "fill": _heat(n / 10)})
+    _text(root, lx + 22, y0 + 200, "0")
+    _text(root, lx + 22, y0 + 12, f"{top:.3g}")
+    _text(root, lx, y0 + 222, "self-intersecting")
+    ET.SubElement(root, "rect", {"x": f"{lx:.1f}", "y": f"{y0 + 236:.1f}", "width": "16", "height": "16",
+                                 "fill": "#ffffff", "stroke": "#1565c0", "stroke-width": "1.5"})
+    _text(root, lx + 22, y0 + 249, "exactly none")
+    return ET.tostring(root, encoding="unicode")
+
+
 def table_svg(rows: list[dict[str, Any]], title: str) -> str:
-    """A sweep or a catalog table, whichever it is."""
+    """A sweep, a catalog or an atlas table, whichever it is."""
     if rows and "kind" in rows[0]:
         return catalog_svg(rows, title)
+    if rows and "self_intersecting" in rows[0] and "configurations" in rows[0]:
+        return atlas_svg(rows, title)
     return sweep_svg(rows, title)

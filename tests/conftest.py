@@ -17,6 +17,9 @@ if "GRASP_PLANNER_DATA_DIR" not in os.environ or os.environ.get("PYTEST_XDIST_WO
 # Starlette's TestClient sends "Host: testserver"; the servers the tests start are reached as
 # 127.0.0.1 (in the default list). A test of the host rule passes allowed_hosts itself.
 os.environ.setdefault("GRASP_PLANNER_ALLOWED_HOSTS", "localhost,127.0.0.1,testserver")
+# a slow or busy machine must not turn a test's verify or render into a 503 (the limit's own
+# tests set theirs)
+os.environ.setdefault("GRASP_PLANNER_ANALYSIS_TIME_LIMIT", "120")
 
 
 # -- job stores: every jobs test runs on SQLite and on a real PostgreSQL server --------------------

@@ -39,8 +39,10 @@ PRIMARY = problems.load("primary_2pi3_rho2")
 
 @pytest.fixture(scope="module")
 def server() -> Iterator[Server]:
+    # a long analysis limit: the heavy requests must finish however slow the machine is (the
+    # limit itself is test_the_analysis_budget_and_time_limit_name_their_settings's)
     with serve({"GRASP_PLANNER_WORKERS": "1", "GRASP_PLANNER_ANALYSIS_WORKERS": "1",
-                "GRASP_PLANNER_REQUEST_TIMEOUT": "1"}) as s:
+                "GRASP_PLANNER_ANALYSIS_TIME_LIMIT": "300", "GRASP_PLANNER_REQUEST_TIMEOUT": "1"}) as s:
         yield s
 
 

@@ -1,0 +1,136 @@
+"""The self-intersection atlas (docs/contract.md, hand design; seed 001's open problem, "a
+tuning of parameters in order to avoid self-intersecting configurations"): for a finger
+template, a grid of ``(rho, omega)`` and K, the exact number of the ``4^K`` configurations
+``(u, v)`` that self-intersect.
+
+Counting (:func:`self_intersecting`): a depth-first search over the extended phalanges in
+order. A configuration is its blocks: a run of retracted phalanges and the extended phalanx
+that ends it, then a run of retracted phalanges after the last extended one. Within a block
+of ``L`` phalanges only the number ``c`` of rotations changes the geometry (the junctions and
+segments are the same), and ``C(L, c)`` configurations have ``c`` rotations there: the search
+visits one node per class and counts it with that multiplicity. The rotations after the last
+extended phalanx are invisible (``2^L`` configurations each, none self-intersecting once the
+prefix is clear). A new segment that meets an earlier one (:func:`planner.geometry.new_segment_meets`,
+the verifier's rule: fold-back for consecutive extended phalanges, any meeting otherwise)
+makes every completion of the prefix self-intersect: it counts ``mult x 4^(K-e)`` and its
+subtree is cut. The segment ends are computed as :func:`planner.kinematics.junctions` computes
+them (the base plus the running sum of ``l_k d_k``, the same floating-point operations), so the
+count is the verifier's :func:`~planner.geometry.self_intersections` over all ``4^K``
+configurations, which tests/test_atlas.py checks by brute force for small K.
+
+Exact integers: K <= :data:`MAX_PHALANGES` (``4^16`` fits a Parquet int64).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .geometry import meet_eps, new_segment_meets
+from .kinematics import direction_table, phalanx_lengths
+from .schema import Finger
+
+#: the atlas's K limit (4^16 configurations; SPEC: exact for K <= 16)
+MAX_PHALANGES = 16
+COLUMNS = ("rho", "omega", "phalanges", "self_intersecting", "configurations", "fraction", "classes")
+
+
+def self_intersecting(finger: Finger, k: int, cancel: Any = None) -> tuple[int, int, int]:
+    """(self-intersecting configurations, ``4^k``, classes visited) of ``finger`` with ``k``
+    phalanges; ``cancel()`` True stops the search (:class:`planner.sweep.Cancelled`)."""
+    if not 1 <= k <= MAX_PHALANGES:
+        raise ValueError(f"phalanges: the atlas takes 1 <= K <= {MAX_PHALANGES} (got {k})")
+    f = finger.model_copy(update={"phalanges": k})
+    lengths = phalanx_lengths(f, k)
+    dirs = direction_table(f, k)
+    base = np.complex128(f.base_c)
+    eps = meet_eps(f)
+    children = {j: tuple(np.array(x, dtype=np.int64) for x in zip(*[(e, c) for e in range(j + 1, k + 1)
+                                                                     for c in range(e - j + 1)], strict=True))
+                for j in range(k)}
+    count = 0
+    classes = 0
+    # a node: phalanges decided, orientation count, running sum of steps, segment ends, multiplicity
+    stack: list[tuple[int, int, np.complex128, list[complex], list[complex], int]] = [
+        (0, 0, np.complex128(0), [], [], 1)]
+    while stack:
+        j, m, acc, sa, sb, mult = stack.pop()
+        classes += 1
+        if j == k:
+            continue
+        if cancel is not None and classes % 4096 == 0 and cancel():
+            from .sweep import Cancelled
+
+            raise Cancelled("atlas search cancelled")
+        start = base + acc
+        # every child at once: the next extended phalanx e and its block's rotation count c
+        es, cs = children[j]
+        runs = acc + lengths[es - 1] * dirs[m + cs]
+        ends = base + runs
+        if sa:
+            bad = new_segment_meets(np.tile(np.array(sa), (len(es), 1)), np.tile(np.array(sb), (len(es), 1)),
+                                    np.full(len(es), start), ends, eps)
+        else:
+            bad = np.zeros(len(es), dtype=bool)
+        for e, c, run, end, cut in zip(es.tolist(), cs.tolist(), runs, ends.tolist(), bad.tolist(), strict=True):
+            ways = mult * math.comb(e - j, c)
+            if cut:
+                count += ways * 4 ** (k - e)  # every completion of this prefix self-intersects
+            else:
+                stack.append((e, m + c, run, sa + [complex(start)], sb + [end], ways))
+    return count, 4 ** k, classes
+
+
+def atlas_task(finger_json: str, k: int, points: list[tuple[float, float]], cancel: Any = None) -> list[dict[str, Any]]:
+    """One batch task: the rows of some ``(rho, omega)`` points of the grid."""
+    finger = Finger.model_validate_json(finger_json)
+    rows = []
+    for rho, omega in points:
+        f = finger.model_copy(update={"rho": rho, "omega": omega})
+        Finger.model_validate(f.model_dump())  # the grid's point must be a finger (rho > 1, 0 < omega < pi)
+        bad, total, classes = self_intersecting(f, k, cancel=cancel)
+        rows.append({"rho": rho, "omega": omega, "phalanges": k, "self_intersecting": bad, "configurations": total,
+                     "fraction": bad / total, "classes": classes})
+    return rows
+
+
+def grid_axis(text: str, what: str) -> list[float]:
+    """``A:B:N`` (N points from A to B) or one number."""
+    parts = text.split(":")
+    try:
+        if len(parts) == 1:
+            return [float(parts[0])]
+        if len(parts) == 3:
+            a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+            if n >= 1 and math.isfinite(a) and math.isfinite(b):
+                return [float(x) for x in np.linspace(a, b, n)]
+    except ValueError:
+        pass
+    raise ValueError(f"{what}: give A:B:N (N >= 1 points from A to B) or one number (got {text!r})")
+
+
+def tasks(finger: Finger, k: int, rhos: list[float], omegas: list[float]) -> list[Any]:
+    """One task per rho (its row of omegas): the grid in rho-major order."""
+    from .batch import Task
+
+    for rho in rhos:
+        for omega in omegas:
+            try:
+                Finger.model_validate({**finger.model_dump(), "rho": rho, "omega": omega})
+            except ValueError as exc:
+                raise ValueError(f"grid point rho = {rho:g}, omega = {omega:g}: not a finger ({exc})") from None
+    payload = finger.model_dump_json()
+    return [Task(f"rho-{i}", atlas_task, (payload, k, [(rho, om) for om in omegas]), weight=len(omegas))
+            for i, rho in enumerate(rhos)]
+
+
+def run_atlas(finger: Finger, k: int, rhos: list[float], omegas: list[float], output: str, **kw: Any) -> Any:
+    """The atlas as a batch job (:func:`planner.batch.run_job` options: workers, scheduler, resume)."""
+    from .batch import run_job
+
+    spec = {"finger": finger.model_dump(mode="json"), "phalanges": k, "rho": rhos, "omega": omegas}
+    return run_job("atlas", spec, tasks(finger, k, rhos, omegas), output,
+                   merge=lambda parts: [r for p in parts for r in p], unit="points",
+                   label=lambda r: "some self-intersect" if r["self_intersecting"] else "none self-intersect", **kw)
