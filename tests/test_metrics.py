@@ -42,7 +42,8 @@ def test_metrics_count_requests_plans_jobs_pools_and_restarts(tmp_path: Path) ->
     assert got[("grasp_planner_requests_total", (("endpoint", "/v1/plan"), ("method", "POST"), ("status", "200")))] == 1
     assert got[("grasp_planner_requests_total",
                 (("endpoint", "/v1/problems/{name}"), ("method", "GET"), ("status", "404")))] == 1
-    assert got[("grasp_planner_requests_total", (("endpoint", "(unrouted)"), ("method", "GET"), ("status", "404")))] == 1
+    unrouted = (("endpoint", "(unrouted)"), ("method", "GET"), ("status", "404"))
+    assert got[("grasp_planner_requests_total", unrouted)] == 1
     assert got[("grasp_planner_request_duration_seconds_count", (("endpoint", "/v1/plan"), ("method", "POST")))] == 1
     (plans,) = [v for (name, labels), v in got.items() if name == "grasp_planner_plans_total"
                 and dict(labels)["status"] == "optimal"]
