@@ -34,12 +34,17 @@ from .schema import Finger
 
 #: the atlas's K limit (4^16 configurations; SPEC: exact for K <= 16)
 MAX_PHALANGES = 16
+#: rows (children) per vectorised call of the search
+CHUNK = 1 << 16
 COLUMNS = ("rho", "omega", "phalanges", "self_intersecting", "configurations", "fraction", "classes")
 
 
 def self_intersecting(finger: Finger, k: int, cancel: Any = None) -> tuple[int, int, int]:
     """(self-intersecting configurations, ``4^k``, classes visited) of ``finger`` with ``k``
-    phalanges; ``cancel()`` True stops the search (:class:`planner.sweep.Cancelled`)."""
+    phalanges; ``cancel()`` True stops the search (:class:`planner.sweep.Cancelled`).
+
+    The search goes level by level (a level: the classes with ``d`` extended phalanges), every
+    child of a level at once, in chunks of :data:`CHUNK` rows: one vectorised rule call per chunk."""
     if not 1 <= k <= MAX_PHALANGES:
         raise ValueError(f"phalanges: the atlas takes 1 <= K <= {MAX_PHALANGES} (got {k})")
     f = finger.model_copy(update={"phalanges": k})
@@ -47,39 +52,47 @@ def self_intersecting(finger: Finger, k: int, cancel: Any = None) -> tuple[int, 
     dirs = direction_table(f, k)
     base = np.complex128(f.base_c)
     eps = meet_eps(f)
-    children = {j: tuple(np.array(x, dtype=np.int64) for x in zip(*[(e, c) for e in range(j + 1, k + 1)
-                                                                     for c in range(e - j + 1)], strict=True))
-                for j in range(k)}
+    # the children of a node whose last extended phalanx is j: (e, c, C(e - j, c))
+    children = {}
+    for j in range(k):
+        pairs = [(e, c, math.comb(e - j, c)) for e in range(j + 1, k + 1) for c in range(e - j + 1)]
+        children[j] = tuple(np.array(x, dtype=np.int64) for x in zip(*pairs, strict=True))
+    completions = np.array([4 ** (k - e) for e in range(k + 1)], dtype=np.int64)  # 4^16 fits int64
     count = 0
-    classes = 0
-    # a node: phalanges decided, orientation count, running sum of steps, segment ends, multiplicity
-    stack: list[tuple[int, int, np.complex128, list[complex], list[complex], int]] = [
-        (0, 0, np.complex128(0), [], [], 1)]
-    while stack:
-        j, m, acc, sa, sb, mult = stack.pop()
-        classes += 1
-        if j == k:
-            continue
-        if cancel is not None and classes % 4096 == 0 and cancel():
-            from .sweep import Cancelled
+    classes = 1  # the root
+    # a level: last extended phalanx, orientation count, running sum of steps, segments, multiplicity
+    level = (np.zeros(1, np.int64), np.zeros(1, np.int64), np.zeros(1, np.complex128),
+             np.zeros((1, 0), np.complex128), np.zeros((1, 0), np.complex128), np.ones(1, np.int64))
+    while level[0].size:
+        nxt: list[tuple[np.ndarray, ...]] = []
+        J, M, ACC, SA, SB, MULT = level
+        for j in np.unique(J).tolist():
+            if j == k:
+                continue  # every phalanx decided: a leaf
+            es, cs, ways = children[j]
+            at = np.nonzero(J == j)[0]
+            for lo in range(0, at.size, max(1, CHUNK // es.size)):
+                if cancel is not None and cancel():
+                    from .sweep import Cancelled
 
-            raise Cancelled("atlas search cancelled")
-        start = base + acc
-        # every child at once: the next extended phalanx e and its block's rotation count c
-        es, cs = children[j]
-        runs = acc + lengths[es - 1] * dirs[m + cs]
-        ends = base + runs
-        if sa:
-            bad = new_segment_meets(np.tile(np.array(sa), (len(es), 1)), np.tile(np.array(sb), (len(es), 1)),
-                                    np.full(len(es), start), ends, eps)
-        else:
-            bad = np.zeros(len(es), dtype=bool)
-        for e, c, run, end, cut in zip(es.tolist(), cs.tolist(), runs, ends.tolist(), bad.tolist(), strict=True):
-            ways = mult * math.comb(e - j, c)
-            if cut:
-                count += ways * 4 ** (k - e)  # every completion of this prefix self-intersects
-            else:
-                stack.append((e, m + c, run, sa + [complex(start)], sb + [end], ways))
+                    raise Cancelled("atlas search cancelled")
+                node = np.repeat(at[lo:lo + max(1, CHUNK // es.size)], es.size)
+                reps = node.size // es.size
+                e, c, w = np.tile(es, reps), np.tile(cs, reps), np.tile(ways, reps) * MULT[node]
+                acc = ACC[node]
+                run = acc + lengths[e - 1] * dirs[M[node] + c]  # junctions' operations, in order
+                start, end = base + acc, base + run
+                if SA.shape[1]:
+                    bad = new_segment_meets(SA[node], SB[node], start, end, eps)
+                else:
+                    bad = np.zeros(node.size, dtype=bool)
+                count += int(np.sum(w[bad] * completions[e[bad]]))  # every completion self-intersects
+                keep = ~bad
+                nxt.append((e[keep], M[node][keep] + c[keep], run[keep],
+                            np.concatenate([SA[node][keep], start[keep, None]], axis=1),
+                            np.concatenate([SB[node][keep], end[keep, None]], axis=1), w[keep]))
+        level = tuple(np.concatenate(parts) for parts in zip(*nxt, strict=True)) if nxt else (np.zeros(0),)
+        classes += int(level[0].size)
     return count, 4 ** k, classes
 
 
