@@ -36,7 +36,6 @@ from .schema import Finger
 MAX_PHALANGES = 16
 #: rows (children) per vectorised call of the search
 CHUNK = 1 << 16
-COLUMNS = ("rho", "omega", "phalanges", "self_intersecting", "configurations", "fraction", "classes")
 
 
 def self_intersecting(finger: Finger, k: int, cancel: Any = None) -> tuple[int, int, int]:
@@ -96,13 +95,17 @@ def self_intersecting(finger: Finger, k: int, cancel: Any = None) -> tuple[int, 
     return count, 4 ** k, classes
 
 
+def _at(finger: Finger, rho: float, omega: float) -> Finger:
+    """The finger at one grid point, validated (rho > 1, 0 < omega < pi)."""
+    return Finger.model_validate({**finger.model_dump(), "rho": rho, "omega": omega})
+
+
 def atlas_task(finger_json: str, k: int, points: list[tuple[float, float]], cancel: Any = None) -> list[dict[str, Any]]:
     """One batch task: the rows of some ``(rho, omega)`` points of the grid."""
     finger = Finger.model_validate_json(finger_json)
     rows = []
     for rho, omega in points:
-        f = finger.model_copy(update={"rho": rho, "omega": omega})
-        Finger.model_validate(f.model_dump())  # the grid's point must be a finger (rho > 1, 0 < omega < pi)
+        f = _at(finger, rho, omega)
         bad, total, classes = self_intersecting(f, k, cancel=cancel)
         rows.append({"rho": rho, "omega": omega, "phalanges": k, "self_intersecting": bad, "configurations": total,
                      "fraction": bad / total, "classes": classes})
@@ -131,7 +134,7 @@ def tasks(finger: Finger, k: int, rhos: list[float], omegas: list[float]) -> lis
     for rho in rhos:
         for omega in omegas:
             try:
-                Finger.model_validate({**finger.model_dump(), "rho": rho, "omega": omega})
+                _at(finger, rho, omega)
             except ValueError as exc:
                 raise ValueError(f"grid point rho = {rho:g}, omega = {omega:g}: not a finger ({exc})") from None
     payload = finger.model_dump_json()
