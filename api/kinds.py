@@ -4,17 +4,15 @@ A new kind is one new entry; the request models' ``kind`` and ``unit`` fields co
 
 from __future__ import annotations
 
-import copy
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from planner import batch
-from planner.schema import MAX_COORDINATE, Finger, Options, Problem, format_validation_error, shown
-from planner.sweep import FieldPathError, SweepSpec, set_field
+from planner.schema import MAX_COORDINATE, Finger, Problem, shown
+from planner.sweep import PointError, SweepSpec, axis_time_limits, check_ends
 
 if TYPE_CHECKING:
     from .config import Settings
@@ -111,49 +109,12 @@ def _sweep_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
         base = sweep.base()
     except ValueError as exc:
         raise SpecError(f"spec.{exc}") from None
-    # a path that leads nowhere, or to a field the problem does not have, would make every row
-    # an error: the grid's first and last points must be problems
-    limits = []
-    for end in (0, -1):
-        data = copy.deepcopy(base)
-        for i, axis in enumerate(sweep.axes):
-            try:
-                set_field(data, axis.field, axis.points()[end])
-            except FieldPathError as exc:
-                raise SpecError(f"spec.axes.{i}.field: {exc}") from None
-        try:
-            limits.append(Problem.model_validate(data).options.time_limit)
-        except ValidationError as exc:
-            raise SpecError(_point_error(sweep, exc, end)) from None
-    _within_budget(sweep.size, max(limits + _axis_time_limits(sweep)), settings)
+    try:
+        limits = [p.options.time_limit for p in check_ends(base, sweep.axes)]
+    except PointError as exc:
+        raise SpecError(f"spec.{exc}") from None
+    _within_budget(sweep.size, max(limits + axis_time_limits(sweep.axes)), settings)
     return sweep.model_dump(mode="json")
-
-
-def _axis_time_limits(sweep: SweepSpec) -> list[float]:
-    """The time limits the sweep's axes may set (``options.time_limit`` itself, or ``options``
-    whole: a dict without one has the default): the budget takes the longest for every point."""
-    out: list[float] = []
-    default = Options().time_limit
-    for axis in sweep.axes:
-        if axis.field == "options.time_limit":
-            values = [axis.linspace[0], axis.linspace[1]] if axis.linspace is not None else axis.values or []
-        elif axis.field == "options":
-            values = [v.get("time_limit", default) for v in axis.values or [] if isinstance(v, dict)]
-        else:
-            continue
-        out += [float(v) for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
-    return out
-
-
-def _point_error(sweep: SweepSpec, exc: ValidationError, end: int) -> str:
-    """``spec.axes.N.field: ...`` when the first error is at an axis's field (the axis's value does
-    not fit there, or the problem has no such field), else ``spec.problem.<field>: ...``."""
-    loc, _, msg = format_validation_error(exc).split("\n")[0].partition(": ")
-    point = "first" if end == 0 else "last"
-    for i, axis in enumerate(sweep.axes):
-        if loc == axis.field or loc.startswith(axis.field + ".") or axis.field.startswith(loc + "."):
-            return f"spec.axes.{i}.field: {axis.field} at the grid's {point} point: {msg}"
-    return f"spec.problem.{loc}: {msg} (at the grid's {point} point)"
 
 
 def _sweep_work(spec: dict[str, Any]) -> Work:

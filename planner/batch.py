@@ -126,13 +126,15 @@ class Summary:
     wall_time: float
     counts: dict[str, int] = field(default_factory=dict)
     cancelled: bool = False
+    #: what else the user should read (a design's evaluations file, its regime note)
+    notes: list[str] = field(default_factory=list)
 
     def lines(self) -> list[str]:
         by = ", ".join(f"{k}: {v}" for k, v in sorted(self.counts.items()))
         head = "cancelled" if self.cancelled else f"wrote {self.rows} rows to {self.output}"
         return [f"{head} in {self.wall_time:.1f} s on {self.workers} worker(s)",
                 f"tasks: {self.tasks} ({self.tasks_run} run, {self.tasks_resumed} resumed from parts)",
-                f"rows by status: {by}" if by else "rows by status: none"]
+                f"rows by status: {by}" if by else "rows by status: none", *self.notes]
 
 
 def spec_hash(kind: str, spec: Any) -> str:
@@ -295,71 +297,116 @@ def _row_label(row: dict[str, Any]) -> str:
     return str(row.get("status") or row.get("kind") or ("error" if row.get("error") else "none"))
 
 
+class Runner:
+    """One batch job's parts directory, progress bar and (started when first needed) Dask client,
+    for jobs that run their tasks in several rounds (a design search asks its trials in batches);
+    :func:`run_job` is one round. ``run(tasks)`` runs the tasks without a part and returns every
+    task's rows; ``finish(rows)`` writes the output and removes the parts. Use it as a context
+    manager: the client and the cluster close, the Ctrl-C handler is restored."""
+
+    def __init__(self, kind: str, spec: Any, output: str | os.PathLike[str], *, workers: int | None = None,
+                 scheduler: str | None = None, resume: bool = False, progress: bool | None = None,
+                 retries: int = 3, unit: str = "task", total: int = 0,
+                 on_part: Callable[[Task, list[dict[str, Any]]], None] | None = None) -> None:
+        self.t0 = time.monotonic()
+        self.kind = kind
+        self.output = output
+        self.fmt = _format(output)
+        self.pdir = parts_dir(output)
+        self.digest = spec_hash(kind, spec)
+        _prepare(self.pdir, kind, self.digest, resume)
+        self.workers, self.scheduler, self.retries, self.on_part = workers, scheduler, retries, on_part
+        if progress is None:
+            progress = sys.stderr.isatty()
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=total, unit=unit, disable=not progress, file=sys.stderr, dynamic_ncols=True, desc=kind)
+        self.tasks_seen: set[str] = set()
+        self.tasks_run = 0
+        self.tasks_resumed = 0
+        self.workers_used = 0
+        self.interrupted = threading.Event()
+        self._previous: Any = None
+        self.client: Any = None
+        self.cluster: Any = None
+
+    def __enter__(self) -> Runner:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def _start(self) -> None:
+        # Ctrl-C sets a flag that the loop looks at (a KeyboardInterrupt raised wherever the main
+        # thread happens to be, inside distributed's own waits, could be swallowed there)
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, lambda _sig, _frame: self.interrupted.set())
+        self.client, self.cluster = _client(self.workers, self.scheduler)
+        self.workers_used = len(self.client.scheduler_info().get("workers", {}))
+
+    def close(self) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+        if self.client is not None:
+            self.client.close()
+            self.client = None
+        if self.cluster is not None:
+            self.cluster.close()
+            self.cluster = None
+        self.bar.close()
+
+    def run(self, tasks: Sequence[Task]) -> list[list[dict[str, Any]]]:
+        """Run the tasks that have no part yet; every task's rows, in task order. Raises what a
+        task raised, ClusterLost, or KeyboardInterrupt after a cancellation (the parts stay)."""
+        new = [t for t in tasks if t.id not in self.tasks_seen]
+        self.tasks_seen.update(t.id for t in new)
+        done = {t.id for t in new if _part_path(self.pdir, t).exists()}
+        todo = [t for t in new if t.id not in done]
+        self.tasks_resumed += len(done)
+        self.bar.update(sum(t.weight for t in new if t.id in done))
+        if todo:
+            if self.client is None:
+                self._start()
+
+            def save(task: Task, rows: list[dict[str, Any]]) -> None:
+                _write_rows(_part_path(self.pdir, task), rows)
+                if self.on_part is not None:
+                    self.on_part(task, rows)
+                self.bar.update(task.weight)
+
+            try:
+                run_on_dask(self.client, todo, f"grasp-planner-cancel-{self.digest}-{uuid.uuid4().hex[:8]}",
+                            f"{self.kind}-{self.digest}", save, self.interrupted.is_set, retries=self.retries)
+            except TaskFailed as exc:
+                raise (exc.error or exc) from None  # what the task raised, as run in this process
+            self.tasks_run += len(todo)
+            self.workers_used = max(self.workers_used, len(self.client.scheduler_info().get("workers", {})))
+            if self.interrupted.is_set():
+                raise KeyboardInterrupt(f"{self.kind} cancelled; finished parts are in {self.pdir} "
+                                        "(run again with --resume)")
+        return [read_rows(_part_path(self.pdir, t)) for t in tasks]
+
+    def finish(self, rows: list[dict[str, Any]], label: Callable[[dict[str, Any]], str] | None = None) -> Summary:
+        """Write the output, remove the parts; what the job did."""
+        self.close()
+        _write_rows(Path(self.output), rows, self.fmt)
+        shutil.rmtree(self.pdir, ignore_errors=True)
+        counts = Counter((label or _row_label)(r) for r in rows)
+        return Summary(str(self.output), len(rows), len(self.tasks_seen), self.tasks_run, self.tasks_resumed,
+                       self.workers_used, time.monotonic() - self.t0, dict(counts))
+
+
 def run_job(kind: str, spec: Any, tasks: Sequence[Task], output: str | os.PathLike[str], *,
             merge: Callable[[list[list[dict[str, Any]]]], list[dict[str, Any]]],
-            workers: int | None = None, scheduler: str | None = None, resume: bool = False,
-            progress: bool | None = None, retries: int = 3, unit: str = "task",
-            on_part: Callable[[Task, list[dict[str, Any]]], None] | None = None,
-            label: Callable[[dict[str, Any]], str] | None = None) -> Summary:
+            label: Callable[[dict[str, Any]], str] | None = None, **kw: Any) -> Summary:
     """Run ``tasks`` on Dask and write the merged rows to ``output`` (see the module docstring).
 
     ``merge`` turns the per-task row lists (in task order) into the final rows; ``label(row)``
-    what the summary counts rows by (default: their status, or kind). ``progress``:
-    a tqdm bar on stderr (default: when stderr is a terminal) counting ``unit``s (task weights).
+    what the summary counts rows by (default: their status, or kind). ``kw``: :class:`Runner`'s
+    (``workers``, ``scheduler``, ``resume``, ``progress``: a tqdm bar on stderr, default when
+    stderr is a terminal, counting ``unit``s, the task weights; ``retries``, ``on_part``).
     Raises what a task raised, ClusterLost, or KeyboardInterrupt after a cancellation (the
     finished parts are kept)."""
-    t0 = time.monotonic()
-    fmt = _format(output)
-    pdir = parts_dir(output)
-    digest = spec_hash(kind, spec)
-    _prepare(pdir, kind, digest, resume)
-    done = {t.id for t in tasks if _part_path(pdir, t).exists()}
-    todo = [t for t in tasks if t.id not in done]
-    total_weight = sum(t.weight for t in tasks)
-    if progress is None:
-        progress = sys.stderr.isatty()
-    from tqdm import tqdm
-
-    bar = tqdm(total=total_weight, initial=sum(t.weight for t in tasks if t.id in done), unit=unit,
-               disable=not progress, file=sys.stderr, dynamic_ncols=True, desc=kind)
-    workers_used = 0
-    cancelled = False
-    if todo:
-        # Ctrl-C sets a flag that the loop looks at (a KeyboardInterrupt raised wherever the main
-        # thread happens to be, inside distributed's own waits, could be swallowed there)
-        interrupted = threading.Event()
-        previous = None
-        if threading.current_thread() is threading.main_thread():
-            previous = signal.signal(signal.SIGINT, lambda _sig, _frame: interrupted.set())
-        client, cluster = _client(workers, scheduler)
-
-        def save(task: Task, rows: list[dict[str, Any]]) -> None:
-            _write_rows(_part_path(pdir, task), rows)
-            if on_part is not None:
-                on_part(task, rows)
-            bar.update(task.weight)
-
-        try:
-            workers_used = len(client.scheduler_info().get("workers", {}))
-            run_on_dask(client, todo, f"grasp-planner-cancel-{digest}-{uuid.uuid4().hex[:8]}", f"{kind}-{digest}",
-                        save, interrupted.is_set, retries=retries)
-            cancelled = interrupted.is_set()
-            workers_used = max(workers_used, len(client.scheduler_info().get("workers", {})))
-        except TaskFailed as exc:
-            raise (exc.error or exc) from None  # what the task raised, as run in this process
-        finally:
-            if previous is not None:
-                signal.signal(signal.SIGINT, previous)
-            client.close()
-            if cluster is not None:
-                cluster.close()
-    bar.close()
-    if cancelled:
-        raise KeyboardInterrupt(f"{kind} cancelled; finished parts are in {pdir} (run again with --resume)")
-    per_task = [read_rows(_part_path(pdir, t)) for t in tasks]
-    rows = merge(per_task)
-    _write_rows(Path(output), rows, fmt)
-    shutil.rmtree(pdir, ignore_errors=True)
-    counts = Counter((label or _row_label)(r) for r in rows)
-    return Summary(str(output), len(rows), len(tasks), len(todo), len(done), workers_used,
-                   time.monotonic() - t0, dict(counts), cancelled)
+    with Runner(kind, spec, output, total=sum(t.weight for t in tasks), **kw) as runner:
+        return runner.finish(merge(runner.run(tasks)), label)

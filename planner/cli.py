@@ -228,9 +228,13 @@ def _run_batch(run, what: str) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import parse_sweep, run_sweep
+    from .sweep import check_ends, parse_sweep, run_sweep
 
     spec = _validated(parse_sweep, _read_json(args.file, "sweep"), "sweep")
+    try:
+        check_ends(spec.base(), spec.axes)  # a path that leads nowhere: every row would be an error
+    except ValueError as exc:
+        raise BadInput(f"sweep: {exc}") from None
     kw = _batch_kw(args)
     return _run_batch(lambda: run_sweep(spec, args.output, **kw), "sweep")
 
@@ -243,6 +247,18 @@ def cmd_catalog(args: argparse.Namespace) -> int:
         raise BadInput(f"--phalanges: the catalog takes 1 <= K <= {MAX_PHALANGES} (got {args.phalanges})")
     kw = _batch_kw(args)
     return _run_batch(lambda: run_catalog(finger, args.phalanges, args.output, **kw), "catalog")
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from .design import check, parse_design, run_design
+
+    spec = _validated(parse_design, _read_json(args.file, "design"), "design")
+    try:
+        check(spec)  # the problem, the axes' ends and the targets, before any cluster starts
+    except ValueError as exc:
+        raise BadInput(f"design: {exc}") from None
+    kw = _batch_kw(args)
+    return _run_batch(lambda: run_design(spec, args.output, **kw), "design")
 
 
 def cmd_atlas(args: argparse.Namespace) -> int:
@@ -335,6 +351,16 @@ def build_parser() -> argparse.ArgumentParser:
     ca.add_argument("--phalanges", "-K", type=int, required=True, metavar="K")
     _batch_args(ca)
     ca.set_defaults(func=cmd_catalog)
+
+    de = sub.add_parser("design", help="score many hands on a set of target objects: exact coverage, quality, "
+                                       "actuators and the Pareto front (docs/contract.md, hand design), on Dask",
+                        description="Every design (a grid point of the axes over the hand, or an Optuna trial) "
+                                    "planned against every target. Writes the designs table to OUT and the "
+                                    "evaluations table beside it (OUT.evaluations.parquet); "
+                                    "`grasp-planner render OUT.parquet` draws the front.")
+    de.add_argument("file", help='design JSON: {"problem", "axes", "targets", "options", "min_epsilon", "search"}')
+    _batch_args(de)
+    de.set_defaults(func=cmd_design)
 
     at = sub.add_parser("atlas", help="the exact fraction of a finger's 4^K configurations that self-intersect, "
                                       "over a (rho, omega) grid, on Dask",

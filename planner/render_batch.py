@@ -9,6 +9,8 @@
   scale, over the finger's base (a square at the origin of its frame, ``x_0``); the
   self-similar structure shows as nested copies. Elements ``<circle class="catalog-circle">``,
   ``<path class="catalog-family">``.
+* :func:`design_svg`: a designs table (hand design) as coverage against actuators, coloured by
+  ``epsilon_min``, with the Pareto front drawn and labelled.
 * :func:`atlas_svg`: the self-intersection atlas, one cell per ``(rho, omega)`` (rho across,
   omega up), coloured by the fraction of configurations that self-intersect (white 0, then a
   sequential scale to dark red at the table's largest), with the exact zero cells outlined,
@@ -229,8 +231,116 @@ def atlas_svg(rows: list[dict[str, Any]], title: str = "atlas") -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+def _ramp(t: float) -> str:
+    """0 -> purple, 1 -> yellow (the catalog's viridis-like ramp, linear in t)."""
+    return _radius_colour(math.exp(min(max(t, 0.0), 1.0)), 1.0, math.e)
+
+
+DESIGN_FIXED = ("design", "fingers", "actuators", "coverage", "proven", "epsilon_min", "epsilon_mean",
+                "self_intersecting", "pareto", "error")
+
+
+def design_label(row: dict[str, Any], axes: list[str]) -> str:
+    """A design's axis values, short: ``rho=2, phalanges=5``."""
+    return ", ".join(f"{a.rsplit('.', 1)[-1]}={_label(row[a])}" for a in axes)
+
+
+def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
+    """The designs table: coverage against actuators, epsilon_min as colour (grey: no covered
+    target), the Pareto front drawn as a staircase through its designs, each labelled with its
+    axis values. Points are ``<circle class="design-point" data-design=... data-pareto=...>``."""
+    good = [r for r in rows if not r.get("error") and r.get("actuators") is not None]
+    if not good:
+        raise ValueError("the designs table has no design without an error: nothing to draw")
+    axes = [k for k in rows[0] if k not in DESIGN_FIXED]
+    acts = [int(r["actuators"]) for r in good]
+    pad = max(1.0, 0.06 * (max(acts) - min(acts)))  # points on the frame's edge keep their labels inside
+    a0, a1 = min(acts) - pad, max(acts) + pad
+    eps = [float(r["epsilon_min"]) for r in good if r["epsilon_min"] is not None]
+    e0, e1 = (min(eps), max(eps)) if eps else (0.0, 1.0)
+    left, top, pw, ph = 70.0, 50.0, 560.0, 360.0
+    width, height = left + pw + 230, top + ph + 60
+    root = _svg(width, height, title)
+    n_front = sum(bool(r["pareto"]) for r in good)
+    _text(root, left, 24, f"{title}: {len(rows)} designs, {n_front} on the Pareto front "
+          "(coverage up, actuators down, epsilon_min up)", **{"font-size": "14", "font-weight": "bold"})
+
+    def pt(a: float, c: float) -> tuple[float, float]:
+        return left + (a - a0) / (a1 - a0) * pw, top + (1.0 - c) * ph
+
+    ET.SubElement(root, "rect", {"x": f"{left:.1f}", "y": f"{top:.1f}", "width": f"{pw:.1f}", "height": f"{ph:.1f}",
+                                 "fill": "none", "stroke": "#616161"})
+    for c in (0.0, 0.25, 0.5, 0.75, 1.0):
+        _, y = pt(a0, c)
+        ET.SubElement(root, "line", {"x1": f"{left:.1f}", "x2": f"{left + pw:.1f}", "y1": f"{y:.1f}", "y2": f"{y:.1f}",
+                                     "stroke": "#eeeeee"})
+        _text(root, left - 6, y + 4, f"{c:.0%}", **{"text-anchor": "end"})
+    ticks = sorted(set(acts))
+    step = max(1, len(ticks) // 10)
+    for a in ticks[::step]:
+        x, _ = pt(a, 0.0)
+        _text(root, x, top + ph + 16, str(a), **{"text-anchor": "middle"})
+    _text(root, left + pw / 2, top + ph + 38, "actuators (2 x phalanges over all fingers)", **{"text-anchor": "middle"})
+    _text(root, 16, top + ph / 2, "coverage (targets grasped)", transform=f"rotate(-90 16 {top + ph / 2:.1f})",
+          **{"text-anchor": "middle"})
+    front = sorted((r for r in good if r["pareto"]), key=lambda r: (int(r["actuators"]), -float(r["coverage"])))
+    if front:  # the staircase: the best coverage reachable with at most so many actuators
+        d, best = "", -1.0
+        for r in front:
+            x, y = pt(int(r["actuators"]), float(r["coverage"]))
+            if best < 0:
+                d = f"M{x:.1f},{y:.1f}"
+            elif float(r["coverage"]) > best:
+                d += f"L{x:.1f},{pt(0, best)[1]:.1f}L{x:.1f},{y:.1f}"
+            best = max(best, float(r["coverage"]))
+        d += f"L{left + pw:.1f},{pt(0, best)[1]:.1f}"
+        ET.SubElement(root, "path", {"class": "pareto-front", "d": d, "fill": "none", "stroke": "#d81b60",
+                                     "stroke-width": "1.5", "stroke-dasharray": "5,3"})
+    placed: list[tuple[float, float]] = []
+    for r in sorted(good, key=lambda r: bool(r["pareto"])):  # the front on top
+        x, y = pt(int(r["actuators"]), float(r["coverage"]))
+        e = r["epsilon_min"]
+        fill = "#9e9e9e" if e is None else _ramp(0.5 if e1 <= e0 else (float(e) - e0) / (e1 - e0))
+        attrs = {"class": "design-point", "data-design": str(r["design"]),
+                 "data-pareto": str(bool(r["pareto"])).lower(), "cx": f"{x:.1f}", "cy": f"{y:.1f}",
+                 "r": "6" if r["pareto"] else "4", "fill": fill,
+                 "stroke": "#d81b60" if r["pareto"] else "#ffffff", "stroke-width": "2" if r["pareto"] else "0.5"}
+        dot = ET.SubElement(root, "circle", attrs)
+        ET.SubElement(dot, "title").text = (f"design {r['design']} ({design_label(r, axes)}): coverage "
+                                            f"{float(r['coverage']):.0%}, {r['actuators']} actuators, epsilon_min "
+                                            f"{'none' if e is None else f'{float(e):.3g}'}")
+        if r["pareto"]:
+            ly = y - 10
+            while any(abs(ly - py) < 13 and abs(x - px) < 150 for px, py in placed):
+                ly += 14  # labels of the front do not overlap
+            placed.append((x, ly))
+            _text(root, x + 8, ly, f"#{r['design']} {design_label(r, axes)}", **{"font-size": "11",
+                                                                                 "class": "pareto-label"})
+    lx = left + pw + 30
+    _text(root, lx, top + 4, "epsilon_min")
+    for n in range(11):
+        ET.SubElement(root, "rect", {"x": f"{lx:.1f}", "y": f"{top + 232 - 20 * (n + 1):.1f}", "width": "16",
+                                     "height": "20", "fill": _ramp(n / 10)})
+    _text(root, lx + 22, top + 230, f"{e0:.3g}")
+    _text(root, lx + 22, top + 26, f"{e1:.3g}")
+    for n, (shape, label) in enumerate((({"r": "5", "fill": "#9e9e9e"}, "nothing covered"),
+                                        ({"r": "6", "fill": "#ffffff", "stroke": "#d81b60", "stroke-width": "2"},
+                                         "on the Pareto front"))):
+        ET.SubElement(root, "circle", {"cx": f"{lx + 8:.1f}", "cy": f"{top + 256 + 24 * n:.1f}", **shape})
+        _text(root, lx + 22, top + 260 + 24 * n, label)
+    ET.SubElement(root, "path", {"d": f"M{lx:.1f},{top + 304:.1f}h16", "stroke": "#d81b60", "stroke-width": "1.5",
+                                 "stroke-dasharray": "5,3"})
+    _text(root, lx + 22, top + 308, "the front")
+    errors = len(rows) - len(good)
+    if errors:
+        _text(root, lx, top + 334, f"{errors} design(s) with an error (not drawn)")
+    return ET.tostring(root, encoding="unicode")
+
+
 def table_svg(rows: list[dict[str, Any]], title: str) -> str:
-    """A sweep, a catalog or an atlas table, whichever it is."""
+    """A sweep, a catalog, an atlas or a designs table, whichever it is."""
+    if rows and "pareto" in rows[0] and "coverage" in rows[0]:
+        return design_svg(rows, title)
     if rows and "kind" in rows[0]:
         return catalog_svg(rows, title)
     if rows and "self_intersecting" in rows[0] and "configurations" in rows[0]:

@@ -89,19 +89,25 @@ class SweepSpec(BaseModel):
 
     def base(self) -> dict[str, Any]:
         """The base problem with the sweep's option overrides."""
-        if isinstance(self.problem, str):
-            import problems
+        return base_problem(self.problem, self.options)
 
-            try:
-                data = problems.load(self.problem)
-            except KeyError:
-                raise ValueError(f"problem: no bundled problem named {shown(self.problem)} "
-                                 f"(one of {', '.join(problems.names())})") from None
-        else:
-            data = copy.deepcopy(self.problem)
-        data.pop("expected", None)
-        data["options"] = {**(data.get("options") or {}), **self.options}
-        return data
+
+def base_problem(problem: dict[str, Any] | str, options: dict[str, Any]) -> dict[str, Any]:
+    """A spec's base problem (an object, or a bundled name: ``ValueError`` ``problem: ...`` when
+    there is none) without its ``expected`` answer, with ``options`` over its own options."""
+    if isinstance(problem, str):
+        import problems
+
+        try:
+            data = problems.load(problem)
+        except KeyError:
+            raise ValueError(f"problem: no bundled problem named {shown(problem)} "
+                             f"(one of {', '.join(problems.names())})") from None
+    else:
+        data = copy.deepcopy(problem)
+    data.pop("expected", None)
+    data["options"] = {**(data.get("options") or {}), **options}
+    return data
 
 
 def parse_sweep(data: SweepSpec | dict[str, Any]) -> SweepSpec:
@@ -163,8 +169,88 @@ def set_field(data: Any, path: str, value: Any) -> None:
     walk(data, 0, "")
 
 
+class PointError(ValueError):
+    """A grid whose first or last point is not a problem: the message is ``axes.N.field: rule``
+    (the axis that makes it so) or ``problem.<field>: rule``."""
+
+
+def check_ends(base: dict[str, Any], axes: list[Axis], *, prefix: str = "axes", problem: str = "problem",
+               validate: Any = None) -> list[Any]:
+    """The grid's first and last points made and validated (``validate``, default a
+    :class:`~planner.schema.Problem`), returned; raises :class:`PointError`. A path that leads
+    nowhere, or a value that does not fit its field, would make every row an error: a sweep (and a
+    design) refuses it before anything runs. ``prefix`` and ``problem`` name the spec's fields in
+    the message."""
+    from .schema import Problem
+
+    validate = validate or Problem.model_validate
+    out = []
+    for end in (0, -1):
+        data = copy.deepcopy(base)
+        for i, axis in enumerate(axes):
+            try:
+                set_field(data, axis.field, axis.points()[end])
+            except FieldPathError as exc:
+                raise PointError(f"{prefix}.{i}.field: {exc}") from None
+        try:
+            out.append(validate(data))
+        except ValidationError as exc:
+            raise PointError(_point_error(axes, exc, end, prefix, problem)) from None
+    return out
+
+
+def _point_error(axes: list[Axis], exc: ValidationError, end: int, prefix: str, problem: str) -> str:
+    """``axes.N.field: ...`` when the first error is at an axis's field (the axis's value does
+    not fit there, or the problem has no such field), else ``problem.<field>: ...``."""
+    loc, _, msg = format_validation_error(exc).split("\n")[0].partition(": ")
+    point = "first" if end == 0 else "last"
+    for i, axis in enumerate(axes):
+        if loc == axis.field or loc.startswith(axis.field + ".") or axis.field.startswith(loc + "."):
+            return f"{prefix}.{i}.field: {axis.field} at the grid's {point} point: {msg}"
+    return f"{problem}.{loc}: {msg} (at the grid's {point} point)"
+
+
+def axis_time_limits(axes: list[Axis]) -> list[float]:
+    """The time limits the axes may set (``options.time_limit`` itself, or ``options`` whole: a
+    dict without one has the default): a budget takes the longest for every point."""
+    from .schema import Options
+
+    out: list[float] = []
+    default = Options().time_limit
+    for axis in axes:
+        if axis.field == "options.time_limit":
+            values = [axis.linspace[0], axis.linspace[1]] if axis.linspace is not None else axis.values or []
+        elif axis.field == "options":
+            values = [v.get("time_limit", default) for v in axis.values or [] if isinstance(v, dict)]
+        else:
+            continue
+        out += [float(v) for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
+    return out
+
+
 def _cell(value: Any) -> Any:
     return json.dumps(value) if isinstance(value, (list, dict)) else value
+
+
+def result_cells(result: Any) -> dict[str, Any]:
+    """A plan result's cells of a row (docs/contract.md, batch work): ``status``, ``method``,
+    ``wall_time``, and of its first grasp ``margin``, ``epsilon_l1``, ``extended_phalanges`` and
+    ``grasp`` (JSON text of its controls and forces)."""
+    cells: dict[str, Any] = {"status": str(result.status), "method": result.method, "wall_time": result.wall_time,
+                             "margin": None, "epsilon_l1": None, "extended_phalanges": None, "grasp": None}
+    if result.grasps:
+        g = result.grasps[0]
+        cells["margin"] = g.margin
+        cells["epsilon_l1"] = g.quality.get("epsilon_l1")
+        cells["extended_phalanges"] = g.phalanges
+        gd = g.to_dict()
+        cells["grasp"] = json.dumps({"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha", "tangential")}
+                                                 for f in gd["fingers"]]})
+    return cells
+
+
+EMPTY = {"status": None, "method": None, "wall_time": None, "margin": None, "epsilon_l1": None,
+         "extended_phalanges": None, "grasp": None, "error": None}
 
 
 def run_point(spec: SweepSpec, index: int, base: dict[str, Any] | None = None,
@@ -177,8 +263,7 @@ def run_point(spec: SweepSpec, index: int, base: dict[str, Any] | None = None,
     row: dict[str, Any] = {"point": index}
     for axis, v in zip(spec.axes, values, strict=True):
         row[axis.field] = _cell(v)
-    row.update({"status": None, "method": None, "wall_time": None, "margin": None, "epsilon_l1": None,
-                "extended_phalanges": None, "grasp": None, "error": None})
+    row.update(EMPTY)
     data = copy.deepcopy(base if base is not None else spec.base())
     try:
         for axis, v in zip(spec.axes, values, strict=True):
@@ -192,17 +277,7 @@ def run_point(spec: SweepSpec, index: int, base: dict[str, Any] | None = None,
         return row
     if cancel is not None and cancel():
         raise Cancelled(f"cancelled at point {index}")
-    row["status"] = str(result.status)
-    row["method"] = result.method
-    row["wall_time"] = result.wall_time
-    if result.grasps:
-        g = result.grasps[0]
-        row["margin"] = g.margin
-        row["epsilon_l1"] = g.quality.get("epsilon_l1")
-        row["extended_phalanges"] = g.phalanges
-        gd = g.to_dict()
-        row["grasp"] = json.dumps({"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha", "tangential")}
-                                               for f in gd["fingers"]]})
+    row.update(result_cells(result))
     return row
 
 
@@ -254,5 +329,5 @@ def run_sweep(spec: SweepSpec | dict[str, Any], output: str, **kw: Any):
     from .batch import run_job
 
     spec = parse_sweep(spec)
-    spec.base()  # a missing bundled problem fails here, before any cluster starts
+    check_ends(spec.base(), spec.axes)  # a missing bundled problem or a path to nowhere fails here, before any cluster
     return run_job("sweep", spec.model_dump(mode="json"), tasks(spec), output, merge=merge, unit="point", **kw)

@@ -108,7 +108,7 @@ def _strip(rows):
 def test_cluster_runs_give_the_local_rows(cluster, tmp_path):
     sweep = {"problem": "primary_2pi3_rho2", "options": {"time_limit": 10},
              "axes": [{"field": "object.radius", "linspace": [0.06, 0.08, 4]},
-                      {"field": "hand.fingers.0.rho", "values": [0.5, 2.0, 2.2]}]}
+                      {"field": "hand.fingers.0.rho", "values": [2.0, 0.5, 2.2]}]}
     path = tmp_path / "s.json"
     path.write_text(json.dumps(sweep))
     assert main(["sweep", str(path), "-o", str(tmp_path / "remote.parquet"), "--scheduler", cluster.address]) == 0

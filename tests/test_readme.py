@@ -84,7 +84,9 @@ def test_batch_example(tmp_path):
     from planner.batch import read_rows
 
     sweep = read_rows(tmp_path / "sweep.parquet")
-    assert len(sweep) == 10 and sum(r["error"] is not None for r in sweep) == 5
+    assert len(sweep) == 15 and sum(r["error"] is not None for r in sweep) == 5
+    # soft contacts (tolerance 1e-3): the primary circle of rho = 2 and radii within about 1e-3 of it
+    assert sorted(r["object.radius"] for r in sweep if r["status"] == "optimal") == [0.0712, 0.0717, 0.0722, 0.0727]
     cat = read_rows(tmp_path / "catalog.csv")
     assert sum(r["kind"] == "circle" for r in cat) == 60 and sum(r["kind"] == "family" for r in cat) == 19
     assert (tmp_path / "catalog.svg").read_text().startswith("<svg")

@@ -99,10 +99,10 @@ def test_a_sweep_over_shape_fields(tmp_path):
     assert rows[0]["status"] == "optimal"  # the square itself
     assert rows[1]["status"] == "infeasible"  # moved half its width: the right finger enters it
     ellipse = {"problem": "ellipse_two_fingers", "options": {"time_limit": 10},
-               "axes": [{"field": "object.semi_axes.1", "values": [0.6, 0.55, -1.0]}]}
+               "axes": [{"field": "object.semi_axes.1", "values": [0.6, -1.0, 0.55]}]}
     path.write_text(json.dumps(ellipse))
     assert main(["sweep", str(path), "-o", str(out), "--workers", "1"]) == 0
     rows = read_rows(out)
     assert rows[0]["status"] == "optimal"
-    assert rows[1]["status"] == "infeasible"  # the fingers no longer touch it
-    assert rows[2]["error"] and "object.semi_axes" in rows[2]["error"]  # an error row, not a crash
+    assert rows[1]["error"] and "object.semi_axes" in rows[1]["error"]  # an error row, not a crash
+    assert rows[2]["status"] == "infeasible"  # the fingers no longer touch it
