@@ -260,11 +260,13 @@ class PlannerClient:
                 raise TimeoutError(f"job {job_id} still {job.status} after {timeout:g} s")
             time.sleep(poll if end is None else max(0.0, min(poll, end - time.monotonic())))
 
-    def result(self, job_id: str, offset: int = 0, limit: int | None = None) -> Any:
-        """A done job's result: a plan job's result as :class:`PlanResponse`; a sweep's or a
-        catalog's rows (dicts), all of them (fetched page by page) unless ``limit``."""
+    def result(self, job_id: str, offset: int = 0, limit: int | None = None, table: str | None = None) -> Any:
+        """A done job's result: a plan job's result as :class:`PlanResponse`; a sweep's, a
+        catalog's or a design's rows (dicts), all of them (fetched page by page) unless ``limit``;
+        ``table``: a design job's ``designs`` (the default) or ``evaluations``."""
         path = f"/v1/jobs/{quote(job_id, safe='')}/result"
-        response = self._request("GET", path, params={"offset": offset, **({"limit": limit} if limit else {})},
+        extra = {"table": table} if table else {}
+        response = self._request("GET", path, params={"offset": offset, **({"limit": limit} if limit else {}), **extra},
                                   headers={"Accept": "application/json, application/x-ndjson"})
         if response.status_code >= 400:
             raise self._error(response)
@@ -273,11 +275,12 @@ class PlannerClient:
         rows = [json.loads(line) for line in response.text.splitlines() if line.strip()]
         if limit is not None:
             return rows
-        return rows + list(self._pages(path, offset + len(rows), int(response.headers.get("X-Total-Count", 0))))
+        return rows + list(self._pages(path, offset + len(rows), int(response.headers.get("X-Total-Count", 0)), extra))
 
-    def _pages(self, path: str, offset: int, total: int) -> Iterator[dict[str, Any]]:
+    def _pages(self, path: str, offset: int, total: int, extra: dict[str, str]) -> Iterator[dict[str, Any]]:
         while offset < total:
-            response = self._request("GET", path, params={"offset": offset}, headers={"Accept": "application/x-ndjson"})
+            response = self._request("GET", path, params={"offset": offset, **extra},
+                                      headers={"Accept": "application/x-ndjson"})
             if response.status_code >= 400:
                 raise self._error(response)
             page = [json.loads(line) for line in response.text.splitlines() if line.strip()]
@@ -286,9 +289,11 @@ class PlannerClient:
             yield from page
             offset += len(page)
 
-    def result_parquet(self, job_id: str) -> bytes:
-        """A done sweep's or catalog's table as Parquet bytes (``pyarrow.parquet.read_table(io.BytesIO(b))``)."""
+    def result_parquet(self, job_id: str, table: str | None = None) -> bytes:
+        """A done sweep's, catalog's or design's table (``table``: a design job's ``designs`` or
+        ``evaluations``) as Parquet bytes (``pyarrow.parquet.read_table(io.BytesIO(b))``)."""
         response = self._request("GET", f"/v1/jobs/{quote(job_id, safe='')}/result",
+                                  params={"table": table} if table else {},
                                   headers={"Accept": "application/vnd.apache.parquet"})
         if response.status_code >= 400:
             raise self._error(response)

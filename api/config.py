@@ -13,6 +13,7 @@ from pydantic_core import PydanticUseDefault
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from planner.catalog import MAX_PHALANGES as CATALOG_MAX_K
+from planner.design import MAX_EVALUATIONS as DESIGN_MAX_EVALUATIONS
 from planner.schema import MAX_TIME_LIMIT_S
 from planner.sweep import MAX_POINTS as SWEEP_MAX_POINTS
 from planner.verify import MAX_WORK as MAX_VERIFY_WORK
@@ -87,6 +88,8 @@ class Settings(BaseSettings):
     max_running_per_owner: int = Field(default=2, ge=1, le=1024,
                                        description="jobs of one token name (or, without tokens, of everyone) that "
                                                    "run at once across the processes on the store; the others wait")
+    max_design_evaluations: int = Field(default=20_000, ge=1, le=DESIGN_MAX_EVALUATIONS,
+                                        description="designs x targets of a design job (422 beyond)")
     max_catalog_k: int = Field(default=10, ge=1, le=CATALOG_MAX_K,
                                description="largest K of a catalog job (422 beyond)")
     job_ttl: float = Field(default=7 * 24 * 3600.0, ge=0.0, le=10 * 365 * 24 * 3600.0,

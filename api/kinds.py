@@ -55,6 +55,15 @@ class JobKind:
     table: bool
     #: the OpenAPI example of ``POST /v1/jobs``: {"summary", "spec"}
     example: dict[str, Any]
+    #: a result of several tables stored one after the other: for a spec and the stored row count,
+    #: each table's name -> (first row, rows), the first the default; None: one table
+    tables: Callable[[dict[str, Any], int], dict[str, tuple[int, int]]] | None = None
+
+    def sections(self, spec: dict[str, Any] | None, rows: int) -> dict[str, tuple[int, int]]:
+        """The result's tables: name -> (first row, rows); one table is ``{"rows": (0, rows)}``."""
+        if self.tables is None or spec is None:
+            return {"rows": (0, rows)}
+        return self.tables(spec, rows)
 
 
 class CatalogSpec(BaseModel):
@@ -140,6 +149,47 @@ def _catalog_work(spec: dict[str, Any]) -> Work:
     return Work(catalog.tasks(finger, k), lambda parts: catalog.merge(parts, size))
 
 
+def _design_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
+    from planner.design import DesignSpec, check
+
+    design = DesignSpec.model_validate(spec)
+    if design.search is not None:
+        raise SpecError("spec.search: the service runs a design's grid; a search (Optuna asks its trials as the "
+                        "told ones finish) runs with the CLI, `grasp-planner design`")
+    n = design.design_count * design.target_count
+    if n > settings.max_design_evaluations:
+        raise SpecError(f"spec.targets: {design.design_count} designs x {design.target_count} targets are {n} "
+                        f"evaluations, more than this server's limit of {settings.max_design_evaluations} "
+                        "(GRASP_PLANNER_MAX_DESIGN_EVALUATIONS)")
+    try:
+        ends = check(design)
+    except ValueError as exc:
+        raise SpecError(f"spec.{exc}") from None
+    limits = [p.options.time_limit for p in ends] + axis_time_limits(list(design.axes))  # type: ignore[arg-type]
+    _within_budget(n, max(limits), settings)
+    return design.model_dump(mode="json")
+
+
+def _design_work(spec: dict[str, Any]) -> Work:
+    from planner import design
+
+    d = design.parse_design(spec)
+    designs = design.grid_designs(d)
+
+    def merge(parts: list[Rows]) -> Rows:
+        evaluations, fractions = design.split(parts)
+        return design.design_rows(d, designs, evaluations, fractions) + evaluations
+
+    return Work(design.tasks(d, designs), merge)
+
+
+def _design_tables(spec: dict[str, Any], rows: int) -> dict[str, tuple[int, int]]:
+    from planner.design import parse_design
+
+    n = parse_design(spec).design_count
+    return {"designs": (0, n), "evaluations": (n, rows - n)}
+
+
 _OMEGA = 2.0943951023931953  # 2 pi / 3
 _FINGER = {"name": "f", "rho": 2.0, "omega": _OMEGA}
 
@@ -156,6 +206,15 @@ KINDS: dict[str, JobKind] = {k.name: k for k in (
     JobKind("catalog", _catalog_spec, _catalog_work, unit="tasks", table=True, example={
         "summary": "every circle a K = 5 finger (rho 2, omega 2 pi / 3) grasps",
         "spec": {"finger": {**_FINGER, "phalanges": 5}, "phalanges": 5}}),
+    JobKind("design", _design_spec, _design_work, unit="evaluations", table=True, tables=_design_tables, example={
+        "summary": "4 one-finger designs (rho x K) scored on 6 freely placed circle radii",
+        "spec": {"problem": {"hand": {"fingers": [{**_FINGER, "phalanges": 5}]},
+                             "object": {"shape": "circle", "center": [0.0, 1.0], "radius": 0.1}},
+                 "axes": [{"field": "hand.fingers.0.rho", "values": [1.5, 2.0]},
+                          {"field": "hand.fingers.0.phalanges", "values": [4, 5]}],
+                 "targets": {"object": {"shape": "circle", "radius": 0.1, "place": "free",
+                                        "radius_tolerance": 0.01},
+                             "axes": [{"field": "radius", "linspace": [0.05, 0.3, 6]}]}}}),
 )}
 #: the kinds' names and their progress units (the request and response models' Literal types)
 NAMES = tuple(KINDS)

@@ -59,8 +59,11 @@ def media(accept: str, offered: tuple[str, ...]) -> str | None:
     return best[2] if best else None
 
 
-async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: int, limit: int | None) -> Response:
-    """The result of the done ``job`` as the Accept header asks (406 if it refuses every type)."""
+async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: int, limit: int | None,
+                   table: str | None = None) -> Response:
+    """The result of the done ``job`` as the Accept header asks (406 if it refuses every type);
+    ``table``: which of a result's tables (a design job's ``designs`` or ``evaluations``), 422 if
+    it has no such table."""
     job_id, kind = job["id"], job_kind(job["kind"])
     types = TABLE_TYPES if kind.table else (JSON,)
     chosen = media(accept, types)
@@ -69,20 +72,34 @@ async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: i
         raise HTTPException(406, f"Accept: a {kind.name} job's result is {what} (got {shown(accept)})")
     if chosen == JSON:
         return JSONResponse(await jobs.plan_result(job_id))
-    total = int(job["row_count"] or 0)
+    spec = await asyncio.to_thread(jobs.store.spec, job_id) if kind.tables is not None else None
+    sections = kind.sections(spec, int(job["row_count"] or 0))
+    if table is not None and table not in sections:
+        raise HTTPException(422, f"table: a {kind.name} job's result has no table {shown(table)}"
+                                 + (f" (one of {', '.join(sections)})" if kind.tables else " (it is one table)"))
+    name = table or next(iter(sections))
+    start, total = sections[name]
     headers = {"X-Total-Count": str(total)}
+    if kind.tables is not None:
+        headers["X-Table"] = name
+    link = f"&table={name}" if table is not None else ""
+
+    async def rows(lo: int, n: int) -> list[str]:
+        return await jobs.rows(job_id, start + lo, max(0, min(n, total - lo)))
+
     if chosen == NDJSON:
         size = limit or DEFAULT_PAGE
-        texts = await jobs.rows(job_id, offset, size)
+        texts = await rows(offset, size)
         if offset + len(texts) < total:
-            headers["Link"] = f'</v1/jobs/{job_id}/result?offset={offset + len(texts)}&limit={size}>; rel="next"'
+            headers["Link"] = (f'</v1/jobs/{job_id}/result?offset={offset + len(texts)}&limit={size}{link}>; '
+                               'rel="next"')
         return Response("".join(t + "\n" for t in texts), media_type=NDJSON, headers=headers)
-    rows = [json.loads(t) for t in await jobs.rows(job_id, offset, limit or max(total, 1))]
+    rows_ = [json.loads(t) for t in await rows(offset, limit or max(total, 1))]
     if chosen == PARQUET:
-        return Response(await asyncio.to_thread(parquet, rows), media_type=PARQUET, headers=headers)
+        return Response(await asyncio.to_thread(parquet, rows_), media_type=PARQUET, headers=headers)
     from planner.render_batch import table_svg
 
-    svg = await asyncio.to_thread(table_svg, rows, f"{kind.name} {job_id}") if rows else _empty_svg(kind.name)
+    svg = await asyncio.to_thread(table_svg, rows_, f"{kind.name} {job_id}") if rows_ else _empty_svg(kind.name)
     return Response(svg, media_type=SVG, headers=headers)
 
 

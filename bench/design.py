@@ -3,12 +3,12 @@
     python -m bench.design              # the three runs (about 5 minutes on 2 cores)
     python -m bench.design --quick      # a tenth of each
 
-* grid: one- and two-finger hands (the second finger opposite the first, facing it), rho x K,
-  200 designs x 50 circle targets at fixed poses around the one-finger primary circle, soft
+* grid: one- and two-finger hands (the second finger opposite the first, facing it), 20 rho x
+  K = 4..8, 200 designs x 50 circle targets at fixed poses around the one-finger primary circle, soft
   contacts (tolerance 1e-2): 10,000 exact plans.
 * free: 10 one-finger hands (5 rho x 2 omega) at K = 7, 100 target radii placed freely (each
   finger's catalog computed once, shared by its 100 targets).
-* optuna: the grid's space searched instead (rho a continuous range, K an integer range), 200
+* optuna: the grid's space searched instead (rho a continuous range, K an integer range 4..8), 200
   trials x 50 targets, NSGA-II, seed 0.
 """
 
@@ -69,7 +69,7 @@ def optuna_spec(trials: int, targets: int) -> dict:
     spec = grid_spec(1, 1, targets)
     spec["axes"] = [{"field": "hand.fingers", "values": _hands()},
                     {"field": "hand.fingers.*.rho", "range": [1.8, 2.4]},
-                    {"field": "hand.fingers.*.phalanges", "range": [4, 13]}]
+                    {"field": "hand.fingers.*.phalanges", "range": [4, 8]}]
     spec["search"] = {"method": "optuna", "trials": trials, "seed": 0, "batch": 8}
     return spec
 
@@ -80,7 +80,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args(argv)
     q = args.quick
-    runs = [("grid: 1-2 fingers, rho x K, fixed poses, tol 1e-2", grid_spec(10, 2 if q else 10, 50), "<= 120 s"),
+    runs = [("grid: 1-2 fingers, 20 rho x K 4-8, fixed poses, tol 1e-2", grid_spec(2 if q else 20, 5, 50),
+             "<= 120 s"),
             ("free: 10 fingers (rho x omega), K = 7, free radii", free_spec(10 if q else 100), "<= 120 s"),
             ("optuna: NSGA-II over the grid's space", optuna_spec(20 if q else 200, 50), "<= 180 s")]
     print(f"# grasp-planner design benchmark, {time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores, "

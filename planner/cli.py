@@ -250,9 +250,15 @@ def cmd_catalog(args: argparse.Namespace) -> int:
 
 
 def cmd_design(args: argparse.Namespace) -> int:
+    import problems
+
     from .design import check, parse_design, run_design
 
-    spec = _validated(parse_design, _read_json(args.file, "design"), "design")
+    if not Path(args.file).exists() and args.file in problems.design_names():
+        data = problems.load_design(args.file)
+    else:
+        data = _read_json(args.file, "design")
+    spec = _validated(parse_design, data, "design")
     try:
         check(spec)  # the problem, the axes' ends and the targets, before any cluster starts
     except ValueError as exc:
@@ -358,7 +364,9 @@ def build_parser() -> argparse.ArgumentParser:
                                     "planned against every target. Writes the designs table to OUT and the "
                                     "evaluations table beside it (OUT.evaluations.parquet); "
                                     "`grasp-planner render OUT.parquet` draws the front.")
-    de.add_argument("file", help='design JSON: {"problem", "axes", "targets", "options", "min_epsilon", "search"}')
+    de.add_argument("file", help='design JSON: {"problem", "axes", "targets", "options", "min_epsilon", "search"}, '
+                                 "or a bundled design's name (one_finger_radii, gripper_ellipses_polygons, "
+                                 "ring_cylinder_weight)")
     _batch_args(de)
     de.set_defaults(func=cmd_design)
 

@@ -38,7 +38,7 @@ from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from .schema import MAX_COORDINATE, Finger, Problem, format_validation_error
+from .schema import MAX_COORDINATE, Finger, Hand, Problem, format_validation_error
 from .status import Status
 from .sweep import (
     EMPTY,
@@ -124,6 +124,7 @@ class FreeCircle(BaseModel):
 class DesignSpec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    description: str | None = Field(default=None, max_length=4000, description="what the design asks")
     problem: dict[str, Any] | str = Field(description="a problem object or a bundled problem name")
     axes: list[Axis | RangeAxis] = Field(min_length=1, max_length=MAX_AXES)
     targets: list[dict[str, Any]] | TargetGrid = Field(description="objects, or a grid of them")
@@ -259,6 +260,17 @@ def design_problem(base: dict[str, Any], axes: list[Any], values: list[Any]) -> 
     return data
 
 
+def design_hand(design: dict[str, Any]) -> Hand:
+    """A design's hand, validated (``ValueError`` naming the field: ``hand.fingers.0.rho: ...``);
+    the design's fingers and actuators, whatever its targets are."""
+    if not isinstance(design.get("hand"), dict):
+        raise ValueError("hand: the design's problem has no hand")
+    try:
+        return Hand.model_validate(design["hand"])
+    except ValidationError as exc:
+        raise ValueError("\n".join(f"hand.{line}" for line in format_validation_error(exc).splitlines())) from None
+
+
 def _verdict(result: Any, min_epsilon: float) -> tuple[bool, bool, float | None]:
     """(covered, decided, epsilon) of a plan result (docs/contract.md, hand design)."""
     status = Status(result.status)
@@ -340,11 +352,9 @@ def evaluate_task(spec_json: str, work: list[list[Any]], cancel: Any = None) -> 
         rows: list[dict[str, Any]] | None = None
         try:
             design = design_problem(base, list(spec.axes), values)
-            probe = Problem.model_validate({**design, "object": _placeholder({})})
-        except FieldPathError as exc:
+            design_hand(design)
+        except ValueError as exc:  # FieldPathError too
             error = str(exc)
-        except ValidationError as exc:
-            error = format_validation_error(exc)
         for t in tids:
             if cancel is not None and cancel():
                 raise Cancelled(f"cancelled at design {d}")
@@ -353,7 +363,11 @@ def evaluate_task(spec_json: str, work: list[list[Any]], cancel: Any = None) -> 
                    "place": "free" if is_free(target) else "fixed", **EMPTY,
                    "covered": False, "decided": False, "center_x": None, "center_y": None, "radius": None}
             if error is None and is_free(target):
-                why = free_model_error(probe)
+                try:
+                    probe = Problem.model_validate({**design, "object": _placeholder(target)})
+                    why = free_model_error(probe)
+                except ValidationError as exc:
+                    why = format_validation_error(exc)
                 if why is not None:
                     row["error"] = why
                 else:
@@ -438,14 +452,13 @@ def design_rows(spec: DesignSpec, designs: list[tuple[int, list[Any]]], evaluati
                                "epsilon_min": None, "epsilon_mean": None, "self_intersecting": None,
                                "pareto": False, "error": None}
         try:
-            problem = Problem.model_validate({**design_problem(base, list(spec.axes), values),
-                                              "object": _placeholder({})})
-        except (FieldPathError, ValidationError) as exc:
-            row["error"] = str(exc) if isinstance(exc, FieldPathError) else format_validation_error(exc)
+            hand = design_hand(design_problem(base, list(spec.axes), values))
+        except ValueError as exc:  # FieldPathError too
+            row["error"] = str(exc)
             out.append(row)
             continue
         evs = by_design.get(d, [])
-        fingers = problem.hand.fingers
+        fingers = hand.fingers
         row["fingers"] = len(fingers)
         row["actuators"] = 2 * sum(f.phalanges for f in fingers)
         covered = [r for r in evs if r["covered"]]

@@ -236,13 +236,25 @@ def _ramp(t: float) -> str:
     return _radius_colour(math.exp(min(max(t, 0.0), 1.0)), 1.0, math.e)
 
 
+#: designs of the front listed under the plot
+MAX_FRONT_LISTED = 20
 DESIGN_FIXED = ("design", "fingers", "actuators", "coverage", "proven", "epsilon_min", "epsilon_mean",
                 "self_intersecting", "pareto", "error")
 
 
-def design_label(row: dict[str, Any], axes: list[str]) -> str:
-    """A design's axis values, short: ``rho=2, phalanges=5``."""
-    return ", ".join(f"{a.rsplit('.', 1)[-1]}={_label(row[a])}" for a in axes)
+def design_label(row: dict[str, Any], axes: list[str], long: dict[str, list[Any]] | None = None,
+                 width: int = 24) -> str:
+    """A design's axis values, short: ``rho=2, phalanges=5``; a value longer than ``width`` (a
+    whole finger list) is named by its place among the column's values, ``fingers=#2``
+    (``long``: each such column's distinct values in order)."""
+    parts = []
+    for a in axes:
+        text = _label(row[a])
+        if len(text) > width:
+            values = (long or {}).get(a, [])
+            text = f"#{values.index(row[a]) + 1}" if row[a] in values else text[:width - 1] + "\u2026"
+        parts.append(f"{a.rsplit('.', 1)[-1]}={text}")
+    return ", ".join(parts)
 
 
 def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
@@ -253,24 +265,32 @@ def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
     if not good:
         raise ValueError("the designs table has no design without an error: nothing to draw")
     axes = [k for k in rows[0] if k not in DESIGN_FIXED]
+    long = {a: list(dict.fromkeys(r[a] for r in rows)) for a in axes}
     acts = [int(r["actuators"]) for r in good]
     pad = max(1.0, 0.06 * (max(acts) - min(acts)))  # points on the frame's edge keep their labels inside
     a0, a1 = min(acts) - pad, max(acts) + pad
     eps = [float(r["epsilon_min"]) for r in good if r["epsilon_min"] is not None]
     e0, e1 = (min(eps), max(eps)) if eps else (0.0, 1.0)
-    left, top, pw, ph = 70.0, 50.0, 560.0, 360.0
-    width, height = left + pw + 230, top + ph + 60
+    top_cov = max(float(r["coverage"]) for r in good)
+    # the coverage axis: the smallest of these tops above the best design (its quarters are round)
+    c1 = next(c for c in (0.04, 0.08, 0.12, 0.2, 0.4, 0.6, 0.8, 1.0) if c >= min(1.0, top_cov * 1.02))
+    front_rows = sorted((r for r in good if r["pareto"]), key=lambda r: (int(r["actuators"]), -float(r["coverage"])))
+    listed = front_rows[:MAX_FRONT_LISTED]
+    left, top, pw, ph = 70.0, 62.0, 560.0, 340.0
+    width = left + pw + 230
+    height = top + ph + 62 + 18 * (len(listed) + 1) + (18 if len(front_rows) > len(listed) else 0)
     root = _svg(width, height, title)
-    n_front = sum(bool(r["pareto"]) for r in good)
-    _text(root, left, 24, f"{title}: {len(rows)} designs, {n_front} on the Pareto front "
-          "(coverage up, actuators down, epsilon_min up)", **{"font-size": "14", "font-weight": "bold"})
+    _text(root, left, 24, f"{title}: {len(rows)} designs, {len(front_rows)} on the Pareto front",
+          **{"font-size": "14", "font-weight": "bold"})
+    _text(root, left, 42, "coverage up, actuators down, epsilon_min up (the worst covered target's epsilon_l1)",
+          **{"font-size": "11", "fill": "#555555"})
 
     def pt(a: float, c: float) -> tuple[float, float]:
-        return left + (a - a0) / (a1 - a0) * pw, top + (1.0 - c) * ph
+        return left + (a - a0) / (a1 - a0) * pw, top + (1.0 - c / c1) * ph
 
     ET.SubElement(root, "rect", {"x": f"{left:.1f}", "y": f"{top:.1f}", "width": f"{pw:.1f}", "height": f"{ph:.1f}",
                                  "fill": "none", "stroke": "#616161"})
-    for c in (0.0, 0.25, 0.5, 0.75, 1.0):
+    for c in [c1 * i / 4 for i in range(5)]:
         _, y = pt(a0, c)
         ET.SubElement(root, "line", {"x1": f"{left:.1f}", "x2": f"{left + pw:.1f}", "y1": f"{y:.1f}", "y2": f"{y:.1f}",
                                      "stroke": "#eeeeee"})
@@ -283,7 +303,7 @@ def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
     _text(root, left + pw / 2, top + ph + 38, "actuators (2 x phalanges over all fingers)", **{"text-anchor": "middle"})
     _text(root, 16, top + ph / 2, "coverage (targets grasped)", transform=f"rotate(-90 16 {top + ph / 2:.1f})",
           **{"text-anchor": "middle"})
-    front = sorted((r for r in good if r["pareto"]), key=lambda r: (int(r["actuators"]), -float(r["coverage"])))
+    front = front_rows
     if front:  # the staircase: the best coverage reachable with at most so many actuators
         d, best = "", -1.0
         for r in front:
@@ -306,16 +326,25 @@ def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
                  "r": "6" if r["pareto"] else "4", "fill": fill,
                  "stroke": "#d81b60" if r["pareto"] else "#ffffff", "stroke-width": "2" if r["pareto"] else "0.5"}
         dot = ET.SubElement(root, "circle", attrs)
-        ET.SubElement(dot, "title").text = (f"design {r['design']} ({design_label(r, axes)}): coverage "
+        ET.SubElement(dot, "title").text = (f"design {r['design']} ({design_label(r, axes, long)}): coverage "
                                             f"{float(r['coverage']):.0%}, {r['actuators']} actuators, epsilon_min "
                                             f"{'none' if e is None else f'{float(e):.3g}'}")
-        if r["pareto"]:
-            ly = y - 10
-            while any(abs(ly - py) < 13 and abs(x - px) < 150 for px, py in placed):
-                ly += 14  # labels of the front do not overlap
+        if r["pareto"]:  # its number beside it; the list below the plot says what it is
+            ly = y - 9
+            while any(abs(ly - py) < 12 and abs(x - px) < 30 for px, py in placed):
+                ly -= 12
             placed.append((x, ly))
-            _text(root, x + 8, ly, f"#{r['design']} {design_label(r, axes)}", **{"font-size": "11",
-                                                                                 "class": "pareto-label"})
+            _text(root, x + 7, ly, f"#{r['design']}", **{"font-size": "11", "class": "pareto-label"})
+    ly = top + ph + 62
+    _text(root, left, ly, "The Pareto front (fewest actuators first):", **{"font-weight": "bold"})
+    for r in listed:
+        ly += 18
+        e = r["epsilon_min"]
+        _text(root, left, ly, f"#{r['design']}  {design_label(r, axes, long)}: coverage {float(r['coverage']):.1%}, "
+              f"{r['actuators']} actuators, epsilon_min {'none' if e is None else f'{float(e):.3g}'}",
+              **{"class": "pareto-entry"})
+    if len(front_rows) > len(listed):
+        _text(root, left, ly + 18, f"... and {len(front_rows) - len(listed)} more on the front (the table has them)")
     lx = left + pw + 30
     _text(root, lx, top + 4, "epsilon_min")
     for n in range(11):

@@ -4,6 +4,9 @@ Each ``<name>.json`` is a problem accepted by :class:`planner.schema.Problem`, w
 ``description`` and an optional ``expected`` block: ``{"status": "optimal" | "infeasible",
 "grasp": {"fingers": [{"name", "u", "v", "alpha"}]}}``. ``tests/test_problems.py`` checks every
 expected grasp with the verifier and proves every expected infeasibility by enumeration.
+
+``designs/<name>.json`` are bundled design files (docs/contract.md, hand design):
+``grasp-planner design NAME`` runs one by name.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ from typing import Any
 
 from planner.schema import shown
 
-__all__ = ["names", "path", "load"]
+__all__ = ["names", "path", "load", "design_names", "load_design"]
 
 
 def _root() -> Traversable:
@@ -43,3 +46,17 @@ def path(name: str) -> Traversable:
 def load(name: str) -> dict[str, Any]:
     """The parsed JSON of problem ``name`` (a dict; validate it with planner.schema.Problem)."""
     return json.loads(path(name).read_text(encoding="utf-8"))
+
+
+def design_names() -> list[str]:
+    """Sorted names of the bundled design files."""
+    root = _root() / "designs"
+    return sorted(_stem(p.name) for p in root.iterdir() if p.name.endswith(".json") and p.is_file())
+
+
+def load_design(name: str) -> dict[str, Any]:
+    """The parsed JSON of bundled design ``name``; KeyError if unknown (bundled names only)."""
+    stem = _stem(name)
+    if stem not in design_names():
+        raise KeyError(f"unknown design {shown(name)}; known: {', '.join(design_names())}")
+    return json.loads((_root() / "designs" / f"{stem}.json").read_text(encoding="utf-8"))

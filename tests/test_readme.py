@@ -92,6 +92,18 @@ def test_batch_example(tmp_path):
     assert (tmp_path / "catalog.svg").read_text().startswith("<svg")
 
 
+def test_design_example(tmp_path):
+    proc = run_shell(example("design"), tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    from planner.batch import read_rows
+
+    designs = read_rows(tmp_path / "radii.parquet")
+    evaluations = read_rows(tmp_path / "radii.evaluations.parquet")
+    assert len(designs) == 30 and len(evaluations) == 30 * 40
+    assert any(d["pareto"] for d in designs) and all(d["proven"] == 1.0 for d in designs)  # the catalog decides
+    assert (tmp_path / "radii.svg").read_text().count('class="design-point"') == 30
+
+
 @pytest.fixture(scope="module")
 def server():
     with serve(cwd=ROOT) as s:

@@ -635,3 +635,43 @@ def test_page_edits_the_object_shape_and_its_vertices(page: Any) -> None:
     assert "line 2" in err.inner_text() and "not a number" in err.inner_text()
     page.click("#plan-button")
     page.wait_for_function("document.getElementById('status').textContent.includes('Fix the object first')")
+
+
+def test_page_design_shows_the_front_and_draws_a_designs_grasp(page: Any, server: Server) -> None:
+    _sweep_ready(page)
+    page.click("#design-from-problem")
+    spec = json.loads(page.input_value("#design-json"))
+    assert [a["field"] for a in spec["axes"]] == ["hand.fingers.*.rho", "hand.fingers.*.phalanges"]
+    assert spec["axes"][0]["values"] == [1.96, 2, 2.04] and spec["axes"][1]["values"] == [3, 4, 5]
+    assert len(spec["targets"]) == 3 and spec["options"]["tolerance"] == 1e-3
+    with page.expect_response(_is_job_post) as answered:
+        page.click("#design-run")
+    assert answered.value.status == 202 and answered.value.request.post_data_json["kind"] == "design"
+    job_id = answered.value.json()["id"]
+    page.wait_for_selector("#design-front svg circle.design-point", state="attached")
+    assert page.locator("#design-front svg circle.design-point").count() == 9
+    assert page.locator("#design-table tbody tr").count() == 9
+    assert page.inner_text("#design-status").startswith(f"Design {job_id} done: 9 designs")
+    with PlannerClient(server.url, token=TOKEN) as planner:
+        designs = planner.result(job_id)
+    front = [d["design"] for d in designs if d["pareto"]]
+    assert front and page.locator("#design-table tbody tr.front").count() == len(front)
+    # rho = 2 (the problem's own finger) covers its primary circle; pick it from the picture
+    covering = next(d for d in designs if d["hand.fingers.*.rho"] == 2 and d["coverage"] > 0)
+    page.click(f"#design-front svg circle.design-point[data-design='{covering['design']}']")
+    assert page.get_attribute(f"#design-table tbody tr[data-design='{covering['design']}']", "aria-selected") == "true"
+    assert page.locator("#design-evaluations tbody tr").count() == 3
+    page.locator("#design-evaluations tbody button").first.click()
+    page.wait_for_selector("#design-grasp svg", state="attached")
+    assert f"Design {covering['design']}, target" in page.inner_text("#design-grasp-caption")
+    assert page.locator("#design-error").is_hidden()
+
+    # the server's word on a bad spec, shown in the panel
+    spec["axes"].append({"field": "hand.nosuch.x", "values": [1]})
+    page.fill("#design-json", json.dumps(spec))
+    page.click("#design-run")
+    page.wait_for_selector("#design-error:not([hidden])")
+    assert "spec.axes.2.field" in page.inner_text("#design-error")
+    page.fill("#design-json", "{not json")
+    page.click("#design-run")
+    assert "not valid JSON" in page.inner_text("#design-json-error")

@@ -104,7 +104,8 @@ async def get_job(job_id: str, settings: SettingsDep, jobs: JobsDep, name: Princ
 
 @router.get("/jobs/{job_id}/result", operation_id="get_job_result", summary="A finished job's result",
             response_class=Response, responses={
-                200: {"description": "plan: the result (application/json). Sweep / catalog: the table, as JSON "
+                200: {"description": "plan: the result (application/json). Sweep / catalog / design (its "
+                                     "`table`): the table, as JSON "
                                      "lines (paged: offset, limit; X-Total-Count and a Link rel=next header), "
                                      "Parquet (all rows unless limit) or an SVG map, by the Accept header",
                       "content": {results.JSON: {"schema": {"type": "object"}},
@@ -117,13 +118,15 @@ async def get_job(job_id: str, settings: SettingsDep, jobs: JobsDep, name: Princ
                 **NOT_FOUND})
 async def get_job_result(job_id: str, request: Request, jobs: JobsDep, name: PrincipalDep,
                          offset: Annotated[int, Query(ge=0, le=10**9)] = 0,
-                         limit: Annotated[int | None, Query(ge=1, le=results.MAX_PAGE)] = None) -> Response:
+                         limit: Annotated[int | None, Query(ge=1, le=results.MAX_PAGE)] = None,
+                         table: Annotated[str | None, Query(max_length=64, description=(
+                             "a design job's table: designs (the default) or evaluations"))] = None) -> Response:
     job = await _job(jobs, job_id, name)
     if job["status"] != DONE:
         why = f": {job['error']}" if job["error"] else ""
         when = "" if job["status"] in (CANCELLED, FAILED) else " (poll the job until status is done)"
         raise HTTPException(409, f"job_id: the job is {job['status']}{why}; no result{when}")
-    return await results.response(jobs, job, request.headers.get("accept", ""), offset, limit)
+    return await results.response(jobs, job, request.headers.get("accept", ""), offset, limit, table)
 
 
 @router.post("/jobs/{job_id}/cancel", operation_id="cancel_job", status_code=202, response_model=Job,
