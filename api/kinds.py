@@ -55,6 +55,8 @@ class JobKind:
     table: bool
     #: the OpenAPI example of ``POST /v1/jobs``: {"summary", "spec"}
     example: dict[str, Any]
+    #: the title of the result's picture, from the spec (default: the kind and the job's id)
+    title: Callable[[dict[str, Any]], str] | None = None
     #: a result of several tables stored one after the other: for a spec and the stored row count,
     #: each table's name -> (first row, rows), the first the default; None: one table
     tables: Callable[[dict[str, Any], int], dict[str, tuple[int, int]]] | None = None
@@ -72,14 +74,17 @@ class CatalogSpec(BaseModel):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
     finger: Finger
-    phalanges: int = Field(ge=1, description="K: the catalog of every circle a K-phalanx finger grasps")
+    phalanges: int | None = Field(default=None, ge=1, description=(
+        "K: the catalog of every circle a K-phalanx finger grasps; the finger's own phalanges when left out, and "
+        "the same as it when given"))
 
     @model_validator(mode="after")
-    def _circles_in_range(self) -> CatalogSpec:
-        """The catalog's circles lie within the finger's reach of its base: they must be problems
-        (coordinates within +-1e9), or every task would fail."""
+    def _one_k_and_circles_in_range(self) -> CatalogSpec:
+        """One K (planner.catalog.catalog_k); the catalog's circles lie within the finger's reach
+        of its base: they must be problems (coordinates within +-1e9), or every task would fail."""
         from planner import catalog
 
+        self.phalanges = catalog.catalog_k(self.finger, self.phalanges)
         reach = catalog.finger_size(self.finger, self.phalanges)
         if max(map(abs, self.finger.base)) + 2 * reach > MAX_COORDINATE:
             raise ValueError(f"finger.base: the finger reaches {reach:g} from its base, so its circles would lie "
@@ -110,10 +115,8 @@ def _plan_work(spec: dict[str, Any]) -> Work:
 
 
 def _sweep_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
-    sweep = SweepSpec.model_validate(spec)
-    if sweep.size > settings.max_sweep_points:
-        raise SpecError(f"spec.axes: the grid has {sweep.size} points, more than this server's limit of "
-                        f"{settings.max_sweep_points} (GRASP_PLANNER_MAX_SWEEP_POINTS)")
+    sweep = SweepSpec.model_validate(spec, context={
+        "max_points": (settings.max_sweep_points, "GRASP_PLANNER_MAX_SWEEP_POINTS")})
     try:
         base = sweep.base()
     except ValueError as exc:
@@ -134,7 +137,7 @@ def _sweep_work(spec: dict[str, Any]) -> Work:
 
 def _catalog_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
     cat = CatalogSpec.model_validate(spec)
-    if cat.phalanges > settings.max_catalog_k:
+    if (cat.phalanges or 0) > settings.max_catalog_k:
         raise SpecError(f"spec.phalanges: K = {cat.phalanges} is more than this server's limit of "
                         f"{settings.max_catalog_k} (GRASP_PLANNER_MAX_CATALOG_K)")
     return cat.model_dump(mode="json")
@@ -152,15 +155,12 @@ def _catalog_work(spec: dict[str, Any]) -> Work:
 def _design_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
     from planner.design import DesignSpec, check
 
-    design = DesignSpec.model_validate(spec)
+    design = DesignSpec.model_validate(spec, context={
+        "max_evaluations": (settings.max_design_evaluations, "GRASP_PLANNER_MAX_DESIGN_EVALUATIONS")})
     if design.search is not None:
         raise SpecError("spec.search: the service runs a design's grid; a search (Optuna asks its trials as the "
                         "told ones finish) runs with the CLI, `grasp-planner design`")
     n = design.design_count * design.target_count
-    if n > settings.max_design_evaluations:
-        raise SpecError(f"spec.targets: {design.design_count} designs x {design.target_count} targets are {n} "
-                        f"evaluations, more than this server's limit of {settings.max_design_evaluations} "
-                        "(GRASP_PLANNER_MAX_DESIGN_EVALUATIONS)")
     try:
         ends = check(design)
     except ValueError as exc:
@@ -190,6 +190,23 @@ def _design_tables(spec: dict[str, Any], rows: int) -> dict[str, tuple[int, int]
     return {"designs": (0, n), "evaluations": (n, rows - n)}
 
 
+def _problem_name(problem: Any) -> str:
+    return shown(problem if isinstance(problem, str) else str((problem or {}).get("name") or "problem"))
+
+
+def _sweep_title(spec: dict[str, Any]) -> str:
+    return f"sweep of {_problem_name(spec.get('problem'))}"
+
+
+def _catalog_title(spec: dict[str, Any]) -> str:
+    f = spec["finger"]
+    return f"catalog of finger {shown(f['name'])} (rho {f['rho']:g}, omega {f['omega']:.4g})"
+
+
+def _design_title(spec: dict[str, Any]) -> str:
+    return f"design on {_problem_name(spec.get('problem'))}"
+
+
 _OMEGA = 2.0943951023931953  # 2 pi / 3
 _FINGER = {"name": "f", "rho": 2.0, "omega": _OMEGA}
 
@@ -199,14 +216,15 @@ KINDS: dict[str, JobKind] = {k.name: k for k in (
             "hand": {"fingers": [{**_FINGER, "phalanges": 3}]},
             "object": {"shape": "circle", "center": [-0.09622504486493764, 0.6666666666666666],
                        "radius": 0.19245008972987526}}}),
-    JobKind("sweep", _sweep_spec, _sweep_work, unit="points", table=True, example={
+    JobKind("sweep", _sweep_spec, _sweep_work, unit="points", table=True, title=_sweep_title, example={
         "summary": "a 5 x 5 sweep of the primary circle's centre", "spec": {
             "problem": "primary_2pi3_rho2", "axes": [{"field": "object.center.0", "linspace": [-0.1, 0.1, 5]},
                                                      {"field": "object.center.1", "linspace": [0.5, 0.7, 5]}]}}),
-    JobKind("catalog", _catalog_spec, _catalog_work, unit="tasks", table=True, example={
+    JobKind("catalog", _catalog_spec, _catalog_work, unit="tasks", table=True, title=_catalog_title, example={
         "summary": "every circle a K = 5 finger (rho 2, omega 2 pi / 3) grasps",
         "spec": {"finger": {**_FINGER, "phalanges": 5}, "phalanges": 5}}),
-    JobKind("design", _design_spec, _design_work, unit="evaluations", table=True, tables=_design_tables, example={
+    JobKind("design", _design_spec, _design_work, unit="evaluations", table=True, tables=_design_tables,
+            title=_design_title, example={
         "summary": "4 one-finger designs (rho x K) scored on 6 freely placed circle radii",
         "spec": {"problem": {"hand": {"fingers": [{**_FINGER, "phalanges": 5}]},
                              "object": {"shape": "circle", "center": [0.0, 1.0], "radius": 0.1}},

@@ -72,7 +72,7 @@ async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: i
         raise HTTPException(406, f"Accept: a {kind.name} job's result is {what} (got {shown(accept)})")
     if chosen == JSON:
         return JSONResponse(await jobs.plan_result(job_id))
-    spec = await asyncio.to_thread(jobs.store.spec, job_id) if kind.tables is not None else None
+    spec = await asyncio.to_thread(jobs.store.spec, job_id) if kind.tables or kind.title else None
     sections = kind.sections(spec, int(job["row_count"] or 0))
     if table is not None and table not in sections:
         raise HTTPException(422, f"table: a {kind.name} job's result has no table {shown(table)}"
@@ -99,22 +99,25 @@ async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: i
         return Response(await asyncio.to_thread(parquet, rows_), media_type=PARQUET, headers=headers)
     from planner.render_batch import table_svg
 
-    svg = await asyncio.to_thread(table_svg, rows_, f"{kind.name} {job_id}") if rows_ else _empty_svg(kind.name)
+    title = kind.title(spec) if kind.title is not None and spec is not None else f"{kind.name} {job_id}"
+    if name != next(iter(sections)):
+        title += f", {name}"
+    svg = await asyncio.to_thread(table_svg, rows_, title) if rows_ else _empty_svg(kind.name)
     return Response(svg, media_type=SVG, headers=headers)
 
 
 def parquet(rows: list[dict[str, Any]]) -> bytes:
-    """The rows as Parquet; a column whose values have mixed types (a sweep axis of ``[2, "x"]``)
-    is written as JSON text."""
+    """The rows as Parquet (:func:`planner.batch.flat`: list and object cells, and a column whose
+    values mix types, as JSON text, named in the schema metadata)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    try:
-        table = pa.Table.from_pylist(rows) if rows else pa.table({})
-    except (pa.ArrowInvalid, pa.ArrowTypeError):
-        mixed = {k for k in rows[0] if len({type(r.get(k)) for r in rows if r.get(k) is not None}) > 1}
-        table = pa.Table.from_pylist([{k: (json.dumps(v) if k in mixed and v is not None else v) for k, v in r.items()}
-                                      for r in rows])
+    from planner.batch import JSON_COLUMNS_KEY, flat
+
+    out, cols = flat(rows)
+    table = pa.Table.from_pylist(out) if out else pa.table({})
+    if cols:
+        table = table.replace_schema_metadata({JSON_COLUMNS_KEY: json.dumps(cols).encode()})
     buf = io.BytesIO()
     pq.write_table(table, buf)
     return buf.getvalue()

@@ -153,23 +153,54 @@ def _format(output: str | os.PathLike[str]) -> str:
     return FORMATS[ext]
 
 
+#: the Parquet schema metadata key naming the columns written as JSON text (lists and objects)
+JSON_COLUMNS_KEY = b"grasp_planner.json_columns"
+
+
+def flat(rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[str]]:
+    """Rows for a format without nesting: every list or object cell as JSON text; and the
+    columns that had one. A column whose values mix types (``[2, "x"]``) goes as JSON text too."""
+    nested: dict[str, None] = {}
+    kinds: dict[str, set[type]] = {}
+    for r in rows:
+        for k, v in r.items():
+            if isinstance(v, (list, dict)):
+                nested[k] = None
+            elif v is not None:
+                kinds.setdefault(k, set()).add(float if type(v) is int else type(v))
+    for k, types in kinds.items():
+        if len(types) > 1:
+            nested[k] = None
+    cols = list(nested)
+    if not cols:
+        return rows, []
+    return [{k: (json.dumps(v) if k in nested and v is not None else v) for k, v in r.items()} for r in rows], cols
+
+
 def _write_rows(path: Path, rows: list[dict[str, Any]], fmt: str = "parquet") -> None:
-    """Rows to a file, atomically (a temporary file beside it, then a rename)."""
+    """Rows to a file, atomically (a temporary file beside it, then a rename). JSON lines keep
+    list and object cells nested; Parquet and CSV hold them as JSON text (Parquet names those
+    columns in its schema metadata, so :func:`read_rows` gives them back nested)."""
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
     if fmt == "parquet":
         import pyarrow as pa
         import pyarrow.parquet as pq
 
-        table = pa.Table.from_pylist(rows) if rows else pa.table({})
+        out, cols = flat(rows)
+        table = pa.Table.from_pylist(out) if out else pa.table({})
+        if cols:
+            table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                                   JSON_COLUMNS_KEY: json.dumps(cols).encode()})
         pq.write_table(table, tmp)
     elif fmt == "csv":
         import csv
 
-        cols = list(rows[0]) if rows else []
+        out, _cols = flat(rows)
+        cols = list(out[0]) if out else []
         with open(tmp, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=cols)
             w.writeheader()
-            for r in rows:
+            for r in out:
                 w.writerow({k: ("" if v is None else v) for k, v in r.items()})
     else:
         with open(tmp, "w") as fh:
@@ -179,12 +210,21 @@ def _write_rows(path: Path, rows: list[dict[str, Any]], fmt: str = "parquet") ->
 
 
 def read_rows(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
-    """The rows of a job output or part (Parquet, CSV or JSON lines)."""
+    """The rows of a job output or part (Parquet, CSV or JSON lines); list and object cells
+    nested, except in CSV (JSON text there)."""
     fmt = _format(path) if Path(path).suffix.lower() in FORMATS else "parquet"
     if fmt == "parquet":
         import pyarrow.parquet as pq
 
-        return pq.read_table(path).to_pylist()
+        table = pq.read_table(path)
+        cols = json.loads((table.schema.metadata or {}).get(JSON_COLUMNS_KEY, b"[]"))
+        rows = table.to_pylist()
+        if cols:
+            for r in rows:
+                for k in cols:
+                    if isinstance(r.get(k), str):
+                        r[k] = json.loads(r[k])
+        return rows
     if fmt == "jsonl":
         with open(path) as fh:
             return [json.loads(line) for line in fh if line.strip()]

@@ -46,7 +46,6 @@ nodes with two extended phalanges (:func:`tasks`), independent of each other; th
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -159,7 +158,7 @@ def accept(finger: Finger, u: str, v: str, center: complex, r: float) -> dict[st
                           "alpha": alphas}]}
     if not verify(problem, grasp).valid:
         return None
-    return {"u": u, "v": v, "alpha": json.dumps(alphas), "contacts": json.dumps([c.phalanx for c in contacts]),
+    return {"u": u, "v": v, "alpha": alphas, "contacts": [c.phalanx for c in contacts],
             "margin": grasp_margin(problem, contacts)}
 
 
@@ -379,9 +378,34 @@ def merge(parts: list[list[dict[str, Any]]], size: float | None = None) -> list[
             continue
         cells.setdefault((r["kind"], *base), []).append(len(kept))
         kept.append(r)
+    kept = [r for r in kept if not _band_of_a_circle(r, kept, eps)]
     out = [{c: r[c] for c in COLUMNS} for r in kept]
     out.sort(key=_key)
     return out
+
+
+def _band_of_a_circle(row: dict[str, Any], rows: list[dict[str, Any]], eps: float) -> bool:
+    """A family row no longer than ``2 tol`` around a circle row's centre of its radius: the
+    tolerance band of that circle, not a family (docs/contract.md, the catalog)."""
+    if row["kind"] != "family":
+        return False
+    a, b = complex(row["center_x"], row["center_y"]), complex(row["center_x2"], row["center_y2"])
+    if abs(b - a) > 2 * TOL + eps:
+        return False
+    mid = (a + b) / 2
+    return any(r["kind"] == "circle" and abs(r["radius"] - row["radius"]) <= eps
+               and abs(complex(r["center_x"], r["center_y"]) - mid) <= TOL + eps for r in rows)
+
+
+def catalog_k(finger: Finger, k: int | None) -> int:
+    """The K of a catalog spec: the finger's own ``phalanges``; a K given beside it must be the
+    same (a spec whose two K disagree is refused, not read one way silently)."""
+    if k is not None and k != finger.phalanges:
+        raise ValueError(f"phalanges: K = {k} disagrees with the finger's phalanges = {finger.phalanges}; "
+                         "the catalog is of the finger as given: give the same K in both, or leave phalanges out")
+    if not 1 <= finger.phalanges <= MAX_PHALANGES:
+        raise ValueError(f"phalanges: the catalog takes 1 <= K <= {MAX_PHALANGES} (got {finger.phalanges})")
+    return finger.phalanges
 
 
 def finger_size(finger: Finger, k: int) -> float:

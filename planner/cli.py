@@ -240,13 +240,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_catalog(args: argparse.Namespace) -> int:
-    from .catalog import MAX_PHALANGES, run_catalog
+    from .catalog import MAX_PHALANGES, catalog_k, run_catalog
 
     finger = _validated(Finger.model_validate, _read_json(args.finger, "finger"), "finger")
-    if not 1 <= args.phalanges <= MAX_PHALANGES:
+    if args.phalanges is not None and not 1 <= args.phalanges <= MAX_PHALANGES:
         raise BadInput(f"--phalanges: the catalog takes 1 <= K <= {MAX_PHALANGES} (got {args.phalanges})")
+    try:
+        k = catalog_k(finger, args.phalanges)
+    except ValueError as exc:
+        raise BadInput(f"--{exc}") from None
     kw = _batch_kw(args)
-    return _run_batch(lambda: run_catalog(finger, args.phalanges, args.output, **kw), "catalog")
+    return _run_batch(lambda: run_catalog(finger, k, args.output, **kw), "catalog")
 
 
 def cmd_design(args: argparse.Namespace) -> int:
@@ -354,7 +358,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     ca = sub.add_parser("catalog", help="every circle one finger grasps with K phalanges (docs/contract.md), on Dask")
     ca.add_argument("finger", help="JSON file with one finger object")
-    ca.add_argument("--phalanges", "-K", type=int, required=True, metavar="K")
+    ca.add_argument("--phalanges", "-K", type=int, metavar="K",
+                    help="K (default: the finger's phalanges; when given, it must be the same)")
     _batch_args(ca)
     ca.set_defaults(func=cmd_catalog)
 

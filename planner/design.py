@@ -36,7 +36,7 @@ import math
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, model_validator
 
 from .schema import MAX_COORDINATE, Finger, Hand, Problem, format_validation_error
 from .status import Status
@@ -51,6 +51,7 @@ from .sweep import (
     point_at,
     result_cells,
     set_field,
+    size_limit,
 )
 
 #: the most (design, target) evaluations a design file may ask for (README "Limits")
@@ -134,7 +135,7 @@ class DesignSpec(BaseModel):
     search: Search | None = None
 
     @model_validator(mode="after")
-    def _shape(self) -> DesignSpec:
+    def _shape(self, info: ValidationInfo) -> DesignSpec:
         ranges = [i for i, a in enumerate(self.axes) if isinstance(a, RangeAxis)]
         if ranges and self.search is None:
             raise ValueError(f"axes.{ranges[0]}.range: a continuous axis needs a search "
@@ -142,9 +143,10 @@ class DesignSpec(BaseModel):
         n = self.target_count
         if not 1 <= n <= MAX_TARGETS:
             raise ValueError(f"targets: {n} targets; a design takes 1 to {MAX_TARGETS}")
-        if self.design_count * n > MAX_EVALUATIONS:
+        limit, name = size_limit(info, "max_evaluations", MAX_EVALUATIONS, "planner.design.MAX_EVALUATIONS")
+        if self.design_count * n > limit:
             raise ValueError(f"axes: {self.design_count} designs x {n} targets are {self.design_count * n} "
-                             f"evaluations, more than the limit {MAX_EVALUATIONS}")
+                             f"evaluations, more than {name}")
         return self
 
     @property
@@ -359,7 +361,7 @@ def evaluate_task(spec_json: str, work: list[list[Any]], cancel: Any = None) -> 
             if cancel is not None and cancel():
                 raise Cancelled(f"cancelled at design {d}")
             target = targets[t]
-            row = {**head, "target": t, **spec.target_columns(t, tvalues), "object": json.dumps(target),
+            row = {**head, "target": t, **spec.target_columns(t, tvalues), "object": copy.deepcopy(target),
                    "place": "free" if is_free(target) else "fixed", **EMPTY,
                    "covered": False, "decided": False, "center_x": None, "center_y": None, "radius": None}
             if error is None and is_free(target):

@@ -1,8 +1,8 @@
 """SVG pictures of batch outputs (docs/contract.md, batch work): a sweep as a status map, a catalog as circles.
 
 * :func:`sweep_svg`: one cell per grid point over the sweep's first two axes (a strip for one
-  axis), coloured by status (optimal, feasible, infeasible, timeout, error); grasped cells are
-  shaded by ``epsilon_l1`` (darker = more robust). Cells are ``<rect class="cell"
+  axis): grasped cells coloured by ``epsilon_l1`` on a colour bar (a dot: feasible, not proven
+  optimal), the others by status (infeasible, timeout, error). Cells are ``<rect class="cell"
   data-status=... data-point=...>``.
 * :func:`catalog_svg`: every ``circle`` row drawn as a circle and every ``family`` row as the
   segment of its centres (with the circles at both ends, faint), coloured by radius on a log
@@ -60,47 +60,90 @@ def _label(v: Any) -> str:
     return json.dumps(v) if isinstance(v, list) else str(v)
 
 
+def _colour_bar(root: ET.Element, x: float, top: float, height: float, label: str, lo: float, hi: float) -> None:
+    """A vertical bar of :func:`_ramp` (``lo`` at the bottom) under its label, its ends numbered."""
+    step = height / 11
+    _text(root, x, top + 4, label)
+    for n in range(11):
+        ET.SubElement(root, "rect", {"x": f"{x:.1f}", "y": f"{top + 12 + height - step * (n + 1):.1f}",
+                                     "width": "16", "height": f"{step:.1f}", "fill": _ramp(n / 10)})
+    _text(root, x + 22, top + 10 + height, f"{lo:.3g}")
+    _text(root, x + 22, top + 12 + step + 4, f"{hi:.3g}")
+
+
+def _hashable(v: Any) -> Any:
+    """A cell as a dictionary key (a list or object cell by its JSON text)."""
+    return json.dumps(v, sort_keys=True) if isinstance(v, (list, dict)) else v
+
+
 def sweep_svg(rows: list[dict[str, Any]], title: str = "sweep") -> str:
-    """The status map of a sweep table."""
+    """The status map of a sweep table: grasped points coloured by ``epsilon_l1`` (a colour bar),
+    the others by status (swatches); a point whose grasp is not proven optimal is marked with a
+    dot; the first axis up, the second across, each with its name and values outside the grid."""
     axes = [k for k in rows[0] if k not in FIXED] if rows else []
     if not axes:
         raise ValueError("not a sweep table: no axis column")
-    xs = list(dict.fromkeys(r[axes[-1]] for r in rows)) if len(axes) >= 1 else [None]
-    ys = list(dict.fromkeys(r[axes[0]] for r in rows)) if len(axes) >= 2 else [None]
+    xs = list(dict.fromkeys(_hashable(r[axes[-1]]) for r in rows))
+    ys = list(dict.fromkeys(_hashable(r[axes[0]]) for r in rows)) if len(axes) >= 2 else [None]
     cell = max(6.0, min(40.0, 560.0 / max(len(xs), len(ys))))
-    left, top = 90.0, 40.0
-    width = left + cell * len(xs) + 170
-    height = top + cell * len(ys) + 60
+    left, top = 110.0, 48.0
+    gw, gh = cell * len(xs), cell * len(ys)
+    width = left + gw + 200
+    height = top + gh + 70
     root = _svg(width, height, title)
     _text(root, left, 22, title, **{"font-size": "14", "font-weight": "bold"})
-    best = max([r["epsilon_l1"] or 0.0 for r in rows] + [1e-12])
+    _text(root, left, 38, f"{len(rows)} points; grasps coloured by epsilon_l1", **{"font-size": "11",
+                                                                                  "fill": "#555555"})
+    eps = [float(r["epsilon_l1"]) for r in rows if r["status"] in ("optimal", "feasible")
+           and r.get("epsilon_l1") is not None]
+    e0, e1 = (min(eps), max(eps)) if eps else (0.0, 1.0)
     seen: dict[tuple, bool] = {}
     for r in rows:
-        key = (r[axes[0]] if len(axes) >= 2 else None, r[axes[-1]])
+        key = (_hashable(r[axes[0]]) if len(axes) >= 2 else None, _hashable(r[axes[-1]]))
         if key in seen:
             continue  # axes beyond the first two: the first point of each cell is drawn
         seen[key] = True
-        i = xs.index(r[axes[-1]])
-        j = ys.index(r[axes[0]]) if len(axes) >= 2 else 0
+        i = xs.index(key[1])
+        j = ys.index(key[0]) if len(axes) >= 2 else 0
         status = r["status"] or "error"
-        attrs = {"class": "cell", "data-status": status, "data-point": str(r["point"]), "x": f"{left + i * cell:.2f}",
-                 "y": f"{top + (len(ys) - 1 - j) * cell:.2f}", "width": f"{cell:.2f}", "height": f"{cell:.2f}",
-                 "fill": STATUS_COLOURS.get(status, "#000000"), "stroke": "#ffffff", "stroke-width": "0.5"}
-        if status in ("optimal", "feasible") and r.get("epsilon_l1"):
-            attrs["fill-opacity"] = f"{0.35 + 0.65 * float(r['epsilon_l1']) / best:.3f}"
-        ET.SubElement(root, "rect", attrs)
-    _text(root, left, top + cell * len(ys) + 30, f"{axes[-1]}: {_label(xs[0])} .. {_label(xs[-1])}")
+        x, y = left + i * cell, top + (len(ys) - 1 - j) * cell
+        fill = STATUS_COLOURS.get(status, "#000000")
+        if status in ("optimal", "feasible"):
+            e = r.get("epsilon_l1")
+            fill = _ramp(0.5 if e is None or e1 <= e0 else (float(e) - e0) / (e1 - e0))
+        ET.SubElement(root, "rect", {"class": "cell", "data-status": status, "data-point": str(r["point"]),
+                                     "x": f"{x:.2f}", "y": f"{y:.2f}", "width": f"{cell:.2f}",
+                                     "height": f"{cell:.2f}", "fill": fill, "stroke": "#ffffff",
+                                     "stroke-width": "0.5"})
+        if status == "feasible":  # grasped, optimality not proven
+            ET.SubElement(root, "circle", {"cx": f"{x + cell / 2:.2f}", "cy": f"{y + cell / 2:.2f}",
+                                           "r": f"{max(1.0, cell / 8):.2f}", "fill": "#ffffff"})
+    # the axes: names and values outside the grid
+    step = max(1, len(xs) // 6)
+    for i in range(0, len(xs), step):
+        _text(root, left + cell * (i + 0.5), top + gh + 16, _label(xs[i])[:10], **{"text-anchor": "middle",
+                                                                                    "font-size": "11"})
+    _text(root, left + gw / 2, top + gh + 36, axes[-1], **{"text-anchor": "middle"})
     if len(axes) >= 2:
-        _text(root, 8, top + 12, axes[0])
-        _text(root, 8, top + 28, f"{_label(ys[-1])} (top)")
-        _text(root, 8, top + cell * len(ys), f"{_label(ys[0])} (bottom)")
-    lx = left + cell * len(xs) + 20
-    for n, (status, colour) in enumerate(STATUS_COLOURS.items()):
-        y = top + 20 * n
-        ET.SubElement(root, "rect", {"x": f"{lx:.1f}", "y": f"{y:.1f}", "width": "14", "height": "14", "fill": colour})
-        count = sum(1 for r in rows if (r["status"] or "error") == status)
-        _text(root, lx + 20, y + 12, f"{status} ({count})")
-    _text(root, lx, top + 20 * len(STATUS_COLOURS) + 14, "shade: epsilon_l1")
+        step = max(1, len(ys) // 8)
+        for j in range(0, len(ys), step):
+            _text(root, left - 6, top + cell * (len(ys) - j - 0.5) + 4, _label(ys[j])[:10],
+                  **{"text-anchor": "end", "font-size": "11"})
+        _text(root, 18, top + gh / 2, axes[0], transform=f"rotate(-90 18 {top + gh / 2:.1f})",
+              **{"text-anchor": "middle"})
+    lx = left + gw + 24
+    _colour_bar(root, lx, top, 132, "epsilon_l1 of the grasp", e0, e1)
+    counts = {k: sum(1 for r in rows if (r["status"] or "error") == k) for k in STATUS_COLOURS}
+    _text(root, lx, top + 166, f"grasped: {counts['optimal'] + counts['feasible']}")
+    ET.SubElement(root, "rect", {"x": f"{lx:.1f}", "y": f"{top + 176:.1f}", "width": "14", "height": "14",
+                                 "fill": _ramp(0.5)})
+    ET.SubElement(root, "circle", {"cx": f"{lx + 7:.1f}", "cy": f"{top + 183:.1f}", "r": "2", "fill": "#ffffff"})
+    _text(root, lx + 20, top + 188, f"not proven best ({counts['feasible']})")
+    for n, status in enumerate(("infeasible", "timeout", "error")):
+        y = top + 198 + 20 * n
+        ET.SubElement(root, "rect", {"x": f"{lx:.1f}", "y": f"{y:.1f}", "width": "14", "height": "14",
+                                     "fill": STATUS_COLOURS[status]})
+        _text(root, lx + 20, y + 12, f"{status} ({counts[status]})")
     return ET.tostring(root, encoding="unicode")
 
 
@@ -128,15 +171,35 @@ def catalog_svg(rows: list[dict[str, Any]], title: str = "catalog", base: tuple[
             ys += [float(cy) - float(r["radius"]), float(cy) + float(r["radius"])]
     x0, x1, y0, y1 = min(xs), max(xs), min(ys), max(ys)
     span = max(x1 - x0, y1 - y0, 1e-9)
-    scale = 640.0 / span
-    pad = 30.0
-    width, height = (x1 - x0) * scale + 2 * pad + 150, (y1 - y0) * scale + 2 * pad + 30
+    scale = 600.0 / span
+    pad, left, top = 20.0, 70.0, 56.0
+    pw, ph = (x1 - x0) * scale + 2 * pad, (y1 - y0) * scale + 2 * pad
+    width, height = left + pw + 190, top + ph + 60
 
     def pt(x: float, y: float) -> tuple[float, float]:
-        return pad + (x - x0) * scale, pad + 20 + (y1 - y) * scale
+        return left + pad + (x - x0) * scale, top + pad + (y1 - y) * scale
 
+    k = max((len(str(r.get("u") or "")) for r in rows), default=0)
     root = _svg(width, height, title)
-    _text(root, pad, 18, title, **{"font-size": "14", "font-weight": "bold"})
+    _text(root, left, 22, f"{title}: every circle the finger grasps with K = {k} phalanges",
+          **{"font-size": "14", "font-weight": "bold"})
+    _text(root, left, 40, "frictionless, no load, tolerance 1e-6, in the problem's coordinates; colour: radius "
+          "(log scale)", **{"font-size": "11", "fill": "#555555"})
+    ET.SubElement(root, "rect", {"x": f"{left:.1f}", "y": f"{top:.1f}", "width": f"{pw:.1f}", "height": f"{ph:.1f}",
+                                 "fill": "none", "stroke": "#9e9e9e"})
+    tick = _nice(span / 5)
+    for t in _ticks(x0, x1, tick):
+        x, _ = pt(t, y0)
+        ET.SubElement(root, "line", {"x1": f"{x:.1f}", "x2": f"{x:.1f}", "y1": f"{top + ph:.1f}",
+                                     "y2": f"{top + ph + 5:.1f}", "stroke": "#616161"})
+        _text(root, x, top + ph + 18, f"{t:.4g}", **{"text-anchor": "middle", "font-size": "11"})
+    for t in _ticks(y0, y1, tick):
+        _, y = pt(x0, t)
+        ET.SubElement(root, "line", {"x1": f"{left - 5:.1f}", "x2": f"{left:.1f}", "y1": f"{y:.1f}",
+                                     "y2": f"{y:.1f}", "stroke": "#616161"})
+        _text(root, left - 8, y + 4, f"{t:.4g}", **{"text-anchor": "end", "font-size": "11"})
+    _text(root, left + pw / 2, top + ph + 38, "x", **{"text-anchor": "middle"})
+    _text(root, 16, top + ph / 2, "y", **{"text-anchor": "middle"})
     radii = [float(r["radius"]) for r in rows]
     lo, hi = min(radii), max(radii)
     for r in sorted(rows, key=lambda r: -float(r["radius"])):
@@ -160,16 +223,39 @@ def catalog_svg(rows: list[dict[str, Any]], title: str = "catalog", base: tuple[
     bx, by = pt(*base)
     ET.SubElement(root, "rect", {"class": "base", "x": f"{bx - 4:.1f}", "y": f"{by - 4:.1f}", "width": "8",
                                  "height": "8", "fill": "#ffffff", "stroke": "#111111", "stroke-width": "1.5"})
-    lx = width - 140
+    lx = left + pw + 24
     n_c = sum(r["kind"] == "circle" for r in rows)
-    _text(root, lx, 50, f"{n_c} circles")
-    _text(root, lx, 66, f"{len(rows) - n_c} families")
+    ET.SubElement(root, "circle", {"cx": f"{lx + 7:.1f}", "cy": f"{top + 8:.1f}", "r": "6", "fill": "none",
+                                   "stroke": "#424242", "stroke-width": "1"})
+    _text(root, lx + 20, top + 12, f"{n_c} circles")
+    ET.SubElement(root, "path", {"d": f"M{lx:.1f},{top + 32:.1f}h14", "stroke": "#424242", "stroke-width": "1.5"})
+    _text(root, lx + 20, top + 36, f"{len(rows) - n_c} families")
+    _text(root, lx + 20, top + 50, "(segments of centres)", **{"font-size": "10", "fill": "#555555"})
+    ET.SubElement(root, "rect", {"x": f"{lx + 3:.1f}", "y": f"{top + 62:.1f}", "width": "8", "height": "8",
+                                 "fill": "#ffffff", "stroke": "#111111", "stroke-width": "1.5"})
+    _text(root, lx + 20, top + 71, "the finger's base x_0")
+    _text(root, lx, top + 100, "radius")
     for n, t in enumerate((0.0, 0.5, 1.0)):
         rr = math.exp(math.log(lo) + t * (math.log(hi) - math.log(lo))) if hi > lo else lo
-        ET.SubElement(root, "circle", {"cx": f"{lx + 7:.1f}", "cy": f"{96 + 22 * n:.1f}", "r": "6", "fill": "none",
-                                       "stroke": _radius_colour(rr, lo, hi), "stroke-width": "2"})
-        _text(root, lx + 20, 100 + 22 * n, f"r = {rr:.3g}")
+        ET.SubElement(root, "circle", {"cx": f"{lx + 7:.1f}", "cy": f"{top + 116 + 22 * n:.1f}", "r": "6",
+                                       "fill": "none", "stroke": _radius_colour(rr, lo, hi), "stroke-width": "2"})
+        _text(root, lx + 20, top + 120 + 22 * n, f"r = {rr:.3g}")
+    bar = _nice(span / 4)  # the scale bar
+    ET.SubElement(root, "path", {"class": "scale-bar", "d": f"M{lx:.1f},{top + 200:.1f}h{bar * scale:.1f}",
+                                 "stroke": "#111111", "stroke-width": "3"})
+    _text(root, lx, top + 218, f"{bar:g} (length units)")
     return ET.tostring(root, encoding="unicode")
+
+
+def _nice(x: float) -> float:
+    """1, 2 or 5 times a power of ten, at most ``x``."""
+    p = 10 ** math.floor(math.log10(x))
+    return max(m * p for m in (1, 2, 5) if m * p <= x * (1 + 1e-12))
+
+
+def _ticks(a: float, b: float, step: float) -> list[float]:
+    first = math.ceil(a / step) * step
+    return [first + i * step for i in range(int((b - first) / step + 1e-9) + 1)]
 
 
 def _heat(t: float) -> str:
@@ -251,8 +337,8 @@ def design_label(row: dict[str, Any], axes: list[str], long: dict[str, list[Any]
     for a in axes:
         text = _label(row[a])
         if len(text) > width:
-            values = (long or {}).get(a, [])
-            text = f"#{values.index(row[a]) + 1}" if row[a] in values else text[:width - 1] + "\u2026"
+            values, key = (long or {}).get(a, []), _hashable(row[a])
+            text = f"#{values.index(key) + 1}" if key in values else text[:width - 1] + "\u2026"
         parts.append(f"{a.rsplit('.', 1)[-1]}={text}")
     return ", ".join(parts)
 
@@ -265,7 +351,7 @@ def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
     if not good:
         raise ValueError("the designs table has no design without an error: nothing to draw")
     axes = [k for k in rows[0] if k not in DESIGN_FIXED]
-    long = {a: list(dict.fromkeys(r[a] for r in rows)) for a in axes}
+    long = {a: list(dict.fromkeys(_hashable(r[a]) for r in rows)) for a in axes}
     acts = [int(r["actuators"]) for r in good]
     pad = max(1.0, 0.06 * (max(acts) - min(acts)))  # points on the frame's edge keep their labels inside
     a0, a1 = min(acts) - pad, max(acts) + pad
@@ -346,12 +432,7 @@ def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
     if len(front_rows) > len(listed):
         _text(root, left, ly + 18, f"... and {len(front_rows) - len(listed)} more on the front (the table has them)")
     lx = left + pw + 30
-    _text(root, lx, top + 4, "epsilon_min")
-    for n in range(11):
-        ET.SubElement(root, "rect", {"x": f"{lx:.1f}", "y": f"{top + 232 - 20 * (n + 1):.1f}", "width": "16",
-                                     "height": "20", "fill": _ramp(n / 10)})
-    _text(root, lx + 22, top + 230, f"{e0:.3g}")
-    _text(root, lx + 22, top + 26, f"{e1:.3g}")
+    _colour_bar(root, lx, top, 220, "epsilon_min", e0, e1)
     for n, (shape, label) in enumerate((({"r": "5", "fill": "#9e9e9e"}, "nothing covered"),
                                         ({"r": "6", "fill": "#ffffff", "stroke": "#d81b60", "stroke-width": "2"},
                                          "on the Pareto front"))):

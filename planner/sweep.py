@@ -11,8 +11,8 @@ The grid is the Cartesian product of the axes, the first axis outermost (:func:`
 is a dotted path into the problem JSON: integers index lists, ``*`` stands for every element
 (``hand.fingers.*.omega``); a field whose value is a list (``object.center``) takes list values.
 Every point is one row (:func:`run_point`): one column per axis (named by its field path; list
-values as JSON text), ``status``, ``method``, ``wall_time``, ``margin``, ``epsilon_l1``,
-``extended_phalanges``, ``grasp`` (JSON text of the first grasp) and ``error`` (the validation
+values nested), ``status``, ``method``, ``wall_time``, ``margin``, ``epsilon_l1``,
+``extended_phalanges``, ``grasp`` (the first grasp's controls and forces) and ``error`` (the validation
 message when the point is not a valid problem: a row, never a crash). Rows carry their grid
 index ``point`` and are returned in grid order; everything but ``wall_time`` is deterministic.
 
@@ -23,12 +23,11 @@ from __future__ import annotations
 
 import copy
 import itertools
-import json
 import math
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, model_validator
 
 from .schema import format_validation_error, shown
 
@@ -69,6 +68,16 @@ class Axis(BaseModel):
         return [float(x) for x in np.linspace(start, stop, int(num))]
 
 
+def size_limit(info: ValidationInfo, key: str, default: int, name: str) -> tuple[int, str]:
+    """The size limit that applies to a spec being validated, and how to name it: a server's
+    (validation context ``{key: (limit, "SETTING")}``, never above ``default``), else
+    ``default`` itself: ``(limit, "this server's limit of N (SETTING)")``."""
+    given = (info.context or {}).get(key)
+    if given is not None and given[0] < default:
+        return given[0], f"this server's limit of {given[0]} ({given[1]})"
+    return default, f"the limit of {default} ({name})"
+
+
 class SweepSpec(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -77,10 +86,11 @@ class SweepSpec(BaseModel):
     options: dict[str, Any] = Field(default_factory=dict, description="overrides of the problem's options")
 
     @model_validator(mode="after")
-    def _size(self) -> SweepSpec:
+    def _size(self, info: ValidationInfo) -> SweepSpec:
         n = self.size
-        if n > MAX_POINTS:
-            raise ValueError(f"axes: the grid has {n} points, more than the limit {MAX_POINTS}")
+        limit, name = size_limit(info, "max_points", MAX_POINTS, "planner.sweep.MAX_POINTS")
+        if n > limit:
+            raise ValueError(f"axes: the grid has {n} points, more than {name}")
         return self
 
     @property
@@ -229,13 +239,15 @@ def axis_time_limits(axes: list[Axis]) -> list[float]:
 
 
 def _cell(value: Any) -> Any:
-    return json.dumps(value) if isinstance(value, (list, dict)) else value
+    """A value as a row cell: lists and objects stay nested (planner.batch writes them as JSON
+    text where a format has no nesting)."""
+    return copy.deepcopy(value) if isinstance(value, (list, dict)) else value
 
 
 def result_cells(result: Any) -> dict[str, Any]:
     """A plan result's cells of a row (docs/contract.md, batch work): ``status``, ``method``,
     ``wall_time``, and of its first grasp ``margin``, ``epsilon_l1``, ``extended_phalanges`` and
-    ``grasp`` (JSON text of its controls and forces)."""
+    ``grasp`` (its controls and forces, nested)."""
     cells: dict[str, Any] = {"status": str(result.status), "method": result.method, "wall_time": result.wall_time,
                              "margin": None, "epsilon_l1": None, "extended_phalanges": None, "grasp": None}
     if result.grasps:
@@ -244,8 +256,8 @@ def result_cells(result: Any) -> dict[str, Any]:
         cells["epsilon_l1"] = g.quality.get("epsilon_l1")
         cells["extended_phalanges"] = g.phalanges
         gd = g.to_dict()
-        cells["grasp"] = json.dumps({"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha", "tangential")}
-                                                 for f in gd["fingers"]]})
+        cells["grasp"] = {"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha", "tangential")}
+                                      for f in gd["fingers"]]}
     return cells
 
 

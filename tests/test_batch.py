@@ -62,7 +62,7 @@ def test_an_invalid_point_is_an_error_row():
                                      "axes": [{"field": "hand.fingers.0.rho", "values": [0.5, 2.0]}]})
     bad, good = run_point(spec, 0), run_point(spec, 1)
     assert bad["status"] is None and "hand.fingers.0.rho" in bad["error"] and "greater than 1" in bad["error"]
-    assert good["error"] is None and good["status"] == "optimal" and json.loads(good["grasp"])["fingers"]
+    assert good["error"] is None and good["status"] == "optimal" and good["grasp"]["fingers"]
 
 
 def test_a_sweep_finds_a_grasp_exactly_at_the_primary_circle(tmp_path, capsys):
@@ -76,7 +76,7 @@ def test_a_sweep_finds_a_grasp_exactly_at_the_primary_circle(tmp_path, capsys):
     rows = read_rows(out)
     assert [r["point"] for r in rows] == list(range(6))
     hit = [r for r in rows if r["status"] == "optimal"]
-    assert len(hit) == 1 and hit[0]["object.radius"] == R0 and json.loads(hit[0]["object.center"]) == C0
+    assert len(hit) == 1 and hit[0]["object.radius"] == R0 and hit[0]["object.center"] == C0  # nested, as it went in
     assert hit[0]["epsilon_l1"] > 0 and hit[0]["extended_phalanges"] >= 3
     assert "wrote 6 rows" in capsys.readouterr().err
     assert not parts_dir(out).exists()
@@ -209,3 +209,11 @@ def test_bad_sweep_and_catalog_input_exits_2_naming_the_field(tmp_path, capsys):
     finger.write_text(json.dumps({"name": "f", "rho": 2.0, "omega": 2.0, "phalanges": 3}))
     assert main(["catalog", str(finger), "-K", "40", "-o", str(tmp_path / "c.parquet")]) == 2
     assert "--phalanges" in capsys.readouterr().err
+    assert main(["catalog", str(finger), "-K", "4", "-o", str(tmp_path / "c.parquet")]) == 2
+    assert "K = 4 disagrees with the finger's phalanges = 3" in capsys.readouterr().err
+    big = tmp_path / "big.json"
+    big.write_text(json.dumps({"problem": "primary_2pi3_rho2", "axes": [
+        {"field": "object.radius", "linspace": [0.1, 0.2, 2000]}, {"field": "object.center.0",
+                                                                  "linspace": [0, 1, 1000]}]}))
+    assert main(["sweep", str(big), "-o", str(tmp_path / "s.parquet")]) == 2
+    assert "2000000 points, more than the limit of 1000000 (planner.sweep.MAX_POINTS)" in capsys.readouterr().err

@@ -112,3 +112,17 @@ def test_every_catalog_row_passes_the_verifier():
             if r["kind"] == "family":
                 c = 0.5 * (c + complex(r["center_x2"], r["center_y2"]))
             assert accept(f, r["u"], r["v"], c, r["radius"]) is not None, r
+
+
+def test_no_family_is_only_the_tolerance_band_of_a_circle():
+    """SPEC 8: an interval no longer than 2 tol around a circle row's centre is that circle. At
+    omega = pi/2, K = 5, 42 of the 59 intervals the search finds are such bands; 17 families stay."""
+    rows = catalog(Finger.model_validate({"name": "f", "rho": 2.0, "omega": math.pi / 2, "phalanges": 5}), 5)
+    circles = [r for r in rows if r["kind"] == "circle"]
+    families = [r for r in rows if r["kind"] == "family"]
+    assert len(circles) == 44 and len(families) == 17
+    for f in families:
+        a, b = complex(f["center_x"], f["center_y"]), complex(f["center_x2"], f["center_y2"])
+        band = abs(b - a) <= 2.1e-6 and any(abs(c["radius"] - f["radius"]) < 1e-9 and abs(
+            complex(c["center_x"], c["center_y"]) - (a + b) / 2) < 1.1e-6 for c in circles)
+        assert not band, f

@@ -81,7 +81,7 @@ def test_coverage_equals_planning_each_target_alone(soft):
         assert ev["covered"] == alone.status.has_answer
         assert ev["decided"] == (alone.status != Status.TIMEOUT)
         if ev["covered"]:  # the row's grasp is the planner's, and the verifier accepts it
-            assert verify(data, json.loads(ev["grasp"])).valid
+            assert verify(data, ev["grasp"]).valid
     covered = {(ev["design"], ev["target"]) for ev in evaluations if ev["covered"]}
     assert (0, 0) in covered and (0, 4) not in covered  # the primary circle, and one 3x too big
     for row in designs:
@@ -118,7 +118,7 @@ def test_free_placement_is_the_catalog(tmp_path):
         finger = Finger.model_validate(design_problem(base, list(spec.axes), list(values))["hand"]["fingers"][0])
         rows = catalog(finger, finger.phalanges)
         for ev in (e for e in evaluations if e["design"] == d):
-            r = json.loads(ev["object"])["radius"]
+            r = ev["object"]["radius"]
             near = [c for c in rows if abs(c["radius"] - r) <= 0.004]
             assert ev["covered"] == bool(near) and ev["decided"]
             if ev["covered"]:
@@ -126,7 +126,7 @@ def test_free_placement_is_the_catalog(tmp_path):
                 problem = {**design_problem(base, list(spec.axes), list(values)),
                            "object": {"shape": "circle", "center": [ev["center_x"], ev["center_y"]],
                                       "radius": ev["radius"]}}
-                assert verify(problem, json.loads(ev["grasp"])).valid
+                assert verify(problem, ev["grasp"]).valid
             else:
                 assert ev["status"] == "infeasible" and ev["method"] == "catalog"
     assert sum(r["coverage"] > 0 for r in designs) >= 2

@@ -62,7 +62,7 @@ def comparable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     for r in rows:
         r = {k: v for k, v in r.items() if k != "wall_time"}
         if r.get("grasp"):
-            g = json.loads(r["grasp"])
+            g = json.loads(r["grasp"]) if isinstance(r["grasp"], str) else dict(r["grasp"])
             g.pop("wall_time", None)
             r["grasp"] = g
         out.append(r)
@@ -148,7 +148,8 @@ def test_a_sweep_job_from_submit_to_every_result_format(client: TestClient, data
 def test_a_plan_job_and_a_catalog_job(client: TestClient) -> None:
     problem = {k: v for k, v in PRIMARY.items() if k != "expected"}
     plan_job = client.post("/v1/jobs", json={"kind": "plan", "spec": problem}).json()
-    cat_job = client.post("/v1/jobs", json={"kind": "catalog", "spec": {"finger": FINGER, "phalanges": 4}}).json()
+    cat_spec = {"finger": FINGER | {"phalanges": 4}, "phalanges": 4}
+    cat_job = client.post("/v1/jobs", json={"kind": "catalog", "spec": cat_spec}).json()
     assert wait(client, plan_job["id"])["status"] == "done"
     result = client.get(plan_job["links"]["result"])
     assert result.headers["content-type"] == "application/json"
@@ -206,9 +207,12 @@ def test_bad_specs_and_limits_are_422_naming_the_field(client: TestClient) -> No
                                                                      "linspace": [0, 1, 50]}]}},
          "spec.axes", "GRASP_PLANNER_MAX_SWEEP_POINTS"),
         ({"kind": "sweep", "spec": {"problem": "primary_2pi3_rho2", "axes": [
-            {"field": "object.radius", "linspace": [0.1, 0.2, 10**12]}]}}, "spec.axes", "more than the limit"),
-        ({"kind": "catalog", "spec": {"finger": FINGER, "phalanges": 7}}, "spec.phalanges",
+            {"field": "object.radius", "linspace": [0.1, 0.2, 10**12]}]}}, "spec.axes",
+         "GRASP_PLANNER_MAX_SWEEP_POINTS"),
+        ({"kind": "catalog", "spec": {"finger": {**FINGER, "phalanges": 7}}}, "spec.phalanges",
          "GRASP_PLANNER_MAX_CATALOG_K"),
+        ({"kind": "catalog", "spec": {"finger": FINGER, "phalanges": 4}}, "spec.phalanges",
+         "disagrees with the finger's phalanges = 5"),  # two K values: never one read silently
         ({"kind": "catalog", "spec": {"finger": {**FINGER, "rho": 0.5}, "phalanges": 3}}, "spec.finger.rho",
          "greater than 1"),
         ({"kind": "sweep", "spec": {"problem": "primary_2pi3_rho2", "axes": [
@@ -376,7 +380,7 @@ def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path, back
             ready = next(json.loads(line) for line in server.log_lines() if '"event": "startup"' in line)
             assert ready["jobs"] == f"dask {cluster.address}"
             sweep = client.submit("sweep", SMALL_SWEEP)
-            cat = client.submit("catalog", {"finger": FINGER, "phalanges": 4})
+            cat = client.submit("catalog", {"finger": FINGER | {"phalanges": 4}})
             client.wait(sweep.id, timeout=120)
             client.wait(cat.id, timeout=120)
             assert comparable(client.result(sweep.id)) == comparable(expected_rows(SMALL_SWEEP))

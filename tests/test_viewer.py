@@ -38,6 +38,7 @@ from api.config import Settings
 from api.testing import Server, serve
 from planner import plan
 from planner.methods import method_names
+from planner.render_batch import STATUS_COLOURS
 from planner.schema import Objective
 from planner.verify import verify
 
@@ -498,7 +499,8 @@ def test_page_sweep_runs_and_shows_its_map(page: Any, server: Server) -> None:
     assert statuses == {str(r["point"]): r["status"] for r in rows}
     # the primary circle is grasped at its own centre only (a one-finger fixture): the grid's middle
     assert statuses["12"] == "optimal" and list(statuses.values()).count("optimal") == 1
-    assert page.get_attribute("#sweep-map svg rect.cell[data-point='12']", "fill-opacity") is not None  # shaded by eps
+    # a grasp is coloured by its epsilon_l1 (the colour bar), not by a status swatch
+    assert page.get_attribute("#sweep-map svg rect.cell[data-point='12']", "fill") not in STATUS_COLOURS.values()
     assert page.inner_text("#sweep-summary") == "1 optimal, 24 infeasible"
     # each cell says which point it is
     first = page.locator("#sweep-map svg rect.cell[data-point='0'] title").text_content()

@@ -819,15 +819,16 @@
     return axes;
   }
 
-  function setSweepStatus(text, kind) {
-    el.sweepStatus.textContent = text;
-    el.sweepStatus.dataset.kind = kind || "";
+  // a panel's status line, and its error box: a message and, below it, a list of lines
+  function setStatusOf(node, text, kind) {
+    node.textContent = text;
+    node.dataset.kind = kind || "";
   }
 
-  function showSweepError(text, lines) {
+  function appendError(box, text, lines) {
     const node = document.createElement("p");
     node.textContent = text;
-    el.sweepError.appendChild(node);
+    box.appendChild(node);
     if (lines && lines.length) {
       const list = document.createElement("ul");
       for (const line of lines) {
@@ -835,10 +836,13 @@
         item.textContent = line;
         list.appendChild(item);
       }
-      el.sweepError.appendChild(list);
+      box.appendChild(list);
     }
-    el.sweepError.hidden = false;
+    box.hidden = false;
   }
+
+  const setSweepStatus = (text, kind) => setStatusOf(el.sweepStatus, text, kind);
+  const showSweepError = (text, lines) => appendError(el.sweepError, text, lines);
 
   // a 4xx/5xx answer to a sweep request: each error next to the axis or input it names
   function showSweepServerError(result, what) {
@@ -1022,8 +1026,8 @@
     const names = spec.axes.map((a) => a.field);
     const shape = spec.axes.map((a) => a.linspace[2]).join(" × ");
     const over = names.length > 1 ? names[0] + " (up) × " + names[1] + " (across)" : names[0] + " (across)";
-    const caption = "Sweep of " + over + ": " + shape + " points, coloured by status, grasps shaded by ε₁ "
-      + "(darker: more robust)";
+    const caption = "Sweep of " + over + ": " + shape + " points; grasps coloured by ε₁ (yellow: more robust), "
+      + "the others by status";
     const node = importSvg(drawn.data, caption);
     if (!node) {
       showSweepError("the map could not be read");
@@ -1109,26 +1113,8 @@
   let designCancelling = false;
   let designShown = null; // {spec, base, axes, designs, evaluations} of the last finished design
 
-  function setDesignStatus(text, kind) {
-    dz.status.textContent = text;
-    dz.status.dataset.kind = kind || "";
-  }
-
-  function showDesignError(text, lines) {
-    const node = document.createElement("p");
-    node.textContent = text;
-    dz.error.appendChild(node);
-    if (lines && lines.length) {
-      const list = document.createElement("ul");
-      for (const line of lines) {
-        const item = document.createElement("li");
-        item.textContent = line;
-        list.appendChild(item);
-      }
-      dz.error.appendChild(list);
-    }
-    dz.error.hidden = false;
-  }
+  const setDesignStatus = (text, kind) => setStatusOf(dz.status, text, kind);
+  const showDesignError = (text, lines) => appendError(dz.error, text, lines);
 
   function showDesignServerError(result, what) {
     const data = result.data || {};
