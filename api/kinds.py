@@ -152,14 +152,21 @@ def _catalog_work(spec: dict[str, Any]) -> Work:
     return Work(catalog.tasks(finger, k), lambda parts: catalog.merge(parts, size))
 
 
-def _design_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
+def _design_spec(spec: dict[str, Any] | str, settings: Settings) -> dict[str, Any]:
+    import problems
     from planner.design import DesignSpec, check
 
+    if isinstance(spec, str):  # a bundled design by name
+        try:
+            spec = problems.load_design(spec)
+        except KeyError:
+            raise SpecError(f"spec: no bundled design named {shown(spec)} (one of "
+                            f"{', '.join(problems.design_names())})") from None
     design = DesignSpec.model_validate(spec, context={
         "max_evaluations": (settings.max_design_evaluations, "GRASP_PLANNER_MAX_DESIGN_EVALUATIONS")})
     if design.search is not None:
-        raise SpecError("spec.search: the service runs a design's grid; a search (Optuna asks its trials as the "
-                        "told ones finish) runs with the CLI, `grasp-planner design`")
+        raise SpecError("spec.search: the service runs a design's grid; a search (Optuna's rounds of trials, each "
+                        "asked after the previous round is told) runs with the CLI, `grasp-planner design`")
     n = design.design_count * design.target_count
     try:
         ends = check(design)

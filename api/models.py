@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
 from planner.schema import MAX_COORDINATE, MAX_NAME_LENGTH, Bit, Coordinate, Finger, Finite, Force, GraspSpec, Problem
 
@@ -407,11 +407,18 @@ class ReachableResponse(_Response):
 
 
 class JobRequest(_Request):
-    """``POST /v1/jobs``: a plan, a sweep or a catalog to run in the background."""
+    """``POST /v1/jobs``: a plan, a sweep, a catalog or a design to run in the background."""
 
     kind: Literal[JOB_KINDS] = Field(description="what to run")
-    spec: dict[str, Any] = Field(description='plan: a problem; sweep: a sweep file\'s content ({"problem", "axes", '
-                                             '"options"}); catalog: {"finger": {...}, "phalanges": K}')
+    spec: dict[str, Any] | str = Field(description=(
+        'plan: a problem; sweep: a sweep file\'s content ({"problem", "axes", "options"}); catalog: '
+        '{"finger": {...}, "phalanges": K}; design: a design file\'s content, or a bundled design\'s name'))
+
+    @model_validator(mode="after")
+    def _named_only_for_design(self) -> JobRequest:
+        if isinstance(self.spec, str) and self.kind != "design":
+            raise ValueError(f"spec: a {self.kind} job's spec is a JSON object (a name is a design's only)")
+        return self
 
 
 class JobProgress(_Response):

@@ -66,18 +66,23 @@ async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: i
     it has no such table."""
     job_id, kind = job["id"], job_kind(job["kind"])
     types = TABLE_TYPES if kind.table else (JSON,)
-    chosen = media(accept, types)
-    if chosen is None:
-        what = types[0] if len(types) == 1 else f"one of {', '.join(types)}"
-        raise HTTPException(406, f"Accept: a {kind.name} job's result is {what} (got {shown(accept)})")
-    if chosen == JSON:
-        return JSONResponse(await jobs.plan_result(job_id))
-    spec = await asyncio.to_thread(jobs.store.spec, job_id) if kind.tables or kind.title else None
-    sections = kind.sections(spec, int(job["row_count"] or 0))
+    spec = None
+    if kind.table and (kind.tables or kind.title):
+        spec = await asyncio.to_thread(jobs.store.spec, job_id)
+    sections = kind.sections(spec, int(job["row_count"] or 0)) if kind.table else {}
     if table is not None and table not in sections:
         raise HTTPException(422, f"table: a {kind.name} job's result has no table {shown(table)}"
                                  + (f" (one of {', '.join(sections)})" if kind.tables else " (it is one table)"))
-    name = table or next(iter(sections))
+    name = table or next(iter(sections), "")
+    if kind.tables is not None and sections and name != next(iter(sections)):
+        types = (NDJSON, PARQUET)  # a result's second table (a design's evaluations) has no picture
+    chosen = media(accept, types)
+    if chosen is None:
+        what = types[0] if len(types) == 1 else f"one of {', '.join(types)}"
+        which = f"{kind.name} job's {name} table" if kind.tables else f"{kind.name} job's result"
+        raise HTTPException(406, f"Accept: a {which} is {what} (got {shown(accept)})")
+    if chosen == JSON:
+        return JSONResponse(await jobs.plan_result(job_id))
     start, total = sections[name]
     headers = {"X-Total-Count": str(total)}
     if kind.tables is not None:
@@ -100,8 +105,6 @@ async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: i
     from planner.render_batch import table_svg
 
     title = kind.title(spec) if kind.title is not None and spec is not None else f"{kind.name} {job_id}"
-    if name != next(iter(sections)):
-        title += f", {name}"
     svg = await asyncio.to_thread(table_svg, rows_, title) if rows_ else _empty_svg(kind.name)
     return Response(svg, media_type=SVG, headers=headers)
 

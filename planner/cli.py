@@ -54,7 +54,9 @@ def _validated(fn, data: Any, what: str):
     try:
         return fn(data)
     except ValidationError as exc:
-        raise BadInput(f"{what}: invalid input\n{format_validation_error(exc)}") from exc
+        lines = format_validation_error(exc)
+        joiner = ": " if "\n" not in lines else ": invalid input\n"  # one error: one line
+        raise BadInput(f"{what}{joiner}{lines}") from exc
     except (TypeError, ValueError) as exc:
         raise BadInput(f"{what}: {exc}") from exc
 
@@ -258,10 +260,17 @@ def cmd_design(args: argparse.Namespace) -> int:
 
     from .design import check, parse_design, run_design
 
-    if not Path(args.file).exists() and args.file in problems.design_names():
+    if not Path(args.file).exists():
+        if args.file not in problems.design_names():
+            what = " is a bundled problem, not a design;" if args.file in problems.names() else ":"
+            raise BadInput(f"design: {args.file!r}{what} no such file, nor a bundled design (one of "
+                           f"{', '.join(problems.design_names())})")
         data = problems.load_design(args.file)
     else:
         data = _read_json(args.file, "design")
+    if isinstance(data, dict) and "hand" in data and "axes" not in data:
+        raise BadInput("design: this is a problem file, not a design file (a design has \"problem\", \"axes\" "
+                       "and \"targets\"; docs/contract.md, hand design)")
     spec = _validated(parse_design, data, "design")
     try:
         check(spec)  # the problem, the axes' ends and the targets, before any cluster starts

@@ -48,6 +48,7 @@ from .sweep import (
     _cell,
     base_problem,
     check_ends,
+    did_you_mean,
     point_at,
     result_cells,
     set_field,
@@ -217,34 +218,77 @@ def free_model_error(problem: Problem) -> str | None:
 
 def check(spec: DesignSpec) -> list[Problem]:
     """What must hold before anything runs (``ValueError``, the message naming the field): the
-    base problem exists, the axes' ends make problems with the first and the last target, every
-    target is an object or a free circle, and free targets meet the catalog's model."""
+    base problem exists, the first and the last target are objects or free circles (named at
+    their own path: ``targets.0.radius``, ``targets.axes.0.field``), the axes' ends make problems
+    with them, and free targets meet the catalog's model."""
     from .sweep import PointError
 
     base = spec.base()
-    targets = spec.target_list()
-    for i, t in enumerate(targets):
-        where = f"targets.{i}" if not isinstance(spec.targets, TargetGrid) else f"targets (target {i})"
-        if is_free(t):
-            try:
-                FreeCircle.model_validate(t)
-            except ValidationError as exc:
-                raise ValueError(f"{where}: a free target is a circle with a radius and a radius_tolerance: "
-                                 f"{format_validation_error(exc).splitlines()[0]}") from None
+    ends = _check_targets(spec, base)
     firsts = []
-    for t in {0: targets[0], len(targets) - 1: targets[-1]}.values():
+    for t in ends:
         data = copy.deepcopy(base)
         data["object"] = _placeholder(t) if is_free(t) else fixed_object(t)
         try:
             firsts += check_ends(data, list(spec.axes), problem="problem")
         except PointError as exc:
             raise ValueError(str(exc)) from None
-    if any(is_free(t) for t in targets):
+    if any(is_free(t) for t in ends) or any(is_free(t) for t in spec.target_list()):
         for p in firsts:
             why = free_model_error(p)
             if why is not None:
                 raise ValueError(f"targets: {why}")
     return firsts
+
+
+def _check_targets(spec: DesignSpec, base: dict[str, Any]) -> list[dict[str, Any]]:
+    """The first and the last target, each checked as an object of the base problem (or a free
+    circle); an error is named where the user wrote the value."""
+    grid = spec.targets if isinstance(spec.targets, TargetGrid) else None
+    if grid is None:
+        last = len(spec.targets) - 1
+        picked = [(f"targets.{i}", copy.deepcopy(spec.targets[i])) for i in dict.fromkeys((0, last))]
+    else:
+        picked = []
+        for end in (0, -1):
+            obj = copy.deepcopy(grid.object)
+            for i, axis in enumerate(grid.axes):
+                try:
+                    set_field(obj, axis.field, axis.points()[end])
+                except FieldPathError as exc:
+                    raise ValueError(f"targets.axes.{i}.field: {exc}") from None
+            picked.append(("targets.object", obj))
+    for where, obj in picked:
+        if not isinstance(obj, dict):
+            raise ValueError(f"{where}: a target is an object (a JSON object with its shape)")
+        if is_free(obj):
+            try:
+                FreeCircle.model_validate(obj)
+            except ValidationError as exc:
+                rest, _, msg = format_validation_error(exc).splitlines()[0].partition(": ")
+                raise ValueError(_target_error(where, rest, msg + " (a free target is a circle with a radius and "
+                                               "a radius_tolerance)", grid)) from None
+            continue
+        try:
+            Problem.model_validate({**base, "object": fixed_object(obj)})
+        except ValidationError as exc:
+            for line in format_validation_error(exc).splitlines():
+                loc, _, msg = line.partition(": ")
+                if loc == "object" or loc.startswith("object."):  # else not the target's: the axes' check names it
+                    raise ValueError(_target_error(where, loc[len("object."):], msg, grid)) from None
+    return [obj for _where, obj in picked]
+
+
+def _target_error(where: str, rest: str, msg: str, grid: TargetGrid | None) -> str:
+    """An error at ``rest`` inside a target: named at the target grid's axis that set it, else
+    at the target itself (``targets.0.radius``, ``targets.object.radius``)."""
+    if msg.startswith("Extra inputs are not permitted"):
+        msg = msg.replace("Extra inputs are not permitted", "Extra inputs are not permitted"
+                          + did_you_mean(rest.rsplit(".", 1)[-1]), 1)
+    for i, axis in enumerate(grid.axes if grid is not None else ()):
+        if rest == axis.field or rest.startswith(axis.field + ".") or axis.field.startswith(rest + "."):
+            return f"targets.axes.{i}.field: {axis.field}: {msg}"
+    return f"{where}{'.' + rest if rest and rest != '(root)' else ''}: {msg}"
 
 
 def _placeholder(target: dict[str, Any]) -> dict[str, Any]:

@@ -77,10 +77,27 @@ def run_search(spec: DesignSpec, output: str, **kw: Any):
     parts: list[list[dict[str, Any]]] = []
     with Runner("design", spec.model_dump(mode="json"), output, total=spec.design_count * spec.target_count,
                 unit="evaluations", **kw) as runner:
+        first: dict[str, int] = {}  # a design's values (JSON) -> the trial that evaluated them first
+        rows_of: dict[int, list[dict[str, Any]]] = {}
         for lo in range(0, search.trials, search.batch):
             asked = [study.ask(space) for _ in range(min(search.batch, search.trials - lo))]
             batch = [(t.number, [_value(a, t.params[a.field]) for a in spec.axes]) for t in asked]
-            got = runner.run(tasks(spec, batch, prefix=f"t{lo:06d}-"))
+            # a trial that repeats an earlier one's values (the sampler may) is not evaluated again
+            fresh, repeats = [], []
+            for d, values in batch:
+                key = json.dumps(values, sort_keys=True)
+                if key in first:
+                    repeats.append((d, first[key]))
+                else:
+                    first[key] = d
+                    fresh.append((d, values))
+            got = runner.run(tasks(spec, fresh, prefix=f"t{lo:06d}-"))
+            for r in split(got)[0]:
+                rows_of.setdefault(r["design"], []).append(r)
+            copies = [{**r, "design": d} for d, src in repeats for r in rows_of.get(src, [])]
+            for r in copies:
+                rows_of.setdefault(r["design"], []).append(r)
+            got.append(copies)
             evaluations, fractions = split(got)
             for trial, row in zip(asked, design_rows(spec, batch, evaluations, fractions), strict=True):
                 study.tell(trial, objectives(row))

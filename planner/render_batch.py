@@ -68,7 +68,10 @@ def _colour_bar(root: ET.Element, x: float, top: float, height: float, label: st
         ET.SubElement(root, "rect", {"x": f"{x:.1f}", "y": f"{top + 12 + height - step * (n + 1):.1f}",
                                      "width": "16", "height": f"{step:.1f}", "fill": _ramp(n / 10)})
     _text(root, x + 22, top + 10 + height, f"{lo:.3g}")
-    _text(root, x + 22, top + 12 + step + 4, f"{hi:.3g}")
+    if f"{hi:.3g}" != f"{lo:.3g}":
+        _text(root, x + 22, top + 12 + step + 4, f"{hi:.3g}")
+    else:
+        _text(root, x + 22, top + 12 + step + 4, "(every one equal)", **{"font-size": "10", "fill": "#555555"})
 
 
 def _hashable(v: Any) -> Any:
@@ -343,10 +346,25 @@ def design_label(row: dict[str, Any], axes: list[str], long: dict[str, list[Any]
     return ", ".join(parts)
 
 
+def _typed_design(row: dict[str, Any]) -> dict[str, Any]:
+    """A designs row with its own columns typed (a CSV table gives every cell as text)."""
+    out = dict(row)
+    for k in ("design", "fingers", "actuators"):
+        if isinstance(out.get(k), str):
+            out[k] = int(float(out[k]))
+    for k in ("coverage", "proven", "epsilon_min", "epsilon_mean", "self_intersecting"):
+        if isinstance(out.get(k), str):
+            out[k] = float(out[k])
+    if isinstance(out.get("pareto"), str):
+        out["pareto"] = out["pareto"] == "True"
+    return out
+
+
 def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
     """The designs table: coverage against actuators, epsilon_min as colour (grey: no covered
     target), the Pareto front drawn as a staircase through its designs, each labelled with its
     axis values. Points are ``<circle class="design-point" data-design=... data-pareto=...>``."""
+    rows = [_typed_design(r) for r in rows]
     good = [r for r in rows if not r.get("error") and r.get("actuators") is not None]
     if not good:
         raise ValueError("the designs table has no design without an error: nothing to draw")
@@ -413,7 +431,7 @@ def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
                  "stroke": "#d81b60" if r["pareto"] else "#ffffff", "stroke-width": "2" if r["pareto"] else "0.5"}
         dot = ET.SubElement(root, "circle", attrs)
         ET.SubElement(dot, "title").text = (f"design {r['design']} ({design_label(r, axes, long)}): coverage "
-                                            f"{float(r['coverage']):.0%}, {r['actuators']} actuators, epsilon_min "
+                                            f"{float(r['coverage']):.1%}, {r['actuators']} actuators, epsilon_min "
                                             f"{'none' if e is None else f'{float(e):.3g}'}")
         if r["pareto"]:  # its number beside it; the list below the plot says what it is
             ly = y - 9
@@ -455,4 +473,7 @@ def table_svg(rows: list[dict[str, Any]], title: str) -> str:
         return catalog_svg(rows, title)
     if rows and "self_intersecting" in rows[0] and "configurations" in rows[0]:
         return atlas_svg(rows, title)
+    if rows and "point" not in rows[0]:
+        raise ValueError("not a sweep, catalog, atlas or designs table (a design's evaluations table has no "
+                         "picture: render its designs table)")
     return sweep_svg(rows, title)

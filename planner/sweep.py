@@ -214,10 +214,24 @@ def _point_error(axes: list[Axis], exc: ValidationError, end: int, prefix: str, 
     not fit there, or the problem has no such field), else ``problem.<field>: ...``."""
     loc, _, msg = format_validation_error(exc).split("\n")[0].partition(": ")
     point = "first" if end == 0 else "last"
+    if msg.startswith("Extra inputs are not permitted"):
+        msg += did_you_mean(loc.rsplit(".", 1)[-1])
     for i, axis in enumerate(axes):
         if loc == axis.field or loc.startswith(axis.field + ".") or axis.field.startswith(loc + "."):
             return f"{prefix}.{i}.field: {axis.field} at the grid's {point} point: {msg}"
     return f"{problem}.{loc}: {msg} (at the grid's {point} point)"
+
+
+def did_you_mean(name: str) -> str:
+    """``" (did you mean 'rho'?)"`` when ``name`` is close to a field of the problem schema."""
+    import difflib
+
+    from . import schema
+
+    fields = sorted({f for m in vars(schema).values() if isinstance(m, type) and issubclass(m, BaseModel)
+                     for f in getattr(m, "model_fields", {})})
+    close = difflib.get_close_matches(name, fields, n=1, cutoff=0.75)
+    return f" (did you mean {close[0]!r}?)" if close else ""
 
 
 def axis_time_limits(axes: list[Axis]) -> list[float]:

@@ -190,6 +190,48 @@ def test_a_bad_design_file_is_refused_before_anything_runs(tmp_path, capsys, cha
     assert not (tmp_path / "out.parquet").exists()
 
 
+@pytest.mark.parametrize(("change", "message"), [
+    (lambda s: s["axes"].__setitem__(0, {"field": "hand.fingers.0.rhoo", "values": [2.0]}),
+     "axes.0.field: hand.fingers.0.rhoo at the grid's first point: Extra inputs are not permitted (did you mean "
+     "'rho'?)"),
+    (lambda s: s["targets"]["axes"][0].__setitem__("field", "radiuss"),
+     "targets.axes.0.field: radiuss: Extra inputs are not permitted (did you mean 'radius'?)"),
+    (lambda s: s.__setitem__("targets", [{"shape": "circle", "center": [0, 1], "radius": 0.1},
+                                         {"shape": "circle", "center": [0, 1], "radius": -0.07}]),
+     "targets.1.radius: Input should be greater than 0"),
+    (lambda s: s.__setitem__("targets", []), "design: targets: 0 targets; a design takes 1 to 10000"),
+])
+def test_a_bad_target_or_axis_is_named_where_the_user_wrote_it(tmp_path, capsys, change, message):
+    spec = _free_design()
+    change(spec)
+    path = tmp_path / "d.json"
+    path.write_text(json.dumps(spec))
+    assert main(["design", str(path), "-o", str(tmp_path / "out.parquet")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_a_problem_or_a_wrong_name_given_as_a_design_says_so(tmp_path, capsys):
+    assert main(["design", "primary_2pi3_rho2", "-o", str(tmp_path / "x.parquet")]) == 2
+    assert "is a bundled problem, not a design" in capsys.readouterr().err
+    assert main(["design", "one_finger_radiis", "-o", str(tmp_path / "x.parquet")]) == 2
+    assert "one_finger_radii" in capsys.readouterr().err  # the bundled designs, listed
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(problems.load("primary_2pi3_rho2")))
+    assert main(["design", str(path), "-o", str(tmp_path / "x.parquet")]) == 2
+    assert "this is a problem file, not a design file" in capsys.readouterr().err
+
+
+def test_the_picture_of_a_csv_designs_table_is_the_parquet_ones(soft, tmp_path):
+    from planner.batch import _write_rows
+
+    _summary, designs, _ev = soft
+    _write_rows(tmp_path / "d.csv", designs, "csv")
+    svg = table_svg(read_rows(tmp_path / "d.csv"), "soft")  # every cell text: 'False' is not on the front
+    assert svg.count('data-pareto="true"') == sum(bool(d["pareto"]) for d in designs)
+    assert svg == table_svg(designs, "soft")
+
+
 def test_the_regime_note_when_every_fixed_pose_is_uncovered(tmp_path):
     spec = _soft_design()
     spec["problem"]["options"]["tolerance"] = 1e-6
@@ -219,3 +261,24 @@ def test_a_real_dask_cluster_runs_a_design(tmp_path):
         cluster.close()
     assert read_rows(tmp_path / "remote.parquet") == read_rows(tmp_path / "local.parquet")
     check(parse_design(_free_design()))
+
+
+def test_a_search_that_repeats_a_design_reuses_its_evaluations(tmp_path):
+    spec = _free_design()
+    spec["axes"] = [{"field": "hand.fingers.0.rho", "values": [1.5, 2.0]},
+                    {"field": "hand.fingers.0.phalanges", "range": [4, 5]}]  # 4 designs only
+    spec["targets"]["axes"][0]["linspace"] = [0.05, 0.3, 3]
+    spec["search"] = {"method": "optuna", "trials": 12, "seed": 1, "batch": 4}
+    out = tmp_path / "s.parquet"
+    summary = run_design(spec, str(out), workers=1)
+    designs, evaluations = read_rows(out), read_rows(evaluations_path(out))
+    assert len(designs) == 12 and len(evaluations) == 12 * 3
+    key = {r["design"]: (r["hand.fingers.0.rho"], r["hand.fingers.0.phalanges"]) for r in designs}
+    assert len(set(key.values())) <= 4  # so some trials repeat
+    by_values: dict = {}
+    for ev in evaluations:
+        strip = {k: v for k, v in ev.items() if k != "design"}
+        by_values.setdefault((key[ev["design"]], ev["target"]), []).append(strip)
+    assert all(all(r == rows[0] for r in rows) for rows in by_values.values())
+    # each distinct design's free targets were one task: repeats ran none (3 rounds of tasks)
+    assert summary.tasks_run < 12 + len(set(key.values()))

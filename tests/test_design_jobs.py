@@ -79,6 +79,9 @@ def test_a_design_job_gives_both_tables_in_every_format(client: TestClient) -> N
     assert pq.read_table(io.BytesIO(parquet.content)).num_rows == 24
     svg = client.get(job["links"]["result"], headers={"Accept": "image/svg+xml"}).text
     assert svg.count('class="design-point"') == 4 and 'class="pareto-front"' in svg
+    # the evaluations have no picture: 406 naming what they are offered as (never a 500)
+    r = client.get(job["links"]["result"], params={"table": "evaluations"}, headers={"Accept": "image/svg+xml"})
+    assert r.status_code == 406 and "evaluations table" in r.json()["detail"]
     bad = client.get(job["links"]["result"], params={"table": "rows"})
     assert bad.status_code == 422 and "designs, evaluations" in bad.json()["detail"]
     sweep = client.post("/v1/jobs", json={"kind": "sweep", "spec": {
@@ -94,11 +97,14 @@ def test_a_design_job_gives_both_tables_in_every_format(client: TestClient) -> N
     (lambda s: s["axes"].append({"field": "hand.nosuch.x", "values": [1]}), "spec.axes.2.field"),
     (lambda s: s["problem"].update(options={"friction": 0.3}), "spec.targets: options.friction"),
     (lambda s: s.update(options={"time_limit": 300}), "GRASP_PLANNER_MAX_JOB_SECONDS"),  # 24 x 300 s > 1000 s
+    (lambda s: (s.clear(), s.update(name="one_finger_radii")), "GRASP_PLANNER_MAX_DESIGN_EVALUATIONS"),
+    (lambda s: (s.clear(), s.update(name="no_such_design")), "no bundled design named 'no_such_design'"),
 ])
 def test_design_limits_are_422_naming_the_setting_or_field(client: TestClient, change: Any, field: str) -> None:
     spec = json.loads(json.dumps(SPEC))
     change(spec)
-    r = client.post("/v1/jobs", json={"kind": "design", "spec": spec})
+    body = spec.get("name", spec)  # a bundled design by its name (1,200 evaluations: over this server's 100)
+    r = client.post("/v1/jobs", json={"kind": "design", "spec": body})
     assert r.status_code == 422, r.text
     assert field in r.json()["detail"]
 
