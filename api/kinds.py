@@ -57,6 +57,8 @@ class JobKind:
     example: dict[str, Any]
     #: the title of the result's picture, from the spec (default: the kind and the job's id)
     title: Callable[[dict[str, Any]], str] | None = None
+    #: more arguments of the picture (planner.render_batch.table_svg), from the spec
+    picture: Callable[[dict[str, Any]], dict[str, Any]] | None = None
     #: a result of several tables stored one after the other: for a spec and the stored row count,
     #: each table's name -> (first row, rows), the first the default; None: one table
     tables: Callable[[dict[str, Any], int], dict[str, tuple[int, int]]] | None = None
@@ -154,7 +156,7 @@ def _catalog_work(spec: dict[str, Any]) -> Work:
 
 def _design_spec(spec: dict[str, Any] | str, settings: Settings) -> dict[str, Any]:
     import problems
-    from planner.design import DesignSpec, check
+    from planner.design import MAX_FREE_CANDIDATES, DesignSpec, check, is_free
 
     if isinstance(spec, str):  # a bundled design by name
         try:
@@ -167,13 +169,16 @@ def _design_spec(spec: dict[str, Any] | str, settings: Settings) -> dict[str, An
     if design.search is not None:
         raise SpecError("spec.search: the service runs a design's grid; a search (Optuna's rounds of trials, each "
                         "asked after the previous round is told) runs with the CLI, `grasp-planner design`")
-    n = design.design_count * design.target_count
     try:
-        ends = check(design)
+        ends = check(design, settings.max_catalog_k)
     except ValueError as exc:
         raise SpecError(f"spec.{exc}") from None
     limits = [p.options.time_limit for p in ends] + axis_time_limits(list(design.axes))  # type: ignore[arg-type]
-    _within_budget(n, max(limits), settings)
+    # a free target with min_epsilon > 0 plans up to MAX_FREE_CANDIDATES catalog circles
+    free = sum(1 for t in design.target_list() if is_free(t))
+    plans = design.design_count * (design.target_count - free
+                                   + free * (MAX_FREE_CANDIDATES if design.min_epsilon > 0 else 1))
+    _within_budget(plans, max(limits), settings)
     return design.model_dump(mode="json")
 
 
@@ -227,7 +232,8 @@ KINDS: dict[str, JobKind] = {k.name: k for k in (
         "summary": "a 5 x 5 sweep of the primary circle's centre", "spec": {
             "problem": "primary_2pi3_rho2", "axes": [{"field": "object.center.0", "linspace": [-0.1, 0.1, 5]},
                                                      {"field": "object.center.1", "linspace": [0.5, 0.7, 5]}]}}),
-    JobKind("catalog", _catalog_spec, _catalog_work, unit="tasks", table=True, title=_catalog_title, example={
+    JobKind("catalog", _catalog_spec, _catalog_work, unit="tasks", table=True, title=_catalog_title,
+            picture=lambda spec: {"base": tuple(spec["finger"]["base"][:2])}, example={
         "summary": "every circle a K = 5 finger (rho 2, omega 2 pi / 3) grasps",
         "spec": {"finger": {**_FINGER, "phalanges": 5}, "phalanges": 5}}),
     JobKind("design", _design_spec, _design_work, unit="evaluations", table=True, tables=_design_tables,

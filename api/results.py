@@ -105,7 +105,11 @@ async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: i
     from planner.render_batch import table_svg
 
     title = kind.title(spec) if kind.title is not None and spec is not None else f"{kind.name} {job_id}"
-    svg = await asyncio.to_thread(table_svg, rows_, title) if rows_ else _empty_svg(kind.name)
+    try:
+        extra = kind.picture(spec) if kind.picture is not None and spec is not None else {}
+        svg = await asyncio.to_thread(table_svg, rows_, title, **extra) if rows_ else _empty_svg(kind.name)
+    except ValueError as exc:  # e.g. a page of designs that all have an error: nothing to draw
+        svg = _message_svg(f"nothing to draw: {exc}")
     return Response(svg, media_type=SVG, headers=headers)
 
 
@@ -127,5 +131,12 @@ def parquet(rows: list[dict[str, Any]]) -> bytes:
 
 
 def _empty_svg(kind: str) -> str:
-    return ('<svg xmlns="http://www.w3.org/2000/svg" width="320" height="60" viewBox="0 0 320 60">'
-            f'<text x="10" y="34" font-family="sans-serif" font-size="14">no rows: an empty {kind} table</text></svg>')
+    return _message_svg(f"no rows: an empty {kind} table")
+
+
+def _message_svg(text: str) -> str:
+    from xml.sax.saxutils import escape
+
+    width = max(320, 8 * len(text) + 20)
+    return (f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="60" viewBox="0 0 {width} 60">'
+            f'<text x="10" y="34" font-family="sans-serif" font-size="14">{escape(text)}</text></svg>')

@@ -376,11 +376,15 @@ class Runner:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def _start(self) -> None:
-        # Ctrl-C sets a flag that the loop looks at (a KeyboardInterrupt raised wherever the main
-        # thread happens to be, inside distributed's own waits, could be swallowed there)
-        if threading.current_thread() is threading.main_thread():
+    def catch_interrupts(self) -> None:
+        """From now on Ctrl-C sets a flag that :meth:`run` looks at (a KeyboardInterrupt raised
+        wherever the main thread happens to be, inside distributed's own waits, could be
+        swallowed there); :meth:`close` puts the previous handler back."""
+        if self._previous is None and threading.current_thread() is threading.main_thread():
             self._previous = signal.signal(signal.SIGINT, lambda _sig, _frame: self.interrupted.set())
+
+    def _start(self) -> None:
+        self.catch_interrupts()
         self.client, self.cluster = _client(self.workers, self.scheduler)
         self.workers_used = len(self.client.scheduler_info().get("workers", {}))
 
@@ -399,6 +403,9 @@ class Runner:
     def run(self, tasks: Sequence[Task]) -> list[list[dict[str, Any]]]:
         """Run the tasks that have no part yet; every task's rows, in task order. Raises what a
         task raised, ClusterLost, or KeyboardInterrupt after a cancellation (the parts stay)."""
+        if self.interrupted.is_set():
+            raise KeyboardInterrupt(f"{self.kind} cancelled; finished parts are in {self.pdir} "
+                                    "(run again with --resume)")
         new = [t for t in tasks if t.id not in self.tasks_seen]
         self.tasks_seen.update(t.id for t in new)
         done = {t.id for t in new if _part_path(self.pdir, t).exists()}

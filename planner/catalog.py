@@ -393,8 +393,14 @@ def _band_of_a_circle(row: dict[str, Any], rows: list[dict[str, Any]], eps: floa
     if abs(b - a) > 2 * TOL + eps:
         return False
     mid = (a + b) / 2
+
+    def on_it(c: complex) -> bool:  # the circle's centre on the interval (within eps) and near its middle
+        d = b - a
+        t = 0.0 if d == 0 else min(1.0, max(0.0, ((c - a) * d.conjugate()).real / abs(d) ** 2))
+        return abs(c - (a + t * d)) <= eps and abs(c - mid) <= TOL + eps
+
     return any(r["kind"] == "circle" and abs(r["radius"] - row["radius"]) <= eps
-               and abs(complex(r["center_x"], r["center_y"]) - mid) <= TOL + eps for r in rows)
+               and on_it(complex(r["center_x"], r["center_y"])) for r in rows)
 
 
 def catalog_k(finger: Finger, k: int | None) -> int:

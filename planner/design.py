@@ -59,6 +59,8 @@ from .sweep import (
 MAX_EVALUATIONS = 1_000_000
 MAX_TARGETS = 10_000
 MAX_TRIALS = 10_000
+#: catalog circles planned for one free target (the nearest radii first): bounds its work
+MAX_FREE_CANDIDATES = 16
 #: self_intersecting is counted exactly up to this K (the atlas's limit), null above
 SELF_INTERSECTION_MAX_K = 16
 #: epsilon_min is compared for the Pareto flags at this many decimals (1e-9: the solvers' rounding)
@@ -198,14 +200,17 @@ def fixed_object(target: dict[str, Any]) -> dict[str, Any]:
     return {k: v for k, v in target.items() if not (k == "place" and v == "fixed")}
 
 
-def free_model_error(problem: Problem) -> str | None:
+def free_model_error(problem: Problem, max_k: int = 10**9) -> str | None:
     """Why a design cannot take free targets (SPEC: the catalog's model), or None."""
-    from .catalog import TOL
+    from .catalog import MAX_PHALANGES, TOL
 
     if len(problem.hand.fingers) != 1:
         return (f"hand.fingers: free placement takes a one-finger hand (the catalog's model; "
                 f"got {len(problem.hand.fingers)})")
     finger = problem.hand.fingers[0]
+    if finger.phalanges > min(MAX_PHALANGES, max_k):
+        return (f"hand.fingers.0.phalanges: free placement computes the finger's catalog, K <= "
+                f"{min(MAX_PHALANGES, max_k)} (got {finger.phalanges})")
     if problem.friction_of(finger) > 0:
         return "options.friction: free placement is frictionless (the catalog's model)"
     if problem.has_load:
@@ -216,18 +221,19 @@ def free_model_error(problem: Problem) -> str | None:
     return None
 
 
-def check(spec: DesignSpec) -> list[Problem]:
+def check(spec: DesignSpec, max_catalog_k: int = 10**9) -> list[Problem]:
     """What must hold before anything runs (``ValueError``, the message naming the field): the
     base problem exists, the first and the last target are objects or free circles (named at
     their own path: ``targets.0.radius``, ``targets.axes.0.field``), the axes' ends make problems
-    with them, and free targets meet the catalog's model."""
+    with them (the objective ``max_quality`` when ``min_epsilon > 0``), and free targets meet the
+    catalog's model, every grid design's finger within ``max_catalog_k`` (a server's limit)."""
     from .sweep import PointError
 
     base = spec.base()
     ends = _check_targets(spec, base)
     firsts = []
     for t in ends:
-        data = copy.deepcopy(base)
+        data = _objective(copy.deepcopy(base), spec.min_epsilon)
         data["object"] = _placeholder(t) if is_free(t) else fixed_object(t)
         try:
             firsts += check_ends(data, list(spec.axes), problem="problem")
@@ -235,9 +241,21 @@ def check(spec: DesignSpec) -> list[Problem]:
             raise ValueError(str(exc)) from None
     if any(is_free(t) for t in ends) or any(is_free(t) for t in spec.target_list()):
         for p in firsts:
-            why = free_model_error(p)
+            why = free_model_error(p, max_catalog_k)
             if why is not None:
                 raise ValueError(f"targets: {why}")
+        if spec.search is None:  # every design computes its finger's catalog: each K within the limit
+            from .catalog import MAX_PHALANGES
+
+            limit = min(MAX_PHALANGES, max_catalog_k)
+            for d, values in grid_designs(spec):
+                try:
+                    k = design_hand(design_problem(base, list(spec.axes), values)).fingers[0].phalanges
+                except ValueError:
+                    continue  # the design's rows say why
+                if k > limit:
+                    raise ValueError(f"targets: design {d} has a finger of K = {k}; free placement computes "
+                                     f"its catalog, K <= {limit}")
     return firsts
 
 
@@ -362,8 +380,8 @@ def evaluate_free(design: dict[str, Any], target: dict[str, Any], min_epsilon: f
         return {**EMPTY, "status": str(Status.INFEASIBLE), "method": "catalog", "wall_time": 0.0, "error": None,
                 "covered": False, "decided": True}
     best: tuple[Any, ...] | None = None  # (covered, epsilon, cells, row)
-    decided = True
-    for r in near:
+    decided = len(near) <= MAX_FREE_CANDIDATES  # beyond: the best is not proven (min_epsilon > 0)
+    for r in near[:MAX_FREE_CANDIDATES]:
         center = (r["center_x"], r["center_y"]) if r["kind"] == "circle" else \
             ((r["center_x"] + r["center_x2"]) / 2, (r["center_y"] + r["center_y2"]) / 2)
         obj = {"shape": "circle", "center": list(center), "radius": r["radius"], "z": finger.base[2]}
@@ -381,10 +399,24 @@ def evaluate_free(design: dict[str, Any], target: dict[str, Any], min_epsilon: f
             "center_x": obj["center"][0], "center_y": obj["center"][1], "radius": obj["radius"]}
 
 
+def free_catalog(finger: Finger, cancel: Any = None) -> list[dict[str, Any]]:
+    """A free-placement design's catalog (the finger's K within the catalog's limit: the
+    ``free_model_error`` rule), its search stopped by the job's cancellation flag."""
+    from .catalog import catalog_rows, finger_size, merge, task_starts
+    from .deadline import Deadline, DeadlineReached
+    from .sweep import Cancelled
+
+    k = finger.phalanges
+    stop = None if cancel is None else Deadline(math.inf, cancel)
+    try:
+        return merge([catalog_rows(finger, k, s, stop) for s in task_starts(finger, k)], finger_size(finger, k))
+    except DeadlineReached:
+        raise Cancelled("design task cancelled in a catalog") from None
+
+
 def evaluate_task(spec_json: str, work: list[list[Any]], cancel: Any = None) -> list[dict[str, Any]]:
     """One batch task: ``work`` is ``[[design index, axis values, [target indices]], ...]``;
     returns their evaluation rows. A design with free targets computes its finger's catalog once."""
-    from .catalog import catalog
     from .sweep import Cancelled
 
     spec = DesignSpec.model_validate_json(spec_json)
@@ -410,6 +442,7 @@ def evaluate_task(spec_json: str, work: list[list[Any]], cancel: Any = None) -> 
                    "covered": False, "decided": False, "center_x": None, "center_y": None, "radius": None}
             if error is None and is_free(target):
                 try:
+                    FreeCircle.model_validate(target)
                     probe = Problem.model_validate({**design, "object": _placeholder(target)})
                     why = free_model_error(probe)
                 except ValidationError as exc:
@@ -418,8 +451,7 @@ def evaluate_task(spec_json: str, work: list[list[Any]], cancel: Any = None) -> 
                     row["error"] = why
                 else:
                     if rows is None:
-                        f = probe.hand.fingers[0]
-                        rows = catalog(f, f.phalanges)
+                        rows = free_catalog(probe.hand.fingers[0], cancel)
                     row.update(evaluate_free(design, target, spec.min_epsilon, rows, cancel))
             elif error is None:
                 try:
@@ -530,8 +562,13 @@ def regime_note(spec: DesignSpec, evaluations: list[dict[str, Any]]) -> str | No
     fixed = [r for r in evaluations if r["place"] == "fixed" and not r["error"]]
     if not fixed or any(r["covered"] for r in fixed):
         return None
-    tol = (spec.base().get("options") or {}).get("tolerance", 1e-6)
-    if not isinstance(tol, (int, float)) or tol > 1e-6:
+    tols = [(spec.base().get("options") or {}).get("tolerance", 1e-6)]
+    for axis in spec.axes:  # an axis over the tolerance: every value it takes
+        if axis.field == "options.tolerance":
+            tols += axis.points()
+        elif axis.field == "options":
+            tols += [v.get("tolerance", 1e-6) for v in axis.points() if isinstance(v, dict)]
+    if not all(isinstance(t, (int, float)) and t <= 1e-6 for t in tols):
         return None
     return ("every fixed-pose target is uncovered at contact tolerance <= 1e-6: with exact tangency and binary "
             "controls the poses at which a hand grasps a given object are isolated points, so a fixed pose is "

@@ -77,6 +77,7 @@ def run_search(spec: DesignSpec, output: str, **kw: Any):
     parts: list[list[dict[str, Any]]] = []
     with Runner("design", spec.model_dump(mode="json"), output, total=spec.design_count * spec.target_count,
                 unit="evaluations", **kw) as runner:
+        runner.catch_interrupts()  # Ctrl-C between rounds too
         first: dict[str, int] = {}  # a design's values (JSON) -> the trial that evaluated them first
         rows_of: dict[int, list[dict[str, Any]]] = {}
         for lo in range(0, search.trials, search.batch):
@@ -95,6 +96,7 @@ def run_search(spec: DesignSpec, output: str, **kw: Any):
             for r in split(got)[0]:
                 rows_of.setdefault(r["design"], []).append(r)
             copies = [{**r, "design": d} for d, src in repeats for r in rows_of.get(src, [])]
+            runner.bar.update(len(copies))
             for r in copies:
                 rows_of.setdefault(r["design"], []).append(r)
             got.append(copies)

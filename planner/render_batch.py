@@ -465,12 +465,12 @@ def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def table_svg(rows: list[dict[str, Any]], title: str) -> str:
-    """A sweep, a catalog, an atlas or a designs table, whichever it is."""
+def table_svg(rows: list[dict[str, Any]], title: str, base: tuple[float, float] = (0.0, 0.0)) -> str:
+    """A sweep, a catalog (its finger's ``base``), an atlas or a designs table, whichever it is."""
     if rows and "pareto" in rows[0] and "coverage" in rows[0]:
         return design_svg(rows, title)
     if rows and "kind" in rows[0]:
-        return catalog_svg(rows, title)
+        return catalog_svg(rows, title, base)
     if rows and "self_intersecting" in rows[0] and "configurations" in rows[0]:
         return atlas_svg(rows, title)
     if rows and "point" not in rows[0]:

@@ -116,7 +116,10 @@ def base_problem(problem: dict[str, Any] | str, options: dict[str, Any]) -> dict
     else:
         data = copy.deepcopy(problem)
     data.pop("expected", None)
-    data["options"] = {**(data.get("options") or {}), **options}
+    own = data.get("options") or {}
+    if not isinstance(own, dict):
+        raise ValueError(f"problem.options: an object of options (got {type(own).__name__})")
+    data["options"] = {**own, **options}
     return data
 
 

@@ -282,3 +282,34 @@ def test_a_search_that_repeats_a_design_reuses_its_evaluations(tmp_path):
     assert all(all(r == rows[0] for r in rows) for rows in by_values.values())
     # each distinct design's free targets were one task: repeats ran none (3 rounds of tasks)
     assert summary.tasks_run < 12 + len(set(key.values()))
+
+
+def test_what_the_review_found_is_refused_or_a_row(tmp_path, capsys):
+    # a middle free target without its tolerance: an error row, the run goes on
+    spec = _free_design()
+    spec["targets"] = [{"shape": "circle", "radius": 0.1, "place": "free", "radius_tolerance": 0.004},
+                       {"shape": "circle", "radius": 0.2, "place": "free"},
+                       {"shape": "circle", "radius": 0.15, "place": "free", "radius_tolerance": 0.004}]
+    out = tmp_path / "mid.parquet"
+    run_design(spec, str(out), workers=1)
+    evaluations = read_rows(evaluations_path(out))
+    assert all(("radius_tolerance" in (e["error"] or "")) == (e["target"] == 1) for e in evaluations)
+    # a free design whose finger's catalog is beyond the limit, anywhere in the grid
+    spec = _free_design()
+    spec["axes"][1]["values"] = [4, 30, 5]
+    with pytest.raises(ValueError, match="design 1 has a finger of K = 30; free placement computes its catalog"):
+        check(parse_design(spec))
+    with pytest.raises(ValueError, match="K <= 4"):
+        check(parse_design(_free_design()), max_catalog_k=4)
+    # min_epsilon > 0 plans max_quality: a method that cannot is refused before anything runs
+    spec = _soft_design(min_epsilon=0.1)
+    spec["problem"]["options"]["method"] = "milp"
+    with pytest.raises(ValueError, match="options"):
+        check(parse_design(spec))
+    # options that are not an object
+    spec = _soft_design()
+    spec["problem"]["options"] = "fast"
+    path = tmp_path / "o.json"
+    path.write_text(json.dumps(spec))
+    assert main(["design", str(path), "-o", str(tmp_path / "o.parquet")]) == 2
+    assert "problem.options: an object of options" in capsys.readouterr().err

@@ -82,6 +82,14 @@ def test_a_design_job_gives_both_tables_in_every_format(client: TestClient) -> N
     # the evaluations have no picture: 406 naming what they are offered as (never a 500)
     r = client.get(job["links"]["result"], params={"table": "evaluations"}, headers={"Accept": "image/svg+xml"})
     assert r.status_code == 406 and "evaluations table" in r.json()["detail"]
+    # a page whose designs all have an error has nothing to draw: an SVG that says so, not a 500
+    broken = json.loads(json.dumps(SPEC))
+    broken["axes"][0]["values"] = [1.5, 0.9, 2.0]  # rho 0.9: designs 2 and 3 are no hand
+    broken["options"] = {"time_limit": 10}  # 36 plans within this server's 1000 s
+    bjob = client.post("/v1/jobs", json={"kind": "design", "spec": broken}).json()
+    assert wait(client, bjob["id"])["status"] == "done"
+    page = client.get(bjob["links"]["result"], params={"offset": 2, "limit": 1}, headers={"Accept": "image/svg+xml"})
+    assert page.status_code == 200 and "nothing to draw" in page.text
     bad = client.get(job["links"]["result"], params={"table": "rows"})
     assert bad.status_code == 422 and "designs, evaluations" in bad.json()["detail"]
     sweep = client.post("/v1/jobs", json={"kind": "sweep", "spec": {
