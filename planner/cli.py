@@ -222,22 +222,18 @@ def _run_batch(run, what: str) -> int:
     except KeyboardInterrupt as exc:
         sys.stderr.write(f"grasp-planner: {exc or what + ' cancelled'}\n")
         return 130
-    except (ValueError, OSError) as exc:
-        raise BadInput(str(exc)) from exc
+    except (ValueError, OSError) as exc:  # a spec refused before anything runs, a bad output path
+        raise BadInput(f"{what}: {exc}") from exc
     for line in summary.lines():
         sys.stderr.write(line + "\n")
     return 0
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import check_ends, parse_sweep, run_sweep
+    from .sweep import parse_sweep, run_sweep
 
     spec = _validated(parse_sweep, _read_json(args.file, "sweep"), "sweep")
-    try:
-        check_ends(spec.base(), spec.axes)  # a path that leads nowhere: every row would be an error
-    except ValueError as exc:
-        raise BadInput(f"sweep: {exc}") from None
-    kw = _batch_kw(args)
+    kw = _batch_kw(args)  # run_sweep checks the grid's ends before any cluster starts (exit 2)
     return _run_batch(lambda: run_sweep(spec, args.output, **kw), "sweep")
 
 
@@ -258,7 +254,7 @@ def cmd_catalog(args: argparse.Namespace) -> int:
 def cmd_design(args: argparse.Namespace) -> int:
     import problems
 
-    from .design import check, parse_design, run_design
+    from .design import parse_design, run_design
 
     if not Path(args.file).exists():
         if args.file not in problems.design_names():
@@ -272,11 +268,7 @@ def cmd_design(args: argparse.Namespace) -> int:
         raise BadInput("design: this is a problem file, not a design file (a design has \"problem\", \"axes\" "
                        "and \"targets\"; docs/contract.md, hand design)")
     spec = _validated(parse_design, data, "design")
-    try:
-        check(spec)  # the problem, the axes' ends and the targets, before any cluster starts
-    except ValueError as exc:
-        raise BadInput(f"design: {exc}") from None
-    kw = _batch_kw(args)
+    kw = _batch_kw(args)  # run_design checks the problem, the axes' ends and the targets first (exit 2)
     return _run_batch(lambda: run_design(spec, args.output, **kw), "design")
 
 
