@@ -368,11 +368,12 @@ def build_parser() -> argparse.ArgumentParser:
                                        "actuators and the Pareto front (docs/contract.md, hand design), on Dask",
                         description="Every design (a grid point of the axes over the hand, or an Optuna trial) "
                                     "planned against every target. Writes the designs table to OUT and the "
-                                    "evaluations table beside it (OUT.evaluations.parquet); "
+                                    "evaluations table beside it (OUT.evaluations.EXT, in OUT's format); "
                                     "`grasp-planner render OUT.parquet` draws the front.")
+    import problems
+
     de.add_argument("file", help='design JSON: {"problem", "axes", "targets", "options", "min_epsilon", "search"}, '
-                                 "or a bundled design's name (one_finger_radii, gripper_ellipses_polygons, "
-                                 "ring_cylinder_weight)")
+                                 f"or a bundled design's name ({', '.join(problems.design_names())})")
     _batch_args(de)
     de.set_defaults(func=cmd_design)
 

@@ -46,6 +46,7 @@ from .sweep import (
     Axis,
     FieldPathError,
     _cell,
+    axis_option_values,
     base_problem,
     check_ends,
     did_you_mean,
@@ -562,12 +563,7 @@ def regime_note(spec: DesignSpec, evaluations: list[dict[str, Any]]) -> str | No
     fixed = [r for r in evaluations if r["place"] == "fixed" and not r["error"]]
     if not fixed or any(r["covered"] for r in fixed):
         return None
-    tols = [(spec.base().get("options") or {}).get("tolerance", 1e-6)]
-    for axis in spec.axes:  # an axis over the tolerance: every value it takes
-        if axis.field == "options.tolerance":
-            tols += axis.points()
-        elif axis.field == "options":
-            tols += [v.get("tolerance", 1e-6) for v in axis.points() if isinstance(v, dict)]
+    tols = [(spec.base().get("options") or {}).get("tolerance", 1e-6), *axis_option_values(spec.axes, "tolerance")]
     if not all(isinstance(t, (int, float)) and t <= 1e-6 for t in tols):
         return None
     return ("every fixed-pose target is uncovered at contact tolerance <= 1e-6: with exact tangency and binary "
@@ -612,14 +608,13 @@ def tasks(spec: DesignSpec, designs: list[tuple[int, list[Any]]], prefix: str = 
     shapes: dict[str, str] = {}
     for _d, values in designs:
         try:
-            hand = design_problem(base, list(spec.axes), values)["hand"]
-            for f in hand["fingers"]:
-                finger = Finger.model_validate(f)
-                if finger.phalanges <= SELF_INTERSECTION_MAX_K:
-                    shape = finger_shape(finger)
-                    shapes.setdefault(shape_key(shape), json.dumps(shape, sort_keys=True))
-        except (FieldPathError, ValidationError, KeyError, TypeError):
+            hand = design_hand(design_problem(base, list(spec.axes), values))
+        except ValueError:  # FieldPathError too
             continue  # the design's rows say why
+        for finger in hand.fingers:
+            if finger.phalanges <= SELF_INTERSECTION_MAX_K:
+                shape = finger_shape(finger)
+                shapes.setdefault(shape_key(shape), json.dumps(shape, sort_keys=True))
     out += [Task(f"s-{key}", self_intersection_task, (shape,), 0) for key, shape in sorted(shapes.items())]
     return out
 
@@ -641,7 +636,7 @@ def run_design(spec: DesignSpec | dict[str, Any], output: str, **kw: Any):
     """Score every design on every target and write the designs table to ``output`` and the
     evaluations table beside it (:func:`evaluations_path`); planner.batch.run_job options. With a
     ``search``, :func:`planner.design_search.run_search`."""
-    from .batch import FORMATS, _write_rows, run_job
+    from .batch import run_job
 
     spec = parse_design(spec)
     check(spec)
@@ -650,21 +645,28 @@ def run_design(spec: DesignSpec | dict[str, Any], output: str, **kw: Any):
 
         return run_search(spec, output, **kw)
     designs = grid_designs(spec)
-    fmt = FORMATS.get(Path(output).suffix.lower(), "parquet")
     notes: list[str] = []
 
     def merge(parts: list[list[dict[str, Any]]]) -> list[dict[str, Any]]:
         evaluations, fractions = split(parts)
-        _write_rows(evaluations_path(output), evaluations, fmt)
-        note = regime_note(spec, evaluations)
-        if note:
-            notes.append(note)
+        notes.extend(write_evaluations(spec, output, evaluations))
         return design_rows(spec, designs, evaluations, fractions)
 
     summary = run_job("design", spec.model_dump(mode="json"), tasks(spec, designs), output, merge=merge,
                       unit="evaluations", label=design_label, **kw)
-    summary.notes = [f"evaluations: {evaluations_path(output)}", *notes]
+    summary.notes = notes
     return summary
+
+
+def write_evaluations(spec: DesignSpec, output: str, evaluations: list[dict[str, Any]]) -> list[str]:
+    """The evaluations table beside the designs table, in its format; the summary's notes (where
+    it is, and the regime note when it applies)."""
+    from .batch import _format, _write_rows
+
+    path = evaluations_path(output)
+    _write_rows(path, evaluations, _format(output))
+    note = regime_note(spec, evaluations)
+    return [f"evaluations: {path}", *([note] if note else [])]
 
 
 def design_label(row: dict[str, Any]) -> str:

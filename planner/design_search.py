@@ -15,10 +15,9 @@ number), the Pareto flags computed over every trial by the same rule.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Any
 
-from .design import DesignSpec, RangeAxis, design_label, design_rows, evaluations_path, regime_note, split, tasks
+from .design import DesignSpec, RangeAxis, design_label, design_rows, split, tasks, write_evaluations
 
 #: epsilon_min told to the sampler when nothing is covered (a number below every epsilon_l1)
 NO_EPSILON = -1.0
@@ -65,7 +64,7 @@ def run_search(spec: DesignSpec, output: str, **kw: Any):
     """The search as a batch job (planner.batch.run_job options); the same two tables as a grid."""
     import optuna
 
-    from .batch import FORMATS, Runner, _write_rows
+    from .batch import Runner
 
     search = spec.search
     assert search is not None
@@ -106,9 +105,7 @@ def run_search(spec: DesignSpec, output: str, **kw: Any):
             designs += batch
             parts += got
         evaluations, fractions = split(parts)
-        fmt = FORMATS.get(Path(output).suffix.lower(), "parquet")
-        _write_rows(evaluations_path(output), evaluations, fmt)
+        notes = write_evaluations(spec, output, evaluations)
         summary = runner.finish(design_rows(spec, designs, evaluations, fractions), design_label)
-    note = regime_note(spec, evaluations)
-    summary.notes = [f"evaluations: {evaluations_path(output)}", *([note] if note else [])]
+    summary.notes = notes
     return summary

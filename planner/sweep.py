@@ -237,22 +237,29 @@ def did_you_mean(name: str) -> str:
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
-def axis_time_limits(axes: list[Axis]) -> list[float]:
-    """The time limits the axes may set (``options.time_limit`` itself, or ``options`` whole: a
-    dict without one has the default): a budget takes the longest for every point."""
+def axis_option_values(axes: list[Any], key: str) -> list[float]:
+    """The values of option ``key`` the axes may set (``options.<key>`` itself: its values, or the
+    ends of its linspace or range, where the extremes are; or ``options`` whole: a dict without
+    the key has the default), without making a linspace's points."""
     from .schema import Options
 
     out: list[float] = []
-    default = Options().time_limit
+    default = Options.model_fields[key].default
     for axis in axes:
-        if axis.field == "options.time_limit":
-            values = [axis.linspace[0], axis.linspace[1]] if axis.linspace is not None else axis.values or []
+        if axis.field == f"options.{key}":
+            ends = getattr(axis, "linspace", None) or getattr(axis, "range", None)
+            values = list(ends[:2]) if ends is not None else axis.values or []
         elif axis.field == "options":
-            values = [v.get("time_limit", default) for v in axis.values or [] if isinstance(v, dict)]
+            values = [v.get(key, default) for v in getattr(axis, "values", None) or [] if isinstance(v, dict)]
         else:
             continue
         out += [float(v) for v in values if isinstance(v, (int, float)) and math.isfinite(v)]
     return out
+
+
+def axis_time_limits(axes: list[Any]) -> list[float]:
+    """The time limits the axes may set: a budget takes the longest for every point."""
+    return axis_option_values(axes, "time_limit")
 
 
 def _cell(value: Any) -> Any:
