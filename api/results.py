@@ -114,19 +114,14 @@ async def response(jobs: JobService, job: dict[str, Any], accept: str, offset: i
 
 
 def parquet(rows: list[dict[str, Any]]) -> bytes:
-    """The rows as Parquet (:func:`planner.batch.flat`: list and object cells, and a column whose
-    values mix types, as JSON text, named in the schema metadata)."""
-    import pyarrow as pa
+    """The rows as Parquet (:func:`planner.batch.parquet_table`: list and object cells, and a
+    column whose values mix types, as JSON text, named in the schema metadata)."""
     import pyarrow.parquet as pq
 
-    from planner.batch import JSON_COLUMNS_KEY, flat
+    from planner.batch import parquet_table
 
-    out, cols = flat(rows)
-    table = pa.Table.from_pylist(out) if out else pa.table({})
-    if cols:
-        table = table.replace_schema_metadata({JSON_COLUMNS_KEY: json.dumps(cols).encode()})
     buf = io.BytesIO()
-    pq.write_table(table, buf)
+    pq.write_table(parquet_table(rows), buf)
     return buf.getvalue()
 
 

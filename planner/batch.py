@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import math
 import os
 import shutil
 import signal
@@ -157,24 +158,54 @@ def _format(output: str | os.PathLike[str]) -> str:
 JSON_COLUMNS_KEY = b"grasp_planner.json_columns"
 
 
+def dumps(value: Any) -> str:
+    """``json.dumps(value)``, with a fast path for a list of plain ints or of finite floats (the
+    catalog's alphas and contacts: the same text, float.__repr__ being json's)."""
+    if type(value) is list:
+        if all(type(x) is int for x in value):
+            return "[" + ", ".join(map(int.__repr__, value)) + "]"
+        if all(type(x) is float and -math.inf < x < math.inf for x in value):
+            return "[" + ", ".join(map(float.__repr__, value)) + "]"
+    return json.dumps(value)
+
+
+def flat_columns(rows: list[dict[str, Any]]) -> tuple[dict[str, list[Any]], list[str]]:
+    """The rows as columns (every key of any row; a missing cell is None) for a format without
+    nesting: every list or object cell as JSON text; and the columns that had one. A column
+    whose values mix types (``[2, "x"]``) goes as JSON text too."""
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    columns: dict[str, list[Any]] = {}
+    nested: list[str] = []
+    for k in keys:
+        col = [r.get(k) for r in rows]
+        types = {float if t is int else t for t in set(map(type, col))} - {type(None)}
+        if len(types) > 1 or any(issubclass(t, (list, dict)) for t in types):
+            nested.append(k)
+            col = [None if v is None else dumps(v) for v in col]
+        columns[k] = col
+    return columns, nested
+
+
 def flat(rows: list[dict[str, Any]]) -> tuple[list[dict[str, Any]], list[str]]:
-    """Rows for a format without nesting: every list or object cell as JSON text; and the
-    columns that had one. A column whose values mix types (``[2, "x"]``) goes as JSON text too."""
-    nested: dict[str, None] = {}
-    kinds: dict[str, set[type]] = {}
-    for r in rows:
-        for k, v in r.items():
-            if isinstance(v, (list, dict)):
-                nested[k] = None
-            elif v is not None:
-                kinds.setdefault(k, set()).add(float if type(v) is int else type(v))
-    for k, types in kinds.items():
-        if len(types) > 1:
-            nested[k] = None
-    cols = list(nested)
-    if not cols:
+    """:func:`flat_columns` as rows (each row keeps its own keys)."""
+    columns, nested = flat_columns(rows)
+    if not nested:
         return rows, []
-    return [{k: (json.dumps(v) if k in nested and v is not None else v) for k, v in r.items()} for r in rows], cols
+    return [{**r, **{k: columns[k][i] for k in nested if k in r}} for i, r in enumerate(rows)], nested
+
+
+def parquet_table(rows: list[dict[str, Any]]) -> Any:
+    """The rows as a pyarrow table: list and object cells (and mixed columns) as JSON text,
+    named in the schema metadata (:data:`JSON_COLUMNS_KEY`), so :func:`read_rows` gives them
+    back nested."""
+    import pyarrow as pa
+
+    columns, nested = flat_columns(rows)
+    table = pa.table(columns) if rows else pa.table({})
+    if nested:
+        table = table.replace_schema_metadata({**(table.schema.metadata or {}),
+                                               JSON_COLUMNS_KEY: json.dumps(nested).encode()})
+    return table
 
 
 def _write_rows(path: Path, rows: list[dict[str, Any]], fmt: str = "parquet") -> None:
@@ -183,15 +214,9 @@ def _write_rows(path: Path, rows: list[dict[str, Any]], fmt: str = "parquet") ->
     columns in its schema metadata, so :func:`read_rows` gives them back nested)."""
     tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
     if fmt == "parquet":
-        import pyarrow as pa
         import pyarrow.parquet as pq
 
-        out, cols = flat(rows)
-        table = pa.Table.from_pylist(out) if out else pa.table({})
-        if cols:
-            table = table.replace_schema_metadata({**(table.schema.metadata or {}),
-                                                   JSON_COLUMNS_KEY: json.dumps(cols).encode()})
-        pq.write_table(table, tmp)
+        pq.write_table(parquet_table(rows), tmp)
     elif fmt == "csv":
         import csv
 
@@ -412,12 +437,14 @@ class Runner:
         todo = [t for t in new if t.id not in done]
         self.tasks_resumed += len(done)
         self.bar.update(sum(t.weight for t in new if t.id in done))
+        fresh: dict[str, list[dict[str, Any]]] = {}  # rows of the tasks run now (the parts hold the same)
         if todo:
             if self.client is None:
                 self._start()
 
             def save(task: Task, rows: list[dict[str, Any]]) -> None:
                 _write_rows(_part_path(self.pdir, task), rows)
+                fresh[task.id] = rows
                 if self.on_part is not None:
                     self.on_part(task, rows)
                 self.bar.update(task.weight)
@@ -432,7 +459,7 @@ class Runner:
             if self.interrupted.is_set():
                 raise KeyboardInterrupt(f"{self.kind} cancelled; finished parts are in {self.pdir} "
                                         "(run again with --resume)")
-        return [read_rows(_part_path(self.pdir, t)) for t in tasks]
+        return [fresh.pop(t.id) if t.id in fresh else read_rows(_part_path(self.pdir, t)) for t in tasks]
 
     def finish(self, rows: list[dict[str, Any]], label: Callable[[dict[str, Any]], str] | None = None) -> Summary:
         """Write the output, remove the parts; what the job did."""

@@ -413,12 +413,39 @@ def alphas_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
     return True
 
 
+def planar_margins(normals: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """:func:`grasp_margin` in closed form where only the in-plane force balances (a circle,
+    frictionless point contacts: two wrench rows), for many contact sets at once: ``normals``
+    (H, m) complex unit normals, ``mask`` (H, m) which are contacts; returns (H,) margins.
+
+    The forces alphas in [0, 1] can make are the zonotope ``Z = sum_i [0, n_i]``; the margin is
+    the largest ``eps`` whose square ``[-eps, eps]^2`` (its four corners: the LP's) lies in
+    ``Z``. A planar zonotope with two independent generators is the intersection of the
+    half-planes ``w . p <= h(w) = sum_i max(0, w . n_i)`` over its edge normals ``w = +-i n_j``,
+    and the square lies in such a half-plane iff ``eps (|w_x| + |w_y|) <= h(w)``: so
+    ``eps = min_w h(w) / (|w_x| + |w_y|)``; parallel generators span a segment (margin 0), which
+    the formula gives too (some ``h(w)`` is 0 up to round-off). Margins below 1e-12 are 0."""
+    n = np.where(mask, normals, 0.0)
+    w = np.concatenate([n * 1j, -n * 1j], axis=1)  # (H, 2m) edge normals
+    wmask = np.concatenate([mask, mask], axis=1)
+    dots = w.real[:, :, None] * n.real[:, None, :] + w.imag[:, :, None] * n.imag[:, None, :]
+    h = np.maximum(dots, 0.0).sum(axis=2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = h / (np.abs(w.real) + np.abs(w.imag))
+    eps = np.where(wmask, ratio, np.inf).min(axis=1, initial=np.inf)
+    eps = np.where(mask.sum(axis=1) >= 2, eps, 0.0)
+    return np.where(eps > 1e-12, eps, 0.0)
+
+
 def grasp_margin(problem: Problem, contacts: Sequence[ContactCandidate]) -> float:
-    """The L-infinity force-space margin defined in the module docstring."""
+    """The L-infinity force-space margin defined in the module docstring (in closed form,
+    :func:`planar_margins`, when only the in-plane force balances; else its LP)."""
     n = len(contacts)
     if n == 0:
         return 0.0
     a = wrench_matrix(problem, contacts)
+    if a.shape[0] == 2 and all(len(g) == 1 for g in units(contacts)):
+        return float(planar_margins((a[0] + 1j * a[1])[None, :], np.ones((1, n), dtype=bool))[0])
     rows = a.shape[0]
     corners = [(1, 1), (1, -1), (-1, 1), (-1, -1)]
     # variables: eps, then one alpha block per corner

@@ -217,3 +217,17 @@ def test_bad_sweep_and_catalog_input_exits_2_naming_the_field(tmp_path, capsys):
                                                                   "linspace": [0, 1, 1000]}]}))
     assert main(["sweep", str(big), "-o", str(tmp_path / "s.parquet")]) == 2
     assert "2000000 points, more than the limit of 1000000 (planner.sweep.MAX_POINTS)" in capsys.readouterr().err
+
+
+def test_the_fast_json_of_number_lists_is_json():
+    """planner.batch.dumps (the parts' and outputs' JSON cells) is json.dumps, bit for bit."""
+    import random
+
+    from planner.batch import dumps
+
+    rnd = random.Random(4)
+    cells = [[], [1, 2], [0.0, -0.0, 1e16, 5e-324, 0.1], [True, 1], [1, 2.0], [float("nan")], [float("inf")],
+             [[1]], [{"a": 1}], ["x"], [10 ** 30], {"k": [1.5]}, 3.5, None]
+    cells += [[rnd.uniform(-1e9, 1e9) for _ in range(rnd.randint(0, 12))] for _ in range(500)]
+    for c in cells:
+        assert dumps(c) == json.dumps(c)

@@ -8,11 +8,14 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from planner.catalog import DEDUP_RTOL, accept, catalog, finger_size, merge
+from planner.catalog import DEDUP_RTOL, _problem, accept, catalog, finger_size, merge
 from planner.kinematics import junctions
 from planner.schema import Finger
 from planner.theory import primary_circle, self_similar_family
+from planner.verify import verify
 
 W = 2 * math.pi / 3
 FINGER = Finger.model_validate({"name": "f", "rho": 2.0, "omega": W, "phalanges": 3})
@@ -126,3 +129,54 @@ def test_no_family_is_only_the_tolerance_band_of_a_circle():
         band = abs(b - a) <= 2.1e-6 and any(abs(c["radius"] - f["radius"]) < 1e-9 and abs(
             complex(c["center_x"], c["center_y"]) - (a + b) / 2) < 1.1e-6 for c in circles)
         assert not band, f
+
+
+FINGERS = st.fixed_dictionaries({
+    "name": st.just("f"), "rho": st.floats(1.2, 2.5), "omega": st.floats(0.3, 3.0),
+    "heading": st.floats(-math.pi, math.pi), "curl": st.sampled_from(["cw", "ccw"]),
+    "lengths": st.sampled_from(["geometric", "fibonacci"]),
+    "base": st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.just(0.0))})
+
+
+@settings(max_examples=12, deadline=None)
+@given(FINGERS)
+def test_random_fingers_catalog_equals_the_brute_force(fd):
+    """The batched search (vectorised rules, block LPs) against the brute force, whose every
+    row went through the whole verifier (accept), on random fingers at K = 4."""
+    finger = Finger.model_validate({**fd, "phalanges": 4})
+    mine = [r for r in catalog(finger, 4) if r["kind"] == "circle"]
+    brute = brute_circles(finger, 4)
+    eps = DEDUP_RTOL * finger_size(finger, 4)
+    assert len(mine) == len(brute)
+    for a in mine:
+        match = [b for b in brute if abs(a["center_x"] - b["center_x"]) <= eps
+                 and abs(a["center_y"] - b["center_y"]) <= eps and abs(a["radius"] - b["radius"]) <= eps]
+        assert len(match) == 1, a
+        assert (a["u"], a["v"], a["contacts"]) == (match[0]["u"], match[0]["v"], match[0]["contacts"])
+
+
+def test_batched_rows_are_the_whole_verifiers_rows():
+    """Every row of a K = 6 catalog (a finger off the origin, turned, Fibonacci lengths): the
+    whole verifier accepts it (self-intersection included, which the batches take from the
+    search), with the same contacts, the LP's alphas valid for the verifier, the margin of the
+    scalar margin LP."""
+    fd = {"name": "h", "rho": 1.3, "omega": 0.7, "lengths": "fibonacci", "heading": 0.4, "base": [0.3, -0.2, 0.0],
+          "phalanges": 6}
+    finger = Finger.model_validate(fd)
+    checked = 0
+    for fing, k in ((finger, 6), (FINGER.model_copy(update={"phalanges": 6}), 6)):
+        for r in catalog(fing, k):
+            c = complex(r["center_x"], r["center_y"])
+            if r["kind"] == "family":
+                c = 0.5 * (c + complex(r["center_x2"], r["center_y2"]))
+            problem = _problem(fing, c, r["radius"])
+            grasp = {"fingers": [{"name": fing.name, "u": [int(x) for x in r["u"]], "v": [int(x) for x in r["v"]],
+                                  "alpha": r["alpha"]}]}
+            rep = verify(problem, grasp)
+            assert rep.valid, (r, str(rep))
+            assert sorted({ct.phalanx for ct in rep.contacts}) == r["contacts"]
+            scalar = accept(fing, r["u"], r["v"], c, r["radius"])
+            assert scalar is not None and scalar["contacts"] == r["contacts"]
+            assert abs(scalar["margin"] - r["margin"]) <= 1e-7
+            checked += 1
+    assert checked > 300

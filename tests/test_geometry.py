@@ -76,3 +76,49 @@ def test_every_contacts_foot_lies_in_the_arm_band():
     d = np.abs(feet[ok])
     assert d.min() >= lo - 1e-12 and d.max() <= hi + 1e-12
     assert d.min() < r - tol  # the band's lower end is below r - tol: the foot can be past an end
+
+
+def test_the_margin_in_closed_form_is_the_margin_lp():
+    """planner.contact.planar_margins (the zonotope's edge normals) against the margin LP it
+    replaces for frictionless circles (four corner blocks, HiGHS), on random contact sets,
+    antipodal pairs and normals on a lattice of directions."""
+    from planner._lp_small import linprog_highs
+    from planner.contact import planar_margins
+
+    rng = np.random.default_rng(3)
+    for t in range(600):
+        m = int(rng.integers(1, 7))
+        ang = rng.uniform(0, 2 * math.pi, m)
+        if t % 4 == 0 and m >= 2:
+            ang[1] = ang[0] + math.pi
+        if t % 9 == 0:
+            ang = np.round(ang / (math.pi / 3)) * (math.pi / 3)
+        nrm = np.exp(1j * ang)
+        a = np.vstack([nrm.real, nrm.imag])
+        a_eq = np.zeros((8, 1 + 4 * m))
+        for i, (wx, wy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+            a_eq[2 * i:2 * i + 2, 1 + i * m:1 + (i + 1) * m] = a
+            a_eq[2 * i, 0], a_eq[2 * i + 1, 0] = wx, wy
+        cost = np.zeros(1 + 4 * m)
+        cost[0] = -1.0
+        res = linprog_highs(cost, a_eq=a_eq, b_eq=np.zeros(8), bounds=[(0.0, None)] + [(0.0, 1.0)] * (4 * m))
+        lp = float(res.x[0]) if res.status == 0 and res.x[0] > 1e-12 else 0.0
+        got = planar_margins(nrm[None, :], np.ones((1, m), dtype=bool))[0]
+        assert abs(got - lp) <= 1e-9, (ang, got, lp)
+
+
+def test_penetration_intervals_is_its_scalar_rule_element_wise():
+    from planner.geometry import penetration_intervals
+
+    rng = np.random.default_rng(8)
+    m0 = rng.normal(size=200) + 1j * rng.normal(size=200)
+    d = np.exp(1j * rng.uniform(0, 2 * math.pi, 200))
+    a = rng.normal(size=200) + 1j * rng.normal(size=200)
+    b = np.where(np.arange(200) % 7 == 0, a, rng.normal(size=200) + 1j * rng.normal(size=200))
+    r = rng.uniform(0.05, 1.5, 200)
+    lo, hi, cut = penetration_intervals(m0, d, a, b, r, 1e-3)
+    for i in range(200):
+        one = penetration_interval(complex(m0[i]), complex(d[i]), complex(a[i]), complex(b[i]), float(r[i]), 1e-3)
+        assert (one is not None) == bool(cut[i])
+        if one is not None:
+            assert one == (lo[i], hi[i])

@@ -56,6 +56,7 @@ from .disc import (
     normal_angle,
     penetrates,
     penetration_interval,
+    penetration_intervals,
     tangent,
     touch,
 )
@@ -74,7 +75,8 @@ __all__ = [
     "contact_miss", "contact_normal", "crossing", "crossing_matrix", "depth", "fingers_cross", "folds_back",
     "foot_parameter", "gap_eps", "line_intersection", "meet_eps", "meets", "modulus", "new_segment_meets",
     "normal_angle", "normal_key", "normal_key_xy", "normal_signature", "normal_spread", "pad_segments",
-    "penetrates", "penetration_interval", "point_line_distance", "point_segment_distance", "proof_limit",
+    "penetrates", "penetration_interval", "penetration_intervals", "point_line_distance", "point_segment_distance",
+    "proof_limit",
     "residual_limit", "search_limit", "sector_of", "segment_boxes", "segment_segment_distance",
     "segments_intersect", "self_intersecting_batch", "self_intersections", "signature_order", "tangent",
     "touch", "verifier_noise", "widening",

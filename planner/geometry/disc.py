@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .plane import foot_parameter, modulus, point_line_distance, point_segment_distance
+from .plane import _cross, _dot, foot_parameter, modulus, point_line_distance, point_segment_distance
 
 
 def touch(center, r, tol: float, a, b, dist=None):
@@ -86,41 +86,53 @@ def penetration_interval(m0: complex, d: complex, a: complex, b: complex, r: flo
                          tol: float) -> tuple[float, float] | None:
     """The no-penetration rule for a disc of radius ``r`` whose centre moves on the line
     ``m0 + s d`` (``|d| = 1``): the open interval of ``s`` at which the segment ``[a, b]``
-    penetrates it (its distance from the centre below ``r - tol``: the centres within
-    ``r - tol`` of a segment form a convex stadium, which a line cuts in one open interval), or
-    None. The catalog's family rows are the intervals that no segment cuts."""
+    penetrates it, or None. One element of :func:`penetration_intervals` (the one rule)."""
+    lo, hi, cut = penetration_intervals(m0, d, a, b, r, tol)
+    return (float(lo), float(hi)) if bool(cut) else None
+
+
+def penetration_intervals(m0, d, a, b, r, tol: float):
+    """The no-penetration rule along a line of centres, element-wise: a disc of radius ``r``
+    whose centre is ``m0 + s d`` (``|d| = 1``) is penetrated by the segment ``[a, b]`` (its
+    distance from the centre below ``r - tol``) for ``s`` in an open interval. The centres within
+    ``r - tol`` of a segment form a convex stadium (two discs and a rectangle), which a line cuts
+    in one open interval. Returns ``(lo, hi, cut)``: the interval where ``cut`` (else no ``s``
+    penetrates). The catalog's family rows are the intervals that no segment cuts."""
+    m0, d, a, b, r = np.broadcast_arrays(*(np.asarray(x) for x in (m0, d, a, b, r)))
+    # plain real arithmetic (plane._dot, _cross, modulus): arrays and scalars give the same bits
     rho = r - tol
-    if rho <= 0:
-        return None
-    lo, hi = math.inf, -math.inf
-    for q in (a, b):  # the two discs
-        s0 = ((q - m0) * d.conjugate()).real
-        perp = abs(((q - m0) * d.conjugate()).imag)
-        if perp < rho:
-            h = math.sqrt(rho * rho - perp * perp)
-            lo, hi = min(lo, s0 - h), max(hi, s0 + h)
-    seg = b - a
-    length = abs(seg)
-    if length > 0:  # the rectangle: |n_k . (c - a)| < rho and 0 <= d_k . (c - a) <= L, both linear in s
-        dk = seg / length
-        nk = dk * 1j
-        ivs = []
-        for w, lo_b, hi_b in ((nk, -rho, rho), (dk, 0.0, length)):
-            base = ((m0 - a) * w.conjugate()).real
-            slope = (d * w.conjugate()).real
-            if abs(slope) < 1e-15:
-                if not (lo_b < base < hi_b or (w is dk and lo_b <= base <= hi_b)):
-                    ivs = None
-                    break
-                ivs.append((-math.inf, math.inf))
-            else:
-                s1, s2 = (lo_b - base) / slope, (hi_b - base) / slope
-                ivs.append((min(s1, s2), max(s1, s2)))
-        if ivs:
-            rlo, rhi = max(iv[0] for iv in ivs), min(iv[1] for iv in ivs)
-            if rlo < rhi:
-                lo, hi = min(lo, rlo), max(hi, rhi)
-    return (lo, hi) if lo < hi else None
+    lo = np.full(m0.shape, np.inf)
+    hi = np.full(m0.shape, -np.inf)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for q in (a, b):  # the two discs
+            s0, perp = _dot(d, q - m0), np.abs(_cross(d, q - m0))
+            inside = perp < rho
+            h = np.sqrt(np.where(inside, rho * rho - perp * perp, 0.0))
+            lo = np.where(inside, np.minimum(lo, s0 - h), lo)
+            hi = np.where(inside, np.maximum(hi, s0 + h), hi)
+        seg = b - a
+        length = modulus(seg)
+        valid = length > 0
+        safe = np.where(valid, length, 1.0)
+        dk = seg.real / safe + 1j * (seg.imag / safe)
+        nk = -dk.imag + 1j * dk.real
+        rlo = np.full(m0.shape, -np.inf)
+        rhi = np.full(m0.shape, np.inf)
+        # the rectangle: |n_k . (c - a)| < rho and 0 <= d_k . (c - a) <= L, both linear in s
+        for w, lo_b, hi_b, closed in ((nk, -rho, rho, False), (dk, np.zeros(m0.shape), length, True)):
+            base = _dot(w, m0 - a)
+            slope = _dot(w, d)
+            flat = np.abs(slope) < 1e-15
+            within = ((lo_b < base) & (base < hi_b)) | (closed & (lo_b <= base) & (base <= hi_b))
+            valid &= ~flat | within
+            step = np.where(flat, 1.0, slope)
+            s1, s2 = (lo_b - base) / step, (hi_b - base) / step
+            rlo = np.where(flat, rlo, np.maximum(rlo, np.minimum(s1, s2)))
+            rhi = np.where(flat, rhi, np.minimum(rhi, np.maximum(s1, s2)))
+        rect = valid & (rlo < rhi)
+        lo = np.where(rect, np.minimum(lo, rlo), lo)
+        hi = np.where(rect, np.maximum(hi, rhi), hi)
+    return lo, hi, (rho > 0) & (lo < hi)
 
 
 def depth(center, r, a, b):
