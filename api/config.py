@@ -90,7 +90,7 @@ class Settings(BaseSettings):
                                                    "run at once across the processes on the store; the others wait")
     max_design_evaluations: int = Field(default=20_000, ge=1, le=DESIGN_MAX_EVALUATIONS,
                                         description="designs x targets of a design job (422 beyond)")
-    max_catalog_k: int = Field(default=10, ge=1, le=CATALOG_MAX_K,
+    max_catalog_k: int = Field(default=12, ge=1, le=CATALOG_MAX_K,
                                description="largest K of a catalog job (422 beyond)")
     job_ttl: float = Field(default=7 * 24 * 3600.0, ge=0.0, le=10 * 365 * 24 * 3600.0,
                            description="seconds a finished job and its results are kept; 0: until deleted")

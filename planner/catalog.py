@@ -584,12 +584,11 @@ def merge(parts: list[list[dict[str, Any]]], size: float | None = None) -> list[
         for i in sorted(near):  # in order: a row goes when an earlier kept row is within eps
             drop[i] = any(not drop[j] for j in near[i])
         kept += [r for r, d in zip(mine, drop, strict=True) if not d]
-    cell = 2.0 * eps
-    by_radius: dict[int, list[dict[str, Any]]] = {}
+    circles: dict[tuple[int, int, int], list[dict[str, Any]]] = {}
     for r in kept:
         if r["kind"] == "circle":
-            by_radius.setdefault(math.floor(r["radius"] / cell), []).append(r)
-    kept = [r for r in kept if not _band_of_a_circle(r, by_radius, cell, eps)]
+            circles.setdefault(_band_cell(r["radius"], complex(r["center_x"], r["center_y"]), eps), []).append(r)
+    kept = [r for r in kept if not _band_of_a_circle(r, circles, eps)]
     out = [{c: r[c] for c in COLUMNS} for r in kept]
     out.sort(key=_key)
     return out
@@ -631,11 +630,18 @@ def _near_pairs(x: np.ndarray, eps: float) -> dict[int, list[int]]:
     return found
 
 
-def _band_of_a_circle(row: dict[str, Any], circles: dict[int, list[dict[str, Any]]], cell: float,
+def _band_cell(radius: float, center: complex, eps: float) -> tuple[int, int, int]:
+    """The cell of a circle for :func:`_band_of_a_circle`: radius in cells of ``2 eps``, centre in
+    cells of ``2 (tol + eps)`` (a band's circle is that close to the band's middle)."""
+    c = 2.0 * (TOL + eps)
+    return (math.floor(radius / (2.0 * eps)), math.floor(center.real / c), math.floor(center.imag / c))
+
+
+def _band_of_a_circle(row: dict[str, Any], circles: dict[tuple[int, int, int], list[dict[str, Any]]],
                       eps: float) -> bool:
     """A family row no longer than ``2 tol`` around a circle row's centre of its radius: the
     tolerance band of that circle, not a family (docs/contract.md, the catalog). ``circles``: the
-    circle rows by ``floor(radius / cell)`` (``cell = 2 eps``)."""
+    circle rows by :func:`_band_cell`."""
     if row["kind"] != "family":
         return False
     a, b = complex(row["center_x"], row["center_y"]), complex(row["center_x2"], row["center_y2"])
@@ -648,9 +654,10 @@ def _band_of_a_circle(row: dict[str, Any], circles: dict[int, list[dict[str, Any
         t = 0.0 if d == 0 else min(1.0, max(0.0, ((c - a) * d.conjugate()).real / abs(d) ** 2))
         return abs(c - (a + t * d)) <= eps and abs(c - mid) <= TOL + eps
 
-    near = math.floor(row["radius"] / cell)
+    kr, kx, ky = _band_cell(row["radius"], mid, eps)
     return any(abs(r["radius"] - row["radius"]) <= eps and on_it(complex(r["center_x"], r["center_y"]))
-               for key in (near - 1, near, near + 1) for r in circles.get(key, ()))
+               for key in itertools.product((kr - 1, kr, kr + 1), (kx - 1, kx, kx + 1), (ky - 1, ky, ky + 1))
+               for r in circles.get(key, ()))
 
 
 def catalog_k(finger: Finger, k: int | None) -> int:
