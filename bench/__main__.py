@@ -51,13 +51,15 @@ MAX_K = {"bruteforce": 12, "minlp": 8, "milp-scip": 20}
 MILP_HANDS = {"ring3-K12", "ring5-K12", "cyl5x3-K12"}
 HANDS = ["ring3-K12", "ring3-K16", "ring5-K12", "ring5-K16", "ring7-K12", "ring7-K16", "ring10-K12", "ring10-K16",
          "cyl5x3-K12"]
+#: many-finger hands at large K (issue 19): auto and the master only (the others time out there)
+SCALE = ["ring10-K20", "ring10-K24", "ring10-K32", "ring7-K24", "cyl8x4-K16"]
 #: friction and load instances (docs/conventions.md, friction; planner.instances.friction_set)
 FRICTION = ["fric-K12", "fric-two-K8", "fric-cyl-K6"]
 #: convex objects (docs/contract.md, convex objects; planner.instances: shape_single_finger,
 #: shape_ring_hand, prism_hand)
 SHAPES = ["polygon-K12", "ellipse-K12", "ring5-hexagon-K12", "ring7-hexagon-K12", "ring5-ellipse-K12",
           "ring7-ellipse-K12", "prism5x3-K12"]
-SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6", *HANDS, *FRICTION, *SHAPES]
+SIZES = ["3", "4", "6", "8", "10", "12", "16", "20", "32", "two-K8", "cyl-K6", *HANDS, *SCALE, *FRICTION, *SHAPES]
 #: seeded hands per soft-contact size
 HANDS_PER_SIZE = 6
 
@@ -81,8 +83,11 @@ def instances(size: str, per_kind: int) -> list[dict]:
     if size.startswith("ring"):
         n, k = size[4:].split("-K")
         return [soft_ring_hand(int(n), int(k), seed) for seed in range(HANDS_PER_SIZE)]
-    if size.startswith("cyl5x3-K"):
-        return [soft_cylinder_hand(int(size[8:]), seed) for seed in range(HANDS_PER_SIZE)]
+    if size.startswith("cyl") and "x" in size:  # cyl<fingers>x<planes>-K<K>
+        n, rest = size[3:].split("x")
+        planes, k = rest.split("-K")
+        return [soft_cylinder_hand(int(k), seed, n_fingers=int(n), planes=int(planes))
+                for seed in range(HANDS_PER_SIZE)]
     return single_finger(int(size), per_kind=per_kind)
 
 
@@ -108,6 +113,8 @@ def runs(method: str, size: str) -> bool:
     if many and kind == "minlp":
         return False  # bonmin on several fingers: minutes per instance, and no proof
     if size in HANDS and kind == "milp" and size not in MILP_HANDS:
+        return False
+    if size in SCALE and kind not in ("auto", "master"):
         return False
     return True
 

@@ -207,24 +207,27 @@ def soft_ring_hand(n_fingers: int, k: int, seed: int = 0, tolerance: float | Non
 
 
 def soft_cylinder_hand(k: int, seed: int = 0, tolerance: float | None = None, time_limit: float = 20.0,
-                       ring: float = RING_R, radius: float = 0.35) -> dict:
-    """Five fingers on three parallel planes around a cylinder (soft contacts): fingers on
-    separate planes never cross, so joint equilibrium of forces and 3-D moments decides."""
-    rng = np.random.default_rng(7000 + 13 * k + seed)
+                       ring: float = RING_R, radius: float = 0.35, n_fingers: int = 5, planes: int = 3) -> dict:
+    """``n_fingers`` fingers on ``planes`` parallel planes (z from 0 to 0.6, finger i on plane
+    i mod planes) on a ring of radius ``ring`` around a cylinder (soft contacts): fingers on
+    separate planes never cross, so joint equilibrium of forces and 3-D moments decides. The
+    five-finger, three-plane hands are the benchmark's ``cyl5x3`` family."""
+    offset = 0 if (n_fingers, planes) == (5, 3) else 1000 * n_fingers + 100 * planes
+    rng = np.random.default_rng(7000 + offset + 13 * k + seed)
     tol = float(tolerance if tolerance is not None else 10 ** rng.uniform(-3, -2))
-    planes = [0.0, 0.3, 0.6]
+    heights = [0.6 * p / (planes - 1) for p in range(planes)] if planes > 1 else [0.0]
     fingers = []
-    for i in range(5):
-        theta = 2 * math.pi * i / 5 + rng.uniform(-0.3, 0.3)
+    for i in range(n_fingers):
+        theta = 2 * math.pi * i / n_fingers + rng.uniform(-0.3, 0.3) * 5 / n_fingers
         rho = float(rng.uniform(1.4, 1.7))
         omega = float(rng.uniform(math.pi / 3, 2 * math.pi / 3))
         total = sum(rho ** -j for j in range(1, k + 1))
-        base = RING_R * complex(math.cos(theta), math.sin(theta))
+        base = ring * complex(math.cos(theta), math.sin(theta))
         heading = theta + 1.5 * math.pi + float(rng.uniform(-0.35, 0.1))
         fingers.append({"name": f"f{i}", "rho": rho, "omega": omega, "phalanges": k, "scale": 1.2 / total,
-                        "base": [base.real, base.imag, planes[i % 3]], "heading": heading})
+                        "base": [base.real, base.imag, heights[i % planes]], "heading": heading})
     return {
-        "name": f"cyl5x3-K{k}-s{seed}",
+        "name": f"cyl{n_fingers}x{planes}-K{k}-s{seed}",
         "hand": {"fingers": fingers},
         "object": {"shape": "cylinder", "center": [0.0, 0.0], "radius": radius, "z_min": 0.0, "z_max": 0.6},
         "options": {"time_limit": time_limit, "tolerance": tol},

@@ -237,3 +237,50 @@ def test_the_normal_wrench_is_the_wrench_of_the_contact_point():
         p = obj.center_c - obj.radius * n
         c = ContactCandidate("f", 1, np.array([p.real, p.imag, z]), np.array([n.real, n.imag, 0.0]))
         assert wrench_matrix(problem, [c])[:, 0] == pytest.approx(normal_wrench(a, z - zc, True), abs=1e-12)
+
+
+def test_the_anytime_master_plans_many_fingers_at_large_k():
+    """10 fingers at K = 24 (a soft ring): the feasible objective plans on the columns found so
+    far (phalanges 1..J first) and returns a grasp the verifier accepts, long before the
+    complete columns (tens of millions of nodes) could be listed."""
+    problem = Problem.model_validate(soft_ring_hand(10, 24, seed=2))
+    out = solve(problem)
+    assert out.status == "optimal" and len(out.candidates) == 1
+    assert_valid(problem, out)
+    assert out.stats["anytime_rounds"] >= 1
+    assert out.stats["nodes"] < 5_000_000
+
+
+def test_the_candidate_stream_ends_with_the_complete_columns():
+    """CandidateStream with levels, advanced in small steps, ends with exactly the list the
+    complete search gives (the master's proof of infeasibility stands on it)."""
+    from planner.backends.enumeration import CandidateStream, FingerModel, finger_configurations
+
+    for data in (soft_ring_hand(7, 14, seed=1), soft_cylinder_hand(12, seed=0)):
+        problem = Problem.model_validate(data)
+        for finger in problem.hand.fingers[:3]:
+            fm = FingerModel(finger, problem)
+            whole = finger_configurations(fm, lambda: None, {})
+            stream = CandidateStream(fm, lambda: None, {}, levels=(4, 8, 12))
+            while not stream.done:
+                stream.advance(3000)
+            got = stream.candidates()
+            assert len(got) == len(whole)
+            for a, b in zip(got, whole, strict=True):
+                assert a["nphal"] == b["nphal"] and (a["idx"] == b["idx"]).all() and (a["ms"] == b["ms"]).all()
+                assert (a["sa"] == b["sa"]).all() and (a["ang"] == b["ang"]).all()
+
+
+def test_partial_columns_never_claim_infeasible(monkeypatch):
+    """An infeasible hand: the anytime rounds' masters (on part of the columns) find nothing and
+    say nothing; the answer comes from the master on the complete columns."""
+    monkeypatch.setattr(master_mod, "ANYTIME_NODES", 200)  # many partial rounds
+    problem = Problem.model_validate(soft_cylinder_hand(12, seed=1))
+    out = solve(problem)
+    assert out.status == "infeasible" and not out.candidates
+    assert out.stats.get("anytime_rounds", 0) >= 1
+    from planner.backends.enumeration import FingerModel, finger_configurations
+
+    fingers = [f for f in problem.hand.fingers if problem.interacting(f)]
+    assert out.stats["configs_per_finger"] == [len(finger_configurations(FingerModel(f, problem), lambda: None, {}))
+                                               for f in fingers]

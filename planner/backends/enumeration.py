@@ -72,6 +72,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -197,6 +198,7 @@ class _FingerModel:
 
     def __init__(self, finger: Finger, problem: Problem) -> None:
         self.finger = finger
+        self.problem = problem
         self.k = k = finger.phalanges
         lengths = phalanx_lengths(finger)
         self.l1 = np.concatenate([[0.0], lengths])  # 1-based
@@ -238,6 +240,17 @@ class _FingerModel:
         for last, row in enumerate(opts):
             js = np.array([jj for jj, _c in row], dtype=np.int64)
             self.upto[last] = np.searchsorted(js, np.arange(k + 1), side="right")
+
+    def truncated(self, j: int) -> _FingerModel:
+        """The finger with phalanges ``j+1..K`` retracted for good: its search lists the
+        configurations that use phalanges ``1..j`` only, a subset of this model's by the same
+        rules (the meeting threshold and the reach slack stay this model's; the reach of the
+        missing phalanges is 0, so it keeps alive only what this model keeps alive)."""
+        if j >= self.k:
+            return self
+        fm = _FingerModel(self.finger.model_copy(update={"phalanges": j}), self.problem)
+        fm.eps, fm.size = self.eps, self.size
+        return fm
 
     def root(self) -> _Frontier:
         f = _Frontier.empty(0)
@@ -411,35 +424,99 @@ def finger_configurations(fm: _FingerModel, check, stats: dict[str, int],
     orientation counts, for :meth:`FingerModel.controls`), ``ang`` (contact normal angles, in
     phalanx order), ``sa`` / ``sb`` (complex segment ends), ``nphal`` (extended phalanges).
     ``check()`` is called before every batch (the deadline); ``stats`` gets the search counters.
+    In breadth-first order (fewest phalanges first, then the extended phalanges and their counts
+    lexicographically): :class:`CandidateStream` run to its end.
     """
-    for key in ("nodes", "dead_penetration", "dead_self_intersection", "dominated", "pruned_equilibrium",
-                "evaluated", "candidates"):
-        stats.setdefault(key, 0)
-    out: list[dict[str, Any]] = []
-    # about 1e5 children per batch whatever K is, so that the deadline is looked at often; the
-    # layer is kept as batches (never one concatenated array: at K = 32 that alone takes seconds)
-    chunk = max(64, min(chunk, 100_000 // max(1, int(fm.nopt.max()))))
-    batches = [fm.root()]
-    for depth in range(fm.k):
-        if not batches:
-            break
-        parts = []
-        for fr in batches:
-            for lo in range(0, len(fr), chunk):
-                check()
-                hi = min(lo + chunk, len(fr))
-                child, recs = fm.expand(fr, lo, hi, False, fm.k, stats)
-                if len(child):
-                    parts.append(child)
-                for i in range(recs.idx.shape[0]):
-                    if i % 4096 == 4095:
-                        check()
-                    ang = recs.ang[i]
-                    ang = ang[~np.isnan(ang)]
-                    out.append({"idx": recs.idx[i], "ms": recs.ms[i], "ang": ang,
-                                "sa": recs.sa[i], "sb": recs.sb[i], "nphal": depth + 1})
-        batches = _rebatch(parts, depth + 1, chunk, check)
-    return out
+    stream = CandidateStream(fm, check, stats, chunk)
+    stream.advance(math.inf)
+    return stream.candidates()
+
+
+class CandidateStream:
+    """:func:`finger_configurations` a piece at a time, for the many-finger master's anytime
+    search (``feasible``): :meth:`advance` runs it for a number of nodes, :meth:`candidates` gives
+    the ones found so far in the breadth-first order of :func:`finger_configurations` (fewest
+    phalanges, then extended phalanges and counts lexicographically; the same list once
+    :attr:`done`).
+
+    ``levels`` (phalanx counts ``J``, ascending; K is always the last): first the whole search of
+    the finger restricted to phalanges ``1..J`` (:meth:`FingerModel.truncated`), then the next
+    ``J``: the long phalanges, which decide most contacts, are combined every way before the
+    short ones multiply the nodes (a soft ring hand at K = 32 has millions of nodes of tail
+    variations). Each level's search goes depth first over batches (a batch's children before
+    its siblings). A candidate found again at a later level is not added twice; the last level
+    is the complete search, so the complete list is exactly :func:`finger_configurations`'."""
+
+    def __init__(self, fm: _FingerModel, check, stats: dict[str, int], chunk: int = DEFAULT_CHUNK,
+                 levels: Sequence[int] = ()) -> None:
+        for key in ("nodes", "dead_penetration", "dead_self_intersection", "dominated", "pruned_equilibrium",
+                    "evaluated", "candidates"):
+            stats.setdefault(key, 0)
+        self.fm = fm
+        self.check = check
+        self.stats = stats
+        self.levels = sorted({min(int(j), fm.k) for j in levels if j >= 1} | {fm.k})
+        self._chunk0 = chunk
+        self._level = -1
+        self._stack: list[tuple[_Frontier, int, int]] = []
+        self._found: list[tuple[tuple, dict[str, Any]]] = []
+        self._keys: set[tuple] = set()
+        self._sorted = True
+        self.signatures: set[tuple] = set()
+        self._next_level()
+
+    def _next_level(self) -> None:
+        self._level += 1
+        self._model = self.fm.truncated(self.levels[self._level])
+        # about 1e5 children per batch whatever K is, so that the deadline is looked at often
+        self.chunk = max(64, min(self._chunk0, 100_000 // max(1, int(self._model.nopt.max()))))
+        self._stack = [(self._model.root(), 0, 0)]  # (batch, first node, depth)
+
+    @property
+    def done(self) -> bool:
+        return not self._stack and self._level == len(self.levels) - 1
+
+    def advance(self, nodes: float) -> int:
+        """Search on for about ``nodes`` more children; returns how many candidates it added."""
+        st = self.stats
+        start, before = st["nodes"], len(self._found)
+        while st["nodes"] - start < nodes:
+            if not self._stack:
+                if self._level == len(self.levels) - 1:
+                    break
+                self._next_level()
+            self.check()
+            fm = self._model
+            fr, lo, depth = self._stack.pop()
+            hi = min(lo + self.chunk, len(fr))
+            if hi < len(fr):
+                self._stack.append((fr, hi, depth))
+            child, recs = fm.expand(fr, lo, hi, False, fm.k, st)
+            for i in range(recs.idx.shape[0]):
+                if i % 4096 == 4095:
+                    self.check()
+                key = (depth + 1, tuple(zip(recs.idx[i].tolist(), recs.ms[i].tolist(), strict=True)))
+                if key in self._keys:
+                    continue  # found at an earlier level
+                self._keys.add(key)
+                ang = recs.ang[i]
+                ang = ang[~np.isnan(ang)]
+                self._found.append((key, {"idx": recs.idx[i], "ms": recs.ms[i], "ang": ang, "sa": recs.sa[i],
+                                          "sb": recs.sb[i], "nphal": depth + 1}))
+                self.signatures.add(normal_signature(ang))
+            if len(child):
+                self._stack.append((child, 0, depth + 1))
+        if len(self._found) > before:
+            self._sorted = False
+        return len(self._found) - before
+
+    def candidates(self) -> list[dict[str, Any]]:
+        """The candidates found so far, fewest phalanges first, then by extended phalanges and
+        orientation counts (the order in which a breadth-first search finds them)."""
+        if not self._sorted:
+            self._found.sort(key=lambda kv: kv[0])
+            self._sorted = True
+        return [c for _k, c in self._found]
 
 
 # ----------------------------------------------------------------------------------------------

@@ -1,6 +1,6 @@
 """Many-finger master: candidate configurations by enumeration, one per finger chosen by a MILP.
 
-Columns. For every interacting finger, :func:`.enumeration.finger_configurations` lists its
+Columns. For every interacting finger, the search of :func:`.enumeration.finger_configurations` lists its
 *candidates*: every configuration that is valid alone (no penetration, no self-intersection)
 and ends with a contact phalanx, with its contacts (normal angles; the points follow from the
 normals and the plane). "This finger does not touch" is the implicit null choice. Candidates
@@ -51,6 +51,14 @@ proposal whose contacts do not balance is cut by a no-good on its groups only wh
 proven for every member at every arm (contact.forces_excluded on the groups' representatives,
 widened), else by a no-good on its members; any other rejection by a no-good on its members.
 
+Anytime (objective ``feasible``): the columns come a piece at a time
+(:class:`.enumeration.CandidateStream`: per finger the search over phalanges ``1..J`` for growing
+``J``, then the complete one, every finger by the same number of nodes per round, doubling);
+after a round with a new normal signature a master on the columns so far is run, and a grasp it
+proposes that the verifier accepts is the answer (10 fingers at K = 20-32 in about 0.2-0.7 s,
+README). Its infeasibility on part of the columns proves nothing: only the master on the
+complete columns, built afresh, can say ``infeasible``.
+
 Why ``infeasible`` is a proof (the full argument, with the tolerance bands, is docs/proofs.md
 section 4): the columns are complete (dropping a grasp's segments after its last contact keeps
 it valid); the master is a relaxation on them (contacts at the middle of the arm band,
@@ -99,7 +107,7 @@ from ..result import Candidate, candidate_with_forces
 from ..schema import Finger, Problem
 from ..status import Status, status_of
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
-from .enumeration import FingerModel, finger_configurations
+from .enumeration import CandidateStream, FingerModel
 
 COUNTERS = ("master_solves", "expanded_groups", "expanded_members", "conflict_rows", "conflict_pairs",
             "conflict_pairs_checked", "no_good_cuts", "equilibrium_cuts", "unproven_cuts", "crossing_rounds",
@@ -113,6 +121,10 @@ _S = 1.0 / math.sqrt(2.0)
 OCTAGON = ((1.0, 0.0), (0.0, 1.0), (_S, _S), (_S, -_S))
 #: the master's relative MIP gap for max_margin: its optimum is proven within it
 MARGIN_GAP = 1e-7
+#: nodes per finger of the first round of the anytime search (``feasible``), doubled each round
+ANYTIME_NODES = 20_000
+#: the anytime search's phalanx levels (enumeration.CandidateStream): phalanges 1..J first
+ANYTIME_LEVELS = (8, 12, 16, 20, 24, 28)
 #: the four disturbance corners of the L-inf margin (planner.contact.grasp_margin)
 CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
 
@@ -494,18 +506,27 @@ class MasterBackend:
         complete = False
         try:
             models = [FingerModel(f, problem) for f in fingers]
-            configs = []
-            t_cols = time.monotonic()
-            for fm in models:
-                configs.append(finger_configurations(fm, stop.check, st))
-            st["columns_time"] = time.monotonic() - t_cols
-            st["configs_per_finger"] = [len(c) for c in configs]
-            if sum(len(c) for c in configs) == 0:
-                complete = True  # nothing touches the object: no grasp
+            levels = ANYTIME_LEVELS if objective == Objective.FEASIBLE else ()
+            streams = [CandidateStream(fm, stop.check, st, levels=levels) for fm in models]
+            st["columns_time"] = 0.0
+            if objective == Objective.FEASIBLE:
+                self._anytime(problem, fingers, models, streams, options, verifier, found, nsol, st)
+            if not found:
+                t_cols = time.monotonic()
+                for s in streams:
+                    s.advance(math.inf)
+                st["columns_time"] += time.monotonic() - t_cols
+                configs = [s.candidates() for s in streams]
+                st["configs_per_finger"] = [len(c) for c in configs]
+                st["unproven_cuts"] = 0  # only the complete master's cuts bear on its proof
+                if sum(len(c) for c in configs) == 0:
+                    complete = True  # nothing touches the object: no grasp
+                else:
+                    master = _Master(problem, fingers, models, configs, objective, self.solver, stop.check, st)
+                    st["groups_per_finger"] = [len(g) for g in master.groups]
+                    complete = self._rounds(problem, master, options, verifier, found, nsol, st)
             else:
-                master = _Master(problem, fingers, models, configs, objective, self.solver, stop.check, st)
-                st["groups_per_finger"] = [len(g) for g in master.groups]
-                complete = self._rounds(problem, master, options, verifier, found, nsol, st)
+                complete = True  # feasible: a verified grasp is the answer
         except DeadlineReached:
             st["stopped_by"] = "time"
         st["wall_time"] = time.monotonic() - t0
@@ -523,6 +544,37 @@ class MasterBackend:
             msg = (f"search finished, but {st['unproven_cuts']} proposal(s) were cut without a proof (alphas "
                    "at the edge of the tolerance): no proof claimed")
         return BackendOutcome(status=status, candidates=cands, solver=f"master/{self.solver}", message=msg, stats=st)
+
+    def _anytime(self, problem: Problem, fingers: list[Finger], models: list[FingerModel],
+                 streams: list[CandidateStream], options: SolveOptions, verifier, found: list, nsol: int,
+                 st: dict) -> None:
+        """``feasible``: plan on the columns found so far. Every finger's search advances by the
+        same number of nodes (doubling each round, depth first: deep candidates come early);
+        after a round that found a new normal signature the master is built on the columns so far
+        and run; a verified grasp there is a grasp of the problem (the verifier decides, not the
+        columns), so it is the answer. The master's infeasibility on part of the columns proves
+        nothing: the search goes on, and only the complete columns' master proves (the caller)."""
+        stop = options.stop
+        budget = ANYTIME_NODES
+        known = 0
+        while not all(s.done for s in streams):
+            t_cols = time.monotonic()
+            for s in streams:
+                s.advance(budget)
+            st["columns_time"] += time.monotonic() - t_cols
+            budget *= 2
+            signatures = sum(len(s.signatures) for s in streams)
+            if all(s.done for s in streams) or signatures == known:
+                continue  # the complete columns are the caller's; nothing new to plan on
+            known = signatures
+            configs = [s.candidates() for s in streams]
+            st["anytime_rounds"] = st.get("anytime_rounds", 0) + 1
+            master = _Master(problem, fingers, models, configs, Objective.FEASIBLE, self.solver, stop.check, st)
+            st["configs_per_finger"] = [len(c) for c in configs]
+            st["groups_per_finger"] = [len(g) for g in master.groups]
+            self._rounds(problem, master, options, verifier, found, nsol, st)
+            if found:
+                return
 
     def _rounds(self, problem: Problem, master: _Master, options: SolveOptions, verifier, found: list,
                 nsol: int, st: dict) -> bool:
