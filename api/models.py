@@ -12,7 +12,20 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 
-from planner.schema import MAX_COORDINATE, MAX_NAME_LENGTH, Bit, Coordinate, Finger, Finite, Force, GraspSpec, Problem
+from planner.schema import (
+    MAX_COORDINATE,
+    MAX_NAME_LENGTH,
+    Bit,
+    Control,
+    Coordinate,
+    Finger,
+    Finite,
+    Force,
+    GraspSpec,
+    Problem,
+    controls_errors,
+    grasp_controls_errors,
+)
 
 from .kinds import NAMES as JOB_KINDS
 from .kinds import UNITS as JOB_UNITS
@@ -33,6 +46,16 @@ class _Response(BaseModel):
     model_config = ConfigDict(extra="ignore", populate_by_name=True)
 
 
+def _controls_fit(model: Any, problem: Problem, grasps: list[GraspSpec]) -> Any:
+    """A grasp's controls must be what its finger takes (planner.schema.controls_errors): 0 or 1
+    on a binary finger; a 422 naming ``grasps.N.fingers.M.u.K``."""
+    for n, g in enumerate(grasps):
+        wrong = grasp_controls_errors(problem, g)
+        if wrong:
+            raise ValueError("; ".join(f"grasps.{n}.{path}: {rule}" for path, rule in wrong[:3]))
+    return model
+
+
 def _finger_k(info: ValidationInfo) -> int | None:
     finger = info.data.get("finger")
     return finger.phalanges if isinstance(finger, Finger) else None
@@ -49,6 +72,10 @@ class VerifyRequest(_Request):
     problem: Problem
     grasps: list[GraspSpec] = Field(min_length=1, max_length=MAX_GRASPS)
 
+    @model_validator(mode="after")
+    def _controls(self) -> VerifyRequest:
+        return _controls_fit(self, self.problem, self.grasps)
+
 
 class RenderRequest(_Request):
     """``POST /v1/render``: a problem and zero or more grasps to draw (entries of a result's
@@ -58,21 +85,33 @@ class RenderRequest(_Request):
     grasps: list[GraspSpec] = Field(default_factory=list, max_length=MAX_GRASPS,
                                     description="the grasps to draw, one panel each; none: the problem alone")
 
+    @model_validator(mode="after")
+    def _controls(self) -> RenderRequest:
+        return _controls_fit(self, self.problem, self.grasps)
+
 
 class KinematicsRequest(_Request):
     """``POST /v1/kinematics``: a finger and its controls (K entries each)."""
 
     finger: Finger
-    u: list[Bit] = Field(description="1 extends phalanx k, 0 retracts it")
-    v: list[Bit] = Field(description="1 turns phalanx k by omega")
+    u: list[Control] = Field(description="1 extends phalanx k, 0 retracts it (a continuous finger: any real in "
+                                         "[0, 1], the fraction of its length)")
+    v: list[Control] = Field(description="1 turns phalanx k by omega (a continuous finger: v_k omega)")
 
     @field_validator("u", "v")
     @classmethod
-    def _k_entries(cls, value: list[int], info: ValidationInfo) -> list[int]:
+    def _k_entries(cls, value: list[float], info: ValidationInfo) -> list[float]:
         k = _finger_k(info)
         if k is not None and len(value) != k:
             raise ValueError(f"needs K = {k} entries, one per phalanx (got {len(value)})")
         return value
+
+    @model_validator(mode="after")
+    def _controls(self) -> KinematicsRequest:
+        wrong = controls_errors(self.finger, self.u, self.v)
+        if wrong:
+            raise ValueError("; ".join(f"{path}: {rule}" for path, rule in wrong[:3]))
+        return self
 
 
 class FingerRequest(_Request):

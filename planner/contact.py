@@ -48,6 +48,7 @@ from .geometry import (
     proof_limit,
     residual_limit,
     search_limit,
+    segment_phalanges,
     tangent,
     verifier_noise,
     widening,
@@ -125,7 +126,7 @@ def contact_candidates(problem: Problem, config: Config) -> list[ContactCandidat
             continue
         u, v = config[f.name]
         x = junctions(f, u, v)
-        ks = [k for k in range(f.phalanges) if u[k]]
+        ks = segment_phalanges(f, u)
         if not ks:
             continue
         a, b = [x[k] for k in ks], [x[k + 1] for k in ks]

@@ -46,9 +46,13 @@ def phalanx_lengths(finger: Finger, count: int | None = None) -> np.ndarray:
     return np.asarray(finger.lengths[:n], dtype=float)
 
 
-def orientation_counts(v: Sequence[int] | np.ndarray) -> np.ndarray:
-    """m_k = v_1 + ... + v_k (the last axis is the phalanx index)."""
-    return np.cumsum(np.asarray(v, dtype=np.int64), axis=-1)
+def orientation_counts(v: Sequence[float] | np.ndarray) -> np.ndarray:
+    """m_k = v_1 + ... + v_k (the last axis is the phalanx index): integers for binary controls,
+    reals for a continuous finger's (docs/conventions.md, continuous controls)."""
+    a = np.asarray(v)
+    if a.dtype.kind in "biu":
+        return np.cumsum(a.astype(np.int64), axis=-1)
+    return np.cumsum(a.astype(float), axis=-1)
 
 
 def direction_table(finger: Finger, count: int | None = None) -> np.ndarray:

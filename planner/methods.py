@@ -12,6 +12,7 @@ naming ``options.method``).
 from __future__ import annotations
 
 import importlib
+from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
@@ -61,6 +62,9 @@ class MethodInfo:
     #: the sections it plans (planner.geometry): ``disc`` (circle, cylinder, ellipse with a = b),
     #: ``ellipse``, ``polygon`` (and their extrusions)
     sections: tuple[str, ...] = SECTIONS
+    #: the finger controls it plans (docs/contract.md, continuous controls): ``binary`` only,
+    #: for every method so far
+    controls: tuple[str, ...] = ("binary",)
 
     def accepts(self, fingers: int, phalanges: int) -> str | None:
         """None when a hand of ``fingers`` interacting fingers of up to ``phalanges`` fits, else why."""
@@ -87,12 +91,20 @@ class MethodInfo:
                     f"not a {what} (an object with {_SECTION_WORDS[section]})")
         return None
 
+    def takes(self, continuous: Sequence[str]) -> str | None:
+        """None when the method plans fingers with these controls (``continuous``: the names of
+        the continuous interacting fingers), else why not (never planned as binary)."""
+        if continuous and "continuous" not in self.controls:
+            names = ", ".join(repr(n) for n in continuous)
+            return f"{self.name} plans binary fingers only, not the continuous finger(s) {names}"
+        return None
+
     def why_not(self, fingers: int, phalanges: int, objective: str, friction: bool, load: bool, section: str,
-                shape: str = "") -> str | None:
+                shape: str = "", continuous: Sequence[str] = ()) -> str | None:
         """Why the method does not plan a problem with these features (hand, options, object), or
         None: the one rule the schema (a 422 on ``options.method``) and the conformance suite use."""
         return (self.accepts(fingers, phalanges) or self.supports(objective, friction, load)
-                or self.plans(section, shape))
+                or self.plans(section, shape) or self.takes(continuous))
 
     def make(self, solver: str | None = None) -> Any:
         module, cls = self.target.split(":")

@@ -102,6 +102,9 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
         # circle's planar load) hold for the overrides too
         problem = parse_problem({**problem.model_dump(), "options": opts})
     o = problem.options
+    refusal = problem.auto_refusal() if o.method == AUTO else None
+    if refusal:
+        raise ValueError(refusal)
     options = SolveOptions(
         objective=o.objective,
         max_solutions=o.max_solutions,

@@ -45,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from .geometry import tangent
+from .geometry import segment_phalanges, tangent
 from .kinematics import junctions, phalanx_lengths
 from .schema import Finger, GraspSpec, Problem, parse_grasp, parse_problem
 from .verify import Report, verify
@@ -377,7 +377,8 @@ def _grasp_geometry(problem: Problem, spec: GraspSpec) -> _GraspGeom:
         fc = by_name.get(f.name)
         if fc is None or f.name not in report.junctions:  # missing or malformed: the verdict says so
             continue
-        u = tuple(int(b) for b in fc.u)
+        segs = set(segment_phalanges(f, fc.u))
+        u = tuple(int(k in segs) for k in range(len(fc.u)))  # which phalanges are drawn as segments
         out.append(_FingerGeom(i, f, junctions(f, fc.u, fc.v), u, problem.interacting(f)))
     return _GraspGeom(report, out)
 

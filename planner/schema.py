@@ -81,6 +81,9 @@ class Finger(_Frozen):
     base: tuple[Coordinate, Coordinate, Coordinate] = Field(default=(0.0, 0.0, 0.0), description="first junction x_0")
     heading: Finite = Field(default=0.0, description="angle of the un-rotated finger direction (rad)")
     curl: Literal["cw", "ccw"] = Field(default="cw", description="cw: rotations by e^{-i omega}")
+    controls: Literal["binary", "continuous"] = Field(
+        default="binary", description='"binary": u_k, v_k in {0, 1} (the papers\' finger); "continuous": real u_k, '
+                                      "v_k in [0, 1] (phalanx k of length u_k l_k, joint k turning by v_k omega)")
     friction: Finite | None = Field(
         default=None, ge=0.0, description="Coulomb coefficient of this finger's contacts (overrides options.friction)"
     )
@@ -456,9 +459,9 @@ class Problem(_Frozen):
     @model_validator(mode="after")
     def _method_fits(self) -> Problem:
         """The hands and options a method accepts are its registry entry's (e.g. bruteforce: one
-        finger, K <= 14; milp: no friction)."""
+        finger, K <= 14; milp: no friction; every method so far: binary fingers only)."""
         if self.options.method == AUTO:
-            return self
+            return self  # auto's refusal is at planning (auto_refusal): verify and draw take any problem
         why = self.unfit(method_info(self.options.method))
         if why is not None:
             others = [m.name for m in METHODS if m.name != self.options.method and self.unfit(m) is None]
@@ -469,7 +472,21 @@ class Problem(_Frozen):
         """Why a method (its registry entry) cannot plan this problem, or None."""
         inter = [f for f in self.hand.fingers if self.interacting(f)]
         return info.why_not(len(inter), max((f.phalanges for f in inter), default=0), self.options.objective,
-                            self.has_friction, self.has_load, self.object.kind, self.object.shape)
+                            self.has_friction, self.has_load, self.object.kind, self.object.shape, self.continuous)
+
+    def auto_refusal(self) -> str | None:
+        """Why ``auto`` cannot plan this problem (no registered method plans it: a continuous
+        finger), else None; ``plan()`` raises it as a ValueError, the service as a 422."""
+        if self.continuous and not any(self.unfit(m) is None for m in METHODS):
+            return (f"options.method: no method of this version plans a continuous finger "
+                    f"({', '.join(repr(n) for n in self.continuous)}): every method plans binary fingers only; "
+                    "/v1/verify and /v1/render check and draw continuous grasps")
+        return None
+
+    @property
+    def continuous(self) -> list[str]:
+        """The names of the interacting fingers with continuous controls."""
+        return [f.name for f in self.hand.fingers if f.controls == "continuous" and self.interacting(f)]
 
     @property
     def tol(self) -> float:
@@ -499,14 +516,45 @@ class Problem(_Frozen):
 
 
 Bit = Literal[0, 1]
+#: a control of a grasp: 0 or 1 on a binary finger, any real in [0, 1] on a continuous one
+Control = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+
+
+def controls_errors(finger: Finger, u: list[float], v: list[float]) -> list[tuple[str, str]]:
+    """What is wrong with controls for ``finger``: ``(field, rule)`` pairs (``u.3``, ...). A
+    binary finger takes 0 or 1 only (a continuous one any real in [0, 1], which the schema
+    checks): the one rule the verifier (a ``structure`` violation) and the API's requests (a
+    422) apply."""
+    if finger.controls == "continuous":
+        return []
+    out = []
+    for key, values in (("u", u), ("v", v)):
+        for k, x in enumerate(values):
+            if x not in (0, 1):
+                out.append((f"{key}.{k}", f"finger {finger.name!r} is binary: {key} entries are 0 or 1 (got {x}); "
+                                          'give the finger "controls": "continuous" for real controls'))
+    return out
+
+
+def grasp_controls_errors(problem: Problem, grasp: GraspSpec) -> list[tuple[str, str]]:
+    """:func:`controls_errors` of every finger of a grasp that the problem's hand has, with the
+    path from the grasp (``fingers.0.u.3``)."""
+    by_name = {f.name: f for f in problem.hand.fingers}
+    out = []
+    for i, fc in enumerate(grasp.fingers):
+        f = by_name.get(fc.name)
+        if f is not None:
+            out += [(f"fingers.{i}.{path}", rule) for path, rule in controls_errors(f, fc.u, fc.v)]
+    return out
 
 
 class FingerControls(_Frozen):
-    """One finger of a grasp: binary controls and force moduli."""
+    """One finger of a grasp: controls (0 or 1 on a binary finger, reals in [0, 1] on a
+    continuous one: :func:`controls_errors`) and force moduli."""
 
     name: Name
-    u: list[Bit] = Field(max_length=MAX_PHALANGES)
-    v: list[Bit] = Field(max_length=MAX_PHALANGES)
+    u: list[Control] = Field(max_length=MAX_PHALANGES)
+    v: list[Control] = Field(max_length=MAX_PHALANGES)
     alpha: list[Force] = Field(max_length=MAX_PHALANGES)
     tangential: list[tuple[Force, Force]] | None = Field(
         default=None, max_length=MAX_PHALANGES,

@@ -34,9 +34,18 @@ from typing import Any
 import numpy as np
 
 from .contact import E_Z, contacts_of_touch, wrench_of
-from .geometry import ALPHA_EPS, fingers_cross, residual_limit, self_intersections
+from .geometry import ALPHA_EPS, fingers_cross, residual_limit, segment_phalanges, self_intersections
 from .kinematics import junctions
-from .schema import MAX_FINGERS, MAX_PHALANGES, MAX_SOLUTIONS, GraspSpec, Problem, parse_grasp, parse_problem
+from .schema import (
+    MAX_FINGERS,
+    MAX_PHALANGES,
+    MAX_SOLUTIONS,
+    GraspSpec,
+    Problem,
+    controls_errors,
+    parse_grasp,
+    parse_problem,
+)
 
 #: the largest :func:`work` the schema allows: 50 grasps of 10 fingers of 40 phalanges
 MAX_WORK = MAX_SOLUTIONS * (MAX_FINGERS * MAX_PHALANGES) ** 2
@@ -189,6 +198,11 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
                 f"finger {f.name!r} needs {k} entries in u, v and alpha "
                 f"(got {len(fc.u)}, {len(fc.v)}, {len(fc.alpha)})")
             continue
+        wrong = controls_errors(f, fc.u, fc.v)
+        if wrong:
+            for path, rule in wrong:
+                bad("structure", f.name, None, 1, f"{path}: {rule}")
+            continue
         usable.append((f, fc))
 
     wrench = np.array(problem.options.load.vector, dtype=float)
@@ -203,7 +217,8 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
         mu = problem.friction_of(f)
         tangential = fc.tangential or [(0.0, 0.0)] * f.phalanges
         ends = fc.ends or [None] * f.phalanges
-        ext = [k for k in range(f.phalanges) if fc.u[k]]
+        ext = segment_phalanges(f, fc.u)
+        segments = set(ext)
         touches = {}
         if meets and ext:  # the section's contact rule, every extended phalanx at once
             touches = dict(zip(ext, section.contacts([complex(x[k]) for k in ext], [complex(x[k + 1]) for k in ext],
@@ -215,7 +230,7 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
             ph = k + 1
             if alpha < -ALPHA_EPS or alpha > 1 + ALPHA_EPS:
                 bad("alpha_range", f.name, ph, alpha, f"{f.name} phalanx {ph}: alpha = {alpha} not in [0, 1]")
-            extended = bool(fc.u[k])
+            extended = k in segments
             is_contact = False
             line = False
             touch = touches.get(k)

@@ -13,10 +13,12 @@ from typing import Annotated, Any
 
 from fastapi import APIRouter, Body, Request, Response
 
+from planner.methods import AUTO
 from planner.schema import Problem
 
 from .. import tasks
 from ..deps import ComputeDep, SettingsDep
+from ..errors import BadInput
 from ..examples import examples
 from ..limits import KILL_GRACE_S
 from ..models import PlanResponse
@@ -33,6 +35,9 @@ async def post_plan(request: Request, problem: Annotated[Problem, Body(openapi_e
     replaced: status ``timeout``."""
     t0 = time.monotonic()
     limit = min(problem.options.time_limit, settings.max_time_limit)
+    refusal = problem.auto_refusal() if problem.options.method == AUTO else None
+    if refusal:
+        raise BadInput(refusal)
 
     def stopped(reason: str) -> PlanResponse:
         return PlanResponse.model_validate(

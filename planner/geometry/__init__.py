@@ -44,6 +44,7 @@ from .chain import (
     new_segment_meets,
     pad_segments,
     segment_boxes,
+    segment_phalanges,
     self_intersecting_batch,
     self_intersections,
 )
@@ -78,6 +79,7 @@ __all__ = [
     "penetrates", "penetration_interval", "penetration_intervals", "point_line_distance", "point_segment_distance",
     "proof_limit",
     "residual_limit", "search_limit", "sector_of", "segment_boxes", "segment_segment_distance",
-    "segments_intersect", "self_intersecting_batch", "self_intersections", "signature_order", "tangent",
+    "segment_phalanges", "segments_intersect", "self_intersecting_batch", "self_intersections", "signature_order",
+    "tangent",
     "touch", "verifier_noise", "widening",
 ]

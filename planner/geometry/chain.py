@@ -27,6 +27,19 @@ def meet_eps(finger: Finger) -> float:
     return MEET_RTOL * max(size, 1e-300)
 
 
+def segment_phalanges(finger: Finger, u: Sequence[float]) -> list[int]:
+    """The phalanges (0-based) that are segments: on a binary finger the extended ones
+    (``u_k = 1``); on a continuous one those of length ``u_k l_k`` at least the meet distance
+    (a shorter one is no segment: docs/conventions.md, continuous controls). Every rule that
+    looks at a finger's segments (contacts, self-intersection, crossing, drawing) takes them
+    from here."""
+    if finger.controls != "continuous":
+        return [k for k in range(len(u)) if u[k]]
+    lengths = phalanx_lengths(finger, len(u))
+    eps = meet_eps(finger)
+    return [k for k in range(len(u)) if u[k] > 0 and u[k] * lengths[k] >= eps]
+
+
 def folds_back(pa, pb, a, b, eps: float):
     """Consecutive extended segments ``[pa, pb]`` then ``[a, b]`` (``pb == a``, the shared
     junction) meet illegally: a far end lies on the other segment (element-wise)."""
@@ -71,11 +84,12 @@ def self_intersections(finger: Finger, u: Sequence[int], v: Sequence[int]) -> li
     """Pairs (i, j), 1-based, of extended phalanges that meet where they must not.
 
     Consecutive extended phalanges share a junction and may meet only there: they self-intersect
-    when one folds back over the other (possible when m omega = pi). Any other pair must not meet.
+    when one folds back over the other (possible when m omega = pi; for a continuous finger when
+    the real turn between them is pi). Any other pair must not meet.
     """
     x = np.asarray(junctions(finger, u, v))
     eps = meet_eps(finger)
-    ext = np.array([k for k in range(len(u)) if u[k]], dtype=np.int64)
+    ext = np.array(segment_phalanges(finger, u), dtype=np.int64)
     if ext.size < 2:
         return []
     ia, ib = np.triu_indices(ext.size, 1)  # every pair of extended phalanges, at once
@@ -137,8 +151,8 @@ def fingers_cross(
     fingers are ``eps`` apart)."""
     xa = np.asarray(junctions(fa, ua, va))
     xb = np.asarray(junctions(fb, ub, vb))
-    ia = np.array([k for k in range(len(ua)) if ua[k]], dtype=int)
-    ib = np.array([k for k in range(len(ub)) if ub[k]], dtype=int)
+    ia = np.array(segment_phalanges(fa, ua), dtype=int)
+    ib = np.array(segment_phalanges(fb, ub), dtype=int)
     if ia.size == 0 or ib.size == 0:
         return []
     eps = max(meet_eps(fa), meet_eps(fb))

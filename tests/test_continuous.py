@@ -1,0 +1,136 @@
+"""Continuous fingers (docs/contract.md, continuous controls; SPEC 11): real ``u, v`` in [0, 1]
+everywhere a finger goes: kinematics, the verifier (contacts, self-intersection for real
+angles), drawing, the API's requests; every binary-only method refuses them by name."""
+
+from __future__ import annotations
+
+import cmath
+import math
+
+import pytest
+from fastapi.testclient import TestClient
+from pydantic import ValidationError
+
+import problems
+from api.app import create_app
+from planner.kinematics import junctions
+from planner.plan import plan
+from planner.render import render_problem
+from planner.schema import Finger, Problem
+from planner.verify import verify
+
+
+def pinch(u: float, controls: str = "continuous") -> tuple[dict, dict]:
+    """Two opposed one-phalanx fingers (length 1.25) along y = +-0.2 around the circle of radius
+    0.2 at the origin: extended by ``u`` they reach x = -1 + 1.25 u; past x = 0 each touches."""
+    fingers = [{"name": "a", "rho": 2.0, "omega": 1.0, "phalanges": 1, "scale": 2.5, "base": [-1.0, 0.2, 0.0],
+                "heading": 0.0, "controls": controls},
+               {"name": "b", "rho": 2.0, "omega": 1.0, "phalanges": 1, "scale": 2.5, "base": [1.0, -0.2, 0.0],
+                "heading": math.pi, "controls": controls}]
+    problem = {"name": "pinch", "hand": {"fingers": fingers},
+               "object": {"shape": "circle", "center": [0.0, 0.0], "radius": 0.2},
+               "options": {"tolerance": 1e-6, "time_limit": 5}}
+    grasp = {"fingers": [{"name": n, "u": [u], "v": [0], "alpha": [1.0]} for n in ("a", "b")]}
+    return problem, grasp
+
+
+def test_a_hand_checked_continuous_grasp():
+    problem, grasp = pinch(0.9)
+    rep = verify(problem, grasp)
+    assert rep.valid, str(rep)
+    assert sorted(c.phalanx for c in rep.contacts) == [1, 1]
+    assert rep.junctions["a"][1][:2] == pytest.approx([-1 + 1.25 * 0.9, 0.2])
+    short = verify(*pinch(0.7))  # the tip stops at x = -0.125: the tangent point lies beyond it
+    assert not short.valid and "foot_outside" in short.kinds()
+
+
+def test_a_joint_at_half_its_angle():
+    f = Finger.model_validate({"name": "f", "rho": 2.0, "omega": math.pi / 2, "phalanges": 2,
+                               "controls": "continuous"})
+    x = junctions(f, [1.0, 0.6], [0.0, 0.5])
+    assert x[1] == pytest.approx(0.5)
+    assert x[2] == pytest.approx(0.5 + 0.6 * 0.25 * cmath.exp(-1j * math.pi / 4))
+
+
+def test_binary_controls_verify_identically_on_a_continuous_finger():
+    """Every bundled problem's planned grasp, its fingers made continuous: the same verdict,
+    contacts and residuals."""
+    checked = 0
+    for name in ("primary_2pi3_rho2", "pinch_friction", "cylinder_five_fingers", "hexagon_five_fingers"):
+        data = problems.load(name)
+        res = plan(data).to_dict()
+        for g in res["grasps"]:
+            spec = {"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha")} for f in g["fingers"]]}
+            cont = {**data, "hand": {"fingers": [{**f, "controls": "continuous"} for f in data["hand"]["fingers"]]}}
+            a, b = verify(data, spec), verify(cont, spec)
+            assert a.valid == b.valid and a.kinds() == b.kinds()
+            assert [c.to_dict() for c in a.contacts] == [c.to_dict() for c in b.contacts]
+            assert (a.force_residual, a.moment_residual) == (b.force_residual, b.moment_residual)
+            checked += 1
+    assert checked >= 3
+
+
+def fold(v3: float) -> set[str]:
+    """Phalanges 1 and 3 extended (2 retracted: they are consecutive segments), joints 2 and 3
+    turning by omega and v3 omega (omega = 2pi/3): a turn of (1 + v3) omega between them."""
+    data = {"name": "fold", "hand": {"fingers": [{"name": "f", "rho": 1.2, "omega": 2 * math.pi / 3, "phalanges": 3,
+                                                  "controls": "continuous"}]},
+            "object": {"shape": "circle", "center": [5.0, 5.0], "radius": 0.5}, "options": {"time_limit": 5}}
+    grasp = {"fingers": [{"name": "f", "u": [1.0, 0.0, 1.0], "v": [0.0, 1.0, v3], "alpha": [0.0, 0.0, 0.0]}]}
+    return verify(data, grasp).kinds()
+
+
+def test_self_intersection_for_real_angles_is_the_fold_back_at_pi_only():
+    assert "self_intersection" in fold(0.5)  # a turn of exactly pi: phalanx 3 lies back on phalanx 1
+    assert "self_intersection" not in fold(0.49)
+    assert "self_intersection" not in fold(0.0)
+
+
+def test_a_phalanx_shorter_than_the_meet_distance_is_no_segment():
+    problem, grasp = pinch(0.9)
+    grasp["fingers"][0]["u"] = [1e-15]
+    rep = verify(problem, grasp)
+    assert "retracted_force" in rep.kinds()  # alpha 1 on what is no segment
+
+
+def test_a_binary_finger_takes_0_or_1_only():
+    problem, grasp = pinch(0.9, controls="binary")
+    rep = verify(problem, grasp)
+    assert not rep.valid and "structure" in rep.kinds()
+    assert "u.0" in rep.violations[0].message
+    with TestClient(create_app()) as client:
+        r = client.post("/v1/verify", json={"problem": problem, "grasps": [grasp]})
+    assert r.status_code == 422
+    assert "grasps.0.fingers.0.u.0" in r.text and "binary" in r.text
+
+
+def test_continuous_grasps_over_http_verify_and_draw():
+    problem, grasp = pinch(0.9)
+    with TestClient(create_app()) as client:
+        r = client.post("/v1/verify", json={"problem": problem, "grasps": [grasp]})
+        assert r.status_code == 200 and r.json()["reports"][0]["valid"]
+        svg = client.post("/v1/render", json={"problem": problem, "grasps": [grasp]})
+        assert svg.status_code == 200 and "<svg" in svg.text
+        k = client.post("/v1/kinematics", json={"finger": problem["hand"]["fingers"][0], "u": [0.5], "v": [0.25]})
+        end = complex(-1.0, 0.2) + 0.625 * cmath.exp(-0.25j)  # half the length, joint 1 at 0.25 omega (cw)
+        assert k.status_code == 200 and k.json()["endpoint"][:2] == pytest.approx([end.real, end.imag])
+    assert "<svg" in render_problem(Problem.model_validate(problem), [grasp])
+
+
+@pytest.mark.parametrize("method", ["auto", "enumeration", "master", "milp", "minlp"])
+def test_binary_methods_refuse_a_continuous_finger_by_name(method):
+    problem, _grasp = pinch(0.9)
+    problem["options"]["method"] = method
+    err: Exception
+    if method == "auto":  # the problem itself is fine (verify and render take it); planning it is not
+        with pytest.raises(ValueError) as caught:
+            plan(problem)
+        err = caught.value
+    else:
+        with pytest.raises(ValidationError) as caught:
+            Problem.model_validate(problem)
+        err = caught.value
+    assert "options.method" in str(err) and "continuous" in str(err)
+    with TestClient(create_app()) as client:
+        r = client.post("/v1/plan", json=problem)
+    assert r.status_code == 422 and "options.method" in r.text and "continuous" in r.text
