@@ -221,7 +221,7 @@ def _write_rows(path: Path, rows: list[dict[str, Any]], fmt: str = "parquet") ->
         import csv
 
         out, _cols = flat(rows)
-        cols = list(out[0]) if out else []
+        cols = list(dict.fromkeys(k for r in out for k in r))  # every row's keys (a missing cell is empty)
         with open(tmp, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=cols)
             w.writeheader()
@@ -437,14 +437,12 @@ class Runner:
         todo = [t for t in new if t.id not in done]
         self.tasks_resumed += len(done)
         self.bar.update(sum(t.weight for t in new if t.id in done))
-        fresh: dict[str, list[dict[str, Any]]] = {}  # rows of the tasks run now (the parts hold the same)
         if todo:
             if self.client is None:
                 self._start()
 
             def save(task: Task, rows: list[dict[str, Any]]) -> None:
                 _write_rows(_part_path(self.pdir, task), rows)
-                fresh[task.id] = rows
                 if self.on_part is not None:
                     self.on_part(task, rows)
                 self.bar.update(task.weight)
@@ -459,7 +457,8 @@ class Runner:
             if self.interrupted.is_set():
                 raise KeyboardInterrupt(f"{self.kind} cancelled; finished parts are in {self.pdir} "
                                         "(run again with --resume)")
-        return [fresh.pop(t.id) if t.id in fresh else read_rows(_part_path(self.pdir, t)) for t in tasks]
+        # every task's rows as its part holds them (run now or resumed: the same types and keys)
+        return [read_rows(_part_path(self.pdir, t)) for t in tasks]
 
     def finish(self, rows: list[dict[str, Any]], label: Callable[[dict[str, Any]], str] | None = None) -> Summary:
         """Write the output, remove the parts; what the job did."""

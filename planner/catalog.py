@@ -99,6 +99,8 @@ COLUMNS = ("kind", "center_x", "center_y", "radius", "center_x2", "center_y2", "
 
 #: nodes per vectorised step of the search
 BATCH = 2048
+#: candidates checked per call of :func:`_accept_batch` (its arrays are candidates x K x K)
+ACCEPT_CHUNK = 4096
 #: rows of 3x3 systems solved per call (the new circles of a batch)
 SOLVE_CHUNK = 1 << 16
 
@@ -455,7 +457,8 @@ def _resolve(fm: _Finger, parts: list[dict[str, np.ndarray]]) -> list[dict[str, 
     open_groups = np.arange(n_groups)
     while open_groups.size:
         trial = by_group[pos[open_groups]]
-        got = _accept_batch(fm, h, trial)
+        got = [row for lo in range(0, trial.size, ACCEPT_CHUNK)
+               for row in _accept_batch(fm, h, trial[lo:lo + ACCEPT_CHUNK])]
         for g, t, row in zip(open_groups.tolist(), trial.tolist(), got, strict=True):
             if row is not None:
                 found[g] = (t, row)

@@ -218,7 +218,8 @@ def soft_cylinder_hand(k: int, seed: int = 0, tolerance: float | None = None, ti
     heights = [0.6 * p / (planes - 1) for p in range(planes)] if planes > 1 else [0.0]
     fingers = []
     for i in range(n_fingers):
-        theta = 2 * math.pi * i / n_fingers + rng.uniform(-0.3, 0.3) * 5 / n_fingers
+        jitter = rng.uniform(-0.3, 0.3)
+        theta = 2 * math.pi * i / n_fingers + (jitter if n_fingers == 5 else jitter * 5 / n_fingers)
         rho = float(rng.uniform(1.4, 1.7))
         omega = float(rng.uniform(math.pi / 3, 2 * math.pi / 3))
         total = sum(rho ** -j for j in range(1, k + 1))

@@ -231,3 +231,14 @@ def test_the_fast_json_of_number_lists_is_json():
     cells += [[rnd.uniform(-1e9, 1e9) for _ in range(rnd.randint(0, 12))] for _ in range(500)]
     for c in cells:
         assert dumps(c) == json.dumps(c)
+
+
+def test_a_csv_takes_every_rows_keys(tmp_path):
+    """Rows with different keys: the CSV's header is every key, a missing cell empty."""
+    from planner.batch import _write_rows
+
+    out = tmp_path / "t.csv"
+    _write_rows(out, [{"a": 1, "b": [1.5]}, {"a": 2, "c": "late"}], "csv")
+    rows = read_rows(out)
+    assert [set(r) for r in rows] == [{"a", "b", "c"}] * 2
+    assert rows[1]["c"] == "late" and rows[0]["c"] is None

@@ -180,3 +180,16 @@ def test_batched_rows_are_the_whole_verifiers_rows():
             assert abs(scalar["margin"] - r["margin"]) <= 1e-7
             checked += 1
     assert checked > 300
+
+
+def test_accepting_in_small_chunks_gives_the_same_rows(monkeypatch):
+    """_accept_batch runs on chunks of candidates (memory); the chunk size changes nothing."""
+    import planner.catalog as cat
+
+    whole = catalog(FINGER, 6)
+    monkeypatch.setattr(cat, "ACCEPT_CHUNK", 7)
+    small = catalog(FINGER, 6)
+    assert len(small) == len(whole)
+    for a, b in zip(small, whole, strict=True):  # the LP's alphas may differ in the last bits
+        assert {k: v for k, v in a.items() if k != "alpha"} == {k: v for k, v in b.items() if k != "alpha"}
+        assert a["alpha"] == pytest.approx(b["alpha"], abs=1e-9)

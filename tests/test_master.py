@@ -284,3 +284,13 @@ def test_partial_columns_never_claim_infeasible(monkeypatch):
     fingers = [f for f in problem.hand.fingers if problem.interacting(f)]
     assert out.stats["configs_per_finger"] == [len(finger_configurations(FingerModel(f, problem), lambda: None, {}))
                                                for f in fingers]
+
+
+def test_several_grasps_asked_for_come_from_the_complete_columns():
+    """max_solutions > 1 (feasible): the anytime path, which stops at its first grasp, is not
+    taken; the complete master lists as many as exist (found by a review: 12 of 50 before)."""
+    problem = Problem.model_validate(soft_ring_hand(4, 16, seed=2, tolerance=3e-4))
+    out = solve(problem, max_solutions=50)
+    assert out.status == "optimal" and len(out.candidates) == 50
+    assert "anytime_rounds" not in out.stats
+    assert_valid(problem, out)

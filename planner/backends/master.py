@@ -51,7 +51,7 @@ proposal whose contacts do not balance is cut by a no-good on its groups only wh
 proven for every member at every arm (contact.forces_excluded on the groups' representatives,
 widened), else by a no-good on its members; any other rejection by a no-good on its members.
 
-Anytime (objective ``feasible``): the columns come a piece at a time
+Anytime (objective ``feasible``, one grasp asked for): the columns come a piece at a time
 (:class:`.enumeration.CandidateStream`: per finger the search over phalanges ``1..J`` for growing
 ``J``, then the complete one, every finger by the same number of nodes per round, doubling);
 after a round with a new normal signature a master on the columns so far is run, and a grasp it
@@ -506,11 +506,12 @@ class MasterBackend:
         complete = False
         try:
             models = [FingerModel(f, problem) for f in fingers]
-            levels = ANYTIME_LEVELS if objective == Objective.FEASIBLE else ()
+            levels = ANYTIME_LEVELS if objective == Objective.FEASIBLE and nsol == 1 else ()
             streams = [CandidateStream(fm, stop.check, st, levels=levels) for fm in models]
             st["columns_time"] = 0.0
-            if objective == Objective.FEASIBLE:
+            if objective == Objective.FEASIBLE and nsol == 1:
                 self._anytime(problem, fingers, models, streams, options, verifier, found, nsol, st)
+                st.pop("stopped_by", None)  # a partial master's: the complete one decides below
             if not found:
                 t_cols = time.monotonic()
                 for s in streams:
@@ -526,7 +527,8 @@ class MasterBackend:
                     st["groups_per_finger"] = [len(g) for g in master.groups]
                     complete = self._rounds(problem, master, options, verifier, found, nsol, st)
             else:
-                complete = True  # feasible: a verified grasp is the answer
+                complete = True  # feasible: a verified grasp is the answer, no proof to withdraw
+                st["unproven_cuts"] = 0
         except DeadlineReached:
             st["stopped_by"] = "time"
         st["wall_time"] = time.monotonic() - t0
@@ -548,7 +550,8 @@ class MasterBackend:
     def _anytime(self, problem: Problem, fingers: list[Finger], models: list[FingerModel],
                  streams: list[CandidateStream], options: SolveOptions, verifier, found: list, nsol: int,
                  st: dict) -> None:
-        """``feasible``: plan on the columns found so far. Every finger's search advances by the
+        """``feasible`` with one grasp asked for (more are listed by the complete master, which
+        sees every column): plan on the columns found so far. Every finger's search advances by the
         same number of nodes (doubling each round, depth first: deep candidates come early);
         after a round that found a new normal signature the master is built on the columns so far
         and run; a verified grasp there is a grasp of the problem (the verifier decides, not the
