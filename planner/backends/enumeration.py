@@ -422,7 +422,8 @@ def finger_configurations(fm: _FingerModel, check, stats: dict[str, int],
     and every subtree that the reach rule cuts adds only segments that touch nothing), so no grasp
     is lost by using only these. Each is a dict: ``idx`` and ``ms`` (extended phalanges and their
     orientation counts, for :meth:`FingerModel.controls`), ``ang`` (contact normal angles, in
-    phalanx order), ``sa`` / ``sb`` (complex segment ends), ``nphal`` (extended phalanges).
+    phalanx order), ``sa`` / ``sb`` (complex segment ends), ``nphal`` (extended phalanges),
+    ``sig`` (the normal signature of ``ang``, :func:`planner.geometry.normal_signature`).
     ``check()`` is called before every batch (the deadline); ``stats`` gets the search counters.
     In breadth-first order (fewest phalanges first, then the extended phalanges and their counts
     lexicographically): :class:`CandidateStream` run to its end.
@@ -501,9 +502,10 @@ class CandidateStream:
                 self._keys.add(key)
                 ang = recs.ang[i]
                 ang = ang[~np.isnan(ang)]
+                sig = normal_signature(ang)
                 self._found.append((key, {"idx": recs.idx[i], "ms": recs.ms[i], "ang": ang, "sa": recs.sa[i],
-                                          "sb": recs.sb[i], "nphal": depth + 1}))
-                self.signatures.add(normal_signature(ang))
+                                          "sb": recs.sb[i], "nphal": depth + 1, "sig": sig}))
+                self.signatures.add(sig)
             if len(child):
                 self._stack.append((child, 0, depth + 1))
         if len(self._found) > before:
@@ -821,7 +823,7 @@ class EnumerationBackend:
             configs.append(cfgs)
             groups: dict[Any, dict[str, Any]] = {}
             for ci, c in enumerate(cfgs):
-                sig = normal_signature(c["ang"])
+                sig = c["sig"]  # the candidate's normal signature (finger_configurations)
                 key = (sig, c["nphal"]) if objective == Objective.MIN_PHALANGES else sig
                 g = groups.get(key)
                 if g is None:

@@ -175,7 +175,7 @@ class _Master:
         for ci, c in enumerate(self.configs[i]):
             if ci % 2048 == 2047:
                 self.check()
-            sig = normal_signature(c["ang"])
+            sig = c["sig"]  # the candidate's normal signature (enumeration.finger_configurations)
             g = by_sig.get(sig)
             if g is None:
                 ang = np.asarray(c["ang"], dtype=float)
