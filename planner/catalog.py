@@ -75,12 +75,14 @@ from .deadline import Deadline, DeadlineReached
 from .geometry import (
     ALPHA_EPS,
     balanced,
+    contact_normal,
     gap_eps,
     meet_eps,
     new_segment_meets,
     normal_angle,
     penetrates,
     penetration_intervals,
+    residual_limit,
     touch,
 )
 from .kinematics import direction_table, orientation_period, phalanx_lengths
@@ -147,7 +149,8 @@ class _Finger:
         self.base = np.complex128(self.finger.base_c)
         self.eps = meet_eps(self.finger)
         self.size = float(np.sum(self.lengths))
-        self.limit = 10.0 * TOL  # planner.geometry.residual_limit of the catalog's problems (no load)
+        # the verifier's residual bound on the catalog's problems (tolerance TOL, no load)
+        self.limit = residual_limit(_problem(self.finger, complex(self.base) + 1.0, 1.0))
         # the canonical children of a node whose last extended phalanx is j: (next phalanx e, rotations c)
         self.table = {}
         for j in range(k):
@@ -495,8 +498,7 @@ def _accept_batch(fm: _Finger, h: dict[str, np.ndarray], sel: np.ndarray) -> lis
         pen = penetrates(c[:, None], r[:, None], TOL, dist=dist).any(axis=1)
     valid = ~pen & (touching.sum(axis=1) >= 2) & (r > TOL) & np.isfinite(c)
     hi, ci = np.nonzero(touching & valid[:, None])  # contacts: hit, slot (row-major: phalanx order)
-    rel = c[hi] - foot[hi, ci]
-    nrm = rel / np.abs(rel)  # planner.geometry.contact_normal
+    nrm = contact_normal(c[hi], foot[hi, ci])
     alpha = _block_lp_alphas(nrm, hi, sel.size)
     full = np.zeros(touching.shape, complex)
     full[hi, ci] = nrm
