@@ -255,8 +255,8 @@ class Fallback(_Response):
 
 class FingerConfiguration(_Response):
     name: str
-    u: list[int]
-    v: list[int]
+    u: list[int | float] = Field(description="0/1 on a binary finger, reals in [0, 1] on a continuous one")
+    v: list[int | float] = Field(description="0/1 on a binary finger, reals in [0, 1] on a continuous one")
     alpha: list[float]
     tangential: list[tuple[float, float]] = Field(description="per phalanx [beta, gamma] (docs/conventions.md)")
     ends: list[tuple[tuple[float, float, float], tuple[float, float, float]] | None] | None = Field(
@@ -308,6 +308,24 @@ class Certificate(_Response):
     violations: list[ViolationOut]
 
 
+class StartFinger(_Response):
+    name: str
+    u: list[int]
+    v: list[int]
+
+
+class StartOut(_Response):
+    """Method ``continuous``: the grasp it started from (docs/contract.md, continuous controls)."""
+
+    source: Literal["binary", "near", "catalog"] = Field(
+        description="binary: a binary grasp of the problem; near: a binary grasp within a looser tolerance; "
+                    "catalog: the binary grasp of a catalog circle near the object")
+    tolerance: float = Field(description="the tolerance the start is a grasp within")
+    fingers: list[StartFinger]
+    epsilon_l1: float | None = Field(description="the start's epsilon_l1 (null for a near start)")
+    epsilon_l1_gain: float | None = Field(description="this grasp's epsilon_l1 minus the start's")
+
+
 class PlannedGraspOut(_Response):
     fingers: list[FingerConfiguration]
     contacts: list[ContactOut]
@@ -315,6 +333,7 @@ class PlannedGraspOut(_Response):
     margin: float
     quality: Quality
     extended_phalanges: int
+    start: StartOut | None = Field(default=None, description="method continuous: the grasp it started from")
 
 
 class PlanResponse(_Response):

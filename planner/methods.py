@@ -62,8 +62,8 @@ class MethodInfo:
     #: the sections it plans (planner.geometry): ``disc`` (circle, cylinder, ellipse with a = b),
     #: ``ellipse``, ``polygon`` (and their extrusions)
     sections: tuple[str, ...] = SECTIONS
-    #: the finger controls it plans (docs/contract.md, continuous controls): ``binary`` only,
-    #: for every method so far
+    #: the finger controls it plans (docs/contract.md, continuous controls): ``binary`` only
+    #: (a continuous finger is never planned as binary), or ``continuous`` too
     controls: tuple[str, ...] = ("binary",)
 
     def accepts(self, fingers: int, phalanges: int) -> str | None:
@@ -133,6 +133,12 @@ METHODS: tuple[MethodInfo, ...] = (
                "casadi + bonmin on the trigonometric model, multi-start; local, never a proof",
                proves_infeasibility=False, exact=False, friction=False,
                objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_MARGIN), sections=("disc",)),
+    MethodInfo("continuous", "continuous:ContinuousBackend",
+               "continuous fingers: IPOPT (casadi) on the real controls, started from the best binary grasps "
+               "and near grasps; local, never a proof",
+               proves_infeasibility=False, exact=False,
+               objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_QUALITY), sections=("disc",),
+               controls=("binary", "continuous")),
 )
 
 #: the order ``auto`` tries the exact methods in, by the number of interacting fingers: the
@@ -140,6 +146,8 @@ METHODS: tuple[MethodInfo, ...] = (
 ROUTES: dict[str, tuple[str, ...]] = {
     "one finger": ("enumeration", "milp", "master"),
     "several fingers": ("master", "enumeration"),
+    #: a hand with a continuous interacting finger: no exact method plans it
+    "continuous fingers": ("continuous",),
 }
 #: how many methods of the route ``auto`` uses (the first and its fallback)
 ROUTE_LENGTH = 2
@@ -161,9 +169,12 @@ def make_backend(name: str, solver: str | None = None) -> Any:
     return method_info(name).make(solver)
 
 
-def route_for(fingers: int, objective: str, friction: bool, load: bool, section: str = "disc") -> list[str]:
-    """The methods ``auto`` tries for a hand of ``fingers`` interacting fingers, in order."""
-    chain = ROUTES["one finger" if fingers <= 1 else "several fingers"]
+def route_for(fingers: int, objective: str, friction: bool, load: bool, section: str = "disc",
+              continuous: bool = False) -> list[str]:
+    """The methods ``auto`` tries for a hand of ``fingers`` interacting fingers (``continuous``:
+    some of them continuous), in order."""
+    label = "continuous fingers" if continuous else "one finger" if fingers <= 1 else "several fingers"
+    chain = ROUTES[label]
     return [m for m in chain if method_info(m).supports(objective, friction, load) is None
             and method_info(m).plans(section) is None][:ROUTE_LENGTH]
 
@@ -172,8 +183,9 @@ def describe_auto() -> str:
     """What ``auto`` does, in words, read off :data:`ROUTES` (``GET /v1/methods``)."""
     parts = []
     for label in ROUTES:
-        plain = route_for(1 if label == "one finger" else 2, Objective.FEASIBLE, False, False)
-        rich = route_for(1 if label == "one finger" else 2, Objective.FEASIBLE, True, True)
+        cont = label == "continuous fingers"
+        plain = route_for(1 if label == "one finger" else 2, Objective.FEASIBLE, False, False, continuous=cont)
+        rich = route_for(1 if label == "one finger" else 2, Objective.FEASIBLE, True, True, continuous=cont)
         text = f"{label}: {plain[0]}" + (f" ({plain[1]} as the fallback)" if len(plain) > 1 else "")
         if rich != plain:
             text += (f"; with friction, a load or max_quality: {rich[0]}"

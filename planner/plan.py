@@ -34,7 +34,8 @@ __all__ = ["plan", "route", "make_backend", "certify"]
 def route(problem: Problem) -> list[str]:
     """The methods ``auto`` tries, in order: the fastest exact method first, then its fallback."""
     inter = sum(1 for f in problem.hand.fingers if problem.interacting(f))
-    return route_for(inter, problem.options.objective, problem.has_friction, problem.has_load, problem.object.kind)
+    return route_for(inter, problem.options.objective, problem.has_friction, problem.has_load, problem.object.kind,
+                     bool(problem.continuous))
 
 
 def _score(problem: Problem, grasps: list[PlannedGrasp], objective: str) -> list[PlannedGrasp]:

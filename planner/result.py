@@ -21,6 +21,9 @@ class Candidate:
     #: per finger, per phalanx: a line contact's two end forces ((a1, b1, g1), (a2, b2, g2)), or
     #: None (docs/contract.md, convex objects); None: no line contacts at all
     ends: Mapping[str, tuple[Any, ...]] | None = None
+    #: where a local method started (planner.backends.continuous: the binary grasp or near grasp
+    #: it refined); not part of what the verifier looks at
+    start: Mapping[str, Any] | None = None
 
     def spec(self, problem: Problem) -> GraspSpec:
         fingers = []
@@ -59,7 +62,8 @@ class Candidate:
         return tuple(sorted(self.fingers.items())), tang, tuple(sorted(self.ends.items()))
 
     def extended(self) -> int:
-        return sum(sum(u) for (u, _v, _a) in self.fingers.values())
+        """Extended phalanges: those with ``u_k > 0`` (binary: the sum of the u's)."""
+        return sum(sum(1 for x in u if x > 0) for (u, _v, _a) in self.fingers.values())
 
 
 def candidate_from(
@@ -75,8 +79,8 @@ def candidate_from(
     return Candidate(
         {
             f.name: (
-                tuple(int(b) for b in controls[f.name][0]),
-                tuple(int(b) for b in controls[f.name][1]),
+                tuple(_control(b) for b in controls[f.name][0]),
+                tuple(_control(b) for b in controls[f.name][1]),
                 tuple(float(a) for a in alphas[f.name]),
             )
             for f in problem.hand.fingers
@@ -84,6 +88,13 @@ def candidate_from(
         tang,
         _ends(problem, ends),
     )
+
+
+def _control(b: Any) -> int | float:
+    """A control as the grasp lists it: an int when it is 0 or 1 (every binary control), else the
+    real of a continuous finger."""
+    x = float(b)
+    return int(x) if x in (0.0, 1.0) else x
 
 
 def _ends(problem: Problem, ends: Mapping[str, Sequence[Any]] | None) -> dict[str, tuple[Any, ...]] | None:
@@ -142,7 +153,18 @@ class PlannedGrasp:
             "margin": self.margin,
             "quality": self.quality,
             "extended_phalanges": self.phalanges,
+            "start": self._start(),
         }
+
+    def _start(self) -> dict[str, Any] | None:
+        """The grasp a local method started from, with the gain in epsilon_l1 over it (None: no
+        start, or a near grasp, which has no quality of the problem's)."""
+        start = self.candidate.start
+        if start is None:
+            return None
+        eps = start.get("epsilon_l1")
+        gain = None if eps is None else float(self.quality.get("epsilon_l1", 0.0)) - float(eps)
+        return {**start, "epsilon_l1_gain": gain}
 
 
 @dataclass(frozen=True)

@@ -475,12 +475,13 @@ class Problem(_Frozen):
                             self.has_friction, self.has_load, self.object.kind, self.object.shape, self.continuous)
 
     def auto_refusal(self) -> str | None:
-        """Why ``auto`` cannot plan this problem (no registered method plans it: a continuous
-        finger), else None; ``plan()`` raises it as a ValueError, the service as a 422."""
+        """Why ``auto`` cannot plan this problem (a continuous finger that no method taking
+        continuous fingers plans with these options), else None; ``plan()`` raises it as a
+        ValueError, the service as a 422."""
         if self.continuous and not any(self.unfit(m) is None for m in METHODS):
-            return (f"options.method: no method of this version plans a continuous finger "
-                    f"({', '.join(repr(n) for n in self.continuous)}): every method plans binary fingers only; "
-                    "/v1/verify and /v1/render check and draw continuous grasps")
+            why = "; ".join(self.unfit(m) or "" for m in METHODS if "continuous" in m.controls)
+            return (f"options.method: no method plans the continuous finger(s) "
+                    f"({', '.join(repr(n) for n in self.continuous)}) with these options: {why}")
         return None
 
     @property

@@ -253,7 +253,7 @@ def _with(path: str, value: Any) -> dict[str, Any]:
     ("hand.fingers.0.omega", "fast",
      "hand.fingers.0.omega: Input should be a valid number, unable to parse string as a number"),
     ("options.method", "magic",
-     "options.method: Input should be 'auto', 'enumeration', 'master', 'milp', 'bruteforce' or 'minlp'"),
+     "options.method: Input should be 'auto', 'enumeration', 'master', 'milp', 'bruteforce', 'minlp' or 'continuous'"),
 ])
 def test_plan_rejects_with_the_field(client: TestClient, path: str, value: Any, message: str) -> None:
     response = client.post("/v1/plan", json=_with(path, value))

@@ -5,6 +5,7 @@ angles), drawing, the API's requests; every binary-only method refuses them by n
 from __future__ import annotations
 
 import cmath
+import copy
 import math
 
 import pytest
@@ -13,6 +14,7 @@ from pydantic import ValidationError
 
 import problems
 from api.app import create_app
+from planner.instances import single_finger
 from planner.kinematics import junctions
 from planner.plan import plan
 from planner.render import render_problem
@@ -117,12 +119,13 @@ def test_continuous_grasps_over_http_verify_and_draw():
     assert "<svg" in render_problem(Problem.model_validate(problem), [grasp])
 
 
-@pytest.mark.parametrize("method", ["auto", "enumeration", "master", "milp", "minlp"])
+@pytest.mark.parametrize("method", ["auto", "enumeration", "master", "milp", "minlp", "bruteforce"])
 def test_binary_methods_refuse_a_continuous_finger_by_name(method):
     problem, _grasp = pinch(0.9)
     problem["options"]["method"] = method
     err: Exception
-    if method == "auto":  # the problem itself is fine (verify and render take it); planning it is not
+    if method == "auto":  # auto plans it with `continuous`, which does not optimise max_margin
+        problem["options"]["objective"] = "max_margin"
         with pytest.raises(ValueError) as caught:
             plan(problem)
         err = caught.value
@@ -134,3 +137,119 @@ def test_binary_methods_refuse_a_continuous_finger_by_name(method):
     with TestClient(create_app()) as client:
         r = client.post("/v1/plan", json=problem)
     assert r.status_code == 422 and "options.method" in r.text and "continuous" in r.text
+
+
+# ----------------------------------------------------------------------------------------------
+# method `continuous` (casadi + IPOPT; planner.backends.continuous)
+
+def _continuous(data: dict) -> dict:
+    data = copy.deepcopy(data)
+    for f in data["hand"]["fingers"]:
+        f["controls"] = "continuous"
+    data["options"]["method"] = "auto"
+    return data
+
+
+def _instance(k: int, name: str) -> dict:
+    return next(d for d in single_finger(k) if d["name"] == name)
+
+
+def _valid_round_trip(problem: dict, result) -> None:
+    """Every returned grasp, as the result's JSON gives it, passes the verifier on its own."""
+    for g in result.grasps:
+        d = g.to_dict()
+        spec = {"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha", "tangential")} for f in d["fingers"]]}
+        assert verify(problem, spec).valid
+
+
+def test_auto_plans_a_continuous_finger_with_the_continuous_method():
+    problem, _ = pinch(0.9)
+    res = plan(problem)
+    assert res.method == "continuous" and res.status == "optimal"
+    g = res.grasps[0].to_dict()
+    # a binary grasp is a continuous grasp: feasible returns the binary twin's grasp as it is
+    assert g["start"]["source"] == "binary" and g["start"]["epsilon_l1_gain"] == 0.0
+    assert [f["u"] for f in g["fingers"]] == [[1], [1]]
+    _valid_round_trip(problem, res)
+
+
+def test_continuous_grasps_a_circle_the_binary_finger_provably_cannot():
+    data = _instance(4, "K4-tangent0+2%")
+    binary = plan(data, method="enumeration")
+    assert binary.status == "infeasible"  # the exhaustive enumeration's proof
+    problem = _continuous(data)
+    res = plan(problem, time_limit=20)
+    assert res.status == "optimal" and res.grasps
+    start = res.grasps[0].to_dict()["start"]
+    assert start["source"] == "near" and start["tolerance"] > 1e-6 and start["epsilon_l1_gain"] is None
+    assert any(isinstance(x, float) for f in res.grasps[0].to_dict()["fingers"] for x in f["u"] + f["v"])
+    _valid_round_trip(problem, res)
+
+
+def test_continuous_max_quality_gains_over_its_binary_start():
+    data = _instance(6, "K6-child1")
+    binary = plan(data, objective="max_quality", max_solutions=3)
+    problem = _continuous(data)
+    res = plan(problem, objective="max_quality", time_limit=20)
+    assert res.status == "feasible"  # local: optimality is never claimed
+    g = res.grasps[0].to_dict()
+    start = g["start"]
+    assert start["source"] == "binary"
+    # the start is one of the binary planner's grasps, with its quality
+    starts = {tuple(tuple(f["u"]) + tuple(f["v"]) for f in b.to_dict()["fingers"]): b.quality["epsilon_l1"]
+              for b in binary.grasps}
+    key = tuple(tuple(f["u"]) + tuple(f["v"]) for f in start["fingers"])
+    assert starts[key] == pytest.approx(start["epsilon_l1"])
+    assert start["epsilon_l1_gain"] == pytest.approx(g["quality"]["epsilon_l1"] - start["epsilon_l1"])
+    assert start["epsilon_l1_gain"] > 0.05
+    assert g["quality"]["epsilon_l1"] > binary.grasps[0].quality["epsilon_l1"] + 0.05
+    _valid_round_trip(problem, res)
+
+
+def test_continuous_min_phalanges_uses_no_more_than_the_binary_optimum():
+    data = _instance(6, "K6-child0")
+    binary = plan(data, objective="min_phalanges")
+    assert binary.status == "optimal"
+    problem = _continuous(data)
+    res = plan(problem, objective="min_phalanges", time_limit=20)
+    assert res.grasps and res.grasps[0].phalanges <= binary.grasps[0].phalanges
+    _valid_round_trip(problem, res)
+
+
+def test_continuous_never_claims_infeasible():
+    data = _instance(4, "K4-random0")
+    assert plan(data, method="enumeration").status == "infeasible"
+    res = plan(_continuous(data), time_limit=10)
+    assert res.status == "timeout" and not res.grasps and "not a proof" in res.message
+
+
+@pytest.mark.parametrize("name", ["pinch_friction", "circle_push_sideways", "primary_2pi5"])
+def test_continuous_max_quality_with_friction_and_loads_is_verified(name):
+    problem = _continuous(problems.load(name))
+    res = plan(problem, objective="max_quality", time_limit=8)
+    assert res.grasps and res.method == "continuous"
+    for g in res.grasps:
+        assert g.to_dict()["start"]["epsilon_l1_gain"] >= 0.0  # never worse than the binary start
+    _valid_round_trip(problem, res)
+
+
+def test_continuous_refuses_what_it_does_not_plan():
+    square = _continuous(problems.load("square_flush"))
+    square["options"]["method"] = "continuous"
+    with pytest.raises(ValidationError) as caught:
+        Problem.model_validate(square)
+    assert "options.method" in str(caught.value) and "polygon" in str(caught.value)
+    with pytest.raises(ValueError) as refused:
+        plan({**square, "options": {**square["options"], "method": "auto"}})
+    assert "options.method" in str(refused.value)
+
+
+def test_continuous_plans_over_http():
+    problem, _ = pinch(0.9)
+    problem["options"]["objective"] = "max_quality"
+    with TestClient(create_app()) as client:
+        r = client.post("/v1/plan", json=problem)
+    assert r.status_code == 200, r.text
+    body = r.json()
+    assert body["method"] == "continuous" and body["grasps"]
+    assert body["grasps"][0]["start"]["fingers"][0]["name"] == "a"
