@@ -308,6 +308,46 @@ class Certificate(_Response):
     violations: list[ViolationOut]
 
 
+class StageOut(_Response):
+    """An approach stage: every finger's controls at its end (docs/contract.md, approach)."""
+
+    fingers: list[StartFingerReal]
+
+
+class ApproachInfo(_Response):
+    certified: bool = Field(description="every stage proven clear along its whole motion")
+    stages: int
+    moves: int = Field(description="controls of phalanges changed, summed over the stages")
+    minimal: bool = Field(description="the stage count is proven minimal")
+    prefix_stages: int = Field(description="the stages of the prefix schedule (rotations, then one phalanx per "
+                                           "finger per stage)")
+    fallback: bool = Field(description="the approach time limit ran out: the prefix schedule")
+    pieces: int = Field(description="intervals the certification used")
+    schedules_tried: int
+    reason: str
+    wall_time: float
+
+
+class ApproachCheck(_Response):
+    """POST /v1/verify: the certification of a grasp's ``approach``."""
+
+    certified: bool
+    stages: int
+    moves: int | None = None
+    pieces: int | None = None
+    reason: str
+    stage: int | None = Field(default=None, description="1-based: the first stage not certified")
+    refuted: bool | None = Field(default=None, description="an exact invalid state was found on that stage")
+    at: float | None = Field(default=None, description="where on the stage (s in [0, 1])")
+    finger: str | None = None
+
+
+class StartFingerReal(_Response):
+    name: str
+    u: list[int | float]
+    v: list[int | float]
+
+
 class StartFinger(_Response):
     name: str
     u: list[int]
@@ -334,6 +374,9 @@ class PlannedGraspOut(_Response):
     quality: Quality
     extended_phalanges: int
     start: StartOut | None = Field(default=None, description="method continuous: the grasp it started from")
+    approach: list[StageOut] | None = Field(default=None, description="options.approach: the certified schedule "
+                                                                      "from rest, stage by stage")
+    approach_info: ApproachInfo | None = Field(default=None, description="options.approach: what the schedule is")
 
 
 class PlanResponse(_Response):
@@ -365,6 +408,7 @@ class Report(_Response):
     cone_residual: float
     residual_limit: float
     junctions: dict[str, list[Point3]]
+    approach: ApproachCheck | None = Field(default=None, description="the grasp's approach schedule, certified")
 
 
 class VerifyResponse(_Response):

@@ -117,7 +117,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     opts = dict(data.get("options") or {})
     for key, val in (("method", args.method), ("solver", args.solver), ("objective", args.objective),
                      ("time_limit", args.time_limit), ("max_solutions", args.max_solutions),
-                     ("friction", args.friction), ("load", args.load)):
+                     ("friction", args.friction), ("load", args.load),
+                     ("approach", True if args.approach else None)):
         if val is not None:
             opts[key] = val
     data = {**data, "options": opts}
@@ -327,6 +328,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="limit for the whole call (default 30, at most 300)")
     s.add_argument("--max-solutions", type=int, dest="max_solutions", metavar="N",
                    help="up to N distinct grasps, ranked by the objective (default 1, at most 50)")
+    s.add_argument("--approach", action="store_true",
+                   help="also plan and certify a schedule from rest to every grasp (options.approach)")
     s.set_defaults(func=cmd_solve)
 
     v = sub.add_parser("verify", help="check a grasp with the exact verifier (exit 0 valid, 1 not, 2 bad input)")

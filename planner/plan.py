@@ -145,6 +145,10 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
         if status == Status.INFEASIBLE and not method_info(method).proves_infeasibility:
             status = Status.TIMEOUT
         planned = _score(problem, planned, o.objective)[: o.max_solutions]
+        if o.approach and planned:
+            from .approach import attach
+
+            planned = attach(problem, planned, o.approach_time_limit)
         stats = dict(outcome.stats)
         stats["verifier_runs"] = options.verifier.runs if options.verifier else 0
         return PlanResult(

@@ -122,6 +122,9 @@ class PlannedGrasp:
     margin: float
     phalanges: int  # extended phalanges over the hand
     quality: dict[str, Any] = field(default_factory=dict)  # planner.quality (docs/conventions.md, friction)
+    #: options.approach: the certified schedule from rest (planner.approach), and what it is
+    approach: list[dict[str, Any]] | None = None
+    approach_info: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         rep = self.report
@@ -154,6 +157,8 @@ class PlannedGrasp:
             "quality": self.quality,
             "extended_phalanges": self.phalanges,
             "start": self._start(),
+            "approach": self.approach,
+            "approach_info": self.approach_info,
         }
 
     def _start(self) -> dict[str, Any] | None:

@@ -27,6 +27,10 @@ from .methods import AUTO, METHODS, OBJECTIVES, SOLVERS, method_info, method_nam
 MAX_PHALANGES = 40
 MAX_FINGERS = 10
 MAX_TIME_LIMIT_S = 300.0
+#: stages of an approach schedule (a K = 40 finger's prefix schedule has 41)
+MAX_STAGES = 64
+#: options.approach_time_limit at most (seconds)
+MAX_APPROACH_S = 60.0
 MAX_SOLUTIONS = 50
 MAX_NAME_LENGTH = 64
 MAX_FRICTION = 100.0
@@ -416,6 +420,9 @@ class Options(_Frozen):
     friction: Finite = Field(default=0.0, ge=0.0, le=MAX_FRICTION,
                              description="Coulomb coefficient mu of every contact (a finger's own overrides it)")
     load: Load = Field(default=Load(), description="external wrench the grasp must resist (docs/conventions.md)")
+    approach: bool = Field(default=False, description="plan and certify a schedule from rest to every grasp")
+    approach_time_limit: Finite = Field(default=2.0, gt=0.0, le=MAX_APPROACH_S,
+                                        description="seconds for the approach schedules, apart from time_limit")
 
 
 class Problem(_Frozen):
@@ -546,7 +553,27 @@ def grasp_controls_errors(problem: Problem, grasp: GraspSpec) -> list[tuple[str,
         f = by_name.get(fc.name)
         if f is not None:
             out += [(f"fingers.{i}.{path}", rule) for path, rule in controls_errors(f, fc.u, fc.v)]
+    for n, stage in enumerate(grasp.approach or ()):
+        for i, fc in enumerate(stage.fingers):
+            f = by_name.get(fc.name)
+            if f is not None:
+                out += [(f"approach.{n}.fingers.{i}.{path}", rule) for path, rule in controls_errors(f, fc.u, fc.v)]
     return out
+
+
+class StageFinger(_Frozen):
+    """One finger's controls at the end of an approach stage (docs/contract.md, approach)."""
+
+    name: Name
+    u: list[Control] = Field(max_length=MAX_PHALANGES)
+    v: list[Control] = Field(max_length=MAX_PHALANGES)
+
+
+class Stage(_Frozen):
+    """An approach stage: every finger's controls at its end; the motion to it is the straight
+    line in control space from the previous stage's end (rest before the first)."""
+
+    fingers: list[StageFinger] = Field(min_length=1, max_length=MAX_FINGERS)
 
 
 class FingerControls(_Frozen):
@@ -582,6 +609,9 @@ class GraspSpec(_Frozen):
 
     model_config = ConfigDict(frozen=True, extra="ignore", allow_inf_nan=False)
     fingers: list[FingerControls] = Field(min_length=1, max_length=MAX_FINGERS)
+    approach: list[Stage] | None = Field(
+        default=None, max_length=MAX_STAGES,
+        description="a schedule from rest to this grasp (docs/contract.md, approach): the verifier certifies it")
 
 
 def _user_path(loc: tuple) -> list:

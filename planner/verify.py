@@ -115,6 +115,8 @@ class Report:
     #: the same contacts as planner.contact.ContactCandidate (frames, mu): margin, quality and
     #: load margin are computed from this one list (:class:`Verifier`), never re-derived
     contact_set: tuple[Any, ...] = field(default=(), repr=False, compare=False)
+    #: the certification of the grasp's approach schedule (planner.approach.check_schedule), if it has one
+    approach: dict[str, Any] | None = None
 
     def kinds(self) -> set[str]:
         return {v.kind for v in self.violations}
@@ -132,6 +134,7 @@ class Report:
             "cone_residual": self.cone_residual,
             "residual_limit": self.residual_limit,
             "junctions": self.junctions,
+            "approach": self.approach,
         }
 
     def __str__(self) -> str:
@@ -316,6 +319,14 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
         bad("trivial", None, None, 1 - max_alpha,
             f"the largest alpha is {max_alpha:.6g}: a grasp has a force at full modulus 1")
 
+    approach = None
+    if grasp.approach is not None and usable and len(usable) == len(problem.hand.fingers):
+        from .approach import check_schedule
+
+        approach = check_schedule(problem, grasp)
+        if not approach["certified"]:
+            bad("approach", approach.get("finger"), None, float(approach.get("stage") or 0), approach["reason"])
+
     return Report(
         valid=not violations,
         violations=tuple(violations),
@@ -329,6 +340,7 @@ def verify(problem: Problem | dict[str, Any], grasp: GraspSpec | dict[str, Any])
         cone_residual=cone_res,
         residual_limit=limit,
         contact_set=tuple(contact_set),
+        approach=approach,
     )
 
 

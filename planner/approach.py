@@ -1,0 +1,545 @@
+"""The approach motion (docs/contract.md, approach; seed 001's "optimal control strategies"):
+a schedule of stages from rest to a grasp, certified along the whole motion.
+
+A **stage** moves a set of controls from their values at the previous stage's end (rest, all
+``u = v = 0``, before the first) to its own, proportionally: the state at ``s in [0, 1]`` is
+``c(s) = c_a + s (c_b - c_a)``, every control of every finger at once. Along the whole motion
+(not at samples only) no phalanx penetrates the object (``depth <= tol``), no finger
+self-intersects and no two coplanar fingers cross: the verifier's rules (planner.geometry) on
+every intermediate state, with real controls (a phalanx shorter than the meet distance is no
+segment).
+
+**Certification of a stage** (:class:`Motion`). A junction's speed is bounded:
+``|d x_k / ds| <= sum_{j <= k} l_j (|du_j| + max(u_j) omega |dm_j|)`` (the derivative of
+``u_j l_j d_j``), so a segment moves (in Hausdorff distance) at most that bound ``L_k`` times
+``ds``; the object's signed clearance (``section.clearance``: the distance outside, ``-depth``
+inside) and the distance between two segments are 1-Lipschitz in it. Every rule becomes a margin
+``g(s) >= 0`` with a Lipschitz constant: penetration ``clearance + tol``; two segments that must
+stay apart ``distance - eps``. On an interval of width ``h`` whose midpoint has ``g > L h / 2``
+the rule holds on the whole interval; otherwise the interval is bisected. Exact cases need no
+subdivision: a segment whose start junction and direction do not move is a monotone family
+(growing or shrinking along its line), so its clearance and its distance to another such segment
+that grows or shrinks with it are smallest at the stage's end where they are longest; two
+consecutive segments fold back, and two first segments from a shared base overlap, exactly when
+the (linear in ``s``) turn between them passes an odd multiple of ``pi``, resp. a multiple of
+``2 pi``. A margin below zero at a state is checked against the verifier's own rules at that
+state: if they reject it, the stage is **refuted** (an exact invalid state on it); a piece that
+cannot be decided within the budget leaves the stage uncertified (never certified by default).
+
+**Schedules** (:func:`plan_approach`). The prefix schedule always exists: rotations first
+while everything is retracted (nothing moves), then, stage by stage, the next extended phalanx of
+every finger (its ``r``-th extended phalanx in stage ``r``): every intermediate chain is part of
+the final one, so it is valid; the certifier proves it exactly. Shorter candidates, fewest stages
+first: one stage (everything at once); then the extended phalanges of every finger cut into
+consecutive blocks of ranks, the rotations with the first block or alone before it. Every stage
+ends at a binary state for a binary finger (each control at 0 or its final value), and every
+control changes exactly once, so the moves are the fewest possible (the grasp's non-zero
+controls). The stage count is proven minimal when it is 1, or 2 with the one-stage motion
+refuted.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .geometry import fingers_cross, meet_eps, segment_phalanges, self_intersections
+from .geometry.plane import segment_segment_distance
+from .kinematics import junctions_batch, phalanx_lengths
+from .schema import Problem, controls_errors
+
+#: intervals a stage's certification may use (beyond: uncertified)
+MAX_PIECES = 60_000
+#: the narrowest interval bisected (beyond: uncertified)
+MIN_WIDTH = 2.0**-46
+#: intervals evaluated per vectorised round
+ROUND = 4096
+
+State = dict[str, tuple[tuple[float, ...], tuple[float, ...]]]
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A stage's certification: ``certified`` (every rule proven on all of it), or ``refuted``
+    at ``at`` (an exact invalid state), or neither (undecided within the budget)."""
+
+    certified: bool
+    refuted: bool = False
+    at: float | None = None
+    reason: str = ""
+    pieces: int = 0
+
+
+@dataclass
+class _Item:
+    """One rule of a stage as a margin ``g(s) >= 0``: kind, the segments, its Lipschitz constant."""
+
+    kind: str  # "penetration" | "self" | "cross"
+    a: tuple[str, int]
+    b: tuple[str, int] | None
+    lip: float
+    label: str
+
+
+def _in_triangle(p: complex, a: complex, b: complex, c: complex) -> bool:
+    """``p`` in the closed triangle ``abc`` (any orientation; degenerate ones contain their hull)."""
+    def cross(o: complex, q: complex, r: complex) -> float:
+        return (q - o).real * (r - o).imag - (q - o).imag * (r - o).real
+
+    d1, d2, d3 = cross(a, b, p), cross(b, c, p), cross(c, a, p)
+    neg = d1 < 0 or d2 < 0 or d3 < 0
+    pos = d1 > 0 or d2 > 0 or d3 > 0
+    return not (neg and pos)
+
+
+def rest(problem: Problem) -> State:
+    return {f.name: ((0,) * f.phalanges, (0,) * f.phalanges) for f in problem.hand.fingers}
+
+
+def _odd_pi_between(t0: float, t1: float) -> float | None:
+    """The smallest ``s`` in [0, 1] where the linear ``t0 + s (t1 - t0)`` is an odd multiple of pi."""
+    return _multiple_between(t0 - math.pi, t1 - math.pi, 2 * math.pi)
+
+
+def _multiple_between(t0: float, t1: float, period: float) -> float | None:
+    """The smallest ``s`` in [0, 1] where ``t0 + s (t1 - t0)`` is a multiple of ``period``."""
+    lo, hi = min(t0, t1), max(t0, t1)
+    n = math.ceil(lo / period - 1e-15)
+    if n * period > hi + 1e-15:
+        return None
+    if t1 == t0:
+        return 0.0
+    targets = [n * period]
+    if t1 < t0:  # moving down: the largest multiple below t0 first
+        targets = [math.floor(hi / period + 1e-15) * period]
+    return min(max((targets[0] - t0) / (t1 - t0), 0.0), 1.0)
+
+
+class Motion:
+    """The certifier of stages for one problem (module docstring)."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        self.fingers = list(problem.hand.fingers)
+        self.by_name = {f.name: f for f in self.fingers}
+        self.lengths = {f.name: phalanx_lengths(f) for f in self.fingers}
+        self.eps = {f.name: meet_eps(f) for f in self.fingers}
+        self.section = problem.object.section
+        self.round = problem.object.kind == "disc"
+        self.tol = problem.tol
+        self.interacting = {f.name: problem.interacting(f) for f in self.fingers}
+        self.coplanar = [(fa, fb) for i, fa in enumerate(self.fingers) for fb in self.fingers[i + 1:]
+                         if abs(fa.plane_z - fb.plane_z) <= problem.tol]
+        self._cache: dict[tuple, Verdict] = {}
+        #: the fingers with real controls: intermediate states are real whatever the finger
+        self.continuous = {f.name: f.model_copy(update={"controls": "continuous"}) for f in self.fingers}
+
+    # -- one state, by the verifier's rules ----------------------------------------------------
+    def state_at(self, a: State, b: State, s: float) -> State:
+        out = {}
+        for f in self.fingers:
+            (ua, va), (ub, vb) = a[f.name], b[f.name]
+            u = tuple(float(x + s * (y - x)) for x, y in zip(ua, ub, strict=True))
+            v = tuple(float(x + s * (y - x)) for x, y in zip(va, vb, strict=True))
+            out[f.name] = (u, v)
+        return out
+
+    def invalid(self, state: State) -> str | None:
+        """What the verifier's rules reject in a state (real controls), or None."""
+        cont = self.continuous
+        for f in self.fingers:
+            fc = cont[f.name]
+            u, v = state[f.name]
+            pairs = self_intersections(fc, u, v)
+            if pairs:
+                return f"{f.name} self-intersects (phalanges {pairs[0][0]} and {pairs[0][1]})"
+            if self.interacting[f.name]:
+                ks = segment_phalanges(fc, u)
+                if ks:
+                    x = junctions_batch(fc, np.array([u]), np.array([v]))[0]
+                    dep = self.section.depth(np.array([x[k] for k in ks]), np.array([x[k + 1] for k in ks]))
+                    worst = int(np.argmax(dep))
+                    if dep[worst] > self.tol:
+                        return f"{f.name} phalanx {ks[worst] + 1} penetrates the object by {float(dep[worst]):.3g}"
+        for fa, fb in self.coplanar:
+            hit = fingers_cross(cont[fa.name], *state[fa.name], cont[fb.name], *state[fb.name])
+            if hit:
+                return f"{fa.name} phalanx {hit[0][0]} meets {fb.name} phalanx {hit[0][1]}"
+        return None
+
+    # -- one stage -----------------------------------------------------------------------------
+    def stage(self, a: State, b: State, max_pieces: int = MAX_PIECES, deadline: float | None = None) -> Verdict:
+        key = (tuple(sorted(a.items())), tuple(sorted(b.items())))
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = self._stage(a, b, max_pieces, deadline)
+            if hit.certified or hit.refuted:
+                self._cache[key] = hit
+        return hit
+
+    def _stage(self, a: State, b: State, max_pieces: int, deadline: float | None) -> Verdict:
+        fin: dict[str, dict[str, Any]] = {}
+        for f in self.fingers:
+            ua, va = np.asarray(a[f.name][0], float), np.asarray(a[f.name][1], float)
+            ub, vb = np.asarray(b[f.name][0], float), np.asarray(b[f.name][1], float)
+            lengths = self.lengths[f.name]
+            du, dm = ub - ua, np.cumsum(vb - va)
+            umax = np.maximum(ua, ub)
+            speed = np.concatenate([[0.0], np.cumsum(lengths * (np.abs(du) + umax * f.omega * np.abs(dm)))])
+            present = [k for k in range(f.phalanges) if umax[k] * lengths[k] >= self.eps[f.name]]
+            static = {k: speed[k] == 0.0 and dm[k] == 0.0 for k in present}
+            fin[f.name] = {"ua": ua, "va": va, "ub": ub, "vb": vb, "speed": speed, "present": present,
+                           "static": static, "du": du, "dm": dm, "f": f}
+        items: list[_Item] = []
+        exact: list[tuple[_Item, float]] = []  # (item, the s where its margin is smallest)
+        for name, d in fin.items():
+            f = d["f"]
+            pres = d["present"]
+            if self.interacting[name]:
+                for k in pres:
+                    it = _Item("penetration", (name, k), None, float(d["speed"][k + 1]), f"{name} phalanx {k + 1}")
+                    if d["static"][k]:
+                        exact.append((it, 1.0 if d["du"][k] >= 0 else 0.0))
+                    elif not (self.round and not np.any(d["dm"][: k + 1]) and self._swept_clear(a, b, f, k)):
+                        items.append(it)
+            for ii, i in enumerate(pres):
+                for j in pres[ii + 1:]:
+                    label = f"{name} phalanges {i + 1} and {j + 1}"
+                    if j == pres[ii + 1]:  # consecutive among the present: fold-back only
+                        t0 = f.omega * float(np.sum(d["va"][i + 1:j + 1]))
+                        t1 = f.omega * float(np.sum(d["vb"][i + 1:j + 1]))
+                        s = _odd_pi_between(t0, t1)
+                        if s is not None:
+                            v = self._refute(a, b, s, f"{label} fold back (a turn of pi)")
+                            if v is not None:
+                                return v
+                            return Verdict(False, reason=f"{label}: a turn of pi on the stage, not decided")
+                        continue
+                    it = _Item("self", (name, i), (name, j), float(d["speed"][i + 1] + d["speed"][j + 1]), label)
+                    if d["static"][i] and d["static"][j] and d["du"][i] * d["du"][j] >= 0:
+                        exact.append((it, 1.0 if (d["du"][i] + d["du"][j]) >= 0 else 0.0))
+                    else:
+                        items.append(it)
+        for fa, fb in self.coplanar:
+            da, db = fin[fa.name], fin[fb.name]
+            shared = abs(fa.base_c - fb.base_c) < max(self.eps[fa.name], self.eps[fb.name])
+            for i in da["present"]:
+                for j in db["present"]:
+                    label = f"{fa.name} phalanx {i + 1} and {fb.name} phalanx {j + 1}"
+                    if shared and i == da["present"][0] and j == db["present"][0]:
+                        # both leave the shared base: they overlap when their directions agree
+                        th = [fa.heading - fa.sign * fa.omega * float(np.sum(da[w][: i + 1]))
+                              - fb.heading + fb.sign * fb.omega * float(np.sum(db[w][: j + 1])) for w in ("va", "vb")]
+                        s = _multiple_between(th[0], th[1], 2 * math.pi)
+                        if s is not None:
+                            v = self._refute(a, b, s, f"{label} leave their shared base in one direction")
+                            return v or Verdict(False, reason=f"{label}: overlapping at the shared base, not decided")
+                        continue
+                    it = _Item("cross", (fa.name, i), (fb.name, j),
+                               float(da["speed"][i + 1] + db["speed"][j + 1]), label)
+                    if da["static"][i] and db["static"][j] and da["du"][i] * db["du"][j] >= 0:
+                        exact.append((it, 1.0 if (da["du"][i] + db["du"][j]) >= 0 else 0.0))
+                    else:
+                        items.append(it)
+        pieces = 0
+        if exact:
+            for s in sorted({s for _it, s in exact}):
+                its = [it for it, t in exact if t == s]
+                g = self._margins(a, b, np.array([s]), its)[:, 0]
+                bad = np.flatnonzero(g < 0)
+                if bad.size:
+                    v = self._refute(a, b, s, its[int(bad[0])].label)
+                    return v or Verdict(False, reason=f"{its[int(bad[0])].label}: at the rule's edge at s = {s}")
+        if not items:
+            return Verdict(True, pieces=1)
+        lips = np.array([it.lip for it in items])
+        # intervals: (s0, s1) and the open items of each
+        lo = np.array([0.0])
+        hi = np.array([1.0])
+        open_ = np.ones((1, len(items)), dtype=bool)
+        while lo.size:
+            if deadline is not None and time.monotonic() > deadline:
+                return Verdict(False, reason="the approach time limit stopped the certification", pieces=pieces)
+            take = slice(0, min(ROUND, lo.size))
+            l0, h0, op = lo[take], hi[take], open_[take]
+            lo, hi, open_ = lo[take.stop:], hi[take.stop:], open_[take.stop:]
+            pieces += l0.size
+            if pieces > max_pieces:
+                return Verdict(False, reason=f"more than {max_pieces} pieces: not certified", pieces=pieces)
+            mid = 0.5 * (l0 + h0)
+            idx = np.flatnonzero(op.any(axis=0))
+            g = np.full((len(items), mid.size), np.inf)
+            g[idx] = self._margins(a, b, mid, [items[i] for i in idx])
+            g = np.where(op.T, g, np.inf)
+            neg = np.argwhere(g < 0)
+            if neg.size:
+                it, col = int(neg[0][0]), int(neg[0][1])
+                v = self._refute(a, b, float(mid[col]), items[it].label)
+                if v is not None:
+                    return v
+            need = op & (g.T <= (lips[None, :] * (h0 - l0)[:, None] * 0.5))
+            split = need.any(axis=1)
+            if not split.any():
+                continue
+            if np.any((h0 - l0)[split] < MIN_WIDTH):
+                col = int(np.flatnonzero(split & ((h0 - l0) < MIN_WIDTH))[0])
+                it = int(np.flatnonzero(need[col])[0])
+                return Verdict(False, reason=f"{items[it].label}: not decided near s = {mid[col]:.6g}", pieces=pieces)
+            sl, sh, sm, so = l0[split], h0[split], mid[split], need[split]
+            lo = np.concatenate([lo, sl, sm])
+            hi = np.concatenate([hi, sm, sh])
+            open_ = np.concatenate([open_, so, so])
+        return Verdict(True, pieces=pieces)
+
+    def _swept_clear(self, a: State, b: State, f: Any, k: int) -> bool:
+        """Whether phalanx ``k`` stays clear of the disc on the whole stage, exactly, when no
+        direction up to it turns: its ends then move linearly in ``s``, so every position lies in
+        the convex hull of its first and last segments; the disc's inside distance is largest
+        at the hull's point nearest the centre, on its boundary (an edge among the six pairs of
+        the four ends) when the centre is outside it."""
+        ends = junctions_batch(f, np.array([a[f.name][0], b[f.name][0]], dtype=float),
+                               np.array([a[f.name][1], b[f.name][1]], dtype=float))
+        pts = [ends[0, k], ends[0, k + 1], ends[1, k], ends[1, k + 1]]
+        c = self.section.center
+        for i, j, m in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
+            if _in_triangle(c, pts[i], pts[j], pts[m]):
+                return False
+        pa = np.array([pts[i] for i in (0, 0, 0, 1, 1, 2)])
+        pb = np.array([pts[j] for j in (1, 2, 3, 2, 3, 3)])
+        return bool(np.min(self.section.clearance(pa, pb)) + self.tol >= 0.0)
+
+    def _refute(self, a: State, b: State, s: float, label: str) -> Verdict | None:
+        why = self.invalid(self.state_at(a, b, s))
+        if why is None:
+            return None
+        return Verdict(False, True, s, f"at s = {s:.6g}: {why} ({label})")
+
+    def _margins(self, a: State, b: State, s: np.ndarray, items: Sequence[_Item]) -> np.ndarray:
+        """Margins of the items at the states ``s`` (rows: items)."""
+        x = {}
+        for f in self.fingers:
+            (ua, va), (ub, vb) = a[f.name], b[f.name]
+            ua, va, ub, vb = (np.asarray(t, dtype=float) for t in (ua, va, ub, vb))
+            U = ua[None, :] + s[:, None] * (ub - ua)[None, :]
+            V = va[None, :] + s[:, None] * (vb - va)[None, :]
+            x[f.name] = junctions_batch(f, U, V)
+        out = np.empty((len(items), s.size))
+        pen = [r for r, it in enumerate(items) if it.kind == "penetration"]
+        if pen:
+            pa = np.stack([x[items[r].a[0]][:, items[r].a[1]] for r in pen])
+            pb = np.stack([x[items[r].a[0]][:, items[r].a[1] + 1] for r in pen])
+            out[pen] = self.section.clearance(pa, pb) + self.tol
+        pairs = [r for r, it in enumerate(items) if it.kind != "penetration"]
+        if pairs:
+            a0 = np.stack([x[items[r].a[0]][:, items[r].a[1]] for r in pairs])
+            a1 = np.stack([x[items[r].a[0]][:, items[r].a[1] + 1] for r in pairs])
+            b0 = np.stack([x[items[r].b[0]][:, items[r].b[1]] for r in pairs])
+            b1 = np.stack([x[items[r].b[0]][:, items[r].b[1] + 1] for r in pairs])
+            eps = np.array([max(self.eps[items[r].a[0]], self.eps[items[r].b[0]]) for r in pairs])[:, None]
+            out[pairs] = segment_segment_distance(a0, a1, b0, b1) - eps
+        return out
+
+
+# ----------------------------------------------------------------------------------------------
+# schedules
+
+@dataclass
+class Schedule:
+    stages: list[State]
+    certified: bool
+    minimal: bool
+    moves: int
+    prefix_stages: int
+    fallback: bool
+    reason: str = ""
+    pieces: int = 0
+    tried: int = 0
+    refuted: list[int] = field(default_factory=list)  # stage counts proven impossible
+
+    def to_list(self, problem: Problem) -> list[dict[str, Any]]:
+        return [{"fingers": [{"name": f.name, "u": list(st[f.name][0]), "v": list(st[f.name][1])}
+                             for f in problem.hand.fingers]} for st in self.stages]
+
+    def info(self) -> dict[str, Any]:
+        return {"certified": self.certified, "stages": len(self.stages), "moves": self.moves,
+                "minimal": self.minimal, "prefix_stages": self.prefix_stages, "fallback": self.fallback,
+                "pieces": self.pieces, "schedules_tried": self.tried, "reason": self.reason}
+
+
+def _clean(x: float) -> int | float:
+    return int(x) if float(x) in (0.0, 1.0) else float(x)
+
+
+def _grasp_state(problem: Problem, controls: Mapping[str, tuple[Sequence[float], Sequence[float]]]) -> State:
+    return {f.name: (tuple(_clean(x) for x in controls[f.name][0]), tuple(_clean(x) for x in controls[f.name][1]))
+            for f in problem.hand.fingers}
+
+
+def moves_between(a: State, b: State) -> int:
+    return sum(int(x != y) for n in a for pa, pb in zip(a[n], b[n], strict=True) for x, y in zip(pa, pb, strict=True))
+
+
+def _ranks(problem: Problem, goal: State) -> dict[str, list[int]]:
+    """Per finger, its extended phalanges (u > 0 at the grasp), in order."""
+    return {f.name: [k for k, x in enumerate(goal[f.name][0]) if x > 0] for f in problem.hand.fingers}
+
+
+def _state(problem: Problem, goal: State, upto: int, rotated: bool) -> State:
+    """The goal with, per finger, only its first ``upto`` extended phalanges out, rotations at
+    the goal's (``rotated``) or at 0."""
+    ranks = _ranks(problem, goal)
+    out = {}
+    for f in problem.hand.fingers:
+        u, v = goal[f.name]
+        keep = set(ranks[f.name][:upto])
+        out[f.name] = (tuple(x if k in keep else 0 for k, x in enumerate(u)),
+                       tuple(v) if rotated else (0,) * len(v))
+    return out
+
+
+def candidates(problem: Problem, goal: State) -> list[list[State]]:
+    """Schedules to try, fewest stages first (module docstring): everything at once; the
+    rotations with the first two extended phalanges of every finger, then one more per stage;
+    the rotations with the first one, then one more per stage; the prefix schedule last."""
+    depth = max((len(r) for r in _ranks(problem, goal).values()), default=0)
+    out: list[list[State]] = [[goal]]
+    if depth >= 2:
+        out.append([_state(problem, goal, r, True) for r in range(2, depth)] + [goal])
+    out.append([_state(problem, goal, r, True) for r in range(1, depth)] + [goal])
+    out.append(prefix_schedule(problem, goal))
+    seen: set[tuple] = set()
+    unique = []
+    for sched in out:
+        k = _key(sched)
+        if k not in seen:
+            seen.add(k)
+            unique.append(sched)
+    return unique
+
+
+def _key(sched: list[State]) -> tuple:
+    return tuple(tuple(sorted(s.items())) for s in sched)
+
+
+def prefix_schedule(problem: Problem, goal: State) -> list[State]:
+    """Rotations first (everything retracted), then each finger's next extended phalanx per stage."""
+    depth = max((len(r) for r in _ranks(problem, goal).values()), default=0)
+    rotated = any(any(x for x in goal[f.name][1]) for f in problem.hand.fingers)
+    stages = [_state(problem, goal, 0, True)] if rotated else []
+    stages += [_state(problem, goal, r, True) for r in range(1, depth + 1)]
+    if not stages or stages[-1] != goal:
+        stages.append(goal)
+    return stages
+
+
+def certify_schedule(motion: Motion, stages: Sequence[State], deadline: float | None = None,
+                     max_pieces: int = MAX_PIECES) -> tuple[Verdict, int]:
+    """Every stage certified from rest (the first verdict that is not, with its stage index)."""
+    prev = rest(motion.problem)
+    total = 0
+    for i, st in enumerate(stages):
+        v = motion.stage(prev, st, max_pieces, deadline)
+        total += v.pieces
+        if not v.certified:
+            return Verdict(False, v.refuted, v.at, f"stage {i + 1}: {v.reason}", total), i
+        prev = st
+    return Verdict(True, pieces=total), len(stages)
+
+
+def plan_approach(problem: Problem, controls: Mapping[str, tuple[Sequence[float], Sequence[float]]],
+                  seconds: float, motion: Motion | None = None) -> Schedule:
+    """The schedule for a grasp's controls: the fewest stages found within ``seconds``, else the
+    prefix schedule (module docstring)."""
+    motion = motion or Motion(problem)
+    goal = _grasp_state(problem, controls)
+    deadline = time.monotonic() + seconds
+    prefix = prefix_schedule(problem, goal)
+    moves = moves_between(rest(problem), goal)
+    tried = 0
+    pieces = 0
+    one_refuted = False
+    for sched in candidates(problem, goal):
+        if time.monotonic() > deadline:
+            break
+        if sched == prefix:
+            break  # certified below, without the time limit
+        tried += 1
+        verdict, at = certify_schedule(motion, sched, deadline)
+        pieces += verdict.pieces
+        if verdict.certified:
+            minimal = len(sched) == 1 or (len(sched) == 2 and one_refuted)
+            return Schedule(sched, True, minimal, moves, len(prefix), False, "", pieces, tried)
+        if len(sched) == 1 and verdict.refuted:
+            one_refuted = True
+    verdict, _ = certify_schedule(motion, prefix, None)
+    pieces += verdict.pieces
+    tried += 1
+    minimal = len(prefix) == 1 or (len(prefix) == 2 and one_refuted)
+    fallback = time.monotonic() > deadline
+    return Schedule(prefix if verdict.certified else [], verdict.certified, minimal and verdict.certified, moves,
+                    len(prefix), fallback, "" if verdict.certified else verdict.reason, pieces, tried)
+
+
+
+def check_schedule(problem: Problem, grasp: Any) -> dict[str, Any]:
+    """The verifier's check of a grasp's ``approach`` (planner.schema.Stage list): every stage
+    lists every finger once with K controls, the last ends at the grasp's controls, and every
+    stage is certified from rest (:func:`certify_schedule`, within ``options.approach_time_limit``)."""
+    names = [f.name for f in problem.hand.fingers]
+    ks = {f.name: f.phalanges for f in problem.hand.fingers}
+    stages: list[State] = []
+    count = len(grasp.approach)
+    motion_fingers = {f.name: f for f in problem.hand.fingers}
+    for n, stage in enumerate(grasp.approach):
+        listed = [fc.name for fc in stage.fingers]
+        if sorted(listed) != sorted(names):
+            return {"certified": False, "stages": count, "stage": n + 1,
+                    "reason": f"approach stage {n + 1} must list every finger of the hand once ({', '.join(names)}; "
+                              f"got {', '.join(listed)})"}
+        st = {}
+        for fc in stage.fingers:
+            if len(fc.u) != ks[fc.name] or len(fc.v) != ks[fc.name]:
+                return {"certified": False, "stages": count, "stage": n + 1, "finger": fc.name,
+                        "reason": f"approach stage {n + 1}: finger {fc.name!r} needs {ks[fc.name]} entries in u and v"}
+            wrong = controls_errors(motion_fingers[fc.name], fc.u, fc.v)
+            if wrong:
+                return {"certified": False, "stages": count, "stage": n + 1, "finger": fc.name,
+                        "reason": f"approach stage {n + 1}: {wrong[0][0]}: {wrong[0][1]}"}
+            st[fc.name] = (tuple(_clean(x) for x in fc.u), tuple(_clean(x) for x in fc.v))
+        stages.append(st)
+    goal = _grasp_state(problem, {fc.name: (fc.u, fc.v) for fc in grasp.fingers})
+    if not stages or stages[-1] != goal:
+        return {"certified": False, "stages": count, "stage": count,
+                "reason": "the approach's last stage must end at the grasp's controls"}
+    motion = Motion(problem)
+    verdict, at = certify_schedule(motion, stages, time.monotonic() + problem.options.approach_time_limit)
+    moves = sum(moves_between(a, b) for a, b in zip([rest(problem), *stages[:-1]], stages, strict=True))
+    out: dict[str, Any] = {"certified": verdict.certified, "stages": len(stages), "moves": moves,
+                           "pieces": verdict.pieces, "reason": verdict.reason or ""}
+    if not verdict.certified:
+        out.update({"stage": at + 1, "refuted": verdict.refuted, "at": verdict.at,
+                    "reason": f"approach {verdict.reason}" + ("" if verdict.refuted else " (not certified)")})
+    return out
+
+
+def attach(problem: Problem, grasps: Sequence[Any], seconds: float) -> list[Any]:
+    """The planned grasps with their approach schedules (``options.approach``): one deadline of
+    ``seconds`` shared by all, each falling back to its prefix schedule when it is out."""
+    from dataclasses import replace
+
+    motion = Motion(problem)
+    end = time.monotonic() + seconds
+    out = []
+    for g in grasps:
+        controls = {n: (u, v) for n, (u, v, _a) in g.candidate.fingers.items()}
+        t0 = time.monotonic()
+        sched = plan_approach(problem, controls, max(0.0, end - t0), motion)
+        info = sched.info()
+        info["wall_time"] = time.monotonic() - t0
+        out.append(replace(g, approach=sched.to_list(problem) if sched.certified else None, approach_info=info))
+    return out

@@ -1,0 +1,152 @@
+"""The approach motion (docs/contract.md, approach; SPEC 11): schedules from rest to a grasp,
+certified along the whole motion (planner.approach), planned with ``options.approach`` and
+checked by the verifier (``/v1/verify``)."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+import problems
+from api.app import create_app
+from planner.approach import Motion, certify_schedule, plan_approach, prefix_schedule, rest
+from planner.instances import single_finger
+from planner.plan import plan
+from planner.schema import parse_problem
+from planner.verify import verify
+
+
+def sweep() -> dict:
+    """Two opposed one-phalanx fingers whose joints turn them by omega = 1 onto the lines
+    y = +-0.2 tangent to the circle of radius 0.2: turning while extending sweeps each phalanx
+    through the circle, turning first (everything retracted) does not."""
+    fingers = [{"name": "a", "rho": 2.0, "omega": 1.0, "phalanges": 1, "scale": 2.5, "base": [-1.0, 0.2, 0.0],
+                "heading": -1.0, "curl": "ccw"},
+               {"name": "b", "rho": 2.0, "omega": 1.0, "phalanges": 1, "scale": 2.5, "base": [1.0, -0.2, 0.0],
+                "heading": math.pi - 1.0, "curl": "ccw"}]
+    return {"name": "sweep", "hand": {"fingers": fingers},
+            "object": {"shape": "circle", "center": [0.0, 0.0], "radius": 0.2}, "options": {"time_limit": 10}}
+
+
+def _spec(grasp: dict, approach: list | None) -> dict:
+    return {"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha", "tangential", "ends")} for f in grasp["fingers"]],
+            "approach": approach}
+
+
+@pytest.mark.parametrize("name", problems.names())
+def test_bundled_problems_get_certified_schedules(name):
+    data = problems.load(name)
+    res = plan(data, approach=True)
+    for g in res.grasps:
+        info = g.approach_info
+        assert info["certified"] and g.approach, info
+        assert info["stages"] == len(g.approach) <= info["prefix_stages"]
+        d = g.to_dict()
+        # every control changes exactly once: the fewest moves there are
+        assert info["moves"] == sum(int(x != 0) for f in d["fingers"] for x in f["u"] + f["v"])
+        rep = verify(data, _spec(d, g.approach))  # the verifier certifies the same schedule again
+        assert rep.valid and rep.approach["certified"], rep.approach
+        for stage in g.approach:  # binary fingers end every stage at a binary state
+            assert all(x in (0, 1) for f in stage["fingers"] for x in f["u"] + f["v"])
+
+
+def test_one_stage_penetrates_and_the_planner_finds_two_that_do_not():
+    data = sweep()
+    problem = parse_problem(data)
+    goal = {"a": ((1,), (1,)), "b": ((1,), (1,))}
+    once = Motion(problem).stage(rest(problem), goal)
+    assert once.refuted and not once.certified and "penetrates" in once.reason
+    res = plan(data, approach=True)
+    assert res.grasps and res.grasps[0].candidate.fingers["a"][:2] == ((1,), (1,))
+    info = res.grasps[0].approach_info
+    assert info["certified"] and info["stages"] == 2 and info["minimal"]  # one stage is refuted
+    first = res.grasps[0].approach[0]["fingers"]
+    assert [f["u"] for f in first] == [[0], [0]] and [f["v"] for f in first] == [[1], [1]]  # turn first
+
+
+def test_the_checker_rejects_a_motion_that_penetrates_only_between_samples():
+    """One extended phalanx turning through a small disc that it crosses only for s in about
+    (0.54, 0.56): every state at s = k / 10 is valid, the stage is refuted in between."""
+    h, w = -0.5, 1.0
+    target = complex(-1.0, 0.0) + 0.8 * np.exp(1j * (h + 0.55 * w))
+    data = {"name": "between", "hand": {"fingers": [
+        {"name": "f", "rho": 2.0, "omega": w, "phalanges": 1, "scale": 2.5, "base": [-1.0, 0.0, 0.0], "heading": h,
+         "curl": "ccw"}]},
+        "object": {"shape": "circle", "center": [target.real, target.imag], "radius": 0.01},
+        "options": {"time_limit": 5}}
+    problem = parse_problem(data)
+    motion = Motion(problem)
+    a, b = {"f": ((1,), (0,))}, {"f": ((1,), (1,))}
+    assert all(motion.invalid(motion.state_at(a, b, k / 10)) is None for k in range(11))
+    verdict = motion.stage(a, b)
+    assert verdict.refuted and 0.53 < verdict.at < 0.57, verdict
+    # the same motion through the verifier: a grasp's approach with that stage is rejected
+    spec = {"fingers": [{"name": "f", "u": [1], "v": [1], "alpha": [0.0]}],
+            "approach": [{"fingers": [{"name": "f", "u": [1], "v": [0]}]},
+                         {"fingers": [{"name": "f", "u": [1], "v": [1]}]}]}
+    rep = verify(data, spec)
+    assert "approach" in rep.kinds() and rep.approach["refuted"] and rep.approach["stage"] == 2
+
+
+def test_the_prefix_schedule_is_certified_exactly_on_the_k12_family():
+    checked = 0
+    for data in single_finger(12):
+        try:
+            res = plan(data, time_limit=20)
+        except ValueError:
+            continue  # a degenerate instance the schema refuses
+        if not res.grasps:
+            continue
+        problem = parse_problem(data)
+        goal = {n: (u, v) for n, (u, v, _a) in res.grasps[0].candidate.fingers.items()}
+        prefix = prefix_schedule(problem, goal)
+        verdict, _ = certify_schedule(Motion(problem), prefix)
+        assert verdict.certified and verdict.pieces <= len(prefix)  # exact: one piece per stage
+        sched = plan_approach(problem, goal, 2.0)
+        assert sched.certified and len(sched.stages) <= len(prefix)
+        checked += 1
+    assert checked >= 3
+
+
+def test_continuous_grasps_get_schedules_with_real_controls():
+    data = copy.deepcopy(problems.load("primary_2pi5"))
+    for f in data["hand"]["fingers"]:
+        f["controls"] = "continuous"
+    res = plan(data, objective="max_quality", approach=True, time_limit=10)
+    g = res.grasps[0]
+    assert g.approach_info["certified"]
+    assert verify(data, _spec(g.to_dict(), g.approach)).valid
+
+
+def test_verify_checks_schedules_over_http():
+    data = problems.load("primary_2pi3_rho2")
+    res = plan(data, approach=True)
+    grasp = res.grasps[0].to_dict()
+    with TestClient(create_app()) as client:
+        good = client.post("/v1/verify", json={"problem": data, "grasps": [_spec(grasp, grasp["approach"])]})
+        assert good.status_code == 200 and good.json()["reports"][0]["valid"]
+        assert good.json()["reports"][0]["approach"]["certified"]
+        # everything at once: the third phalanx cuts the circle (an exact state on the way)
+        once = client.post("/v1/verify", json={"problem": data, "grasps": [_spec(grasp, grasp["approach"][-1:])]})
+        report = once.json()["reports"][0]
+        assert once.status_code == 200 and not report["valid"]
+        assert report["approach"]["refuted"] and "penetrates" in report["approach"]["reason"]
+        assert [v["kind"] for v in report["violations"]] == ["approach"]
+        # a schedule that does not end at the grasp
+        short = client.post("/v1/verify", json={"problem": data, "grasps": [_spec(grasp, grasp["approach"][:1])]})
+        assert not short.json()["reports"][0]["valid"] and "last stage" in short.text
+        # a binary finger's stage takes 0 or 1: a 422 naming the field
+        half = copy.deepcopy(grasp["approach"])
+        half[0]["fingers"][0]["u"][0] = 0.5
+        bad = client.post("/v1/verify", json={"problem": data, "grasps": [_spec(grasp, half)]})
+        assert bad.status_code == 422 and "grasps.0.approach.0.fingers.0.u.0" in bad.text
+        # planned over HTTP with options.approach
+        asked = client.post("/v1/plan", json={**data, "options": {**data["options"], "approach": True}})
+        assert asked.status_code == 200
+        assert asked.json()["grasps"][0]["approach_info"]["stages"] == len(grasp["approach"])
+        limit = client.post("/v1/plan", json={**data, "options": {**data["options"], "approach_time_limit": 0}})
+        assert limit.status_code == 422 and "options.approach_time_limit" in limit.text
