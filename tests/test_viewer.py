@@ -677,3 +677,32 @@ def test_page_design_shows_the_front_and_draws_a_designs_grasp(page: Any, server
     page.fill("#design-json", "{not json")
     page.click("#design-run")
     assert "not valid JSON" in page.inner_text("#design-json-error")
+
+
+def test_page_plays_the_approach_stage_by_stage(page: Any) -> None:
+    """options.approach from the page: the schedule's panel steps back and forth between the
+    stages' ends and plays the motion from rest (each frame drawn by /v1/render)."""
+    _enter_token(page)
+    page.check("#approach")
+    _plan(page, PRIMARY)
+    page.locator("#approach-panel").wait_for(state="visible")
+    info = plan(load(), approach=True).grasps[0].approach_info  # deterministic: the page's schedule
+    n = info["stages"]
+    assert page.inner_text("#approach-status").startswith(f"approach: stage {n} of {n}, s = 1")
+    page.click("#approach-back")
+    page.wait_for_function(f"document.getElementById('approach-status').textContent.startsWith("
+                           f"'approach: stage {n - 1} of {n}, s = 1')")
+    page.wait_for_function(f"document.getElementById('drawing-caption').textContent.includes('stage {n - 1} of')")
+    for _ in range(n):
+        page.click("#approach-back")
+    page.wait_for_function("document.getElementById('approach-status').textContent.startsWith('approach: rest')")
+    page.click("#approach-play")
+    assert page.locator("#approach-pause").is_enabled()
+    page.wait_for_function(f"document.getElementById('drawing-caption').textContent.startsWith("
+                           f"'approach: stage {n} of {n}, s = 1')", timeout=60_000)
+    page.wait_for_function("!document.getElementById('approach-play').disabled")
+    assert page.locator("#drawing svg path.finger").count() == 1
+    # a plan without the option hides the panel
+    page.uncheck("#approach")
+    page.click("#plan-button")
+    page.wait_for_function("document.getElementById('approach-panel').hidden")
