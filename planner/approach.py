@@ -55,10 +55,14 @@ from .schema import Problem, controls_errors
 
 #: intervals a stage's certification may use (beyond: uncertified)
 MAX_PIECES = 60_000
+#: the piece budget of a stage of a candidate schedule (the prefix schedule is certified exactly)
+SEARCH_PIECES = 8_000
 #: the narrowest interval bisected (beyond: uncertified)
 MIN_WIDTH = 2.0**-46
 #: intervals evaluated per vectorised round
 ROUND = 4096
+#: states looked at first on a stage, evenly spaced (a refutation there is exact as any other)
+SAMPLES = 33
 
 State = dict[str, tuple[tuple[float, ...], tuple[float, ...]]]
 
@@ -257,6 +261,13 @@ class Motion:
                     return v or Verdict(False, reason=f"{its[int(bad[0])].label}: at the rule's edge at s = {s}")
         if not items:
             return Verdict(True, pieces=1)
+        # a coarse look first: most stages that break a rule do so at one of a few samples
+        samples = np.linspace(0.0, 1.0, SAMPLES)
+        g = self._margins(a, b, samples, items)
+        for it, col in np.argwhere(g < 0)[:4]:
+            v = self._refute(a, b, float(samples[col]), items[int(it)].label)
+            if v is not None:
+                return v
         lips = np.array([it.lip for it in items])
         # intervals: (s0, s1) and the open items of each
         lo = np.array([0.0])
@@ -389,25 +400,39 @@ def _ranks(problem: Problem, goal: State) -> dict[str, list[int]]:
     return {f.name: [k for k, x in enumerate(goal[f.name][0]) if x > 0] for f in problem.hand.fingers}
 
 
-def _state(problem: Problem, goal: State, upto: int, rotated: bool) -> State:
+def _state(problem: Problem, goal: State, upto: int, rotated: bool, turned: int | None = None) -> State:
     """The goal with, per finger, only its first ``upto`` extended phalanges out, rotations at
-    the goal's (``rotated``) or at 0."""
+    the goal's (``rotated``) or at 0; ``turned``: only the joints up to the finger's
+    ``turned``-th extended phalanx at the goal's (the later ones turn in a later stage)."""
     ranks = _ranks(problem, goal)
     out = {}
     for f in problem.hand.fingers:
         u, v = goal[f.name]
         keep = set(ranks[f.name][:upto])
-        out[f.name] = (tuple(x if k in keep else 0 for k, x in enumerate(u)),
-                       tuple(v) if rotated else (0,) * len(v))
+        if not rotated:
+            vv = (0,) * len(v)
+        elif turned is None or turned >= len(ranks[f.name]):
+            vv = tuple(v)
+        else:
+            last = ranks[f.name][turned - 1] if turned > 0 else -1
+            vv = tuple(x if k <= last else 0 for k, x in enumerate(v))
+        out[f.name] = (tuple(x if k in keep else 0 for k, x in enumerate(u)), vv)
     return out
 
 
 def candidates(problem: Problem, goal: State) -> list[list[State]]:
-    """Schedules to try, fewest stages first (module docstring): everything at once; the
-    rotations with the first two extended phalanges of every finger, then one more per stage;
-    the rotations with the first one, then one more per stage; the prefix schedule last."""
+    """Schedules to try, fewest stages first (module docstring): everything at once; two stages
+    (the first ``r`` extended phalanges of every finger, the joints up to the ``r``-th or the
+    ``r - 1``-th of them turned, then the rest); the rotations with the first two extended phalanges of every finger,
+    then one more per stage; the rotations with the first one, then one more per stage; the
+    prefix schedule last."""
     depth = max((len(r) for r in _ranks(problem, goal).values()), default=0)
     out: list[list[State]] = [[goal]]
+    # two stages: the first r extended phalanges of every finger out, the joints up to the
+    # t-th of them turned (t = r or r - 1), the rest in the second stage
+    for r in range(1, depth):
+        for t in (r, r - 1):
+            out.append([_state(problem, goal, r, True, t), goal])
     if depth >= 2:
         out.append([_state(problem, goal, r, True) for r in range(2, depth)] + [goal])
     out.append([_state(problem, goal, r, True) for r in range(1, depth)] + [goal])
@@ -469,7 +494,7 @@ def plan_approach(problem: Problem, controls: Mapping[str, tuple[Sequence[float]
         if sched == prefix:
             break  # certified below, without the time limit
         tried += 1
-        verdict, at = certify_schedule(motion, sched, deadline)
+        verdict, at = certify_schedule(motion, sched, deadline, SEARCH_PIECES)
         pieces += verdict.pieces
         if verdict.certified:
             minimal = len(sched) == 1 or (len(sched) == 2 and one_refuted)
@@ -543,3 +568,4 @@ def attach(problem: Problem, grasps: Sequence[Any], seconds: float) -> list[Any]
         info["wall_time"] = time.monotonic() - t0
         out.append(replace(g, approach=sched.to_list(problem) if sched.certified else None, approach_info=info))
     return out
+

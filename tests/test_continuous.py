@@ -8,6 +8,7 @@ import cmath
 import copy
 import math
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 from pydantic import ValidationError
@@ -253,3 +254,22 @@ def test_continuous_plans_over_http():
     body = r.json()
     assert body["method"] == "continuous" and body["grasps"]
     assert body["grasps"][0]["start"]["fingers"][0]["name"] == "a"
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_every_continuous_result_on_random_fingers_passes_the_verifier(seed):
+    """Random one-finger instances (the bench's generator, seeded), every objective: whatever
+    the method returns verifies on its own, and nothing is ever claimed infeasible."""
+    rng = np.random.default_rng(seed)
+    pool = single_finger(5, per_kind=2, seed=seed, rho=float(rng.uniform(1.8, 2.4)),
+                         omega=float(rng.uniform(1.6, 2.4)))
+    for data in pool[:5]:
+        try:
+            problem = _continuous(data)
+            Problem.model_validate(problem)
+        except ValidationError:
+            continue
+        for objective in ("feasible", "max_quality", "min_phalanges"):
+            res = plan(problem, objective=objective, time_limit=5)
+            assert res.status != "infeasible"
+            _valid_round_trip(problem, res)
