@@ -20,7 +20,6 @@ Tables:
 from __future__ import annotations
 
 import argparse
-import copy
 import platform
 import statistics
 import time
@@ -28,7 +27,7 @@ import time
 import numpy as np
 
 from planner.catalog import catalog
-from planner.instances import circle_problem, finger_dict, single_finger
+from planner.instances import circle_problem, finger_dict, single_finger, with_controls
 from planner.plan import plan
 from planner.schema import Problem
 
@@ -37,11 +36,7 @@ GAIN_EPS = 1e-6
 
 
 def continuous(data: dict) -> dict:
-    data = copy.deepcopy(data)
-    for f in data["hand"]["fingers"]:
-        f["controls"] = "continuous"
-    data["options"]["method"] = "auto"
-    return data
+    return with_controls(data, "continuous")
 
 
 def family(ks: list[int]) -> list[dict]:

@@ -8,6 +8,7 @@ random circles. Two opposing fingers and the five-finger cylinder have their own
 
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -23,6 +24,16 @@ PRIMARY_R = 0.07216878364870324
 
 def finger_dict(k: int, name: str = "f", rho: float = 2.0, omega: float = W, **kw) -> dict:
     return {"name": name, "rho": rho, "omega": omega, "phalanges": k, **kw}
+
+
+def with_controls(data: dict, controls: str) -> dict:
+    """A copy of a problem (JSON) with every finger's ``controls`` set (``"continuous"``:
+    docs/conventions.md, continuous controls) and ``options.method`` back to ``auto``."""
+    out = copy.deepcopy(data)
+    for f in out["hand"]["fingers"]:
+        f["controls"] = controls
+    out.setdefault("options", {})["method"] = "auto"
+    return out
 
 
 def circle_problem(name: str, fingers: list[dict], center: complex, radius: float, time_limit: float = 30.0) -> dict:

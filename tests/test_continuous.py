@@ -5,7 +5,6 @@ angles), drawing, the API's requests; every binary-only method refuses them by n
 from __future__ import annotations
 
 import cmath
-import copy
 import math
 
 import numpy as np
@@ -15,7 +14,7 @@ from pydantic import ValidationError
 
 import problems
 from api.app import create_app
-from planner.instances import single_finger
+from planner.instances import single_finger, with_controls
 from planner.kinematics import junctions
 from planner.plan import plan
 from planner.render import render_problem
@@ -144,11 +143,7 @@ def test_binary_methods_refuse_a_continuous_finger_by_name(method):
 # method `continuous` (casadi + IPOPT; planner.backends.continuous)
 
 def _continuous(data: dict) -> dict:
-    data = copy.deepcopy(data)
-    for f in data["hand"]["fingers"]:
-        f["controls"] = "continuous"
-    data["options"]["method"] = "auto"
-    return data
+    return with_controls(data, "continuous")
 
 
 def _instance(k: int, name: str) -> dict:

@@ -16,6 +16,20 @@ from ..schema import Problem
 from ..verify import Verifier
 
 
+def casadi_plugin(plugin: str) -> tuple[bool, str]:
+    """Whether casadi's NLP plugin ``plugin`` (``ipopt``, ``bonmin``) runs here, and why not."""
+    from ._quiet import native_stdout_to_devnull
+
+    try:
+        import casadi as ca
+
+        with native_stdout_to_devnull():
+            ca.nlpsol("probe", plugin, {"x": ca.SX.sym("x"), "f": 0})
+    except Exception as exc:  # noqa: BLE001 - any failure means "cannot run here"
+        return False, f"casadi with {plugin} is not available: {exc}"
+    return True, ""
+
+
 class BackendUnavailable(RuntimeError):
     """The backend cannot run here (solver missing, or options it does not plan); the fallback
     chain moves on."""

@@ -52,6 +52,7 @@ import numpy as np
 
 from ..catalog import TOL as CATALOG_TOL
 from ..contact import contact_candidates, solve_forces, wrench_rows
+from ..instances import with_controls
 from ..kinematics import phalanx_lengths
 from ..methods import Objective, method_info
 from ..quality import CONE_EDGES, subspace
@@ -59,7 +60,7 @@ from ..result import Candidate, candidate_with_forces
 from ..schema import Problem, parse_problem
 from ..status import Status, status_of
 from ._quiet import native_stdout_to_devnull
-from .base import BackendOutcome, BackendUnavailable, SolveOptions
+from .base import BackendOutcome, BackendUnavailable, SolveOptions, casadi_plugin
 
 #: binary grasps of the twin problem used as starts
 BINARY_STARTS = 3
@@ -144,10 +145,7 @@ class Start:
 
 def binary_twin(problem: Problem, tolerance: float | None = None) -> dict[str, Any]:
     """The problem with every finger binary (and another tolerance): what the starts come from."""
-    data = problem.model_dump(mode="json")
-    for f in data["hand"]["fingers"]:
-        f["controls"] = "binary"
-    data["options"]["method"] = "auto"
+    data = with_controls(problem.model_dump(mode="json"), "binary")
     data["options"]["solver"] = None
     if tolerance is not None:
         data["options"]["tolerance"] = tolerance
@@ -395,14 +393,7 @@ class ContinuousBackend:
     exact = method_info("continuous").exact
 
     def available(self) -> tuple[bool, str]:
-        try:
-            import casadi as ca
-
-            with native_stdout_to_devnull():
-                ca.nlpsol("probe", "ipopt", {"x": ca.SX.sym("x"), "f": 0})
-        except Exception as exc:  # noqa: BLE001 - any failure means "cannot run here"
-            return False, f"casadi with IPOPT is not available: {exc}"
-        return True, ""
+        return casadi_plugin("ipopt")
 
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         info = method_info(self.name)

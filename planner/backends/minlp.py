@@ -28,7 +28,7 @@ from ..result import candidate_from
 from ..schema import Problem
 from ..status import Status, status_of
 from ._quiet import native_stdout_to_devnull
-from .base import BackendOutcome, BackendUnavailable, SolveOptions, require_support
+from .base import BackendOutcome, BackendUnavailable, SolveOptions, casadi_plugin, require_support
 
 SAMPLES = (0.0, 0.25, 0.5, 0.75, 1.0)
 #: bonmin's NLPs are local: a few starting points (all binaries and alphas at this value)
@@ -41,14 +41,7 @@ class MinlpBackend:
     exact = method_info("minlp").exact
 
     def available(self) -> tuple[bool, str]:
-        try:
-            import casadi as ca
-
-            with native_stdout_to_devnull():
-                ca.nlpsol("probe", "bonmin", {"x": ca.SX.sym("x"), "f": 0})
-        except Exception as exc:  # noqa: BLE001 - any failure means "cannot run here"
-            return False, f"casadi with bonmin is not available: {exc}"
-        return True, ""
+        return casadi_plugin("bonmin")
 
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
         """Run the solve in a forked child and stop it at the deadline: bonmin's own time limit
