@@ -57,6 +57,8 @@ from .schema import Problem, controls_errors
 MAX_PIECES = 60_000
 #: the piece budget of a stage of a candidate schedule (the prefix schedule is certified exactly)
 SEARCH_PIECES = 8_000
+#: turns this close to a multiple of pi count as it (radians; the verifier's test is 1e-12 relative)
+TURN_SLACK = 1e-10
 #: the narrowest interval bisected (beyond: uncertified)
 MIN_WIDTH = 2.0**-46
 #: intervals evaluated per vectorised round
@@ -106,15 +108,17 @@ def rest(problem: Problem) -> State:
 
 
 def _odd_pi_between(t0: float, t1: float) -> float | None:
-    """The smallest ``s`` in [0, 1] where the linear ``t0 + s (t1 - t0)`` is an odd multiple of pi."""
+    """The smallest ``s`` in [0, 1] where the linear ``t0 + s (t1 - t0)`` is an odd multiple of pi
+    (within :data:`TURN_SLACK`: the verifier's antiparallel test is relative, ``MEET_RTOL``)."""
     return _multiple_between(t0 - math.pi, t1 - math.pi, 2 * math.pi)
 
 
 def _multiple_between(t0: float, t1: float, period: float) -> float | None:
-    """The smallest ``s`` in [0, 1] where ``t0 + s (t1 - t0)`` is a multiple of ``period``."""
-    lo, hi = min(t0, t1), max(t0, t1)
-    n = math.ceil(lo / period - 1e-15)
-    if n * period > hi + 1e-15:
+    """The smallest ``s`` in [0, 1] where ``t0 + s (t1 - t0)`` is a multiple of ``period``,
+    within :data:`TURN_SLACK`."""
+    lo, hi = min(t0, t1) - TURN_SLACK, max(t0, t1) + TURN_SLACK
+    n = math.ceil(lo / period)
+    if n * period > hi:
         return None
     if t1 == t0:
         return 0.0
@@ -232,10 +236,15 @@ class Motion:
         for fa, fb in self.coplanar:
             da, db = fin[fa.name], fin[fb.name]
             shared = abs(fa.base_c - fb.base_c) < max(self.eps[fa.name], self.eps[fb.name])
+            # first segments leave the base itself only when nothing before them ever extends
+            first_a = da["present"][0] if da["present"] and not np.any(
+                np.maximum(da["ua"], da["ub"])[: da["present"][0]]) else None
+            first_b = db["present"][0] if db["present"] and not np.any(
+                np.maximum(db["ua"], db["ub"])[: db["present"][0]]) else None
             for i in da["present"]:
                 for j in db["present"]:
                     label = f"{fa.name} phalanx {i + 1} and {fb.name} phalanx {j + 1}"
-                    if shared and i == da["present"][0] and j == db["present"][0]:
+                    if shared and i == first_a and j == first_b:
                         # both leave the shared base: they overlap when their directions agree
                         th = [fa.heading - fa.sign * fa.omega * float(np.sum(da[w][: i + 1]))
                               - fb.heading + fb.sign * fb.omega * float(np.sum(db[w][: j + 1])) for w in ("va", "vb")]
@@ -468,6 +477,9 @@ def certify_schedule(motion: Motion, stages: Sequence[State], deadline: float | 
     prev = rest(motion.problem)
     total = 0
     for i, st in enumerate(stages):
+        why = motion.invalid(st)
+        if why is not None:  # the stage's end itself, by the verifier's rules
+            return Verdict(False, True, 1.0, f"stage {i + 1}: at its end: {why}", total), i
         v = motion.stage(prev, st, max_pieces, deadline)
         total += v.pieces
         if not v.certified:

@@ -150,3 +150,64 @@ def test_verify_checks_schedules_over_http():
         assert asked.json()["grasps"][0]["approach_info"]["stages"] == len(grasp["approach"])
         limit = client.post("/v1/plan", json={**data, "options": {**data["options"], "approach_time_limit": 0}})
         assert limit.status_code == 422 and "options.approach_time_limit" in limit.text
+
+
+# ----------------------------------------------------------------------------------------------
+# what a review of the certifier found (each failed before the fix)
+
+def _one_finger(finger: dict, center=(10.0, 10.0), radius=0.5) -> dict:
+    return {"name": "review", "hand": {"fingers": [finger]},
+            "object": {"shape": "circle", "center": list(center), "radius": radius}, "options": {"time_limit": 5}}
+
+
+def test_a_short_phalanx_at_an_obtuse_turn_is_no_fold_back():
+    """Consecutive segments fold back only at a turn of pi (an angle): the verifier rejected a
+    growing phalanx while it was within eps / sin(turn) long, which the certifier let pass."""
+    data = _one_finger({"name": "f", "rho": 2.0, "omega": 2.5, "phalanges": 2, "controls": "continuous"})
+    motion = Motion(parse_problem(data))
+    a, b = {"f": ((1, 0), (0, 1))}, {"f": ((1, 1), (0, 1))}
+    assert motion.stage(a, b).certified
+    for s in (1e-12, 3.9e-12, 1e-11, 1e-6):  # the phalanx 0.25 s long, 2.5 rad from the first
+        assert motion.invalid(motion.state_at(a, b, s)) is None
+    assert verify(data, {"fingers": [{"name": "f", "u": [1, 3.9e-12], "v": [0, 1], "alpha": [0, 0]}]}).kinds() <= {
+        "trivial", "force_balance"}  # no self-intersection
+
+
+def test_collinear_disjoint_segments_do_not_cross_by_rounding():
+    from planner.geometry import segment_segment_distance, segments_intersect
+
+    d = np.exp(1j * -1.303478856296806)  # a line at an angle whose coordinates round
+    a0, a1, b0, b1 = 0.1 * d, 0.4 * d, 0.4123 * d, 0.9 * d
+    assert not segments_intersect(a0, a1, b0, b1)
+    assert segment_segment_distance(a0, a1, b0, b1) == pytest.approx(0.0123, rel=1e-9)
+
+
+def test_a_stage_ending_at_an_invalid_state_is_refuted():
+    """The end of a stage is a state of the motion too: a turn a hair short of pi there is a
+    fold-back by the verifier's rule (the check of the turn's passage alone missed it)."""
+    data = sweep()
+    data["hand"]["fingers"].append({"name": "c", "rho": 2.0, "omega": 2.0, "phalanges": 3, "controls": "continuous",
+                                    "base": [5.0, 5.0, 0.0]})
+    problem = parse_problem(data)
+    vv = (math.pi - 1e-13) / 4
+    mid = {"a": ((1,), (1,)), "b": ((1,), (1,)), "c": ((1, 0, 1), (0, vv, vv))}
+    goal = {"a": ((1,), (1,)), "b": ((1,), (1,)), "c": ((0, 0, 0), (0, 0, 0))}
+    motion = Motion(problem)
+    assert motion.invalid(mid) is not None
+    verdict, at = certify_schedule(motion, [{"a": ((0,), (1,)), "b": ((0,), (1,)), "c": goal["c"]}, mid, goal])
+    assert not verdict.certified and verdict.refuted and at == 1
+
+
+def test_shared_base_first_segments_at_an_acute_angle_do_not_cross():
+    fingers = [{"name": "a", "rho": 2.0, "omega": 1.0, "phalanges": 1, "scale": 2.0, "controls": "continuous"},
+               {"name": "b", "rho": 2.0, "omega": 1.0, "phalanges": 1, "scale": 1.0, "heading": 0.5,
+                "controls": "continuous"}]
+    data = {"name": "base", "hand": {"fingers": fingers},
+            "object": {"shape": "circle", "center": [10.0, 10.0], "radius": 0.5}, "options": {"time_limit": 5}}
+    motion = Motion(parse_problem(data))
+    a, b = {"a": ((0,), (0,)), "b": ((0,), (0,))}, {"a": ((1,), (0,)), "b": ((1,), (0,))}
+    assert motion.stage(a, b).certified
+    assert motion.invalid(motion.state_at(a, b, 1.2e-12)) is None  # leaving in two directions
+    same = {"a": ((1,), (0,)), "b": ((1,), (0,))}
+    data["hand"]["fingers"][1]["heading"] = 0.0
+    assert Motion(parse_problem(data)).invalid(same) is not None  # one direction: they overlap

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..kinematics import junctions, junctions_batch, phalanx_lengths
 from ..schema import Finger
-from .plane import point_segment_distance, segment_segment_distance
+from .plane import _cross, _dot, modulus, segment_segment_distance
 
 MEET_RTOL = 1e-12
 
@@ -40,10 +40,24 @@ def segment_phalanges(finger: Finger, u: Sequence[float]) -> list[int]:
     return [k for k in range(len(u)) if u[k] > 0 and u[k] * lengths[k] >= eps]
 
 
-def folds_back(pa, pb, a, b, eps: float):
+def antiparallel(d1, d2):
+    """Directions ``d1``, ``d2`` (complex) point exactly opposite ways: a turn of pi, to the
+    relative precision ``MEET_RTOL`` (element-wise)."""
+    return (_dot(d1, d2) < 0) & (np.abs(_cross(d1, d2)) <= MEET_RTOL * modulus(d1) * modulus(d2))
+
+
+def parallel(d1, d2):
+    """Directions ``d1``, ``d2`` point the same way, to the relative precision ``MEET_RTOL``."""
+    return (_dot(d1, d2) > 0) & (np.abs(_cross(d1, d2)) <= MEET_RTOL * modulus(d1) * modulus(d2))
+
+
+def folds_back(pa, pb, a, b):
     """Consecutive extended segments ``[pa, pb]`` then ``[a, b]`` (``pb == a``, the shared
-    junction) meet illegally: a far end lies on the other segment (element-wise)."""
-    return np.minimum(point_segment_distance(b, pa, pb), point_segment_distance(pa, a, b)) < eps
+    junction) meet illegally: the second turns back onto the first, a turn of exactly pi
+    (docs/conventions.md: consecutive segments meet only at their junction unless the turn is
+    pi; an angle, not a distance, so that a short phalanx of a continuous finger at any other
+    turn is legal however short it is). Element-wise."""
+    return antiparallel(np.asarray(pb) - np.asarray(pa), np.asarray(b) - np.asarray(a))
 
 
 def meets(a0, a1, b0, b1, eps: float):
@@ -62,7 +76,7 @@ def new_segment_meets(sa: np.ndarray, sb: np.ndarray, a: np.ndarray, b: np.ndarr
     bad = np.zeros(n, dtype=bool)
     if d == 0:
         return bad
-    bad |= folds_back(sa[:, d - 1], sb[:, d - 1], a, b, eps)
+    bad |= folds_back(sa[:, d - 1], sb[:, d - 1], a, b)
     if d >= 2:
         ea, eb = sa[:, : d - 1], sb[:, : d - 1]
         minx = np.minimum(a.real, b.real)[:, None]
@@ -95,7 +109,7 @@ def self_intersections(finger: Finger, u: Sequence[int], v: Sequence[int]) -> li
     ia, ib = np.triu_indices(ext.size, 1)  # every pair of extended phalanges, at once
     i, j = ext[ia], ext[ib]
     consecutive = ib == ia + 1  # shared junction x[i+1] == x[j]
-    hit = np.where(consecutive, folds_back(x[i], x[i + 1], x[j], x[j + 1], eps),
+    hit = np.where(consecutive, folds_back(x[i], x[i + 1], x[j], x[j + 1]),
                    meets(x[i], x[i + 1], x[j], x[j + 1], eps))
     return [(int(p) + 1, int(q) + 1) for p, q in zip(i[hit], j[hit], strict=True)]
 
@@ -119,7 +133,7 @@ def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk:
                     continue
                 consecutive = (count[:, j - 1] - count[:, i]) == 0
                 a, b, c, d = x[:, i], x[:, i + 1], x[:, j], x[:, j + 1]
-                hit |= both & np.where(consecutive, folds_back(a, b, c, d, eps), meets(a, b, c, d, eps))
+                hit |= both & np.where(consecutive, folds_back(a, b, c, d), meets(a, b, c, d, eps))
         out[start : start + chunk] = hit
     return out
 
@@ -128,7 +142,7 @@ def crossing(a0, a1, b0, b1, base_a: complex, base_b: complex, eps: float):
     """The crossing rule for pairs of segments of two coplanar fingers (element-wise): they meet
     illegally when they meet, except that fingers sharing their base may share that one point:
     two segments that both end at the shared base meet legally unless they overlap (leave it in
-    the same direction)."""
+    the same direction: :func:`parallel`)."""
     meet = np.asarray(meets(a0, a1, b0, b1, eps))
     if abs(base_a - base_b) < eps and meet.any():
         base = base_a
@@ -138,8 +152,8 @@ def crossing(a0, a1, b0, b1, base_a: complex, base_b: complex, eps: float):
         b_end = np.minimum(np.abs(b0 - base), np.abs(b1 - base)) < eps
         a_far = np.where(a_end0, a1, a0)
         b_far = np.where(b_end0, b1, b0)
-        overlap = np.minimum(point_segment_distance(a_far, b0, b1), point_segment_distance(b_far, a0, a1))
-        meet = meet & ~(a_end & b_end & (overlap >= eps))
+        # they overlap when they leave the base in one direction (an angle, as folds_back)
+        meet = meet & ~(a_end & b_end & ~parallel(a_far - base, b_far - base))
     return meet
 
 

@@ -53,16 +53,29 @@ def point_line_distance(p, a, b):
     return np.abs(_cross(d, np.asarray(p) - np.asarray(a))) / np.abs(d)
 
 
+#: orientations whose cross product is below this fraction of the product of the two lengths
+#: are collinear: the sign of a rounding-level cross product means nothing (disjoint segments on
+#: one line, common with v = 0 joints, otherwise "cross" by chance)
+COLLINEAR_RTOL = 1e-13
+
+
+def _orientation(p, q, r):
+    """The side of ``r`` from the line ``p -> q``: -1, 0 (collinear, to :data:`COLLINEAR_RTOL`), 1."""
+    cr = _cross(q - p, r - p)
+    return np.where(np.abs(cr) <= COLLINEAR_RTOL * modulus(q - p) * modulus(r - p), 0.0, np.sign(cr))
+
+
 def segments_intersect(a, b, c, d):
-    """Whether the closed segments [a, b] and [c, d] share a point, exactly, by orientation tests.
+    """Whether the closed segments [a, b] and [c, d] share a point, by orientation tests
+    (collinear to :data:`COLLINEAR_RTOL`).
 
     Includes collinear overlap and touching at an end point.
     """
     a, b, c, d = (np.asarray(x) for x in (a, b, c, d))
-    o1 = np.sign(_cross(b - a, c - a))
-    o2 = np.sign(_cross(b - a, d - a))
-    o3 = np.sign(_cross(d - c, a - c))
-    o4 = np.sign(_cross(d - c, b - c))
+    o1 = _orientation(a, b, c)
+    o2 = _orientation(a, b, d)
+    o3 = _orientation(c, d, a)
+    o4 = _orientation(c, d, b)
     proper = (o1 * o2 < 0) & (o3 * o4 < 0)
 
     def on_seg(p, q, r):  # r on [p, q], given collinear
