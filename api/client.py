@@ -167,11 +167,12 @@ class PlannerClient:
 
     def plan(self, problem: Problem | Mapping[str, Any], *, method: str | None = None,
              solver: str | None = None, objective: str | None = None, time_limit: float | None = None,
-             max_solutions: int | None = None) -> PlanResponse:
-        """``POST /v1/plan``; keyword arguments override ``problem.options``."""
+             max_solutions: int | None = None, approach: bool | None = None) -> PlanResponse:
+        """``POST /v1/plan``; keyword arguments override ``problem.options`` (``approach``: a
+        certified schedule from rest with every grasp)."""
         body = _json(problem)
         overrides = {"method": method, "solver": solver, "objective": objective, "time_limit": time_limit,
-                     "max_solutions": max_solutions}
+                     "max_solutions": max_solutions, "approach": approach}
         options = {**(body.get("options") or {}), **{k: v for k, v in overrides.items() if v is not None}}
         if options:
             body["options"] = options

@@ -59,6 +59,11 @@ def test_problems_and_plan(client: PlannerClient) -> None:
     assert capped.time_limit == 20  # GRASP_PLANNER_MAX_TIME_LIMIT
     reports = client.verify(problem, [grasp.model_dump(), problems.load(PRIMARY)["expected"]["grasp"]])
     assert [r.valid for r in reports] == [True, True]
+    # with the approach: the schedule comes back typed, and the server certifies it again
+    moved = client.plan(problem, time_limit=10, approach=True).grasps[0]
+    assert moved.approach_info is not None and moved.approach_info.certified and moved.approach
+    again = client.verify(problem, [moved.model_dump()])[0]
+    assert again.valid and again.approach is not None and again.approach.certified
 
 
 def test_theory_endpoints(client: PlannerClient) -> None:
