@@ -51,6 +51,7 @@ import numpy as np
 from .geometry import fingers_cross, meet_eps, segment_phalanges, self_intersections
 from .geometry.plane import segment_segment_distance
 from .kinematics import junctions_batch, phalanx_lengths
+from .result import control_value
 from .schema import Problem, controls_errors
 
 #: intervals a stage's certification may use (beyond: uncertified)
@@ -391,12 +392,8 @@ class Schedule:
                 "pieces": self.pieces, "schedules_tried": self.tried, "reason": self.reason}
 
 
-def _clean(x: float) -> int | float:
-    return int(x) if float(x) in (0.0, 1.0) else float(x)
-
-
 def _grasp_state(problem: Problem, controls: Mapping[str, tuple[Sequence[float], Sequence[float]]]) -> State:
-    return {f.name: (tuple(_clean(x) for x in controls[f.name][0]), tuple(_clean(x) for x in controls[f.name][1]))
+    return {f.name: tuple(tuple(control_value(x) for x in part) for part in controls[f.name][:2])
             for f in problem.hand.fingers}
 
 
@@ -547,7 +544,7 @@ def check_schedule(problem: Problem, grasp: Any) -> dict[str, Any]:
             if wrong:
                 return {"certified": False, "stages": count, "stage": n + 1, "finger": fc.name,
                         "reason": f"approach stage {n + 1}: {wrong[0][0]}: {wrong[0][1]}"}
-            st[fc.name] = (tuple(_clean(x) for x in fc.u), tuple(_clean(x) for x in fc.v))
+            st[fc.name] = (tuple(control_value(x) for x in fc.u), tuple(control_value(x) for x in fc.v))
         stages.append(st)
     goal = _grasp_state(problem, {fc.name: (fc.u, fc.v) for fc in grasp.fingers})
     if not stages or stages[-1] != goal:

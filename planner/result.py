@@ -79,8 +79,8 @@ def candidate_from(
     return Candidate(
         {
             f.name: (
-                tuple(_control(b) for b in controls[f.name][0]),
-                tuple(_control(b) for b in controls[f.name][1]),
+                tuple(control_value(b) for b in controls[f.name][0]),
+                tuple(control_value(b) for b in controls[f.name][1]),
                 tuple(float(a) for a in alphas[f.name]),
             )
             for f in problem.hand.fingers
@@ -90,7 +90,7 @@ def candidate_from(
     )
 
 
-def _control(b: Any) -> int | float:
+def control_value(b: Any) -> int | float:
     """A control as the grasp lists it: an int when it is 0 or 1 (every binary control), else the
     real of a continuous finger."""
     x = float(b)

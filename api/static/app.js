@@ -807,7 +807,7 @@
       target = motion.frames.findIndex((f) => f.stage === stage && f.s === 1);
       if (target < 0) target = motion.frames.length - 1;
     } else {
-      const stage = cur.s === 1 ? cur.stage - 1 : cur.stage - 1;
+      const stage = cur.stage - 1; // the previous stage's end, from its end or its middle
       target = stage <= 0 ? 0 : motion.frames.findIndex((f) => f.stage === stage && f.s === 1);
     }
     showFrame(target);
