@@ -91,6 +91,29 @@ class _Item:
     b: tuple[str, int] | None
     lip: float
     label: str
+    #: the closed parts of the stage where the rule applies (both are segments, and for two
+    #: phalanges of one finger a segment lies between them)
+    dom: list[tuple[float, float]] = field(default_factory=lambda: [(0.0, 1.0)])
+
+
+def _intersect(p: list[tuple[float, float]], q: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """The intersection of two sorted lists of closed intervals."""
+    out = []
+    for a0, a1 in p:
+        for b0, b1 in q:
+            lo, hi = max(a0, b0), min(a1, b1)
+            if lo <= hi:
+                out.append((lo, hi))
+    return out
+
+
+def _covers(items: Sequence[_Item], lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(items, intervals): the interval ``[lo, hi]`` lies in the item's domain."""
+    out = np.zeros((len(items), lo.size), dtype=bool)
+    for r, it in enumerate(items):
+        for d0, d1 in it.dom:
+            out[r] |= (lo >= d0) & (hi <= d1)
+    return out
 
 
 def _in_triangle(p: complex, a: complex, b: complex, c: complex) -> bool:
@@ -191,8 +214,31 @@ class Motion:
                 self._cache[key] = hit
         return hit
 
+    def _pieces(self, f: Any, ua: np.ndarray, ub: np.ndarray) -> list[tuple[float, float, tuple[int, ...]]]:
+        """The stage cut where a phalanx of finger ``f`` starts or stops being a segment (its
+        length ``u(s) l`` crosses the meet distance; ``u`` is linear in ``s``): closed pieces
+        ``(lo, hi, segments)``, the segments those of the piece's inside. A phalanx is a
+        segment on a closed set (length at least the meet distance), so at a cut it is one of
+        the piece on its side: a rule on a piece holds on its closed ends too."""
+        lengths, eps = self.lengths[f.name], self.eps[f.name]
+        du = ub - ua
+        cuts = {0.0, 1.0}
+        for k in range(f.phalanges):
+            if du[k] != 0.0:
+                t = (eps / lengths[k] - ua[k]) / du[k]
+                if 0.0 < t < 1.0:
+                    cuts.add(float(t))
+        edges = sorted(cuts)
+        out = []
+        for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+            mid = 0.5 * (lo + hi)
+            u = ua + mid * du
+            out.append((lo, hi, tuple(k for k in range(f.phalanges) if u[k] > 0 and u[k] * lengths[k] >= eps)))
+        return out
+
     def _stage(self, a: State, b: State, max_pieces: int, deadline: float | None) -> Verdict:
         fin: dict[str, dict[str, Any]] = {}
+        cuts = {0.0, 1.0}
         for f in self.fingers:
             ua, va = np.asarray(a[f.name][0], float), np.asarray(a[f.name][1], float)
             ub, vb = np.asarray(b[f.name][0], float), np.asarray(b[f.name][1], float)
@@ -200,38 +246,59 @@ class Motion:
             du, dm = ub - ua, np.cumsum(vb - va)
             umax = np.maximum(ua, ub)
             speed = np.concatenate([[0.0], np.cumsum(lengths * (np.abs(du) + umax * f.omega * np.abs(dm)))])
-            present = [k for k in range(f.phalanges) if umax[k] * lengths[k] >= self.eps[f.name]]
+            pieces = self._pieces(f, ua, ub)
+            cuts.update(p[0] for p in pieces)
+            present = sorted({k for p in pieces for k in p[2]})
             static = {k: speed[k] == 0.0 and dm[k] == 0.0 for k in present}
             fin[f.name] = {"ua": ua, "va": va, "ub": ub, "vb": vb, "speed": speed, "present": present,
-                           "static": static, "du": du, "dm": dm, "f": f}
+                           "static": static, "du": du, "dm": dm, "f": f, "pieces": pieces}
         items: list[_Item] = []
         exact: list[tuple[_Item, float]] = []  # (item, the s where its margin is smallest)
+
+        def where(name: str, test) -> list[tuple[float, float]]:
+            """The closed parts of the stage (merged pieces of finger ``name``) where ``test(segs)``."""
+            out: list[tuple[float, float]] = []
+            for lo, hi, segs in fin[name]["pieces"]:
+                if test(segs):
+                    if out and out[-1][1] == lo:
+                        out[-1] = (out[-1][0], hi)
+                    else:
+                        out.append((lo, hi))
+            return out
+
         for name, d in fin.items():
             f = d["f"]
             pres = d["present"]
             if self.interacting[name]:
                 for k in pres:
-                    it = _Item("penetration", (name, k), None, float(d["speed"][k + 1]), f"{name} phalanx {k + 1}")
+                    dom = where(name, lambda segs, k=k: k in segs)
+                    it = _Item("penetration", (name, k), None, float(d["speed"][k + 1]), f"{name} phalanx {k + 1}", dom)
                     if d["static"][k]:
-                        exact.append((it, 1.0 if d["du"][k] >= 0 else 0.0))
-                    elif not (self.round and not np.any(d["dm"][: k + 1]) and self._swept_clear(a, b, f, k)):
+                        exact.append((it, dom[-1][1] if d["du"][k] >= 0 else dom[0][0]))
+                    elif not (not np.any(d["dm"][: k + 1]) and self._swept_clear(a, b, f, k)):
                         items.append(it)
             for ii, i in enumerate(pres):
                 for j in pres[ii + 1:]:
                     label = f"{name} phalanges {i + 1} and {j + 1}"
-                    if j == pres[ii + 1]:  # consecutive among the present: fold-back only
-                        t0 = f.omega * float(np.sum(d["va"][i + 1:j + 1]))
-                        t1 = f.omega * float(np.sum(d["vb"][i + 1:j + 1]))
-                        s = _odd_pi_between(t0, t1)
+                    # consecutive where no segment lies between them: fold-back only
+                    for lo, hi in where(name, lambda segs, i=i, j=j: i in segs and j in segs
+                                        and not any(i < m < j for m in segs)):
+                        t0, t1 = (f.omega * float(np.sum(d[w][i + 1:j + 1])) for w in ("va", "vb"))
+                        s = _odd_pi_between(t0 + lo * (t1 - t0), t0 + hi * (t1 - t0))
                         if s is not None:
+                            s = lo + s * (hi - lo)
                             v = self._refute(a, b, s, f"{label} fold back (a turn of pi)")
                             if v is not None:
                                 return v
                             return Verdict(False, reason=f"{label}: a turn of pi on the stage, not decided")
+                    dom = where(name, lambda segs, i=i, j=j: i in segs and j in segs and any(i < m < j for m in segs))
+                    if not dom:
                         continue
-                    it = _Item("self", (name, i), (name, j), float(d["speed"][i + 1] + d["speed"][j + 1]), label)
+                    it = _Item("self", (name, i), (name, j), float(d["speed"][i + 1] + d["speed"][j + 1]), label, dom)
+                    if self._apart_by_middle(d, i, j, dom):
+                        continue
                     if d["static"][i] and d["static"][j] and d["du"][i] * d["du"][j] >= 0:
-                        exact.append((it, 1.0 if (d["du"][i] + d["du"][j]) >= 0 else 0.0))
+                        exact.append((it, dom[-1][1] if (d["du"][i] + d["du"][j]) >= 0 else dom[0][0]))
                     else:
                         items.append(it)
         for fa, fb in self.coplanar:
@@ -254,10 +321,14 @@ class Motion:
                             v = self._refute(a, b, s, f"{label} leave their shared base in one direction")
                             return v or Verdict(False, reason=f"{label}: overlapping at the shared base, not decided")
                         continue
+                    dom = _intersect(where(fa.name, lambda segs, i=i: i in segs),
+                                     where(fb.name, lambda segs, j=j: j in segs))
+                    if not dom:
+                        continue
                     it = _Item("cross", (fa.name, i), (fb.name, j),
-                               float(da["speed"][i + 1] + db["speed"][j + 1]), label)
+                               float(da["speed"][i + 1] + db["speed"][j + 1]), label, dom)
                     if da["static"][i] and db["static"][j] and da["du"][i] * db["du"][j] >= 0:
-                        exact.append((it, 1.0 if (da["du"][i] + db["du"][j]) >= 0 else 0.0))
+                        exact.append((it, dom[-1][1] if (da["du"][i] + db["du"][j]) >= 0 else dom[0][0]))
                     else:
                         items.append(it)
         pieces = 0
@@ -273,16 +344,18 @@ class Motion:
             return Verdict(True, pieces=1)
         # a coarse look first: most stages that break a rule do so at one of a few samples
         samples = np.linspace(0.0, 1.0, SAMPLES)
-        g = self._margins(a, b, samples, items)
+        g = np.where(_covers(items, samples, samples), self._margins(a, b, samples, items), np.inf)
         for it, col in np.argwhere(g < 0)[:4]:
             v = self._refute(a, b, float(samples[col]), items[int(it)].label)
             if v is not None:
                 return v
         lips = np.array([it.lip for it in items])
-        # intervals: (s0, s1) and the open items of each
-        lo = np.array([0.0])
-        hi = np.array([1.0])
-        open_ = np.ones((1, len(items)), dtype=bool)
+        # intervals: (s0, s1), cut where any rule starts or stops applying, and the open items of each
+        edges = np.array(sorted(cuts))
+        lo, hi = edges[:-1], edges[1:]
+        open_ = _covers(items, lo, hi).T
+        keep = open_.any(axis=1)
+        lo, hi, open_ = lo[keep], hi[keep], open_[keep]
         while lo.size:
             if deadline is not None and time.monotonic() > deadline:
                 return Verdict(False, reason="the approach time limit stopped the certification", pieces=pieces)
@@ -317,18 +390,55 @@ class Motion:
             open_ = np.concatenate([open_, so, so])
         return Verdict(True, pieces=pieces)
 
+    def _apart_by_middle(self, d: dict[str, Any], i: int, j: int, dom: list[tuple[float, float]]) -> bool:
+        """Phalanges ``i < j`` of one finger provably never meet on ``dom`` (exact): the only
+        phalanx between them that extends on the stage is one ``m`` (so ``i`` ends where ``m``
+        starts and ``j`` starts where ``m`` ends), a segment on ``dom``, and neither turn, from
+        ``i`` to ``m`` nor from ``m`` to ``j``, exceeds a right angle anywhere on ``dom``. Then
+        ``i`` lies in the half-plane behind ``m``'s start and ``j`` in the one beyond its end
+        (normal ``m``'s direction), so they are at least ``|m| >= eps`` apart: the case where a
+        phalanx grows out between two segments (at the instant it reaches the meet distance the
+        two are exactly that far apart, which no subdivision decides)."""
+        between = [m for m in range(i + 1, j) if max(d["ua"][m], d["ub"][m]) > 0]
+        if len(between) != 1:
+            return False
+        m = between[0]
+        lo, hi = dom[0][0], dom[-1][1]
+        f = d["f"]
+        for a0, a1 in ((i + 1, m + 1), (m + 1, j + 1)):
+            t0, t1 = (f.omega * float(np.sum(d[w][a0:a1])) for w in ("va", "vb"))
+            ta, tb = sorted((t0 + lo * (t1 - t0), t0 + hi * (t1 - t0)))
+            n = round(0.5 * (ta + tb) / (2 * math.pi))
+            if ta < 2 * math.pi * n - 0.5 * math.pi or tb > 2 * math.pi * n + 0.5 * math.pi:
+                return False
+        return True
+
     def _swept_clear(self, a: State, b: State, f: Any, k: int) -> bool:
-        """Whether phalanx ``k`` stays clear of the disc on the whole stage, exactly, when no
+        """Whether phalanx ``k`` stays clear of the object on the whole stage, exactly, when no
         direction up to it turns: its ends then move linearly in ``s``, so every position lies in
-        the convex hull of its first and last segments; the disc's inside distance is largest
-        at the hull's point nearest the centre, on its boundary (an edge among the six pairs of
-        the four ends) when the centre is outside it."""
+        the convex hull of its first and last segments. When every phalanx before it that
+        extends on the stage points its way, the hull is a segment of its line and a position's
+        depth (its deepest point's) is at most the hull's: any section. Else, for a disc, the
+        inside distance is largest at the hull's point nearest the centre, on its boundary (an
+        edge among the six pairs of the four ends) when the centre is outside it."""
         ends = junctions_batch(f, np.array([a[f.name][0], b[f.name][0]], dtype=float),
                                np.array([a[f.name][1], b[f.name][1]], dtype=float))
         pts = [ends[0, k], ends[0, k + 1], ends[1, k], ends[1, k + 1]]
+        m = np.cumsum(np.asarray(a[f.name][1], dtype=float))  # the turns (constant on the stage)
+        umax = np.maximum(np.asarray(a[f.name][0], dtype=float), np.asarray(b[f.name][0], dtype=float))
+        turns = (m[k] - m[:k][umax[:k] > 0]) * f.omega / (2 * math.pi)
+        if np.all(np.abs(turns - np.round(turns)) <= 1e-12):
+            d = pts[1] - pts[0] if abs(pts[1] - pts[0]) > 0 else pts[3] - pts[2]
+            if abs(d) == 0:
+                return True  # no segment on the stage's ends: nothing sweeps
+            t = [((p - pts[0]) * d.conjugate()).real for p in pts]
+            lo, hi = pts[int(np.argmin(t))], pts[int(np.argmax(t))]
+            return bool(self.section.depth(np.array([lo]), np.array([hi]))[0] <= self.tol)
+        if not self.round:
+            return False
         c = self.section.center
-        for i, j, m in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
-            if _in_triangle(c, pts[i], pts[j], pts[m]):
+        for i, j, q in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
+            if _in_triangle(c, pts[i], pts[j], pts[q]):
                 return False
         pa = np.array([pts[i] for i in (0, 0, 0, 1, 1, 2)])
         pb = np.array([pts[j] for j in (1, 2, 3, 2, 3, 3)])

@@ -211,3 +211,54 @@ def test_shared_base_first_segments_at_an_acute_angle_do_not_cross():
     same = {"a": ((1,), (0,)), "b": ((1,), (0,))}
     data["hand"]["fingers"][1]["heading"] = 0.0
     assert Motion(parse_problem(data)).invalid(same) is not None  # one direction: they overlap
+
+
+# ----------------------------------------------------------------------------------------------
+# phalanges that become segments on a stage (the rules apply only where they are segments)
+
+def _stage_of(data: dict, a: dict, b: dict):
+    return Motion(parse_problem(data)).stage(a, b)
+
+
+def test_two_phalanges_growing_behind_a_segment_are_certified():
+    """Phalanges 2 and 3 grow out behind phalanx 1: while 2 is shorter than the meet distance it
+    is no segment and 1 and 3 are consecutive (fold-back only); once it is one, 1 and 3 are at
+    least its length apart (both turns below a right angle). The stage was left undecided at
+    s = 3.6e-15, where the distance rule was applied to a pair it does not apply to."""
+    data = problems.load("primary_2pi3_rho2")
+    a = {"index": ((1, 0, 0, 0), (1, 0, 0, 0))}
+    b = {"index": ((1, 1, 1, 0), (1, 1, 1, 0))}
+    verdict = _stage_of(data, a, b)
+    assert verdict.certified, verdict
+    motion = Motion(parse_problem(data))
+    eps = motion.eps["index"]
+    lengths = motion.lengths["index"]
+    for s in (0.5 * eps / lengths[1], eps / lengths[2], 2 * eps / lengths[2]):  # around the instants
+        assert motion.invalid(motion.state_at(a, b, s)) is None
+
+
+def test_a_phalanx_growing_between_two_segments_at_an_obtuse_turn_is_refuted():
+    """Phalanx 2 grows out between 1 and 3 (consecutive until then), turned 3 pi / 4 from 1: while
+    it is shorter than eps / sin(pi / 4) its end, where 3 starts, is closer than eps to 1 (a
+    self-intersection by the verifier's rule on an interval of about 1e-12 in s)."""
+    data = _one_finger({"name": "f", "rho": 2.0, "omega": 3 * math.pi / 4, "phalanges": 3})
+    a, b = {"f": ((1, 0, 1), (0, 1, 0))}, {"f": ((1, 1, 1), (0, 1, 0))}
+    motion = Motion(parse_problem(data))
+    assert motion.invalid(a) is None and motion.invalid(b) is None
+    verdict = motion.stage(a, b)
+    assert verdict.refuted and verdict.at < 1e-10, verdict
+    assert "phalanges 1 and 3" in motion.invalid(motion.state_at(a, b, verdict.at))
+    # at a right angle or less, the same growth is certified (exactly: the two half-planes)
+    data["hand"]["fingers"][0]["omega"] = math.pi / 2
+    assert _stage_of(data, a, b).certified
+
+
+def test_a_flush_phalanx_sliding_along_a_polygon_edge_is_certified_exactly():
+    """card_outline_pinch in one stage: the thumb's third phalanx slides along the card's edge,
+    flush (its clearance 0 on a whole range, which subdivision never decides): every phalanx
+    before it points its way, so its positions cover one segment of its line, whose depth bounds
+    theirs."""
+    data = problems.load("card_outline_pinch")
+    res = plan(data, approach=True)
+    info = res.grasps[0].approach_info
+    assert info["certified"] and info["stages"] == 1 and info["minimal"], info
