@@ -13,7 +13,15 @@ from fastapi.testclient import TestClient
 
 import problems
 from api.app import create_app
-from planner.approach import Motion, certify_schedule, plan_approach, prefix_schedule, rest
+from planner.approach import (
+    Motion,
+    StageTest,
+    certify_schedule,
+    finger_lower_bound,
+    plan_approach,
+    prefix_schedule,
+    rest,
+)
 from planner.instances import single_finger
 from planner.plan import plan
 from planner.schema import parse_problem
@@ -40,11 +48,12 @@ def _spec(grasp: dict, approach: list | None) -> dict:
 @pytest.mark.parametrize("name", problems.names())
 def test_bundled_problems_get_certified_schedules(name):
     data = problems.load(name)
-    res = plan(data, approach=True)
-    for g in res.grasps:
+    res = plan(data, approach=True, approach_time_limit=30)  # no deadline in the way of the proofs
+    for i, g in enumerate(res.grasps):
         info = g.approach_info
         assert info["certified"] and g.approach, info
         assert info["stages"] == len(g.approach) <= info["prefix_stages"]
+        assert info["minimal"], (i, info)  # issue 21: minimality proven on the bundled problems
         d = g.to_dict()
         # every control changes exactly once: the fewest moves there are
         assert info["moves"] == sum(int(x != 0) for f in d["fingers"] for x in f["u"] + f["v"])
@@ -262,3 +271,83 @@ def test_a_flush_phalanx_sliding_along_a_polygon_edge_is_certified_exactly():
     res = plan(data, approach=True)
     info = res.grasps[0].approach_info
     assert info["certified"] and info["stages"] == 1 and info["minimal"], info
+
+
+# ----------------------------------------------------------------------------------------------
+# the search over binary stage ends: exact refutations, lower bounds, shorter schedules
+
+def _small_finger() -> dict:
+    """A three-phalanx finger (64 binary states) next to a circle that many of them cut."""
+    return {"name": "small", "hand": {"fingers": [{"name": "f", "rho": 1.6, "omega": 2 * math.pi / 3, "phalanges": 3}]},
+            "object": {"shape": "circle", "center": [0.55, 0.35], "radius": 0.3}, "options": {"time_limit": 5}}
+
+
+def _all_states(k: int) -> tuple[np.ndarray, np.ndarray]:
+    bits = ((np.arange(4 ** k)[:, None] >> np.arange(2 * k - 1, -1, -1)[None, :]) & 1).astype(float)
+    return bits[:, :k], bits[:, k:]
+
+
+def test_every_stage_the_search_refutes_is_refuted_by_the_certifier():
+    """The search's refutations (samples, and the instants no sample meets: a fold-back, a
+    phalanx growing out between two segments at an obtuse turn) are exact: the certifier never
+    certifies such a stage, and refutes each (a cross-check that found the certifier skipping a
+    rule on the part of a stage where a growing middle phalanx is not yet proven apart)."""
+    problem = parse_problem(_small_finger())
+    motion = Motion(problem)
+    test = StageTest(motion, problem.hand.fingers[0])
+    U, V = _all_states(3)
+    ia, ib = (t.ravel() for t in np.meshgrid(np.arange(64), np.arange(64), indexing="ij"))
+    refuted = test.refuted(U[ia], V[ia], U[ib], V[ib])
+    assert 300 < refuted.sum() < 4096 - 300
+    valid = [motion.invalid({"f": (tuple(U[i]), tuple(V[i]))}) is None for i in range(64)]
+    checked = 0
+    for a, b in zip(ia[refuted], ib[refuted], strict=True):
+        if not valid[a] or a == b:
+            continue
+        A = {"f": (tuple(int(x) for x in U[a]), tuple(int(x) for x in V[a]))}
+        B = {"f": (tuple(int(x) for x in U[b]), tuple(int(x) for x in V[b]))}
+        if motion.invalid(B) is None:
+            verdict = motion.stage(A, B)
+            assert verdict.refuted, (A, B, verdict)
+            checked += 1
+    assert checked > 100
+
+
+def test_the_lower_bound_is_the_distance_in_the_graph_of_stages_not_refuted():
+    """finger_lower_bound met in the middle equals the breadth-first distance (capped at 3)
+    from rest in the graph of every stage between binary states that the search does not refute,
+    for every goal of the three-phalanx finger: a bound over every schedule, undecided stages
+    counted as possible."""
+    problem = parse_problem(_small_finger())
+    motion = Motion(problem)
+    test = StageTest(motion, problem.hand.fingers[0])
+    U, V = _all_states(3)
+    ia, ib = (t.ravel() for t in np.meshgrid(np.arange(64), np.arange(64), indexing="ij"))
+    edge = ~test.refuted(U[ia], V[ia], U[ib], V[ib]).reshape(64, 64)
+    dist = np.full(64, 99)
+    dist[0] = 0
+    frontier = [0]
+    for d in range(1, 4):
+        frontier = [b for a in frontier for b in np.flatnonzero(edge[a]) if dist[b] > d]
+        dist[frontier] = d
+    bounds = {}
+    for g in range(1, 64):
+        if motion.invalid({"f": (tuple(U[g]), tuple(V[g]))}) is not None:
+            continue
+        lb = finger_lower_bound(test, (tuple(U[g]), tuple(V[g])), 3)
+        bounds[lb] = bounds.get(lb, 0) + 1
+        assert lb == min(3, dist[g]) or (U[g].sum() == 0 and lb == 0), (g, lb, dist[g])
+    assert set(bounds) >= {1, 2}
+
+
+@pytest.mark.parametrize("name", ["selfsimilar_depth2", "cylinder_five_fingers", "hexagon_five_fingers"])
+def test_the_search_finds_shorter_schedules_and_proves_them_minimal(name):
+    """Schedules the candidates left at 5-6 stages: the search over binary stage ends finds 2-3
+    (each control moving once), certified, and proves no schedule has fewer stages."""
+    data = problems.load(name)
+    res = plan(data, approach=True, approach_time_limit=30)
+    g = res.grasps[0]
+    info = g.approach_info
+    assert info["certified"] and info["minimal"] and info["stages"] <= 3, info
+    rep = verify(data, _spec(g.to_dict(), g.approach))
+    assert rep.valid and rep.approach["certified"], rep.approach

@@ -115,25 +115,37 @@ def self_intersections(finger: Finger, u: Sequence[int], v: Sequence[int]) -> li
 
 
 def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:
-    """Vectorised :func:`self_intersections`: a boolean per pattern, U and V of shape (N, K)."""
+    """Vectorised :func:`self_intersections`: a boolean per pattern, U and V of shape (N, K)
+    (every nonzero ``u`` taken for a segment: binary patterns, or real ones whose nonzero
+    lengths are all at least the meet distance). Per pair of phalanges only the rows where both
+    are segments and nothing met yet are decided; of a non-consecutive pair only those whose
+    bounding boxes come within ``eps`` (farther cannot meet)."""
     U = np.asarray(U)
     V = np.asarray(V)
     n, k = U.shape
     out = np.zeros(n, dtype=bool)
     eps = meet_eps(finger)
     for start in range(0, n, chunk):
-        u = U[start : start + chunk].astype(bool)
+        u = U[start : start + chunk] != 0
         x = junctions_batch(finger, U[start : start + chunk], V[start : start + chunk])
         count = np.cumsum(u, axis=1)  # extended phalanges among 1..k
         hit = np.zeros(len(u), dtype=bool)
+        lo_x, hi_x = np.minimum(x[:, :-1].real, x[:, 1:].real), np.maximum(x[:, :-1].real, x[:, 1:].real)
+        lo_y, hi_y = np.minimum(x[:, :-1].imag, x[:, 1:].imag), np.maximum(x[:, :-1].imag, x[:, 1:].imag)
         for i in range(k):
             for j in range(i + 1, k):
-                both = u[:, i] & u[:, j]
-                if not both.any():
+                rows = np.flatnonzero(u[:, i] & u[:, j] & ~hit)
+                if rows.size == 0:
                     continue
-                consecutive = (count[:, j - 1] - count[:, i]) == 0
-                a, b, c, d = x[:, i], x[:, i + 1], x[:, j], x[:, j + 1]
-                hit |= both & np.where(consecutive, folds_back(a, b, c, d), meets(a, b, c, d, eps))
+                consecutive = (count[rows, j - 1] - count[rows, i]) == 0
+                r = rows[consecutive]
+                if r.size:
+                    hit[r] = folds_back(x[r, i], x[r, i + 1], x[r, j], x[r, j + 1])
+                r = rows[~consecutive]
+                r = r[(np.maximum(lo_x[r, i], lo_x[r, j]) <= np.minimum(hi_x[r, i], hi_x[r, j]) + eps)
+                      & (np.maximum(lo_y[r, i], lo_y[r, j]) <= np.minimum(hi_y[r, i], hi_y[r, j]) + eps)]
+                if r.size:
+                    hit[r] = meets(x[r, i], x[r, i + 1], x[r, j], x[r, j + 1], eps)
         out[start : start + chunk] = hit
     return out
 
