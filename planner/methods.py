@@ -137,7 +137,7 @@ METHODS: tuple[MethodInfo, ...] = (
                "continuous fingers: IPOPT (casadi) on the real controls, started from the best binary grasps "
                "and near grasps; local, never a proof",
                proves_infeasibility=False, exact=False,
-               objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_QUALITY), sections=("disc",),
+               objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_QUALITY),
                controls=("binary", "continuous")),
 )
 

@@ -154,7 +154,8 @@ def _valid_round_trip(problem: dict, result) -> None:
     """Every returned grasp, as the result's JSON gives it, passes the verifier on its own."""
     for g in result.grasps:
         d = g.to_dict()
-        spec = {"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha", "tangential")} for f in d["fingers"]]}
+        spec = {"fingers": [{k: f[k] for k in ("name", "u", "v", "alpha", "tangential", "ends") if k in f}
+                            for f in d["fingers"]]}
         assert verify(problem, spec).valid
 
 
@@ -231,13 +232,42 @@ def test_continuous_max_quality_with_friction_and_loads_is_verified(name):
 
 def test_continuous_refuses_what_it_does_not_plan():
     square = _continuous(problems.load("square_flush"))
-    square["options"]["method"] = "continuous"
+    square["options"].update(method="continuous", objective="max_margin")
     with pytest.raises(ValidationError) as caught:
         Problem.model_validate(square)
-    assert "options.method" in str(caught.value) and "polygon" in str(caught.value)
+    assert "options.method" in str(caught.value) and "max_margin" in str(caught.value)
     with pytest.raises(ValueError) as refused:
         plan({**square, "options": {**square["options"], "method": "auto"}})
     assert "options.method" in str(refused.value)
+
+
+@pytest.mark.parametrize("name", ["square_flush", "triangle_flush", "ellipse_two_fingers", "card_outline_pinch"])
+def test_continuous_plans_polygons_and_ellipses(name):
+    """Convex objects (SPEC 9): the program's contacts on an ellipse (its line supporting the
+    ellipse, the support point's foot on the segment) and on a polygon (the start's support
+    vertices on the line, a flush phalanx's two ends), its other phalanges behind a separating
+    line; every grasp verified, never worse than its binary start."""
+    problem = _continuous(problems.load(name))
+    for objective in ("feasible", "max_quality", "min_phalanges"):
+        res = plan(problem, objective=objective, time_limit=8)
+        assert res.grasps and res.method == "continuous", (objective, res.status, res.message)
+        for g in res.grasps:
+            assert g.to_dict()["start"]["epsilon_l1_gain"] >= 0.0
+        _valid_round_trip(problem, res)
+
+
+@pytest.mark.parametrize("name", ["shapeN-1-ellipse-3x3-mu0.50-load", "shapeN-6-polygon-3x3"])
+def test_continuous_max_quality_gains_on_an_ellipse_and_a_polygon(name):
+    """Three continuous fingers on an ellipse (friction, a load) and on a polygon: the program
+    raises epsilon_l1 over the binary grasp it started from (measured: +0.11 and +0.058)."""
+    from planner.instances import shape_multi_finger
+
+    data = next(d for d in shape_multi_finger(count=8, seed=0) if d["name"] == name)
+    problem = _continuous(data)
+    res = plan(problem, objective="max_quality", time_limit=10)
+    g = res.grasps[0].to_dict()
+    assert g["start"]["source"] == "binary" and g["start"]["epsilon_l1_gain"] > 0.01, g["start"]
+    _valid_round_trip(problem, res)
 
 
 def test_continuous_plans_over_http():

@@ -22,6 +22,12 @@ The program, per start (which phalanges touch, and on which side, is the start's
   conditions that holds best at the start (its line at distance ``>= r`` on its side; or the
   centre behind its start and the start outside; or beyond its end and the end outside), so a
   phalanx that grows from nothing is covered too;
+* on an ellipse or a polygon (:class:`_Support`): a contact phalanx's line supports the section
+  (an ellipse's support point with its foot on the segment; a polygon's support vertices of the
+  start on the line, the other vertices on the object's side, a flush phalanx's two contact
+  points at the vertices or the segment's ends), and every other phalanx of a continuous finger
+  behind the separating line that clears it most at the start (its own line, or a fixed
+  supporting line of the section with both its ends beyond);
 * the cones (``|beta| <= mu alpha``, ``beta^2 + gamma^2 <= mu^2 alpha^2``), the balance of forces
   and moments with the load (the rows that the contact model makes non-trivial), ``sum alpha >= 1``
   without a load;
@@ -53,7 +59,7 @@ import numpy as np
 from ..catalog import TOL as CATALOG_TOL
 from ..contact import contact_candidates, solve_forces, wrench_rows
 from ..instances import with_controls
-from ..kinematics import phalanx_lengths
+from ..kinematics import junctions, phalanx_directions, phalanx_lengths
 from ..methods import Objective, method_info
 from ..quality import CONE_EDGES, subspace
 from ..result import Candidate, candidate_with_forces
@@ -109,9 +115,9 @@ class Start:
         nearest to touching (the distance of their line from ``r``, plus how far the foot is off
         the segment), on the side the centre lies; a fourth contact is how a three-contact
         grasp's epsilon_l1 rises."""
-        from ..kinematics import junctions, phalanx_directions
-
-        c, r = problem.object.section.center, float(problem.object.section.radius)
+        sec = problem.object.section
+        c = sec.center
+        sup = None if sec.round else _Support(sec)
         taken = {(n, k) for n, k, _s in self.contacts}
         near = []
         for f in problem.hand.fingers:
@@ -126,9 +132,17 @@ class Start:
                     continue
                 w = c - x[k]
                 cr = d[k].real * w.imag - d[k].imag * w.real
-                t = d[k].real * w.real + d[k].imag * w.imag
-                off = abs(abs(cr) - r) + max(0.0, -t) + max(0.0, t - lengths[k])
-                near.append((off, f.name, k, 1.0 if cr >= 0 else -1.0))
+                side = 1.0 if cr >= 0 else -1.0
+                if sup is None:
+                    t = d[k].real * w.real + d[k].imag * w.imag
+                    off = abs(abs(cr) - float(sec.radius)) + max(0.0, -t) + max(0.0, t - lengths[k])
+                else:  # the line's gap to the object, and how far its support point's foot is off
+                    n = side * 1j * d[k]
+                    gap = abs(sup.low(n) - (n.conjugate() * x[k]).real)
+                    q = sup.point(n) if sup.kind == "ellipse" else sup.v[sup.support_set(n, 0.0)[0]]
+                    t = float(((q - x[k]) * np.conjugate(d[k])).real)
+                    off = gap + max(0.0, -t) + max(0.0, t - lengths[k] * float(u[k]))
+                near.append((off, f.name, k, side))
         near.sort()
         return [replace(self, contacts=self.contacts + ((n, k, side),))
                 for _off, n, k, side in near[:count]]
@@ -170,6 +184,68 @@ def directions(d: int) -> np.ndarray:
     return w / np.linalg.norm(w, axis=1, keepdims=True)
 
 
+
+class _Support:
+    """The object's section as the program sees it beyond the disc (docs/conventions.md,
+    convex objects): ``low(n)``, the smallest ``n . x`` over the section (a contact phalanx's
+    line with force normal ``n`` through ``p`` has ``n . p = low(n)``), its support point(s), and
+    the separating lines of a non-contact phalanx, numerically (at a start) and symbolically."""
+
+    def __init__(self, section: Any) -> None:
+        self.sec = section
+        self.kind = section.kind
+        if self.kind == "ellipse":
+            rot = np.array([[section.rot.real, -section.rot.imag], [section.rot.imag, section.rot.real]])
+            self.M = rot @ np.diag([section.a ** 2, section.b ** 2]) @ rot.T
+        else:
+            self.v = np.asarray(section.vertices)
+            self.outward = np.asarray(section.outward)
+            self.offset = np.asarray(section.offset, dtype=float)
+        self.c = complex(section.center)
+
+    # -- numbers, at a start ---------------------------------------------------------------
+    def low(self, n: complex) -> float:
+        if self.kind == "ellipse":
+            q = math.sqrt(max(self._quad(n.real, n.imag), 0.0))
+            return (n.conjugate() * self.c).real - q
+        return float(np.min((n.conjugate() * self.v).real))
+
+    def support_set(self, n: complex, band: float) -> list[int]:
+        """Polygon: the vertices within ``band`` of the support value in direction ``n``."""
+        vals = (n.conjugate() * self.v).real
+        return [int(i) for i in np.flatnonzero(vals <= vals.min() + band)]
+
+    def point(self, n: complex) -> complex:
+        """The support point (ellipse): where ``n . x`` is smallest."""
+        mn = self.M @ np.array([n.real, n.imag])
+        q = math.sqrt(max(float(np.array([n.real, n.imag]) @ mn), 1e-300))
+        return self.c - complex(mn[0], mn[1]) / q
+
+    def _quad(self, x: float, y: float) -> float:
+        return float(self.M[0, 0] * x * x + 2 * self.M[0, 1] * x * y + self.M[1, 1] * y * y)
+
+    def separators(self) -> list[complex]:
+        """Fixed unit normals ``w`` of the object's supporting lines tried as separators of a
+        segment (beyond the line ``w . x = high(w)``): a polygon's edges (with the segment's own
+        line, every separating axis of a segment and a convex polygon), 32 directions for an
+        ellipse."""
+        if self.kind == "ellipse":
+            return [complex(math.cos(t), math.sin(t)) for t in np.linspace(0, 2 * math.pi, 32, endpoint=False)]
+        return [complex(w) for w in self.outward]
+
+    def high(self, w: complex) -> float:
+        """The largest ``w . x`` over the section."""
+        return -self.low(-w)
+
+    # -- symbols ---------------------------------------------------------------------------
+    def low_sx(self, ca: Any, nx: Any, ny: Any) -> tuple[Any, list[tuple[Any, Any]] | None]:
+        """Ellipse: ``low(n)`` and its support point, symbolically."""
+        m = self.M
+        q = ca.sqrt(m[0, 0] * nx * nx + 2 * m[0, 1] * nx * ny + m[1, 1] * ny * ny)
+        px = self.c.real - (m[0, 0] * nx + m[0, 1] * ny) / q
+        py = self.c.imag - (m[0, 1] * nx + m[1, 1] * ny) / q
+        return nx * self.c.real + ny * self.c.imag - q, [(px, py)]
+
 class _Program:
     """The symbolic program of one start (see the module docstring)."""
 
@@ -180,7 +256,9 @@ class _Program:
         self.problem = problem
         obj = problem.object
         sec = obj.section
-        cx, cy, r = float(sec.center.real), float(sec.center.imag), float(sec.radius)
+        cx, cy = float(sec.center.real), float(sec.center.imag)
+        r = float(sec.radius) if sec.round else 0.0
+        support = None if sec.round else _Support(sec)
         c3 = np.array(obj.center_3d, dtype=float)
         size = float(obj.size)
         self.syms: list[Any] = []
@@ -211,6 +289,9 @@ class _Program:
             px, py = ca.SX(float(f.base[0])), ca.SX(float(f.base[1]))
             m = ca.SX(0)
             mu = problem.friction_of(f)
+            if support is not None:  # the start's chain, to choose each phalanx's conditions
+                x_start = junctions(f, u0, v0)
+                d_start = phalanx_directions(f, v0)
             for k in range(f.phalanges):
                 if free:
                     uix.append(len(self.syms))
@@ -231,34 +312,45 @@ class _Program:
                 cr = dx * wy - dy * wx
                 side = contacts.get((f.name, k))
                 if side is not None:
-                    if free:
-                        self._cons(cr - side * r, 0.0, 0.0)
-                        self._cons(t, 0.0, math.inf)
-                        self._cons(length - t, 0.0, math.inf)
                     nx, ny = -side * dy, side * dx
+                    if support is None:
+                        if free:
+                            self._cons(cr - side * r, 0.0, 0.0)
+                            self._cons(t, 0.0, math.inf)
+                            self._cons(length - t, 0.0, math.inf)
+                        points = [(cx - r * nx, cy - r * ny)]
+                    else:
+                        points = self._touch(support, free, px, py, dx, dy, nx, ny, length, x_start[k], d_start[k],
+                                             side, float(lengths[k]) * float(u0[k]), problem.tol)
                     tx, ty = -ny, nx
-                    arm = [-r * nx, -r * ny, ca.SX(float(f.plane_z) - c3[2])]
-                    a = self._var(f"a_{f.name}_{k}", start.alphas.get((f.name, k), 0.5), 0.0, 1.0)
-                    alpha_sum = alpha_sum + a
-                    fvec = [a * nx, a * ny, ca.SX(0)]
-                    if mu > 0:
-                        b = self._var(f"b_{f.name}_{k}", 0.0, -mu, mu)
-                        fvec = [fvec[0] + b * tx, fvec[1] + b * ty, fvec[2]]
-                        if obj.extruded:
-                            gz = self._var(f"g_{f.name}_{k}", 0.0, -mu, mu)
-                            fvec[2] = gz
-                            self._cons(b * b + gz * gz - mu * mu * a * a, -math.inf, 0.0)
-                        else:
-                            self._cons(b - mu * a, -math.inf, 0.0)
-                            self._cons(b + mu * a, 0.0, math.inf)
-                    mvec = _cross(arm, fvec)
-                    force = [force[i] + fvec[i] for i in range(3)]
-                    moment = [moment[i] + mvec[i] for i in range(3)]
-                    for pf in _primitive_forces(mu, obj.extruded, (nx, ny), (tx, ty)):
-                        pm = _cross(arm, pf)
-                        self.primitives.append(ca.vertcat(*pf, *(q / size for q in pm)))
-                elif free:
+                    for e, (qx, qy) in enumerate(points):
+                        arm = [qx - c3[0], qy - c3[1], ca.SX(float(f.plane_z) - c3[2])]
+                        key = f"{f.name}_{k}" + (f"_{e}" if len(points) > 1 else "")
+                        a0 = start.alphas.get((f.name, k), 0.5) / len(points)
+                        a = self._var(f"a_{key}", a0, 0.0, 1.0)
+                        alpha_sum = alpha_sum + a
+                        fvec = [a * nx, a * ny, ca.SX(0)]
+                        if mu > 0:
+                            b = self._var(f"b_{key}", 0.0, -mu, mu)
+                            fvec = [fvec[0] + b * tx, fvec[1] + b * ty, fvec[2]]
+                            if obj.extruded:
+                                gz = self._var(f"g_{key}", 0.0, -mu, mu)
+                                fvec[2] = gz
+                                self._cons(b * b + gz * gz - mu * mu * a * a, -math.inf, 0.0)
+                            else:
+                                self._cons(b - mu * a, -math.inf, 0.0)
+                                self._cons(b + mu * a, 0.0, math.inf)
+                        mvec = _cross(arm, fvec)
+                        force = [force[i] + fvec[i] for i in range(3)]
+                        moment = [moment[i] + mvec[i] for i in range(3)]
+                        for pf in _primitive_forces(mu, obj.extruded, (nx, ny), (tx, ty)):
+                            pm = _cross(arm, pf)
+                            self.primitives.append(ca.vertcat(*pf, *(q / size for q in pm)))
+                elif free and support is None:
                     pending.append((t, cr, length, wx, wy, dx, dy))
+                elif free:
+                    self._apart(support, px, py, dx, dy, length, x_start[k], d_start[k],
+                                float(lengths[k]) * float(u0[k]))
                 px = px + length * dx
                 py = py + length * dy
             self.control_index[f.name] = (uix, vix)
@@ -277,6 +369,80 @@ class _Program:
         if not problem.has_load:
             self._cons(alpha_sum, 1.0, math.inf)
         self.n_base = len(self.g)
+
+    def _touch(self, sup: _Support, free: bool, px: Any, py: Any, dx: Any, dy: Any, nx: Any, ny: Any, length: Any,
+               p0: complex, d0: complex, side: float, l0: float, tol: float) -> list[tuple[Any, Any]]:
+        """A contact phalanx on an ellipse or a polygon (force normal ``n = side perp(d)``, its
+        start ``p``; at the program's start ``p0``, ``d0``, length ``l0``): the points where its
+        forces act, and, for a continuous finger, the constraints that keep the start's contact.
+        Ellipse: the line supports the ellipse (``n . p = low(n)``) and the support point's foot
+        lies on the segment. Polygon: the start's support vertices (one: a point contact; two:
+        the phalanx flush with an edge) lie on the line and every other vertex on the object's
+        side; a vertex whose foot is on the segment at the start is a contact point, else the
+        segment's end beyond which it lies (the ends of a line contact clipped to the segment),
+        the vertex kept beyond that end."""
+        ca = self.ca
+        if sup.kind == "ellipse":
+            low, points = sup.low_sx(ca, nx, ny)
+            if free:
+                qx, qy = points[0]
+                t = dx * (qx - px) + dy * (qy - py)
+                self._cons(nx * px + ny * py - low, 0.0, 0.0)
+                self._cons(t, 0.0, math.inf)
+                self._cons(length - t, 0.0, math.inf)
+            return points
+        on = sup.support_set(side * 1j * d0, 2 * tol)
+        points = []
+        for j, vj in enumerate(sup.v):
+            vx, vy = float(vj.real), float(vj.imag)
+            if free:  # on the line for a support vertex, on the object's side for the others
+                self._cons(nx * (vx - px) + ny * (vy - py), 0.0, 0.0 if j in on else math.inf)
+            if j not in on:
+                continue
+            t = dx * (vx - px) + dy * (vy - py)
+            foot = float(((vj - p0) * np.conjugate(d0)).real)
+            if len(on) == 1 or 0.0 <= foot <= l0:
+                if free:
+                    self._cons(t, 0.0, math.inf)
+                    self._cons(length - t, 0.0, math.inf)
+                points.append((ca.SX(vx), ca.SX(vy)))
+            elif foot < 0.0:
+                if free:
+                    self._cons(t, -math.inf, 0.0)
+                points.append((px, py))
+            else:
+                if free:
+                    self._cons(t - length, 0.0, math.inf)
+                points.append((px + length * dx, py + length * dy))
+        return points
+
+    def _apart(self, sup: _Support, px: Any, py: Any, dx: Any, dy: Any, length: Any, p0: complex, d0: complex,
+               l0: float) -> None:
+        """A non-contact phalanx of a continuous finger kept clear of an ellipse or a polygon by
+        the separating line that clears it most at the start: its own line (the object on the
+        side of its centre) or a fixed supporting line of the object (normal ``w``: both ends
+        beyond it)."""
+        ca = self.ca
+        q0 = p0 + l0 * d0
+        sigma = 1.0 if ((sup.c - p0) * np.conjugate(d0)).imag >= 0 else -1.0
+        n0 = sigma * 1j * d0
+        best, how = sup.low(n0) - (n0.conjugate() * p0).real, None
+        for w in sup.separators():
+            margin = min((w.conjugate() * p0).real, (w.conjugate() * q0).real) - sup.high(w)
+            if margin > best:
+                best, how = margin, w
+        if how is None:
+            nx, ny = -sigma * dy, sigma * dx
+            if sup.kind == "ellipse":
+                low, _pts = sup.low_sx(ca, nx, ny)
+                self._cons(low - (nx * px + ny * py), 0.0, math.inf)
+            else:
+                for vj in sup.v:
+                    self._cons(nx * (float(vj.real) - px) + ny * (float(vj.imag) - py), 0.0, math.inf)
+            return
+        w, h = how, sup.high(how)
+        self._cons(w.real * px + w.imag * py - h, 0.0, math.inf)
+        self._cons(w.real * (px + length * dx) + w.imag * (py + length * dy) - h, 0.0, math.inf)
 
     def _var(self, name: str, x0: float, lo: float, hi: float) -> Any:
         v = self.ca.SX.sym(name)
@@ -467,10 +633,8 @@ class ContinuousBackend:
                 controls = {n: (tuple(u), tuple(v)) for n, (u, v, _a) in cand.fingers.items()}
                 sides = []
                 alphas = {}
-                for c in g.report.contact_set:
+                for c in g.report.contact_set:  # a line contact's two ends: one contact phalanx
                     k = c.phalanx - 1
-                    if c.end:
-                        continue
                     f = problem.hand.finger(c.finger)
                     sides.append((c.finger, k, _side(twin_problem, f, controls[c.finger], k)))
                     alphas[(c.finger, k)] = float(cand.fingers[c.finger][2][k])
@@ -494,7 +658,8 @@ class ContinuousBackend:
         """Starts from the catalog's circles nearest the object (one continuous finger and a
         circle): the graspable circles of the finger's first :data:`CATALOG_K` phalanges."""
         fingers = [f for f in problem.hand.fingers if problem.interacting(f)]
-        if len(fingers) != 1 or problem.object.extruded or options.remaining() <= 0.05:
+        if (len(fingers) != 1 or problem.object.extruded or not problem.object.section.round
+                or options.remaining() <= 0.05):
             return []
         f = fingers[0]
         rows = _catalog_of(f.model_copy(update={"phalanges": min(f.phalanges, CATALOG_K), "controls": "binary"}
@@ -644,7 +809,8 @@ def _catalog_of(finger_json: str) -> list[dict[str, Any]]:
 
 
 def _thicker(problem: Problem, tol: float) -> bool:
-    return float(problem.object.section.radius) > 2 * tol
+    sec = problem.object.section
+    return (float(sec.radius) if sec.round else 0.5 * float(sec.width)) > 2 * tol
 
 
 def _pattern(cand: Candidate) -> tuple:
