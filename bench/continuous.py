@@ -14,7 +14,10 @@ Tables:
 * **binary cannot**: circles the binary finger provably cannot grasp (the exhaustive
   enumeration says ``infeasible``): the family's, and circles between the catalog's (the
   midpoint of the centres and the mean radius of two catalog circles of the finger that are
-  near each other); the share the continuous finger grasps (``feasible``).
+  near each other); the share the continuous finger grasps (``feasible``);
+* **convex**: ``max_quality`` on the convex-object families (``shape_single_finger(6)`` and
+  ``shape_multi_finger``: polygons and ellipses, some with friction and a load) with every
+  finger continuous: grasps, strict gains over the binary start, median and worst time.
 """
 
 from __future__ import annotations
@@ -27,7 +30,14 @@ import time
 import numpy as np
 
 from planner.catalog import catalog
-from planner.instances import circle_problem, finger_dict, single_finger, with_controls
+from planner.instances import (
+    circle_problem,
+    finger_dict,
+    shape_multi_finger,
+    shape_single_finger,
+    single_finger,
+    with_controls,
+)
 from planner.plan import plan
 from planner.schema import Problem
 
@@ -135,6 +145,23 @@ def main(argv: list[str] | None = None) -> int:
     for label, (n, got) in cannot.items():
         what = "the family's" if label == "family" else "between two catalog circles (K = 6, 8)"
         print(f"| {what} | {n} | {got} ({100 * got / max(1, n):.0f} %) |")
+    print()
+    convex = shape_single_finger(6, count=4 if args.quick else 8) + shape_multi_finger(count=4 if args.quick else 8)
+    times, found, strict_gains = [], 0, []
+    for d in convex:
+        res, dt = run(continuous(d), "max_quality", args.time_limit)
+        times.append(dt)
+        if res.grasps:
+            found += 1
+            gain = res.grasps[0].to_dict()["start"]["epsilon_l1_gain"] or 0.0
+            if gain > GAIN_EPS:
+                strict_gains.append(gain)
+    print("| convex objects, max_quality | instances | grasps | strict gains | median strict gain | median s "
+          "| worst s |")
+    print("|---|---|---|---|---|---|---|")
+    print(f"| polygons and ellipses | {len(convex)} | {found} | {len(strict_gains)} | "
+          f"{statistics.median(strict_gains) if strict_gains else 0:.4f} | {statistics.median(times):.2f} | "
+          f"{max(times):.2f} |")
     return 0
 
 
