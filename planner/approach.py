@@ -55,8 +55,17 @@ from typing import Any
 
 import numpy as np
 
-from .geometry import fingers_cross, meet_eps, segment_phalanges, self_intersecting_batch, self_intersections
-from .geometry.plane import segment_segment_distance
+from .geometry import (
+    MEET_RTOL,
+    fingers_cross,
+    meet_eps,
+    phalanx_steps,
+    relative_pair,
+    segment_phalanges,
+    self_intersecting_batch,
+    self_intersections,
+)
+from .geometry.plane import segment_distance_near, segment_segment_distance
 from .kinematics import junctions_batch, phalanx_lengths
 from .result import control_value
 from .schema import Problem, controls_errors
@@ -341,11 +350,15 @@ class Motion:
                     else:
                         items.append(it)
         pieces = 0
+        # a rule that applies at one instant only (a phalanx stops being a segment where another
+        # starts): checked there, like the monotone families at their worst end
+        exact += [(it, lo) for it in items for lo, hi in it.dom if lo == hi]
+        items = [it for it in items if any(lo < hi for lo, hi in it.dom)]
         if exact:
             for s in sorted({s for _it, s in exact}):
                 its = [it for it, t in exact if t == s]
                 g = self._margins(a, b, np.array([s]), its)[:, 0]
-                bad = np.flatnonzero(g < 0)
+                bad = np.flatnonzero(g < np.array([self._noise(it) for it in its]))
                 if bad.size:
                     v = self._refute(a, b, s, its[int(bad[0])].label)
                     return v or Verdict(False, reason=f"{its[int(bad[0])].label}: at the rule's edge at s = {s}")
@@ -359,6 +372,7 @@ class Motion:
             if v is not None:
                 return v
         lips = np.array([it.lip for it in items])
+        noise = np.array([self._noise(it) for it in items])  # what rounding may hide in a margin
         # intervals: (s0, s1), cut where any rule starts or stops applying, and the open items of each
         edges = np.array(sorted(cuts | {e for it in items for part in it.dom for e in part}))
         lo, hi = edges[:-1], edges[1:]
@@ -385,7 +399,7 @@ class Motion:
                 v = self._refute(a, b, float(mid[col]), items[it].label)
                 if v is not None:
                     return v
-            need = op & (g.T <= (lips[None, :] * (h0 - l0)[:, None] * 0.5))
+            need = op & (g.T <= (lips[None, :] * (h0 - l0)[:, None] * 0.5 + noise[None, :]))
             split = need.any(axis=1)
             if not split.any():
                 continue
@@ -449,6 +463,17 @@ class Motion:
                 rest_.append((a, b))
         return rest_
 
+    def _noise(self, it: _Item) -> float:
+        """How much rounding may hide in an item's margin: 1e-14 of the scale of its coordinates
+        (the object's and the finger's size; two phalanges of one finger are measured relative
+        to a junction between them, a crossing absolutely). A margin proven only by less is not
+        proven."""
+        size = float(self.problem.object.size) + abs(self.by_name[it.a[0]].base_c) + float(
+            np.sum(self.lengths[it.a[0]]))
+        if it.kind == "self":
+            return 1e-14 * float(np.sum(self.lengths[it.a[0]]))
+        return 1e-14 * size
+
     def _swept_clear(self, a: State, b: State, f: Any, k: int) -> bool:
         """Whether phalanx ``k`` stays clear of the object on the whole stage, exactly, when no
         direction up to it turns: its ends then move linearly in ``s``, so every position lies in
@@ -496,12 +521,23 @@ class Motion:
             V = va[None, :] + s[:, None] * (vb - va)[None, :]
             x[f.name] = junctions_batch(f, U, V)
         out = np.empty((len(items), s.size))
+        selfs = [r for r, it in enumerate(items) if it.kind == "self"]
+        if selfs:  # two phalanges of one finger, relative to each other (the verifier's way)
+            steps = {}
+            for r in selfs:
+                name, (i, j) = items[r].a[0], (items[r].a[1], items[r].b[1])
+                if name not in steps:
+                    (ua, va), (ub, vb) = a[name], b[name]
+                    ua, va, ub, vb = (np.asarray(t, dtype=float) for t in (ua, va, ub, vb))
+                    steps[name] = phalanx_steps(self.by_name[name], ua[None, :] + s[:, None] * (ub - ua)[None, :],
+                                                va[None, :] + s[:, None] * (vb - va)[None, :])
+                out[r] = segment_distance_near(*relative_pair(steps[name], i, j)) - self.eps[name]
         pen = [r for r, it in enumerate(items) if it.kind == "penetration"]
         if pen:
             pa = np.stack([x[items[r].a[0]][:, items[r].a[1]] for r in pen])
             pb = np.stack([x[items[r].a[0]][:, items[r].a[1] + 1] for r in pen])
             out[pen] = self.section.clearance(pa, pb) + self.tol
-        pairs = [r for r, it in enumerate(items) if it.kind != "penetration"]
+        pairs = [r for r, it in enumerate(items) if it.kind == "cross"]
         if pairs:
             a0 = np.stack([x[items[r].a[0]][:, items[r].a[1]] for r in pairs])
             a1 = np.stack([x[items[r].a[0]][:, items[r].a[1] + 1] for r in pairs])
@@ -890,7 +926,7 @@ class StageTest:
                 x = (2 * np.ceil((lo - math.pi) / (2 * math.pi)) + 1) * math.pi  # the first odd multiple >= lo
                 with np.errstate(divide="ignore", invalid="ignore"):
                     s = np.where(hi > lo, (x - t0) / (t1 - t0), 0.5)
-                flat = (hi == lo) & (np.abs(lo - x) <= 1e-12 * max(1.0, abs(f.omega)))
+                flat = (hi == lo) & (np.abs(np.sin(lo)) <= 0.5 * MEET_RTOL) & (np.cos(lo) < 0)  # the verifier's test
                 inside = ((x > lo + 1e-9) & (x < hi - 1e-9)) | flat
                 seg = ((UA[rows, i] + s * (UB[rows, i] - UA[rows, i])) * lengths[i] >= eps) & (
                     (UA[rows, j] + s * (UB[rows, j] - UA[rows, j])) * lengths[j] >= eps)

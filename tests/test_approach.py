@@ -351,3 +351,71 @@ def test_the_search_finds_shorter_schedules_and_proves_them_minimal(name):
     assert info["certified"] and info["minimal"] and info["stages"] <= 3, info
     rep = verify(data, _spec(g.to_dict(), g.approach))
     assert rep.valid and rep.approach["certified"], rep.approach
+
+
+@pytest.mark.parametrize("finger, obj, a, b", [
+    ({"name": "f", "rho": 1.7017383724282493, "omega": 1.0471965039990465, "phalanges": 5, "curl": "cw",
+      "base": [-0.7495349585403144, 0.0, 0.0]},
+     {"shape": "circle", "center": [-1.5287704274133964, 0.053702264474672745], "radius": 0.09988394122037317},
+     {"f": ((1, 1, 0, 0, 1), (0, 1, 1, 0, 1))}, {"f": ((0, 0, 1, 1, 0), (0, 0, 1, 1, 0))}),
+    ({"name": "f", "rho": 2.2645879808579616, "omega": 1.0471975511965976, "phalanges": 3, "curl": "cw",
+      "base": [1.7117183273119787, -0.4383632209965933, 0.0]},
+     {"shape": "circle", "center": [0.7264642952985151, -0.6071551276174716], "radius": 0.14026267064096054},
+     {"f": ((1, 0, 1), (0, 0, 0))}, {"f": ((1, 1, 1), (1, 1, 0))}),
+])
+def test_the_verifier_agrees_with_a_certified_stage_at_the_meet_distance(finger, obj, a, b):
+    """A phalanx of the meet distance between two segments keeps them exactly that far apart,
+    which is no meeting: the verifier measures two phalanges of a finger relative to the
+    junction between them (planner.geometry.chain.relative_pair), so the rounding of the
+    junctions' coordinates (a review found distances off by 1e-4 of the meet distance there)
+    no longer decides, and the states a review found rejected next to the stage's cuts pass."""
+    data = {"name": "cut", "hand": {"fingers": [finger]}, "object": obj, "options": {"time_limit": 5}}
+    motion = Motion(parse_problem(data))
+    assert motion.stage(a, b).certified
+    f = motion.fingers[0]
+    ua, ub = np.asarray(a["f"][0], float), np.asarray(b["f"][0], float)
+    for lo, _hi, _segs in motion._pieces(f, ua, ub)[1:]:
+        for s in (lo * (1 - 1e-15), lo, lo * (1 + 1e-15), lo * (1 + 1e-9), lo * (1 + 1e-6), lo * 1.01):
+            if 0 <= s <= 1:
+                assert motion.invalid(motion.state_at(a, b, s)) is None, s
+
+
+def test_what_the_second_review_found():
+    """(1) a turn a hair past a right angle as a phalanx grows out between two segments: the
+    two are closer than the meet distance while it is within 6e-5 of it (the subdivision took
+    rounding-level margins for proof); (2) a turn of pi - 1e-6 after a phalanx of the meet
+    distance is no fold-back (its direction is its own, not a difference of rounded junctions);
+    (3) a crossing rule that applies at one instant (one phalanx stops being a segment where
+    the other starts) is checked there; (4) the search refutes a constant turn as a fold-back
+    only within the verifier's own band."""
+    far = {"shape": "circle", "center": [10.0, 10.0], "radius": 0.5}
+
+    def one(finger: dict) -> dict:
+        return {"name": "r", "hand": {"fingers": [finger]}, "object": far, "options": {"time_limit": 5}}
+
+    m = Motion(parse_problem(one({"name": "f", "rho": 1.656007248446469, "omega": math.pi / 2 + 0.011,
+                                  "phalanges": 3, "heading": 1.3553112262635132, "curl": "ccw"})))
+    a, b = {"f": ((1, 0, 1), (1, 0, 1))}, {"f": ((1, 1, 1), (1, 0, 1))}
+    verdict = m.stage(a, b)
+    assert not verdict.certified
+    assert StageTest(m, m.fingers[0]).refuted(np.array([a["f"][0]]), np.array([a["f"][1]]),
+                                                np.array([b["f"][0]]), np.array([b["f"][1]]))[0]
+    m = Motion(parse_problem(one({"name": "f", "rho": 2.0, "omega": math.pi - 1e-6, "phalanges": 2,
+                                  "base": [0.3, 0.7, 0.0]})))
+    a, b = {"f": ((1, 0), (0, 1))}, {"f": ((1, 1), (0, 1))}
+    assert m.stage(a, b).certified
+    for s in (6.046309242345563e-12, 1e-11, 3e-11):
+        assert m.invalid(m.state_at(a, b, s)) is None
+    fingers = [{"name": "a", "rho": 2.0, "omega": 1.0, "phalanges": 1, "lengths": [1.0], "controls": "continuous"},
+               {"name": "b", "rho": 2.0, "omega": 1.0, "phalanges": 1, "lengths": [1.0], "controls": "continuous",
+                "base": [1.2e-12, 0.0, 0.0], "heading": math.pi}]
+    m = Motion(parse_problem({"name": "r", "hand": {"fingers": fingers}, "object": far, "options": {"time_limit": 5}}))
+    a = {"a": ((1.5e-12,), (0.0,)), "b": ((0.0,), (0.0,))}
+    b = {"a": ((0.0,), (0.0,)), "b": ((3.0000000000035997e-12,), (0.0,))}
+    assert not m.stage(a, b).certified
+    m = Motion(parse_problem(one({"name": "f", "rho": 2.0, "omega": 3 * math.pi / 4 - 5e-13, "phalanges": 5})))
+    test = StageTest(m, m.fingers[0])
+    ua, ub = np.array([[1, 0, 0, 0, 0]], float), np.array([[1, 0, 0, 0, 1]], float)
+    v = np.array([[0, 1, 1, 1, 1]], float)
+    assert m.invalid(m.state_at({"f": (tuple(ua[0]), tuple(v[0]))}, {"f": (tuple(ub[0]), tuple(v[0]))}, 0.5)) is None
+    assert not test.instants(ua, v, ub, v)[0]  # 3 pi - 2e-12: not a fold-back by the verifier's test

@@ -122,3 +122,18 @@ def test_penetration_intervals_is_its_scalar_rule_element_wise():
         assert (one is not None) == bool(cut[i])
         if one is not None:
             assert one == (lo[i], hi[i])
+
+
+def test_segment_distance_near_is_the_segment_distance():
+    """planner.geometry.plane.segment_distance_near (each point-to-segment distance from the
+    nearer end) is the segment distance; and it keeps its precision for a point within rounding
+    of a long segment's size from its end, where the foot's coordinates lose it."""
+    from planner.geometry.plane import segment_distance_near, segment_segment_distance
+
+    rng = np.random.default_rng(5)
+    a, b, c, d = (rng.normal(size=500) + 1j * rng.normal(size=500) for _ in range(4))
+    assert np.allclose(segment_distance_near(a, b, c, d), segment_segment_distance(a, b, c, d), rtol=1e-12, atol=1e-15)
+    long = -0.44158143046451215 + 5.9e-12j  # a long segment ending at 0, a short one just past its end
+    gap = 2.4896397783671277e-12 - 6.6e-23j
+    near = segment_distance_near(long, 0j, gap, gap + 0.0861 - 2.3e-12j)
+    assert abs(near - abs(gap)) <= 1e-15 * abs(gap)

@@ -35,6 +35,7 @@ from .bounds import (
 )
 from .chain import (
     MEET_RTOL,
+    MEET_SLACK,
     crossing,
     crossing_matrix,
     fingers_cross,
@@ -43,6 +44,8 @@ from .chain import (
     meets,
     new_segment_meets,
     pad_segments,
+    phalanx_steps,
+    relative_pair,
     segment_boxes,
     segment_phalanges,
     self_intersecting_batch,
@@ -72,10 +75,11 @@ from .plane import (
 )
 
 __all__ = [
-    "ALPHA_EPS", "GAP_EPS", "MEET_RTOL", "TWO_PI", "Disc", "EquilibriumTest", "arm_interval", "balanced",
+    "ALPHA_EPS", "GAP_EPS", "MEET_RTOL", "MEET_SLACK", "TWO_PI", "Disc", "EquilibriumTest", "arm_interval", "balanced",
     "contact_miss", "contact_normal", "crossing", "crossing_matrix", "depth", "fingers_cross", "folds_back",
     "foot_parameter", "gap_eps", "line_intersection", "meet_eps", "meets", "modulus", "new_segment_meets",
     "normal_angle", "normal_key", "normal_key_xy", "normal_signature", "normal_spread", "pad_segments",
+    "phalanx_steps", "relative_pair",
     "penetrates", "penetration_interval", "penetration_intervals", "point_line_distance", "point_segment_distance",
     "proof_limit",
     "residual_limit", "search_limit", "sector_of", "segment_boxes", "segment_segment_distance",

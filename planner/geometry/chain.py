@@ -14,11 +14,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..kinematics import junctions, junctions_batch, phalanx_lengths
+from ..kinematics import junctions, phalanx_directions, phalanx_lengths
 from ..schema import Finger
-from .plane import _cross, _dot, modulus, segment_segment_distance
+from .plane import _cross, _dot, modulus, segment_distance_near, segment_segment_distance
 
 MEET_RTOL = 1e-12
+#: two segments of one finger meet when closer than the meet distance less this share of it: a
+#: distance exactly at the meet distance (a phalanx of the meet distance growing out between two
+#: segments keeps them exactly that far apart) is no meeting, whatever the last bits say
+MEET_SLACK = 1e-9
 
 
 def meet_eps(finger: Finger) -> float:
@@ -94,24 +98,52 @@ def new_segment_meets(sa: np.ndarray, sb: np.ndarray, a: np.ndarray, b: np.ndarr
     return bad
 
 
+def phalanx_steps(finger: Finger, U: np.ndarray, V: np.ndarray) -> np.ndarray:
+    """The phalanges as vectors ``u_k l_k d_k`` (rows of patterns): a finger's own rules take its
+    segments relative to one another from these, not as differences of junctions, whose rounding
+    (the junctions' size, not the phalanges') would decide distances at the meet distance."""
+    U = np.asarray(U, dtype=float)
+    return U * phalanx_lengths(finger, U.shape[-1]) * phalanx_directions(finger, np.asarray(V, dtype=float))
+
+
+def relative_pair(steps: np.ndarray, i: int, j: int) -> tuple:
+    """Segments ``i < j`` of rows of phalanx vectors, relative to the end of ``i``: ``i`` is
+    ``[-step_i, 0]``, ``j`` starts at the sum of the phalanges between them (exact to their own
+    rounding, however long ``i`` is)."""
+    b0 = np.sum(steps[..., i + 1:j], axis=-1)
+    return -steps[..., i], np.zeros_like(b0), b0, b0 + steps[..., j]
+
+
+def pair_meets(p0, p1, q0, q1, eps: float):
+    """Two phalanges of one finger that must stay apart meet (their coordinates from
+    :func:`relative_pair`): closer than the meet distance less :data:`MEET_SLACK` of it."""
+    return segment_distance_near(p0, p1, q0, q1) < eps * (1.0 - MEET_SLACK)
+
+
 def self_intersections(finger: Finger, u: Sequence[int], v: Sequence[int]) -> list[tuple[int, int]]:
     """Pairs (i, j), 1-based, of extended phalanges that meet where they must not.
 
     Consecutive extended phalanges share a junction and may meet only there: they self-intersect
     when one folds back over the other (possible when m omega = pi; for a continuous finger when
-    the real turn between them is pi). Any other pair must not meet.
+    the real turn between them is pi). Any other pair must not meet: closer than the meet
+    distance (less :data:`MEET_SLACK` of it), the two taken relative to each other from the
+    phalanges between them (:func:`phalanx_steps`).
     """
-    x = np.asarray(junctions(finger, u, v))
+    steps = phalanx_steps(finger, np.array([u], dtype=float), np.array([v], dtype=float))[0]
     eps = meet_eps(finger)
-    ext = np.array(segment_phalanges(finger, u), dtype=np.int64)
-    if ext.size < 2:
-        return []
-    ia, ib = np.triu_indices(ext.size, 1)  # every pair of extended phalanges, at once
-    i, j = ext[ia], ext[ib]
-    consecutive = ib == ia + 1  # shared junction x[i+1] == x[j]
-    hit = np.where(consecutive, folds_back(x[i], x[i + 1], x[j], x[j + 1]),
-                   meets(x[i], x[i + 1], x[j], x[j + 1], eps))
-    return [(int(p) + 1, int(q) + 1) for p, q in zip(i[hit], j[hit], strict=True)]
+    ext = segment_phalanges(finger, u)
+    out = []
+    for a, i in enumerate(ext):
+        for b in range(a + 1, len(ext)):
+            j = ext[b]
+            p0, p1, q0, q1 = relative_pair(steps, i, j)
+            if b == a + 1:
+                hit = folds_back(p0, p1, q0, q1)
+            else:
+                hit = pair_meets(p0, p1, q0, q1, eps)
+            if hit:
+                out.append((i + 1, j + 1))
+    return out
 
 
 def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:
@@ -127,25 +159,31 @@ def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk:
     eps = meet_eps(finger)
     for start in range(0, n, chunk):
         u = U[start : start + chunk] != 0
-        x = junctions_batch(finger, U[start : start + chunk], V[start : start + chunk])
+        steps = phalanx_steps(finger, U[start : start + chunk], V[start : start + chunk])
         count = np.cumsum(u, axis=1)  # extended phalanges among 1..k
         hit = np.zeros(len(u), dtype=bool)
-        lo_x, hi_x = np.minimum(x[:, :-1].real, x[:, 1:].real), np.maximum(x[:, :-1].real, x[:, 1:].real)
-        lo_y, hi_y = np.minimum(x[:, :-1].imag, x[:, 1:].imag), np.maximum(x[:, :-1].imag, x[:, 1:].imag)
         for i in range(k):
+            # rel[:, t]: the end of phalanx i + 1 + t, from the end of i (relative_pair's frame)
+            rel = np.cumsum(steps[:, i + 1:], axis=1)
             for j in range(i + 1, k):
                 rows = np.flatnonzero(u[:, i] & u[:, j] & ~hit)
                 if rows.size == 0:
                     continue
+                p0 = -steps[rows, i]
+                p1 = np.zeros_like(p0)
+                q0 = rel[rows, j - i - 2] if j > i + 1 else np.zeros_like(p0)
+                q1 = rel[rows, j - i - 1]
                 consecutive = (count[rows, j - 1] - count[rows, i]) == 0
-                r = rows[consecutive]
+                c = np.flatnonzero(consecutive)
+                if c.size:
+                    hit[rows[c]] = folds_back(p0[c], p1[c], q0[c], q1[c])
+                r = np.flatnonzero(~consecutive)
+                r = r[(np.maximum(np.minimum(0.0, p0[r].real), np.minimum(q0[r].real, q1[r].real))
+                       <= np.minimum(np.maximum(0.0, p0[r].real), np.maximum(q0[r].real, q1[r].real)) + eps)
+                      & (np.maximum(np.minimum(0.0, p0[r].imag), np.minimum(q0[r].imag, q1[r].imag))
+                         <= np.minimum(np.maximum(0.0, p0[r].imag), np.maximum(q0[r].imag, q1[r].imag)) + eps)]
                 if r.size:
-                    hit[r] = folds_back(x[r, i], x[r, i + 1], x[r, j], x[r, j + 1])
-                r = rows[~consecutive]
-                r = r[(np.maximum(lo_x[r, i], lo_x[r, j]) <= np.minimum(hi_x[r, i], hi_x[r, j]) + eps)
-                      & (np.maximum(lo_y[r, i], lo_y[r, j]) <= np.minimum(hi_y[r, i], hi_y[r, j]) + eps)]
-                if r.size:
-                    hit[r] = meets(x[r, i], x[r, i + 1], x[r, j], x[r, j + 1], eps)
+                    hit[rows[r]] = pair_meets(p0[r], p1[r], q0[r], q1[r], eps)
         out[start : start + chunk] = hit
     return out
 

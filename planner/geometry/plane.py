@@ -101,6 +101,33 @@ def segment_segment_distance(a, b, c, d):
     return np.where(segments_intersect(a, b, c, d), 0.0, dist)
 
 
+def _point_segment_near(p, a, b):
+    """:func:`point_segment_distance` measured from the segment's end nearer the point (the same
+    value; the perpendicular's cross product taken from that end): exact to the rounding of the
+    small vectors when the point lies within rounding of a long segment's size from its end."""
+    p, a, b = np.asarray(p), np.asarray(a), np.asarray(b)
+    e = b - a
+    wa, wb = p - a, p - b
+    da, db = modulus(wa), modulus(wb)
+    near = np.where(db < da, wb, wa)
+    le = modulus(e)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        perp = np.abs(_cross(e, near)) / np.where(le > 0, le, 1.0)
+    return np.where(_dot(wa, e) <= 0, da, np.where(_dot(wb, e) >= 0, db, perp))
+
+
+def segment_distance_near(a, b, c, d):
+    """:func:`segment_segment_distance` for two segments given near each other, each point-to-
+    segment distance from the nearer end (:func:`_point_segment_near`): the rule two phalanges
+    of one finger are judged by at the meet distance, their coordinates relative to a junction
+    between them (planner.geometry.chain.relative_pair)."""
+    dist = np.minimum(
+        np.minimum(_point_segment_near(a, c, d), _point_segment_near(b, c, d)),
+        np.minimum(_point_segment_near(c, a, b), _point_segment_near(d, a, b)),
+    )
+    return np.where(segments_intersect(a, b, c, d), 0.0, dist)
+
+
 def line_intersection(p1, d1, p2, d2):
     """Intersection of the lines p1 + s d1 and p2 + t d2 (None if parallel)."""
     den = _cross(d1, d2)
