@@ -862,13 +862,16 @@ SEARCH_ORDER = np.array([8, 4, 12, 2, 6, 10, 14, 1, 3, 5, 7, 9, 11, 13, 15, 16])
 #: of halvings)
 DENSE_ORDER = np.array(sorted(np.arange(1, 64), key=lambda i: (-(i & -i), i))) / 64.0
 #: stages per vectorised batch
-BATCH = 1 << 14
+BATCH = 1 << 12
 #: the most stages of one finger the search looks for between rest and the grasp
 SEARCH_STAGES = 3
 #: controls of one finger beyond which the monotone search stops at two stages
 MONOTONE_PAIRS = 12
 #: a finger's sampled schedules the search certifies, at most, per stage count
 CERTIFY_TRIES = 12
+#: two-stage monotone schedules: middles looked at per batch, and enough found to stop
+MONOTONE_CHUNK = 1024
+MONOTONE_ENOUGH = 256
 #: the share of the approach's time limit the search leaves for what follows it
 SEARCH_MARGIN = 0.03
 
@@ -967,8 +970,9 @@ class StageTest:
     def refuted(self, UA: np.ndarray, VA: np.ndarray, UB: np.ndarray, VB: np.ndarray,
                 samples: np.ndarray = SEARCH_ORDER) -> np.ndarray:
         """Per row (``A`` and ``B`` broadcast to ``(N, K)``): whether the stage ``A -> B`` is
-        refuted: its end, the instants (:meth:`instants`), then one sample at a time over the
-        rows not refuted yet, in the order given; in chunks, the deadline checked between."""
+        refuted: its end, the instants (:meth:`instants`), then the samples in groups (the first,
+        the next 3, 12, the rest) over the rows not refuted yet, in the order given; in chunks,
+        the deadline checked between."""
         UA, VA, UB, VB = np.broadcast_arrays(*(np.atleast_2d(np.asarray(t, dtype=float)) for t in (UA, VA, UB, VB)))
         out = np.zeros(UA.shape[0], dtype=bool)
         for start in range(0, out.size, BATCH):
@@ -978,12 +982,15 @@ class StageTest:
             bad = self.invalid(ub, vb)
             r = np.flatnonzero(~bad)
             bad[r] = self.instants(ua[r], va[r], ub[r], vb[r])
-            for s in samples:
+            for group in (samples[:1], samples[1:4], samples[4:16], samples[16:]):  # 1, 3, 12, the rest
                 r = np.flatnonzero(~bad)
-                if r.size == 0:
-                    break
+                if r.size == 0 or group.size == 0:
+                    continue
                 self._check()
-                bad[r] = self.invalid(ua[r] + s * (ub[r] - ua[r]), va[r] + s * (vb[r] - va[r]))
+                g = group[None, :, None]
+                us = (ua[r][:, None, :] + g * (ub[r] - ua[r])[:, None, :]).reshape(-1, ua.shape[1])
+                vs = (va[r][:, None, :] + g * (vb[r] - va[r])[:, None, :]).reshape(-1, ua.shape[1])
+                bad[r] = self.invalid(us, vs).reshape(r.size, group.size).any(axis=1)
             out[c] = bad
         return out
 
@@ -1063,13 +1070,20 @@ def monotone_paths(test: StageTest, goal: tuple[Sequence[float], Sequence[float]
         ok = not test.refuted(zero, zero, gu[None], gv[None])[0]
         return MonotonePaths(on, K, np.zeros((1 if ok else 0, 0), dtype=np.int64), end)
     masks = np.arange(1, (1 << c) - 1)
+    if stages == 2:  # the middle's subsets of about half the controls first, until enough pass
+        sizes = np.array([bin(int(m)).count("1") for m in masks])
+        masks = masks[np.argsort(np.abs(sizes - c / 2), kind="stable")]
+        good = []
+        for start in range(0, masks.size, MONOTONE_CHUNK):
+            chunk = masks[start:start + MONOTONE_CHUNK]
+            U, V = none.states(chunk)
+            r = np.flatnonzero(~test.refuted(zero, zero, U, V))
+            good.append(chunk[r[~test.refuted(U[r], V[r], gu[None], gv[None])]])
+            if sum(g.size for g in good) >= MONOTONE_ENOUGH:
+                break
+        return MonotonePaths(on, K, np.concatenate(good)[:, None], end)
     U, V = none.states(masks)
     reach = ~test.refuted(zero, zero, U, V)
-    if stages == 2:
-        r = np.flatnonzero(reach)
-        good = masks[r[~test.refuted(U[r], V[r], gu[None], gv[None])]]
-        order = np.argsort(np.abs(np.array([bin(int(m)).count("1") for m in good]) - c / 2), kind="stable")
-        return MonotonePaths(on, K, good[order][:, None], end)
     last = masks[~test.refuted(U, V, gu[None], gv[None])]
     pa_, pb_ = [], []
     for a in masks[reach]:  # the pairs a inside b, a != b
