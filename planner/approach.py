@@ -468,11 +468,10 @@ class Motion:
         (the object's and the finger's size; two phalanges of one finger are measured relative
         to a junction between them, a crossing absolutely). A margin proven only by less is not
         proven."""
-        size = float(self.problem.object.size) + abs(self.by_name[it.a[0]].base_c) + float(
-            np.sum(self.lengths[it.a[0]]))
+        reach = float(np.sum(self.lengths[it.a[0]]))
         if it.kind == "self":
-            return 1e-14 * float(np.sum(self.lengths[it.a[0]]))
-        return 1e-14 * size
+            return 1e-14 * reach
+        return 1e-14 * (float(self.problem.object.size) + abs(self.by_name[it.a[0]].base_c) + reach)
 
     def _swept_clear(self, a: State, b: State, f: Any, k: int) -> bool:
         """Whether phalanx ``k`` stays clear of the object on the whole stage, exactly, when no

@@ -194,7 +194,7 @@ class _Support:
     def __init__(self, section: Any) -> None:
         self.sec = section
         self.kind = section.kind
-        if self.kind == "ellipse":
+        if self.kind == "ellipse":  # for the symbolic support (the numeric one is the section's)
             rot = np.array([[section.rot.real, -section.rot.imag], [section.rot.imag, section.rot.real]])
             self.M = rot @ np.diag([section.a ** 2, section.b ** 2]) @ rot.T
         else:
@@ -203,12 +203,9 @@ class _Support:
             self.offset = np.asarray(section.offset, dtype=float)
         self.c = complex(section.center)
 
-    # -- numbers, at a start ---------------------------------------------------------------
+    # -- numbers, at a start (the section's own support: ``boundary_point``) ------------------
     def low(self, n: complex) -> float:
-        if self.kind == "ellipse":
-            q = math.sqrt(max(self._quad(n.real, n.imag), 0.0))
-            return (n.conjugate() * self.c).real - q
-        return float(np.min((n.conjugate() * self.v).real))
+        return float((n.conjugate() * self.sec.boundary_point(n)).real)
 
     def support_set(self, n: complex, band: float) -> list[int]:
         """Polygon: the vertices within ``band`` of the support value in direction ``n``."""
@@ -217,12 +214,7 @@ class _Support:
 
     def point(self, n: complex) -> complex:
         """The support point (ellipse): where ``n . x`` is smallest."""
-        mn = self.M @ np.array([n.real, n.imag])
-        q = math.sqrt(max(float(np.array([n.real, n.imag]) @ mn), 1e-300))
-        return self.c - complex(mn[0], mn[1]) / q
-
-    def _quad(self, x: float, y: float) -> float:
-        return float(self.M[0, 0] * x * x + 2 * self.M[0, 1] * x * y + self.M[1, 1] * y * y)
+        return complex(self.sec.boundary_point(n))
 
     def separators(self) -> list[complex]:
         """Fixed unit normals ``w`` of the object's supporting lines tried as separators of a
