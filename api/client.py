@@ -7,9 +7,9 @@
         result = client.plan(problem, time_limit=10)
         print(result.status, result.grasps[0].certificate.valid)
 
-Every method returns the response model of :mod:`api.models` and raises :class:`PlannerError`
+Every method returns the response model of :mod:`api.contract.models` and raises :class:`PlannerError`
 (HTTP status and the server's message) on a 4xx/5xx answer. Inputs may be the planner's models
-(:class:`planner.schema.Problem`, :class:`~planner.schema.Finger`, ...) or plain dicts.
+(:class:`planner.model.schema.Problem`, :class:`~planner.model.schema.Finger`, ...) or plain dicts.
 
 No server needed? Call :func:`planner.plan` and :func:`planner.verify` in-process instead.
 """
@@ -26,13 +26,11 @@ from urllib.parse import quote
 import httpx
 from pydantic import BaseModel
 
-from planner.schema import Finger, GraspSpec, Problem
+from planner.model.schema import Finger, GraspSpec, Problem
 
-from .models import (
+from .contract.models import (
     FamilyResponse,
     Health,
-    Job,
-    JobList,
     KinematicsResponse,
     PlanResponse,
     PrimaryResponse,
@@ -43,6 +41,7 @@ from .models import (
     VerifyResponse,
     VersionInfo,
 )
+from .work.job_models import Job, JobList
 
 __all__ = ["PlannerClient", "PlannerError", "JobFailed", "Unreachable"]
 
@@ -167,10 +166,14 @@ class PlannerClient:
 
     def plan(self, problem: Problem | Mapping[str, Any], *, method: str | None = None,
              solver: str | None = None, objective: str | None = None, time_limit: float | None = None,
-             max_solutions: int | None = None, approach: bool | None = None) -> PlanResponse:
+             max_solutions: int | None = None, approach: bool | None = None,
+             free: Mapping[str, Any] | None = None) -> PlanResponse:
         """``POST /v1/plan``; keyword arguments override ``problem.options`` (``approach``: a
-        certified schedule from rest with every grasp)."""
+        certified schedule from rest with every grasp); ``free`` sets ``object.free``, the region
+        where the planner may place the object (docs/contract.md, free pose)."""
         body = _json(problem)
+        if free is not None:
+            body["object"] = {**body["object"], "free": dict(free)}
         overrides = {"method": method, "solver": solver, "objective": objective, "time_limit": time_limit,
                      "max_solutions": max_solutions, "approach": approach}
         options = {**(body.get("options") or {}), **{k: v for k, v in overrides.items() if v is not None}}

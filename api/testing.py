@@ -10,7 +10,7 @@
     url = pg.database()           # a new, empty database: GRASP_PLANNER_DATABASE_URL
     ...; pg.close()
 
-The server is a uvicorn subprocess (``python -m api.server``, as ``grasp-planner serve``), so it
+The server is a uvicorn subprocess (``python -m api.web.server``, as ``grasp-planner serve``), so it
 has its own interpreter, event loop and worker pool, as in production.
 """
 
@@ -55,11 +55,11 @@ def serve(env: Mapping[str, str] | None = None, *, command: list[str] | None = N
           startup_timeout: float = 90.0) -> Iterator[Server]:
     """Start the service, wait until ``GET /health`` answers 200, yield it, stop it.
 
-    ``command`` replaces the default ``python -m api.server ...`` (what ``grasp-planner serve``
+    ``command`` replaces the default ``python -m api.web.server ...`` (what ``grasp-planner serve``
     runs); ``{port}`` in it is filled in.
     """
     port = free_port()
-    cmd = command or [python, "-m", "api.server", "--host", "127.0.0.1", "--port", "{port}"]
+    cmd = command or [python, "-m", "api.web.server", "--host", "127.0.0.1", "--port", "{port}"]
     cmd = [part.replace("{port}", str(port)) for part in cmd]
     url = f"http://127.0.0.1:{port}"
     with tempfile.TemporaryDirectory(prefix="grasp-planner-serve-") as tmp:

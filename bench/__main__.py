@@ -5,7 +5,7 @@ Rows: method x size, with the number of instances, status counts, median and wor
 end to end), and a check that every method that finished agrees with the others on grasp / no
 grasp. Then the time-limit table: every method given a short limit on instances it cannot finish
 in it, and how long after the limit it returned. The methods are the registry's
-(planner.backends.registry), one row per solver.
+(planner.solve.backends.registry), one row per solver.
 
     python -m bench                       # everything (about half an hour on 2 cores)
     python -m bench --quick               # small sizes only, a minute or two
@@ -21,7 +21,7 @@ import statistics
 import time
 from collections import Counter, defaultdict
 
-from planner.backends.base import SolveOptions
+from planner.check.verify import verify
 from planner.instances import (
     five_finger_cylinder,
     friction_set,
@@ -34,11 +34,11 @@ from planner.instances import (
     soft_ring_hand,
     two_fingers,
 )
-from planner.methods import METHODS as REGISTRY
-from planner.methods import method_info
-from planner.plan import make_backend, plan
-from planner.schema import Problem
-from planner.verify import verify
+from planner.model.methods import METHODS as REGISTRY
+from planner.model.methods import method_info
+from planner.model.schema import Problem
+from planner.solve.backends.base import SolveOptions
+from planner.solve.plan import make_backend, plan
 
 #: label -> (method, solver): "auto" and every registered method, one label per solver
 METHODS = {"auto": ("auto", None)}
@@ -153,7 +153,7 @@ def run_one(method: str, data: dict, time_limit: float) -> tuple[str, float, dic
         return res.status, time.perf_counter() - t0, {"method": res.method}
     backend = make_backend(kind, solver)
     try:
-        out = backend.solve(problem, SolveOptions(time_limit_s=time_limit))
+        out = backend.solve(problem, SolveOptions(time_limit_s=time_limit, subplan=plan))
         for cand in out.candidates:
             if not verify(problem, cand.spec(problem)).valid:
                 return "INVALID", time.perf_counter() - t0, out.stats
@@ -165,11 +165,11 @@ def run_one(method: str, data: dict, time_limit: float) -> tuple[str, float, dic
 
 
 def quality_rows(repeats: int = 5) -> list[tuple[str, int, int, float, float | None, float, float]]:
-    """The quality measures (planner.quality) of the first grasp of a few problems, timed:
+    """The quality measures (planner.check.quality) of the first grasp of a few problems, timed:
     (instance, contacts, dimension, epsilon_l1, epsilon_linf, median ms, worst ms)."""
     import problems
-    from planner.contact import contact_candidates
-    from planner.quality import quality
+    from planner.check.contact import contact_candidates
+    from planner.check.quality import quality
 
     picks = [problems.load(n) for n in ("primary_2pi3_rho2", "pinch_friction", "circle_push_sideways",
                                         "cylinder_five_fingers", "cylinder_weight_friction")]
@@ -210,7 +210,7 @@ def primary_end_to_end(repeats: int = 30) -> tuple[float, float]:
 
 def verify_polygon_64(repeats: int = 200) -> tuple[float, float]:
     """The verifier on a 64-vertex polygon: every rule of docs/conventions.md (quality apart)."""
-    from planner.schema import parse_grasp
+    from planner.model.schema import parse_grasp
 
     data = {"hand": {"fingers": [{"name": "f", "rho": 2.0, "omega": 2 * math.pi / 3, "phalanges": 12,
                                   "base": [1.2, -1.5, 0.0], "heading": 1.6}]},
@@ -292,7 +292,7 @@ def main(argv: list[str] | None = None) -> int:
           f"median {med * 1000:.2f} ms, worst {worst * 1000:.2f} ms")
     if not args.no_quality_rows:
         print()
-        print("quality of the first grasp (planner.quality), per grasp, in-process:")
+        print("quality of the first grasp (planner.check.quality), per grasp, in-process:")
         print()
         print("| instance | contacts | dimension | epsilon_l1 | epsilon_linf | median ms | worst ms |")
         print("|---|---|---|---|---|---|---|")

@@ -17,7 +17,7 @@ import statistics
 
 import problems
 from planner.instances import single_finger
-from planner.plan import plan
+from planner.solve.plan import plan
 
 
 def cases() -> list[tuple[str, dict]]:

@@ -5,7 +5,7 @@
 
 Sweep: one-finger K = 12 problems (the primary circle of rho = 2, omega = 2pi/3 at K = 12, its
 centre's x and its radius varied over a grid), planned by ``plan()`` in a loop in-process (a
-subset: the per-point baseline), then as a batch job (planner.batch) with 1 and 2 local
+subset: the per-point baseline), then as a batch job (planner.batch.runner) with 1 and 2 local
 workers, and through a 2-worker cluster started here with the ``dask`` CLIs. Catalog: rho = 2
 with omega = 2pi/3 and pi/2, and the Fibonacci finger, K = 3 up to a limit, 2 local workers.
 """
@@ -22,11 +22,11 @@ import tempfile
 import time
 from pathlib import Path
 
-from planner.batch import read_rows
-from planner.catalog import run_catalog
+from planner.batch.catalog import run_catalog
+from planner.batch.runner import read_rows
+from planner.batch.sweep import SweepSpec, run_point, run_sweep
 from planner.instances import PRIMARY_C, PRIMARY_R, circle_problem, finger_dict
-from planner.schema import Finger
-from planner.sweep import SweepSpec, run_point, run_sweep
+from planner.model.schema import Finger
 
 
 def sweep_spec(points: int) -> dict:

@@ -29,17 +29,17 @@ import time
 
 import numpy as np
 
-from planner.catalog import catalog
 from planner.instances import (
     circle_problem,
     finger_dict,
     shape_multi_finger,
     shape_single_finger,
     single_finger,
-    with_controls,
 )
-from planner.plan import plan
-from planner.schema import Problem
+from planner.model.controls import with_controls
+from planner.model.schema import Problem
+from planner.solve.catalog import catalog
+from planner.solve.plan import plan
 
 OBJECTIVES = ("feasible", "max_quality", "min_phalanges")
 GAIN_EPS = 1e-6

@@ -20,8 +20,9 @@ import os
 import tempfile
 import time
 
-from planner.batch import read_rows
-from planner.design import evaluations_path, run_design
+from planner.batch.design import evaluations_path
+from planner.batch.design_job import run_design
+from planner.batch.runner import read_rows
 from planner.instances import PRIMARY_C, PRIMARY_R
 
 W = 2 * math.pi / 3

@@ -29,7 +29,7 @@ import problems
 from api.testing import serve
 from planner.geometry import fingers_cross
 from planner.instances import finger_dict, heavy_check
-from planner.schema import Finger
+from planner.model.schema import Finger
 
 ROW = "| {:<50} | {:>13} | {:>10} | {:<24} |"
 

@@ -31,7 +31,7 @@ import httpx
 
 import problems
 from api.testing import serve
-from planner.plan import plan
+from planner.solve.plan import plan
 
 DEFAULT_PROBLEMS = ["primary_2pi3_rho2", "rhombus_pi2"]
 HEADERS = {"content-type": "application/json"}

@@ -8,12 +8,13 @@ papers' theory and the planning backends. Typical use::
     report = verify(problem_dict, grasp) # docs/conventions.md, what a grasp is verdict
 """
 
-from .plan import plan
-from .result import PlanResult
-from .schema import Finger, GraspSpec, Problem, parse_problem
-from .verify import Report, verify
+from .check.result import PlanResult
+from .check.verify import Report, verify
+from .model.schema import Finger, GraspSpec, Problem, parse_problem
+from .model.status import Status
+from .solve.plan import plan
 
 __version__ = "0.1.0"
 
 __all__ = ["plan", "verify", "Problem", "Finger", "GraspSpec", "PlanResult", "Report", "parse_problem",
-           "__version__"]
+           "Status", "__version__"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import threading
 import time
@@ -17,8 +18,8 @@ from typing import Any
 
 from pydantic import ValidationError
 
-from .methods import AUTO, OBJECTIVES, SOLVERS, method_names
-from .schema import Finger, format_validation_error, parse_grasp, parse_problem
+from .model.methods import AUTO, OBJECTIVES, SOLVERS, method_names
+from .model.schema import Finger, format_validation_error, parse_grasp, parse_problem
 
 
 class BadInput(Exception):
@@ -108,8 +109,19 @@ def _load_arg(text: str) -> dict[str, list[float]]:
     return {"force": vals[:3], "moment": vals[3:]}
 
 
+def _half_widths(text: str) -> float | list[float]:
+    """``--free-center``: one half-width, or ``WX,WY``."""
+    try:
+        vals = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--free-center: a half-width W or WX,WY (got {text!r})") from None
+    if len(vals) not in (1, 2) or not all(math.isfinite(x) for x in vals):
+        raise argparse.ArgumentTypeError(f"--free-center: a half-width W or WX,WY (got {text!r})")
+    return vals[0] if len(vals) == 1 else vals
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
-    from .plan import plan
+    from .solve.plan import plan
 
     data = _read_json(args.file, "problem")
     if not isinstance(data, dict):
@@ -121,19 +133,56 @@ def cmd_solve(args: argparse.Namespace) -> int:
                      ("approach", True if args.approach else None)):
         if val is not None:
             opts[key] = val
-    data = {**data, "options": opts}
+    data = _with_free({**data, "options": opts}, args)
     problem = _validated(parse_problem, data, "problem")
     with _Progress(f"solve {problem.name}"):
         result = plan(problem)
     _print(result.to_dict())
     sys.stderr.write(f"{result}\n")
+    if result.near_miss is not None:
+        sys.stderr.write(f"near miss: {near_miss_line(result.near_miss)}\n")
     return 0
 
 
-def cmd_verify(args: argparse.Namespace) -> int:
-    from .verify import verify
+def near_miss_line(miss: dict[str, Any]) -> str:
+    """A near miss in words (the CLI's stderr, the viewer's summary)."""
+    if miss["object"] is None:
+        if miss["proven"]:
+            return "no graspable pose of this size within its size of the given one (proven)"
+        return f"none found before the {miss['stopped_by'].replace('_', ' ')} ran out (not a proof)"
+    c = miss["object"].get("center") or miss["object"].get("offset")
+    where = f"at ({c[0]:.6g}, {c[1]:.6g})" if c else ""
+    return (f"graspable {where}, {miss['pose_distance']:.3g} from the given pose"
+            + (" (the nearest)" if miss["proven"] else f" (not proven nearest: {miss['stopped_by']})"))
 
-    problem = _validated(parse_problem, _read_json(args.problem, "problem"), "problem")
+
+def _with_free(data: Any, args: argparse.Namespace) -> Any:
+    """The problem with the ``--free-*`` options' region (object.free); its objective is then
+    nearest unless ``--objective`` (or the file) says otherwise."""
+    free = {key: val for key, val in (("center", args.free_center), ("angle", args.free_angle),
+                                      ("radius", args.free_radius)) if val is not None}
+    if not free:
+        return data
+    obj = data.get("object") if isinstance(data, dict) else None
+    if not isinstance(obj, dict):
+        raise BadInput("problem: object must be a JSON object to free its pose")
+    return {**data, "object": {**obj, "free": {**(obj.get("free") or {}), **free}}}
+
+
+def _free_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--free-center", type=_half_widths, dest="free_center", metavar="W|WX,WY",
+                   help="free the object's pose: its centre (a polygon's centroid) anywhere within +-W of the given "
+                        "one (object.free.center); implies --objective nearest unless one is given")
+    p.add_argument("--free-angle", type=float, dest="free_angle", metavar="RADIANS",
+                   help="free the object's angle within +-RADIANS (ellipses, polygons; object.free.angle)")
+    p.add_argument("--free-radius", type=float, dest="free_radius", metavar="W",
+                   help="free a circle's or cylinder's radius within +-W (object.free.radius)")
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    from .check.verify import verify
+
+    problem = _validated(parse_problem, _with_free(_read_json(args.problem, "problem"), args), "problem")
     gdata = _read_json(args.grasp, "grasp")
     if isinstance(gdata, dict) and "fingers" not in gdata and isinstance(gdata.get("grasps"), list):
         if not gdata["grasps"]:
@@ -169,8 +218,8 @@ def cmd_problems(args: argparse.Namespace) -> int:
 
 
 def _render_table(args: argparse.Namespace) -> int:
-    from .batch import read_rows
-    from .render_batch import table_svg
+    from .batch.runner import read_rows
+    from .draw.render_batch import table_svg
 
     try:
         rows = read_rows(args.file)
@@ -192,7 +241,7 @@ def _emit_svg(args: argparse.Namespace, svg: str) -> int:
 
 
 def cmd_render(args: argparse.Namespace) -> int:
-    from .render import render_problem
+    from .draw.render import render_problem
 
     if Path(args.file).suffix.lower() in (".parquet", ".csv", ".jsonl", ".ndjson"):
         return _render_table(args)  # a sweep or catalog output (docs/contract.md, batch work)
@@ -231,7 +280,7 @@ def _run_batch(run, what: str) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from .sweep import parse_sweep, run_sweep
+    from .batch.sweep import parse_sweep, run_sweep
 
     spec = _validated(parse_sweep, _read_json(args.file, "sweep"), "sweep")
     kw = _batch_kw(args)  # run_sweep checks the grid's ends before any cluster starts (exit 2)
@@ -239,7 +288,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 
 def cmd_catalog(args: argparse.Namespace) -> int:
-    from .catalog import MAX_PHALANGES, catalog_k, run_catalog
+    from .batch.catalog import run_catalog
+    from .solve.catalog import MAX_PHALANGES, catalog_k
 
     finger = _validated(Finger.model_validate, _read_json(args.finger, "finger"), "finger")
     if args.phalanges is not None and not 1 <= args.phalanges <= MAX_PHALANGES:
@@ -255,7 +305,8 @@ def cmd_catalog(args: argparse.Namespace) -> int:
 def cmd_design(args: argparse.Namespace) -> int:
     import problems
 
-    from .design import parse_design, run_design
+    from .batch.design import parse_design
+    from .batch.design_job import run_design
 
     if not Path(args.file).exists():
         if args.file not in problems.design_names():
@@ -274,7 +325,7 @@ def cmd_design(args: argparse.Namespace) -> int:
 
 
 def cmd_atlas(args: argparse.Namespace) -> int:
-    from .atlas import MAX_PHALANGES, grid_axis, run_atlas, tasks
+    from .batch.atlas import MAX_PHALANGES, grid_axis, run_atlas, tasks
 
     finger = _validated(Finger.model_validate, _read_json(args.finger, "finger"), "finger")
     if not 1 <= args.phalanges <= MAX_PHALANGES:
@@ -299,9 +350,14 @@ def _batch_args(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
-    from api.server import serve_command
-
-    return serve_command(args.host, args.port, args.workers)
+    """The service is the api package's (``python -m api.web.server``): this process becomes it
+    (same pid, so signals reach the server), and planner imports nothing of api."""
+    argv = [sys.executable, "-m", "api.web.server", "--host", args.host, "--port", str(args.port),
+            "--workers", str(args.workers)]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(sys.executable, argv)
+    return 0  # not reached
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -318,8 +374,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="auto (default): the fastest exact method (one finger: enumeration; several: master)")
     s.add_argument("--solver", choices=list(SOLVERS), help=f"MILP solver (default {SOLVERS[0]})")
     s.add_argument("--objective", choices=list(OBJECTIVES),
-                   help="feasible (default), fewest extended phalanges, largest force margin, or largest "
-                        "epsilon_l1 quality (docs/conventions.md, friction)")
+                   help="feasible (the default at a fixed pose), fewest extended phalanges, largest force margin, "
+                        "largest epsilon_l1 quality (docs/conventions.md, friction), or nearest (the default of a "
+                        "free pose: the graspable pose nearest the given one)")
+    _free_args(s)
     s.add_argument("--friction", type=float, metavar="MU",
                    help="Coulomb coefficient of every contact (options.friction; a finger's own overrides it)")
     s.add_argument("--load", type=_load_arg, metavar="FX,FY,FZ,MX,MY,MZ",
@@ -335,6 +393,7 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("verify", help="check a grasp with the exact verifier (exit 0 valid, 1 not, 2 bad input)")
     v.add_argument("problem")
     v.add_argument("grasp", help='one entry of a result\'s "grasps": {"fingers": [{"name","u","v","alpha"}]}')
+    _free_args(v)
     v.set_defaults(func=cmd_verify)
 
     pr = sub.add_parser("primary", help="the primary grasped circle of a finger (Theorem 15)")

@@ -1,6 +1,6 @@
 """The conformance suite every planning backend must pass (like scikit-learn's ``check_estimator``).
 
-A new backend is registered in :mod:`planner.methods` and checked by calling
+A new backend is registered in :mod:`planner.model.methods` and checked by calling
 :func:`check_backend` (or iterating :func:`checks` to run them one by one, as the project's own
 tests do with ``pytest.mark.parametrize``)::
 
@@ -29,13 +29,13 @@ from typing import Any
 
 import problems as bundled
 
-from .backends.base import BackendOutcome, BackendUnavailable, SolveOptions
+from .check.verify import verify
 from .instances import single_finger, soft_ring_hand, two_fingers
-from .methods import method_info
-from .plan import certify
-from .schema import Problem
-from .status import Status
-from .verify import verify
+from .model.methods import method_info
+from .model.schema import Problem
+from .model.status import Status
+from .solve.backends.base import BackendOutcome, BackendUnavailable, SolveOptions
+from .solve.plan import certify, plan
 
 #: local methods get a short limit (bonmin is slow and never proves anything)
 LIMIT_S = {"minlp": 4.0}
@@ -63,7 +63,7 @@ class Check:
 def solve(method: str, solver: str | None, problem: Problem, **kw: Any) -> BackendOutcome:
     """One direct backend call (not through the facade), with the suite's default limit."""
     kw = {"time_limit_s": LIMIT_S.get(method, 60.0), **kw}
-    return method_info(method).make(solver).solve(problem, SolveOptions(**kw))
+    return method_info(method).make(solver).solve(problem, SolveOptions(subplan=plan, **kw))
 
 
 def refusal(method: str, problem: Problem) -> str | None:

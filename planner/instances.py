@@ -8,14 +8,13 @@ random circles. Two opposing fingers and the five-finger cylinder have their own
 
 from __future__ import annotations
 
-import copy
 import math
 
 import numpy as np
 
 from planner.geometry import line_intersection, point_line_distance
-from planner.kinematics import junctions
-from planner.schema import Finger
+from planner.geometry.kinematics import junctions
+from planner.model.schema import Finger
 
 W = 2 * math.pi / 3
 PRIMARY_C = complex(-0.25, -0.28867513459481287)
@@ -24,16 +23,6 @@ PRIMARY_R = 0.07216878364870324
 
 def finger_dict(k: int, name: str = "f", rho: float = 2.0, omega: float = W, **kw) -> dict:
     return {"name": name, "rho": rho, "omega": omega, "phalanges": k, **kw}
-
-
-def with_controls(data: dict, controls: str) -> dict:
-    """A copy of a problem (JSON) with every finger's ``controls`` set (``"continuous"``:
-    docs/conventions.md, continuous controls) and ``options.method`` back to ``auto``."""
-    out = copy.deepcopy(data)
-    for f in out["hand"]["fingers"]:
-        f["controls"] = controls
-    out.setdefault("options", {})["method"] = "auto"
-    return out
 
 
 def circle_problem(name: str, fingers: list[dict], center: complex, radius: float, time_limit: float = 30.0) -> dict:
@@ -408,7 +397,7 @@ def shape_single_finger(k: int, count: int = 8, seed: int = 0) -> list[dict]:
                        "semi_axes": [float(rng.uniform(0.05, 0.3)), float(rng.uniform(0.05, 0.3))],
                        "angle": float(rng.uniform(0, math.pi))}
         try:
-            from planner.schema import parse_problem
+            from planner.model.schema import parse_problem
 
             parse_problem(shape_problem("probe", [fd], obj))
         except ValueError:
@@ -439,7 +428,7 @@ def flush_fingers(vertices: list[list[float]], edges: list[int], rng: np.random.
 def tangent_fingers(obj: dict, angles: list[float], rng: np.random.Generator, k: int) -> list[dict]:
     """Fingers whose first phalanx is tangent to an ellipse at the boundary points with these
     outward normal angles, running counter-clockwise past the tangent point."""
-    from planner.schema import parse_problem
+    from planner.model.schema import parse_problem
 
     sec = parse_problem({"hand": {"fingers": [finger_dict(1)]}, "object": obj}).object.section
     out = []
@@ -484,7 +473,7 @@ def shape_multi_finger(count: int = 8, seed: int = 0, max_k: int = 3) -> list[di
             if m == 3:  # jitter the vertices a little (kept only if still strictly convex)
                 jit = [[x * float(rng.uniform(0.92, 1.08)), y * float(rng.uniform(0.92, 1.08))] for x, y in verts]
                 try:
-                    from planner.schema import parse_problem
+                    from planner.model.schema import parse_problem
 
                     probe = {"hand": {"fingers": [finger_dict(1)]}, "object": {"shape": "polygon", "vertices": jit}}
                     parse_problem(probe)

@@ -1,9 +1,9 @@
 """The papers' theory as functions (seed 000 Sections 4-6; seed 001 Section 4.1;
 docs/conventions.md, the papers' results).
 
-Everything here is built on :mod:`planner.kinematics` (junctions, lengths, directions),
+Everything here is built on :mod:`planner.geometry.kinematics` (junctions, lengths, directions),
 :mod:`planner.geometry` (lines, feet, self-intersection) and
-:mod:`planner.verify` (the grasp verifier): the theory constructs, the verifier judges.
+:mod:`planner.check.verify` (the grasp verifier): the theory constructs, the verifier judges.
 
 Conventions are docs/conventions.md's: directions ``d_k = exp(i (heading - s omega m_k))`` with ``s = +1`` for
 ``curl = "cw"``; lengths ``scale rho^-k`` (geometric) or ``scale F_k rho^-k`` (fibonacci).
@@ -31,8 +31,9 @@ from typing import Any
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from .check.verify import verify
 from .geometry import foot_parameter, line_intersection, point_line_distance, self_intersections
-from .kinematics import (
+from .geometry.kinematics import (
     all_controls,
     junctions,
     junctions_batch,
@@ -40,8 +41,7 @@ from .kinematics import (
     phalanx_directions,
     phalanx_lengths,
 )
-from .schema import Finger, Problem
-from .verify import verify
+from .model.schema import Finger, Problem
 
 #: relative slack for "omega J == pi" (seed 000 eq. 20 at the rhombus case)
 _ANGLE_EPS = 1e-9
@@ -232,7 +232,7 @@ def primary_circle(finger: Finger, tol: float | None = None) -> PrimaryCircle:
     """The primary grasped circle of ``finger`` (seed 000 Section 6.1, Theorem 15, Prop. 17).
 
     The configuration is docs/conventions.md, the papers' results's (:func:`primary_controls`). Its junctions come from
-    :func:`planner.kinematics.junctions`, so any base, heading, curl, scale and length law is
+    :func:`planner.geometry.kinematics.junctions`, so any base, heading, curl, scale and length law is
     handled by the same construction: the centre is the intersection of the interior angle
     bisectors at ``x_1`` (between ``-d_1`` and ``d_J``) and at ``x_J`` (between ``-d_J`` and
     ``d_{J+1}``); this covers the triangle and the rhombus case (``omega J = pi``) alike.
@@ -328,7 +328,7 @@ def primary_report(finger: Finger) -> dict[str, Any]:
     ``circle`` (``center`` [x, y], ``radius``, ``z``), ``contacts``, ``alphas``,
     ``self_intersects`` and ``grasp`` (``{"fingers": [{name, u, v, alpha}]}`` for the finger's
     own K when ``K >= min_phalanges`` and that configuration is a valid grasp per
-    :func:`planner.verify.verify`, else ``None``) with a ``message``.
+    :func:`planner.check.verify.verify`, else ``None``) with a ``message``.
     """
     pc = primary_circle(finger)
     out: dict[str, Any] = {
@@ -410,7 +410,7 @@ def self_similar_family(finger: Finger, u: Sequence[int], v: Sequence[int], alph
     For every prefix ``p_1..p_n`` (``n = 1..depth``, each ``p in {0,1}^2``) the circle is mapped
     by ``g_{p_1} o ... o g_{p_n}`` (:func:`prepend_map`, radius ``/ rho`` per step); the child
     grasp is ``prefix + (u, v)`` with ``alpha = 0`` on the prefix, on the same finger with
-    ``K + n`` phalanges. Each child is checked with :func:`planner.verify.verify` at ``tol``;
+    ``K + n`` phalanges. Each child is checked with :func:`planner.check.verify.verify` at ``tol``;
     only valid ones are returned (Remark 20: all of them when ``2 <= rho < 3, omega = 2 pi/3``).
     """
     if finger.lengths != "geometric":

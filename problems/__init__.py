@@ -1,6 +1,6 @@
 """Bundled problem files (SPEC section 5 format), read through importlib.resources.
 
-Each ``<name>.json`` is a problem accepted by :class:`planner.schema.Problem`, with an optional
+Each ``<name>.json`` is a problem accepted by :class:`planner.model.schema.Problem`, with an optional
 ``description`` and an optional ``expected`` block: ``{"status": "optimal" | "infeasible",
 "grasp": {"fingers": [{"name", "u", "v", "alpha"}]}}``. ``tests/test_problems.py`` checks every
 expected grasp with the verifier and proves every expected infeasibility by enumeration.
@@ -16,7 +16,7 @@ from importlib.resources import files
 from importlib.resources.abc import Traversable
 from typing import Any
 
-from planner.schema import shown
+from planner.model.schema import shown
 
 __all__ = ["names", "path", "load", "design_names", "load_design"]
 
@@ -44,7 +44,7 @@ def path(name: str) -> Traversable:
 
 
 def load(name: str) -> dict[str, Any]:
-    """The parsed JSON of problem ``name`` (a dict; validate it with planner.schema.Problem)."""
+    """The parsed JSON of problem ``name`` (a dict; validate it with planner.model.schema.Problem)."""
     return json.loads(path(name).read_text(encoding="utf-8"))
 
 

@@ -47,12 +47,12 @@ class Backend:
     server: Any = None
 
     def url(self, data_dir: Path) -> str:
-        from api.store import sqlite_url
+        from api.core.store import sqlite_url
 
         return sqlite_url(str(data_dir)) if self.server is None else self.server.database()
 
     def settings(self, data_dir: Path, **kw: Any) -> Any:
-        from api.config import Settings
+        from api.core.config import Settings
 
         url = None if self.server is None else self.url(data_dir)
         return Settings(data_dir=str(data_dir), database_url=url, **kw)
@@ -66,7 +66,7 @@ class Backend:
     @staticmethod
     def store_url(settings_or_env: Any) -> str:
         """The store of a Settings or of a server environment made by this backend."""
-        from api.store import sqlite_url
+        from api.core.store import sqlite_url
 
         if isinstance(settings_or_env, dict):
             env = settings_or_env

@@ -18,17 +18,17 @@ import httpx
 import pytest
 from fastapi.testclient import TestClient
 
-import api.tasks
-from api.app import create_app
-from api.config import Settings
-from api.limits import KILL_GRACE_S, MAX_FAMILY_DEPTH, MAX_REACHABLE_DEPTH
-from api.pool import Overloaded, TaskTimeout, WorkerPool
+import api.work.tasks
+from api.contract.limits import KILL_GRACE_S, MAX_FAMILY_DEPTH, MAX_REACHABLE_DEPTH
+from api.core.config import Settings
+from api.core.pool import Overloaded, TaskTimeout, WorkerPool
 from api.testing import serve
-from planner.kinematics import junctions_3d
-from planner.methods import OBJECTIVES, method_names
-from planner.schema import Finger
+from api.web.app import create_app
+from planner.check.verify import verify
+from planner.geometry.kinematics import junctions_3d
+from planner.model.methods import OBJECTIVES, method_names
+from planner.model.schema import Finger, Options
 from planner.theory import circle_problem, primary_report, reachable_endpoints
-from planner.verify import verify
 
 problems = pytest.importorskip("problems")
 if not hasattr(problems, "names"):  # pragma: no cover - the problems package is not written yet
@@ -381,11 +381,12 @@ def wait_until_idle(c: TestClient, workers: int, timeout: float = 30.0) -> None:
 
 
 def test_overrunning_solve_is_stopped(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(api.tasks, "plan_task", sleepy_plan)
+    monkeypatch.setattr(api.work.tasks, "plan_task", sleepy_plan)
     with TestClient(create_app(Settings(workers=1, queue=0, max_time_limit=5))) as c:
         t0 = time.monotonic()
         result = c.post("/v1/plan", json=_with("options.time_limit", 0.5)).json()
-        assert time.monotonic() - t0 < 0.5 + KILL_GRACE_S + 0.5
+        # the kill deadline also waits for the near miss's cap (options.extra_seconds)
+        assert time.monotonic() - t0 < 0.5 + Options().extra_seconds + KILL_GRACE_S + 0.5
         assert result["status"] == "timeout" and result["grasps"] == []
         assert "stopped" in result["message"]
         monkeypatch.undo()

@@ -23,9 +23,9 @@ from schemathesis.specs.openapi.checks import (  # noqa: E402
     status_code_conformance,
 )
 
-from api.app import create_app  # noqa: E402
-from api.config import Settings  # noqa: E402
+from api.core.config import Settings  # noqa: E402
 from api.testing import Server, serve  # noqa: E402
+from api.web.app import create_app  # noqa: E402
 
 SCHEMA = schemathesis.openapi.from_dict(create_app(Settings()).openapi())
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_headers_conformance,

@@ -1,5 +1,5 @@
 """The approach motion (docs/contract.md, approach; SPEC 11): schedules from rest to a grasp,
-certified along the whole motion (planner.approach), planned with ``options.approach`` and
+certified along the whole motion (planner.solve.approach), planned with ``options.approach`` and
 checked by the verifier (``/v1/verify``)."""
 
 from __future__ import annotations
@@ -12,20 +12,13 @@ import pytest
 from fastapi.testclient import TestClient
 
 import problems
-from api.app import create_app
-from planner.approach import (
-    Motion,
-    StageTest,
-    certify_schedule,
-    finger_lower_bound,
-    plan_approach,
-    prefix_schedule,
-    rest,
-)
+from api.web.app import create_app
+from planner.check.certificate import Motion, certify_schedule, rest
+from planner.check.verify import verify
 from planner.instances import single_finger
-from planner.plan import plan
-from planner.schema import parse_problem
-from planner.verify import verify
+from planner.model.schema import parse_problem
+from planner.solve.approach import StageTest, finger_lower_bound, plan_approach, prefix_schedule
+from planner.solve.plan import plan
 
 
 def sweep() -> dict:
@@ -105,7 +98,7 @@ def test_the_prefix_schedule_is_certified_exactly_on_the_k12_family():
     checked = 0
     for data in single_finger(12):
         try:
-            res = plan(data, time_limit=20)
+            res = plan(data, time_limit=20, near_miss=False)  # the grasps only
         except ValueError:
             continue  # a degenerate instance the schema refuses
         if not res.grasps:

@@ -1,4 +1,4 @@
-"""The self-intersection atlas (planner.atlas): exact counts, checked against the verifier's own
+"""The self-intersection atlas (planner.batch.atlas): exact counts, checked against the verifier's own
 rule over every configuration, Theorem 13 reproduced, the CLI and its heat map."""
 
 from __future__ import annotations
@@ -13,10 +13,10 @@ from pathlib import Path
 
 import pytest
 
-from planner.atlas import self_intersecting
-from planner.batch import read_rows
+from planner.batch.atlas import self_intersecting
+from planner.batch.runner import read_rows
 from planner.geometry import self_intersections
-from planner.schema import Finger
+from planner.model.schema import Finger
 
 W = 2 * math.pi / 3
 

@@ -17,8 +17,8 @@ import pytest
 import problems
 from planner.conformance import assert_all_valid, checks, solve
 from planner.instances import single_finger
-from planner.methods import METHODS
-from planner.schema import Problem
+from planner.model.methods import METHODS
+from planner.model.schema import Problem
 
 #: every registered method, with each solver it takes: the suite runs on all of them
 BACKENDS = [(m.name, s) for m in METHODS for s in (m.solvers or (None,))]

@@ -18,11 +18,11 @@ from pydantic import ValidationError
 
 import problems
 from api.testing import DaskCluster as Cluster
-from planner.batch import parts_dir, read_rows
-from planner.catalog import catalog
+from planner.batch.runner import parts_dir, read_rows
+from planner.batch.sweep import FieldPathError, SweepSpec, grid, point_at, run_point, set_field
 from planner.cli import main
-from planner.schema import Finger
-from planner.sweep import FieldPathError, SweepSpec, grid, point_at, run_point, set_field
+from planner.model.schema import Finger
+from planner.solve.catalog import catalog
 
 BIN = Path(sys.executable).parent
 PRIMARY = problems.load("primary_2pi3_rho2")
@@ -216,14 +216,14 @@ def test_bad_sweep_and_catalog_input_exits_2_naming_the_field(tmp_path, capsys):
         {"field": "object.radius", "linspace": [0.1, 0.2, 2000]}, {"field": "object.center.0",
                                                                   "linspace": [0, 1, 1000]}]}))
     assert main(["sweep", str(big), "-o", str(tmp_path / "s.parquet")]) == 2
-    assert "2000000 points, more than the limit of 1000000 (planner.sweep.MAX_POINTS)" in capsys.readouterr().err
+    assert "2000000 points, more than the limit of 1000000 (planner.batch.sweep.MAX_POINTS)" in capsys.readouterr().err
 
 
 def test_the_fast_json_of_number_lists_is_json():
-    """planner.batch.dumps (the parts' and outputs' JSON cells) is json.dumps, bit for bit."""
+    """planner.batch.runner.dumps (the parts' and outputs' JSON cells) is json.dumps, bit for bit."""
     import random
 
-    from planner.batch import dumps
+    from planner.batch.runner import dumps
 
     rnd = random.Random(4)
     cells = [[], [1, 2], [0.0, -0.0, 1e16, 5e-324, 0.1], [True, 1], [1, 2.0], [float("nan")], [float("inf")],
@@ -235,7 +235,7 @@ def test_the_fast_json_of_number_lists_is_json():
 
 def test_a_csv_takes_every_rows_keys(tmp_path):
     """Rows with different keys: the CSV's header is every key, a missing cell empty."""
-    from planner.batch import _write_rows
+    from planner.batch.runner import _write_rows
 
     out = tmp_path / "t.csv"
     _write_rows(out, [{"a": 1, "b": [1.5]}, {"a": 2, "c": "late"}], "csv")

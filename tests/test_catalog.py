@@ -11,11 +11,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.catalog import DEDUP_RTOL, _problem, accept, catalog, finger_size, merge
-from planner.kinematics import junctions
-from planner.schema import Finger
+from planner.check.verify import verify
+from planner.geometry.kinematics import junctions
+from planner.model.schema import Finger
+from planner.solve.catalog import DEDUP_RTOL, _problem, accept, catalog, finger_size, merge
 from planner.theory import primary_circle, self_similar_family
-from planner.verify import verify
 
 W = 2 * math.pi / 3
 FINGER = Finger.model_validate({"name": "f", "rho": 2.0, "omega": W, "phalanges": 3})
@@ -184,7 +184,7 @@ def test_batched_rows_are_the_whole_verifiers_rows():
 
 def test_accepting_in_small_chunks_gives_the_same_rows(monkeypatch):
     """_accept_batch runs on chunks of candidates (memory); the chunk size changes nothing."""
-    import planner.catalog as cat
+    import planner.solve.catalog as cat
 
     whole = catalog(FINGER, 6)
     monkeypatch.setattr(cat, "ACCEPT_CHUNK", 7)

@@ -7,10 +7,10 @@ from collections.abc import Iterator
 import pytest
 
 from api.client import PlannerClient, PlannerError, Unreachable
-from api.models import FamilyResponse, PlanResponse, PrimaryResponse, ReachableResponse
+from api.contract.models import FamilyResponse, PlanResponse, PrimaryResponse, ReachableResponse
 from api.testing import Server, free_port, serve
-from planner.schema import Finger, Problem
-from planner.verify import verify
+from planner.check.verify import verify
+from planner.model.schema import Finger, Problem
 
 problems = pytest.importorskip("problems")
 if not hasattr(problems, "names"):  # pragma: no cover

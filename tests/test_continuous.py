@@ -13,13 +13,14 @@ from fastapi.testclient import TestClient
 from pydantic import ValidationError
 
 import problems
-from api.app import create_app
-from planner.instances import single_finger, with_controls
-from planner.kinematics import junctions
-from planner.plan import plan
-from planner.render import render_problem
-from planner.schema import Finger, Problem
-from planner.verify import verify
+from api.web.app import create_app
+from planner.check.verify import verify
+from planner.draw.render import render_problem
+from planner.geometry.kinematics import junctions
+from planner.instances import single_finger
+from planner.model.controls import with_controls
+from planner.model.schema import Finger, Problem
+from planner.solve.plan import plan
 
 
 def pinch(u: float, controls: str = "continuous") -> tuple[dict, dict]:
@@ -140,7 +141,7 @@ def test_binary_methods_refuse_a_continuous_finger_by_name(method):
 
 
 # ----------------------------------------------------------------------------------------------
-# method `continuous` (casadi + IPOPT; planner.backends.continuous)
+# method `continuous` (casadi + IPOPT; planner.solve.backends.continuous)
 
 def _continuous(data: dict) -> dict:
     return with_controls(data, "continuous")

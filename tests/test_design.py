@@ -15,22 +15,22 @@ from hypothesis import strategies as st
 
 import problems
 from api.testing import DaskCluster
-from planner.batch import read_rows
-from planner.catalog import catalog
-from planner.cli import main
-from planner.design import (
+from planner.batch.design import (
     check,
     design_problem,
     evaluations_path,
     pareto_flags,
     parse_design,
-    run_design,
 )
-from planner.plan import plan
-from planner.render_batch import table_svg
-from planner.schema import Finger
-from planner.status import Status
-from planner.verify import verify
+from planner.batch.design_job import run_design
+from planner.batch.runner import read_rows
+from planner.check.verify import verify
+from planner.cli import main
+from planner.draw.render_batch import table_svg
+from planner.model.schema import Finger
+from planner.model.status import Status
+from planner.solve.catalog import catalog
+from planner.solve.plan import plan
 
 PRIMARY = problems.load("primary_2pi3_rho2")
 C0, R0 = PRIMARY["object"]["center"], PRIMARY["object"]["radius"]
@@ -223,7 +223,7 @@ def test_a_problem_or_a_wrong_name_given_as_a_design_says_so(tmp_path, capsys):
 
 
 def test_the_picture_of_a_csv_designs_table_is_the_parquet_ones(soft, tmp_path):
-    from planner.batch import _write_rows
+    from planner.batch.runner import _write_rows
 
     _summary, designs, _ev = soft
     _write_rows(tmp_path / "d.csv", designs, "csv")

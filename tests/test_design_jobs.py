@@ -20,11 +20,11 @@ from fastapi.testclient import TestClient
 from test_jobs import comparable, wait
 
 import problems
-from api.app import create_app
 from api.client import PlannerClient
-from api.kinds import KINDS
 from api.testing import serve
-from planner import design
+from api.web.app import create_app
+from api.work.kinds import KINDS
+from planner.batch import design
 
 SPEC = KINDS["design"].example["spec"]
 

@@ -14,15 +14,15 @@ import time
 import numpy as np
 import pytest
 
-from planner.backends.base import BackendUnavailable, SolveOptions
-from planner.backends.bruteforce import BruteForceBackend
-from planner.backends.enumeration import EnumerationBackend
-from planner.contact import contact_candidates, grasp_margin, solve_alphas
+from planner.check.contact import contact_candidates, grasp_margin, solve_alphas
+from planner.check.result import candidate_from
+from planner.check.verify import verify
 from planner.geometry import balanced, fingers_cross, foot_parameter, point_segment_distance, self_intersecting_batch
-from planner.kinematics import all_controls, junctions, junctions_batch, orientation_period
-from planner.result import candidate_from
-from planner.schema import Finger, Problem
-from planner.verify import verify
+from planner.geometry.kinematics import all_controls, junctions, junctions_batch, orientation_period
+from planner.model.schema import Finger, Problem
+from planner.solve.backends.base import BackendUnavailable, SolveOptions
+from planner.solve.backends.bruteforce import BruteForceBackend
+from planner.solve.backends.enumeration import EnumerationBackend
 
 PRIMARY_CENTER = complex(-0.25, -0.28867513459481287)
 PRIMARY_RADIUS = 0.07216878364870324

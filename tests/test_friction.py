@@ -18,12 +18,12 @@ from pydantic import ValidationError
 
 import problems
 from planner import plan
+from planner.check.contact import ContactCandidate, contact_candidates, load_margin, solve_forces
+from planner.check.quality import quality
+from planner.check.verify import verify
 from planner.cli import main
-from planner.contact import ContactCandidate, contact_candidates, load_margin, solve_forces
 from planner.instances import single_finger, two_fingers
-from planner.quality import quality
-from planner.schema import parse_problem
-from planner.verify import verify
+from planner.model.schema import parse_problem
 
 FRICTION_METHODS = ("enumeration", "master", "bruteforce")
 
@@ -374,7 +374,7 @@ def test_solve_forces_balances_a_load_exactly():
 
 
 def test_the_contact_rule_is_one_rule_for_scalars_and_arrays():
-    """planner.contact.touch: the verifier's one-segment path and the searches' array path give
+    """planner.check.contact.touch: the verifier's one-segment path and the searches' array path give
     the same bits (distance, foot, verdict), also for segments exactly at the tolerance."""
     from planner.geometry import touch
 

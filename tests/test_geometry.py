@@ -79,11 +79,11 @@ def test_every_contacts_foot_lies_in_the_arm_band():
 
 
 def test_the_margin_in_closed_form_is_the_margin_lp():
-    """planner.contact.planar_margins (the zonotope's edge normals) against the margin LP it
+    """planner.check.contact.planar_margins (the zonotope's edge normals) against the margin LP it
     replaces for frictionless circles (four corner blocks, HiGHS), on random contact sets,
     antipodal pairs and normals on a lattice of directions."""
-    from planner._lp_small import linprog_highs
-    from planner.contact import planar_margins
+    from planner.check.contact import planar_margins
+    from planner.check.lp import linprog_highs
 
     rng = np.random.default_rng(3)
     for t in range(600):

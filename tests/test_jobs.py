@@ -23,15 +23,15 @@ from conftest import Backend
 from fastapi.testclient import TestClient
 
 import problems
-from api.app import create_app
 from api.client import JobFailed, PlannerClient
-from api.config import Settings
-from api.store import NameFull, Store
+from api.core.config import Settings
+from api.core.store import NameFull, Store
 from api.testing import DaskCluster, serve
-from planner import catalog as catalog_mod
-from planner.plan import plan
-from planner.sweep import SweepSpec, run_points
-from planner.verify import verify
+from api.web.app import create_app
+from planner.batch.sweep import SweepSpec, run_points
+from planner.check.verify import verify
+from planner.solve import catalog as catalog_mod
+from planner.solve.plan import plan
 
 PRIMARY = problems.load("primary_2pi3_rho2")
 C0 = PRIMARY["object"]["center"]

@@ -13,14 +13,14 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planner.kinematics import (
+from planner.geometry.kinematics import (
     all_controls,
     junctions,
     junctions_batch,
     junctions_dh,
     phalanx_lengths,
 )
-from planner.schema import Finger
+from planner.model.schema import Finger
 from planner.theory import prepend_map
 
 SETTINGS = settings(derandomize=True, max_examples=120, deadline=None)
@@ -171,8 +171,8 @@ def test_canonical_controls_keep_the_geometry():
     import itertools
     import math
 
-    from planner.kinematics import canonical_controls, junctions
-    from planner.schema import Finger
+    from planner.geometry.kinematics import canonical_controls, junctions
+    from planner.model.schema import Finger
 
     f = Finger(name="f", rho=2.0, omega=2 * math.pi / 3, phalanges=5)
     for bits in itertools.product((0, 1), repeat=10):

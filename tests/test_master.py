@@ -9,13 +9,13 @@ import time
 import pytest
 
 import problems
-from planner.backends import master as master_mod
-from planner.backends.base import SolveOptions
+from planner.check.verify import verify
 from planner.geometry import fingers_cross
 from planner.instances import random_soft_hand, soft_cylinder_hand, soft_ring_hand, two_fingers
-from planner.plan import make_backend, plan
-from planner.schema import Problem
-from planner.verify import verify
+from planner.model.schema import Problem
+from planner.solve.backends import master as master_mod
+from planner.solve.backends.base import SolveOptions
+from planner.solve.plan import make_backend, plan
 
 
 def solve(problem, solver="highs", **kw):
@@ -157,7 +157,7 @@ def test_objectives_agree_with_the_enumeration(objective):
         if objective == "min_phalanges":
             assert best.phalanges == ref.candidates[0].extended()
         else:
-            from planner.plan import certify
+            from planner.solve.plan import certify
 
             assert best.margin == pytest.approx(certify(problem, ref.candidates[0]).margin, abs=1e-6)
         checked += 1
@@ -227,7 +227,7 @@ def test_the_normal_wrench_is_the_wrench_of_the_contact_point():
     (contact.normal_wrench); it must be the column wrench_matrix computes from the point."""
     import numpy as np
 
-    from planner.contact import ContactCandidate, normal_wrench, wrench_matrix
+    from planner.check.contact import ContactCandidate, normal_wrench, wrench_matrix
 
     problem = Problem.model_validate(problems.load("cylinder_five_fingers"))
     obj = problem.object
@@ -254,7 +254,7 @@ def test_the_anytime_master_plans_many_fingers_at_large_k():
 def test_the_candidate_stream_ends_with_the_complete_columns():
     """CandidateStream with levels, advanced in small steps, ends with exactly the list the
     complete search gives (the master's proof of infeasibility stands on it)."""
-    from planner.backends.enumeration import CandidateStream, FingerModel, finger_configurations
+    from planner.solve.backends.enumeration import CandidateStream, FingerModel, finger_configurations
 
     for data in (soft_ring_hand(7, 14, seed=1), soft_cylinder_hand(12, seed=0)):
         problem = Problem.model_validate(data)
@@ -279,7 +279,7 @@ def test_partial_columns_never_claim_infeasible(monkeypatch):
     out = solve(problem)
     assert out.status == "infeasible" and not out.candidates
     assert out.stats.get("anytime_rounds", 0) >= 1
-    from planner.backends.enumeration import FingerModel, finger_configurations
+    from planner.solve.backends.enumeration import FingerModel, finger_configurations
 
     fingers = [f for f in problem.hand.fingers if problem.interacting(f)]
     assert out.stats["configs_per_finger"] == [len(finger_configurations(FingerModel(f, problem), lambda: None, {}))

@@ -10,9 +10,9 @@ from fastapi.testclient import TestClient
 from prometheus_client.parser import text_string_to_metric_families
 
 import problems
-from api.app import create_app
-from api.config import Settings
-from api.pool import TaskTimeout
+from api.core.config import Settings
+from api.core.pool import TaskTimeout
+from api.web.app import create_app
 
 PRIMARY = problems.load("primary_2pi3_rho2")
 

@@ -1,6 +1,6 @@
 """The fast path of ``POST /v1/plan`` (issue 11, request overhead) keeps what the slow one gave:
 the same bytes as the in-process result, the pool's protections (an overrunning worker killed and
-replaced, 503 + Retry-After when full), and :class:`api.pool.WorkerPool`'s behaviour when calls
+replaced, 503 + Retry-After when full), and :class:`api.core.pool.WorkerPool`'s behaviour when calls
 are cancelled, die, return large values or cannot be pickled. Functional only: nothing here
 asserts a duration beyond generous upper bounds on kills."""
 
@@ -20,14 +20,14 @@ from fastapi import FastAPI
 from fastapi.testclient import TestClient
 from starlette.exceptions import HTTPException
 
-import api.tasks
-from api.app import create_app
-from api.config import Settings
-from api.deps import Compute
-from api.limits import KILL_GRACE_S
-from api.models import PlanResponse
-from api.pool import TaskError, TaskTimeout, WorkerPool
-from planner.plan import plan
+import api.work.tasks
+from api.contract.limits import KILL_GRACE_S
+from api.contract.models import PlanResponse
+from api.core.config import Settings
+from api.core.pool import TaskError, TaskTimeout, WorkerPool
+from api.web.app import create_app
+from api.web.deps import Compute
+from planner.solve.plan import plan
 
 problems = pytest.importorskip("problems")
 if not hasattr(problems, "names"):  # pragma: no cover
@@ -49,7 +49,7 @@ def reference_body(data: dict[str, Any]) -> bytes:
     """What the endpoint answered before the fast path: the in-process result, validated as
     PlanResponse and serialised by FastAPI itself (a throw-away app with that response_model)."""
     limit = min(data["options"]["time_limit"], MAX_TIME_LIMIT)
-    result = api.tasks.json_ready(plan(data, time_limit=limit).to_dict())
+    result = api.work.tasks.json_ready(plan(data, time_limit=limit).to_dict())
     result["time_limit"] = limit
     app = FastAPI()
 
@@ -71,22 +71,24 @@ def test_answer_is_the_in_process_result_byte_for_byte(client: TestClient, name:
     response = client.post("/v1/plan", content=json.dumps(data), headers={"content-type": "application/json"})
     assert response.status_code == 200, response.text
     assert response.headers["content-type"] == "application/json"
-    assert WALL_TIME.findall(response.content).count(b"wall_time") == 2  # the result's and its stats'
+    # the result's and its stats' (and an infeasible answer's near miss's)
+    near = json.loads(response.content)["near_miss"] is not None
+    assert WALL_TIME.findall(response.content).count(b"wall_time") == 2 + near
     assert without_wall_times(response.content) == without_wall_times(reference_body(data))
     assert PlanResponse.model_validate_json(response.content).status == data["expected"]["status"]
 
 
 def test_plan_task_takes_a_dict_or_the_model() -> None:
     data = problems.load(PRIMARY)
-    from planner.schema import Problem
+    from planner.model.schema import Problem
 
     deadline = time.monotonic() + 30
-    method, status, body = api.tasks.plan_task(data, 30.0, deadline)
-    method2, _, body2 = api.tasks.plan_task(Problem.model_validate(data), 30.0, deadline)
+    method, status, body = api.work.tasks.plan_task(data, 30.0, deadline)
+    method2, _, body2 = api.work.tasks.plan_task(Problem.model_validate(data), 30.0, deadline)
     assert method == method2 == json.loads(body)["method"] and status == json.loads(body)["status"] == "optimal"
     assert without_wall_times(body) == without_wall_times(body2)
     # no time left: a timeout answer, in the same encoding
-    method, status, body = api.tasks.plan_task(data, 5.0, time.monotonic())
+    method, status, body = api.work.tasks.plan_task(data, 5.0, time.monotonic())
     result = json.loads(body)
     assert status == "timeout"
     assert result["status"] == "timeout" and result["time_limit"] == 5.0 and method == "auto"
@@ -141,7 +143,7 @@ def pid_alive(pid: int) -> bool:
 
 
 def test_overrun_answers_timeout_and_the_worker_is_killed_and_replaced(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(api.tasks, "plan_task", sleepy_plan)
+    monkeypatch.setattr(api.work.tasks, "plan_task", sleepy_plan)
     with TestClient(create_app(Settings(workers=1, queue=0, max_time_limit=5))) as c:
         before = worker_pid(c)
         data = problems.load(PRIMARY)
@@ -161,7 +163,7 @@ def test_overrun_answers_timeout_and_the_worker_is_killed_and_replaced(monkeypat
 
 
 def test_a_full_pool_answers_503_with_retry_after(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(api.tasks, "plan_task", sleepy_plan)
+    monkeypatch.setattr(api.work.tasks, "plan_task", sleepy_plan)
     with TestClient(create_app(Settings(workers=1, queue=0, max_time_limit=5))) as c:
         data = problems.load(PRIMARY)
         data["options"]["time_limit"] = 1.0

@@ -9,14 +9,14 @@ import pytest
 
 import problems
 from planner import plan
-from planner.backends import enumeration as enum_mod
-from planner.backends import master as master_mod
-from planner.backends import milp as milp_mod
-from planner.backends.base import BackendOutcome
-from planner.plan import route
-from planner.result import Candidate
-from planner.schema import parse_problem
-from planner.status import Status
+from planner.check.result import Candidate
+from planner.model.schema import parse_problem
+from planner.model.status import Status
+from planner.solve.backends import enumeration as enum_mod
+from planner.solve.backends import master as master_mod
+from planner.solve.backends import milp as milp_mod
+from planner.solve.backends.base import BackendOutcome
+from planner.solve.plan import route
 
 
 def test_plan_accepts_a_dict_and_returns_spec_json():
@@ -32,7 +32,7 @@ def test_plan_accepts_a_dict_and_returns_spec_json():
 
 
 def test_plan_accepts_the_schema_object_and_overrides():
-    from planner.schema import Problem
+    from planner.model.schema import Problem
 
     p = Problem.model_validate(problems.load("primary_2pi3_rho2"))
     res = plan(p, method="enumeration", max_solutions=2)
@@ -54,7 +54,7 @@ def test_auto_routes_to_the_fastest_exact_method(name, method):
 
 
 def test_every_grasp_is_verified_once(monkeypatch):
-    verify_mod = sys.modules["planner.verify"]  # planner.verify is also the package's function
+    verify_mod = sys.modules["planner.check.verify"]  # the module (planner.verify is the function on the face)
 
     calls = []
     real = verify_mod.verify
@@ -67,7 +67,7 @@ def test_every_grasp_is_verified_once(monkeypatch):
 def test_a_grasp_verified_in_minlps_child_is_not_verified_again(monkeypatch):
     """minlp solves in a forked child, which verifies what it returns; the parent adopts those
     reports instead of verifying the same grasp a second time."""
-    verify_mod = sys.modules["planner.verify"]  # planner.verify is also the package's function
+    verify_mod = sys.modules["planner.check.verify"]  # the module (planner.verify is the function on the face)
 
     calls = []
     real = verify_mod.verify
@@ -180,3 +180,9 @@ def test_every_bundled_problem_through_auto(name):
     res = plan(data)
     assert res.status == data["expected"]["status"]
     assert all(g.report.valid for g in res.grasps)
+
+
+def test_the_summary_line_names_the_method_once():
+    res = plan(problems.load("primary_2pi3_rho2"))
+    assert str(res).startswith("optimal by enumeration in ")
+    assert "master/master" not in str(plan(problems.load("cylinder_five_fingers"))).replace("  ", " ")

@@ -19,11 +19,11 @@ import pytest
 from scipy.optimize import linprog
 
 import problems
-from planner.contact import alphas_for
+from planner.check.contact import alphas_for
+from planner.check.verify import verify
 from planner.geometry import foot_parameter, point_segment_distance, self_intersecting_batch
-from planner.kinematics import all_controls, junctions_batch
-from planner.schema import Problem
-from planner.verify import verify
+from planner.geometry.kinematics import all_controls, junctions_batch
+from planner.model.schema import Problem
 
 REQUIRED = {
     "primary_2pi3_rho2", "primary_2pi5", "rhombus_pi2", "selfsimilar_depth2", "cylinder_five_fingers",

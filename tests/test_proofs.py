@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from planner import plan
-from planner.backends.enumeration import EquilibriumTest
-from planner.contact import contact_candidates, contact_widening, load_margin, representative_arm
+from planner.check.contact import contact_candidates, contact_widening, load_margin, representative_arm
 from planner.geometry import arm_interval, normal_spread, penetrates
-from planner.kinematics import junctions
-from planner.schema import parse_problem
+from planner.geometry.kinematics import junctions
+from planner.model.schema import parse_problem
+from planner.solve.backends.enumeration import EquilibriumTest
 
 OMEGA = 2 * math.pi / 3
 CIRCLE = {"shape": "circle", "center": [0.0, 0.0], "radius": 1.0, "z": 0.0}
@@ -163,7 +163,7 @@ def test_a_finger_balanced_within_the_tolerance_is_tried_alone(delta, tol):
     data = _nearly_balanced_finger(delta, tol)
     grasp = {"fingers": [{"name": "A", "u": [1, 1, 1], "v": [0, 1, 1], "alpha": [1.0, 0.0, 1.0]},
                          {"name": "B", "u": [0], "v": [0], "alpha": [0.0]}]}
-    from planner.verify import verify
+    from planner.check.verify import verify
 
     assert verify(data, grasp).valid
     assert answers(data) == {"master": "optimal", "enumeration": "optimal"}
@@ -179,7 +179,7 @@ def test_the_arm_band_and_the_widening_bound_what_members_can_do():
     d, w = representative_arm(p)
     assert d - w == pytest.approx(lo) and d + w == pytest.approx(hi)
     # every arm in the band and every normal within the spread stays within the widening
-    from planner.contact import contact_from_angle, wrench_of
+    from planner.check.contact import contact_from_angle, wrench_of
 
     rng = np.random.default_rng(3)
     f = p.hand.fingers[0]

@@ -32,7 +32,7 @@ def run_shell(script: str, cwd: Path) -> subprocess.CompletedProcess[str]:
 
 
 def test_the_settings_table_is_the_settings_class():
-    from api.config import Settings, settings_table
+    from api.core.config import Settings, settings_table
 
     assert settings_table() in README
     compose = (ROOT / "compose.yaml").read_text()
@@ -81,7 +81,7 @@ def test_friction_example(tmp_path):
 def test_batch_example(tmp_path):
     proc = run_shell(example("batch"), tmp_path)
     assert proc.returncode == 0, proc.stderr
-    from planner.batch import read_rows
+    from planner.batch.runner import read_rows
 
     sweep = read_rows(tmp_path / "sweep.parquet")
     assert len(sweep) == 15 and sum(r["error"] is not None for r in sweep) == 5
@@ -95,7 +95,7 @@ def test_batch_example(tmp_path):
 def test_design_example(tmp_path):
     proc = run_shell(example("design"), tmp_path)
     assert proc.returncode == 0, proc.stderr
-    from planner.batch import read_rows
+    from planner.batch.runner import read_rows
 
     designs = read_rows(tmp_path / "radii.parquet")
     evaluations = read_rows(tmp_path / "radii.evaluations.parquet")
@@ -150,3 +150,22 @@ def test_jobs_client_example(server, capsys):
     exec(compile(code, "README:jobs-client", "exec"), {})
     lines = capsys.readouterr().out.splitlines()
     assert lines[-1] == "60 circles" and lines[-2].endswith(" tasks")
+
+
+def test_free_pose_cli_example(tmp_path):
+    proc = run_shell(example("free-cli"), tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip().splitlines()[-1] == "[-0.24999999999999994, -0.288675134594813] 0.01"
+    assert "near miss: graspable at (-0.25, -0.288675), 0.01 from the given pose (the nearest)" in proc.stderr
+
+
+def test_free_pose_curl_example(server, tmp_path):
+    script = example("free-curl").replace("http://localhost:8000", server.url)
+    proc = run_shell(script, tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "optimal 0.01"
+
+
+def test_free_pose_python_example(capsys):
+    exec(compile(example("free-python"), "README:free-python", "exec"), {})
+    assert capsys.readouterr().out.splitlines() == ["infeasible 0.001 True", "optimal 0.001 True"]

@@ -8,7 +8,7 @@ import pytest
 
 import problems
 from planner import plan, verify
-from planner.schema import Problem
+from planner.model.schema import Problem
 
 
 def test_deepening_never_reports_a_cut_down_hand_as_infeasible():

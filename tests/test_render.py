@@ -9,12 +9,12 @@ import xml.etree.ElementTree as ET
 import pytest
 
 import problems
+from planner.check.result import Candidate, PlannedGrasp
+from planner.check.verify import verify
 from planner.cli import main
-from planner.render import render_family, render_primary, render_problem, render_reachable
-from planner.result import Candidate, PlannedGrasp
-from planner.schema import Finger, parse_grasp, parse_problem
+from planner.draw.render import render_family, render_primary, render_problem, render_reachable
+from planner.model.schema import Finger, parse_grasp, parse_problem
 from planner.theory import asymptotic_hull, primary_circle
-from planner.verify import verify
 
 NS = "{http://www.w3.org/2000/svg}"
 W3 = 2 * math.pi / 3

@@ -7,8 +7,8 @@ import math
 import pytest
 from pydantic import ValidationError
 
-from planner.kinematics import phalanx_lengths
-from planner.schema import Finger, Problem, format_validation_error, parse_problem
+from planner.geometry.kinematics import phalanx_lengths
+from planner.model.schema import Finger, Problem, format_validation_error, parse_problem
 
 
 def base_problem(**finger_kw):
@@ -156,7 +156,7 @@ def test_error_paths_are_the_json_keys_the_user_wrote():
     (("name",), "line\nbreak", "name"),
 ])
 def test_huge_numbers_and_control_characters_are_422s_naming_the_field(path, value, field):
-    from planner.schema import format_validation_error, parse_problem
+    from planner.model.schema import format_validation_error, parse_problem
 
     data = {"hand": {"fingers": [{"name": "f", "rho": 2.0, "omega": 2.0943951023931957, "phalanges": 2}]},
             "object": {"shape": "circle", "center": [0.0, 0.0], "radius": 1.0}}

@@ -23,11 +23,11 @@ import pytest
 from fastapi.testclient import TestClient
 
 import problems
-from api.app import create_app
 from api.client import PlannerClient, PlannerError
-from api.config import Settings
-from api.store import NameFull, Store, sqlite_url
+from api.core.config import Settings
+from api.core.store import NameFull, Store, sqlite_url
 from api.testing import Server, serve
+from api.web.app import create_app
 from planner.instances import finger_dict, heavy_check
 
 JSON = {"Content-Type": "application/json"}
@@ -188,7 +188,7 @@ def test_bad_token_settings_stop_the_server_in_one_line_without_the_tokens(monke
                 {"GRASP_PLANNER_TOKENS": "{" + secret}, {"GRASP_PLANNER_TOKEN": f" {secret} "},
                 {"GRASP_PLANNER_TOKEN": "   "},
                 {"GRASP_PLANNER_TOKEN": secret, "GRASP_PLANNER_TOKENS": json.dumps({"default": secret + "2"})}):
-        done = subprocess.run([sys.executable, "-m", "api.server", "--port", "1"], env={**os.environ, **env},
+        done = subprocess.run([sys.executable, "-m", "api.web.server", "--port", "1"], env={**os.environ, **env},
                               capture_output=True, text=True, timeout=60)
         assert done.returncode == 2, done.stderr
         (line,) = done.stderr.strip().splitlines()
@@ -200,7 +200,7 @@ def test_serve_on_a_busy_port_fails_before_the_app_starts(tmp_path: Path) -> Non
         busy.bind(("127.0.0.1", 0))
         busy.listen()
         port = busy.getsockname()[1]
-        done = subprocess.run([sys.executable, "-m", "api.server", "--port", str(port)], capture_output=True,
+        done = subprocess.run([sys.executable, "-m", "api.web.server", "--port", str(port)], capture_output=True,
                               text=True, timeout=60, env={**os.environ, "GRASP_PLANNER_DATA_DIR": str(tmp_path)})
     assert done.returncode != 0 and "Address already in use" in done.stderr
     assert '"ready"' not in done.stderr + done.stdout  # no pools were started, no "ready" was logged

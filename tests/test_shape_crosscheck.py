@@ -16,14 +16,14 @@ import itertools
 import numpy as np
 import pytest
 
-from planner.contact import contact_candidates, forces_excluded, solve_forces
+from planner.check.contact import contact_candidates, forces_excluded, solve_forces
+from planner.check.result import candidate_with_forces
+from planner.check.verify import verify
 from planner.geometry import balanced, fingers_cross, self_intersections
+from planner.geometry.kinematics import junctions
 from planner.instances import shape_multi_finger, shape_single_finger, with_friction
-from planner.kinematics import junctions
-from planner.plan import plan
-from planner.result import candidate_with_forces
-from planner.schema import parse_problem
-from planner.verify import verify
+from planner.model.schema import parse_problem
+from planner.solve.plan import plan
 
 
 def _single_cases() -> list[dict]:

@@ -15,11 +15,11 @@ from shapely import affinity
 from shapely.geometry import LineString, Point
 from shapely.geometry import Polygon as ShapelyPolygon
 
+from planner.check.verify import verify
 from planner.geometry.shapes import EllipseSection, PolygonSection
 from planner.instances import regular_polygon
-from planner.plan import plan
-from planner.schema import format_validation_error, parse_problem
-from planner.verify import verify
+from planner.model.schema import format_validation_error, parse_problem
+from planner.solve.plan import plan
 
 W = 2 * math.pi / 3
 HAND = {"fingers": [{"name": "f", "rho": 2.0, "omega": W, "phalanges": 3}]}

@@ -9,12 +9,12 @@ import pytest
 from fastapi.testclient import TestClient
 
 import problems
-from api.app import create_app
-from api.config import Settings
-from planner.batch import read_rows
+from api.core.config import Settings
+from api.web.app import create_app
+from planner.batch.runner import read_rows
+from planner.check.verify import verify
 from planner.cli import main
-from planner.plan import plan
-from planner.verify import verify
+from planner.solve.plan import plan
 
 SHAPE_PROBLEMS = ["ellipse_two_fingers", "square_flush", "triangle_flush", "hexagon_five_fingers",
                   "prism_three_planes", "card_outline_pinch"]

@@ -14,10 +14,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planner import theory as T
+from planner.check.verify import verify
 from planner.geometry import self_intersecting_batch, self_intersections
-from planner.kinematics import all_controls, junctions, junctions_batch
-from planner.schema import Finger
-from planner.verify import verify
+from planner.geometry.kinematics import all_controls, junctions, junctions_batch
+from planner.model.schema import Finger
 
 G = (1 + math.sqrt(5)) / 2  # golden ratio
 W3 = 2 * math.pi / 3

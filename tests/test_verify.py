@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from planner.verify import verify
+from planner.check.verify import verify
 
 W = 2 * math.pi / 3
 # seed 000 Theorem 15 / Proposition 17 at omega = 2pi/3, rho = 2, K = 3 (computed independently

@@ -32,15 +32,15 @@ import pytest
 from fastapi.testclient import TestClient
 
 import problems
-from api.app import create_app
 from api.client import PlannerClient, PlannerError
-from api.config import Settings
+from api.core.config import Settings
 from api.testing import Server, serve
+from api.web.app import create_app
 from planner import plan
-from planner.methods import method_names
-from planner.render_batch import STATUS_COLOURS
-from planner.schema import Objective
-from planner.verify import verify
+from planner.check.verify import verify
+from planner.draw.render_batch import STATUS_COLOURS
+from planner.model.methods import method_names
+from planner.model.schema import Objective
 
 NS = "{http://www.w3.org/2000/svg}"
 PRIMARY = "primary_2pi3_rho2"  # one finger, optimal in a few ms
@@ -165,9 +165,9 @@ def test_static_files_are_in_the_package_data() -> None:
     import fnmatch
 
     config = tomllib.loads((root / "pyproject.toml").read_text())["tool"]["setuptools"]
-    assert "api.static" in config["packages"]
-    patterns = config["package-data"]["api.static"]
-    files = {p.name for p in (root / "api" / "static").iterdir() if p.is_file()}
+    assert "api.web.static" in config["packages"]
+    patterns = config["package-data"]["api.web.static"]
+    files = {p.name for p in (root / "api" / "web" / "static").iterdir() if p.is_file()}
     assert files >= {"index.html", "app.js", "style.css"}
     assert all(any(fnmatch.fnmatch(name, pat) for pat in patterns) for name in files), (files, patterns)
 
@@ -310,7 +310,7 @@ def test_page_plans_a_bundled_problem_and_draws_it(page: Any, server: Server) ->
     methods = page.eval_on_selector_all("#method option", "els => els.map(e => e.value)")
     assert methods == ["auto", *method_names()]
     objectives = page.eval_on_selector_all("#objective option", "els => els.map(e => e.value)")
-    assert objectives == list(get_args(Objective))  # max_quality among them
+    assert objectives == ["", *get_args(Objective)]  # "": the problem's own (nearest with a free centre)
     assert page.inner_text("#summary-certificate").startswith("valid")
     float(page.inner_text("#summary-margin"))  # a number
     assert page.locator("#drawing svg path.finger").count() == 1
@@ -706,3 +706,25 @@ def test_page_plays_the_approach_stage_by_stage(page: Any) -> None:
     page.uncheck("#approach")
     page.click("#plan-button")
     page.wait_for_function("document.getElementById('approach-panel').hidden")
+
+
+def test_page_plans_a_free_centre_and_shows_a_near_miss(page: Any, server: Server) -> None:
+    """The primary circle moved by 1e-3: infeasible at the given pose, its near miss in the
+    summary and drawn; with a free centre of 0.05, the grasp 1e-3 away, the region drawn."""
+    _enter_token(page)
+    _plan(page, PRIMARY)
+    page.wait_for_selector("#drawing svg path.finger", state="attached")
+    c = problems.load(PRIMARY)["object"]["center"]
+    page.fill("#object-center", f"{c[0] + 1e-3}, {c[1]}")
+    page.dispatch_event("#object-center", "change")
+    page.click("#plan-button")
+    page.wait_for_function("document.getElementById('summary-status').textContent === 'infeasible'")
+    page.wait_for_selector("#drawing svg .given", state="attached")
+    assert page.inner_text("#summary-pose").startswith("near miss 0.001")
+    page.fill("#object-free", "0.05")
+    page.dispatch_event("#object-free", "change")
+    page.click("#plan-button")
+    page.wait_for_function("document.getElementById('summary-status').textContent === 'optimal'")
+    page.wait_for_selector("#drawing svg path.region", state="attached")
+    assert page.inner_text("#summary-pose").startswith("moved by 0.001")
+    assert '"free"' in page.input_value("#problem-json")

@@ -28,7 +28,7 @@ import numpy as np
 from .disc import arm_interval
 
 if TYPE_CHECKING:
-    from ..schema import Problem
+    from ..model.schema import Problem
 
 TWO_PI = 2.0 * math.pi
 

@@ -11,12 +11,15 @@ segment (:func:`new_segment_meets`) and the crossing matrix all apply these two 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..kinematics import junctions, phalanx_directions, phalanx_lengths
-from ..schema import Finger
+from .kinematics import junctions, phalanx_directions, phalanx_lengths
 from .plane import _cross, _dot, modulus, segment_distance_near, segment_segment_distance
+
+if TYPE_CHECKING:
+    from ..model.schema import Finger
 
 MEET_RTOL = 1e-12
 #: two segments of one finger meet when closer than the meet distance less this share of it: a

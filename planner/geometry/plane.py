@@ -23,7 +23,7 @@ def _dot(a, b):
 
 def modulus(z):
     """|z| as ``sqrt(x^2 + y^2)``: correctly rounded operations only, so that arrays and Python
-    scalars (planner.contact's one-segment path) give the same bits (numpy's and CPython's
+    scalars (planner.check.contact's one-segment path) give the same bits (numpy's and CPython's
     complex moduli differ in the last bit)."""
     z = np.asarray(z)
     return np.sqrt(z.real * z.real + z.imag * z.imag)

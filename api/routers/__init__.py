@@ -1,1 +1,0 @@
-"""One router per resource; :func:`api.app.create_app` mounts the ``/v1`` ones under the token."""

@@ -1,0 +1,160 @@
+"""``python -m bench.free_pose``: the free pose (docs/contract.md, free pose) on seeded instances.
+
+    python -m bench.free_pose              # every row (a few minutes on 2 cores)
+    python -m bench.free_pose --count 3    # fewer instances per row
+    python -m bench.free_pose --rows one,hull   # without the hands' rows
+
+Each instance is a graspable pose (one finger: a circle row of the catalog of the finger's first
+phalanges, which its longer self grasps with the later ones retracted; hands: the grasp an exact
+method finds at the generated pose), the given pose moved off it by 0.3 R in a random direction,
+the region's half-width R, time limit 30 s, planned in a fresh process (nothing cached from the
+run). Random fingers have rho in [1.3, 3] and omega in [pi/4, 3 pi/4]. The table prints, per
+row, the instances, the share proven (optimal or infeasible), the statuses, the median and the
+worst wall time of ``plan()`` in that process. Rows the planner does not plan yet (a free
+radius, a free angle, polygons and ellipses) are listed with the reason.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import random
+import statistics
+import subprocess
+import sys
+import time
+from collections import Counter
+
+from planner.instances import soft_cylinder_hand, soft_ring_hand
+from planner.solve.catalog import catalog
+from planner.solve.plan import plan
+
+DRIVER = """
+import json, sys, time
+from planner import plan
+data = json.load(sys.stdin)
+t = time.perf_counter()
+r = plan(data)
+dt = time.perf_counter() - t
+print(json.dumps({"status": str(r.status), "time": dt, "method": r.method, "stats": r.stats,
+                  "distance": r.grasps[0].candidate.pose_distance if r.grasps else None}))
+"""
+
+
+def run_fresh(problem: dict) -> dict:
+    out = subprocess.run([sys.executable, "-c", DRIVER], input=json.dumps(problem), capture_output=True, text=True,
+                         timeout=600, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def _moved(center: complex, r: float, rng: random.Random) -> complex:
+    a = rng.uniform(0, 2 * math.pi)
+    return center + 0.3 * r * complex(math.cos(a), math.sin(a))
+
+
+def one_finger(k: int, rng: random.Random, friction: float, fixed: bool) -> dict | None:
+    finger = ({"name": "f", "rho": 2.0, "omega": 2 * math.pi / 3, "phalanges": k} if fixed else
+              {"name": "f", "rho": rng.uniform(1.3, 3.0), "omega": rng.uniform(math.pi / 4, 3 * math.pi / 4),
+               "phalanges": k})
+    head = min(k, 7)
+    rows = [r for r in catalog({**finger, "phalanges": head}, head) if r["kind"] == "circle"]
+    if not rows:
+        return None
+    row = rng.choice(rows)
+    r = row["radius"]
+    c = _moved(complex(row["center_x"], row["center_y"]), r, rng)
+    return {"name": f"one-K{k}", "hand": {"fingers": [finger]},
+            "object": {"shape": "circle", "center": [c.real, c.imag], "radius": r, "free": {"center": r}},
+            "options": {"time_limit": 30, "friction": friction}}
+
+
+def hand(n: int, k: int, seed: int, rng: random.Random, objective: str) -> dict | None:
+    base = (soft_cylinder_hand(k, seed=seed, n_fingers=n, planes=min(n, 3)) if n > 2
+            else soft_ring_hand(n, k, seed=seed))
+    base["options"] = {**base["options"], "friction": 0.5, "time_limit": 30, "near_miss": False}
+    fixed = plan(base)
+    if not fixed.grasps:
+        return None
+    r = base["object"]["radius"]
+    c = _moved(complex(*base["object"]["center"]), r, rng)
+    base["object"] = {**base["object"], "center": [c.real, c.imag], "free": {"center": r}}
+    base["options"]["objective"] = objective
+    return base
+
+
+def hull_row(rng: random.Random) -> tuple[str, list[dict], float]:
+    """K = 10 (rho 2, omega 2 pi / 3), a radius from its catalog, the region the bounding box of
+    the catalog's centres (the reachable hull's), against the catalog's own time."""
+    finger = {"name": "f", "rho": 2.0, "omega": 2 * math.pi / 3, "phalanges": 10}
+    t = time.perf_counter()
+    rows = catalog(finger, 10)
+    catalog_time = time.perf_counter() - t
+    xs = [r["center_x"] for r in rows]
+    ys = [r["center_y"] for r in rows]
+    c = complex((min(xs) + max(xs)) / 2, (min(ys) + max(ys)) / 2)
+    half = [(max(xs) - min(xs)) / 2 + 0.5, (max(ys) - min(ys)) / 2 + 0.5]
+    circles = [r for r in rows if r["kind"] == "circle"]
+    out = []
+    for _ in range(3):
+        row = rng.choice(circles)
+        out.append({"name": "hull-K10", "hand": {"fingers": [finger]},
+                    "object": {"shape": "circle", "center": [c.real, c.imag], "radius": row["radius"],
+                               "free": {"center": half}},
+                    "options": {"time_limit": 30}})
+    return "one finger K=10, catalog radius, region = hull's box", out, catalog_time
+
+
+def table(label: str, results: list[dict]) -> str:
+    if not results:
+        return f"| {label} | 0 | - | - | - | - |"
+    times = [r["time"] for r in results]
+    st = Counter(r["status"] for r in results)
+    proven = sum(st[s] for s in ("optimal", "infeasible")) / len(results)
+    return (f"| {label} | {len(results)} | {proven:.0%} | {dict(st)} | {statistics.median(times):.3f} | "
+            f"{max(times):.3f} |")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m bench.free_pose")
+    ap.add_argument("--count", type=int, default=10, help="instances per row (default 10)")
+    ap.add_argument("--rows", default="one,hull,hands", help="which rows: one, hull, hands (comma-separated)")
+    args = ap.parse_args(argv)
+    rows = set(args.rows.split(","))
+    rng = random.Random(2026)
+    print(f"# free pose, {platform.machine()} {platform.python_version()}, one fresh process per instance\n")
+    print("| what | instances | proven | statuses | median s | worst s |")
+    print("|---|---|---|---|---|---|")
+    for fixed in (True, False) if "one" in rows else ():
+        probs = []
+        while len(probs) < args.count:
+            p = one_finger(rng.randint(4, 12), rng, 0.7, fixed)
+            if p is not None:
+                probs.append(p)
+        what = "rho 2, omega 2pi/3" if fixed else "random rho, omega"
+        print(table(f"one finger K=4-12 ({what}), circle, friction 0.7, nearest", [run_fresh(p) for p in probs]),
+              flush=True)
+    if "hull" in rows:
+        label, probs, catalog_time = hull_row(rng)
+        res = [run_fresh(p) for p in probs]
+        print(table(label, res) + f" catalog of the finger in this run: {catalog_time:.2f} s (one process)",
+              flush=True)
+    for objective in ("nearest", "max_quality") if "hands" in rows else ():
+        probs = []
+        seed = 0
+        while len(probs) < args.count and seed < 10 * args.count:
+            p = hand(rng.randint(2, 5), rng.randint(6, 10), seed, rng, objective)
+            seed += 1
+            if p is not None:
+                probs.append(p)
+        print(table(f"2-5 fingers K=6-10 (circle or cylinder), friction 0.5, {objective}",
+                    [run_fresh(p) for p in probs]), flush=True)
+    for what in ("one finger, radius +-5 % (a free radius)", "square, hexagon, triangle hands",
+                 "ellipse and polygon, free angle"):
+        print(f"| {what} | not planned yet: a 422 naming options.method | | | | |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
