@@ -314,11 +314,180 @@ def test_a_method_without_free_pose_is_a_422_on_the_method():
     assert "options.method" in str(err.value) and "fixed poses only" in str(err.value)
 
 
-def test_free_pose_of_a_polygon_is_refused_by_auto_until_a_method_plans_it():
-    p = {"hand": {"fingers": [{"name": "f", "rho": 2, "omega": 2, "phalanges": 3}]},
-         "object": {"shape": "polygon", "vertices": [[0, 0], [1, 0], [0, 1]], "free": {"center": 0.1}}}
-    with pytest.raises(ValueError, match="options.method: no method plans this free pose"):
-        plan(p)
+def _moved_off(data: dict, dx: float, dy: float, half: float) -> dict:
+    """A bundled problem with its object moved by (dx, dy) (a polygon by its offset) and freed."""
+    p = copy.deepcopy(data)
+    obj = p["object"]
+    key = "offset" if obj["shape"] in ("polygon", "prism") else "center"
+    at = obj.get(key, [0.0, 0.0])
+    obj[key] = [at[0] + dx, at[1] + dy]
+    obj["free"] = {"center": half}
+    p.setdefault("options", {})["time_limit"] = 60
+    return p
+
+
+@pytest.mark.parametrize("name", ["square_flush", "triangle_flush", "ellipse_two_fingers", "rhombus_pi2",
+                                  "card_outline_pinch"])
+def test_polygons_and_ellipses_moved_off_are_found_again(name):
+    """The bundled convex objects (hard contacts) moved by (0.004, -0.003): the grasp at the
+    bundled pose is a candidate, so the nearest graspable pose is at most 0.005 away; every
+    grasp verifies at its object and fails with ``pose`` once the object leaves the region."""
+    p = _moved_off(problems.load(name), 0.004, -0.003, 0.01)
+    res = plan(p)
+    assert res.status == "optimal", res.message
+    g = res.grasps[0]
+    assert g.candidate.pose_distance <= 0.005 + 10 * TOL
+    _check_grasps(p, res)
+    gd = g.to_dict()
+    obj = gd["object"]
+    key = "offset" if obj["shape"] in ("polygon", "prism") else "center"
+    obj[key] = [obj[key][0] + 0.05, obj[key][1]]
+    report = verify(p, gd)
+    assert not report.valid and report.violations[0].kind == "pose"
+
+
+def _shape_problem(finger: dict, shape: dict, at: complex, half: float, **options) -> dict:
+    """One finger and ``shape`` (a polygon's vertices about its centroid, or an ellipse about the
+    origin) with its reference point at ``at``, the region ``half`` wide (0: a fixed pose)."""
+    obj = copy.deepcopy(shape)
+    obj["offset" if obj["shape"] == "polygon" else "center"] = [at.real, at.imag]
+    if half:
+        obj["free"] = {"center": half}
+    return {"name": "free-shape", "hand": {"fingers": [finger]}, "object": obj,
+            "options": {"time_limit": 60, **options}}
+
+
+def _regular(n: int, size: float, turn: float) -> dict:
+    """A regular n-gon of circumradius ``size`` about the origin (its centroid), counter-clockwise."""
+    return {"shape": "polygon", "vertices": [[size * math.cos(turn + 2 * math.pi * i / n),
+                                              size * math.sin(turn + 2 * math.pi * i / n)] for i in range(n)]}
+
+
+def _support_of(shape: dict):
+    """``support(nu, t)`` of the shape about its reference point, from its own numbers: the least
+    ``nu . x`` over the shape and the range of ``t . x`` over the points that reach it (a
+    polygon's vertices within TOL of it; an ellipse's one point), and the shape's size."""
+    if shape["shape"] == "polygon":
+        v = [complex(x, y) for x, y in shape["vertices"]]
+
+        def support(nu: complex, t: complex) -> tuple[float, float, float]:
+            dots = [(w * nu.conjugate()).real for w in v]
+            m = min(dots)
+            proj = [(w * t.conjugate()).real for w, d in zip(v, dots, strict=True) if d <= m + TOL]
+            return m, min(proj), max(proj)
+
+        return support, max(abs(w) for w in v)
+    a, b = shape["semi_axes"]
+    e1 = complex(math.cos(shape["angle"]), math.sin(shape["angle"]))
+    e2 = 1j * e1
+
+    def support(nu: complex, t: complex) -> tuple[float, float, float]:
+        p, q = (nu * e1.conjugate()).real, (nu * e2.conjugate()).real
+        h = math.sqrt(a * a * p * p + b * b * q * q)
+        x = -(a * a * p * e1 + b * b * q * e2) / h
+        return -h, (x * t.conjugate()).real, (x * t.conjugate()).real
+
+    return support, max(a, b)
+
+
+def _shape_pair_poses(finger: Finger, shape: dict, lo: complex, hi: complex) -> tuple[dict, bool]:
+    """Every reference point at which the shape touches the lines of two extended, non-parallel
+    phalanges of one of the 4^K patterns, each side, its support set's projection on both
+    segments, in the box (rounded to 1e-9; the value: the cosine of the angle between the two
+    contacts' normals, the least of the pairs that give it); and whether any two parallel
+    phalanges of a pattern face each other at the shape's width across them (a family)."""
+    K = finger.phalanges
+    support, _size = _support_of(shape)
+    out: dict = {}
+    family = False
+    for bits in itertools.product((0, 1), repeat=2 * K):
+        u, turns = bits[:K], bits[K:]
+        x = junctions(finger, u, turns)
+        segs = [(complex(x[k]), complex(x[k + 1])) for k in range(K) if u[k]]
+        for (pa, qa), (pb, qb) in itertools.combinations(segs, 2):
+            ta, tb = (qa - pa) / abs(qa - pa), (qb - pb) / abs(qb - pb)
+            if abs((ta * tb.conjugate()).imag) < 1e-9:
+                n = 1j * ta
+                width = -support(-n, ta)[0] - support(n, ta)[0]
+                family |= abs(abs(((pb - pa) * n.conjugate()).real) - width) <= 2 * TOL
+                continue
+            for sa, sb in itertools.product((1, -1), repeat=2):
+                ua, ub = sa * 1j * ta, sb * 1j * tb
+                ma, alo, ahi = support(ua, ta)
+                mb, blo, bhi = support(ub, tb)
+                ra, rb = (pa * ua.conjugate()).real - ma, (pb * ub.conjugate()).real - mb
+                det = ua.real * ub.imag - ua.imag * ub.real
+                c = complex((ra * ub.imag - rb * ua.imag) / det, (ua.real * rb - ub.real * ra) / det)
+                fa, fb = ((c - pa) * ta.conjugate()).real, ((c - pb) * tb.conjugate()).real
+                if (fa + ahi >= -TOL and fa + alo <= abs(qa - pa) + TOL and fb + bhi >= -TOL
+                        and fb + blo <= abs(qb - pb) + TOL and _in_box(c, lo, hi)):
+                    key = (round(c.real, 9), round(c.imag, 9))
+                    out[key] = min(out.get(key, 1.0), (ua * ub.conjugate()).real)
+    return out, family
+
+
+def _random_shape(rng: random.Random, kind: str) -> dict:
+    if kind == "ellipse":
+        a = rng.uniform(0.08, 0.2)
+        return {"shape": "ellipse", "semi_axes": [a, a * rng.uniform(0.4, 0.8)], "angle": rng.uniform(0, math.pi)}
+    return _regular(int(kind), rng.uniform(0.08, 0.2), rng.uniform(0, math.pi))
+
+
+@pytest.mark.parametrize(("seed", "kind"), [(0, "3"), (1, "4"), (2, "5"), (3, "ellipse")])
+def test_convex_nearest_equals_every_tangent_pair_checked_one_by_one(seed, kind):
+    """One finger, friction 0.7, a regular polygon or an ellipse at a fixed angle: the nearest
+    graspable reference point is the nearest of those at which the shape touches two phalanges
+    (every pattern, every side, computed here from the shape's own numbers) where the
+    brute-force method finds a grasp; instances whose patterns hold a family of poses (two
+    parallel phalanges the width apart) are drawn again, so that the pairs are every candidate."""
+    rng = random.Random(300 + seed)
+    while True:
+        fd = _finger(rng, 4)
+        finger = Finger.model_validate(fd)
+        shape = _random_shape(rng, kind)
+        size = _support_of(shape)[1]
+        poses, family = _shape_pair_poses(finger, shape, complex(-3, -3), complex(3, 3))
+        if family:
+            continue
+        # a graspable pose to start from: two contacts facing each other within the friction
+        # cones' reach (cos of the angle between the normals below -cos(2 atan 0.7)) hold alone
+        order = sorted(c for c, cos in poses.items() if cos <= -math.cos(2 * math.atan(0.7)))
+        rng.shuffle(order)
+        seed_pose = next((complex(*c) for c in order[:40] if _graspable(fd, shape, complex(*c))), None)
+        if seed_pose is not None:
+            break
+    a = rng.uniform(0, 2 * math.pi)
+    target = seed_pose + 0.3 * size * complex(math.cos(a), math.sin(a))
+    lo, hi = target - complex(size, size), target + complex(size, size)
+    near = sorted((complex(*c) for c in poses if _in_box(complex(*c), lo, hi)), key=lambda c: abs(c - target))
+    best = next(abs(c - target) for c in near if _graspable(fd, shape, c))
+    problem = _shape_problem(fd, shape, target, size, friction=0.7)
+    res = plan(problem)
+    assert res.status == "optimal", res.message
+    assert res.grasps[0].candidate.pose_distance == pytest.approx(best, abs=1e-6)
+    _check_grasps(problem, res)
+    # the same region moved beyond every pair pose: a proof that no pose there is graspable
+    far = max(abs(complex(*c) - target) for c in poses) + 4 * size
+    assert plan(_shape_problem(fd, shape, target + far, size, friction=0.7)).status == "infeasible"
+
+
+def _graspable(fd: dict, shape: dict, at: complex) -> bool:
+    return bool(plan(_shape_problem(fd, shape, at, 0.0, friction=0.7, method="bruteforce")).grasps)
+
+
+def test_a_polygon_scene_translated_moves_the_found_pose_with_it():
+    base = _moved_off(problems.load("triangle_flush"), 0.004, -0.003, 0.01)
+    shift = complex(0.37, -0.21)
+    moved_p = copy.deepcopy(base)
+    for f in moved_p["hand"]["fingers"]:
+        f["base"] = [f["base"][0] + shift.real, f["base"][1] + shift.imag, f["base"][2]]
+    off = moved_p["object"]["offset"]
+    moved_p["object"]["offset"] = [off[0] + shift.real, off[1] + shift.imag]
+    a, b = plan(base), plan(moved_p)
+    assert a.status == b.status == "optimal"
+    ca, cb = (complex(*r.grasps[0].candidate.pose["offset"]) for r in (a, b))
+    assert abs(cb - ca - shift) <= 10 * TOL
+    assert a.grasps[0].candidate.pose_distance == pytest.approx(b.grasps[0].candidate.pose_distance, abs=10 * TOL)
 
 
 def test_a_cylinder_held_by_fingers_on_two_planes_shares_one_pose():
@@ -361,7 +530,7 @@ def test_a_free_radius_is_refused_naming_the_method_until_one_plans_it():
     with pytest.raises(ValueError, match="no method plans this free pose.*free radius"):
         plan(p)
     p["options"] = {"method": "enumeration"}
-    with pytest.raises(ValidationError, match="options.method: enumeration plans a free centre of one radius"):
+    with pytest.raises(ValidationError, match="options.method: enumeration plans a free centre at the given angle"):
         parse_problem(p)
 
 
@@ -389,7 +558,7 @@ def test_http_plan_and_verify_of_a_free_pose():
         r = c.post("/v1/plan", json=bad)
         assert r.status_code == 422 and r.json()["errors"][0]["field"] == "object.free.angle"
         methods = c.get("/v1/methods").json()["methods"]
-        assert {m["name"]: m["free_sections"] for m in methods}["enumeration"] == ["disc"]
+        assert {m["name"]: m["free_sections"] for m in methods}["enumeration"] == ["disc", "ellipse", "polygon"]
         assert {m["name"]: m["free_sections"] for m in methods}["milp"] == []
 
 
@@ -518,3 +687,35 @@ def test_a_load_held_by_one_contact_is_a_segment_of_centres():
     far = copy.deepcopy(p)
     far["object"]["center"] = [0.9, r + 0.03]  # the phalanx ends at x = 0.5: nothing within 0.05
     assert plan(far).status == "infeasible"
+
+
+@pytest.mark.parametrize("kind", ["3", "5", "ellipse", "circle"])
+def test_penetration_spans_are_the_verifiers_depth_rule_along_a_line(kind):
+    """planner.geometry.translate.penetration_spans against the section's depth sampled along
+    the line: inside the interval (away from its ends by 1e-7) every sample penetrates, outside
+    none does."""
+    from planner.geometry.translate import penetration_spans
+    from planner.model.schema import _OBJECT_ADAPTER
+
+    rng = random.Random(7)
+    shape = {"shape": "circle", "radius": 0.15} if kind == "circle" else _random_shape(rng, kind)
+    shape["offset" if shape["shape"] == "polygon" else "center"] = [0.02, -0.01]
+    section = _OBJECT_ADAPTER.validate_python(shape).section
+    ref = complex(section.center)
+    tol = 1e-3
+    hits = 0
+    for _ in range(6 if kind == "ellipse" else 16):  # the ellipse's depth is a search of its own: slow
+        a = complex(rng.uniform(-0.4, 0.4), rng.uniform(-0.4, 0.4))
+        b = a + 0.3 * complex(rng.uniform(-1, 1), rng.uniform(-1, 1))
+        m0 = complex(rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3))
+        turn = rng.uniform(0, 2 * math.pi)
+        d = complex(math.cos(turn), math.sin(turn))
+        lo, hi = penetration_spans(section, ref, m0, d, [a], [b], tol, -0.6, 0.6)
+        s = np.linspace(-0.6, 0.6, 2001)
+        delta = m0 + s * d - ref
+        pen = np.asarray(section.depth(a - delta, b - delta)) > tol
+        inside = (s > lo[0] + 1e-7) & (s < hi[0] - 1e-7)
+        outside = (s < lo[0] - 1e-7) | (s > hi[0] + 1e-7)
+        assert pen[inside].all() and not pen[outside].any()
+        hits += bool(pen.any())
+    assert hits >= 2

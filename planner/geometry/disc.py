@@ -239,3 +239,17 @@ class Disc:
     def boundary_point(self, normal: complex) -> complex:
         """Where a contact whose force has direction ``normal`` touches: ``C - r n``."""
         return self.center - self.radius * normal
+
+    @property
+    def inner_radius(self) -> float:
+        """The largest disc about the centre inside the section: the disc itself."""
+        return float(self.radius)
+
+    def support(self, nu, t, tol: float):
+        """For unit directions ``nu`` (arrays): ``s = min over the disc of nu . x`` and the range
+        ``[lo, hi]`` of ``t . x`` over its support set (the point ``C - r nu``): the line
+        ``nu . x = s`` touches the disc on its ``nu`` side (the free pose's contact lines)."""
+        nu, t = np.asarray(nu), np.asarray(t)
+        x = self.center - self.radius * nu
+        proj = _dot(t, x)
+        return _dot(nu, self.center) - self.radius, proj, proj

@@ -221,6 +221,22 @@ class PolygonSection:
         ``normal . x`` (the first of an edge perpendicular to it)."""
         return complex(self.vertices[int(np.argmin(_dot(normal, self.vertices)))])
 
+    @property
+    def inner_radius(self) -> float:
+        """The largest disc about the centroid inside the polygon (its nearest edge line)."""
+        return float(np.min(self.offset - _dot(self.outward, self.center)))
+
+    def support(self, nu, t, tol: float):
+        """For unit directions ``nu`` (arrays): ``s = min over the polygon of nu . x`` and the range
+        ``[lo, hi]`` of ``t . x`` over its support set, the vertices within ``tol`` of ``s`` (the
+        contact rule's: an edge flush with the line gives a range)."""
+        nu, t = np.asarray(nu)[..., None], np.asarray(t)[..., None]
+        dots = _dot(nu, self.vertices)
+        s = dots.min(axis=-1)
+        near = dots <= s[..., None] + tol
+        proj = _dot(t, self.vertices)
+        return s, np.where(near, proj, np.inf).min(axis=-1), np.where(near, proj, -np.inf).max(axis=-1)
+
 
 def segment_polygon_distance(a, b, v, w) -> np.ndarray:
     """The distance between segments ``[a, b]`` (arrays) and the boundary edges ``[v_i, w_i]``."""
@@ -512,3 +528,16 @@ class EllipseSection:
     def boundary_point(self, normal: complex) -> complex:
         _s, xs = self._support(np.asarray([normal]))
         return complex(xs[0])
+
+    @property
+    def inner_radius(self) -> float:
+        """The largest disc about the centre inside the ellipse: its small semi-axis."""
+        return self.small
+
+    def support(self, nu, t, tol: float):
+        """For unit directions ``nu`` (arrays): ``s = min over the ellipse of nu . x`` and ``t . x*``
+        at its one support point (twice: the range of a point)."""
+        nu, t = np.asarray(nu, dtype=complex), np.asarray(t)
+        sv, xs = self._support(nu)
+        proj = _dot(t, xs)
+        return _dot(nu, self.center) - sv, proj, proj

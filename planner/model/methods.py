@@ -43,7 +43,7 @@ SECTIONS: tuple[str, ...] = ("disc", "ellipse", "polygon")
 _SECTION_WORDS = {"disc": "circular sections", "ellipse": "elliptic sections", "polygon": "polygonal sections"}
 #: the sections on which the exact methods plan a free pose (planner.solve.free_pose), and the
 #: keys of object.free they plan
-FREE_SECTIONS: tuple[str, ...] = ("disc",)
+FREE_SECTIONS: tuple[str, ...] = ("disc", "ellipse", "polygon")
 FREE_KEYS_PLANNED: tuple[str, ...] = ("center",)
 #: the MILP solvers, the first the default
 SOLVERS: tuple[str, ...] = ("highs", "scip")
@@ -118,7 +118,7 @@ class MethodInfo:
         if section in self.free_sections:
             extra = [k for k in keys if k not in FREE_KEYS_PLANNED]
             if extra:
-                return (f"{self.name} plans a free centre of one radius so far, not a free {extra[0]} "
+                return (f"{self.name} plans a free centre at the given angle and size so far, not a free {extra[0]} "
                         f"(object.free.{extra[0]})")
             return None
         return (f"{self.name} plans a free pose of {', '.join(_SECTION_WORDS[s] for s in self.free_sections)} only, "
