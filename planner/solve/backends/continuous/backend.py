@@ -18,7 +18,7 @@ from ....check.result import Candidate, candidate_with_forces
 from ....model.methods import Objective, method_info
 from ....model.schema import Problem
 from ....model.status import Status, status_of
-from ..base import BackendOutcome, BackendUnavailable, SolveOptions, casadi_plugin
+from ..base import BackendOutcome, BackendUnavailable, SolveOptions, casadi_plugin, require_support
 from .program import NoProgram, Program
 from .starts import WIDEN, Start, start_batches
 
@@ -58,9 +58,8 @@ class ContinuousBackend:
         return casadi_plugin("ipopt")
 
     def solve(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
-        info = method_info(self.name)
-        why = (info.supports(options.objective, problem.has_friction, problem.has_load)
-               or info.plans(problem.object.kind, problem.object.shape))
+        require_support(self.name, problem, options.objective)
+        why = method_info(self.name).plans(problem.object.kind, problem.object.shape)
         if why is not None:
             raise BackendUnavailable(why)
         ok, reason = self.available()
