@@ -64,7 +64,9 @@ def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
     names = zipfile.ZipFile(wheel).namelist()
     bundled = sorted(p.name for p in (ROOT / "problems").glob("*.json"))
     assert bundled and all(f"problems/{name}" in names for name in bundled)
-    assert {"api/web/static/index.html", "api/web/static/app.js", "api/web/static/style.css"} <= set(names)
+    static = {p.relative_to(ROOT).as_posix() for p in (ROOT / "api" / "web" / "static").iterdir() if p.is_file()}
+    assert {"api/web/static/index.html", "api/web/static/app.js", "api/web/static/style.css"} <= static
+    assert static <= set(names), sorted(static - set(names))  # the viewer's every module
     assert "api/web/app.py" in names and "planner/solve/plan.py" in names
     sources = {p.relative_to(ROOT).as_posix() for d in ("planner", "api") for p in (ROOT / d).rglob("*.py")}
     assert sources <= set(names), sorted(sources - set(names))  # every subpackage is listed in pyproject

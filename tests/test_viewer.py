@@ -19,6 +19,7 @@ import fcntl
 import importlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -48,6 +49,7 @@ SHOWN = "primary_2pi5"  # the screenshot: three contacts with unequal forces
 CYLINDER = "cylinder_five_fingers"
 FRICTION = "pinch_friction"  # infeasible at mu = 0, optimal at mu = 0.3 (docs/conventions.md, friction)
 TOKEN = "viewer-token"
+STATIC = Path(__file__).resolve().parents[1] / "api" / "web" / "static"
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                   "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 INSTALL_LOCK = Path(tempfile.gettempdir()) / "grasp-planner-browser-install.lock"
@@ -139,10 +141,20 @@ def test_render_needs_the_token_and_the_page_does_not() -> None:
         # the page and its assets are open; only its API calls carry the token
         page = c.get("/")
         assert page.status_code == 200 and page.headers["content-type"].startswith("text/html")
-        assert 'id="token"' in page.text and "/static/app.js" in page.text
-        script = c.get("/static/app.js")
-        assert script.status_code == 200 and "javascript" in script.headers["content-type"]
-        assert "Authorization" in script.text and "/v1/render" in script.text
+        assert 'id="token"' in page.text and '<script type="module" src="/static/app.js">' in page.text
+        # the viewer's ES modules, followed from app.js: every one served as JavaScript (a browser
+        # refuses a module script of another type) and every file of the folder reached
+        seen, todo, code = set(), ["app.js"], ""
+        while todo:
+            name = todo.pop()
+            if name not in seen:
+                seen.add(name)
+                script = c.get(f"/static/{name}")
+                assert script.status_code == 200 and "javascript" in script.headers["content-type"], name
+                code += script.text
+                todo += re.findall(r'^import \{[^}]*\} from "\./([\w-]+\.js)";$', script.text, re.M)
+        assert seen == {p.name for p in STATIC.glob("*.js")} and len(seen) > 1
+        assert "Authorization" in code and "/v1/render" in code
         assert c.get("/static/style.css").headers["content-type"].startswith("text/css")
         assert c.get("/static/nothing.js").status_code == 404
 
