@@ -137,3 +137,80 @@ def test_segment_distance_near_is_the_segment_distance():
     gap = 2.4896397783671277e-12 - 6.6e-23j
     near = segment_distance_near(long, 0j, gap, gap + 0.0861 - 2.3e-12j)
     assert abs(near - abs(gap)) <= 1e-15 * abs(gap)
+
+
+def _self_intersections_pairwise(finger, u, v):
+    """d7a7d7f's self-intersection check, one pair at a time (the reference the batched
+    planner.geometry.chain.self_intersections must equal)."""
+    from planner.geometry import folds_back, meet_eps, phalanx_steps, relative_pair, segment_phalanges
+    from planner.geometry.chain import pair_meets
+
+    steps = phalanx_steps(finger, np.array([u], dtype=float), np.array([v], dtype=float))[0]
+    eps = meet_eps(finger)
+    ext = segment_phalanges(finger, u)
+    out = []
+    for a, i in enumerate(ext):
+        for b in range(a + 1, len(ext)):
+            j = ext[b]
+            p0, p1, q0, q1 = relative_pair(steps, i, j)
+            hit = folds_back(p0, p1, q0, q1) if b == a + 1 else pair_meets(p0, p1, q0, q1, eps)
+            if hit:
+                out.append((i + 1, j + 1))
+    return out
+
+
+def _random_fingers(rng, count):
+    """Random fingers and controls for the self-intersection cross-check: binary and continuous,
+    turns of pi / m (fold-backs), and U-turns around a phalanx within 1e-9 of the meet distance
+    (the rule's threshold, d7a7d7f) or just below it (no segment: the two become consecutive)."""
+    from planner.geometry import meet_eps
+    from planner.model.schema import Finger
+
+    for n in range(count):
+        k = int(rng.integers(3, 9))
+        omega = math.pi / int(rng.integers(2, 6)) if n % 3 else float(rng.uniform(0.2, 3.0))
+        omega = 2.0 if n % 2 == 0 else omega
+        continuous = n % 2 == 0
+        f = Finger.model_validate({"name": "f", "rho": float(rng.uniform(1.05, 2.5)), "omega": omega, "phalanges": k,
+                                   "heading": float(rng.uniform(0, 2 * math.pi)), "curl": "cw" if n % 4 else "ccw",
+                                   "base": [float(rng.normal()), float(rng.normal()), 0.0],
+                                   **({"controls": "continuous"} if continuous else {})})
+        if not continuous:
+            yield f, rng.integers(0, 2, k).tolist(), rng.integers(0, 2, k).tolist()
+            continue
+        lengths = np.asarray(f.rho, float) ** -np.arange(1, k + 1) * f.scale
+        u = np.where(rng.random(k) < 0.7, 1.0, rng.random(k))
+        v = np.where(rng.random(k) < 0.5, rng.integers(0, 2, k), rng.random(k)).astype(float)
+        if n % 4 == 0:  # a U-turn around a phalanx at the meet distance, its turns off a right angle
+            i = int(rng.integers(0, k - 2))
+            delta = float(rng.choice([0.0, 1e-12, float(rng.uniform(0, 1e-6))]))
+            gamma = math.sqrt(2 * (delta + 1e-9)) * (1 + float(rng.choice([-1e-3, -1e-6, 0.0, 1e-6, 1e-3])))
+            u, v = np.where(rng.random(k) < 0.2, u, 0.0), np.zeros(k)  # the pair alone, mostly
+            u[i], u[i + 1], u[i + 2] = 1.0, meet_eps(f) * (1 + delta) / lengths[i + 1], 1.0
+            v[i + 1], v[i + 2] = (math.pi / 2 + gamma) / omega, (math.pi / 2 - gamma) / omega
+            if rng.random() < 0.2:
+                u[i + 1] *= 0.999  # no segment: i and i + 2 consecutive, a turn of pi between them
+        else:  # a turn within rounding of pi over a retracted phalanx (omega = 2)
+            j = int(rng.integers(1, k - 1))
+            u[j], u[j - 1], u[j + 1] = 0.0, 1.0, 1.0
+            v[j] = v[j + 1] = (math.pi + float(rng.choice([0.0, 1e-13, -1e-13, 1e-6]))) / (2 * omega)
+        yield f, u.tolist(), v.tolist()
+
+
+def test_batched_self_intersections_equal_the_pairwise_rule():
+    """planner.geometry.chain.self_intersections decides every pair of segments at once
+    (junction_frames, pair_rule): the same pairs as d7a7d7f's pair-by-pair check on random
+    fingers, fold-backs and U-turns at the meet distance included; and self_intersecting_batch
+    (the searches' batch over patterns) agrees on the rows it takes (every nonzero u a segment)."""
+    from planner.geometry import segment_phalanges, self_intersecting_batch, self_intersections
+
+    rng = np.random.default_rng(30)
+    hits = checked = 0
+    for f, u, v in _random_fingers(rng, 1500):
+        ref = _self_intersections_pairwise(f, u, v)
+        assert self_intersections(f, u, v) == ref, (f, u, v)
+        hits += bool(ref)
+        if segment_phalanges(f, u) == np.flatnonzero(u).tolist():
+            assert bool(self_intersecting_batch(f, np.array([u]), np.array([v]))[0]) == bool(ref), (f, u, v)
+            checked += 1
+    assert 300 < hits < 1200 and checked > 1200, (hits, checked)

@@ -259,19 +259,21 @@ def _verify_at(problem: Problem, grasp: GraspSpec) -> Report:
     max_alpha = 0.0
     cone_res = 0.0
     planar = not obj.extruded
+    xs = {f.name: junctions(f, fc.u, fc.v) for f, fc in usable}
+    exts = {f.name: segment_phalanges(f, fc.u) for f, fc in usable}
+    # the section's contact rule, every extended phalanx of every finger in the object's plane at once
+    keys = [(f.name, k) for f, _fc in usable if problem.interacting(f) for k in exts[f.name]]
+    all_touches = dict(zip(keys, section.contacts([complex(xs[n][k]) for n, k in keys],
+                                                  [complex(xs[n][k + 1]) for n, k in keys], tol), strict=True))
     for f, fc in usable:
-        x = junctions(f, fc.u, fc.v)
+        x = xs[f.name]
         junction_out[f.name] = [[float(p.real), float(p.imag), f.plane_z] for p in x]
         meets = problem.interacting(f)
         mu = problem.friction_of(f)
         tangential = fc.tangential or [(0.0, 0.0)] * f.phalanges
         ends = fc.ends or [None] * f.phalanges
-        ext = segment_phalanges(f, fc.u)
-        segments = set(ext)
-        touches = {}
-        if meets and ext:  # the section's contact rule, every extended phalanx at once
-            touches = dict(zip(ext, section.contacts([complex(x[k]) for k in ext], [complex(x[k + 1]) for k in ext],
-                                                     tol), strict=True))
+        segments = set(exts[f.name])
+        touches = {k: all_touches[(f.name, k)] for k in exts[f.name] if (f.name, k) in all_touches}
         for k in range(f.phalanges):
             alpha = float(fc.alpha[k])
             beta, gamma = (float(t) for t in tangential[k])

@@ -112,9 +112,20 @@ def phalanx_steps(finger: Finger, U: np.ndarray, V: np.ndarray) -> np.ndarray:
 def relative_pair(steps: np.ndarray, i: int, j: int) -> tuple:
     """Segments ``i < j`` of rows of phalanx vectors, relative to the end of ``i``: ``i`` is
     ``[-step_i, 0]``, ``j`` starts at the sum of the phalanges between them (exact to their own
-    rounding, however long ``i`` is)."""
-    b0 = np.sum(steps[..., i + 1:j], axis=-1)
+    rounding, however long ``i`` is), summed in order from 0 as :func:`junction_frames` does."""
+    b0 = np.zeros_like(steps[..., i])
+    for t in range(i + 1, j):
+        b0 = b0 + steps[..., t]
     return -steps[..., i], np.zeros_like(b0), b0, b0 + steps[..., j]
+
+
+def junction_frames(steps: np.ndarray) -> np.ndarray:
+    """Every phalanx's end in the frame of every junction, at once: ``C[..., i, t]`` is the sum
+    of the phalanx vectors ``i + 1 .. t`` (0 for ``t <= i``), added in order from 0, so that
+    :func:`relative_pair`'s ``(i, j)`` is ``(-step_i, 0, C[i, j - 1], C[i, j])`` to the last bit."""
+    k = steps.shape[-1]
+    after = np.arange(k)[None, :] > np.arange(k)[:, None]
+    return np.cumsum(np.where(after, steps[..., None, :], 0.0), axis=-1)
 
 
 def pair_meets(p0, p1, q0, q1, eps: float):
@@ -123,38 +134,50 @@ def pair_meets(p0, p1, q0, q1, eps: float):
     return segment_distance_near(p0, p1, q0, q1) < eps * (1.0 - MEET_SLACK)
 
 
-def self_intersections(finger: Finger, u: Sequence[int], v: Sequence[int]) -> list[tuple[int, int]]:
+def pair_rule(p0, q0, q1, consecutive, eps: float) -> np.ndarray:
+    """The finger's own rule on pairs of its segments ``i < j`` (element-wise), in the frame of
+    the junction ending ``i`` (:func:`relative_pair`: ``i`` is ``[p0, 0]``, ``j`` is ``[q0, q1]``):
+    segments consecutive among the segments meet illegally when ``j`` folds back over ``i``
+    (:func:`folds_back`), any other two when closer than the meet distance (:func:`pair_meets`).
+    Every self-intersection check decides its pairs here."""
+    p0, q0, q1, consecutive = np.broadcast_arrays(p0, q0, q1, consecutive)
+    out = np.zeros(p0.shape, dtype=bool)
+    c = np.asarray(consecutive, dtype=bool)
+    zero = np.zeros(p0.shape, dtype=p0.dtype)
+    if c.any():
+        out[c] = folds_back(p0[c], zero[c], q0[c], q1[c])
+    if (~c).any():
+        out[~c] = pair_meets(p0[~c], zero[~c], q0[~c], q1[~c], eps)
+    return out
+
+
+def self_intersections(finger: Finger, u: Sequence[float], v: Sequence[float]) -> list[tuple[int, int]]:
     """Pairs (i, j), 1-based, of extended phalanges that meet where they must not.
 
     Consecutive extended phalanges share a junction and may meet only there: they self-intersect
     when one folds back over the other (possible when m omega = pi; for a continuous finger when
     the real turn between them is pi). Any other pair must not meet: closer than the meet
     distance (less :data:`MEET_SLACK` of it), the two taken relative to each other from the
-    phalanges between them (:func:`phalanx_steps`).
+    phalanges between them (:func:`phalanx_steps`). Every pair of segments at once
+    (:func:`junction_frames`, :func:`pair_rule`).
     """
+    ext = np.array(segment_phalanges(finger, u), dtype=np.int64)
+    if ext.size < 2:
+        return []
     steps = phalanx_steps(finger, np.array([u], dtype=float), np.array([v], dtype=float))[0]
-    eps = meet_eps(finger)
-    ext = segment_phalanges(finger, u)
-    out = []
-    for a, i in enumerate(ext):
-        for b in range(a + 1, len(ext)):
-            j = ext[b]
-            p0, p1, q0, q1 = relative_pair(steps, i, j)
-            if b == a + 1:
-                hit = folds_back(p0, p1, q0, q1)
-            else:
-                hit = pair_meets(p0, p1, q0, q1, eps)
-            if hit:
-                out.append((i + 1, j + 1))
-    return out
+    frames = junction_frames(steps)
+    a, b = np.triu_indices(ext.size, 1)
+    i, j = ext[a], ext[b]
+    hit = pair_rule(-steps[i], frames[i, j - 1], frames[i, j], b == a + 1, meet_eps(finger))
+    return [(int(p) + 1, int(q) + 1) for p, q in zip(i[hit], j[hit], strict=True)]
 
 
 def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:
     """Vectorised :func:`self_intersections`: a boolean per pattern, U and V of shape (N, K)
     (every nonzero ``u`` taken for a segment: binary patterns, or real ones whose nonzero
     lengths are all at least the meet distance). Per pair of phalanges only the rows where both
-    are segments and nothing met yet are decided; of a non-consecutive pair only those whose
-    bounding boxes come within ``eps`` (farther cannot meet)."""
+    are segments and nothing met yet are decided (:func:`pair_rule`); of a non-consecutive pair
+    only those whose bounding boxes come within ``eps`` (farther cannot meet)."""
     U = np.asarray(U)
     V = np.asarray(V)
     n, k = U.shape
@@ -166,27 +189,26 @@ def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk:
         count = np.cumsum(u, axis=1)  # extended phalanges among 1..k
         hit = np.zeros(len(u), dtype=bool)
         for i in range(k):
-            # rel[:, t]: the end of phalanx i + 1 + t, from the end of i (relative_pair's frame)
-            rel = np.cumsum(steps[:, i + 1:], axis=1)
+            # rel[:, t]: the end of phalanx i + t, from the end of i (junction_frames' sums, from 0)
+            rel = np.cumsum(np.concatenate([np.zeros((len(u), 1), dtype=steps.dtype), steps[:, i + 1:]], axis=1),
+                            axis=1)
             for j in range(i + 1, k):
                 rows = np.flatnonzero(u[:, i] & u[:, j] & ~hit)
                 if rows.size == 0:
                     continue
                 p0 = -steps[rows, i]
-                p1 = np.zeros_like(p0)
-                q0 = rel[rows, j - i - 2] if j > i + 1 else np.zeros_like(p0)
-                q1 = rel[rows, j - i - 1]
+                q0 = rel[rows, j - i - 1]
+                q1 = rel[rows, j - i]
                 consecutive = (count[rows, j - 1] - count[rows, i]) == 0
-                c = np.flatnonzero(consecutive)
-                if c.size:
-                    hit[rows[c]] = folds_back(p0[c], p1[c], q0[c], q1[c])
-                r = np.flatnonzero(~consecutive)
-                r = r[(np.maximum(np.minimum(0.0, p0[r].real), np.minimum(q0[r].real, q1[r].real))
-                       <= np.minimum(np.maximum(0.0, p0[r].real), np.maximum(q0[r].real, q1[r].real)) + eps)
-                      & (np.maximum(np.minimum(0.0, p0[r].imag), np.minimum(q0[r].imag, q1[r].imag))
-                         <= np.minimum(np.maximum(0.0, p0[r].imag), np.maximum(q0[r].imag, q1[r].imag)) + eps)]
+                # of a non-consecutive pair, only the rows whose boxes come within eps
+                near = consecutive | (
+                    (np.maximum(np.minimum(0.0, p0.real), np.minimum(q0.real, q1.real))
+                     <= np.minimum(np.maximum(0.0, p0.real), np.maximum(q0.real, q1.real)) + eps)
+                    & (np.maximum(np.minimum(0.0, p0.imag), np.minimum(q0.imag, q1.imag))
+                       <= np.minimum(np.maximum(0.0, p0.imag), np.maximum(q0.imag, q1.imag)) + eps))
+                r = np.flatnonzero(near)
                 if r.size:
-                    hit[rows[r]] = pair_meets(p0[r], p1[r], q0[r], q1[r], eps)
+                    hit[rows[r]] = pair_rule(p0[r], q0[r], q1[r], consecutive[r], eps)
         out[start : start + chunk] = hit
     return out
 

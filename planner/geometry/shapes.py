@@ -303,13 +303,14 @@ class EllipseSection:
             hi = np.where(g < 0, 1.0, np.hypot(n0, z1))
             hi = np.maximum(hi, lo)
             for _ in range(BISECTION_STEPS):  # until the bracket is within 1e-3 (relative)
-                if not np.any(hi - lo > 1e-3 * hi):
+                wide = hi - lo > 1e-3 * hi  # each row stops at its own bracket, whatever else is batched
+                if not np.any(wide):
                     break
                 mid = np.where(hi > 4.0 * lo, np.sqrt(lo * hi), 0.5 * (lo + hi))
                 ra, rb = n0 / (mid + d0), z1 / mid
                 gs = ra * ra + rb * rb - 1.0
-                lo = np.where(gs > 0, mid, lo)
-                hi = np.where(gs > 0, hi, mid)
+                lo = np.where(wide & (gs > 0), mid, lo)
+                hi = np.where(wide & ~(gs > 0), mid, hi)
             # Newton from the left end: G is convex and decreasing in sigma, so its iterates stay
             # left of the root and converge to it monotonically (quadratically from this close)
             for _ in range(NEWTON_STEPS):
