@@ -214,3 +214,36 @@ def test_batched_self_intersections_equal_the_pairwise_rule():
             assert bool(self_intersecting_batch(f, np.array([u]), np.array([v]))[0]) == bool(ref), (f, u, v)
             checked += 1
     assert 300 < hits < 1200 and checked > 1200, (hits, checked)
+
+
+def test_hand_crossings_equal_the_crossing_rule_pair_by_pair():
+    """planner.geometry.chain.hand_crossings (the verifier's one call for every pair of coplanar
+    fingers) finds the pairs of segments that crossing() finds one pair of fingers at a time,
+    on random hands where fingers cross, touch and share a base (the base exception)."""
+    from planner.geometry import crossing, hand_crossings, meet_eps, segment_phalanges
+    from planner.geometry.kinematics import junctions
+    from planner.model.schema import Finger
+
+    rng = np.random.default_rng(31)
+    found = shared = 0
+    for n in range(60):
+        fingers = [Finger.model_validate({"name": f"f{i}", "rho": float(rng.uniform(1.1, 2.0)), "phalanges": 6,
+                                          "omega": math.pi / int(rng.integers(2, 5)),
+                                          "heading": float(rng.uniform(0, 2 * math.pi)),
+                                          "base": [0.0, 0.0, 0.0] if i < 2 and n % 2 else [*rng.normal(size=2) * 0.4, 0]})
+                   for i in range(4)]
+        chains = []
+        for f in fingers:
+            u, v = rng.integers(0, 2, 6).tolist(), rng.integers(0, 2, 6).tolist()
+            chains.append((f, np.asarray(junctions(f, u, v)), segment_phalanges(f, u)))
+        pairs = [(a, b) for a in range(4) for b in range(a + 1, 4)]
+        got = hand_crossings(chains, pairs)
+        for (a, b), hits in zip(pairs, got, strict=True):
+            (fa, xa, sa), (fb, xb, sb) = chains[a], chains[b]
+            eps = max(meet_eps(fa), meet_eps(fb))
+            ref = [(i + 1, j + 1) for i in sa for j in sb
+                   if crossing(xa[i], xa[i + 1], xb[j], xb[j + 1], fa.base_c, fb.base_c, eps)]
+            assert hits == ref, (n, a, b)
+            found += bool(ref)
+            shared += abs(fa.base_c - fb.base_c) < eps and bool(sa) and bool(sb)
+    assert found > 30 and shared > 20, (found, shared)

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry import ALPHA_EPS, fingers_cross, residual_limit, segment_phalanges, self_intersections
+from ..geometry import ALPHA_EPS, hand_crossings, residual_limit, segment_phalanges, self_intersections
 from ..geometry.kinematics import junctions
 from ..model.pose import DISTANCE_RTOL, pose_distance, region_violation
 from ..model.schema import (
@@ -343,14 +343,14 @@ def _verify_at(problem: Problem, grasp: GraspSpec) -> Report:
         for i, j in self_intersections(f, fc.u, fc.v):
             bad("self_intersection", f.name, j, 0.0, f"{f.name}: phalanges {i} and {j} meet")
 
-    for a_idx in range(len(usable)):
-        fa, ca = usable[a_idx]
-        for b_idx in range(a_idx + 1, len(usable)):
-            fb, cb = usable[b_idx]
-            if abs(fa.plane_z - fb.plane_z) > tol:
-                continue
-            for i, j in fingers_cross(fa, ca.u, ca.v, fb, cb.u, cb.v):
-                bad("finger_crossing", fa.name, i, 0.0, f"{fa.name} phalanx {i} meets {fb.name} phalanx {j}")
+    # every pair of coplanar fingers at once (planner.geometry.chain.hand_crossings)
+    pairs = [(a, b) for a in range(len(usable)) for b in range(a + 1, len(usable))
+             if abs(usable[a][0].plane_z - usable[b][0].plane_z) <= tol]
+    chains = [(f, xs[f.name], exts[f.name]) for f, _fc in usable]
+    for (a, b), hits in zip(pairs, hand_crossings(chains, pairs), strict=True):
+        fa, fb = usable[a][0], usable[b][0]
+        for i, j in hits:
+            bad("finger_crossing", fa.name, i, 0.0, f"{fa.name} phalanx {i} meets {fb.name} phalanx {j}")
 
     force_res = float(np.linalg.norm(wrench[:3]))
     moment_res = float(np.linalg.norm(wrench[3:]))

@@ -213,14 +213,15 @@ def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk:
     return out
 
 
-def crossing(a0, a1, b0, b1, base_a: complex, base_b: complex, eps: float):
-    """The crossing rule for pairs of segments of two coplanar fingers (element-wise): they meet
-    illegally when they meet, except that fingers sharing their base may share that one point:
-    two segments that both end at the shared base meet legally unless they overlap (leave it in
-    the same direction: :func:`parallel`)."""
+def crossing(a0, a1, b0, b1, base_a, base_b, eps):
+    """The crossing rule for pairs of segments of two coplanar fingers (element-wise, the bases
+    and ``eps`` too): they meet illegally when they meet, except that fingers sharing their base
+    may share that one point: two segments that both end at the shared base meet legally unless
+    they overlap (leave it in the same direction: :func:`parallel`)."""
     meet = np.asarray(meets(a0, a1, b0, b1, eps))
-    if abs(base_a - base_b) < eps and meet.any():
-        base = base_a
+    shared = np.abs(np.asarray(base_a) - np.asarray(base_b)) < eps
+    if np.any(shared & meet):
+        base = np.asarray(base_a)
         a_end0 = np.abs(a0 - base) < eps
         a_end = np.minimum(np.abs(a0 - base), np.abs(a1 - base)) < eps
         b_end0 = np.abs(b0 - base) < eps
@@ -228,8 +229,50 @@ def crossing(a0, a1, b0, b1, base_a: complex, base_b: complex, eps: float):
         a_far = np.where(a_end0, a1, a0)
         b_far = np.where(b_end0, b1, b0)
         # they overlap when they leave the base in one direction (an angle, as folds_back)
-        meet = meet & ~(a_end & b_end & ~parallel(a_far - base, b_far - base))
+        meet = meet & ~(shared & a_end & b_end & ~parallel(a_far - base, b_far - base))
     return meet
+
+
+def hand_crossings(chains: Sequence[tuple[Finger, np.ndarray, Sequence[int]]],
+                   pairs: Sequence[tuple[int, int]]) -> list[list[tuple[int, int]]]:
+    """:func:`fingers_cross` of many pairs of coplanar fingers at once: ``chains`` are (finger,
+    junctions, segment phalanges), ``pairs`` index them; per pair the 1-based (phalanx of a,
+    phalanx of b) that meet. Every pair of segments of every pair of fingers whose bounding
+    boxes come within ``eps`` goes through one :func:`crossing` call."""
+    boxes = []
+    for _f, x, seg in chains:
+        ix = np.asarray(seg, dtype=np.int64)
+        pts = np.concatenate([x[ix], x[ix + 1]]) if ix.size else np.zeros(0, dtype=complex)
+        boxes.append((pts.real.min(), pts.real.max(), pts.imag.min(), pts.imag.max()) if ix.size else None)
+    rows = []  # (pair, i, j, eps)
+    for p, (a, b) in enumerate(pairs):
+        (fa, _xa, sa), (fb, _xb, sb) = chains[a], chains[b]
+        if boxes[a] is None or boxes[b] is None:
+            continue
+        eps = max(meet_eps(fa), meet_eps(fb))
+        ba, bb = boxes[a], boxes[b]
+        if (ba[0] > bb[1] + eps or bb[0] > ba[1] + eps or ba[2] > bb[3] + eps or bb[2] > ba[3] + eps):
+            continue  # the fingers' boxes are apart: no pair of their segments can meet
+        i, j = np.repeat(np.asarray(sa, dtype=np.int64), len(sb)), np.tile(np.asarray(sb, dtype=np.int64), len(sa))
+        rows.append((p, a, b, i, j, eps))
+    out: list[list[tuple[int, int]]] = [[] for _ in pairs]
+    if not rows:
+        return out
+    a0 = np.concatenate([chains[a][1][i] for _p, a, _b, i, _j, _e in rows])
+    a1 = np.concatenate([chains[a][1][i + 1] for _p, a, _b, i, _j, _e in rows])
+    b0 = np.concatenate([chains[b][1][j] for _p, _a, b, _i, j, _e in rows])
+    b1 = np.concatenate([chains[b][1][j + 1] for _p, _a, b, _i, j, _e in rows])
+    sizes = [i.size for *_r, i, _j, _e in rows]
+    base_a = np.repeat([complex(chains[a][0].base_c) for _p, a, *_r in rows], sizes)
+    base_b = np.repeat([complex(chains[b][0].base_c) for _p, _a, b, *_r in rows], sizes)
+    eps = np.repeat([e for *_r, e in rows], sizes)
+    hit = crossing(a0, a1, b0, b1, base_a, base_b, eps)
+    at = 0
+    for (p, _a, _b, i, j, _e), n in zip(rows, sizes, strict=True):
+        h = hit[at:at + n]
+        out[p] = [(int(q) + 1, int(r) + 1) for q, r in zip(i[h], j[h], strict=True)]
+        at += n
+    return out
 
 
 def fingers_cross(
@@ -237,22 +280,10 @@ def fingers_cross(
 ) -> list[tuple[int, int]]:
     """Pairs (phalanx of a, phalanx of b), 1-based, where two coplanar fingers meet
     (:func:`crossing` on every pair of extended phalanges, unless the bounding boxes of the two
-    fingers are ``eps`` apart)."""
-    xa = np.asarray(junctions(fa, ua, va))
-    xb = np.asarray(junctions(fb, ub, vb))
-    ia = np.array(segment_phalanges(fa, ua), dtype=int)
-    ib = np.array(segment_phalanges(fb, ub), dtype=int)
-    if ia.size == 0 or ib.size == 0:
-        return []
-    eps = max(meet_eps(fa), meet_eps(fb))
-    pa = np.concatenate([xa[ia], xa[ia + 1]])
-    pb = np.concatenate([xb[ib], xb[ib + 1]])
-    if (pa.real.min() > pb.real.max() + eps or pb.real.min() > pa.real.max() + eps
-            or pa.imag.min() > pb.imag.max() + eps or pb.imag.min() > pa.imag.max() + eps):
-        return []  # the fingers' boxes are apart: no pair of their segments can meet
-    i, j = (m.ravel() for m in np.meshgrid(ia, ib, indexing="ij"))
-    hit = crossing(xa[i], xa[i + 1], xb[j], xb[j + 1], fa.base_c, fb.base_c, eps)
-    return [(int(p) + 1, int(q) + 1) for p, q in zip(i[hit], j[hit], strict=True)]
+    fingers are ``eps`` apart: :func:`hand_crossings` of one pair)."""
+    chains = [(fa, np.asarray(junctions(fa, ua, va)), segment_phalanges(fa, ua)),
+              (fb, np.asarray(junctions(fb, ub, vb)), segment_phalanges(fb, ub))]
+    return hand_crossings(chains, [(0, 1)])[0]
 
 
 def pad_segments(starts: Sequence[np.ndarray], ends: Sequence[np.ndarray], check=None) -> tuple[np.ndarray, np.ndarray]:
