@@ -238,7 +238,7 @@ def hand_crossings(chains: Sequence[tuple[Finger, np.ndarray, Sequence[int]]],
     """:func:`fingers_cross` of many pairs of coplanar fingers at once: ``chains`` are (finger,
     junctions, segment phalanges), ``pairs`` index them; per pair the 1-based (phalanx of a,
     phalanx of b) that meet. Every pair of segments of every pair of fingers whose bounding
-    boxes come within ``eps`` goes through one :func:`crossing` call."""
+    boxes come within ``eps`` goes through one :func:`crossing` call (farther cannot meet)."""
     boxes = []
     for _f, x, seg in chains:
         ix = np.asarray(seg, dtype=np.int64)
@@ -266,7 +266,15 @@ def hand_crossings(chains: Sequence[tuple[Finger, np.ndarray, Sequence[int]]],
     base_a = np.repeat([complex(chains[a][0].base_c) for _p, a, *_r in rows], sizes)
     base_b = np.repeat([complex(chains[b][0].base_c) for _p, _a, b, *_r in rows], sizes)
     eps = np.repeat([e for *_r, e in rows], sizes)
-    hit = crossing(a0, a1, b0, b1, base_a, base_b, eps)
+    # only the pairs of segments whose boxes come within eps can meet: crossing() decides those
+    near = ((np.maximum(np.minimum(a0.real, a1.real), np.minimum(b0.real, b1.real))
+             <= np.minimum(np.maximum(a0.real, a1.real), np.maximum(b0.real, b1.real)) + eps)
+            & (np.maximum(np.minimum(a0.imag, a1.imag), np.minimum(b0.imag, b1.imag))
+               <= np.minimum(np.maximum(a0.imag, a1.imag), np.maximum(b0.imag, b1.imag)) + eps))
+    hit = np.zeros(near.shape, dtype=bool)
+    r = np.flatnonzero(near)
+    if r.size:
+        hit[r] = crossing(a0[r], a1[r], b0[r], b1[r], base_a[r], base_b[r], eps[r])
     at = 0
     for (p, _a, _b, i, j, _e), n in zip(rows, sizes, strict=True):
         h = hit[at:at + n]
