@@ -230,7 +230,7 @@ def test_hand_crossings_equal_the_crossing_rule_pair_by_pair():
         fingers = [Finger.model_validate({"name": f"f{i}", "rho": float(rng.uniform(1.1, 2.0)), "phalanges": 6,
                                           "omega": math.pi / int(rng.integers(2, 5)),
                                           "heading": float(rng.uniform(0, 2 * math.pi)),
-                                          "base": [0.0, 0.0, 0.0] if i < 2 and n % 2 else [*rng.normal(size=2) * 0.4, 0]})
+                                          "base": [0, 0, 0] if i < 2 and n % 2 else [*rng.normal(size=2) * 0.4, 0]})
                    for i in range(4)]
         chains = []
         for f in fingers:

@@ -129,7 +129,7 @@ def test_the_analysis_budget_and_time_limit_name_their_settings() -> None:
         assert "GRASP_PLANNER_MAX_ANALYSIS_WORK" in refused.json()["detail"]
         assert c.post("/v1/render", json=body).status_code == 422
         one = {"problem": body["problem"], "grasps": body["grasps"][:0]}
-        assert c.post("/v1/render", json=one).status_code == 422  # the hand alone: 400^2 segment pairs
+        assert c.post("/v1/render", json=one).status_code == 422  # the hand alone: 159,800 segment pairs
     with TestClient(create_app(Settings(workers=1, analysis_time_limit=0.5))) as c:
         t0 = time.monotonic()
         stopped = c.post("/v1/verify", json=heavy_check())

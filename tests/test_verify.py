@@ -205,3 +205,20 @@ def test_report_serialises_to_json():
     d = json.loads(json.dumps(rep.to_dict()))
     assert d["valid"] is True and len(d["contacts"]) == 3
     assert d["junctions"]["f"][0] == [0.0, 0.0, 0.0]
+
+
+def test_the_work_estimate_counts_what_the_verifier_compares():
+    """planner.check.verify.work, in segment pairs: per grasp each finger's K (K - 1) / 2 pairs,
+    K_a K_b for two coplanar fingers only, and CONTACT_PAIRS per phalanx in the object's plane
+    (the old (phalanges of the hand)^2 counted fingers in other planes and no contact checks);
+    the default bound admits the largest request the schema allows."""
+    from planner.check.verify import CONTACT_PAIRS, DEFAULT_WORK, work
+    from planner.instances import heavy_check
+    from planner.model.schema import parse_problem
+
+    heavy = parse_problem(heavy_check(1)["problem"])
+    assert work(heavy, 50) == 50 * (10 * 780 + 45 * 1600 + 400 * CONTACT_PAIRS["ellipse"]) <= DEFAULT_WORK
+    assert work(heavy, 0) == work(heavy, 1)
+    prism = {"shape": "prism", "vertices": [[-1, -1], [1, -1], [0, 1]], "z_min": 0.0, "z_max": 1.0}
+    two = parse_problem(problem([finger("a", 4, base=[2, 0, 0.5]), finger("b", 5, base=[-2, 0, 3.0])], prism))
+    assert work(two, 3) == 3 * (6 + 10 + 4 * CONTACT_PAIRS["polygon"])  # b's plane misses the prism: no pairs with a

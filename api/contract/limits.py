@@ -31,14 +31,15 @@ RETRY_AFTER_S = 1
 
 
 def check_work(problem: Problem, grasps: int, settings: Settings) -> None:
-    """A verify or render request's cost (:func:`planner.check.verify.work`) within
-    ``GRASP_PLANNER_MAX_ANALYSIS_WORK``, else a 422 naming the setting."""
+    """A verify or render request's estimated cost (:func:`planner.check.verify.work`, in
+    segment pairs) within ``GRASP_PLANNER_MAX_ANALYSIS_WORK``, else a 422 naming the setting."""
     from .errors import BadInput  # errors -> models -> limits: imported when first needed
 
     cost = work(problem, grasps)
-    if cost > settings.max_analysis_work:
-        raise BadInput(f"grasps: {grasps} grasp(s) of this hand are {cost:,} segment pairs to check, more than "
-                       f"this server's limit of {settings.max_analysis_work:,} (GRASP_PLANNER_MAX_ANALYSIS_WORK)")
+    limit = settings.max_analysis_work
+    if cost > limit:
+        raise BadInput(f"grasps: {grasps} grasp(s) of this hand are an estimated {cost:,} segment pairs to check, "
+                       f"more than this server's limit of {limit:,} (GRASP_PLANNER_MAX_ANALYSIS_WORK)")
 
 
 __all__ = ["check_work",

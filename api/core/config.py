@@ -14,7 +14,7 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from planner.batch.design import MAX_EVALUATIONS as DESIGN_MAX_EVALUATIONS
 from planner.batch.sweep import MAX_POINTS as SWEEP_MAX_POINTS
-from planner.check.verify import MAX_WORK as MAX_VERIFY_WORK
+from planner.check.verify import DEFAULT_WORK as DEFAULT_VERIFY_WORK
 from planner.model.schema import MAX_TIME_LIMIT_S
 from planner.solve.catalog import MAX_PHALANGES as CATALOG_MAX_K
 
@@ -57,10 +57,12 @@ class Settings(BaseSettings):
     analysis_time_limit: float = Field(default=10.0, ge=0.5, le=MAX_TIME_LIMIT_S,
                                        description="seconds a verify, render, kinematics or theory request may take "
                                                    "(waiting included); then 503")
-    max_analysis_work: int = Field(default=MAX_VERIFY_WORK, ge=1000, le=10**9,
-                                   description="segment pairs a verify or render request may check: grasps x "
-                                               "(phalanges of the hand)^2 (422 beyond; the default admits every "
-                                               "request the schema allows, about 4 s at most here)")
+    max_analysis_work: int = Field(default=DEFAULT_VERIFY_WORK, ge=1000, le=10**9,
+                                   description="segment pairs a verify or render request may check, estimated from "
+                                               "the hand: per grasp K (K - 1) / 2 per finger, K_a K_b per two "
+                                               "coplanar fingers, 200 per phalanx meeting a circle or ellipse (50 "
+                                               "a polygon) for its contact check (422 beyond; the default admits "
+                                               "every request the schema allows)")
     request_timeout: float = Field(default=30.0, ge=1.0, le=3600.0,
                                    description="seconds a client has to send a whole request, headers and body; "
                                                "then the connection is closed")

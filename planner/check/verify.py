@@ -39,9 +39,6 @@ from ..geometry import ALPHA_EPS, hand_crossings, residual_limit, segment_phalan
 from ..geometry.kinematics import junctions
 from ..model.pose import DISTANCE_RTOL, pose_distance, region_violation
 from ..model.schema import (
-    MAX_FINGERS,
-    MAX_PHALANGES,
-    MAX_SOLUTIONS,
     GraspSpec,
     Problem,
     controls_errors,
@@ -50,17 +47,32 @@ from ..model.schema import (
 )
 from .contact import E_Z, contacts_of_touch, wrench_of
 
-#: the largest :func:`work` the schema allows: 50 grasps of 10 fingers of 40 phalanges
-MAX_WORK = MAX_SOLUTIONS * (MAX_FINGERS * MAX_PHALANGES) ** 2
+#: what checking one phalanx against the object's section costs (its depth and contact rule),
+#: in segment pairs: measured on heavy_check's grasps and all-extended ones (bench.verify), a
+#: disc's and an ellipse's about 60-900 pair checks (an ellipse's deep cuts take a golden-section
+#: search), a polygon's about 40
+CONTACT_PAIRS = {"disc": 200, "ellipse": 200, "polygon": 50}
+
+#: the default bound of :func:`work` per request (GRASP_PLANNER_MAX_ANALYSIS_WORK): the largest
+#: request the schema allows, 50 grasps of 10 coplanar fingers of 40 phalanges around the object
+#: (159,800 segment pairs a grasp), is within it
+DEFAULT_WORK = 8_000_000
 
 
 def work(problem: Problem, grasps: int) -> int:
-    """What verifying (or drawing) ``grasps`` grasps of ``problem`` costs, in segment pairs: the
-    crossing checks of every pair of fingers and each finger's self-intersection check together
-    look at (phalanges of the hand)^2 pairs per grasp (about 0.3 us a pair on this machine's
-    cores, contacts included; docs/contract.md, limits)."""
-    phalanges = sum(f.phalanges for f in problem.hand.fingers)
-    return max(grasps, 1) * phalanges * phalanges
+    """What verifying (or drawing) ``grasps`` grasps of ``problem`` is estimated to cost, in
+    segment pairs (one check of two phalanges against each other), from the hand alone: per
+    grasp each finger's ``K (K - 1) / 2`` self-intersection pairs, ``K_a K_b`` crossing pairs of
+    every two fingers in one plane (fingers in different planes are never compared), and
+    :data:`CONTACT_PAIRS` for each phalanx of a finger whose plane meets the object
+    (docs/contract.md, limits)."""
+    fingers = problem.hand.fingers
+    pairs = sum(f.phalanges * (f.phalanges - 1) // 2 for f in fingers)
+    pairs += sum(a.phalanges * b.phalanges for i, a in enumerate(fingers) for b in fingers[i + 1:]
+                 if abs(a.plane_z - b.plane_z) <= problem.tol)
+    contact = CONTACT_PAIRS.get(problem.object.section.kind, max(CONTACT_PAIRS.values()))
+    pairs += contact * sum(f.phalanges for f in fingers if problem.interacting(f))
+    return max(grasps, 1) * pairs
 
 
 @dataclass(frozen=True)
