@@ -404,3 +404,16 @@ def test_the_reach_prune_keeps_contacts_up_to_the_rules_slack():
     hand_made = {"fingers": [left, {"name": "right", "u": [1], "v": [0], "alpha": [1.0]}]}
     assert verify(data, hand_made).valid
     assert plan(data).status == "optimal"
+
+
+def test_the_ellipse_distance_of_a_point_does_not_depend_on_its_batch():
+    """EllipseSection.point_distance stops each point's bisection at its own bracket: a point's
+    distance is the same bits alone or batched with others (the verifier now checks every
+    finger's phalanges in one call; before, a batched point bisected on while others had not
+    converged and 318 of these 2,000 distances changed in the last bits)."""
+    e = EllipseSection(0.3 + 0.1j, (1.2, 0.8), 0.4)
+    rng = np.random.default_rng(0)
+    z = (rng.normal(size=2000) + 1j * rng.normal(size=2000)) * 0.8 + 0.3 + 0.1j
+    z[:500] = 0.3 + 0.1j + (rng.normal(size=500) * 1e-6 + 1j * rng.normal(size=500) * 0.5)  # near the major axis
+    alone = np.array([e.point_distance(np.array([w]))[0] for w in z])
+    assert np.array_equal(e.point_distance(z), alone)
