@@ -35,13 +35,10 @@ from typing import Any
 
 import numpy as np
 
-from ..geometry import ALPHA_EPS, fingers_cross, residual_limit, segment_phalanges, self_intersections
+from ..geometry import ALPHA_EPS, hand_crossings, residual_limit, segment_phalanges, self_intersections
 from ..geometry.kinematics import junctions
 from ..model.pose import DISTANCE_RTOL, pose_distance, region_violation
 from ..model.schema import (
-    MAX_FINGERS,
-    MAX_PHALANGES,
-    MAX_SOLUTIONS,
     GraspSpec,
     Problem,
     controls_errors,
@@ -50,17 +47,32 @@ from ..model.schema import (
 )
 from .contact import E_Z, contacts_of_touch, wrench_of
 
-#: the largest :func:`work` the schema allows: 50 grasps of 10 fingers of 40 phalanges
-MAX_WORK = MAX_SOLUTIONS * (MAX_FINGERS * MAX_PHALANGES) ** 2
+#: what checking one phalanx against the object's section costs (its depth and contact rule),
+#: in segment pairs: measured on heavy_check's grasps and all-extended ones (bench.verify), a
+#: disc's and an ellipse's about 60-900 pair checks (an ellipse's deep cuts take a golden-section
+#: search), a polygon's about 40
+CONTACT_PAIRS = {"disc": 200, "ellipse": 200, "polygon": 50}
+
+#: the default bound of :func:`work` per request (GRASP_PLANNER_MAX_ANALYSIS_WORK): the largest
+#: request the schema allows, 50 grasps of 10 coplanar fingers of 40 phalanges around the object
+#: (159,800 segment pairs a grasp), is within it
+DEFAULT_WORK = 8_000_000
 
 
 def work(problem: Problem, grasps: int) -> int:
-    """What verifying (or drawing) ``grasps`` grasps of ``problem`` costs, in segment pairs: the
-    crossing checks of every pair of fingers and each finger's self-intersection check together
-    look at (phalanges of the hand)^2 pairs per grasp (about 0.3 us a pair on this machine's
-    cores, contacts included; docs/contract.md, limits)."""
-    phalanges = sum(f.phalanges for f in problem.hand.fingers)
-    return max(grasps, 1) * phalanges * phalanges
+    """What verifying (or drawing) ``grasps`` grasps of ``problem`` is estimated to cost, in
+    segment pairs (one check of two phalanges against each other), from the hand alone: per
+    grasp each finger's ``K (K - 1) / 2`` self-intersection pairs, ``K_a K_b`` crossing pairs of
+    every two fingers in one plane (fingers in different planes are never compared), and
+    :data:`CONTACT_PAIRS` for each phalanx of a finger whose plane meets the object
+    (docs/contract.md, limits)."""
+    fingers = problem.hand.fingers
+    pairs = sum(f.phalanges * (f.phalanges - 1) // 2 for f in fingers)
+    pairs += sum(a.phalanges * b.phalanges for i, a in enumerate(fingers) for b in fingers[i + 1:]
+                 if abs(a.plane_z - b.plane_z) <= problem.tol)
+    contact = CONTACT_PAIRS.get(problem.object.section.kind, max(CONTACT_PAIRS.values()))
+    pairs += contact * sum(f.phalanges for f in fingers if problem.interacting(f))
+    return max(grasps, 1) * pairs
 
 
 @dataclass(frozen=True)
@@ -259,19 +271,21 @@ def _verify_at(problem: Problem, grasp: GraspSpec) -> Report:
     max_alpha = 0.0
     cone_res = 0.0
     planar = not obj.extruded
+    xs = {f.name: junctions(f, fc.u, fc.v) for f, fc in usable}
+    exts = {f.name: segment_phalanges(f, fc.u) for f, fc in usable}
+    # the section's contact rule, every extended phalanx of every finger in the object's plane at once
+    keys = [(f.name, k) for f, _fc in usable if problem.interacting(f) for k in exts[f.name]]
+    all_touches = dict(zip(keys, section.contacts([complex(xs[n][k]) for n, k in keys],
+                                                  [complex(xs[n][k + 1]) for n, k in keys], tol), strict=True))
     for f, fc in usable:
-        x = junctions(f, fc.u, fc.v)
+        x = xs[f.name]
         junction_out[f.name] = [[float(p.real), float(p.imag), f.plane_z] for p in x]
         meets = problem.interacting(f)
         mu = problem.friction_of(f)
         tangential = fc.tangential or [(0.0, 0.0)] * f.phalanges
         ends = fc.ends or [None] * f.phalanges
-        ext = segment_phalanges(f, fc.u)
-        segments = set(ext)
-        touches = {}
-        if meets and ext:  # the section's contact rule, every extended phalanx at once
-            touches = dict(zip(ext, section.contacts([complex(x[k]) for k in ext], [complex(x[k + 1]) for k in ext],
-                                                     tol), strict=True))
+        segments = set(exts[f.name])
+        touches = {k: all_touches[(f.name, k)] for k in exts[f.name] if (f.name, k) in all_touches}
         for k in range(f.phalanges):
             alpha = float(fc.alpha[k])
             beta, gamma = (float(t) for t in tangential[k])
@@ -341,14 +355,14 @@ def _verify_at(problem: Problem, grasp: GraspSpec) -> Report:
         for i, j in self_intersections(f, fc.u, fc.v):
             bad("self_intersection", f.name, j, 0.0, f"{f.name}: phalanges {i} and {j} meet")
 
-    for a_idx in range(len(usable)):
-        fa, ca = usable[a_idx]
-        for b_idx in range(a_idx + 1, len(usable)):
-            fb, cb = usable[b_idx]
-            if abs(fa.plane_z - fb.plane_z) > tol:
-                continue
-            for i, j in fingers_cross(fa, ca.u, ca.v, fb, cb.u, cb.v):
-                bad("finger_crossing", fa.name, i, 0.0, f"{fa.name} phalanx {i} meets {fb.name} phalanx {j}")
+    # every pair of coplanar fingers at once (planner.geometry.chain.hand_crossings)
+    pairs = [(a, b) for a in range(len(usable)) for b in range(a + 1, len(usable))
+             if abs(usable[a][0].plane_z - usable[b][0].plane_z) <= tol]
+    chains = [(f, xs[f.name], exts[f.name]) for f, _fc in usable]
+    for (a, b), hits in zip(pairs, hand_crossings(chains, pairs), strict=True):
+        fa, fb = usable[a][0], usable[b][0]
+        for i, j in hits:
+            bad("finger_crossing", fa.name, i, 0.0, f"{fa.name} phalanx {i} meets {fb.name} phalanx {j}")
 
     force_res = float(np.linalg.norm(wrench[:3]))
     moment_res = float(np.linalg.norm(wrench[3:]))

@@ -112,9 +112,20 @@ def phalanx_steps(finger: Finger, U: np.ndarray, V: np.ndarray) -> np.ndarray:
 def relative_pair(steps: np.ndarray, i: int, j: int) -> tuple:
     """Segments ``i < j`` of rows of phalanx vectors, relative to the end of ``i``: ``i`` is
     ``[-step_i, 0]``, ``j`` starts at the sum of the phalanges between them (exact to their own
-    rounding, however long ``i`` is)."""
-    b0 = np.sum(steps[..., i + 1:j], axis=-1)
+    rounding, however long ``i`` is), summed in order from 0 as :func:`junction_frames` does."""
+    b0 = np.zeros_like(steps[..., i])
+    for t in range(i + 1, j):
+        b0 = b0 + steps[..., t]
     return -steps[..., i], np.zeros_like(b0), b0, b0 + steps[..., j]
+
+
+def junction_frames(steps: np.ndarray) -> np.ndarray:
+    """Every phalanx's end in the frame of every junction, at once: ``C[..., i, t]`` is the sum
+    of the phalanx vectors ``i + 1 .. t`` (0 for ``t <= i``), added in order from 0, so that
+    :func:`relative_pair`'s ``(i, j)`` is ``(-step_i, 0, C[i, j - 1], C[i, j])`` to the last bit."""
+    k = steps.shape[-1]
+    after = np.arange(k)[None, :] > np.arange(k)[:, None]
+    return np.cumsum(np.where(after, steps[..., None, :], 0.0), axis=-1)
 
 
 def pair_meets(p0, p1, q0, q1, eps: float):
@@ -123,38 +134,50 @@ def pair_meets(p0, p1, q0, q1, eps: float):
     return segment_distance_near(p0, p1, q0, q1) < eps * (1.0 - MEET_SLACK)
 
 
-def self_intersections(finger: Finger, u: Sequence[int], v: Sequence[int]) -> list[tuple[int, int]]:
+def pair_rule(p0, q0, q1, consecutive, eps: float) -> np.ndarray:
+    """The finger's own rule on pairs of its segments ``i < j`` (element-wise), in the frame of
+    the junction ending ``i`` (:func:`relative_pair`: ``i`` is ``[p0, 0]``, ``j`` is ``[q0, q1]``):
+    segments consecutive among the segments meet illegally when ``j`` folds back over ``i``
+    (:func:`folds_back`), any other two when closer than the meet distance (:func:`pair_meets`).
+    Every self-intersection check decides its pairs here."""
+    p0, q0, q1, consecutive = np.broadcast_arrays(p0, q0, q1, consecutive)
+    out = np.zeros(p0.shape, dtype=bool)
+    c = np.asarray(consecutive, dtype=bool)
+    zero = np.zeros(p0.shape, dtype=p0.dtype)
+    if c.any():
+        out[c] = folds_back(p0[c], zero[c], q0[c], q1[c])
+    if (~c).any():
+        out[~c] = pair_meets(p0[~c], zero[~c], q0[~c], q1[~c], eps)
+    return out
+
+
+def self_intersections(finger: Finger, u: Sequence[float], v: Sequence[float]) -> list[tuple[int, int]]:
     """Pairs (i, j), 1-based, of extended phalanges that meet where they must not.
 
     Consecutive extended phalanges share a junction and may meet only there: they self-intersect
     when one folds back over the other (possible when m omega = pi; for a continuous finger when
     the real turn between them is pi). Any other pair must not meet: closer than the meet
     distance (less :data:`MEET_SLACK` of it), the two taken relative to each other from the
-    phalanges between them (:func:`phalanx_steps`).
+    phalanges between them (:func:`phalanx_steps`). Every pair of segments at once
+    (:func:`junction_frames`, :func:`pair_rule`).
     """
+    ext = np.array(segment_phalanges(finger, u), dtype=np.int64)
+    if ext.size < 2:
+        return []
     steps = phalanx_steps(finger, np.array([u], dtype=float), np.array([v], dtype=float))[0]
-    eps = meet_eps(finger)
-    ext = segment_phalanges(finger, u)
-    out = []
-    for a, i in enumerate(ext):
-        for b in range(a + 1, len(ext)):
-            j = ext[b]
-            p0, p1, q0, q1 = relative_pair(steps, i, j)
-            if b == a + 1:
-                hit = folds_back(p0, p1, q0, q1)
-            else:
-                hit = pair_meets(p0, p1, q0, q1, eps)
-            if hit:
-                out.append((i + 1, j + 1))
-    return out
+    frames = junction_frames(steps)
+    a, b = np.triu_indices(ext.size, 1)
+    i, j = ext[a], ext[b]
+    hit = pair_rule(-steps[i], frames[i, j - 1], frames[i, j], b == a + 1, meet_eps(finger))
+    return [(int(p) + 1, int(q) + 1) for p, q in zip(i[hit], j[hit], strict=True)]
 
 
 def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk: int = 1 << 16) -> np.ndarray:
     """Vectorised :func:`self_intersections`: a boolean per pattern, U and V of shape (N, K)
     (every nonzero ``u`` taken for a segment: binary patterns, or real ones whose nonzero
     lengths are all at least the meet distance). Per pair of phalanges only the rows where both
-    are segments and nothing met yet are decided; of a non-consecutive pair only those whose
-    bounding boxes come within ``eps`` (farther cannot meet)."""
+    are segments and nothing met yet are decided (:func:`pair_rule`); of a non-consecutive pair
+    only those whose bounding boxes come within ``eps`` (farther cannot meet)."""
     U = np.asarray(U)
     V = np.asarray(V)
     n, k = U.shape
@@ -166,39 +189,39 @@ def self_intersecting_batch(finger: Finger, U: np.ndarray, V: np.ndarray, chunk:
         count = np.cumsum(u, axis=1)  # extended phalanges among 1..k
         hit = np.zeros(len(u), dtype=bool)
         for i in range(k):
-            # rel[:, t]: the end of phalanx i + 1 + t, from the end of i (relative_pair's frame)
-            rel = np.cumsum(steps[:, i + 1:], axis=1)
+            # rel[:, t]: the end of phalanx i + t, from the end of i (junction_frames' sums, from 0)
+            rel = np.cumsum(np.concatenate([np.zeros((len(u), 1), dtype=steps.dtype), steps[:, i + 1:]], axis=1),
+                            axis=1)
             for j in range(i + 1, k):
                 rows = np.flatnonzero(u[:, i] & u[:, j] & ~hit)
                 if rows.size == 0:
                     continue
                 p0 = -steps[rows, i]
-                p1 = np.zeros_like(p0)
-                q0 = rel[rows, j - i - 2] if j > i + 1 else np.zeros_like(p0)
-                q1 = rel[rows, j - i - 1]
+                q0 = rel[rows, j - i - 1]
+                q1 = rel[rows, j - i]
                 consecutive = (count[rows, j - 1] - count[rows, i]) == 0
-                c = np.flatnonzero(consecutive)
-                if c.size:
-                    hit[rows[c]] = folds_back(p0[c], p1[c], q0[c], q1[c])
-                r = np.flatnonzero(~consecutive)
-                r = r[(np.maximum(np.minimum(0.0, p0[r].real), np.minimum(q0[r].real, q1[r].real))
-                       <= np.minimum(np.maximum(0.0, p0[r].real), np.maximum(q0[r].real, q1[r].real)) + eps)
-                      & (np.maximum(np.minimum(0.0, p0[r].imag), np.minimum(q0[r].imag, q1[r].imag))
-                         <= np.minimum(np.maximum(0.0, p0[r].imag), np.maximum(q0[r].imag, q1[r].imag)) + eps)]
+                # of a non-consecutive pair, only the rows whose boxes come within eps
+                near = consecutive | (
+                    (np.maximum(np.minimum(0.0, p0.real), np.minimum(q0.real, q1.real))
+                     <= np.minimum(np.maximum(0.0, p0.real), np.maximum(q0.real, q1.real)) + eps)
+                    & (np.maximum(np.minimum(0.0, p0.imag), np.minimum(q0.imag, q1.imag))
+                       <= np.minimum(np.maximum(0.0, p0.imag), np.maximum(q0.imag, q1.imag)) + eps))
+                r = np.flatnonzero(near)
                 if r.size:
-                    hit[rows[r]] = pair_meets(p0[r], p1[r], q0[r], q1[r], eps)
+                    hit[rows[r]] = pair_rule(p0[r], q0[r], q1[r], consecutive[r], eps)
         out[start : start + chunk] = hit
     return out
 
 
-def crossing(a0, a1, b0, b1, base_a: complex, base_b: complex, eps: float):
-    """The crossing rule for pairs of segments of two coplanar fingers (element-wise): they meet
-    illegally when they meet, except that fingers sharing their base may share that one point:
-    two segments that both end at the shared base meet legally unless they overlap (leave it in
-    the same direction: :func:`parallel`)."""
+def crossing(a0, a1, b0, b1, base_a, base_b, eps):
+    """The crossing rule for pairs of segments of two coplanar fingers (element-wise, the bases
+    and ``eps`` too): they meet illegally when they meet, except that fingers sharing their base
+    may share that one point: two segments that both end at the shared base meet legally unless
+    they overlap (leave it in the same direction: :func:`parallel`)."""
     meet = np.asarray(meets(a0, a1, b0, b1, eps))
-    if abs(base_a - base_b) < eps and meet.any():
-        base = base_a
+    shared = np.abs(np.asarray(base_a) - np.asarray(base_b)) < eps
+    if np.any(shared & meet):
+        base = np.asarray(base_a)
         a_end0 = np.abs(a0 - base) < eps
         a_end = np.minimum(np.abs(a0 - base), np.abs(a1 - base)) < eps
         b_end0 = np.abs(b0 - base) < eps
@@ -206,8 +229,58 @@ def crossing(a0, a1, b0, b1, base_a: complex, base_b: complex, eps: float):
         a_far = np.where(a_end0, a1, a0)
         b_far = np.where(b_end0, b1, b0)
         # they overlap when they leave the base in one direction (an angle, as folds_back)
-        meet = meet & ~(a_end & b_end & ~parallel(a_far - base, b_far - base))
+        meet = meet & ~(shared & a_end & b_end & ~parallel(a_far - base, b_far - base))
     return meet
+
+
+def hand_crossings(chains: Sequence[tuple[Finger, np.ndarray, Sequence[int]]],
+                   pairs: Sequence[tuple[int, int]]) -> list[list[tuple[int, int]]]:
+    """:func:`fingers_cross` of many pairs of coplanar fingers at once: ``chains`` are (finger,
+    junctions, segment phalanges), ``pairs`` index them; per pair the 1-based (phalanx of a,
+    phalanx of b) that meet. Every pair of segments of every pair of fingers whose bounding
+    boxes come within ``eps`` goes through one :func:`crossing` call (farther cannot meet)."""
+    boxes = []
+    for _f, x, seg in chains:
+        ix = np.asarray(seg, dtype=np.int64)
+        pts = np.concatenate([x[ix], x[ix + 1]]) if ix.size else np.zeros(0, dtype=complex)
+        boxes.append((pts.real.min(), pts.real.max(), pts.imag.min(), pts.imag.max()) if ix.size else None)
+    rows = []  # (pair, i, j, eps)
+    for p, (a, b) in enumerate(pairs):
+        (fa, _xa, sa), (fb, _xb, sb) = chains[a], chains[b]
+        if boxes[a] is None or boxes[b] is None:
+            continue
+        eps = max(meet_eps(fa), meet_eps(fb))
+        ba, bb = boxes[a], boxes[b]
+        if (ba[0] > bb[1] + eps or bb[0] > ba[1] + eps or ba[2] > bb[3] + eps or bb[2] > ba[3] + eps):
+            continue  # the fingers' boxes are apart: no pair of their segments can meet
+        i, j = np.repeat(np.asarray(sa, dtype=np.int64), len(sb)), np.tile(np.asarray(sb, dtype=np.int64), len(sa))
+        rows.append((p, a, b, i, j, eps))
+    out: list[list[tuple[int, int]]] = [[] for _ in pairs]
+    if not rows:
+        return out
+    a0 = np.concatenate([chains[a][1][i] for _p, a, _b, i, _j, _e in rows])
+    a1 = np.concatenate([chains[a][1][i + 1] for _p, a, _b, i, _j, _e in rows])
+    b0 = np.concatenate([chains[b][1][j] for _p, _a, b, _i, j, _e in rows])
+    b1 = np.concatenate([chains[b][1][j + 1] for _p, _a, b, _i, j, _e in rows])
+    sizes = [i.size for *_r, i, _j, _e in rows]
+    base_a = np.repeat([complex(chains[a][0].base_c) for _p, a, *_r in rows], sizes)
+    base_b = np.repeat([complex(chains[b][0].base_c) for _p, _a, b, *_r in rows], sizes)
+    eps = np.repeat([e for *_r, e in rows], sizes)
+    # only the pairs of segments whose boxes come within eps can meet: crossing() decides those
+    near = ((np.maximum(np.minimum(a0.real, a1.real), np.minimum(b0.real, b1.real))
+             <= np.minimum(np.maximum(a0.real, a1.real), np.maximum(b0.real, b1.real)) + eps)
+            & (np.maximum(np.minimum(a0.imag, a1.imag), np.minimum(b0.imag, b1.imag))
+               <= np.minimum(np.maximum(a0.imag, a1.imag), np.maximum(b0.imag, b1.imag)) + eps))
+    hit = np.zeros(near.shape, dtype=bool)
+    r = np.flatnonzero(near)
+    if r.size:
+        hit[r] = crossing(a0[r], a1[r], b0[r], b1[r], base_a[r], base_b[r], eps[r])
+    at = 0
+    for (p, _a, _b, i, j, _e), n in zip(rows, sizes, strict=True):
+        h = hit[at:at + n]
+        out[p] = [(int(q) + 1, int(r) + 1) for q, r in zip(i[h], j[h], strict=True)]
+        at += n
+    return out
 
 
 def fingers_cross(
@@ -215,22 +288,10 @@ def fingers_cross(
 ) -> list[tuple[int, int]]:
     """Pairs (phalanx of a, phalanx of b), 1-based, where two coplanar fingers meet
     (:func:`crossing` on every pair of extended phalanges, unless the bounding boxes of the two
-    fingers are ``eps`` apart)."""
-    xa = np.asarray(junctions(fa, ua, va))
-    xb = np.asarray(junctions(fb, ub, vb))
-    ia = np.array(segment_phalanges(fa, ua), dtype=int)
-    ib = np.array(segment_phalanges(fb, ub), dtype=int)
-    if ia.size == 0 or ib.size == 0:
-        return []
-    eps = max(meet_eps(fa), meet_eps(fb))
-    pa = np.concatenate([xa[ia], xa[ia + 1]])
-    pb = np.concatenate([xb[ib], xb[ib + 1]])
-    if (pa.real.min() > pb.real.max() + eps or pb.real.min() > pa.real.max() + eps
-            or pa.imag.min() > pb.imag.max() + eps or pb.imag.min() > pa.imag.max() + eps):
-        return []  # the fingers' boxes are apart: no pair of their segments can meet
-    i, j = (m.ravel() for m in np.meshgrid(ia, ib, indexing="ij"))
-    hit = crossing(xa[i], xa[i + 1], xb[j], xb[j + 1], fa.base_c, fb.base_c, eps)
-    return [(int(p) + 1, int(q) + 1) for p, q in zip(i[hit], j[hit], strict=True)]
+    fingers are ``eps`` apart: :func:`hand_crossings` of one pair)."""
+    chains = [(fa, np.asarray(junctions(fa, ua, va)), segment_phalanges(fa, ua)),
+              (fb, np.asarray(junctions(fb, ub, vb)), segment_phalanges(fb, ub))]
+    return hand_crossings(chains, [(0, 1)])[0]
 
 
 def pad_segments(starts: Sequence[np.ndarray], ends: Sequence[np.ndarray], check=None) -> tuple[np.ndarray, np.ndarray]:
