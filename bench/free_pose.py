@@ -27,7 +27,7 @@ import sys
 import time
 from collections import Counter
 
-from planner.instances import soft_cylinder_hand, soft_ring_hand
+from planner.instances import regular_polygon, soft_cylinder_hand, soft_ring_hand
 from planner.solve.catalog import catalog
 from planner.solve.plan import plan
 
@@ -70,16 +70,28 @@ def one_finger(k: int, rng: random.Random, friction: float, fixed: bool) -> dict
             "options": {"time_limit": 30, "friction": friction}}
 
 
-def hand(n: int, k: int, seed: int, rng: random.Random, objective: str) -> dict | None:
+#: the hands' objects: a circle (a cylinder on several planes) or a regular polygon (a prism)
+SIDES = {"circle": 0, "square": 4, "hexagon": 6, "triangle": 3}
+
+
+def hand(n: int, k: int, seed: int, rng: random.Random, objective: str, shape: str) -> dict | None:
+    """A soft hand of ``n`` fingers (on up to three planes) around ``shape`` (its size the
+    circle's radius), graspable at its generated pose by an exact method; then moved off by
+    0.3 R and freed by R (the angle stays: the free angle is not planned yet)."""
     base = (soft_cylinder_hand(k, seed=seed, n_fingers=n, planes=min(n, 3)) if n > 2
             else soft_ring_hand(n, k, seed=seed))
     base["options"] = {**base["options"], "friction": 0.5, "time_limit": 30, "near_miss": False}
+    r = base["object"]["radius"]
+    if SIDES[shape]:
+        verts = regular_polygon(SIDES[shape], r * 1.05, 0j, rng.uniform(0, math.pi))
+        base["object"] = ({"shape": "prism", "vertices": verts, "z_min": 0.0, "z_max": 0.6} if n > 2
+                          else {"shape": "polygon", "vertices": verts})
     fixed = plan(base)
     if not fixed.grasps:
         return None
-    r = base["object"]["radius"]
-    c = _moved(complex(*base["object"]["center"]), r, rng)
-    base["object"] = {**base["object"], "center": [c.real, c.imag], "free": {"center": r}}
+    key = "center" if not SIDES[shape] else "offset"
+    c = _moved(complex(*base["object"].get(key, [0.0, 0.0])), r, rng)
+    base["object"] = {**base["object"], key: [c.real, c.imag], "free": {"center": r}}
     base["options"]["objective"] = objective
     return base
 
@@ -144,14 +156,13 @@ def main(argv: list[str] | None = None) -> int:
         probs = []
         seed = 0
         while len(probs) < args.count and seed < 10 * args.count:
-            p = hand(rng.randint(2, 5), rng.randint(6, 10), seed, rng, objective)
+            p = hand(rng.randint(2, 5), rng.randint(6, 10), seed, rng, objective, rng.choice(list(SIDES)))
             seed += 1
             if p is not None:
                 probs.append(p)
-        print(table(f"2-5 fingers K=6-10 (circle or cylinder), friction 0.5, {objective}",
-                    [run_fresh(p) for p in probs]), flush=True)
-    for what in ("one finger, radius +-5 % (a free radius)", "square, hexagon, triangle hands",
-                 "ellipse and polygon, free angle"):
+        print(table(f"2-5 fingers K=6-10 (cylinder, square, hexagon, triangle; angle fixed), friction 0.5, "
+                    f"{objective}", [run_fresh(p) for p in probs]), flush=True)
+    for what in ("one finger, radius +-5 % (a free radius)", "ellipse and polygon, free angle"):
         print(f"| {what} | not planned yet: a 422 naming options.method | | | | |")
     return 0
 

@@ -687,6 +687,18 @@ def test_a_load_held_by_one_contact_is_a_segment_of_centres():
     far = copy.deepcopy(p)
     far["object"]["center"] = [0.9, r + 0.03]  # the phalanx ends at x = 0.5: nothing within 0.05
     assert plan(far).status == "infeasible"
+    # the segment of poses: the box's edges, then with a wider box the phalanx's ends
+    for half, (x0, x1) in ((0.05, (0.25, 0.35)), (0.4, (0.0, 0.5))):
+        q = copy.deepcopy(p)
+        q["object"]["free"] = {"center": half}
+        gd = plan(q).grasps[0].to_dict()
+        ends = gd["pose_interval"]
+        assert ends is not None
+        assert [e["center"][0] for e in ends] == pytest.approx([x0, x1], abs=10 * TOL)
+        assert all(e["center"][1] == pytest.approx(r, abs=10 * TOL) for e in ends)
+        for end in ends:  # the grasp holds at both ends
+            at = {**gd, "object": end, "pose_distance": abs(complex(*end["center"]) - complex(0.3, r + 0.03))}
+            assert verify(q, at).valid
 
 
 @pytest.mark.parametrize("kind", ["3", "5", "ellipse", "circle"])

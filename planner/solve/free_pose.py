@@ -48,6 +48,7 @@ import numpy as np
 from ..check.result import Candidate
 from ..check.verify import Verifier
 from ..geometry.disc import penetration_interval
+from ..geometry.kinematics import junctions
 from ..geometry.plane import _dot
 from ..geometry.translate import penetration_spans
 from ..model.methods import Objective
@@ -78,6 +79,73 @@ class _Pose:
     center: complex
     distance: float
     how: str  # "pair", "antiparallel", "single"
+    #: a family's direction (the pose moves along it without changing the contacts' frames)
+    direction: complex | None = None
+
+
+def _blocked_segments(region: Region, c0: complex, d: complex, a: list, b: list, t_lo: float,
+                      t_hi: float) -> list[tuple[float, float]]:
+    """The open intervals of ``t`` in ``[t_lo, t_hi]`` where a segment ``[a_i, b_i]`` penetrates
+    the section with its reference point at ``c0 + t d``: the verifier's rule over the band
+    :attr:`Region.family_tol` (a little wider than it)."""
+    if not len(a):
+        return []
+    if region.section.kind == "disc":  # the closed form, one segment at a time
+        r = float(region.section.radius)
+        m0 = c0 + (region.section.center - region.ref)
+        found = (penetration_interval(m0, d, complex(x), complex(y), r, region.family_tol)
+                 for x, y in zip(a, b, strict=True))
+        return [iv for iv in found if iv is not None]
+    lo, hi = penetration_spans(region.section, region.ref, c0, d, np.array(a), np.array(b), region.family_tol,
+                               t_lo, t_hi)
+    return [(float(x), float(y)) for x, y in zip(lo, hi, strict=True) if x < y]
+
+
+def family_interval(problem: Problem, region: Region, candidate: Candidate, center: complex,
+                    d: complex) -> tuple[float, float] | None:
+    """The ``t`` range (containing 0) over which ``candidate``, a grasp at reference point
+    ``center``, stays a grasp as the object moves to ``center + t d``, or None when that is not
+    known to hold: every contact a point contact on a line along ``d`` (then the normals, the
+    frames, the contact points on the object and hence the forces and moments do not change,
+    no finger moves), the feet on their segments, no other segment penetrating, in the box; all
+    within the band :attr:`Region.family_tol`."""
+    placed = problem.at(moved(problem.object, center)).object.section
+    ftol = region.family_tol
+    lo, hi = _box_interval(region, center, d)
+    lo, hi = lo + region.margin, hi - region.margin
+    others_a, others_b = [], []
+    for f in problem.hand.fingers:
+        if f.name not in candidate.fingers:
+            continue
+        u, v, _alpha = candidate.fingers[f.name]
+        x = junctions(f, u, v)
+        a = np.array([x[k] for k in range(len(u)) if u[k]], dtype=complex)
+        b = np.array([x[k + 1] for k in range(len(u)) if u[k]], dtype=complex)
+        if not len(a):
+            continue
+        ok, normal, p1, _p2, line = placed.arrays(a, b, problem.tol)
+        for i in range(len(a)):
+            if not ok[i]:
+                others_a.append(a[i])
+                others_b.append(b[i])
+                continue
+            if line[i] or abs(float(_dot(normal[i], d))) > PARALLEL_SIN:
+                return None
+            seg = b[i] - a[i]
+            t_seg = seg / abs(seg)
+            f0, slope = float(_dot(t_seg, p1[i] - a[i])), float(_dot(t_seg, d))
+            if abs(slope) <= PARALLEL_SIN:
+                return None
+            e1, e2 = (-ftol - f0) / slope, (abs(seg) + ftol - f0) / slope
+            lo, hi = max(lo, min(e1, e2)), min(hi, max(e1, e2))
+    for x, y in _blocked_segments(region, center, d, others_a, others_b, lo, hi):
+        if y <= 0.0:
+            lo = max(lo, y)
+        elif x >= 0.0:
+            hi = min(hi, x)
+        else:
+            return None  # penetrating at the grasp itself: not ours to extend
+    return (lo, hi) if lo <= 0.0 <= hi else None
 
 
 @dataclass
@@ -93,7 +161,6 @@ class _Search:
         """The open intervals of ``t`` in ``[t_lo, t_hi]`` where a segment of the owners' chains
         (but ``skip``) penetrates the section with its reference point at ``c0 + t d``: the
         verifier's rule over the band :attr:`Region.family_tol` (a little wider than it)."""
-        region = self.region
         a_l, b_l = [], []
         for ci, i in owners:
             ch = self.chains[ci]
@@ -101,17 +168,7 @@ class _Search:
                 if (ci, a) not in skip:
                     a_l.append(ch.p[a])
                     b_l.append(ch.q[a])
-        if not a_l:
-            return []
-        if region.section.kind == "disc":  # the closed form, one segment at a time
-            r = float(region.section.radius)
-            m0 = c0 + (region.section.center - region.ref)
-            found = (penetration_interval(m0, d, complex(a), complex(b), r, region.family_tol)
-                     for a, b in zip(a_l, b_l, strict=True))
-            return [iv for iv in found if iv is not None]
-        lo, hi = penetration_spans(region.section, region.ref, c0, d, np.array(a_l), np.array(b_l),
-                                   region.family_tol, t_lo, t_hi)
-        return [(float(x), float(y)) for x, y in zip(lo, hi, strict=True) if x < y]
+        return _blocked_segments(self.region, c0, d, a_l, b_l, t_lo, t_hi)
 
     def family_poses(self, target: complex, with_singles: bool, stop: Any) -> list[_Pose]:
         """The nearest graspable point of every antiparallel pair's and (with a load) every
@@ -147,7 +204,7 @@ class _Search:
                                            self._blocked(c0, t_, [(ci, i)], {(ci, i)}, lo, hi))
                     if t is not None:
                         c = c0 + t * t_
-                        out.append(_Pose(c, abs(c - target), "single"))
+                        out.append(_Pose(c, abs(c - target), "single", t_))
         # antiparallel pairs: parallel lines the section's width apart (within tol), grouped by direction mod pi
         ang = np.mod(np.angle(T), math.pi)
         order = np.argsort(ang)
@@ -242,7 +299,7 @@ class _Search:
                                    self._blocked(c0, t_ref, owners, {(ca, ia), (cb, ib)}, float(t_lo), float(t_hi)))
             if t is not None:
                 c = c0 + t * t_ref
-                out.append(_Pose(c, abs(c - target), "antiparallel"))
+                out.append(_Pose(c, abs(c - target), "antiparallel", t_ref))
         return out
 
     def _width(self, n: complex) -> float:
@@ -307,6 +364,18 @@ class _Search:
         return [_Pose(complex(x), float(abs(x - target)), "pair") for x in c]
 
 
+def _interval_objects(problem: Problem, region: Region, candidate: Candidate, pose: _Pose) -> tuple | None:
+    """A family grasp's ``pose_interval``: the objects at the two ends of the straight segment of
+    poses over which it stays a grasp (:func:`family_interval`), or None."""
+    if pose.direction is None:
+        return None
+    span = family_interval(problem, region, candidate, pose.center, pose.direction)
+    if span is None or not span[0] < span[1]:
+        return None
+    return (moved(problem.object, pose.center + span[0] * pose.direction),
+            moved(problem.object, pose.center + span[1] * pose.direction))
+
+
 def _dedupe(poses: list[_Pose], tol: float) -> list[_Pose]:
     """Poses sorted by distance, those within ``tol`` of an earlier one dropped."""
     poses = sorted(poses, key=lambda p: (p.distance, p.center.real, p.center.imag))
@@ -364,6 +433,7 @@ def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> Backend
     found: list[Candidate] = []
     undecided = 0
     decided = 0
+    families_rejected = 0
     stopped_by = "" if complete else ("time_limit" if stop.expired() else "budget")
     for pose in poses:
         if stop.expired() or (budget is not None and work + POSE_WORK > budget):
@@ -380,15 +450,21 @@ def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> Backend
         decided += 1
         dist = pose_distance(obj, sub.object)
         if out.candidates:
-            found += [replace(c, pose=placed, pose_distance=dist) for c in out.candidates]
+            found += [replace(c, pose=placed, pose_distance=dist,
+                              pose_interval=_interval_objects(problem, region, c, pose)) for c in out.candidates]
             if objective in (Objective.NEAREST, Objective.FEASIBLE) and len(found) >= options.max_solutions:
                 break
         elif out.status != Status.INFEASIBLE:
             undecided += 1
+        elif pose.direction is not None:
+            # a family's nearest free point holds no grasp: one that needs other contacts (a
+            # load, moments at flush edges) may hold farther along it, so this is no proof
+            undecided += 1
+            families_rejected += 1
     if undecided and not stopped_by:
-        stopped_by = "time_limit"
-    stats.update({"poses_decided": decided, "poses_undecided": undecided, "work": work, "stopped_by": stopped_by,
-                  "wall_time": time.monotonic() - t0})
+        stopped_by = "family" if families_rejected == undecided else "time_limit"
+    stats.update({"poses_decided": decided, "poses_undecided": undecided, "families_rejected": families_rejected,
+                  "work": work, "stopped_by": stopped_by, "wall_time": time.monotonic() - t0})
     message = (f"{len(poses)} candidate pose(s) in the region, {decided} decided"
                + ("" if complete and not undecided else "; the search was cut short: not a proof"))
     if found:
