@@ -80,8 +80,13 @@ class Settings(BaseSettings):
     max_sweep_points: int = Field(default=100_000, ge=1, le=SWEEP_MAX_POINTS,
                                   description="grid points a sweep job may have (422 beyond)")
     max_job_seconds: float = Field(default=100_000.0, ge=1.0, le=10**9,
-                                   description="a job's worst-case solve time: a sweep's points x its time limit "
-                                               "per point (422 beyond)")
+                                   description="a job's budget, its estimated solve time (422 beyond): a plan's, "
+                                               "a sweep's or a design's plans x their time limit, a catalog's "
+                                               "tasks and configurations x their measured cost (docs/contract.md)")
+    job_memory_mb: int = Field(default=512, ge=16, le=1 << 24,
+                               description="MiB of address space a job worker may add to its start; a task past "
+                                           "it fails its job (`out of memory`), the worker lives on; a catalog "
+                                           "whose largest task is estimated past it is refused (422); not on Dask")
     max_queued_per_owner: int = Field(default=8, ge=1, le=10000,
                                       description="queued jobs of one token name at most (with tokens), so that "
                                                   "one name cannot fill the queue; the next gets 503 + Retry-After")

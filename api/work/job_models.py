@@ -28,7 +28,8 @@ class JobRequest(_Request):
 
 
 class JobProgress(_Response):
-    done: int = Field(description="points (sweep), tasks (catalog) or solves (plan) finished")
+    done: int = Field(description="points (sweep), configurations searched (catalog: its tasks count their "
+                      "subtrees), evaluations (design) or solves (plan) finished")
     total: int
     unit: Literal[JOB_UNITS]
 

@@ -59,6 +59,9 @@ class JobKind:
     title: Callable[[dict[str, Any]], str] | None = None
     #: more arguments of the picture (planner.draw.render_batch.table_svg), from the spec
     picture: Callable[[dict[str, Any]], dict[str, Any]] | None = None
+    #: whether a task's weight counts plans (each up to MAX_TIME_LIMIT_S: the task's timeout grows with
+    #: them, api.work.jobs) rather than a catalog's configurations
+    plans: bool = True
     #: a result of several tables stored one after the other: for a spec and the stored row count,
     #: each table's name -> (first row, rows), the first the default; None: one table
     tables: Callable[[dict[str, Any], int], dict[str, tuple[int, int]]] | None = None
@@ -94,19 +97,43 @@ class CatalogSpec(BaseModel):
         return self
 
 
-def _within_budget(points: int, time_limit: float, settings: Settings) -> None:
-    """A job's worst-case solve time, ``points`` plans of ``time_limit`` seconds each, within
-    ``GRASP_PLANNER_MAX_JOB_SECONDS``."""
-    seconds = points * time_limit
+def _within_budget(seconds: float, field: str, cost: str, remedy: str, settings: Settings) -> None:
+    """The one budget rule of every job kind: its estimated solve time, ``seconds`` (``cost``
+    says how it was estimated), within ``GRASP_PLANNER_MAX_JOB_SECONDS``, else a 422 on ``field``."""
     if seconds > settings.max_job_seconds:
-        raise SpecError(f"spec.options.time_limit: {points} plan(s) x {time_limit:g} s are up to "
-                        f"{seconds:g} s of solving, more than this server's limit of {settings.max_job_seconds:g} s "
-                        "(GRASP_PLANNER_MAX_JOB_SECONDS): fewer points or a shorter time limit")
+        raise SpecError(f"{field}: {cost} {seconds:g} s of solving, more than this server's limit of "
+                        f"{settings.max_job_seconds:g} s (GRASP_PLANNER_MAX_JOB_SECONDS): {remedy}")
+
+
+def _plans_within_budget(points: int, time_limit: float, settings: Settings) -> None:
+    """A job of ``points`` plans, each ``time_limit`` seconds at worst."""
+    _within_budget(points * time_limit, "spec.options.time_limit", f"{points} plan(s) x {time_limit:g} s are up to",
+                   "fewer points or a shorter time limit", settings)
+
+
+def _catalog_seconds(finger: Finger, k: int, settings: Settings, field: str = "spec.phalanges") -> float:
+    """A catalog's estimated CPU seconds (:func:`planner.batch.catalog.cost`), once its largest
+    task's estimated memory is found within a job worker's cap (``GRASP_PLANNER_JOB_MEMORY_MB``),
+    else a 422 on ``field``."""
+    from planner.batch.catalog import cost
+
+    c = cost(finger, k)
+    mib = c.task_bytes / 2**20
+    if mib > settings.job_memory_mb:
+        raise SpecError(f"{field}: the catalog of K = {k} ({c.configurations:,} configurations in {c.tasks} tasks): "
+                        f"its largest task needs an estimated {mib:,.0f} MiB, more than this server's "
+                        f"{settings.job_memory_mb} MiB per job worker (GRASP_PLANNER_JOB_MEMORY_MB): a smaller K")
+    return round(c.seconds, 1)
+
+
+def _catalog_within_budget(finger: Finger, k: int, settings: Settings) -> None:
+    seconds = _catalog_seconds(finger, k, settings)
+    _within_budget(seconds, "spec.phalanges", f"the catalog of K = {k} is an estimated", "a smaller K", settings)
 
 
 def _plan_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
     problem = Problem.model_validate(spec)
-    _within_budget(1, problem.options.time_limit + problem.options.extra_seconds, settings)
+    _plans_within_budget(1, problem.options.time_limit + problem.options.extra_seconds, settings)
     return problem.model_dump(mode="json")
 
 
@@ -127,7 +154,7 @@ def _sweep_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
         limits = [p.options.time_limit for p in check_ends(base, sweep.axes)]
     except PointError as exc:
         raise SpecError(f"spec.{exc}") from None
-    _within_budget(sweep.size, max(limits + axis_time_limits(sweep.axes)), settings)
+    _plans_within_budget(sweep.size, max(limits + axis_time_limits(sweep.axes)), settings)
     return sweep.model_dump(mode="json")
 
 
@@ -142,6 +169,7 @@ def _catalog_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
     if (cat.phalanges or 0) > settings.max_catalog_k:
         raise SpecError(f"spec.phalanges: K = {cat.phalanges} is more than this server's limit of "
                         f"{settings.max_catalog_k} (GRASP_PLANNER_MAX_CATALOG_K)")
+    _catalog_within_budget(cat.finger, int(cat.phalanges or 0), settings)
     return cat.model_dump(mode="json")
 
 
@@ -179,8 +207,34 @@ def _design_spec(spec: dict[str, Any] | str, settings: Settings) -> dict[str, An
     free = sum(1 for t in design.target_list() if is_free(t))
     plans = design.design_count * (design.target_count - free
                                    + free * (MAX_FREE_CANDIDATES if design.min_epsilon > 0 else 1))
-    _within_budget(plans, max(limits), settings)
+    catalogs = _design_catalogs(design, settings) if free else 0.0
+    if not catalogs:
+        _plans_within_budget(plans, max(limits), settings)
+    else:  # each design with free targets computes its finger's catalog first
+        _within_budget(plans * max(limits) + catalogs, "spec.options.time_limit",
+                       f"{plans} plan(s) x {max(limits):g} s and the designs' catalogs ({catalogs:g} s estimated) "
+                       "are up to", "fewer designs or targets, a shorter time limit or smaller fingers", settings)
     return design.model_dump(mode="json")
+
+
+def _design_catalogs(design: Any, settings: Settings) -> float:
+    """The estimated CPU seconds of the catalogs of a grid's designs (one per design with free
+    targets, :func:`_catalog_seconds`; a design that cannot be built has none: its rows say why)."""
+    from planner.batch.design import design_hand, design_problem, grid_designs
+
+    base, axes = design.base(), list(design.axes)
+    seconds: dict[str, float] = {}
+    total = 0.0
+    for _d, values in grid_designs(design):
+        try:
+            finger = design_hand(design_problem(base, axes, values)).fingers[0]
+        except ValueError:
+            continue
+        key = finger.model_dump_json(exclude={"name"})
+        if key not in seconds:
+            seconds[key] = _catalog_seconds(finger, finger.phalanges, settings, "spec.axes")
+        total += seconds[key]
+    return round(total, 1)
 
 
 def _design_work(spec: dict[str, Any]) -> Work:
@@ -233,7 +287,8 @@ KINDS: dict[str, JobKind] = {k.name: k for k in (
         "summary": "a 5 x 5 sweep of the primary circle's centre", "spec": {
             "problem": "primary_2pi3_rho2", "axes": [{"field": "object.center.0", "linspace": [-0.1, 0.1, 5]},
                                                      {"field": "object.center.1", "linspace": [0.5, 0.7, 5]}]}}),
-    JobKind("catalog", _catalog_spec, _catalog_work, unit="tasks", table=True, title=_catalog_title,
+    JobKind("catalog", _catalog_spec, _catalog_work, unit="configurations", table=True, title=_catalog_title,
+            plans=False,
             picture=lambda spec: {"base": tuple(spec["finger"]["base"][:2])}, example={
         "summary": "every circle a K = 5 finger (rho 2, omega 2 pi / 3) grasps",
         "spec": {"finger": {**_FINGER, "phalanges": 5}, "phalanges": 5}}),
