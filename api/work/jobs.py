@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
+import functools
 import logging
 import os
 import re
@@ -57,13 +58,15 @@ log = logging.getLogger("grasp_planner.api")
 #: seconds between heartbeats (also how often cancellation requests and stale jobs are looked for);
 #: a job whose owner has not beaten for GRASP_PLANNER_JOB_STALE_AFTER seconds is queued again
 HEARTBEAT_S = 1.0
-#: a task still running after this long (at least: a sweep chunk gets 305 s a point) is stopped,
-#: its worker killed, and the job fails
+#: a task still running after this long (at least: a sweep chunk gets 305 s a point, JobKind.plans) is
+#: stopped, its worker killed, and the job fails
 TASK_TIMEOUT_S = 6 * 3600.0
 #: a database call that fails is tried this many times more, after these pauses (seconds)
 DB_RETRIES = (0.5, 1.0, 2.0)
 #: service processes that may share one data directory (each holds an instance slot)
 MAX_INSTANCES = 256
+#: a task's error when its worker process died (api.core.pool)
+DIED = re.compile(r"worker \d+ died")
 #: what a job id looks like (:func:`secrets.token_urlsafe` of 16 bytes); anything else is no job
 JOB_ID = re.compile(r"[A-Za-z0-9_-]{22}")
 
@@ -231,7 +234,8 @@ class JobService:
                 from . import tasks
 
                 n = self.settings.job_workers
-                pool = WorkerPool(n, n * self.settings.running_jobs, warmup=tasks.warmup, nice=JOB_WORKER_NICE,
+                warmup = functools.partial(tasks.job_warmup, self.settings.job_memory_mb)
+                pool = WorkerPool(n, n * self.settings.running_jobs, warmup=warmup, nice=JOB_WORKER_NICE,
                                   name="job-worker")
                 await pool.start()
                 self._pool = pool
@@ -383,7 +387,7 @@ class JobService:
                 loop = asyncio.get_running_loop()
                 await loop.run_in_executor(self._dask_threads, self._run_on_dask, run, kind, todo)
             else:
-                await self._run_locally(run, todo)
+                await self._run_locally(run, todo, entry.plans)
             if run.lost:
                 outcome = "lost"
             elif run.cancelled:
@@ -432,7 +436,9 @@ class JobService:
         except SQLAlchemyError:
             return False
 
-    async def _run_locally(self, run: _Run, todo: list[batch.Task]) -> None:
+    async def _run_locally(self, run: _Run, todo: list[batch.Task], per_plan: bool) -> None:
+        from .tasks import job_call  # the worker module (it imports the request models: not at the top)
+
         pool = await self._job_pool()
         flag = f"file:{run.flag_path}"
         slots = asyncio.Semaphore(pool.size)
@@ -442,12 +448,16 @@ class JobService:
             async with slots:
                 if run.cancelled or failure:
                     return
-                timeout = max(TASK_TIMEOUT_S, task.weight * (MAX_TIME_LIMIT_S + 5.0))
+                timeout = max(TASK_TIMEOUT_S, task.weight * (MAX_TIME_LIMIT_S + 5.0) if per_plan else 0.0)
                 try:
-                    rows = await pool.run(batch.call, (task.target, task.args, flag), timeout)
+                    rows = await pool.run(job_call, (task.target, task.args, flag), timeout)
                 except TaskError as exc:
                     if not run.cancelled:
-                        failure.append(batch.TaskFailed(task, batch.last_line(exc.message)))
+                        message = batch.last_line(exc.message)
+                        if DIED.fullmatch(message):  # e.g. a C library that aborts when an allocation fails
+                            message += (f" (killed, or out of memory: this server's cap is {self.settings.job_memory_mb}"
+                                        " MiB per job worker, GRASP_PLANNER_JOB_MEMORY_MB)")
+                        failure.append(batch.TaskFailed(task, message))
                         run.cancel()  # stop the others: the job has failed
                     return
                 except Exception as exc:  # noqa: BLE001 - e.g. TaskTimeout

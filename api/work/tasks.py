@@ -13,13 +13,16 @@ worker, also a replacement for a killed one, starts hot; the API process itself 
 from __future__ import annotations
 
 import math
+import os
+import resource
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from pydantic import TypeAdapter
 
+from planner.batch import runner as batch
 from planner.check.verify import verify
 from planner.draw.render import render_problem
 from planner.geometry import self_intersections
@@ -77,6 +80,44 @@ def warmup() -> None:
     report = primary_report(Finger.model_validate(finger))
     circle = {"shape": "circle", "center": report["circle"]["center"], "radius": report["circle"]["radius"]}
     plan({"hand": {"fingers": [finger]}, "object": circle, "options": {"time_limit": 10}})
+
+
+#: this job worker's memory cap in MiB (set by :func:`job_warmup`; None: none, e.g. on Dask)
+_memory_cap_mb: int | None = None
+
+
+def job_warmup(memory_mb: int) -> None:
+    """The job workers' warm-up (:mod:`api.work.jobs`): :func:`warmup`, then a cap on this
+    process's address space (``RLIMIT_AS``) of ``memory_mb`` MiB beyond what the warm worker
+    maps, so that a task past it gets a MemoryError (:func:`job_call`) instead of taking the
+    machine's memory. Where ``/proc`` is missing (not Linux) the worker runs uncapped."""
+    global _memory_cap_mb
+    warmup()
+    np.ones((256, 256)) @ np.ones((256, 256))  # OpenBLAS maps its buffers at its first product (uncapped)
+    try:
+        with open("/proc/self/statm") as f:
+            mapped = int(f.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+    except OSError:
+        return
+    _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
+    limit = mapped + memory_mb * 2**20
+    if hard != resource.RLIM_INFINITY:
+        limit = min(limit, hard)
+    resource.setrlimit(resource.RLIMIT_AS, (limit, hard))
+    _memory_cap_mb = memory_mb
+
+
+def job_call(target: Callable[..., list[dict[str, Any]]], args: tuple[Any, ...],
+             flag_name: str | None) -> list[dict[str, Any]]:
+    """What a job worker runs: the task (:func:`planner.batch.runner.call`); a MemoryError under
+    the cap says which cap (the job fails with it; the worker, its memory freed, goes on)."""
+    try:
+        return batch.call(target, args, flag_name)
+    except MemoryError as exc:
+        if _memory_cap_mb is None:
+            raise
+        raise MemoryError(f"out of memory: the task needed more than this server's {_memory_cap_mb} MiB per job "
+                          f"worker (GRASP_PLANNER_JOB_MEMORY_MB): {exc}") from None
 
 
 #: below this many seconds left, a solve is not started
