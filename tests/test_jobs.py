@@ -158,7 +158,7 @@ def test_a_plan_job_and_a_catalog_job(client: TestClient) -> None:
     assert [g["fingers"] for g in got["grasps"]] == [g["fingers"] for g in json.loads(json.dumps(want["grasps"]))]
 
     done = wait(client, cat_job["id"])
-    assert done["status"] == "done" and done["progress"]["unit"] == "tasks"
+    assert done["status"] == "done" and done["progress"]["unit"] == "configurations"
     rows = [json.loads(line) for line in client.get(cat_job["links"]["result"]).text.splitlines()]
     assert rows == json.loads(json.dumps(catalog_mod.catalog(FINGER | {"phalanges": 4}, 4)))
     assert sum(r["kind"] == "circle" for r in rows) == 13  # docs/contract.md: K = 4 has 13 circles
