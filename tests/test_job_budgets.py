@@ -100,3 +100,18 @@ def test_a_task_past_the_memory_cap_fails_its_job_and_the_service_goes_on(
     assert done["status"] == "done"
     assert done["progress"] == {"done": expected, "total": expected, "unit": "configurations"}
     assert capped.get("/health").status_code == 200
+
+
+def test_a_catalog_job_stored_with_the_former_unit_is_still_read(tmp_path: Path) -> None:
+    """Catalog jobs stored before the unit became configurations counted tasks."""
+    from api.core.store import Store, sqlite_url
+
+    store = Store(sqlite_url(str(tmp_path)))
+    store.init()
+    job_id = "A" * 22
+    store.create(job_id, "catalog", catalog_spec(4), 37, "tasks", 16, None, None)
+    store.close()
+    with TestClient(create_app(Settings(data_dir=str(tmp_path)))) as c:
+        r = c.get(f"/v1/jobs/{job_id}")
+    assert r.status_code == 200, r.text
+    assert r.json()["progress"]["unit"] == "tasks"

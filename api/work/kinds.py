@@ -305,7 +305,8 @@ KINDS: dict[str, JobKind] = {k.name: k for k in (
 )}
 #: the kinds' names and their progress units (the request and response models' Literal types)
 NAMES = tuple(KINDS)
-UNITS = tuple(dict.fromkeys(k.unit for k in KINDS.values()))
+#: (``tasks``: a catalog's unit before its tasks counted their configurations, still in stored records)
+UNITS = tuple(dict.fromkeys([*(k.unit for k in KINDS.values()), "tasks"]))
 
 
 def job_kind(name: str) -> JobKind:
