@@ -731,3 +731,19 @@ def test_penetration_spans_are_the_verifiers_depth_rule_along_a_line(kind):
         assert pen[inside].all() and not pen[outside].any()
         hits += bool(pen.any())
     assert hits >= 2
+
+
+def test_continuous_fingers_take_a_free_pose_locally():
+    """``continuous`` plans a free pose at the binary twin's poses of the region: a verified
+    grasp, ``feasible`` (local: never a proof), for nearest and for max_quality."""
+    p = _free_primary(center=0.05)
+    for f in p["hand"]["fingers"]:
+        f["controls"] = "continuous"
+    res = plan(p)
+    assert res.method == "continuous" and res.status == "feasible", res.message
+    assert res.grasps[0].candidate.pose_distance == pytest.approx(0.01, abs=10 * TOL)
+    _check_grasps(p, res)
+    p["options"] = {"method": "continuous", "objective": "max_quality", "time_limit": 20}
+    res = plan(p)
+    assert res.status == "feasible" and res.grasps
+    _check_grasps(p, res)

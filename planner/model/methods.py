@@ -167,7 +167,7 @@ METHODS: tuple[MethodInfo, ...] = (
                "and near grasps; local, never a proof",
                proves_infeasibility=False, exact=False,
                objectives=(Objective.FEASIBLE, Objective.MIN_PHALANGES, Objective.MAX_QUALITY, Objective.NEAREST),
-               controls=("binary", "continuous")),
+               controls=("binary", "continuous"), free_sections=FREE_SECTIONS),
 )
 
 #: the order ``auto`` tries the exact methods in, by the number of interacting fingers: the

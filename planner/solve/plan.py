@@ -68,8 +68,8 @@ def _run(problem: Problem, backend: Backend, options: SolveOptions) -> tuple[Bac
     ok, why = backend.available()
     if not ok:
         raise BackendUnavailable(why)
-    if problem.free is not None:  # the pose is decided too (planner.solve.free_pose)
-        outcome = solve_free(problem, backend, options)
+    if problem.free is not None and not getattr(backend, "solves_free", False):
+        outcome = solve_free(problem, backend, options)  # the pose is decided too (planner.solve.free_pose)
     else:
         outcome = backend.solve(problem, options)
     planned = []

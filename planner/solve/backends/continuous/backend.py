@@ -15,12 +15,13 @@ import numpy as np
 from ....check.contact import contact_candidates, solve_forces
 from ....check.quality import subspace
 from ....check.result import Candidate, candidate_with_forces
+from ....check.verify import Verifier
 from ....model.methods import Objective, method_info
 from ....model.schema import Problem
 from ....model.status import Status, status_of
 from ..base import BackendOutcome, BackendUnavailable, SolveOptions, casadi_plugin, require_support
 from .program import NoProgram, Program
-from .starts import WIDEN, Start, start_batches
+from .starts import BINARY_STARTS, START_SHARE, WIDEN, Start, binary_twin, start_batches
 
 #: max_quality: rounds of re-selecting the primitive that supports each direction
 QUALITY_ROUNDS = 2
@@ -53,6 +54,8 @@ class ContinuousBackend:
     name = "continuous"
     proves_infeasibility = method_info("continuous").proves_infeasibility
     exact = method_info("continuous").exact
+    #: plans ``object.free`` itself (:meth:`_solve_free`), not through the exact free-pose search
+    solves_free = True
 
     def available(self) -> tuple[bool, str]:
         return casadi_plugin("ipopt")
@@ -65,6 +68,8 @@ class ContinuousBackend:
         ok, reason = self.available()
         if not ok:
             raise BackendUnavailable(reason)
+        if problem.free is not None:
+            return self._solve_free(problem, options)
         t0 = time.monotonic()
         stats: dict[str, Any] = {"starts": 0, "binary_starts": 0, "near_tolerance": None, "programs": 0,
                                  "ipopt": {}, "improved": 0, "widened": 0}
@@ -102,6 +107,42 @@ class ContinuousBackend:
             return BackendOutcome(Status.TIMEOUT, [], "ipopt",
                                   "no continuous grasp from the starts within the limit; that is not a proof", stats)
         return BackendOutcome(status_of(True, False, options.objective), cands, "ipopt", "", stats)
+
+    def _solve_free(self, problem: Problem, options: SolveOptions) -> BackendOutcome:
+        """A free pose, locally (docs/contract.md, free pose): the binary twin's free-pose answer
+        (its poses, nearest first, by the exact search) and at each of those poses the fixed-pose
+        continuous plan; never a proof, so ``nearest`` is ``feasible`` at best."""
+        if options.subplan is None:
+            raise BackendUnavailable("method continuous plans its binary twin through the facade: pass "
+                                     "SolveOptions.subplan (planner.plan)")
+        t0 = time.monotonic()
+        twin = binary_twin(problem)
+        twin["options"]["near_miss"] = False
+        res = options.subplan(twin, cancel=options.stop.cancel, objective=Objective.NEAREST,
+                              max_solutions=BINARY_STARTS, time_limit=max(0.02, options.remaining() * START_SHARE))
+        sub_objective = Objective.FEASIBLE if options.objective == Objective.NEAREST else options.objective
+        stats: dict[str, Any] = {"binary_status": str(res.status), "poses": 0}
+        found: list[Candidate] = []
+        seen: set[str] = set()
+        for g in res.grasps:
+            pose = g.candidate.pose
+            key = repr(sorted((pose or {}).items()))
+            if key in seen or options.expired():
+                continue
+            seen.add(key)
+            sub = problem if pose is None else problem.at(pose)
+            out = self.solve(sub, replace(options, objective=sub_objective, verifier=Verifier(sub)))
+            stats["poses"] += 1
+            found += [replace(c, pose=pose, pose_distance=g.candidate.pose_distance) for c in out.candidates]
+            if found and sub_objective == Objective.FEASIBLE and len(found) >= options.max_solutions:
+                break
+        stats["solve_time"] = time.monotonic() - t0
+        found = found[: options.max_solutions]
+        if not found:
+            return BackendOutcome(Status.TIMEOUT, [], "ipopt", "no continuous grasp at the binary twin's poses of "
+                                  "the region; that is not a proof", stats)
+        status = Status.OPTIMAL if options.objective == Objective.FEASIBLE else Status.FEASIBLE
+        return BackendOutcome(status, found, "ipopt", "at the binary twin's poses; local, not a proof", stats)
 
     def _refine(self, problem: Problem, start: Start, options: SolveOptions, stats: dict[str, Any],
                 moving: bool) -> list[Candidate]:
