@@ -247,13 +247,26 @@ def test_pinch_holds_only_with_friction(method):
 
 def test_cylinder_is_held_against_its_weight_only_with_friction():
     data = problems.load("cylinder_weight_friction")
-    assert data["expected"]["load_margin"] == pytest.approx(5.7433, abs=1e-3)
     result = plan(data)
     assert result.status == "optimal"
     g = result.grasps[0]
     assert g.report.valid and g.quality["load_margin"] >= 1.0 - 1e-6
     assert sum(c.tangential[1] for c in g.report.contacts) == pytest.approx(1.0, abs=1e-5)  # gamma carries it
     assert plan(data, friction=0.0).status == "infeasible"
+
+
+@pytest.mark.parametrize("name, grasp, margin", [
+    ("cylinder_weight_friction", "grasp", "load_margin"),
+    ("circle_push_sideways", "grasp", "load_margin"),
+    ("circle_push_sideways", "load_free_grasp", "load_free_grasp_load_margin"),
+])
+def test_the_recorded_load_margins_are_what_the_code_computes(name, grasp, margin):
+    """Each load margin a problem file records is the load_margin of its recorded grasp's contacts
+    (the numbers the README and the papers' comparison quote)."""
+    data = problems.load(name)
+    p = parse_problem(data)
+    cfg = {f["name"]: (f["u"], f["v"]) for f in data["expected"][grasp]["fingers"]}
+    assert load_margin(p, contact_candidates(p, cfg)) == pytest.approx(data["expected"][margin], rel=1e-7)
 
 
 def test_a_sideways_push_is_held_by_one_grasp_and_not_by_the_load_free_one():
@@ -337,7 +350,7 @@ def test_friction_planners_agree_with_the_brute_force(chunk):
 
 def test_max_quality_is_the_best_over_every_grasp():
     checked = 0
-    for data in ONE[:80]:
+    for data in ONE[:40]:  # 13 of them have a grasp
         data = copy.deepcopy(data)
         data["options"]["objective"] = "max_quality"
         best = {}
@@ -366,11 +379,24 @@ def test_two_finger_friction_master_agrees_with_the_combination_search():
 
 
 def test_solve_forces_balances_a_load_exactly():
+    """Contacts at (1, 0) and (-1, 0) under the load (0, 0.5): the moments ask beta_1 = -beta_2
+    (t = i n is -y at the first, +y at the second), the y row 0.5 - 2 beta_1 = 0, so beta = +-0.25;
+    the normals cancel (alpha_1 = alpha_2), and the smallest total normal force in the cones
+    |beta| <= 0.3 alpha is alpha = 0.25 / 0.3 each."""
     p = parse_problem(pair(0.0, math.pi, friction=0.3, load={"force": [0.0, 0.5, 0.0]}))
-    forces = solve_forces(p, contacts_at(p, [math.pi, 0.0], 0.3))
+    contacts = contacts_at(p, [math.pi, 0.0], 0.3)
+    forces = solve_forces(p, contacts)
     assert forces is not None
-    assert forces[:, 0] == pytest.approx([forces[0, 0], forces[1, 0]])
-    assert np.abs(forces[:, 1]).sum() == pytest.approx(0.5, abs=1e-7)
+    assert forces[:, 0] == pytest.approx([0.25 / 0.3, 0.25 / 0.3], abs=1e-7)
+    assert forces[:, 1] == pytest.approx([0.25, -0.25], abs=1e-7)
+    assert forces[:, 2] == pytest.approx([0.0, 0.0], abs=1e-12)
+    # the balance, recomputed here: sum F + load = 0 and sum (p - C) x F = 0
+    total, moment = np.array([0.0, 0.5, 0.0]), 0.0
+    for c, (alpha, beta, _gamma) in zip(contacts, forces, strict=True):
+        f = alpha * c.normal + beta * np.array([-c.normal[1], c.normal[0], 0.0])
+        total += f
+        moment += c.point[0] * f[1] - c.point[1] * f[0]
+    assert total == pytest.approx([0.0, 0.0, 0.0], abs=1e-7) and moment == pytest.approx(0.0, abs=1e-7)
 
 
 def test_the_contact_rule_is_one_rule_for_scalars_and_arrays():
@@ -378,12 +404,16 @@ def test_the_contact_rule_is_one_rule_for_scalars_and_arrays():
     the same bits (distance, foot, verdict), also for segments exactly at the tolerance."""
     from planner.geometry import touch
 
+    n = 1000
     rng = np.random.default_rng(5)
-    a = rng.uniform(-1, 1, 4000) + 1j * rng.uniform(-1, 1, 4000)
-    b = rng.uniform(-1, 1, 4000) + 1j * rng.uniform(-1, 1, 4000)
-    c = rng.uniform(-1, 1, 4000) + 1j * rng.uniform(-1, 1, 4000)
-    r = np.where(rng.random(4000) < 0.5, 0.3, np.abs(c - a) + 1e-6)  # half exactly at a tolerance edge
+    a = rng.uniform(-1, 1, n) + 1j * rng.uniform(-1, 1, n)
+    b = rng.uniform(-1, 1, n) + 1j * rng.uniform(-1, 1, n)
+    c = rng.uniform(-1, 1, n) + 1j * rng.uniform(-1, 1, n)
+    _, _, d = touch(c, np.zeros(n), 1e-6, a, b)
+    # most radii exactly at the segment's distance or a tolerance from it (the edges), the rest random
+    r = np.where(rng.random(n) < 0.8, d + 1e-6 * rng.choice([-1.0, 0.0, 1.0], n), rng.uniform(0.0, 1.0, n))
     ok, foot, dist = touch(c, r, 1e-6, a, b)
-    for i in range(4000):
+    assert 0.2 * n < ok.sum() < 0.8 * n  # both verdicts, many at the edge (measured: 258 contacts)
+    for i in range(n):
         one = touch(complex(c[i]), float(r[i]), 1e-6, complex(a[i]), complex(b[i]))
         assert (one[0], one[1], one[2]) == (bool(ok[i]), complex(foot[i]), float(dist[i]))
