@@ -28,11 +28,12 @@ os.environ.setdefault("GRASP_PLANNER_ANALYSIS_TIME_LIMIT", "120")
 
 @pytest.fixture(scope="session")
 def postgres() -> Iterator[Any]:
-    """One PostgreSQL server per test process (api.testing.PostgresServer), started on first use."""
+    """One PostgreSQL server per test process (api.testing.PostgresServer), started on first use.
+    Every jobs test runs on it too, so a machine without one fails them rather than skipping half."""
     from api.testing import PostgresServer
 
     if PostgresServer.find() is None:
-        pytest.skip("no PostgreSQL server is installed (apt install postgresql): the PostgreSQL runs are skipped")
+        pytest.fail("no PostgreSQL server is installed (apt-get install postgresql): the jobs tests run on it too")
     server = PostgresServer()
     yield server
     server.close()

@@ -19,6 +19,7 @@ import pytest
 from fastapi.testclient import TestClient
 
 import api.work.tasks
+import problems
 from api.contract.limits import KILL_GRACE_S, MAX_FAMILY_DEPTH, MAX_REACHABLE_DEPTH
 from api.core.config import Settings
 from api.core.pool import Overloaded, TaskTimeout, WorkerPool
@@ -29,10 +30,6 @@ from planner.geometry.kinematics import junctions_3d
 from planner.model.methods import OBJECTIVES, method_names
 from planner.model.schema import Finger, Options
 from planner.theory import circle_problem, primary_report, reachable_endpoints
-
-problems = pytest.importorskip("problems")
-if not hasattr(problems, "names"):  # pragma: no cover - the problems package is not written yet
-    pytest.skip("problems/ is missing", allow_module_level=True)
 
 NAMES = problems.names()
 PRIMARY = "primary_2pi3_rho2"  # single finger, optimal in a few ms

@@ -11,21 +11,19 @@ from __future__ import annotations
 from collections.abc import Iterator
 
 import pytest
-
-schemathesis = pytest.importorskip("schemathesis")
-
-from hypothesis import HealthCheck, settings  # noqa: E402
-from schemathesis.checks import not_a_server_error  # noqa: E402
-from schemathesis.specs.openapi.checks import (  # noqa: E402
+import schemathesis
+from hypothesis import HealthCheck, settings
+from schemathesis.checks import not_a_server_error
+from schemathesis.specs.openapi.checks import (
     content_type_conformance,
     response_headers_conformance,
     response_schema_conformance,
     status_code_conformance,
 )
 
-from api.core.config import Settings  # noqa: E402
-from api.testing import Server, serve  # noqa: E402
-from api.web.app import create_app  # noqa: E402
+from api.core.config import Settings
+from api.testing import Server, serve
+from api.web.app import create_app
 
 SCHEMA = schemathesis.openapi.from_dict(create_app(Settings()).openapi())
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_headers_conformance,

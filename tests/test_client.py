@@ -6,15 +6,12 @@ from collections.abc import Iterator
 
 import pytest
 
+import problems
 from api.client import PlannerClient, PlannerError, Unreachable
 from api.contract.models import FamilyResponse, PlanResponse, PrimaryResponse, ReachableResponse
 from api.testing import Server, free_port, serve
 from planner.check.verify import verify
 from planner.model.schema import Finger, Problem
-
-problems = pytest.importorskip("problems")
-if not hasattr(problems, "names"):  # pragma: no cover
-    pytest.skip("problems/ is missing", allow_module_level=True)
 
 TOKEN = "test-token"
 PRIMARY = "primary_2pi3_rho2"

@@ -21,6 +21,7 @@ from fastapi.testclient import TestClient
 from starlette.exceptions import HTTPException
 
 import api.work.tasks
+import problems
 from api.contract.limits import KILL_GRACE_S
 from api.contract.models import PlanResponse
 from api.core.config import Settings
@@ -28,10 +29,6 @@ from api.core.pool import TaskError, TaskTimeout, WorkerPool
 from api.web.app import create_app
 from api.web.deps import Compute
 from planner.solve.plan import plan
-
-problems = pytest.importorskip("problems")
-if not hasattr(problems, "names"):  # pragma: no cover
-    pytest.skip("problems/ is missing", allow_module_level=True)
 
 PRIMARY = "primary_2pi3_rho2"
 #: the measured times: the result's wall_time and the stats' wall_time, master_time, columns_time, ...
