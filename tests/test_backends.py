@@ -2,9 +2,9 @@
 cross-checked against enumeration.
 
 Every backend must: return only grasps the exact verifier accepts, give each bundled problem its
-expected status, be deterministic, respect its time limit, agree with the enumeration's optima,
-list distinct patterns, and refuse the options it does not plan; never say "infeasible" where
-another exact backend found a grasp.
+expected status (a local method: a grasp where it is known to find one), be deterministic,
+respect its time limit, agree with the enumeration's optima, list distinct patterns, and refuse
+the options it does not plan; never say "infeasible" where another exact backend found a grasp.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import time
 import pytest
 
 import problems
-from planner.conformance import assert_all_valid, checks, solve
+from planner.conformance import LOCAL_FINDS, assert_all_valid, checks, refusal, solve
 from planner.instances import single_finger
 from planner.model.methods import METHODS
 from planner.model.schema import Problem
@@ -28,6 +28,21 @@ CHECKS = [c for method, solver in BACKENDS for c in checks(method, solver)]
 @pytest.mark.parametrize("check", CHECKS, ids=[c.id for c in CHECKS])
 def test_conformance(check):
     check()
+
+
+def test_every_conformance_check_applies_to_its_backend():
+    """The suite makes only checks that run the backend: a bundled check for each problem the
+    method plans and none other; what a local method is known to find is a bundled grasp it
+    plans (a stale name there would let a timeout pass)."""
+    for method, solver in BACKENDS:
+        made = {c.name for c in checks(method, solver)}
+        planned = {n for n in problems.names() if refusal(method, Problem.model_validate(problems.load(n))) is None}
+        assert {n[len("bundled["):-1] for n in made if n.startswith("bundled[")} == planned, method
+        assert any(n.startswith("deterministic[") for n in made), method
+        known = LOCAL_FINDS.get(method, ())
+        for name in () if known == "*" else known:
+            assert name in planned and problems.load(name)["expected"]["status"] == "optimal", (method, name)
+    assert len(CHECKS) == 181  # 232 before, 56 of which checked nothing (a refused problem, a local method)
 
 
 def cross_check_instances():
@@ -50,8 +65,9 @@ def test_cross_check_set_is_large_and_mixed():
 @pytest.mark.parametrize("chunk", range(8))
 def test_milp_agrees_with_enumeration_on_random_instances(chunk):
     """>= 200 single-finger instances, K <= 7: grasp / no grasp agree, grasps all valid."""
-    graspable = 0
-    for data in CROSS[chunk::8]:
+    graspable = compared = 0
+    part = CROSS[chunk::8]
+    for data in part:
         problem = Problem.model_validate(data)
         a = solve("milp", "highs", problem, time_limit_s=30)
         b = solve("enumeration", None, problem, time_limit_s=30)
@@ -60,30 +76,10 @@ def test_milp_agrees_with_enumeration_on_random_instances(chunk):
         if "timeout" in (a.status, b.status):
             continue
         assert (a.status == "infeasible") == (b.status == "infeasible"), (data["name"], a.status, b.status)
+        compared += 1
         graspable += a.status != "infeasible"
-    assert graspable > 0
-
-
-def test_minlp_finds_the_papers_primary_grasps():
-    """bonmin (casadi) is local: it may miss grasps, but it finds the papers' primary grasps. It
-    stops at the first verified grasp, so the limit is generous: under a loaded parallel run its
-    multi-start once took longer than the conformance suite's 4 s on primary_2pi5."""
-    for name in ("primary_2pi3_rho2", "rhombus_pi2", "primary_2pi5"):
-        problem = Problem.model_validate(problems.load(name))
-        out = solve("minlp", None, problem, time_limit_s=30.0)
-        assert out.status == "optimal", name
-        assert_all_valid(problem, out)
-
-
-def test_minlp_repeats_its_answer():
-    # bonmin is not bit-for-bit deterministic under load (seen: a different but equivalent grasp
-    # when the machine is busy), so this checks the verdict, not the pattern
-    problem = Problem.model_validate(problems.load("primary_2pi5"))
-    a = solve("minlp", None, problem, time_limit_s=10)
-    b = solve("minlp", None, problem, time_limit_s=10)
-    assert a.status == b.status == "optimal"
-    assert_all_valid(problem, a)
-    assert_all_valid(problem, b)
+    # a timeout (either side, 30 s on K <= 7) is rare: nearly every instance is compared
+    assert compared >= len(part) - 2 and graspable > 0, (compared, len(part), graspable)
 
 
 def test_minlp_respects_its_time_limit():
