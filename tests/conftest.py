@@ -2,9 +2,11 @@
 process (not the user's ``~/.local/share/grasp-planner``); a test that needs its own passes
 ``data_dir`` or sets GRASP_PLANNER_DATA_DIR. The hosts served include the TestClient's."""
 
+import asyncio
 import os
 import tempfile
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,28 @@ os.environ.setdefault("GRASP_PLANNER_ALLOWED_HOSTS", "localhost,127.0.0.1,testse
 # a slow or busy machine must not turn a test's verify or render into a 503 (the limit's own
 # tests set theirs)
 os.environ.setdefault("GRASP_PLANNER_ANALYSIS_TIME_LIMIT", "120")
+
+
+# -- waiting: poll with a deadline, and fail when it passes (never a fixed sleep) -------------------
+
+
+def until(predicate: Callable[[], Any], timeout: float = 60.0, what: str = "the condition", step: float = 0.05) -> Any:
+    """Poll ``predicate`` until it returns something true (returned), failing the test after
+    ``timeout`` seconds with ``what`` in the message."""
+    deadline = time.monotonic() + timeout
+    while not (value := predicate()):
+        assert time.monotonic() < deadline, f"{what} did not happen within {timeout} s"
+        time.sleep(step)
+    return value
+
+
+async def until_async(predicate: Callable[[], Any], timeout: float = 30.0, what: str = "the condition") -> Any:
+    """:func:`until` inside an event loop (the loop runs while it waits)."""
+    deadline = time.monotonic() + timeout
+    while not (value := predicate()):
+        assert time.monotonic() < deadline, f"{what} did not happen within {timeout} s"
+        await asyncio.sleep(0.005)
+    return value
 
 
 # -- job stores: every jobs test runs on SQLite and on a real PostgreSQL server --------------------

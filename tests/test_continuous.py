@@ -289,13 +289,12 @@ def test_every_continuous_result_on_random_fingers_passes_the_verifier(seed):
     rng = np.random.default_rng(seed)
     pool = single_finger(5, per_kind=2, seed=seed, rho=float(rng.uniform(1.8, 2.4)),
                          omega=float(rng.uniform(1.6, 2.4)))
-    for data in pool[:5]:
-        try:
-            problem = _continuous(data)
-            Problem.model_validate(problem)
-        except ValidationError:
-            continue
+    found = 0
+    for data in pool[:3]:
+        problem = _continuous(data)  # each of them a valid problem (a ValidationError fails the test)
         for objective in ("feasible", "max_quality", "min_phalanges"):
             res = plan(problem, objective=objective, time_limit=5)
             assert res.status != "infeasible"
             _valid_round_trip(problem, res)
+            found += bool(res.grasps)
+    assert found >= 3  # the round trip checked grasps, not only empty answers

@@ -297,6 +297,7 @@ def test_agrees_with_bruteforce_on_random_single_fingers() -> None:
 
 def test_max_margin_agrees_with_bruteforce() -> None:
     rng = np.random.default_rng(7)
+    compared = 0
     for _ in range(25):
         p = random_single(rng, kmax=5)
         oe, ob = ENUM.solve(p, opts("max_margin")), BRUTE.solve(p, opts("max_margin"))
@@ -305,6 +306,8 @@ def test_max_margin_agrees_with_bruteforce() -> None:
             me = grasp_margin(p, contact_candidates(p, config_of(oe.candidates[0])))
             mb = grasp_margin(p, contact_candidates(p, config_of(ob.candidates[0])))
             assert me == pytest.approx(mb, abs=1e-9)
+            compared += 1
+    assert compared >= 8  # the margins of 10 of the 25 are compared
 
 
 def test_max_solutions_distinct_ranked_and_valid() -> None:
@@ -455,12 +458,13 @@ def test_five_fingers_on_parallel_planes_grasp_a_cylinder() -> None:
 def test_tiny_time_limit_is_a_timeout_not_a_proof() -> None:
     fd = {"name": "f", "rho": 1.5, "omega": 1.0, "phalanges": 14}
     p = circle_problem([fd], complex(0.8, -0.6), 0.2)
-    t0 = time.monotonic()
     out = ENUM.solve(p, SolveOptions(time_limit_s=1e-6))
-    assert time.monotonic() - t0 < 2
+    # stopped at its first check of the clock, before any node (the whole search: 371 nodes)
     assert out.status == "timeout" and not out.candidates
+    assert out.stats["stopped_by"] == "time" and out.stats["nodes"] == 0
     out = BRUTE.solve(p, SolveOptions(time_limit_s=1e-6))
     assert out.status == "timeout" and not out.candidates
+    assert out.stats["stopped_by"] == "time" and out.stats["patterns_checked"] == 0
 
 
 def test_node_limit_stops_the_search() -> None:
