@@ -3,7 +3,6 @@ worker pool is real) and as a uvicorn subprocess on a loopback port (concurrency
 
 from __future__ import annotations
 
-import asyncio
 import copy
 import json
 import math
@@ -16,19 +15,18 @@ from typing import Any
 
 import httpx
 import pytest
+from conftest import until
 from fastapi.testclient import TestClient
 
-import api.work.tasks
 import problems
 from api.contract.limits import KILL_GRACE_S, MAX_FAMILY_DEPTH, MAX_REACHABLE_DEPTH
 from api.core.config import Settings
-from api.core.pool import Overloaded, TaskTimeout, WorkerPool
 from api.testing import serve
 from api.web.app import create_app
 from planner.check.verify import verify
 from planner.geometry.kinematics import junctions_3d
 from planner.model.methods import OBJECTIVES, method_names
-from planner.model.schema import Finger, Options
+from planner.model.schema import Finger
 from planner.theory import circle_problem, primary_report, reachable_endpoints
 
 NAMES = problems.names()
@@ -345,6 +343,7 @@ def test_settings_from_env(monkeypatch: pytest.MonkeyPatch) -> None:
 # --------------------------------------------------------------------------------------------
 
 
+@pytest.mark.exclusive  # a wall-clock bound: measured with the machine to itself, after the parallel run
 def test_time_limit_is_capped_and_honoured() -> None:
     cap = 0.5
     with TestClient(create_app(Settings(workers=1, queue=0, max_time_limit=cap))) as c:
@@ -358,72 +357,10 @@ def test_time_limit_is_capped_and_honoured() -> None:
         assert elapsed < cap + KILL_GRACE_S + 2.5, result
         assert result["status"] in ("timeout", "feasible", "infeasible", "optimal")
         # the worker is usable afterwards (replaced if it had to be killed)
-        wait_until_idle(c, 1)
+        until(lambda: c.get("/health").json()["idle"] >= 1, 30, "the worker's replacement")
         # a quick exact solve, so the 0.5 s cap cannot bite on a loaded machine
         quick = {**load(), "options": {"method": "enumeration"}}
         assert c.post("/v1/plan", json=quick).json()["status"] == "optimal"
-
-
-def sleepy_plan(problem: dict[str, Any], time_limit: float, deadline: float) -> dict[str, Any]:
-    """A solve that ignores its deadline (runs in the worker process)."""
-    time.sleep(60)
-    raise AssertionError("not reached")
-
-
-def wait_until_idle(c: TestClient, workers: int, timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while c.get("/health").json()["idle"] < workers:
-        assert time.monotonic() < deadline, "the killed worker was not replaced"
-        time.sleep(0.05)
-
-
-def test_overrunning_solve_is_stopped(monkeypatch: pytest.MonkeyPatch) -> None:
-    monkeypatch.setattr(api.work.tasks, "plan_task", sleepy_plan)
-    with TestClient(create_app(Settings(workers=1, queue=0, max_time_limit=5))) as c:
-        t0 = time.monotonic()
-        result = c.post("/v1/plan", json=_with("options.time_limit", 0.5)).json()
-        # the kill deadline also waits for the near miss's cap (options.extra_seconds)
-        assert time.monotonic() - t0 < 0.5 + Options().extra_seconds + KILL_GRACE_S + 0.5
-        assert result["status"] == "timeout" and result["grasps"] == []
-        assert "stopped" in result["message"]
-        monkeypatch.undo()
-        wait_until_idle(c, 1)
-        assert c.post("/v1/plan", json=load()).json()["status"] == "optimal"  # the replacement works
-
-
-def test_pool_kills_and_replaces() -> None:
-    async def scenario() -> None:
-        pool = WorkerPool(size=1, queue=0)
-        await pool.start()
-        try:
-            t0 = time.monotonic()
-            with pytest.raises(TaskTimeout):
-                await pool.run(time.sleep, (30,), timeout=0.3)
-            assert time.monotonic() - t0 < 2.0
-            assert await pool.run(math.sqrt, (16.0,), timeout=30) == 4.0
-        finally:
-            await pool.close()
-
-    asyncio.run(scenario())
-
-
-def test_pool_rejects_over_capacity() -> None:
-    async def scenario() -> None:
-        pool = WorkerPool(size=1, queue=1)
-        await pool.start()
-        try:
-            first = asyncio.create_task(pool.run(time.sleep, (0.5,), timeout=5))
-            second = asyncio.create_task(pool.run(time.sleep, (0.0,), timeout=5))
-            await asyncio.sleep(0.05)
-            assert (pool.busy, pool.waiting) == (1, 1)
-            with pytest.raises(Overloaded):
-                await pool.run(time.sleep, (0,), timeout=5)
-            await asyncio.gather(first, second)
-            assert (pool.busy, pool.waiting) == (0, 0)
-        finally:
-            await pool.close()
-
-    asyncio.run(scenario())
 
 
 # --------------------------------------------------------------------------------------------
@@ -487,23 +424,6 @@ def test_concurrent_plans_and_health_latency() -> None:
         assert {e["status"] for e in plans} == set(codes)
         assert all(e["planner_method"] == "milp" for e in plans if e["status"] == 200)
         assert all(isinstance(e["wall_time"], float) for e in plans)
-
-
-def test_over_capacity_gets_503() -> None:
-    data = big_problem()
-    data["options"]["time_limit"] = 2
-    with serve({"GRASP_PLANNER_WORKERS": "1", "GRASP_PLANNER_QUEUE": "0"}) as server:
-        def one(_i: int) -> httpx.Response:
-            return httpx.post(f"{server.url}/v1/plan", json=data, timeout=30)
-
-        with ThreadPoolExecutor(3) as ex:
-            responses = list(ex.map(one, range(3)))
-        codes = sorted(r.status_code for r in responses)
-        assert codes[0] == 200 and 503 in codes, codes
-        busy = next(r for r in responses if r.status_code == 503)
-        assert busy.headers["retry-after"] == "1"
-        assert "busy" in busy.json()["detail"]
-        assert httpx.get(f"{server.url}/health").json()["workers"] == 1
 
 
 def test_docs_are_served_without_a_cdn(client: TestClient) -> None:

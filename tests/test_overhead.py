@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
 import pytest
+from conftest import until, until_async
 from fastapi import FastAPI
 from fastapi.testclient import TestClient
 from starlette.exceptions import HTTPException
@@ -25,7 +26,7 @@ import problems
 from api.contract.limits import KILL_GRACE_S
 from api.contract.models import PlanResponse
 from api.core.config import Settings
-from api.core.pool import TaskError, TaskTimeout, WorkerPool
+from api.core.pool import Overloaded, TaskError, TaskTimeout, WorkerPool
 from api.web.app import create_app
 from api.web.deps import Compute
 from planner.solve.plan import plan
@@ -119,13 +120,6 @@ def worker_pid(c: TestClient) -> int:
     return int(c.portal.call(c.app.state.pool.run, os.getpid, (), 10.0))
 
 
-def wait_until_idle(c: TestClient, workers: int, timeout: float = 30.0) -> None:
-    deadline = time.monotonic() + timeout
-    while c.get("/health").json()["idle"] < workers:
-        assert time.monotonic() < deadline, "the killed worker was not replaced"
-        time.sleep(0.05)
-
-
 def pid_alive(pid: int) -> bool:
     try:
         os.kill(pid, 0)
@@ -153,7 +147,7 @@ def test_overrun_answers_timeout_and_the_worker_is_killed_and_replaced(monkeypat
         assert result["status"] == "timeout" and result["grasps"] == [] and "stopped" in result["message"]
         assert result["time_limit"] == 0.3
         monkeypatch.undo()
-        wait_until_idle(c, 1)
+        until(lambda: c.get("/health").json()["idle"] >= 1, 30, "the worker's replacement")
         after = worker_pid(c)
         assert after != before and not pid_alive(before)
         assert c.post("/v1/plan", json=problems.load(PRIMARY)).json()["status"] == "optimal"
@@ -166,10 +160,7 @@ def test_a_full_pool_answers_503_with_retry_after(monkeypatch: pytest.MonkeyPatc
         data["options"]["time_limit"] = 1.0
         with ThreadPoolExecutor(1) as ex:
             slow = ex.submit(c.post, "/v1/plan", json=data)
-            deadline = time.monotonic() + 10
-            while c.get("/health").json()["busy"] < 1:
-                assert time.monotonic() < deadline
-                time.sleep(0.02)
+            until(lambda: c.get("/health").json()["busy"] >= 1, 10, "the slow plan's start", step=0.02)
             busy = c.post("/v1/plan", json=data)
             assert busy.status_code == 503
             assert busy.headers["retry-after"] == "1"
@@ -198,7 +189,7 @@ def test_pool_compute_maps_full_to_503() -> None:
     async def scenario(pool: WorkerPool) -> None:
         compute = Compute(pool, 5.0, "GRASP_PLANNER_MAX_TIME_LIMIT")
         first = asyncio.create_task(compute(time.sleep, (0.5,), 5.0))
-        await asyncio.sleep(0.05)
+        await until_async(lambda: pool.busy == 1, what="the first call's start")
         with pytest.raises(HTTPException) as err:
             await compute(time.sleep, (0,), 5.0)
         assert err.value.status_code == 503 and err.value.headers == {"Retry-After": "1"}
@@ -224,7 +215,7 @@ def test_pool_timeout_kills_the_process() -> None:
 def test_pool_cancelled_call_keeps_its_worker_until_it_ends() -> None:
     async def scenario(pool: WorkerPool) -> None:
         call = asyncio.create_task(pool.run(time.sleep, (0.4,), 10))
-        await asyncio.sleep(0.1)
+        await until_async(lambda: pool.busy == 1, what="the call's start")
         call.cancel()
         with pytest.raises(asyncio.CancelledError):
             await call
@@ -287,11 +278,14 @@ def test_pool_queued_calls_are_served_in_order() -> None:
             finished.append(i)
 
         first = asyncio.create_task(one(0))
-        await asyncio.sleep(0.01)
+        await until_async(lambda: pool.busy == 1, what="the first call's start")
         rest = [asyncio.create_task(one(i)) for i in (1, 2)]
-        await asyncio.sleep(0.01)
+        await until_async(lambda: pool.waiting == 2, what="two calls queued")
         assert (pool.busy, pool.waiting) == (1, 2)
+        with pytest.raises(Overloaded):  # the worker busy, the queue full: refused at once
+            await pool.run(abs, (0,), 10)
         await asyncio.gather(first, *rest)
         assert finished == [0, 1, 2]
+        assert (pool.busy, pool.waiting) == (0, 0)
 
     run_pool(scenario, size=1, queue=2)
