@@ -19,7 +19,7 @@ from typing import Any
 
 import pyarrow.parquet as pq
 import pytest
-from conftest import Backend
+from conftest import Backend, until
 from fastapi.testclient import TestClient
 
 import problems
@@ -230,9 +230,7 @@ def test_bad_specs_and_limits_are_422_naming_the_field(client: TestClient) -> No
 
 def test_cancel_stops_a_running_job_within_seconds(client: TestClient) -> None:
     job = client.post("/v1/jobs", json={"kind": "sweep", "spec": slow_sweep(400)}).json()
-    end = time.monotonic() + 60
-    while client.get(job["links"]["self"]).json()["progress"]["done"] == 0 and time.monotonic() < end:
-        time.sleep(0.05)
+    until(lambda: client.get(job["links"]["self"]).json()["progress"]["done"] > 0, 60, "the first point", step=0.05)
     # a running sweep does not starve requests: they have their own workers, at a higher priority
     planned = client.post("/v1/plan", json={k: v for k, v in PRIMARY.items() if k != "expected"})
     assert planned.status_code == 200 and planned.json()["status"] == "optimal"
@@ -254,12 +252,11 @@ def test_cancel_stops_a_running_job_within_seconds(client: TestClient) -> None:
 
 def test_delete_cancels_and_removes_everything(client: TestClient, data_dir: Path) -> None:
     job = client.post("/v1/jobs", json={"kind": "sweep", "spec": slow_sweep(400)}).json()
-    end = time.monotonic() + 60
-    while client.get(job["links"]["self"]).json()["status"] != "running" and time.monotonic() < end:
-        time.sleep(0.05)
+    until(lambda: client.get(job["links"]["self"]).json()["status"] == "running", 60, "the job's start", step=0.05)
     assert client.delete(job["links"]["self"]).status_code == 204
     assert client.get(job["links"]["self"]).status_code == 404
-    time.sleep(1.5)  # the runner stops writing for a deleted job
+    runs = client.app.state.jobs._runs  # this process's runs: the deleted job's ends, having written nothing
+    until(lambda: job["id"] not in runs, 30, "the deleted job's run ending")
     db = Backend.store_url(client.app.state.settings)
     for table in ("jobs", "job_parts", "job_rows"):
         key = "id" if table == "jobs" else "job_id"
@@ -272,9 +269,7 @@ def test_delete_cancels_and_removes_everything(client: TestClient, data_dir: Pat
 
 def test_a_full_queue_is_503_with_retry_after(client: TestClient) -> None:
     running = client.post("/v1/jobs", json={"kind": "sweep", "spec": slow_sweep(400)}).json()
-    end = time.monotonic() + 60
-    while client.get(running["links"]["self"]).json()["status"] != "running" and time.monotonic() < end:
-        time.sleep(0.05)
+    until(lambda: client.get(running["links"]["self"]).json()["status"] == "running", 60, "the job's start", step=0.05)
     queued = [client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}) for _ in range(3)]
     assert all(r.status_code == 202 for r in queued)
     full = client.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP})
@@ -291,9 +286,7 @@ def test_retention_deletes_finished_jobs_after_the_ttl(tmp_path: Path, backend: 
         job = c.post("/v1/jobs", json={"kind": "sweep", "spec": SMALL_SWEEP}).json()
         done = wait(c, job["id"])
         assert done["status"] == "done"
-        end = time.monotonic() + 30
-        while c.get(job["links"]["self"]).status_code == 200 and time.monotonic() < end:
-            time.sleep(0.2)
+        until(lambda: c.get(job["links"]["self"]).status_code == 404, 30, "the job's expiry", step=0.2)
         assert c.get(job["links"]["self"]).status_code == 404
         assert c.get(job["links"]["result"]).status_code == 404
 
@@ -349,9 +342,7 @@ def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_p
            "GRASP_PLANNER_JOB_STALE_AFTER": "3600"}
     with serve(env) as server, PlannerClient(server.url) as client:
         job = client.submit("sweep", spec)
-        end = time.monotonic() + 120
-        while (done := client.job(job.id).progress.done) < 30 and time.monotonic() < end:
-            time.sleep(0.05)
+        done = until(lambda: (d := client.job(job.id).progress.done) >= 30 and d, 120, "30 points done")
         os.kill(server.process.pid, signal.SIGKILL)
         server.process.wait(10)
     assert 0 < done < 160, f"killed at {done} of 160 points: the sweep must be mid-run"
@@ -386,8 +377,7 @@ def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path, back
             assert comparable(client.result(sweep.id)) == comparable(expected_rows(SMALL_SWEEP))
             assert len(client.result(cat.id)) == len(catalog_mod.catalog(FINGER | {"phalanges": 4}, 4))
             slow = client.submit("sweep", slow_sweep(200))
-            while client.job(slow.id).progress.done == 0:
-                time.sleep(0.05)
+            until(lambda: client.job(slow.id).progress.done > 0, 60, "the first point")
             t0 = time.monotonic()
             client.cancel(slow.id)
             with pytest.raises(JobFailed) as stopped:
@@ -398,12 +388,10 @@ def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path, back
             # the cluster goes away mid-sweep: the job is given back to the queue (not failed), its
             # saved parts kept, and finishes once a scheduler is back at the address
             lost = client.submit("sweep", slow_sweep(100))
-            while client.job(lost.id).progress.done < 10:
-                time.sleep(0.05)
+            until(lambda: client.job(lost.id).progress.done >= 10, 120, "10 points done")
             cluster.close()
-            end = time.monotonic() + 90
-            while (job := client.job(lost.id)).status == "running" and time.monotonic() < end:
-                time.sleep(0.2)
+            job = until(lambda: (j := client.job(lost.id)).status != "running" and j, 90, "the job given back",
+                        step=0.2)
             assert job.status == "queued" and 10 <= job.progress.done < 100 and job.error is None, job.error
             cluster.start()
             done = client.wait(lost.id, timeout=240)
@@ -427,9 +415,7 @@ def test_a_graceful_stop_queues_running_jobs_and_the_next_start_resumes_them(tmp
     spec = slow_sweep(120)
     with TestClient(create_app(settings)) as c:
         job = c.post("/v1/jobs", json={"kind": "sweep", "spec": spec}).json()
-        end = time.monotonic() + 60
-        while c.get(job["links"]["self"]).json()["progress"]["done"] < 10 and time.monotonic() < end:
-            time.sleep(0.05)
+        until(lambda: c.get(job["links"]["self"]).json()["progress"]["done"] >= 10, 60, "10 points done", step=0.05)
     ((status, owner, done),) = Backend.sql(Backend.store_url(settings), "SELECT status, owner, done FROM jobs "
                                            "WHERE id = :id", id=job["id"])
     assert status == "queued" and owner is None and 0 < done < 120  # given back at once, its parts kept
@@ -445,17 +431,15 @@ def test_a_run_that_lost_its_job_stops_and_the_next_run_finishes_it(client: Test
     stops within a heartbeat without writing, and does not stop the next run (flags are per run)."""
     spec = slow_sweep(120)
     job = client.post("/v1/jobs", json={"kind": "sweep", "spec": spec}).json()
-    end = time.monotonic() + 60
-    while client.get(job["links"]["self"]).json()["progress"]["done"] < 10 and time.monotonic() < end:
-        time.sleep(0.05)
+    until(lambda: client.get(job["links"]["self"]).json()["progress"]["done"] >= 10, 60, "10 points done", step=0.05)
     db = Backend.store_url(client.app.state.settings)
     Backend.sql(db, "UPDATE jobs SET owner = 'elsewhere', heartbeat_at = :t WHERE id = :id",  # as a takeover does it
                 t=time.time(), id=job["id"])
-    time.sleep(3)  # this process notices at its next heartbeat and stops the run
     ((done_then,),) = Backend.sql(db, "SELECT done FROM jobs WHERE id = :id", id=job["id"])
-    time.sleep(1.5)
+    runs = client.app.state.jobs._runs  # this process notices at its next heartbeat and stops the run
+    until(lambda: job["id"] not in runs, 30, "the old run stopping")
     ((done_later, owner),) = Backend.sql(db, "SELECT done, owner FROM jobs WHERE id = :id", id=job["id"])
-    assert done_later == done_then and owner == "elsewhere"  # nothing written by the old run
+    assert done_later == done_then and owner == "elsewhere"  # nothing written by the old run after the takeover
     Backend.sql(db, "UPDATE jobs SET status = 'queued', owner = NULL WHERE id = :id", id=job["id"])  # it gives up
     final = wait(client, job["id"])
     assert final["status"] == "done" and final["runs"] == 2
@@ -564,9 +548,7 @@ def test_two_service_processes_on_one_store_and_cluster_survive_kill_9_of_either
                 servers[ready["instance"]] = server
             with PlannerClient(a.url) as client:
                 job = client.submit("sweep", spec)
-                end = time.monotonic() + 120
-                while (done := client.job(job.id).progress.done) < 20 and time.monotonic() < end:
-                    time.sleep(0.05)
+                done = until(lambda: (d := client.job(job.id).progress.done) >= 20 and d, 120, "20 points done")
             ((owner,),) = Backend.sql(url, "SELECT owner FROM jobs WHERE id = :id", id=job.id)
             running = servers[owner.rsplit(":", 1)[0]]
             survivor = b if running is a else a
