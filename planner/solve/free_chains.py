@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..geometry import meet_eps, new_segment_meets
+from ..geometry.disc import penetration_intervals
 from ..geometry.kinematics import direction_table, orientation_period, phalanx_lengths
 from ..geometry.plane import _dot, point_segment_distance
 from ..model.schema import Finger
@@ -337,21 +338,59 @@ def _box_intervals(region: Region, c0: np.ndarray, d) -> tuple[np.ndarray, np.nd
     return a, b
 
 
-def _contact_pieces(region: Region, ch: Chains, ids: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
-    """The reference points at which segment ``ids[m]`` can be a contact (either side), a
-    segment of its contact line clipped by the feet rule and the box, cut in pieces no longer
-    than ``h``: (the pieces' midpoints, the index ``m`` of each)."""
-    t, _n, L = _frames(ch.p[ids], ch.q[ids])
+def _contact_spans(region: Region, ch: Chains) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+    """Per side, every segment's contact line ``c0 + t d`` (``d`` the segment's direction) and
+    the range ``[t0, t1]`` of it where the segment can be a contact: the feet rule, then the
+    ends moved out of the open intervals where one of the chain's own earlier segments comes
+    nearer than the penetration radius (:meth:`Chains.clear` rejects those poses; the
+    intervals a hair narrower than its rule, so that the spans are a superset of what it
+    accepts). Memoised on the chain: the region's box does not enter."""
+    if getattr(ch, "_spans", None) is not None:
+        return ch._spans
+    t, _n, L = _frames(ch.p, ch.q)
     n = 1j * t
     lines = ch.contact_lines(region)
     tol = region.tol
-    mids, owners = [], []
+    anc = ch.ancestor_table()[:, 1:]  # the chain's earlier segments (-1: none)
+    has = anc >= 0
+    safe = np.where(has, anc, 0)
+    band = tol + region.margin + 1e-12 * (1.0 + float(region.section.size))
+    rho_r = float(region.section.inner_radius)
+    out = {}
     for sg in (1, -1):
-        rhs, lo, hi = (x[ids] for x in lines[sg])
+        rhs, lo, hi = lines[sg]
         nu = sg * n
-        c0 = ch.p[ids] + (rhs - _dot(nu, ch.p[ids])) * nu
+        c0 = ch.p + (rhs - _dot(nu, ch.p)) * nu
+        t0, t1 = -tol - hi, L + tol - lo
+        for start in range(0, len(ch), CHUNK) if anc.shape[1] and rho_r > band else ():
+            sl = slice(start, start + CHUNK)
+            k_lo, k_hi, cut = penetration_intervals(c0[sl, None], t[sl, None], ch.p[safe[sl]], ch.q[safe[sl]],
+                                                    rho_r, band)
+            cut &= has[sl]
+            a, b = t0[sl], t1[sl]
+            for _ in range(anc.shape[1]):  # an end inside an interval moves to its edge, until none is
+                in_lo = cut & (k_lo < a[:, None]) & (a[:, None] < k_hi)
+                in_hi = cut & (k_lo < b[:, None]) & (b[:, None] < k_hi)
+                if not in_lo.any() and not in_hi.any():
+                    break
+                a = np.maximum(a, np.where(in_lo, k_hi, -np.inf).max(axis=1))
+                b = np.minimum(b, np.where(in_hi, k_lo, np.inf).min(axis=1))
+            t0[sl], t1[sl] = a, b
+        out[sg] = (c0, t, t0, t1)
+    ch._spans = out
+    return out
+
+
+def _contact_pieces(region: Region, ch: Chains, ids: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """The reference points at which segment ``ids[m]`` can be a contact (either side): its
+    :func:`_contact_spans` clipped by the region's box, cut in pieces no longer than ``h``:
+    (the pieces' midpoints, the index ``m`` of each)."""
+    mids, owners = [], []
+    spans = _contact_spans(region, ch)
+    for sg in (1, -1):
+        c0, t, t0, t1 = (x[ids] for x in spans[sg])
         b_lo, b_hi = _box_intervals(region, c0, t)
-        t0, t1 = np.maximum(-tol - hi, b_lo), np.minimum(L + tol - lo, b_hi)
+        t0, t1 = np.maximum(t0, b_lo), np.minimum(t1, b_hi)
         live = np.flatnonzero(t0 <= t1)
         if not len(live):
             continue

@@ -73,6 +73,10 @@ from .free_chains import (
     finger_chains,
 )
 
+#: the first ring of two fingers' pair poses (nearest first) spans this fraction of the
+#: region's width about the given pose; each next ring is twice as wide
+RING_SPLIT = 16
+
 
 @dataclass
 class _Pose:
@@ -308,13 +312,16 @@ class _Search:
         s_neg = self.region.section.support(np.array([-n]), np.array([1j * n]), self.region.tol)[0]
         return float(-s_neg[0] - s_pos[0])
 
-    def pair_poses(self, target: complex, stop: Any) -> list[_Pose]:
-        """Every point pose (two non-parallel tangent lines) in the region at which neither
-        contact's own chain penetrates."""
+    def pair_poses(self, target: complex, stop: Any, box: Region | None = None, within: bool = True,
+                   across: bool = True) -> list[_Pose]:
+        """Every point pose (two non-parallel tangent lines) in the region (two fingers': in
+        ``box``, a part of it) at which neither contact's own chain penetrates: of two segments
+        of one finger (``within``), of two fingers (``across``)."""
         found: list[np.ndarray] = []
         rho = self.region.penetration
+        box = box or self.region
         # within one finger: each near segment with each near ancestor
-        for ch in self.chains:
+        for ch in self.chains if within else ():
             if stop.expired():
                 self.complete = False
                 break
@@ -339,7 +346,7 @@ class _Search:
                 b, a = bb, ch.parent[aa]
         # across fingers: the near segments of one with those of another whose contact lines
         # may meet in the box (_cross_pairs)
-        for x in range(len(self.chains)):
+        for x in range(len(self.chains) if across else 0):
             for y in range(x + 1, len(self.chains)):
                 if stop.expired():
                     self.complete = False
@@ -348,13 +355,13 @@ class _Search:
                 ia, ib = np.flatnonzero(A.near), np.flatnonzero(B.near)
                 if not len(ia) or not len(ib):
                     continue
-                pairs = _cross_pairs(self.region, A, ia, B, ib)
+                pairs = _cross_pairs(box, A, ia, B, ib)
                 for s in range(0, len(pairs), PAIR_CHUNK):
                     if stop.expired():
                         self.complete = False
                         break
                     aa, bb = ia[pairs[s:s + PAIR_CHUNK, 0]], ib[pairs[s:s + PAIR_CHUNK, 1]]
-                    c, i, _code = _pair_points(self.region, A, aa, B, bb)
+                    c, i, _code = _pair_points(box, A, aa, B, bb)
                     keep = A.clear(aa[i], c, rho)
                     keep[keep] = B.clear(bb[i][keep], c[keep], rho)
                     found.append(c[keep])
@@ -422,50 +429,80 @@ def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> Backend
         ch.near = _seg_box_distance(region, ch.p, ch.q) <= region.reach
         chains.append(ch)
     search = _Search(problem, region, chains)
-    poses = search.pair_poses(target, stop) + search.family_poses(target, problem.has_load, stop)
-    complete = all(ch.complete for ch in chains) and search.complete
-    poses = _dedupe(poses, region.tol)
-    stats: dict[str, Any] = {"prefixes": sum(len(c) for c in chains), "candidate_poses": len(poses),
-                             "candidates": dict(Counter(p.how for p in poses)),
-                             "enumeration_time": time.monotonic() - t0}
     objective = options.objective
+    # nearest first: two fingers' pairs (the many) in rings about the given pose, each ring
+    # decided before the next is solved; the other objectives need every candidate at once
+    rings = objective in (Objective.NEAREST, Objective.FEASIBLE) and len(chains) > 1
+    poses = search.pair_poses(target, stop, across=not rings) + search.family_poses(target, problem.has_load, stop)
+    stats: dict[str, Any] = {"prefixes": sum(len(c) for c in chains), "rings": 0,
+                             "enumeration_time": time.monotonic() - t0}
     sub_objective = Objective.FEASIBLE if objective == Objective.NEAREST else objective
     found: list[Candidate] = []
     undecided = 0
     decided = 0
     families_rejected = 0
-    stopped_by = "" if complete else ("time_limit" if stop.expired() else "budget")
-    for pose in poses:
-        if stop.expired() or (budget is not None and work + POSE_WORK > budget):
-            undecided += 1
-            complete = False
+    stopped_by = ""
+    seen: list[_Pose] = []
+    span = max(region.hi.real - region.lo.real, region.hi.imag - region.lo.imag)
+    reach = span / RING_SPLIT if rings else math.inf
+    decided_within = -1.0
+    while True:
+        if rings:
+            ring = replace(region, lo=complex(max(region.lo.real, target.real - reach),
+                                              max(region.lo.imag, target.imag - reach)),
+                           hi=complex(min(region.hi.real, target.real + reach),
+                                      min(region.hi.imag, target.imag + reach)))
+            whole = ring.lo == region.lo and ring.hi == region.hi
+            stats["rings"] += 1
+            batch = poses + search.pair_poses(target, stop, ring, within=False)
+            batch = [p for p in _dedupe(batch, region.tol) if p.distance <= reach or whole]
+        else:
+            whole = True
+            batch = _dedupe(poses, region.tol)
+        # what an earlier ring decided (every candidate within its reach) is not decided again
+        batch = [p for p in batch if p.distance > decided_within]
+        complete = all(ch.complete for ch in chains) and search.complete
+        if not complete:
             stopped_by = "time_limit" if stop.expired() else "budget"
-            break
-        work += POSE_WORK
-        placed = moved(obj, pose.center)
-        sub = problem.at(placed)
-        sub_opts = replace(options, objective=sub_objective, max_solutions=1 if objective == Objective.NEAREST
-                           else options.max_solutions, verifier=Verifier(sub))
-        out = backend.solve(sub, sub_opts)
-        decided += 1
-        dist = pose_distance(obj, sub.object)
-        if out.candidates:
-            found += [replace(c, pose=placed, pose_distance=dist,
-                              pose_interval=_interval_objects(problem, region, c, pose)) for c in out.candidates]
-            if objective in (Objective.NEAREST, Objective.FEASIBLE) and len(found) >= options.max_solutions:
+        for pose in batch:
+            if stop.expired() or (budget is not None and work + POSE_WORK > budget):
+                undecided += 1
+                complete = False
+                stopped_by = "time_limit" if stop.expired() else "budget"
                 break
-        elif out.status != Status.INFEASIBLE:
-            undecided += 1
-        elif pose.direction is not None:
-            # a family's nearest free point holds no grasp: one that needs other contacts (a
-            # load, moments at flush edges) may hold farther along it, so this is no proof
-            undecided += 1
-            families_rejected += 1
+            work += POSE_WORK
+            seen.append(pose)
+            placed = moved(obj, pose.center)
+            sub = problem.at(placed)
+            sub_opts = replace(options, objective=sub_objective, max_solutions=1 if objective == Objective.NEAREST
+                               else options.max_solutions, verifier=Verifier(sub))
+            out = backend.solve(sub, sub_opts)
+            decided += 1
+            dist = pose_distance(obj, sub.object)
+            if out.candidates:
+                found += [replace(c, pose=placed, pose_distance=dist,
+                                  pose_interval=_interval_objects(problem, region, c, pose)) for c in out.candidates]
+                if objective in (Objective.NEAREST, Objective.FEASIBLE) and len(found) >= options.max_solutions:
+                    break
+            elif out.status != Status.INFEASIBLE:
+                undecided += 1
+            elif pose.direction is not None:
+                # a family's nearest free point holds no grasp: one that needs other contacts (a
+                # load, moments at flush edges) may hold farther along it, so this is no proof
+                undecided += 1
+                families_rejected += 1
+        done = (objective in (Objective.NEAREST, Objective.FEASIBLE) and len(found) >= options.max_solutions)
+        if whole or done or stopped_by:
+            break
+        decided_within = reach
+        reach *= 2.0
+    stats["candidate_poses"] = len(seen) if rings else len(_dedupe(poses, region.tol))
+    stats["candidates"] = dict(Counter(p.how for p in (seen if rings else poses)))
     if undecided and not stopped_by:
         stopped_by = "family" if families_rejected == undecided else "time_limit"
     stats.update({"poses_decided": decided, "poses_undecided": undecided, "families_rejected": families_rejected,
                   "work": work, "stopped_by": stopped_by, "wall_time": time.monotonic() - t0})
-    message = (f"{len(poses)} candidate pose(s) in the region, {decided} decided"
+    message = (f"{stats['candidate_poses']} candidate pose(s) in the region, {decided} decided"
                + ("" if complete and not undecided else "; the search was cut short: not a proof"))
     if found:
         proven = complete and not undecided
