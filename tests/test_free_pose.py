@@ -747,3 +747,20 @@ def test_continuous_fingers_take_a_free_pose_locally():
     res = plan(p)
     assert res.status == "feasible" and res.grasps
     _check_grasps(p, res)
+
+
+@pytest.mark.parametrize("name", ["triangle_flush", "cylinder_five_fingers", "prism_three_planes"])
+def test_rings_about_the_given_pose_find_what_the_whole_region_finds(name, monkeypatch):
+    """Several fingers' pair poses are solved in rings about the given pose, nearest first; the
+    answer equals the one over the whole region at once (one ring)."""
+    import planner.solve.free_pose as fp
+
+    p = _moved_off(problems.load(name), 0.004, -0.003, 0.02)
+    rings = plan(p)
+    monkeypatch.setattr(fp, "RING_SPLIT", 1)
+    whole = plan(p)
+    assert rings.status == whole.status == "optimal"
+    assert rings.stats["rings"] >= 2 and whole.stats["rings"] == 1
+    assert rings.grasps[0].candidate.pose_distance == pytest.approx(whole.grasps[0].candidate.pose_distance,
+                                                                      abs=10 * TOL)
+    _check_grasps(p, rings)
