@@ -7,6 +7,7 @@ section's support and depth)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -407,12 +408,13 @@ def _contact_pieces(region: Region, ch: Chains, ids: np.ndarray, h: float) -> tu
     return np.concatenate(mids), np.concatenate(owners)
 
 
-def _cross_pairs(region: Region, A: Chains, ia: np.ndarray, B: Chains, ib: np.ndarray) -> np.ndarray:
+def _cross_pairs(region: Region, A: Chains, ia: np.ndarray, B: Chains, ib: np.ndarray) -> Iterator[np.ndarray]:
     """The pairs ``(m, j)`` of segments ``A[ia[m]]``, ``B[ib[j]]`` whose contact lines' pieces
     (:func:`_contact_pieces`) lie in the same or neighbouring cells of a grid over the box: a
     superset of the pairs that :func:`_pair_points` can accept (its point lies on both clipped
     lines; two pieces no longer than ``h`` that share a point have midpoints within ``h`` of
-    each other, and a cell is wider than that), as rows of an ``(n, 2)`` array, each pair once."""
+    each other, and a cell is wider than that), as rows of ``(n, 2)`` arrays, one per chunk of
+    A's pieces (a pair may come again in another chunk)."""
     span = max(region.hi.real - region.lo.real, region.hi.imag - region.lo.imag, region.tol)
     cells = int(min(512, max(1, math.sqrt(len(ia) + len(ib)))))
     h = span / cells
@@ -420,7 +422,7 @@ def _cross_pairs(region: Region, A: Chains, ia: np.ndarray, B: Chains, ib: np.nd
     ma, oa = _contact_pieces(region, A, ia, h)
     mb, ob = _contact_pieces(region, B, ib, h)
     if not len(ma) or not len(mb):
-        return np.zeros((0, 2), dtype=np.int64)
+        return
     width = int(math.ceil(span / size)) + 4
 
     def key(m: np.ndarray, dx: int = 0, dy: int = 0) -> np.ndarray:
@@ -430,22 +432,23 @@ def _cross_pairs(region: Region, A: Chains, ia: np.ndarray, B: Chains, ib: np.nd
 
     order = np.argsort(key(mb), kind="stable")
     kb, ob = key(mb)[order], ob[order]
-    out = []
-    for dx in (-1, 0, 1):
-        for dy in (-1, 0, 1):
-            ka = key(ma, dx, dy)
-            lo = np.searchsorted(kb, ka, side="left")
-            cnt = np.searchsorted(kb, ka, side="right") - lo
-            if not cnt.any():
-                continue
-            rows = np.repeat(np.arange(len(ka)), cnt)
-            first = np.repeat(np.cumsum(cnt) - cnt, cnt)
-            cols = np.repeat(lo, cnt) + np.arange(len(rows)) - first
-            out.append(oa[rows] * len(ib) + ob[cols])
-    if not out:
-        return np.zeros((0, 2), dtype=np.int64)
-    code = np.unique(np.concatenate(out))
-    return np.stack([code // len(ib), code % len(ib)], axis=1)
+    for start in range(0, len(ma), CHUNK):  # A's pieces a chunk at a time: the caller looks at the deadline
+        mc, oc = ma[start:start + CHUNK], oa[start:start + CHUNK]
+        out = []
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                ka = key(mc, dx, dy)
+                lo = np.searchsorted(kb, ka, side="left")
+                cnt = np.searchsorted(kb, ka, side="right") - lo
+                if not cnt.any():
+                    continue
+                rows = np.repeat(np.arange(len(ka)), cnt)
+                first = np.repeat(np.cumsum(cnt) - cnt, cnt)
+                cols = np.repeat(lo, cnt) + np.arange(len(rows)) - first
+                out.append(oc[rows] * len(ib) + ob[cols])
+        if out:
+            code = np.unique(np.concatenate(out))
+            yield np.stack([code // len(ib), code % len(ib)], axis=1)
 
 
 def _box_interval(region: Region, c0: complex, d: complex) -> tuple[float, float]:

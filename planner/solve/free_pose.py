@@ -355,12 +355,11 @@ class _Search:
                 ia, ib = np.flatnonzero(A.near), np.flatnonzero(B.near)
                 if not len(ia) or not len(ib):
                     continue
-                pairs = _cross_pairs(box, A, ia, B, ib)
-                for s in range(0, len(pairs), PAIR_CHUNK):
+                for pairs in _cross_pairs(box, A, ia, B, ib):
                     if stop.expired():
                         self.complete = False
                         break
-                    aa, bb = ia[pairs[s:s + PAIR_CHUNK, 0]], ib[pairs[s:s + PAIR_CHUNK, 1]]
+                    aa, bb = ia[pairs[:, 0]], ib[pairs[:, 1]]
                     c, i, _code = _pair_points(box, A, aa, B, bb)
                     keep = A.clear(aa[i], c, rho)
                     keep[keep] = B.clear(bb[i][keep], c[keep], rho)
