@@ -187,10 +187,11 @@ class PoolLoad(_Response):
 
 
 class Health(PoolLoad):
-    """The solver pool's load (``/v1/plan``) and, under ``analysis``, the analysis pool's (verify,
-    render, kinematics, theory)."""
+    """The solver pool's load (``/v1/plan``'s heavy lane), under ``light`` the light lane's
+    (docs/lanes.md) and under ``analysis`` the analysis pool's (verify, render, kinematics, theory)."""
 
     status: Literal["ok"]
+    light: PoolLoad
     analysis: PoolLoad
     jobs: Literal["local", "dask"] = Field(description="where jobs' tasks run: this server's job workers, or the "
                                                        "Dask cluster of GRASP_PLANNER_DASK_SCHEDULER")

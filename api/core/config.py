@@ -47,6 +47,16 @@ class Settings(BaseSettings):
     workers: int = Field(default=2, ge=1, le=64, description="solver worker processes (per uvicorn process: "
                                                               "`serve --workers N` multiplies it)")
     queue: int = Field(default=4, ge=0, le=1024, description="requests that may wait for a worker; the next gets 503")
+    light_workers: int = Field(default=1, ge=1, le=64, description="processes of the light lane: plans whose "
+                               "estimated cost is at most `LIGHT_MAX_COST` (docs/lanes.md); `WORKERS` is the heavy lane")
+    light_max_cost: int = Field(default=200, ge=0, le=10**9,
+                                description="a plan's estimated cost (phalanges x a factor per option, docs/lanes.md) "
+                                            "up to which it takes the light lane")
+    light_time_cap: float = Field(default=2.0, ge=0.1, le=MAX_TIME_LIMIT_S,
+                                  description="seconds a plan may spend in the light lane (waiting included); then "
+                                              "it is restarted in the heavy lane, within its own time limit")
+    heavy_queue: int = Field(default=2, ge=0, le=1024, description="plans that may wait for a heavy lane worker; "
+                             "the next gets 503 + Retry-After")
     max_time_limit: float = Field(default=60.0, ge=0.1, le=MAX_TIME_LIMIT_S,
                                   description="seconds; a request's `time_limit` is capped to it (waiting counts)")
     max_body: int = Field(default=256 * 1024, ge=1024, le=64 * 1024 * 1024,
@@ -64,10 +74,14 @@ class Settings(BaseSettings):
     request_timeout: float = Field(default=30.0, ge=1.0, le=3600.0,
                                    description="seconds a client has to send a whole request, headers and body; "
                                                "then the connection is closed")
+    header_timeout: float = Field(default=5.0, ge=0.5, le=3600.0,
+                                  description="seconds a connection has to send a whole request head (request line "
+                                              "and headers) once it opened or sent a first byte; then it is closed")
     keep_alive: float = Field(default=5.0, ge=0.5, le=600.0,
                               description="seconds an idle keep-alive connection is kept open")
     max_connections: int = Field(default=512, ge=8, le=100_000,
-                                 description="open connections and requests at most per process; beyond, 503")
+                                 description="requests being answered at once per process (an idle or "
+                                             "half-sent connection does not count); beyond, a JSON 503 + Retry-After")
     data_dir: str = Field(default=DEFAULT_DATA_DIR, min_length=1,
                           description="directory of the job database (`jobs.sqlite3`) and cancellation flags")
     database_url: str | None = Field(default=None, description="SQLAlchemy URL of the job store, e.g. "

@@ -43,6 +43,9 @@ THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "
 START_TIMEOUT_S = 120.0
 #: CPU priority offset of the workers: a busy machine still answers /health at once
 WORKER_NICE = 10
+#: ... of the heavy lane's plan workers (api.web.deps.Lanes): the light lane's run at WORKER_NICE and
+#: get the CPU first (a light plan during two heavy ones: 33 s before the lanes, bench/lanes.py)
+HEAVY_WORKER_NICE = 14
 #: ... of the analysis workers (verify, render, kinematics, theory): a heavy check leaves the CPU
 #: to plans first
 ANALYSIS_WORKER_NICE = 12

@@ -21,7 +21,8 @@ resource in :mod:`api.web.routers`:
 ``GET /``                      the viewer page (``api/web/static``; never needs the token, its calls do)
 ============================== ===================================================================
 
-Plans compute in a bounded pool of worker processes (:mod:`api.core.pool`); verify, render,
+Plans compute in two bounded pools of worker processes (:mod:`api.core.pool`), a light and a heavy
+lane chosen by the plan's estimated cost (docs/lanes.md); verify, render,
 kinematics and the theory endpoints in a second, smaller pool with a short time limit
 (``GRASP_PLANNER_ANALYSIS_*``: a heavy check never holds up ``/v1/plan``); jobs run in a pool
 of their own (or on a Dask cluster) and are stored in a database (:mod:`api.work.jobs`,
@@ -50,10 +51,10 @@ from ..contract.errors import ErrorResponse
 from ..contract.limits import KILL_GRACE_S
 from ..core.config import Settings
 from ..core.logging import RequestLog, configure
-from ..core.pool import ANALYSIS_WORKER_NICE, WorkerPool
+from ..core.pool import ANALYSIS_WORKER_NICE, HEAVY_WORKER_NICE, WorkerPool
 from ..work import tasks
 from ..work.jobs import JobService
-from .deps import Compute
+from .deps import Compute, Lanes
 from .guard import Guard, SecurityHeaders, TrustedHosts
 from .metrics import CONTENT_TYPE as METRICS_TYPE
 from .metrics import Metrics
@@ -97,6 +98,7 @@ async def _metrics(request: Request) -> Response:
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
     await app.state.pool.start()
+    await app.state.light_pool.start()
     await app.state.analysis_pool.start()
     await app.state.jobs.start()
     # the modules loaded so far live as long as the process: keep them out of the garbage
@@ -104,6 +106,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     gc.collect()
     gc.freeze()
     log.info("ready", extra={"fields": {"event": "startup", "workers": settings.workers, "queue": settings.queue,
+                                        "light_workers": settings.light_workers, "heavy_queue": settings.heavy_queue,
                                         "analysis_workers": settings.analysis_workers,
                                         "job_workers": settings.job_workers, "max_time_limit": settings.max_time_limit,
                                         "max_body": settings.max_body, "hosts": settings.hosts,
@@ -117,6 +120,7 @@ async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     finally:
         await app.state.jobs.close()
         await app.state.analysis_pool.close()
+        await app.state.light_pool.close()
         await app.state.pool.close()
 
 
@@ -132,13 +136,17 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
     )
     _offline_docs(app)
-    pool = WorkerPool(settings.workers, settings.queue, warmup=tasks.warmup)
+    pool = WorkerPool(settings.workers, settings.heavy_queue, warmup=tasks.warmup, nice=HEAVY_WORKER_NICE)
+    light = WorkerPool(settings.light_workers, settings.queue, warmup=tasks.warmup, name="light-worker")
     analysis = WorkerPool(settings.analysis_workers, settings.queue, warmup=tasks.warmup, nice=ANALYSIS_WORKER_NICE,
                           name="analysis-worker")
     app.state.settings = settings
     app.state.pool = pool
+    app.state.light_pool = light
     app.state.analysis_pool = analysis
-    app.state.compute = Compute(pool, settings.max_time_limit + KILL_GRACE_S, "GRASP_PLANNER_MAX_TIME_LIMIT")
+    app.state.lanes = Lanes(Compute(light, settings.max_time_limit + KILL_GRACE_S, "GRASP_PLANNER_MAX_TIME_LIMIT"),
+                            Compute(pool, settings.max_time_limit + KILL_GRACE_S, "GRASP_PLANNER_MAX_TIME_LIMIT"),
+                            settings.light_max_cost, settings.light_time_cap)
     app.state.analysis = Compute(analysis, settings.analysis_time_limit, "GRASP_PLANNER_ANALYSIS_TIME_LIMIT")
     app.state.jobs = JobService(settings)
     errors.install(app)
@@ -147,7 +155,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(Guard, principals=principals, max_body=settings.max_body)
     app.add_middleware(TrustedHosts, hosts=settings.hosts)
     app.add_middleware(SecurityHeaders)
-    app.state.metrics = Metrics(lambda: {"solver": pool, "analysis": analysis, "jobs": app.state.jobs.pool},
+    app.state.metrics = Metrics(lambda: {"solver": pool, "light": light, "analysis": analysis, "jobs": app.state.jobs.pool},
                                 app.state.jobs.store.counts)
     app.add_middleware(RequestLog, observe=app.state.metrics.observe)
 

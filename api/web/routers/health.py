@@ -15,7 +15,8 @@ router = APIRouter(tags=["health"])
 @router.get("/health", operation_id="health", response_model=Health, summary="Liveness (no token needed; HEAD too)")
 async def get_health(request: Request) -> Health:
     state = request.app.state
-    return Health(status="ok", **_load(state.pool).model_dump(), analysis=_load(state.analysis_pool),
+    return Health(status="ok", **_load(state.pool).model_dump(), light=_load(state.light_pool),
+                  analysis=_load(state.analysis_pool),
                   jobs="dask" if state.settings.dask_scheduler else "local")
 
 
