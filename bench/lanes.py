@@ -7,7 +7,7 @@ Starts the real service (:func:`api.testing.serve`, default settings) and prints
 scenario (what, load, time, result):
 
 * ``POST /v1/plan`` of the bundled primary problem alone, then while two ``max_quality`` plans
-  of a 10-finger K = 40 soft-contact ring (:func:`planner.instances.soft_ring_hand`) run, and
+  of a 10-finger K = 40 soft-contact ring (:func:`planner.instances.heavy_plan`) run, and
   the same with a continuous light plan (``fibonacci_primary`` with a continuous finger);
 * a third heavy plan meanwhile (the heavy lane's queue: 503 + Retry-After once it is full);
 * ``GET /health`` while ``--idle`` sockets are open that never send a byte (median and worst),
@@ -27,7 +27,7 @@ import httpx
 
 import problems
 from api.testing import serve
-from planner.instances import soft_ring_hand
+from planner.instances import heavy_plan
 
 ROW = "| {:<52} | {:>15} | {:>10} | {:<28} |"
 
@@ -35,13 +35,6 @@ ROW = "| {:<52} | {:>15} | {:>10} | {:<28} |"
 def _row(what: str, load: str, seconds: float, result: str) -> None:
     print(ROW.format(what, load, f"{seconds * 1e3:.1f} ms" if seconds < 1 else f"{seconds:.2f} s", result),
           flush=True)
-
-
-def heavy_plan(time_limit: float) -> dict[str, Any]:
-    """The issue's heavy request: a max_quality plan of 10 soft-contact fingers of K = 40."""
-    body = soft_ring_hand(10, 40, time_limit=time_limit)
-    body["options"]["objective"] = "max_quality"
-    return body
 
 
 def continuous_plan() -> dict[str, Any]:
@@ -93,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
             took, result = _timed(client, plan, body)
             _row(f"POST /v1/plan, {name}, during heavy plans", load, took, result)
         took, result = _timed(client, plan, {**heavy, "options": {**heavy["options"], "time_limit": 1.0}})
-        _row("POST /v1/plan, a third heavy plan (1 s limit)", load, took, result)
+        _row("POST /v1/plan, a third heavy plan (1 s limit, queued)", load, took, result)
         for t in threads:
             t.join()
 

@@ -545,6 +545,14 @@ def prism_hand(k: int, seed: int = 0, tolerance: float | None = None, time_limit
     return {**data, "name": f"prism5x3-K{k}-s{seed}", "object": obj}
 
 
+def heavy_plan(time_limit: float = 40.0, near_miss: bool = True) -> dict:
+    """A heavy ``/v1/plan`` body (issue 30's probe): a ``max_quality`` plan of the 10-finger
+    K = 40 soft-contact ring (:func:`soft_ring_hand`), which runs to its time limit here."""
+    body = soft_ring_hand(10, 40, time_limit=time_limit)
+    body["options"].update(objective="max_quality", near_miss=near_miss)
+    return body
+
+
 def heavy_check(grasps: int = 50) -> dict:
     """A ``/v1/verify`` (or render) body at the schema's limits: 10 fingers of K = 40 around an
     ellipse, ``grasps`` grasps of alternating controls: the most a verify or render request can
