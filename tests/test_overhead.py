@@ -144,7 +144,8 @@ def pid_alive(pid: int) -> bool:
 
 def test_overrun_answers_timeout_and_the_worker_is_killed_and_replaced(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(api.work.tasks, "plan_task", sleepy_plan)
-    with TestClient(create_app(Settings(workers=1, queue=0, max_time_limit=5))) as c:
+    # every plan in the heavy lane (a cost of 0 at most is light): its one worker busy, no queue
+    with TestClient(create_app(Settings(workers=1, heavy_queue=0, light_max_cost=0, max_time_limit=5))) as c:
         before = worker_pid(c)
         data = problems.load(PRIMARY)
         data["options"]["time_limit"] = 0.3
@@ -164,7 +165,8 @@ def test_overrun_answers_timeout_and_the_worker_is_killed_and_replaced(monkeypat
 
 def test_a_full_pool_answers_503_with_retry_after(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(api.work.tasks, "plan_task", sleepy_plan)
-    with TestClient(create_app(Settings(workers=1, queue=0, max_time_limit=5))) as c:
+    # every plan in the heavy lane (a cost of 0 at most is light): its one worker busy, no queue
+    with TestClient(create_app(Settings(workers=1, heavy_queue=0, light_max_cost=0, max_time_limit=5))) as c:
         data = problems.load(PRIMARY)
         data["options"]["time_limit"] = 1.0
         with ThreadPoolExecutor(1) as ex:
