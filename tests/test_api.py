@@ -74,6 +74,7 @@ def detail(response: httpx.Response) -> str:
 
 def test_health_version_docs(client: TestClient) -> None:
     assert client.get("/health").json() == {"status": "ok", "workers": 2, "idle": 2, "busy": 0, "waiting": 0,
+                                         "light": {"workers": 1, "idle": 1, "busy": 0, "waiting": 0},
                                          "analysis": {"workers": 1, "idle": 1, "busy": 0, "waiting": 0},
                                          "jobs": "local"}
     version = client.get("/version").json()
@@ -495,7 +496,8 @@ def test_concurrent_plans_and_health_latency() -> None:
 def test_over_capacity_gets_503() -> None:
     data = big_problem()
     data["options"]["time_limit"] = 2
-    with serve({"GRASP_PLANNER_WORKERS": "1", "GRASP_PLANNER_QUEUE": "0"}) as server:
+    # no room in either lane: one plan computes, the others are refused
+    with serve({"GRASP_PLANNER_WORKERS": "1", "GRASP_PLANNER_QUEUE": "0", "GRASP_PLANNER_HEAVY_QUEUE": "0"}) as server:
         def one(_i: int) -> httpx.Response:
             return httpx.post(f"{server.url}/v1/plan", json=data, timeout=30)
 
