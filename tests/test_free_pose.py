@@ -131,26 +131,7 @@ def test_one_finger_proof_over_a_region_with_no_graspable_centre():
 def _pair_poses(finger: Finger, radius: float, lo: complex, hi: complex) -> set[tuple[float, float]]:
     """Every centre tangent at ``radius`` to two extended phalanges (not parallel) of one of the
     4^K patterns, each side, its feet on both segments, in the box (rounded to 1e-9)."""
-    K = finger.phalanges
-    out = set()
-    for bits in itertools.product((0, 1), repeat=2 * K):
-        u, v = bits[:K], bits[K:]
-        x = junctions(finger, u, v)
-        segs = [(complex(x[k]), complex(x[k + 1])) for k in range(K) if u[k]]
-        for (pa, qa), (pb, qb) in itertools.combinations(segs, 2):
-            ta, tb = (qa - pa) / abs(qa - pa), (qb - pb) / abs(qb - pb)
-            na, nb = 1j * ta, 1j * tb
-            det = na.real * nb.imag - na.imag * nb.real
-            if abs(det) < 1e-9:
-                continue
-            for sa, sb in itertools.product((1, -1), repeat=2):
-                ra = sa * radius + (pa * na.conjugate()).real
-                rb = sb * radius + (pb * nb.conjugate()).real
-                c = complex((ra * nb.imag - rb * na.imag) / det, (na.real * rb - nb.real * ra) / det)
-                fa, fb = ((c - pa) * ta.conjugate()).real, ((c - pb) * tb.conjugate()).real
-                if -TOL <= fa <= abs(qa - pa) + TOL and -TOL <= fb <= abs(qb - pb) + TOL and _in_box(c, lo, hi):
-                    out.add((round(c.real, 9), round(c.imag, 9)))
-    return out
+    return set(_shape_pair_poses(finger, {"shape": "circle", "radius": radius}, lo, hi)[0])
 
 
 @pytest.mark.parametrize("seed", range(3))
@@ -367,6 +348,8 @@ def _support_of(shape: dict):
     """``support(nu, t)`` of the shape about its reference point, from its own numbers: the least
     ``nu . x`` over the shape and the range of ``t . x`` over the points that reach it (a
     polygon's vertices within TOL of it; an ellipse's one point), and the shape's size."""
+    if shape["shape"] == "circle":  # least nu . x at -r nu, its projection on the tangent line 0
+        return (lambda nu, t: (-shape["radius"], 0.0, 0.0)), shape["radius"]
     if shape["shape"] == "polygon":
         v = [complex(x, y) for x, y in shape["vertices"]]
 
