@@ -2,15 +2,16 @@
 with the field named, in the library's ``field.path: rule`` format."""
 
 from collections.abc import Mapping, Sequence
+from http import HTTPStatus
 from typing import Any, cast
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field
 from starlette.exceptions import HTTPException
 
-from planner.model.schema import format_validation_error, shown
+from planner.model.schema import shown, validation_problems
 
 from ..core.logging import configure
 
@@ -44,20 +45,11 @@ def error_response(status: int, detail: str, errors: Sequence[FieldError] = (),
     return JSONResponse(body.model_dump(), status_code=status, headers=dict(headers or {}))
 
 
-class _Errors:
-    """Quacks like a ValidationError for :func:`planner.model.schema.format_validation_error`."""
-
-    def __init__(self, errors: Sequence[Any]) -> None:
-        self._errors = list(errors)
-
-    def errors(self) -> list[Any]:
-        return self._errors
-
-
 def field_errors(raw: Sequence[Any], prefix: tuple[str | int, ...] = ()) -> list[FieldError]:
-    """Pydantic errors in the library's ``field.path: rule`` format (``body`` dropped, ``prefix``
-    put in front: a job's ``spec`` validated on its own reports ``spec.axes.0.field``)."""
-    out = []
+    """Pydantic errors in the library's ``field.path: rule`` format
+    (:func:`planner.model.schema.validation_problems`: ``body`` dropped, ``prefix`` put in front: a
+    job's ``spec`` validated on its own reports ``spec.axes.0.field``)."""
+    located = []
     for e in raw:
         loc = tuple(e.get("loc", ()))
         if loc[:1] == ("body",) and len(loc) > 1:
@@ -66,8 +58,9 @@ def field_errors(raw: Sequence[Any], prefix: tuple[str | int, ...] = ()) -> list
             reason = (e.get("ctx") or {}).get("error", "malformed")
             e = {**e, "msg": f"invalid JSON ({reason} at position {loc[-1] if loc else '?'})"}
             loc = ("body",)
-        line = format_validation_error(cast(ValidationError, _Errors([{**e, "loc": loc}])))
-        field, _sep, message = line.partition(": ")
+        located.append({**e, "loc": loc})
+    out = []
+    for field, message in validation_problems(located):
         if prefix:
             field = ".".join(map(str, prefix)) + ("" if field == "(root)" else "." + field)
         out.append(FieldError(field=field, message=message))
@@ -88,13 +81,27 @@ async def _on_validation_error(_request: Request, exc: Exception) -> JSONRespons
     return invalid(field_errors(cast(RequestValidationError, exc).errors()))
 
 
-async def _on_http_error(_request: Request, exc: Exception) -> JSONResponse:
+async def _on_http_error(request: Request, exc: Exception) -> JSONResponse:
     exc = cast(HTTPException, exc)
     if exc.status_code == 400:  # FastAPI's "error parsing the body" (e.g. not UTF-8): bad JSON is a 422
         return invalid([FieldError(field="body", message=f"invalid JSON ({exc.detail})")])
     detail = str(exc.detail)
-    named = _named(detail)
+    named = _named(detail) or _routing_error(request, exc)
+    if named is not None and detail == HTTPStatus(exc.status_code).phrase:
+        detail = f"{named.field}: {named.message}"
     return error_response(exc.status_code, detail, [named] if named else [], headers=exc.headers)
+
+
+def _routing_error(request: Request, exc: HTTPException) -> FieldError | None:
+    """The router's own 404 (no route has that path) and 405 (the path's routes take other
+    methods), naming the path or the method."""
+    if exc.status_code == 404:
+        return FieldError(field="path", message=f"no endpoint at {shown(request.url.path, 200)} (GET /openapi.json "
+                                                "lists them)")
+    if exc.status_code == 405:
+        allowed = (exc.headers or {}).get("Allow", "")
+        return FieldError(field="method", message=f"{shown(request.method)} is not allowed here (allowed: {allowed})")
+    return None
 
 
 def _named(message: str) -> FieldError | None:

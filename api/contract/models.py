@@ -22,6 +22,7 @@ from planner.model.schema import (
     Finite,
     Force,
     GraspSpec,
+    JsonNumbers,
     Problem,
     controls_errors,
     grasp_controls_errors,
@@ -35,7 +36,7 @@ Point3 = Annotated[list[float], Field(min_length=3, max_length=3)]
 Pair = Annotated[list[int], Field(min_length=2, max_length=2)]
 
 
-class _Request(BaseModel):
+class _Request(JsonNumbers):
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 

@@ -2,10 +2,12 @@
 the bearer token (and so the caller's name), the body size and that a /v1 body is JSON; and the
 headers every response gets."""
 
+import re
 import secrets
 from collections.abc import Mapping
 from typing import Any
 
+from starlette.routing import Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from ..contract.errors import NOSNIFF_VALUE, FieldError, error_response
@@ -57,24 +59,39 @@ class TrustedHosts:
         self.suffixes = tuple(h[1:].lower() for h in hosts if h.startswith("*."))
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
-        if (self.any or scope["type"] not in ("http", "websocket") or self.allowed(_host(scope))
+        if scope["type"] not in ("http", "websocket"):
+            await self.app(scope, receive, send)
+            return
+        host = _host(scope)
+        if host is None:  # not a host name (``127.0.0.1:1@evil.com``): refused whatever is served
+            rule = "not a host name with an optional port"
+        elif (self.any or self.allowed(host)
                 or (_route_path(scope) == "/health" and scope.get("method") in ("GET", "HEAD"))):
             # liveness probes ask by address (a pod IP, a load balancer): /health says only "ok"
             await self.app(scope, receive, send)
             return
-        rule = "this server does not serve that host name (GRASP_PLANNER_ALLOWED_HOSTS)"
+        else:
+            rule = "this server does not serve that host name (GRASP_PLANNER_ALLOWED_HOSTS)"
         await error_response(400, f"Host: {rule}", [FieldError(field="Host", message=rule)])(scope, receive, send)
 
     def allowed(self, host: str) -> bool:
         return host in self.exact or (bool(self.suffixes) and host.endswith(self.suffixes))
 
 
-def _host(scope: Scope) -> str:
-    """The ``Host`` header's name, lower case, without the port (``[::1]:8000`` -> ``::1``)."""
+#: a ``Host`` header (RFC 9110 7.2: uri-host [":" port]): a name or IPv4 address, or an IPv6
+#: address in brackets; no user info, path or spaces (empty: none sent, as HTTP/1.0 may)
+_HOST = re.compile(r"(?:(?P<name>[a-z0-9_](?:[a-z0-9_.-]*[a-z0-9_])?\.?)|\[(?P<ip6>[0-9a-f:.]+)\])(?::[0-9]{0,5})?|",
+                   re.ASCII)
+
+
+def _host(scope: Scope) -> str | None:
+    """The ``Host`` header's name, lower case, without the port (``[::1]:8000`` -> ``::1``); None
+    when the header is not a host (``127.0.0.1:1@evil.com``)."""
     value = next((v for k, v in scope.get("headers") or [] if k == b"host"), b"").decode("latin-1").strip().lower()
-    if value.startswith("["):
-        return value[1:].partition("]")[0]
-    return value.rpartition(":")[0] if value.count(":") == 1 else value
+    hit = _HOST.fullmatch(value)
+    if hit is None:
+        return None
+    return hit.group("ip6") or (hit.group("name") or "").rstrip(".")
 
 
 class Guard:
@@ -102,7 +119,8 @@ class Guard:
         if self.tokens and (path.startswith("/v1") or path == "/metrics"):
             principal = self._principal(scope)
             if principal is None:
-                await error_response(401, "missing or wrong bearer token (Authorization: Bearer <token>)",
+                rule = "missing or wrong bearer token (send Authorization: Bearer <token>)"
+                await error_response(401, f"Authorization: {rule}", [FieldError(field="Authorization", message=rule)],
                                      headers={"WWW-Authenticate": "Bearer"})(scope, receive, send)
                 return
             scope.setdefault("state", {})["principal"] = principal
@@ -129,7 +147,7 @@ class Guard:
                 return
             chunks.append(chunk)
             more = message.get("more_body", False)
-        if scope.get("method") in ("POST", "PUT", "PATCH") and path.startswith("/v1"):
+        if scope.get("method") == "POST" and path.startswith("/v1") and _routed(scope):
             media = headers.get(b"content-type", b"").split(b";")[0].strip().lower()
             if media != b"application/json":
                 got = media.decode("latin-1") or "none"
@@ -168,6 +186,14 @@ class Guard:
             if secrets.compare_digest(credentials, token):
                 found = name
         return found
+
+
+def _routed(scope: Scope) -> bool:
+    """Whether a route of the app takes this path and method (else the router answers 404 or
+    405, not this guard's 415)."""
+    app = scope.get("app")
+    routes = getattr(getattr(app, "router", None), "routes", ())
+    return any(route.matches(scope)[0] == Match.FULL for route in routes)
 
 
 def _route_path(scope: Scope) -> str:

@@ -45,7 +45,7 @@ from typing import Any
 from sqlalchemy.exc import SQLAlchemyError
 
 from planner.batch import runner as batch
-from planner.model.schema import MAX_TIME_LIMIT_S
+from planner.model.schema import MAX_TIME_LIMIT_S, error_text
 
 from ..core.config import DEFAULT_NAME, Settings
 from ..core.pool import JOB_WORKER_NICE, TaskError, WorkerPool
@@ -248,7 +248,7 @@ class JobService:
         try:
             work = await asyncio.to_thread(entry.work, spec)
         except ValueError as exc:
-            raise SpecError(f"spec: {exc}") from None
+            raise SpecError(f"spec: {error_text(exc)}") from None
         job_id = secrets.token_urlsafe(16)
         try:
             job = await asyncio.to_thread(self.store.create, job_id, kind, spec, work.total, entry.unit,

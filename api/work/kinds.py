@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from planner.batch import runner as batch
 from planner.batch.sweep import PointError, SweepSpec, axis_time_limits, check_ends
-from planner.model.schema import MAX_COORDINATE, Finger, Problem, shown
+from planner.model.schema import MAX_COORDINATE, Finger, Problem, error_text, shown
 
 if TYPE_CHECKING:
     from ..core.config import Settings
@@ -122,11 +122,11 @@ def _sweep_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
     try:
         base = sweep.base()
     except ValueError as exc:
-        raise SpecError(f"spec.{exc}") from None
+        raise SpecError(f"spec.{error_text(exc)}") from None
     try:
         limits = [p.options.time_limit for p in check_ends(base, sweep.axes)]
     except PointError as exc:
-        raise SpecError(f"spec.{exc}") from None
+        raise SpecError(f"spec.{error_text(exc)}") from None
     _within_budget(sweep.size, max(limits + axis_time_limits(sweep.axes)), settings)
     return sweep.model_dump(mode="json")
 
@@ -173,7 +173,7 @@ def _design_spec(spec: dict[str, Any] | str, settings: Settings) -> dict[str, An
     try:
         ends = check(design, settings.max_catalog_k)
     except ValueError as exc:
-        raise SpecError(f"spec.{exc}") from None
+        raise SpecError(f"spec.{error_text(exc)}") from None
     limits = [p.options.time_limit for p in ends] + axis_time_limits(list(design.axes))  # type: ignore[arg-type]
     # a free target with min_epsilon > 0 plans up to MAX_FREE_CANDIDATES catalog circles
     free = sum(1 for t in design.target_list() if is_free(t))
