@@ -3,12 +3,16 @@
 Every operation gets its documented examples and bounded, derandomized generated cases, sent to
 a real uvicorn server: no answer may be a 5xx, and every answer must conform to the schema
 (status code, content type, headers, body). Plans are capped at 0.3 s by the server; jobs by
-small grid, K and queue limits.
+small grid, K and queue limits. ``schemathesis run`` (the CLI) also sends data the schema
+forbids, which must be refused (``negative_data_rejection``).
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -30,6 +34,9 @@ from api.web.app import create_app  # noqa: E402
 SCHEMA = schemathesis.openapi.from_dict(create_app(Settings()).openapi())
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_headers_conformance,
           response_schema_conformance]
+#: the CLI's checks: the above and that data the schema forbids is refused (4xx)
+CLI_CHECKS = "not_a_server_error,status_code_conformance,content_type_conformance,response_headers_conformance," \
+             "response_schema_conformance,negative_data_rejection"
 
 
 @pytest.fixture(scope="module")
@@ -46,3 +53,17 @@ def server() -> Iterator[Server]:
           suppress_health_check=list(HealthCheck))
 def test_no_server_error_and_conformance(case: schemathesis.Case, server: Server) -> None:
     case.call_and_validate(base_url=server.url, checks=CHECKS, timeout=30)
+
+
+@pytest.mark.slow
+def test_schemathesis_run_passes(server: Server) -> None:
+    """``schemathesis run`` against the real server, as a user would run it: a fixed seed, 5
+    cases per operation (examples and fuzzing; the coverage phase's thousands of cases take
+    minutes), the six checks above. About 40 s on an idle machine (3 min with the suite running beside it)."""
+    cli = Path(sys.executable).parent / "schemathesis"
+    done = subprocess.run([str(cli), "--no-color", "run", f"{server.url}/openapi.json", "--checks", CLI_CHECKS, "--seed", "1",
+                           "--max-examples", "5", "--workers", "1", "--phases", "examples,fuzzing",
+                           "--request-timeout", "30", "--generation-database", "none"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stdout[-6000:] + done.stderr[-2000:]
+    assert " passed" in done.stdout and "failed" not in done.stdout.split("SUMMARY")[-1], done.stdout[-6000:]

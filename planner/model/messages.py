@@ -1,0 +1,183 @@
+"""pydantic's errors in the service's words (``field.path: rule``, JSON's types, never Python's
+nor the schema's classes) and the base that refuses a JSON boolean where a number is expected.
+The schema (:mod:`planner.model.schema`) builds on this module and re-exports its names."""
+
+from __future__ import annotations
+
+import re
+from typing import Any, get_args
+
+from pydantic import BaseModel, ValidationError, model_validator
+
+#: a discriminated union's tags by the field that holds it (the schema registers ``object``'s
+#: shapes): a tag in an error's path is not a key the user wrote
+DISCRIMINATED: dict[str, tuple[str, ...]] = {}
+
+
+class JsonNumbers(BaseModel):
+    """A base for input models: a JSON ``true`` or ``false`` is not a number. pydantic's lax mode
+    reads it as 1 or 0 where a number is expected (``"radius": true`` was a radius of 1), which
+    the models' JSON Schema does not allow (strict mode would also refuse a JSON array where a
+    tuple is expected). In a field that takes numbers and no boolean, also inside its lists, a
+    boolean is swapped for a :class:`Boolean` that no number type accepts, so the error names the
+    field (a nested model's object is checked by that model)."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_boolean_number(cls, data: Any) -> Any:
+        if not isinstance(data, dict):
+            return data
+        out = data
+        for name, value in data.items():
+            if name in cls.model_fields and _holds_bool(value) and _numbers_only(cls, name):
+                out = {**out, name: _unbooled(value)}
+        return out
+
+
+class Boolean:
+    """A JSON boolean where a number was expected (:class:`JsonNumbers`): pydantic refuses it as
+    it would any object, and :func:`validation_problems` says what it was."""
+
+    def __init__(self, value: bool) -> None:
+        self.value = value
+
+    def __repr__(self) -> str:
+        return "true" if self.value else "false"
+
+
+def _unbooled(value: Any) -> Any:
+    if isinstance(value, bool):
+        return Boolean(value)
+    return [_unbooled(v) for v in value] if isinstance(value, list | tuple) else value
+
+
+def _holds_bool(value: Any) -> bool:
+    return isinstance(value, bool) or (isinstance(value, list | tuple) and any(_holds_bool(v) for v in value))
+
+
+_NUMBERS_ONLY: dict[tuple[type, str], bool] = {}
+
+
+def _numbers_only(cls: type[BaseModel], name: str) -> bool:
+    """Whether the field's type takes numbers (int, float) and no boolean (bool, Any, a model)."""
+    key = (cls, name)
+    if key not in _NUMBERS_ONLY:
+        seen: set[str] = set()
+
+        def walk(t: Any) -> None:
+            if t is bool or t is Any or (isinstance(t, type) and issubclass(t, BaseModel)):
+                seen.add("bool")
+            elif t in (int, float):
+                seen.add("number")
+            for arg in get_args(t):
+                if not isinstance(arg, str | int | float):  # a Literal's values
+                    walk(arg)
+
+        walk(cls.model_fields[name].annotation)
+        _NUMBERS_ONLY[key] = seen == {"number"}
+    return _NUMBERS_ONLY[key]
+
+
+def _user_path(loc: tuple, kind: str = "") -> list:
+    """The error's path as the user wrote it: without pydantic's union tags (``object.circle.radius``
+    is the JSON key ``object.radius``; ``lengths.list[...]`` is ``lengths``; ``spec.dict[str,any]``
+    is ``spec``). An unknown key (``extra_forbidden``) is kept whatever its name."""
+    out: list = []
+    for i, p in enumerate(loc):
+        if out and p in DISCRIMINATED.get(str(out[-1]), ()):
+            continue  # the discriminated union's tag
+        last_key = kind == "extra_forbidden" and i == len(loc) - 1
+        if isinstance(p, str) and not last_key and (_UNION_TAG.match(p) or p in _TYPE_TAGS):
+            continue
+        out.append(p)
+    return out
+
+
+#: a union branch's tag in an error's path: ``list[...]``, ``dict[str,any]``, ``function-after[...]``
+_UNION_TAG = re.compile(r"^[a-z][a-z-]*\[.*\]$", re.S)
+_TYPE_TAGS = frozenset({"str", "int", "float", "bool", "bytes", "none", "constrained-float", "constrained-int",
+                        "constrained-str", "constrained-list"})
+_PATH_IN_MESSAGE = re.compile(r"^([A-Za-z_]\w*(?:\.\w+)*): (.*)$", re.S)
+
+#: the JSON type that pydantic's type errors ask for, in JSON's words (its own name Python's types
+#: and the schema's classes: "a valid dictionary or instance of Hand", "a valid tuple")
+_JSON_TYPE = {
+    "dict_type": "a JSON object", "model_type": "a JSON object", "model_attributes_type": "a JSON object",
+    "dataclass_type": "a JSON object", "string_type": "a string", "list_type": "an array",
+    "tuple_type": "an array", "set_type": "an array", "float_type": "a number", "float_parsing": "a number",
+    "int_type": "an integer", "int_parsing": "an integer", "bool_type": "a boolean", "bool_parsing": "a boolean",
+}
+#: the type errors whose pydantic message names Python (the others' messages are kept as they are)
+_PYTHON_WORDED = frozenset({"dict_type", "model_type", "model_attributes_type", "dataclass_type", "tuple_type",
+                            "set_type"})
+
+
+#: characters of a caller's value echoed in an error message (or a log line) at most
+ECHO_LIMIT = 60
+
+
+def shown(value: str, limit: int = ECHO_LIMIT) -> str:
+    """``value`` quoted for an error message or a log line, cut to ``limit`` characters (a
+    70,000-character name is not sent back, nor logged, whole)."""
+    return repr(value) if len(value) <= limit else repr(value[:limit]) + f"... ({len(value)} characters)"
+
+
+def _problem(e: Any) -> tuple[str, str]:
+    """One pydantic error as ``(field.path, rule)`` in the service's words: never a Python type, a
+    class of the schema, the input's repr or a link to pydantic's pages."""
+    kind = e.get("type", "")
+    path = _user_path(tuple(e.get("loc", ())), kind)
+    msg = e["msg"]
+    ctx = e.get("ctx") or {}
+    if isinstance(e.get("input"), Boolean):
+        msg = f"Input should be a number (got {e['input']!r})"
+    elif kind in _PYTHON_WORDED:
+        msg = f"Input should be {_JSON_TYPE[kind]}"
+    elif kind in ("union_tag_invalid", "union_tag_not_found"):  # a discriminated union: name its tag field
+        tag = str(ctx.get("discriminator", "")).strip("'")
+        path = [*path, tag]
+        expected = ctx.get("expected_tags") or ", ".join(f"'{s}'" for s in DISCRIMINATED.get(str(path[-2]), ()))
+        msg = f"Input should be one of {expected}" if kind == "union_tag_invalid" else f"Field required (one of {expected})"
+    elif msg.startswith("Value error, "):
+        msg = msg[len("Value error, ") :]
+    loc = ".".join(str(p) for p in path) or "(root)"
+    hit = _PATH_IN_MESSAGE.match(msg)
+    if hit and (loc in ("(root)", "body") or hit.group(1).startswith(loc + ".")):
+        loc, msg = hit.group(1), hit.group(2)
+    return loc, msg
+
+
+def validation_problems(errors: Any) -> list[tuple[str, str]]:
+    """pydantic's errors (``ValidationError.errors()``) as ``(field.path, rule)`` pairs, one per
+    problem: the branches of a union that all refused the value's type are one rule (``spec: Input
+    should be a JSON object or a string``)."""
+    out: list[tuple[str, str]] = []
+    wanted: dict[str, list[str]] = {}  # field -> the JSON types its union's branches asked for
+    for e in errors:
+        loc, msg = _problem(e)
+        kind = e.get("type", "")
+        if kind in _JSON_TYPE or kind == "literal_error":
+            want = _JSON_TYPE.get(kind) or str((e.get("ctx") or {}).get("expected", "")).replace(" or ", ", ")
+            if loc in wanted:  # another branch of the same union
+                wanted[loc].append(want)
+                *first, last = dict.fromkeys(wanted[loc])
+                i = next(i for i, (f, _m) in enumerate(out) if f == loc)
+                out[i] = (loc, f"Input should be {', '.join(first)} or {last}" if first else out[i][1])
+                continue
+            wanted[loc] = [want]
+        out.append((loc, msg))
+    return out
+
+
+def format_validation_error(err: ValidationError) -> str:
+    """One line per problem: ``field.path: rule`` (:func:`validation_problems`). A rule checked
+    across fields (a model validator) names its field at the start of its message: that path is
+    the line's field (at the root, or under the validator's own place: ``object.free.angle`` under
+    ``object``)."""
+    return "\n".join(f"{loc}: {msg}" for loc, msg in validation_problems(err.errors()))
+
+
+def error_text(exc: ValueError) -> str:
+    """A ValueError's message for a caller: a ValidationError as :func:`format_validation_error`
+    (its ``str`` shows the input's repr, the model's name and a link to pydantic's pages)."""
+    return format_validation_error(exc) if isinstance(exc, ValidationError) else str(exc)
