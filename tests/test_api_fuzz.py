@@ -59,10 +59,11 @@ def test_no_server_error_and_conformance(case: schemathesis.Case, server: Server
 def test_schemathesis_run_passes(server: Server) -> None:
     """``schemathesis run`` against the real server, as a user would run it: a fixed seed, 5
     cases per operation (examples and fuzzing; the coverage phase's thousands of cases take
-    minutes), the six checks above. About 40 s on an idle machine (3 min with the suite running beside it)."""
+    minutes), the six checks above. About 40 s on an idle
+    machine (3 min with other tests beside it)."""
     cli = Path(sys.executable).parent / "schemathesis"
-    done = subprocess.run([str(cli), "--no-color", "run", f"{server.url}/openapi.json", "--checks", CLI_CHECKS, "--seed", "1",
-                           "--max-examples", "5", "--workers", "1", "--phases", "examples,fuzzing",
+    done = subprocess.run([str(cli), "--no-color", "run", f"{server.url}/openapi.json", "--checks", CLI_CHECKS,
+                           "--seed", "1", "--max-examples", "5", "--workers", "1", "--phases", "examples,fuzzing",
                            "--request-timeout", "30", "--generation-database", "none"],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stdout[-6000:] + done.stderr[-2000:]

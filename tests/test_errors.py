@@ -137,3 +137,38 @@ def test_a_malformed_host_is_a_400_everywhere(host: str, path: str) -> None:
 def test_a_well_formed_host_is_served(host: str) -> None:
     with TestClient(create_app(Settings(workers=1, allowed_hosts="localhost, 127.0.0.1, ::1"))) as c:
         assert c.get("/v1/methods", headers={"Host": host}).status_code == 200, host
+
+
+@pytest.mark.parametrize("error", [BrokenPipeError, ConnectionResetError])
+def test_a_vanished_client_is_one_log_line(error: type[OSError]) -> None:
+    """A client killed mid-answer (kill -9): sending raises; the request's line says so, with no
+    traceback, no 500 and nothing for uvicorn to log as an exception."""
+    import asyncio
+    import logging
+
+    app = create_app(Settings(workers=1))
+    records: list[logging.LogRecord] = []
+    handler = logging.Handler()
+    handler.emit = records.append  # type: ignore[method-assign]
+    logger = logging.getLogger("grasp_planner.api")
+    logger.addHandler(handler)
+    scope = {"type": "http", "asgi": {"version": "3.0", "spec_version": "2.4"}, "http_version": "1.1",
+             "method": "GET", "scheme": "http", "path": "/v1/methods", "raw_path": b"/v1/methods", "root_path": "",
+             "query_string": b"", "headers": [(b"host", b"127.0.0.1")], "client": ("127.0.0.1", 5),
+             "server": ("127.0.0.1", 80)}
+
+    async def receive() -> dict[str, Any]:
+        return {"type": "http.request", "body": b"", "more_body": False}
+
+    async def send(message: dict[str, Any]) -> None:
+        if message["type"] == "http.response.body":
+            raise error(32, "Broken pipe")
+
+    try:
+        asyncio.run(app(scope, receive, send))  # returns: nothing propagates to uvicorn
+    finally:
+        logger.removeHandler(handler)
+    assert [r.levelname for r in records] == ["INFO"] and not any(r.exc_info for r in records)
+    fields = records[0].fields  # type: ignore[attr-defined]
+    assert fields["event"] == "request" and fields["client_gone"] == error.__name__
+    assert fields["endpoint"] == "/v1/methods" and fields["status"] == 200

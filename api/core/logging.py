@@ -3,7 +3,8 @@
 Every request gives one line (``"event": "request"``) with the client's address (as uvicorn
 sees it: behind a proxy, the one ``--forwarded-allow-ips`` trusts), the endpoint (the route's
 path template; an unrouted path cut to 200 characters), the HTTP method, the status code (null:
-the client went away before an answer, e.g. a request not sent in time), the
+the client went away before an answer, e.g. a request not sent in time; a client that vanished
+mid-answer, killed or reset, adds ``client_gone``: the error's name, and no traceback), the
 token name (``null`` without tokens), the planner method used (``null`` when no solve ran) and
 the wall time in seconds. Warnings and errors (a worker restarted, a 500) use the same format.
 """
@@ -18,9 +19,13 @@ from collections.abc import Callable
 from datetime import UTC, datetime
 from typing import Any
 
+from starlette.requests import ClientDisconnect
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 LOGGER_NAME = "grasp_planner.api"
+#: what sending to (or reading from) a client that went away raises: not a server error, so no
+#: traceback and no 500, only the request's line with ``client_gone``
+CLIENT_GONE = (BrokenPipeError, ConnectionResetError, ConnectionAbortedError, ClientDisconnect)
 #: characters of an unrouted path, and of the client's address, logged at most
 MAX_PATH = 200
 MAX_CLIENT = 64
@@ -77,8 +82,11 @@ class RequestLog:
                 status = int(message["status"])
             await send(message)
 
+        gone: str | None = None
         try:
             await self.app(scope, receive, send_status)
+        except CLIENT_GONE as exc:  # the client vanished mid-answer (killed, reset): this line says so
+            gone = type(exc).__name__
         except BaseException:
             status = status or 500  # the app died before answering: the server answers 500
             raise
@@ -100,6 +108,7 @@ class RequestLog:
                 "principal": state.get("principal"),
                 "planner_method": state.get("planner_method"),
                 "wall_time": round(seconds, 6),
+                **({"client_gone": gone} if gone else {}),
             }})
 
 

@@ -28,8 +28,9 @@ class JsonNumbers(BaseModel):
         if not isinstance(data, dict):
             return data
         out = data
-        for name, value in data.items():
-            if name in cls.model_fields and _holds_bool(value) and _numbers_only(cls, name):
+        for name in _number_fields(cls):
+            value = data.get(name)
+            if value is not None and _holds_bool(value):
                 out = {**out, name: _unbooled(value)}
         return out
 
@@ -52,30 +53,34 @@ def _unbooled(value: Any) -> Any:
 
 
 def _holds_bool(value: Any) -> bool:
-    return isinstance(value, bool) or (isinstance(value, list | tuple) and any(_holds_bool(v) for v in value))
+    if value is True or value is False:
+        return True
+    if type(value) is list or type(value) is tuple:
+        for v in value:
+            if v is True or v is False or ((type(v) is list or type(v) is tuple) and _holds_bool(v)):
+                return True
+    return False
 
 
-_NUMBERS_ONLY: dict[tuple[type, str], bool] = {}
+_NUMBER_FIELDS: dict[type, tuple[str, ...]] = {}
 
 
-def _numbers_only(cls: type[BaseModel], name: str) -> bool:
-    """Whether the field's type takes numbers (int, float) and no boolean (bool, Any, a model)."""
-    key = (cls, name)
-    if key not in _NUMBERS_ONLY:
-        seen: set[str] = set()
+def _number_fields(cls: type[BaseModel]) -> tuple[str, ...]:
+    """The fields whose type takes numbers (int, float) and no boolean (bool, Any, a model)."""
+    if cls not in _NUMBER_FIELDS:
 
-        def walk(t: Any) -> None:
+        def kinds(t: Any) -> set[str]:
             if t is bool or t is Any or (isinstance(t, type) and issubclass(t, BaseModel)):
-                seen.add("bool")
-            elif t in (int, float):
-                seen.add("number")
+                return {"bool"}
+            out = {"number"} if t in (int, float) else set()
             for arg in get_args(t):
                 if not isinstance(arg, str | int | float):  # a Literal's values
-                    walk(arg)
+                    out |= kinds(arg)
+            return out
 
-        walk(cls.model_fields[name].annotation)
-        _NUMBERS_ONLY[key] = seen == {"number"}
-    return _NUMBERS_ONLY[key]
+        _NUMBER_FIELDS[cls] = tuple(name for name, field in cls.model_fields.items()
+                                    if kinds(field.annotation) == {"number"})
+    return _NUMBER_FIELDS[cls]
 
 
 def _user_path(loc: tuple, kind: str = "") -> list:
@@ -134,10 +139,11 @@ def _problem(e: Any) -> tuple[str, str]:
     elif kind in _PYTHON_WORDED:
         msg = f"Input should be {_JSON_TYPE[kind]}"
     elif kind in ("union_tag_invalid", "union_tag_not_found"):  # a discriminated union: name its tag field
-        tag = str(ctx.get("discriminator", "")).strip("'")
-        path = [*path, tag]
-        expected = ctx.get("expected_tags") or ", ".join(f"'{s}'" for s in DISCRIMINATED.get(str(path[-2]), ()))
-        msg = f"Input should be one of {expected}" if kind == "union_tag_invalid" else f"Field required (one of {expected})"
+        tags = DISCRIMINATED.get(str(path[-1]), ()) if path else ()
+        expected = ctx.get("expected_tags") or ", ".join(f"'{t}'" for t in tags)
+        path = [*path, str(ctx.get("discriminator", "")).strip("'")]
+        msg = (f"Input should be one of {expected}" if kind == "union_tag_invalid"
+               else f"Field required (one of {expected})")
     elif msg.startswith("Value error, "):
         msg = msg[len("Value error, ") :]
     loc = ".".join(str(p) for p in path) or "(root)"
