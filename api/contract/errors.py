@@ -131,9 +131,10 @@ def install(app: FastAPI) -> None:
 ERRORS: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorResponse, "description": text}
     for code, text in (
-        (400, "the Host header names a host this server does not serve"),
+        (400, "the Host header is not host[:port], or names a host this server does not serve"),
         (413, "request body larger than the server limit"),
-        (415, "the body is not Content-Type: application/json"),
+        (415, "a POST whose body is not Content-Type: application/json, also an empty one (a cross-site form "
+              "cannot send that type without the browser asking first)"),
         (422, "invalid input: each line names the field and the rule"),
         (500, "server bug (never caused by input)"),
         (503, "over capacity: retry after the Retry-After header's seconds"),

@@ -27,8 +27,8 @@ kinematics and the theory endpoints in a second, smaller pool with a short time 
 of their own (or on a Dask cluster) and are stored in a database (:mod:`api.work.jobs`,
 :mod:`api.core.store`). Settings come from the environment (:class:`api.core.config.Settings`), injected
 with ``Depends`` (:mod:`api.web.deps`). Errors are ``{"detail", "errors"}`` with the field named
-(:mod:`api.contract.errors`): 400 a ``Host`` not served, 401 no/wrong token, 404 unknown (also another
-token name's job), 413 body too large, 415 not JSON, 422 invalid
+(:mod:`api.contract.errors`): 400 a ``Host`` malformed or not served, 401 no/wrong token, 404 unknown (also
+another token name's job), 405 a method the path does not take, 413 body too large, 415 not JSON, 422 invalid
 input, 503 over capacity (with ``Retry-After``). README, "Security", says what is promised.
 """
 

@@ -96,8 +96,9 @@ def _host(scope: Scope) -> str | None:
 
 class Guard:
     """Checks what can be checked before the body is parsed: the token, the body size, then that a
-    /v1 POST is JSON (415 naming ``Content-Type: application/json`` otherwise, also when empty:
-    a cross-site form cannot send that type without the browser asking first).
+    /v1 POST to an endpoint is JSON (415 naming ``Content-Type: application/json`` otherwise, also
+    when empty: a cross-site form cannot send that type without the browser asking first; a
+    method the path does not take is the router's 405).
 
     ``principals`` maps names to tokens (None: no authentication); the caller's name is put in
     ``scope["state"]["principal"]`` (``request.state.principal``; None without tokens). The body
