@@ -56,15 +56,16 @@ def test_no_server_error_and_conformance(case: schemathesis.Case, server: Server
 
 
 @pytest.mark.slow
-def test_schemathesis_run_passes(server: Server) -> None:
-    """``schemathesis run`` against the real server, as a user would run it: a fixed seed, 5
-    cases per operation (examples and fuzzing; the coverage phase's thousands of cases take
-    minutes), the six checks above. About 40 s on an idle
-    machine (3 min with other tests beside it)."""
+def test_schemathesis_run_passes(server: Server, tmp_path: Path) -> None:
+    """``schemathesis run`` against the real server, as a user would run it, fixed seed: its
+    coverage phase's schema-violating cases (a boolean where a number is expected, a number where
+    a boolean is), each of which must be refused, under the six checks (the positive cases are
+    the test above's). It found 7 operations accepting such data. About 35 s on an idle machine
+    (60 s with other tests beside it)."""
     cli = Path(sys.executable).parent / "schemathesis"
     done = subprocess.run([str(cli), "--no-color", "run", f"{server.url}/openapi.json", "--checks", CLI_CHECKS,
-                           "--seed", "1", "--max-examples", "5", "--workers", "1", "--phases", "examples,fuzzing",
-                           "--request-timeout", "30", "--generation-database", "none"],
-                          capture_output=True, text=True, timeout=600)
+                           "--seed", "1", "--max-examples", "5", "--workers", "1", "--phases", "coverage",
+                           "--mode", "negative", "--request-timeout", "30", "--generation-database", "none"],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert done.returncode == 0, done.stdout[-6000:] + done.stderr[-2000:]
     assert " passed" in done.stdout and "failed" not in done.stdout.split("SUMMARY")[-1], done.stdout[-6000:]

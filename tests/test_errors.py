@@ -1,6 +1,7 @@
 """Error bodies in the service's own words (issue 30): every 4xx is ``{"detail", "errors"}`` with
 one entry naming what was wrong, never pydantic's union branches, model names, the input's repr
-or a link to its pages; a JSON boolean is not a number; a malformed ``Host`` is a 400."""
+or a link to its pages; a JSON boolean is not a number, nor a number a boolean; a malformed
+``Host`` is a 400; a client that vanishes mid-answer is one log line."""
 
 from __future__ import annotations
 
@@ -97,6 +98,14 @@ def _at(data: Any, field: str) -> Any:
     for part in field.split("."):
         data = data[int(part)] if isinstance(data, list) else data[part]
     return data
+
+
+@pytest.mark.parametrize("value", [0, 1, "yes", "true"])
+def test_a_number_or_a_string_is_not_a_boolean(client: TestClient, value: Any) -> None:
+    response = client.post("/v1/plan", json=problem(options={"near_miss": value}))
+    assert response.status_code == 422, response.text
+    assert entries(response) == [{"field": "options.near_miss",
+                                  "message": f"Input should be a boolean (got {json.dumps(value)})"}]
 
 
 def test_a_boolean_is_still_a_boolean(client: TestClient) -> None:

@@ -4,6 +4,7 @@ The schema (:mod:`planner.model.schema`) builds on this module and re-exports it
 
 from __future__ import annotations
 
+import json
 import re
 from typing import Any, get_args
 
@@ -15,40 +16,48 @@ DISCRIMINATED: dict[str, tuple[str, ...]] = {}
 
 
 class JsonNumbers(BaseModel):
-    """A base for input models: a JSON ``true`` or ``false`` is not a number. pydantic's lax mode
-    reads it as 1 or 0 where a number is expected (``"radius": true`` was a radius of 1), which
-    the models' JSON Schema does not allow (strict mode would also refuse a JSON array where a
-    tuple is expected). In a field that takes numbers and no boolean, also inside its lists, a
-    boolean is swapped for a :class:`Boolean` that no number type accepts, so the error names the
+    """A base for input models: a JSON ``true`` or ``false`` is not a number, and a number or a
+    string is not a boolean. pydantic's lax mode reads ``true`` as 1 where a number is expected
+    (``"radius": true`` was a radius of 1) and ``0`` or ``"yes"`` as a boolean, which the models'
+    JSON Schema does not allow (strict mode would also refuse a JSON array where a tuple is
+    expected). Such a value, in a field that takes only numbers (also inside its lists) or only
+    a boolean, is swapped for a :class:`Mistyped` that no type accepts, so the error names the
     field (a nested model's object is checked by that model)."""
 
     @model_validator(mode="before")
     @classmethod
-    def _no_boolean_number(cls, data: Any) -> Any:
+    def _json_types(cls, data: Any) -> Any:
         if not isinstance(data, dict):
             return data
         out = data
-        for name in _number_fields(cls):
+        numbers, booleans = _typed_fields(cls)
+        for name in numbers:
             value = data.get(name)
             if value is not None and _holds_bool(value):
                 out = {**out, name: _unbooled(value)}
+        for name in booleans:
+            value = data.get(name)
+            if value is not None and value is not True and value is not False:
+                out = {**out, name: Mistyped(value, "a boolean")}
         return out
 
 
-class Boolean:
-    """A JSON boolean where a number was expected (:class:`JsonNumbers`): pydantic refuses it as
-    it would any object, and :func:`validation_problems` says what it was."""
+class Mistyped:
+    """A JSON value of the wrong type (:class:`JsonNumbers`): pydantic refuses it as it would any
+    object, and :func:`validation_problems` says what was expected and what it was."""
 
-    def __init__(self, value: bool) -> None:
+    def __init__(self, value: Any, expected: str) -> None:
         self.value = value
+        self.expected = expected
 
     def __repr__(self) -> str:
-        return "true" if self.value else "false"
+        text = json.dumps(self.value, default=str)
+        return text if len(text) <= 60 else text[:60] + "..."
 
 
 def _unbooled(value: Any) -> Any:
     if isinstance(value, bool):
-        return Boolean(value)
+        return Mistyped(value, "a number")
     return [_unbooled(v) for v in value] if isinstance(value, list | tuple) else value
 
 
@@ -62,25 +71,29 @@ def _holds_bool(value: Any) -> bool:
     return False
 
 
-_NUMBER_FIELDS: dict[type, tuple[str, ...]] = {}
+_TYPED_FIELDS: dict[type, tuple[tuple[str, ...], tuple[str, ...]]] = {}
 
 
-def _number_fields(cls: type[BaseModel]) -> tuple[str, ...]:
-    """The fields whose type takes numbers (int, float) and no boolean (bool, Any, a model)."""
-    if cls not in _NUMBER_FIELDS:
+def _typed_fields(cls: type[BaseModel]) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The fields whose type takes numbers (int, float) and nothing else that a JSON boolean or
+    number could be (bool, Any, a model), and those that take only a boolean."""
+    if cls not in _TYPED_FIELDS:
 
         def kinds(t: Any) -> set[str]:
-            if t is bool or t is Any or (isinstance(t, type) and issubclass(t, BaseModel)):
+            if t is bool:
                 return {"bool"}
+            if t is Any or (isinstance(t, type) and issubclass(t, BaseModel)):
+                return {"other"}
             out = {"number"} if t in (int, float) else set()
             for arg in get_args(t):
                 if not isinstance(arg, str | int | float):  # a Literal's values
                     out |= kinds(arg)
             return out
 
-        _NUMBER_FIELDS[cls] = tuple(name for name, field in cls.model_fields.items()
-                                    if kinds(field.annotation) == {"number"})
-    return _NUMBER_FIELDS[cls]
+        found = {name: kinds(field.annotation) for name, field in cls.model_fields.items()}
+        _TYPED_FIELDS[cls] = (tuple(n for n, k in found.items() if k == {"number"}),
+                              tuple(n for n, k in found.items() if k == {"bool"}))
+    return _TYPED_FIELDS[cls]
 
 
 def _user_path(loc: tuple, kind: str = "") -> list:
@@ -134,8 +147,8 @@ def _problem(e: Any) -> tuple[str, str]:
     path = _user_path(tuple(e.get("loc", ())), kind)
     msg = e["msg"]
     ctx = e.get("ctx") or {}
-    if isinstance(e.get("input"), Boolean):
-        msg = f"Input should be a number (got {e['input']!r})"
+    if isinstance(e.get("input"), Mistyped):
+        msg = f"Input should be {e['input'].expected} (got {e['input']!r})"
     elif kind in _PYTHON_WORDED:
         msg = f"Input should be {_JSON_TYPE[kind]}"
     elif kind in ("union_tag_invalid", "union_tag_not_found"):  # a discriminated union: name its tag field

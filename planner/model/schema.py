@@ -22,8 +22,8 @@ from pydantic import (
 from .messages import (  # noqa: F401 - re-exported: the schema's error format
     DISCRIMINATED,
     ECHO_LIMIT,
-    Boolean,
     JsonNumbers,
+    Mistyped,
     error_text,
     format_validation_error,
     shown,
