@@ -7,21 +7,28 @@ with the field's path and the rule it broke (see :func:`format_validation_error`
 from __future__ import annotations
 
 import math
-import re
 from functools import cached_property
 from typing import Annotated, Any, ClassVar, Literal
 
 from pydantic import (
     AfterValidator,
-    BaseModel,
     ConfigDict,
     Field,
     TypeAdapter,
-    ValidationError,
     field_validator,
     model_validator,
 )
 
+from .messages import (  # noqa: F401 - re-exported: the schema's error format
+    DISCRIMINATED,
+    ECHO_LIMIT,
+    JsonNumbers,
+    Mistyped,
+    error_text,
+    format_validation_error,
+    shown,
+    validation_problems,
+)
 from .methods import AUTO, METHODS, OBJECTIVES, SOLVERS, method_info, method_names
 from .pose import free_region_error
 
@@ -73,7 +80,7 @@ def _printable(name: str) -> str:
 Name = Annotated[str, Field(min_length=1, max_length=MAX_NAME_LENGTH), AfterValidator(_printable)]
 
 
-class _Frozen(BaseModel):
+class _Frozen(JsonNumbers):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
@@ -438,6 +445,7 @@ class Prism(_PolygonMixin, _Shape):
 
 #: every object shape (docs/contract.md, objects)
 SHAPES: tuple[str, ...] = ("circle", "cylinder", "ellipse", "elliptic_cylinder", "polygon", "prism")
+DISCRIMINATED["object"] = SHAPES
 
 Object = Annotated[Circle | Cylinder | Ellipse | EllipticCylinder | Polygon | Prism, Field(discriminator="shape")]
 _OBJECT_ADAPTER: TypeAdapter[Any] = TypeAdapter(Object)
@@ -726,49 +734,6 @@ class GraspSpec(_Frozen):
     approach: list[Stage] | None = Field(
         default=None, max_length=MAX_STAGES,
         description="a schedule from rest to this grasp (docs/contract.md, approach): the verifier certifies it")
-
-
-def _user_path(loc: tuple) -> list:
-    """The error's path as the user wrote it: without pydantic's union tags (``object.circle.radius``
-    is the JSON key ``object.radius``; ``lengths.list[...]`` is ``lengths``)."""
-    out: list = []
-    for p in loc:
-        if out and out[-1] == "object" and p in SHAPES:
-            continue  # the discriminated union's tag
-        if isinstance(p, str) and (p.startswith(("literal[", "list[", "function-", "tuple[")) or p in ("float", "int")):
-            continue
-        out.append(p)
-    return out
-
-
-_PATH_IN_MESSAGE = re.compile(r"^([A-Za-z_]\w*(?:\.\w+)*): (.*)$", re.S)
-
-
-#: characters of a caller's value echoed in an error message (or a log line) at most
-ECHO_LIMIT = 60
-
-
-def shown(value: str, limit: int = ECHO_LIMIT) -> str:
-    """``value`` quoted for an error message or a log line, cut to ``limit`` characters (a
-    70,000-character name is not sent back, nor logged, whole)."""
-    return repr(value) if len(value) <= limit else repr(value[:limit]) + f"... ({len(value)} characters)"
-
-
-def format_validation_error(err: ValidationError) -> str:
-    """One line per problem: ``field.path: rule``. A rule checked across fields (a model
-    validator) names its field at the start of its message: that path is the line's field
-    (at the root, or under the validator's own place: ``object.free.angle`` under ``object``)."""
-    lines = []
-    for e in err.errors():
-        loc = ".".join(str(p) for p in _user_path(e["loc"])) or "(root)"
-        msg = e["msg"]
-        if msg.startswith("Value error, "):
-            msg = msg[len("Value error, ") :]
-        hit = _PATH_IN_MESSAGE.match(msg)
-        if hit and (loc in ("(root)", "body") or hit.group(1).startswith(loc + ".")):
-            loc, msg = hit.group(1), hit.group(2)
-        lines.append(f"{loc}: {msg}")
-    return "\n".join(lines)
 
 
 def parse_problem(data: Problem | dict[str, Any]) -> Problem:
