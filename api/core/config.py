@@ -48,7 +48,8 @@ class Settings(BaseSettings):
                                                               "`serve --workers N` multiplies it)")
     queue: int = Field(default=4, ge=0, le=1024, description="requests that may wait for a worker; the next gets 503")
     light_workers: int = Field(default=1, ge=1, le=64, description="processes of the light lane: plans whose "
-                               "estimated cost is at most `LIGHT_MAX_COST` (docs/lanes.md); `WORKERS` is the heavy lane")
+                               "estimated cost is at most `LIGHT_MAX_COST` (docs/lanes.md); "
+                               "`WORKERS` is the heavy lane")
     light_max_cost: int = Field(default=200, ge=0, le=10**9,
                                 description="a plan's estimated cost (phalanges x a factor per option, docs/lanes.md) "
                                             "up to which it takes the light lane")

@@ -155,7 +155,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.add_middleware(Guard, principals=principals, max_body=settings.max_body)
     app.add_middleware(TrustedHosts, hosts=settings.hosts)
     app.add_middleware(SecurityHeaders)
-    app.state.metrics = Metrics(lambda: {"solver": pool, "light": light, "analysis": analysis, "jobs": app.state.jobs.pool},
+    app.state.metrics = Metrics(lambda: {"solver": pool, "light": light, "analysis": analysis,
+                                         "jobs": app.state.jobs.pool},
                                 app.state.jobs.store.counts)
     app.add_middleware(RequestLog, observe=app.state.metrics.observe)
 

@@ -455,8 +455,9 @@ class JobService:
                     if not run.cancelled:
                         message = batch.last_line(exc.message)
                         if DIED.fullmatch(message):  # e.g. a C library that aborts when an allocation fails
-                            message += (f" (killed, or out of memory: this server's cap is {self.settings.job_memory_mb}"
-                                        " MiB per job worker, GRASP_PLANNER_JOB_MEMORY_MB)")
+                            message += (" (killed, or out of memory: this server's cap is "
+                                        f"{self.settings.job_memory_mb} MiB per job worker, "
+                                        "GRASP_PLANNER_JOB_MEMORY_MB)")
                         failure.append(batch.TaskFailed(task, message))
                         run.cancel()  # stop the others: the job has failed
                     return

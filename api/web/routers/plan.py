@@ -3,9 +3,9 @@
 The service's hot path, kept short (issue 11; ``python -m bench.http`` measures it): FastAPI
 validates the body once as :class:`planner.model.schema.Problem` (its 422s); that model is pickled to
 a worker as it is (no second validation there), and the worker answers with the response's JSON
-bytes (:func:`api.work.tasks.plan_task`: :class:`api.contract.models.PlanResponse` encoded as FastAPI would
-encode it), which are sent untouched; ``response_model`` still documents them. A plan runs in the light or the heavy lane by its
-estimated cost (:func:`api.contract.limits.plan_cost`, docs/lanes.md). The settings and
+bytes (:func:`api.work.tasks.plan_task`: :class:`api.contract.models.PlanResponse` encoded as FastAPI
+would encode it), which are sent untouched; ``response_model`` still documents them. A plan runs in the
+light or the heavy lane by its estimated cost (:func:`api.contract.limits.plan_cost`, docs/lanes.md). The settings and
 the lanes come by ``Depends`` (:mod:`api.web.deps`: async providers, no thread hop).
 """
 
