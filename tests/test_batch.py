@@ -65,6 +65,43 @@ def test_an_invalid_point_is_an_error_row():
     assert good["error"] is None and good["status"] == "optimal" and good["grasp"]["fingers"]
 
 
+@pytest.mark.parametrize("values", [[0.5, 2.0], [2.0, 0.5], [0.5, 2.0, 0.9]])
+def test_an_invalid_first_or_last_point_is_an_error_row_not_a_refusal(tmp_path, capsys, values):
+    """A grid point that is not a problem is an error row wherever it lies (the ends too): the
+    sweep runs, from the CLI and as a job spec; only an axis no point survives is refused."""
+    from api.core.config import Settings
+    from api.work.kinds import _sweep_spec
+    from planner.batch.sweep import check_ends
+
+    spec = {"problem": "primary_2pi3_rho2", "axes": [{"field": "hand.fingers.0.rho", "values": values}],
+            "options": {"time_limit": 5}}
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(spec))
+    assert main(["sweep", str(path), "-o", str(tmp_path / "s.jsonl"), "--workers", "1"]) == 0, capsys.readouterr().err
+    rows = read_rows(tmp_path / "s.jsonl")
+    assert [r["hand.fingers.0.rho"] for r in rows] == values
+    assert [r["error"] is not None for r in rows] == [v <= 1 for v in values]
+    assert all("rho" in r["error"] for r in rows if r["error"])
+    assert [r["status"] for r in rows if not r["error"]] == ["optimal"]
+    assert _sweep_spec(spec, Settings())["axes"][0]["values"] == values  # a job spec takes it too
+    parsed = SweepSpec.model_validate(spec)
+    assert len(check_ends(parsed.base(), parsed.axes)) == sum(v > 1 for v in (values[0], values[-1]))
+
+
+@pytest.mark.parametrize(("axis", "message"), [
+    ({"field": "hand.fingers.0.rhoo", "values": [2.0, 0.5]}, "axes.0.field: hand.fingers.0.rhoo at the grid's first "
+     "point: Extra inputs are not permitted (did you mean 'rho'?)"),
+    ({"field": "hand.fingers.3.rho", "values": [2.0]}, "axes.0.field: hand.fingers: index 3 is out of range"),
+    ({"field": "object.center.0.x", "values": [1, 2]}, "axes.0.field: object.center.0: cannot go into a float"),
+])
+def test_an_axis_no_point_survives_is_refused(tmp_path, capsys, axis, message):
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps({"problem": "primary_2pi3_rho2", "axes": [axis]}))
+    assert main(["sweep", str(path), "-o", str(tmp_path / "s.jsonl")]) == 2
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "s.jsonl").exists()
+
+
 def test_a_sweep_finds_a_grasp_exactly_at_the_primary_circle(tmp_path, capsys):
     sweep = {"problem": "primary_2pi3_rho2", "options": {"time_limit": 10},
              "axes": [{"field": "object.radius", "values": [0.9 * R0, R0, 1.1 * R0]},

@@ -173,7 +173,6 @@ def test_an_optuna_search_reproduces_for_a_seed(tmp_path):
 
 @pytest.mark.parametrize(("change", "message"), [
     (lambda s: s["axes"].append({"field": "hand.fingers.0.nosuch.x", "values": [1]}), "axes.2.field"),
-    (lambda s: s["axes"].__setitem__(0, {"field": "hand.fingers.0.rho", "values": [0.5, 2.0]}), "axes.0.field"),
     (lambda s: s["axes"].__setitem__(0, {"field": "hand.fingers.0.rho", "range": [1.5, 2.0]}), "needs a search"),
     (lambda s: s["problem"]["options"].update(friction=0.5), "options.friction: free placement"),
     (lambda s: s["targets"]["object"].pop("radius_tolerance"), "radius_tolerance"),
@@ -197,8 +196,8 @@ def test_a_bad_design_file_is_refused_before_anything_runs(tmp_path, capsys, cha
     (lambda s: s["targets"]["axes"][0].__setitem__("field", "radiuss"),
      "targets.axes.0.field: radiuss: Extra inputs are not permitted (did you mean 'radius'?)"),
     (lambda s: s.__setitem__("targets", [{"shape": "circle", "center": [0, 1], "radius": 0.1},
-                                         {"shape": "circle", "center": [0, 1], "radius": -0.07}]),
-     "targets.1.radius: Input should be greater than 0"),
+                                         {"shape": "circle", "center": [0, 1], "radiuss": 0.07}]),
+     "targets.1.radius: Field required"),  # a field missing is refused; a radius < 0 is an error row
     (lambda s: s.__setitem__("targets", []), "design: targets: 0 targets; a design takes 1 to 10000"),
 ])
 def test_a_bad_target_or_axis_is_named_where_the_user_wrote_it(tmp_path, capsys, change, message):
@@ -209,6 +208,24 @@ def test_a_bad_target_or_axis_is_named_where_the_user_wrote_it(tmp_path, capsys,
     assert main(["design", str(path), "-o", str(tmp_path / "out.parquet")]) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_an_invalid_first_or_last_design_or_target_is_an_error_row(tmp_path):
+    """A design that is not a hand (rho 0.5, the grid's first) and a target that is not an object
+    (radius < 0, the last) are error rows, as inside the grid: the design runs (SPEC section 8)."""
+    spec = _soft_design()
+    spec["axes"] = [{"field": "hand.fingers.0.rho", "values": [0.5, 2.0]}, {"field": "hand.fingers.0.phalanges",
+                                                                           "values": [3]}]
+    spec["targets"] = [spec["targets"][0], {**spec["targets"][0], "radius": -0.07}]
+    assert len(check(parse_design(spec))) == 1  # of the four ends only (rho 2, target 0) is a problem: no refusal
+    out = tmp_path / "d.parquet"
+    run_design(spec, str(out), workers=1)
+    designs, evaluations = read_rows(out), read_rows(evaluations_path(out))
+    assert [d["error"] is not None for d in designs] == [True, False]
+    assert "hand.fingers.0.rho" in designs[0]["error"] and designs[1]["coverage"] == 0.5
+    assert [(e["design"], e["target"], e["error"] is not None, e["covered"]) for e in evaluations] == [
+        (0, 0, True, False), (0, 1, True, False), (1, 0, False, True), (1, 1, True, False)]
+    assert "object.radius" in evaluations[3]["error"]
 
 
 def test_a_problem_or_a_wrong_name_given_as_a_design_says_so(tmp_path, capsys):

@@ -273,9 +273,9 @@ def test_job_budgets_name_their_settings(tmp_path: Path) -> None:
                      {"field": "options", "values": [{"time_limit": 300}] * 999 + [{"time_limit": 0.1}]}):
             varied = {"problem": "primary_2pi3_rho2", "axes": [axis]}  # the longest limit counts for every point
             assert c.post("/v1/jobs", json={"kind": "sweep", "spec": varied}).status_code == 422, axis
-        out_of_range = {"problem": "primary_2pi3_rho2", "axes": [{"field": "object.radius", "values": [0.1, -1]}]}
-        last = c.post("/v1/jobs", json={"kind": "sweep", "spec": out_of_range}).json()
-        assert last["errors"][0]["field"] == "spec.axes.0.field" and "last point" in last["detail"]
+        unknown = {"problem": "primary_2pi3_rho2", "axes": [{"field": "object.radiuss", "values": [0.1, -1]}]}
+        refused = c.post("/v1/jobs", json={"kind": "sweep", "spec": unknown}).json()
+        assert refused["errors"][0]["field"] == "spec.axes.0.field" and "did you mean 'radius'" in refused["detail"]
     with TestClient(create_app(Settings(data_dir=str(tmp_path), workers=1, job_workers=1, max_job_seconds=20))) as c:
         plan = c.post("/v1/jobs", json={"kind": "plan", "spec": {**PRIMARY, "options": {"time_limit": 30}}})
         assert plan.status_code == 422 and "GRASP_PLANNER_MAX_JOB_SECONDS" in plan.json()["detail"]

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from planner.batch import runner as batch
-from planner.batch.sweep import PointError, SweepSpec, axis_time_limits, check_ends
+from planner.batch.sweep import PointError, SweepSpec, check_ends, longest_time_limit
 from planner.model.schema import MAX_COORDINATE, Finger, Problem, shown
 
 if TYPE_CHECKING:
@@ -124,10 +124,10 @@ def _sweep_spec(spec: dict[str, Any], settings: Settings) -> dict[str, Any]:
     except ValueError as exc:
         raise SpecError(f"spec.{exc}") from None
     try:
-        limits = [p.options.time_limit for p in check_ends(base, sweep.axes)]
+        ends = check_ends(base, sweep.axes)  # refuses only what no grid point survives: the others are rows
     except PointError as exc:
         raise SpecError(f"spec.{exc}") from None
-    _within_budget(sweep.size, max(limits + axis_time_limits(sweep.axes)), settings)
+    _within_budget(sweep.size, longest_time_limit(base, ends, sweep.axes), settings)
     return sweep.model_dump(mode="json")
 
 
@@ -174,12 +174,11 @@ def _design_spec(spec: dict[str, Any] | str, settings: Settings) -> dict[str, An
         ends = check(design, settings.max_catalog_k)
     except ValueError as exc:
         raise SpecError(f"spec.{exc}") from None
-    limits = [p.options.time_limit for p in ends] + axis_time_limits(list(design.axes))  # type: ignore[arg-type]
     # a free target with min_epsilon > 0 plans up to MAX_FREE_CANDIDATES catalog circles
     free = sum(1 for t in design.target_list() if is_free(t))
     plans = design.design_count * (design.target_count - free
                                    + free * (MAX_FREE_CANDIDATES if design.min_epsilon > 0 else 1))
-    _within_budget(plans, max(limits), settings)
+    _within_budget(plans, longest_time_limit(design.base(), ends, list(design.axes)), settings)
     return design.model_dump(mode="json")
 
 

@@ -234,10 +234,13 @@ def free_model_error(problem: Problem, max_k: int = 10**9) -> str | None:
 
 def check(spec: DesignSpec, max_catalog_k: int = 10**9) -> list[Problem]:
     """What must hold before anything runs (``ValueError``, the message naming the field): the
-    base problem exists, the first and the last target are objects or free circles (named at
-    their own path: ``targets.0.radius``, ``targets.axes.0.field``), the axes' ends make problems
-    with them (the objective ``max_quality`` when ``min_epsilon > 0``), and free targets meet the
-    catalog's model, every grid design's finger within ``max_catalog_k`` (a server's limit)."""
+    base problem exists, the first and the last target have the fields of an object or a free
+    circle (named at their own path: ``targets.0.radius``, ``targets.axes.0.field``), the axes
+    apply to the base problem with them (:func:`~planner.batch.sweep.check_ends`: what no grid
+    point survives; the objective ``max_quality`` when ``min_epsilon > 0``), and free targets meet
+    the catalog's model, every grid design's finger within ``max_catalog_k`` (a server's limit).
+    A design or a target that is not valid, wherever it is in its grid, is an error row. Returns
+    the ends that are problems."""
     from .sweep import PointError
 
     base = spec.base()
@@ -294,18 +297,26 @@ def _check_targets(spec: DesignSpec, base: dict[str, Any]) -> list[dict[str, Any
             try:
                 FreeCircle.model_validate(obj)
             except ValidationError as exc:
-                rest, _, msg = format_validation_error(exc).splitlines()[0].partition(": ")
-                raise ValueError(_target_error(where, rest, msg + " (a free target is a circle with a radius and "
-                                               "a radius_tolerance)", grid)) from None
+                for rest, msg in _structural(exc):
+                    raise ValueError(_target_error(where, rest, msg + " (a free target is a circle with a radius and "
+                                                   "a radius_tolerance)", grid)) from None
             continue
         try:
             Problem.model_validate({**base, "object": fixed_object(obj)})
         except ValidationError as exc:
-            for line in format_validation_error(exc).splitlines():
-                loc, _, msg = line.partition(": ")
+            for loc, msg in _structural(exc):
                 if loc == "object" or loc.startswith("object."):  # else not the target's: the axes' check names it
                     raise ValueError(_target_error(where, loc[len("object."):], msg, grid)) from None
     return [obj for _where, obj in picked]
+
+
+def _structural(exc: ValidationError) -> list[tuple[str, str]]:
+    """A target's errors that are no value's (a field the schema lacks, or one it needs), as
+    ``(field, rule)``: the others (a radius <= 0) make their evaluations error rows."""
+    from .sweep import STRUCTURAL
+
+    return [tuple(line.partition(": ")[::2]) for e, line in  # type: ignore[misc]
+            zip(exc.errors(), format_validation_error(exc).splitlines(), strict=False) if e["type"] in STRUCTURAL]
 
 
 def _target_error(where: str, rest: str, msg: str, grid: TargetGrid | None) -> str:

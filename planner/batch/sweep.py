@@ -190,46 +190,81 @@ def set_field(data: Any, path: str, value: Any) -> None:
 
 
 class PointError(ValueError):
-    """A grid whose first or last point is not a problem: the message is ``axes.N.field: rule``
-    (the axis that makes it so) or ``problem.<field>: rule``."""
+    """A grid no point of which can be a problem: the message is ``axes.N.field: rule`` (the axis
+    that makes it so) or ``problem.<field>: rule``."""
+
+
+#: validation errors that no axis value mends: a field the schema does not have, one it needs
+STRUCTURAL = frozenset({"extra_forbidden", "missing"})
 
 
 def check_ends(base: dict[str, Any], axes: list[Axis], *, prefix: str = "axes", problem: str = "problem",
                validate: Any = None) -> list[Any]:
     """The grid's first and last points made and validated (``validate``, default a
-    :class:`~planner.model.schema.Problem`), returned; raises :class:`PointError`. A path that leads
-    nowhere, or a value that does not fit its field, would make every row an error: a sweep (and a
-    design) refuses it before anything runs. ``prefix`` and ``problem`` name the spec's fields in
-    the message."""
+    :class:`~planner.model.schema.Problem`): those that are problems are returned. Raises
+    :class:`PointError` only for what no grid point can survive (docs/contract.md, sweeps): an axis
+    whose path leads to no field at both ends (``axes.N.field``: an index out of range, a path into
+    a number), a field the schema does not have at an axis's path at both ends (``axes.N.field``,
+    with the nearest field's name), or a field missing or unknown where no axis reaches
+    (``problem.<field>``). Any other invalid point, wherever it lies in the grid, is a row with its
+    error (:func:`run_point`). ``prefix`` and ``problem`` name the spec's fields in the message."""
     from ..model.schema import Problem
 
     validate = validate or Problem.model_validate
-    out = []
+    out, found = [], []  # found: per end, {(kind, axis index): message}
     for end in (0, -1):
-        data = copy.deepcopy(base)
-        for i, axis in enumerate(axes):
-            try:
-                set_field(data, axis.field, axis.points()[end])
-            except FieldPathError as exc:
-                raise PointError(f"{prefix}.{i}.field: {exc}") from None
+        data, here, where = copy.deepcopy(base), {}, 0
         try:
+            for i, axis in enumerate(axes):
+                where = i
+                set_field(data, axis.field, axis.points()[end])
             out.append(validate(data))
+        except FieldPathError as exc:
+            here[("field", where)] = str(exc)
         except ValidationError as exc:
-            raise PointError(_point_error(axes, exc, end, prefix, problem)) from None
+            for kind, i, msg in reversed(_structural(axes, exc, end, problem)):
+                here[(kind, i)] = msg
+        found.append(here)
+    for key, msg in found[0].items():
+        if key[0] == "problem":
+            raise PointError(msg)
+        if key in found[1]:  # at both ends: at every point an axis's value leaves the path alone
+            raise PointError(f"{prefix}.{key[1]}.field: {msg}")
+    for key, msg in found[1].items():
+        if key[0] == "problem":
+            raise PointError(msg)
     return out
 
 
-def _point_error(axes: list[Axis], exc: ValidationError, end: int, prefix: str, problem: str) -> str:
-    """``axes.N.field: ...`` when the first error is at an axis's field (the axis's value does
-    not fit there, or the problem has no such field), else ``problem.<field>: ...``."""
-    loc, _, msg = format_validation_error(exc).split("\n")[0].partition(": ")
+def _structural(axes: list[Axis], exc: ValidationError, end: int, problem: str) -> list[tuple]:
+    """The errors of a point that no axis value mends: ``("field", N, message)`` for an unknown
+    field at axis N's own path, ``("problem", None, message)`` for a field missing or unknown where
+    no axis reaches (a field beside an axis's, or above it, may depend on its value)."""
     point = "first" if end == 0 else "last"
-    if msg.startswith("Extra inputs are not permitted"):
-        msg += did_you_mean(loc.rsplit(".", 1)[-1])
-    for i, axis in enumerate(axes):
-        if loc == axis.field or loc.startswith(axis.field + ".") or axis.field.startswith(loc + "."):
-            return f"{prefix}.{i}.field: {axis.field} at the grid's {point} point: {msg}"
-    return f"{problem}.{loc}: {msg} (at the grid's {point} point)"
+    out: list[tuple] = []
+    for e, line in zip(exc.errors(), format_validation_error(exc).split("\n"), strict=False):
+        if e["type"] not in STRUCTURAL:
+            continue
+        loc, _, msg = line.partition(": ")
+        if e["type"] == "extra_forbidden":
+            msg += did_you_mean(loc.rsplit(".", 1)[-1])
+        own = [i for i, a in enumerate(axes) if _matches(a.field.split("."), loc.split("."))]
+        if own and e["type"] == "extra_forbidden":
+            out.append(("field", own[0], f"{axes[own[0]].field} at the grid's {point} point: {msg}"))
+        elif not any(_reaches(a.field.split("."), loc.split(".")) for a in axes):
+            out.append(("problem", None, f"{problem}.{loc}: {msg} (at every grid point)"))
+    return out
+
+
+def _matches(pattern: list[str], parts: list[str]) -> bool:
+    return len(pattern) == len(parts) and all(p in ("*", q) for p, q in zip(pattern, parts, strict=True))
+
+
+def _reaches(axis: list[str], loc: list[str]) -> bool:
+    """Whether an axis's value may decide the validity at ``loc``: ``loc`` lies in the object the
+    axis sets a field of (or in that field), or is above it."""
+    parent = axis[:-1]
+    return _matches(parent, loc[:len(parent)]) if len(loc) >= len(parent) else _matches(loc, axis[:len(loc)])
 
 
 def did_you_mean(name: str) -> str:
@@ -267,6 +302,23 @@ def axis_option_values(axes: list[Any], key: str) -> list[float]:
 def axis_time_limits(axes: list[Any]) -> list[float]:
     """The time limits the axes may set: a budget takes the longest for every point."""
     return axis_option_values(axes, "time_limit")
+
+
+def longest_time_limit(base: dict[str, Any], ends: list[Any], axes: list[Any]) -> float:
+    """The longest time limit a grid point plans with (a job's budget counts it for every point):
+    the axes' own, the grid's ends' (those that are problems: :func:`check_ends`), and when neither
+    end is one, the base problem's (its default when it has none that is valid; an invalid point
+    is an error row and plans nothing)."""
+    from ..model.schema import Options
+
+    limits = [p.options.time_limit for p in ends] + axis_time_limits(axes)
+    if not ends:
+        try:
+            limits.append(Options.model_validate({"time_limit": (base.get("options") or {}).get(
+                "time_limit", Options.model_fields["time_limit"].default)}).time_limit)
+        except ValidationError:
+            limits.append(Options.model_fields["time_limit"].default)
+    return max(limits)
 
 
 def _cell(value: Any) -> Any:
