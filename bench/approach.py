@@ -17,6 +17,7 @@ import statistics
 
 import problems
 from planner.instances import single_finger
+from planner.model.schema import APPROACH_S
 from planner.solve.plan import plan
 
 
@@ -30,13 +31,13 @@ def cases() -> list[tuple[str, dict]]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--approach-time-limit", type=float, default=2.0)
+    ap.add_argument("--approach-time-limit", type=float, default=APPROACH_S)
     args = ap.parse_args(argv)
     print(f"# bench.approach on {platform.machine()}, python {platform.python_version()}, "
           f"approach_time_limit {args.approach_time_limit} s")
     print()
-    print("| instance | stages | prefix stages | minimal | moves | pieces | time ms |")
-    print("|---|---|---|---|---|---|---|")
+    print("| instance | stages | prefix stages | minimal | moves | pieces | work | stopped by | time ms |")
+    print("|---|---|---|---|---|---|---|---|---|")
     groups: dict[str, list[dict]] = {"bundled": [], "K12": []}
     for label, data in cases():
         try:
@@ -48,7 +49,8 @@ def main(argv: list[str] | None = None) -> int:
         info = res.grasps[0].approach_info
         groups[label.split("/")[0]].append(info)
         print(f"| {label} | {info['stages']} | {info['prefix_stages']} | {'yes' if info['minimal'] else 'no'} | "
-              f"{info['moves']} | {info['pieces']} | {1000 * info['wall_time']:.1f} |", flush=True)
+              f"{info['moves']} | {info['pieces']} | {info['work']} | {info['stopped_by'] or '-'} | "
+              f"{1000 * info['wall_time']:.1f} |", flush=True)
     print()
     print("| set | grasps | certified | median ms | worst ms | stages (sum) | prefix stages (sum) | minimal |")
     print("|---|---|---|---|---|---|---|---|")

@@ -412,3 +412,50 @@ def test_what_the_second_review_found():
     v = np.array([[0, 1, 1, 1, 1]], float)
     assert m.invalid(m.state_at({"f": (tuple(ua[0]), tuple(v[0]))}, {"f": (tuple(ub[0]), tuple(v[0]))}, 0.5)) is None
     assert not test.instants(ua, v, ub, v)[0]  # 3 pi - 2e-12: not a fold-back by the verifier's test
+
+
+class _Clock:
+    """A clock for the approach's modules that moves ``step`` seconds per reading: a machine on
+    which the search's every step takes that long, whatever the real one's speed."""
+
+    def __init__(self, step: float) -> None:
+        self.step, self.now = step, 0.0
+
+    def monotonic(self) -> float:
+        self.now += self.step
+        return self.now
+
+
+def _hexagon_approach(monkeypatch, step: float, **options):
+    import planner.check.certificate as certificate
+    import planner.solve.approach as approach
+
+    data = problems.load("hexagon_five_fingers")
+    grasp = plan(data).grasps[0]
+    problem = parse_problem({**data, "options": {**data["options"], "approach": True, **options}})
+    controls = {n: (u, v) for n, (u, v, _a) in grasp.candidate.fingers.items()}
+    clock = _Clock(step)
+    with monkeypatch.context() as m:
+        m.setattr(approach, "time", clock)
+        m.setattr(certificate, "time", clock)
+        return plan_approach(problem, controls, problem.options.approach_time_limit)
+
+
+def test_the_schedule_is_counted_in_work_not_seconds(monkeypatch):
+    """Issue 31: the search stopped on wall time (2 s), so a busy machine (the viewer's) got 6
+    stages for the hexagon where the CLI got 2. Its budget is work now (states tested, margins
+    certified): a machine on which every step of the search takes 10 ms (about 2.7 s in all) gets
+    the schedule of an infinitely fast one, proven minimal, and the work done is the same."""
+    fast = _hexagon_approach(monkeypatch, 0.0)
+    slow = _hexagon_approach(monkeypatch, 0.01)
+    assert fast.stopped_by is None and fast.minimal and len(fast.stages) == 2, fast.info()
+    assert (slow.stages, slow.minimal, slow.work, slow.stopped_by) == (fast.stages, True, fast.work, None), slow.info()
+
+
+def test_the_budget_and_the_time_cap_say_which_stopped_the_search(monkeypatch):
+    budget = _hexagon_approach(monkeypatch, 0.0, approach_budget=2_000)
+    again = _hexagon_approach(monkeypatch, 0.01, approach_budget=2_000)
+    assert budget.stopped_by == "budget" and not budget.minimal and budget.certified, budget.info()
+    assert (again.stages, again.work, again.stopped_by) == (budget.stages, budget.work, "budget")
+    capped = _hexagon_approach(monkeypatch, 0.05, approach_time_limit=0.5)
+    assert capped.stopped_by == "time_limit" and capped.certified and capped.info()["stopped_by"] == "time_limit"

@@ -167,6 +167,8 @@ class Motion:
         self.coplanar = [(fa, fb) for i, fa in enumerate(self.fingers) for fb in self.fingers[i + 1:]
                          if abs(fa.plane_z - fb.plane_z) <= problem.tol]
         self._cache: dict[tuple, Verdict] = {}
+        #: margins evaluated (items x instants): the work of its certifications, machine-independent
+        self.evaluations = 0
         #: the fingers with real controls: intermediate states are real whatever the finger
         self.continuous = {f.name: f.model_copy(update={"controls": "continuous"}) for f in self.fingers}
 
@@ -495,6 +497,7 @@ class Motion:
 
     def _margins(self, a: State, b: State, s: np.ndarray, items: Sequence[_Item]) -> np.ndarray:
         """Margins of the items at the states ``s`` (rows: items)."""
+        self.evaluations += len(items) * s.size
         x = {}
         for f in self.fingers:
             (ua, va), (ub, vb) = a[f.name], b[f.name]

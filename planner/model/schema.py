@@ -33,6 +33,8 @@ MAX_TIME_LIMIT_S = 300.0
 MAX_STAGES = 64
 #: options.approach_time_limit at most (seconds)
 MAX_APPROACH_S = 60.0
+#: its default: a safety cap above what the default work budget takes (the bundled problems: under 2 s on an idle core)
+APPROACH_S = 10.0
 MAX_SOLUTIONS = 50
 MAX_NAME_LENGTH = 64
 #: the near miss's work budget (options.near_miss_budget), its most, the work a decided pose
@@ -41,6 +43,9 @@ NEAR_MISS_BUDGET = 200_000
 MAX_NEAR_MISS_BUDGET = 50_000_000
 POSE_WORK = 1_000
 MAX_NEAR_MISS_S = 60.0
+#: the approach search's work budget (options.approach_budget): states tested + pieces certified
+APPROACH_BUDGET = 1_000_000
+MAX_APPROACH_BUDGET = 1_000_000_000
 MAX_FRICTION = 100.0
 #: a length unit far outside this range underflows the geometry (5e-324 gave NaN radii)
 MIN_SCALE = 1e-6
@@ -478,8 +483,12 @@ class Options(_Frozen):
                              description="Coulomb coefficient mu of every contact (a finger's own overrides it)")
     load: Load = Field(default=Load(), description="external wrench the grasp must resist (docs/conventions.md)")
     approach: bool = Field(default=False, description="plan and certify a schedule from rest to every grasp")
-    approach_time_limit: Finite = Field(default=2.0, gt=0.0, le=MAX_APPROACH_S,
-                                        description="seconds for the approach schedules, apart from time_limit")
+    approach_time_limit: Finite = Field(default=APPROACH_S, gt=0.0, le=MAX_APPROACH_S,
+                                        description="seconds for the approach schedules at most, apart from "
+                                                    "time_limit (a safety cap)")
+    approach_budget: int = Field(default=APPROACH_BUDGET, ge=1, le=MAX_APPROACH_BUDGET, description=(
+        "work of one grasp's approach search: every state its test evaluates counts 1, every piece the certifier "
+        "decides 1; the same problem gives the same schedule on every machine"))
     near_miss: bool = Field(default=True, description=(
         "an infeasible answer at a fixed pose carries the nearest graspable pose within the object's size "
         "(docs/contract.md, near miss); sweeps and designs turn it off unless their problem turns it on"))

@@ -60,6 +60,8 @@ class Schedule:
     pieces: int = 0
     tried: int = 0
     refuted: list[int] = field(default_factory=list)  # stage counts proven impossible
+    work: int = 0
+    stopped_by: str | None = None  # "budget" or "time_limit" when the search was cut short
 
     def to_list(self, problem: Problem) -> list[dict[str, Any]]:
         return [{"fingers": [{"name": f.name, "u": list(st[f.name][0]), "v": list(st[f.name][1])}
@@ -68,7 +70,8 @@ class Schedule:
     def info(self) -> dict[str, Any]:
         return {"certified": self.certified, "stages": len(self.stages), "moves": self.moves,
                 "minimal": self.minimal, "prefix_stages": self.prefix_stages, "fallback": self.fallback,
-                "pieces": self.pieces, "schedules_tried": self.tried, "reason": self.reason}
+                "pieces": self.pieces, "schedules_tried": self.tried, "reason": self.reason, "work": self.work,
+                "stopped_by": self.stopped_by}
 
 
 def _ranks(problem: Problem, goal: State) -> dict[str, list[int]]:
@@ -139,13 +142,17 @@ def prefix_schedule(problem: Problem, goal: State) -> list[State]:
 
 
 def plan_approach(problem: Problem, controls: Mapping[str, tuple[Sequence[float], Sequence[float]]],
-                  seconds: float, motion: Motion | None = None) -> Schedule:
-    """The schedule for a grasp's controls: the fewest stages found within ``seconds`` (the
-    candidates, then the search over binary stage ends), else the prefix schedule (module
-    docstring); proven minimal when no schedule with fewer stages exists (:func:`search`)."""
+                  seconds: float, motion: Motion | None = None, budget: int | None = None) -> Schedule:
+    """The schedule for a grasp's controls: the fewest stages found within ``budget`` units of
+    work (:class:`Work`; default ``options.approach_budget``: the same schedule on every machine)
+    and, a safety cap, ``seconds`` (the candidates, then the search over binary stage ends), else
+    the prefix schedule (module docstring); proven minimal when no schedule with fewer stages
+    exists (:func:`search`). ``stopped_by`` says which of the two cut the search short."""
     motion = motion or Motion(problem)
     goal = _grasp_state(problem, controls)
     deadline = time.monotonic() + seconds
+    # the search stops a little early: what it finds must still be returned within the limit
+    work = Work(problem.options.approach_budget if budget is None else budget, deadline - SEARCH_MARGIN * seconds)
     prefix = prefix_schedule(problem, goal)
     moves = moves_between(rest(problem), goal)
     tried = 0
@@ -153,12 +160,10 @@ def plan_approach(problem: Problem, controls: Mapping[str, tuple[Sequence[float]
     lower = 1
     found: list[State] | None = None
     for sched in candidates(problem, goal):
-        if time.monotonic() > deadline:
-            break
-        if sched == prefix:
-            break  # certified below, without the time limit
+        if sched == prefix or work.out():
+            break  # the prefix is certified below, without the time limit
         tried += 1
-        verdict, at = certify_schedule(motion, sched, deadline, SEARCH_PIECES)
+        verdict = work.certify(motion, sched, deadline)
         pieces += verdict.pieces
         if verdict.certified:
             found = sched
@@ -166,20 +171,61 @@ def plan_approach(problem: Problem, controls: Mapping[str, tuple[Sequence[float]
         if len(sched) == 1 and verdict.refuted:
             lower = 2
     best = len(found or prefix)
-    if best > lower and time.monotonic() < deadline:
-        # the search stops a little early: what it finds must still be returned within the limit
-        res = search(motion, goal, best, lower, deadline - SEARCH_MARGIN * seconds)
+    if best > lower and not work.out():
+        res = search(motion, goal, best, lower, work)
         tried, pieces, lower = tried + res.tried, pieces + res.pieces, max(lower, res.lower)
         if res.stages is not None and len(res.stages) < best:
             found = res.stages
     if found is not None:
-        return Schedule(found, True, len(found) <= lower, moves, len(prefix), False, "", pieces, tried)
+        return Schedule(found, True, len(found) <= lower, moves, len(prefix), False, "", pieces, tried,
+                        work=work.done, stopped_by=work.stopped_by)
     verdict, _ = certify_schedule(motion, prefix, None)
     pieces += verdict.pieces
     tried += 1
-    fallback = time.monotonic() > deadline
+    fallback = work.stopped_by is not None
     return Schedule(prefix if verdict.certified else [], verdict.certified, len(prefix) <= lower and verdict.certified,
-                    moves, len(prefix), fallback, "" if verdict.certified else verdict.reason, pieces, tried)
+                    moves, len(prefix), fallback, "" if verdict.certified else verdict.reason, pieces, tried,
+                    work=work.done, stopped_by=work.stopped_by)
+
+
+class Work:
+    """The approach search's budget, counted in work done, not seconds (docs/contract.md,
+    approach): every state the search's vectorised test evaluates (:class:`StageTest`) counts 1,
+    every margin the certifier evaluates (a rule at an instant: ``Motion.evaluations``) 1. Taken
+    at fixed points of the search, so the same problem stops at the same point on every machine;
+    the time limit (``deadline``) is a safety cap. ``stopped_by``: ``"budget"``,
+    ``"time_limit"`` or None (the search finished)."""
+
+    def __init__(self, budget: int, deadline: float | None = None) -> None:
+        self.budget, self.deadline = budget, deadline
+        self.done = 0
+        self.stopped_by: str | None = None
+
+    def certify(self, motion: Motion, stages: list[State], deadline: float | None) -> Any:
+        """A candidate schedule certified (:func:`certify_schedule`, :data:`SEARCH_PIECES` a stage),
+        its margins spent."""
+        before = motion.evaluations
+        verdict, _ = certify_schedule(motion, stages, deadline, SEARCH_PIECES)
+        self.done += motion.evaluations - before
+        return verdict
+
+    def out(self) -> bool:
+        """Whether the search must stop (and why, in ``stopped_by``)."""
+        if self.stopped_by is None and self.done >= self.budget:
+            self.stopped_by = "budget"
+        if self.stopped_by is None and self.deadline is not None and time.monotonic() > self.deadline:
+            self.stopped_by = "time_limit"
+        return self.stopped_by is not None
+
+    def take(self, n: int) -> None:
+        """Spend ``n`` before doing it: :class:`_Out` instead when that is beyond the budget, or
+        the cap is reached."""
+        if self.out():
+            raise _Out
+        if self.done + n > self.budget:
+            self.stopped_by = "budget"
+            raise _Out
+        self.done += int(n)
 
 
 @dataclass
@@ -190,7 +236,7 @@ class SearchResult:
     pieces: int = 0
 
 
-def search(motion: Motion, goal: State, best: int, lower: int, deadline: float | None = None) -> SearchResult:
+def search(motion: Motion, goal: State, best: int, lower: int, work: Work | None = None) -> SearchResult:
     """What the search over binary stage ends adds to a schedule of ``best`` stages (only for
     hands of binary fingers; the stages of a continuous finger may end anywhere): per finger,
     the fewest stages (up to :data:`SEARCH_STAGES`) of a monotone schedule (every control moves
@@ -198,8 +244,11 @@ def search(motion: Motion, goal: State, best: int, lower: int, deadline: float |
     run side by side (a finger done early holds its grasp) and certified together (the coplanar
     fingers' crossings). Then the lower bound: a hand's schedule is one of each finger, so the
     largest of the fingers' bounds (:func:`finger_lower_bound`) bounds it; it is computed as far
-    as the schedule's stage count needs. Within ``deadline``: what is done when it runs out stands."""
+    as the schedule's stage count needs. Within ``work`` (:class:`Work`): what is done when it is
+    used up stands."""
     problem = motion.problem
+    work = work or Work(problem.options.approach_budget)
+    deadline = work.deadline
     out = SearchResult(None, lower)
     if any(f.controls == "continuous" for f in problem.hand.fingers):
         return out
@@ -207,7 +256,7 @@ def search(motion: Motion, goal: State, best: int, lower: int, deadline: float |
     if any(float(np.min(motion.lengths[f.name])) * shortest < motion.eps[f.name] for f in problem.hand.fingers):
         return out  # a sample's phalanges must all be segments for the batch rules (never, in practice)
     moving = [f for f in problem.hand.fingers if any(goal[f.name][0]) or any(goal[f.name][1])]
-    tests = {f.name: StageTest(motion, f, deadline) for f in moving}
+    tests = {f.name: StageTest(motion, f, work) for f in moving}
     try:
         paths: dict[str, list[State]] = {}
         for f in moving:
@@ -221,8 +270,9 @@ def search(motion: Motion, goal: State, best: int, lower: int, deadline: float |
                     if len(dense) >= CERTIFY_TRIES:
                         break
                 for path in dense[:CERTIFY_TRIES]:
+                    work.take(0)  # raises when the budget or the cap is out
                     out.tried += 1
-                    verdict, _ = certify_schedule(sub, [{f.name: st} for st in path], deadline, SEARCH_PIECES)
+                    verdict = work.certify(sub, [{f.name: st} for st in path], deadline)
                     out.pieces += verdict.pieces
                     if verdict.certified:
                         paths[f.name] = [{f.name: st} for st in path]
@@ -241,8 +291,9 @@ def search(motion: Motion, goal: State, best: int, lower: int, deadline: float |
                         i = t - (n - len(p)) if late else t
                         st[name] = rest(problem)[name] if i < 0 else p[min(i, len(p) - 1)][name]
                     stages.append(st)
+                work.take(0)
                 out.tried += 1
-                verdict, _ = certify_schedule(motion, stages, deadline, SEARCH_PIECES)
+                verdict = work.certify(motion, stages, deadline)
                 out.pieces += verdict.pieces
                 if verdict.certified:
                     out.stages = stages
@@ -258,8 +309,9 @@ def search(motion: Motion, goal: State, best: int, lower: int, deadline: float |
 
 
 def attach(problem: Problem, grasps: Sequence[Any], seconds: float) -> list[Any]:
-    """The planned grasps with their approach schedules (``options.approach``): one deadline of
-    ``seconds`` shared by all, each falling back to its prefix schedule when it is out."""
+    """The planned grasps with their approach schedules (``options.approach``): each its own
+    ``options.approach_budget`` of work, one deadline of ``seconds`` (the safety cap) shared by
+    all, each falling back to its prefix schedule when it is out."""
     from dataclasses import replace
 
     motions: dict[str | None, Motion] = {}
@@ -311,7 +363,7 @@ SEARCH_MARGIN = 0.03
 
 
 class _Out(Exception):
-    """The approach's time limit ran out inside the search."""
+    """The approach's work budget or its time limit ran out inside the search."""
 
 
 class StageTest:
@@ -319,8 +371,9 @@ class StageTest:
     when it ends at an invalid state or one of its :data:`SEARCH_ORDER` states is (the
     verifier's rules, batch versions: planner.geometry). Exact; never a certificate."""
 
-    def __init__(self, motion: Motion, f: Any, deadline: float | None = None) -> None:
-        self.motion, self.f, self.deadline = motion, f, deadline
+    def __init__(self, motion: Motion, f: Any, work: Work | None = None) -> None:
+        self.motion, self.f = motion, f
+        self.work = work if work is not None else Work(motion.problem.options.approach_budget)
 
     def paths_refuted(self, paths: Sequence[Sequence[tuple[Sequence[int], Sequence[int]]]],
                       samples: np.ndarray = DENSE_ORDER) -> np.ndarray:
@@ -406,13 +459,13 @@ class StageTest:
         """Per row (``A`` and ``B`` broadcast to ``(N, K)``): whether the stage ``A -> B`` is
         refuted: its end, the instants (:meth:`instants`), then the samples in groups (the first,
         the next 3, 12, the rest) over the rows not refuted yet, in the order given; in chunks,
-        the deadline checked between."""
+        every state evaluated taken from the work budget first (:class:`Work`)."""
         UA, VA, UB, VB = np.broadcast_arrays(*(np.atleast_2d(np.asarray(t, dtype=float)) for t in (UA, VA, UB, VB)))
         out = np.zeros(UA.shape[0], dtype=bool)
         for start in range(0, out.size, BATCH):
-            self._check()
             c = slice(start, start + BATCH)
             ua, va, ub, vb = UA[c], VA[c], UB[c], VB[c]
+            self.work.take(ua.shape[0])
             bad = self.invalid(ub, vb)
             r = np.flatnonzero(~bad)
             bad[r] = self.instants(ua[r], va[r], ub[r], vb[r])
@@ -420,7 +473,7 @@ class StageTest:
                 r = np.flatnonzero(~bad)
                 if r.size == 0 or group.size == 0:
                     continue
-                self._check()
+                self.work.take(r.size * group.size)
                 g = group[None, :, None]
                 us = (ua[r][:, None, :] + g * (ub[r] - ua[r])[:, None, :]).reshape(-1, ua.shape[1])
                 vs = (va[r][:, None, :] + g * (vb[r] - va[r])[:, None, :]).reshape(-1, ua.shape[1])
@@ -429,8 +482,7 @@ class StageTest:
         return out
 
     def _check(self) -> None:
-        if self.deadline is not None and time.monotonic() > self.deadline:
-            raise _Out
+        self.work.take(0)
 
 
 def finger_lower_bound(test: StageTest, goal: tuple[Sequence[float], Sequence[float]], need: int = 3) -> int:
