@@ -20,6 +20,7 @@ from planner.check.verify import verify
 from planner.geometry import balanced, fingers_cross, foot_parameter, point_segment_distance, self_intersecting_batch
 from planner.geometry.kinematics import all_controls, junctions, junctions_batch, orientation_period
 from planner.model.schema import Finger, Problem
+from planner.model.status import Status
 from planner.solve.backends.base import BackendUnavailable, SolveOptions
 from planner.solve.backends.bruteforce import BruteForceBackend
 from planner.solve.backends.enumeration import EnumerationBackend
@@ -494,3 +495,27 @@ def test_deterministic() -> None:
             assert a.status == b.status
             assert [c.fingers for c in a.candidates] == [c.fingers for c in b.candidates]
             assert a.stats["nodes"] == b.stats["nodes"]
+
+
+@pytest.mark.parametrize("moment", [3.4e-6, 1.1e-6, 1e-3])
+def test_a_load_moment_on_a_frictionless_circle_is_proven_infeasible(moment: float) -> None:
+    """Issue 31: two frictionless fingers around a circle with a load moment the normals cannot
+    make (every normal passes through the centre). The enumeration answered ``timeout`` with no
+    limit reached ("candidates rejected without a proof": the conic solver gives no certificate
+    for a moment block of zero rows); the exact LP relaxation decides them: ``infeasible``, as
+    the master proves."""
+    from planner.solve.plan import plan
+
+    side = {"rho": 2.0, "omega": 2 * math.pi / 3, "phalanges": 3, "scale": 2.0}
+    data = {"name": "two fingers, a load moment",
+            "hand": {"fingers": [{"name": "right", **side, "base": [0.874191755324926, -0.696985491184662, 0.0],
+                                  "heading": 1.3613568165555772, "curl": "cw"},
+                                 {"name": "left", **side, "base": [-1.082103446142685, 0.281162109549144, 0.0],
+                                  "heading": -1.3613568165555774, "curl": "ccw"}]},
+            "object": {"shape": "circle", "center": [0.0, 0.0], "radius": 1.0},
+            "options": {"time_limit": 30, "near_miss": False,
+                        "load": {"force": [0.0, 0.0, 0.0], "moment": [0.0, 0.0, moment]}}}
+    for method in ("enumeration", "master"):
+        res = plan({**data, "options": {**data["options"], "method": method}})
+        assert res.status == Status.INFEASIBLE, (method, res.status, res.message)
+        assert not res.stats.get("unproven_rejections"), res.stats
