@@ -8,6 +8,7 @@ The result mimics :class:`scipy.optimize.OptimizeResult` where the planner reads
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -84,3 +85,49 @@ def linprog_highs_csc(c: np.ndarray, start: np.ndarray, index: np.ndarray, value
     if status in (ms.kInfeasible,):
         return LpResult(2, None)
     return LpResult(4, None)
+
+
+def box_excluded(cols: Any, rhs: np.ndarray, lim: float, fix: int | None,
+                 widen: np.ndarray | None) -> bool:
+    """Whether the LP relaxation of planner.check.contact's conic rule (``_conic_forces``, over
+    the columns ``cols`` of a contact set) is infeasible (HiGHS's exact
+    infeasibility: a proof for the conic rule, which lies inside it): every wrench component
+    within ``lim`` (plus its widening; the box around each block's 2-norm ball), each cone in its
+    circumscribed box ``|beta|, |gamma| <= mu alpha``, alphas in ``[0, 1]`` (a line contact's two
+    summing to at most 1), ``fix``'s alpha 1. It decides what the conic solver leaves at the edge
+    of feasibility (a load moment no frictionless normal on a disc can make: clarabel reports no
+    certificate for a block whose rows are all zero)."""
+    w = cols.w
+    nrow, nx = w.shape
+    e = np.zeros((nrow, nx))
+    if widen is not None:
+        for k, blk in enumerate(cols.blocks):
+            for ci, a in enumerate(cols.alpha):
+                e[blk, a] = float(widen[ci, k])
+    # in units of lim: HiGHS's feasibility tolerance (1e-7, absolute) must not hide a miss of a
+    # fraction of lim (a residual bound of 1e-6 missed by 1e-7)
+    a_ub, b_ub = [(w - e) / lim, (-w - e) / lim], [1.0 + rhs / lim, 1.0 - rhs / lim]
+    paired = {ci for g in cols.groups if len(g) == 2 for ci in g}
+    for ci, a in enumerate(cols.alpha):
+        for b in cols.tang[ci]:
+            for sign in (1.0, -1.0):
+                r = np.zeros((1, nx))
+                r[0, a], r[0, b] = -cols.mu[ci], sign
+                a_ub.append(r)
+                b_ub.append(np.zeros(1))
+    for g in cols.groups:
+        if len(g) == 2:
+            r = np.zeros((1, nx))
+            r[0, [cols.alpha[g[0]], cols.alpha[g[1]]]] = 1.0
+            a_ub.append(r)
+            b_ub.append(np.ones(1))
+    bounds: list[tuple[float, float | None]] = [(-np.inf, None)] * nx
+    for ci, a in enumerate(cols.alpha):
+        bounds[a] = (0.0, None if ci in paired else 1.0)
+    a_eq = b_eq = None
+    if fix is not None:
+        a_eq = np.zeros((1, nx))
+        a_eq[0, [cols.alpha[ci] for ci in cols.groups[fix]]] = 1.0
+        b_eq = np.ones(1)
+    return linprog_highs(np.zeros(nx), a_ub=np.vstack(a_ub), b_ub=np.concatenate(b_ub), a_eq=a_eq, b_eq=b_eq,
+                         bounds=bounds).status == 2
