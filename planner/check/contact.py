@@ -55,7 +55,7 @@ from ..geometry import (
 from ..geometry.kinematics import junctions
 from ..model.schema import Problem
 from ..model.status import Status
-from .lp import linprog_highs
+from .lp import box_excluded, linprog_highs
 
 Config = Mapping[str, tuple[Sequence[int], Sequence[int]]]
 
@@ -759,12 +759,15 @@ def forces_excluded(problem: Problem, contacts: Sequence[ContactCandidate], chec
     if problem.has_load:
         if check is not None:
             check()
-        return _conic_forces(cols, -load_rows(problem), lim=lim, widen=widen)[0] == Status.INFEASIBLE
+        rhs = -load_rows(problem)
+        return box_excluded(cols, rhs, lim, None, widen) or \
+            _conic_forces(cols, rhs, lim=lim, widen=widen)[0] == Status.INFEASIBLE
     rhs = np.zeros(cols.w.shape[0])
     for c in range(len(cols.groups)):
         if check is not None:
             check()
-        if _conic_forces(cols, rhs, lim=lim, fix=c, widen=widen)[0] != Status.INFEASIBLE:
+        if not box_excluded(cols, rhs, lim, c, widen) and \
+                _conic_forces(cols, rhs, lim=lim, fix=c, widen=widen)[0] != Status.INFEASIBLE:
             return False
     return True
 
