@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from planner.batch import runner as batch
-from planner.batch.sweep import PointError, SweepSpec, axis_time_limits, check_ends, longest_time_limit
+from planner.batch.sweep import PointError, SweepSpec, check_ends, longest_time_limit
 from planner.model.schema import MAX_COORDINATE, Finger, Problem, error_text, shown
 
 if TYPE_CHECKING:
