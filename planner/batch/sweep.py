@@ -233,7 +233,29 @@ def check_ends(base: dict[str, Any], axes: list[Axis], *, prefix: str = "axes", 
     for key, msg in found[1].items():
         if key[0] == "problem":
             raise PointError(msg)
+    why = _objective_refused(base, axes)
+    if why is not None:
+        raise PointError(why)
     return out
+
+
+def _objective_refused(base: dict[str, Any], axes: list[Axis]) -> str | None:
+    """A method that does not optimise the objective (the registry's list: neither depends on
+    the hand, the object or other options), when no axis sets either: no grid point survives."""
+    from ..model.methods import AUTO, method_info, method_names
+
+    if any(str(a.field).split(".")[0] == "options" for a in axes):
+        return None
+    options = base.get("options")
+    if not isinstance(options, dict):
+        return None
+    method, objective = options.get("method", AUTO), options.get("objective")
+    if method == AUTO or method not in method_names() or not isinstance(objective, str):
+        return None
+    info = method_info(method)
+    if objective in info.objectives:
+        return None
+    return f"problem.options.method: {info.supports(objective, False, False)}, at every point of the grid"
 
 
 def _structural(axes: list[Axis], exc: ValidationError, end: int, problem: str) -> list[tuple]:
