@@ -44,7 +44,9 @@ _SECTION_WORDS = {"disc": "circular sections", "ellipse": "elliptic sections", "
 #: the sections on which the exact methods plan a free pose (planner.solve.free_pose), and the
 #: keys of object.free they plan
 FREE_SECTIONS: tuple[str, ...] = ("disc", "ellipse", "polygon")
-FREE_KEYS_PLANNED: tuple[str, ...] = ("center",)
+#: (a disc's radius too: planner.solve.free_radius)
+FREE_KEYS_PLANNED: dict[str, tuple[str, ...]] = {"disc": ("center", "radius"), "ellipse": ("center",),
+                                                 "polygon": ("center",)}
 #: the MILP solvers, the first the default
 SOLVERS: tuple[str, ...] = ("highs", "scip")
 #: "auto" is not a backend: the facade routes it through :func:`route`
@@ -116,10 +118,11 @@ class MethodInfo:
         if not self.free_sections:
             return f"{self.name} plans fixed poses only, not a free region (object.free)"
         if section in self.free_sections:
-            extra = [k for k in keys if k not in FREE_KEYS_PLANNED]
+            extra = [k for k in keys if k not in FREE_KEYS_PLANNED[section]]
             if extra:
-                return (f"{self.name} plans a free centre at the given angle and size so far, not a free {extra[0]} "
-                        f"(object.free.{extra[0]})")
+                planned = " and ".join(FREE_KEYS_PLANNED[section])
+                return (f"{self.name} plans a free {planned} of {_SECTION_WORDS[section]} so far, not a free "
+                        f"{extra[0]} (object.free.{extra[0]})")
             return None
         return (f"{self.name} plans a free pose of {', '.join(_SECTION_WORDS[s] for s in self.free_sections)} only, "
                 f"not of a {shape or section}")

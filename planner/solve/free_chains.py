@@ -60,19 +60,21 @@ class Chains:
             self._anc = out
         return self._anc
 
-    def clear(self, ids: np.ndarray, centres: np.ndarray, rho: float) -> np.ndarray:
+    def clear(self, ids: np.ndarray, centres: np.ndarray, rho: float | np.ndarray) -> np.ndarray:
         """Per (segment ``ids[m]``, centre ``centres[m]``): no segment of its chain up to it is
-        nearer than ``rho`` (a pose where a contact's own configuration penetrates holds no grasp
-        with that configuration, so the pair that gave it gives nothing)."""
+        nearer than ``rho`` (one, or one per centre: a free radius's) (a pose where a contact's
+        own configuration penetrates holds no grasp with that configuration, so the pair that
+        gave it gives nothing)."""
         out = np.ones(len(ids), dtype=bool)
         table = self.ancestor_table()
+        rho = np.broadcast_to(np.asarray(rho, dtype=float), (len(ids),))
         for lo in range(0, len(ids), CHUNK):
             rows = table[ids[lo:lo + CHUNK]]
             c = centres[lo:lo + CHUNK, None]
             valid = rows >= 0
             safe = np.where(valid, rows, 0)
             d = point_segment_distance(np.broadcast_to(c, safe.shape), self.p[safe], self.q[safe])
-            out[lo:lo + CHUNK] = ~((d < rho) & valid).any(axis=1)
+            out[lo:lo + CHUNK] = ~((d < rho[lo:lo + CHUNK, None]) & valid).any(axis=1)
         return out
 
     def contact_lines(self, region: Region) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]]:
@@ -101,6 +103,9 @@ class Region:
     hi: complex
     section: Any
     tol: float
+    #: a free radius's half-width (a disc's radius within ``r +- radius_slack``): the reach is the
+    #: largest disc's, the penetration the smallest's (planner.solve.free_radius)
+    radius_slack: float = 0.0
 
     @property
     def ref(self) -> complex:
@@ -109,18 +114,18 @@ class Region:
     @property
     def reach(self) -> float:
         """How far a contact phalanx can be from the reference point."""
-        return float(self.section.size) + self.section.contact_slack(self.tol)
+        return float(self.section.size) + self.radius_slack + self.section.contact_slack(self.tol)
 
     @property
     def margin(self) -> float:
-        return PEN_SLACK * (1.0 + float(self.section.size))
+        return PEN_SLACK * (1.0 + float(self.section.size) + self.radius_slack)
 
     @property
     def penetration(self) -> float:
         """Nearer than this to the reference point, a segment penetrates the section (its disc
         ``inner_radius`` about that point lies inside): the verifier's ``r - tol`` on a disc, less
         a rounding margin, so that nothing the verifier would let pass is cut."""
-        return float(self.section.inner_radius) - self.tol - self.margin
+        return float(self.section.inner_radius) - self.radius_slack - self.tol - self.margin
 
     @property
     def family_tol(self) -> float:
@@ -295,8 +300,22 @@ def _nearest_on_family(target: complex, c0: complex, d: complex, t_lo: float, t_
                        blocked: list[tuple[float, float]]) -> float | None:
     """The ``t`` in ``[t_lo, t_hi]`` outside every open interval of ``blocked`` nearest to the
     projection of ``target`` on the line ``c0 + t d``."""
-    if t_lo > t_hi:
+    free = _free_pieces(t_lo, t_hi, blocked)
+    if not free:
         return None
+    t0 = ((target - c0) * d.conjugate()).real
+    best = None
+    for x, y in free:
+        t = min(max(t0, x), y)
+        if best is None or abs(t - t0) < abs(best - t0):
+            best = t
+    return best
+
+
+def _free_pieces(t_lo: float, t_hi: float, blocked: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """``[t_lo, t_hi]`` less the open intervals of ``blocked``: its closed pieces."""
+    if t_lo > t_hi:
+        return []
     free = [(t_lo, t_hi)]
     for a, b in blocked:
         nxt = []
@@ -309,15 +328,7 @@ def _nearest_on_family(target: complex, c0: complex, d: complex, t_lo: float, t_
             if b < y:
                 nxt.append((b, y))
         free = nxt
-    if not free:
-        return None
-    t0 = ((target - c0) * d.conjugate()).real
-    best = None
-    for x, y in free:
-        t = min(max(t0, x), y)
-        if best is None or abs(t - t0) < abs(best - t0):
-            best = t
-    return best
+    return free
 
 
 def _box_intervals(region: Region, c0: np.ndarray, d) -> tuple[np.ndarray, np.ndarray]:

@@ -335,6 +335,10 @@ def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> Backend
     decided by ``backend`` (an exact fixed-pose method) at that pose (module docstring)."""
     t0 = time.monotonic()
     obj = problem.object
+    if "radius" in problem.free_keys and problem.free_keys in (("radius",), ("center", "radius")):
+        from .free_radius import solve_free_radius
+
+        return solve_free_radius(problem, backend, options)
     if problem.free_keys != ("center",):
         raise ValueError("object.free: the free-pose search plans a free centre at the given angle and size, "
                          f"not {problem.free_keys}")

@@ -64,6 +64,9 @@ class SolveOptions:
     #: the free-pose search's work budget in nodes (planner.solve.free_pose: a prefix 1, a pose
     #: decided POSE_WORK); None: no budget but the time limit
     work_budget: int | None = None
+    #: a free radius's search prefers the smaller radius change, then the nearer centre (the
+    #: nearest radius, planner.solve.plan.nearest_radius); else the nearer centre first
+    radius_first: bool = False
 
     def __post_init__(self) -> None:
         if self.objective not in OBJECTIVES:
