@@ -141,7 +141,20 @@ def cmd_solve(args: argparse.Namespace) -> int:
     sys.stderr.write(f"{result}\n")
     if result.near_miss is not None:
         sys.stderr.write(f"near miss: {near_miss_line(result.near_miss)}\n")
+    if result.nearest_radius is not None:
+        sys.stderr.write(f"nearest radius: {nearest_radius_line(result.nearest_radius)}\n")
     return 0
+
+
+def nearest_radius_line(near: dict[str, Any]) -> str:
+    """A nearest radius in words (the CLI's stderr)."""
+    if near["radius"] is None:
+        if near["proven"]:
+            return "no graspable radius within 5 % of the given one with the centre in the box (proven)"
+        return f"none found before the {near['stopped_by'].replace('_', ' ')} ran out (not a proof)"
+    c = near["object"]["center"]
+    return (f"graspable at radius {near['radius']:.9g}, centre ({c[0]:.6g}, {c[1]:.6g})"
+            + (" (the nearest)" if near["proven"] else f" (not proven nearest: {near['stopped_by']})"))
 
 
 def near_miss_line(miss: dict[str, Any]) -> str:

@@ -73,10 +73,15 @@ def _nearest_on_segment_in_box(a: complex, b: complex, target: complex, lo: comp
 
 
 def _catalog_nearest(rows: list[dict], radius: float, target: complex, half: float) -> float | None:
+    return _catalog_nearest_in(rows, radius, radius, target, half)
+
+
+def _catalog_nearest_in(rows: list[dict], r_lo: float, r_hi: float, target: complex, half: float) -> float | None:
+    """The nearest centre in the box of the catalog's rows of a radius in ``[r_lo, r_hi]``."""
     lo, hi = target - complex(half, half), target + complex(half, half)
     best = None
     for r in rows:
-        if abs(r["radius"] - radius) > TOL:
+        if not r_lo - TOL <= r["radius"] <= r_hi + TOL:
             continue
         c = complex(r["center_x"], r["center_y"])
         if r["kind"] == "circle":
@@ -523,15 +528,6 @@ def test_cli_free_center_implies_nearest_and_verify_takes_the_same_region(tmp_pa
     # --objective wins over the region's default
     assert main(["solve", str(path), "--free-center", "0.02", "--objective", "min_phalanges"]) == 0
     assert json.loads(capsys.readouterr().out)["status"] == "optimal"
-
-
-def test_a_free_radius_is_refused_naming_the_method_until_one_plans_it():
-    p = _free_primary(center=0.05, radius=0.01)
-    with pytest.raises(ValueError, match="no method plans this free pose.*free radius"):
-        plan(p)
-    p["options"] = {"method": "enumeration"}
-    with pytest.raises(ValidationError, match="options.method: enumeration plans a free centre at the given angle"):
-        parse_problem(p)
 
 
 def test_http_plan_and_verify_of_a_free_pose():

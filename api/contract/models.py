@@ -386,6 +386,19 @@ class NearMiss(_Response):
     wall_time: float
 
 
+class NearestRadius(_Response):
+    """An infeasible circle's or cylinder's nearest graspable radius (docs/contract.md, nearest radius)."""
+
+    radius: float | None = Field(description="the graspable radius nearest to the given one within 5 %; null: none")
+    object: dict[str, Any] | None = Field(description="the object at that radius, placed where the hand grasps it")
+    grasp: PlannedGraspOut | None = Field(description="the grasp there (its object and pose_distance included)")
+    proven: bool = Field(description="no radius nearer to the given one is graspable (with radius null: none within 5 %)")
+    stopped_by: Literal["budget", "time_limit", "load"] | None = Field(
+        default=None, description="what stopped the search before it was proven (load: a load leaves it no proof)")
+    method: str
+    wall_time: float
+
+
 class PlanResponse(_Response):
     """docs/contract.md's result, plus ``time_limit``: the limit the server applied."""
 
@@ -402,6 +415,9 @@ class PlanResponse(_Response):
     near_miss: NearMiss | None = Field(default=None, description=(
         "an infeasible answer at a fixed pose: the nearest graspable pose within the object's size "
         "(options.near_miss)"))
+    nearest_radius: NearestRadius | None = Field(default=None, description=(
+        "an infeasible circle or cylinder: the graspable radius nearest to the given one within 5 %, the centre in "
+        "the region's box (the near miss's at a fixed pose; options.near_miss)"))
 
 
 class Report(_Response):

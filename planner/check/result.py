@@ -197,10 +197,13 @@ class PlanResult:
     stats: dict[str, Any] = field(default_factory=dict)
     #: an infeasible fixed-pose answer's nearest graspable pose (docs/contract.md, near miss)
     near_miss: dict[str, Any] | None = None
+    #: an infeasible circle's or cylinder's nearest graspable radius (docs/contract.md, nearest radius)
+    nearest_radius: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
             "near_miss": self.near_miss,
+            "nearest_radius": self.nearest_radius,
             "status": self.status,
             "method": self.method,
             "solver": self.solver,

@@ -487,8 +487,6 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
         complete = False
     if undecided and not stopped_by:
         stopped_by = "time_limit"
-    if not complete and not stopped_by and problem.has_load:
-        stopped_by = "load"
     found.sort(key=lambda x: (x[0] > found[0][0] + tol, x[1]) if nearest and found else (0, 0))
     cands = [x[2] for x in found]
     stats.update({"families_evaluated": evaluated, "poses_decided": decided, "poses_undecided": undecided,

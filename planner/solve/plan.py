@@ -117,11 +117,46 @@ def near_miss(problem: Problem, cancel: Callable[[], bool] | None = None) -> dic
     return out
 
 
+#: the nearest radius looks this far (relative) from the given one (docs/contract.md, nearest radius)
+NEAREST_RADIUS_SPAN = 0.05
+
+
+def nearest_radius(problem: Problem, cancel: Callable[[], bool] | None = None) -> dict[str, Any] | None:
+    """The nearest radius of an infeasible circle or cylinder (docs/contract.md, nearest radius):
+    the graspable radius nearest to ``r`` within ``NEAREST_RADIUS_SPAN r``, the centre in the
+    region's box (a fixed pose: the near miss's, half-width ``R``), by ``auto``'s free-radius
+    route with the near miss's budget and time limit. None when no method plans that region."""
+    o, obj = problem.options, problem.object
+    r = float(obj.radius)
+    half = list(problem.free.half_widths) if problem.free is not None else [r, r]
+    data = problem.model_dump(mode="json")
+    data["object"]["free"] = {"center": half, "radius": NEAREST_RADIUS_SPAN * r}
+    data["options"] = {**data["options"], "method": AUTO, "objective": "nearest", "near_miss": False,
+                       "approach": False, "max_solutions": 1, "time_limit": o.near_miss_time_limit}
+    free = parse_problem(data)
+    if free.auto_refusal() is not None:
+        return None
+    res = plan(free, cancel=cancel, work_budget=o.near_miss_budget, radius_first=True)
+    if res.grasps:
+        g = res.grasps[0].to_dict()
+        out = {"radius": g["object"]["radius"], "object": g["object"], "grasp": g,
+               "proven": res.status == Status.OPTIMAL}
+    else:
+        out = {"radius": None, "object": None, "grasp": None, "proven": res.status == Status.INFEASIBLE}
+    if not out["proven"]:
+        # a load leaves the free radius's search without a proof (planner.solve.free_radius)
+        out["stopped_by"] = res.stats.get("stopped_by") or ("load" if free.has_load else "time_limit")
+    out["method"] = res.method
+    out["wall_time"] = res.wall_time
+    return out
+
+
 def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None = None,
-         work_budget: int | None = None, **overrides: Any) -> PlanResult:
+         work_budget: int | None = None, radius_first: bool = False, **overrides: Any) -> PlanResult:
     """Plan a grasp (docs/contract.md). ``overrides`` replace fields of ``problem.options``;
     ``cancel()`` True stops the search as the time limit would (a job's cancellation flag);
-    ``work_budget``: a free pose's search stops after that much work (nodes: the near miss's budget).
+    ``work_budget``: a free pose's search stops after that much work (nodes: the near miss's budget);
+    ``radius_first``: a free radius's search prefers the smaller radius change (the nearest radius).
 
     Examples
     --------
@@ -153,6 +188,7 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
         verifier=Verifier(problem),
         subplan=plan,
         work_budget=work_budget,
+        radius_first=radius_first,
     )
     # an explicit method is the whole answer unless it breaks while running (a solver error, a
     # grasp the verifier rejects): then the exact route takes over, and ``fallback`` says why
@@ -196,6 +232,8 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
         stats["verifier_runs"] = options.verifier.runs if options.verifier else 0
         miss = near_miss(problem, cancel) if status == Status.INFEASIBLE and o.near_miss and problem.free is None \
             else None
+        radius = nearest_radius(problem, cancel) if status == Status.INFEASIBLE and o.near_miss \
+            and problem.object.shape in ("circle", "cylinder") else None
         return PlanResult(
             status=status,
             method=method,
@@ -206,5 +244,6 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
             message=outcome.message,
             stats=stats,
             near_miss=miss,
+            nearest_radius=radius,
         )
     return PlanResult(Status.TIMEOUT, chain[-1], "", time.monotonic() - t0, (), fallback, last_error, {})
