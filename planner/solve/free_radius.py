@@ -36,9 +36,11 @@ deduplicated within ``tol``.
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 import time
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -66,6 +68,8 @@ from .free_chains import (
 
 #: the tuples of segments of different fingers tried per kind before the search gives up its proof
 CROSS_CAP = 1 << 21
+#: tuples of segments solved per numpy call (the deadline and the budget are looked at between them)
+TUPLE_CHUNK = 1 << 16
 #: families evaluated exactly per numpy batch
 BATCH = 256
 #: below this |det| three contact lines fix no (centre, radius)
@@ -121,10 +125,9 @@ class _Segments:
         self.near = [offs[k] + np.flatnonzero(ch.near) for k, ch in enumerate(chains)]
 
 
-def _within(seg: _Segments, size: int) -> np.ndarray:
-    """Tuples of ``size`` (2 or 3) near segments of one configuration: a segment with one or two
-    of its near ancestors (its row's later columns), deepest first."""
-    out = []
+def _within(seg: _Segments, size: int) -> Iterator[np.ndarray]:
+    """Tuples of ``size`` (2 or 3) near segments of one configuration, in chunks: a segment with
+    one or two of its near ancestors (its row's later columns), deepest first."""
     near_all = np.zeros(len(seg.p), dtype=bool)
     for ids in seg.near:
         near_all[ids] = True
@@ -136,14 +139,16 @@ def _within(seg: _Segments, size: int) -> np.ndarray:
         for i in range(1, W):
             a = rows[:, i]
             ok_a = (a >= 0) & near_all[np.maximum(a, 0)]
+            if not ok_a.any():
+                break  # the later columns are further ancestors: none is left
             if size == 2:
-                out.append(np.stack([ids[ok_a], a[ok_a]], axis=1))
+                yield np.stack([ids[ok_a], a[ok_a]], axis=1)
                 continue
             for j in range(i + 1, W):
                 b = rows[:, j]
                 ok = ok_a & (b >= 0) & near_all[np.maximum(b, 0)]
-                out.append(np.stack([ids[ok], a[ok], b[ok]], axis=1))
-    return np.concatenate(out) if out else np.zeros((0, size), np.int64)
+                if ok.any():
+                    yield np.stack([ids[ok], a[ok], b[ok]], axis=1)
 
 
 def _product(*parts: np.ndarray) -> np.ndarray | None:
@@ -157,17 +162,18 @@ def _product(*parts: np.ndarray) -> np.ndarray | None:
     return out
 
 
-def _across(seg: _Segments, size: int) -> tuple[np.ndarray, bool]:
+def _across(seg: _Segments, size: int) -> tuple[list[np.ndarray], bool]:
     """Tuples of ``size`` near segments of different fingers (each finger's share one
     configuration's), and whether none was left out by CROSS_CAP."""
+    n = len(seg.chains)
+    if n < 2:
+        return [], True
     singles = [ids[:, None] for ids in seg.near]
     pairs: list[np.ndarray] = []
     if size == 3:
-        both = _within(seg, 2)
-        owner = np.searchsorted(seg.offset, both[:, 0], side="right") - 1 if len(both) else np.zeros(0, int)
-        pairs = [both[owner == k] for k in range(len(seg.chains))]
-    out, complete = [], True
-    n = len(seg.chains)
+        both = np.concatenate([np.zeros((0, 2), np.int64), *_within(seg, 2)])
+        owner = np.searchsorted(seg.offset, both[:, 0], side="right") - 1
+        pairs = [both[owner == k] for k in range(n)]
     combos: list[tuple[np.ndarray, ...]] = []
     for x in range(n):
         for y in range(x + 1, n):
@@ -176,6 +182,7 @@ def _across(seg: _Segments, size: int) -> tuple[np.ndarray, bool]:
             else:
                 combos += [(pairs[x], singles[y]), (singles[x], pairs[y])]
                 combos += [(singles[x], singles[y], singles[z]) for z in range(y + 1, n)]
+    out, complete = [], True
     for parts in combos:
         if any(not len(p) for p in parts):
             continue
@@ -184,7 +191,7 @@ def _across(seg: _Segments, size: int) -> tuple[np.ndarray, bool]:
             complete = False
         else:
             out.append(got)
-    return (np.concatenate(out) if out else np.zeros((0, size), np.int64)), complete
+    return out, complete
 
 
 def _rows(seg: _Segments, tuples: np.ndarray) -> np.ndarray:
@@ -210,81 +217,86 @@ def _feet(seg: _Segments, ids: np.ndarray, c0: np.ndarray, dc: np.ndarray, tol: 
     return lo, hi
 
 
-def families(problem: Problem, region: Region, seg: _Segments, r_lo: float, r_hi: float
-             ) -> tuple[_Families, bool]:
-    """Every candidate line (module docstring) with a non-empty interval, and whether the
-    tuples are complete (CROSS_CAP)."""
-    tol = region.tol
-    ftol, ptol = region.family_tol, region.tol + region.margin
-    mus = [problem.friction_of(ch.finger) for ch in seg.chains]
-    mu_of = np.concatenate([np.full(len(ch), m) for ch, m in zip(seg.chains, mus, strict=True)]) if seg.chains \
-        else np.zeros(0)
-    friction = problem.has_friction
-    t3, ok3 = _across(seg, 3)
-    t2, ok2 = _across(seg, 2)
-    triples = np.concatenate([_within(seg, 3), t3])
-    pairs = np.concatenate([_within(seg, 2), t2])
-    parts: list[_Families] = []
-    # points: three contact lines, every choice of sides
-    for sides in np.array(np.meshgrid([1, -1], [1, -1], [1, -1])).T.reshape(-1, 3):
-        if not len(triples):
-            break
-        nu = [sides[k] * seg.n[triples[:, k]] for k in range(3)]
-        if not friction:  # 0 in the normals' positive hull: the three crosses of one sign
-            cr = [_cross(nu[k], nu[(k + 1) % 3]) for k in range(3)]
-            span = ((cr[0] >= -1e-12) & (cr[1] >= -1e-12) & (cr[2] >= -1e-12)) | \
-                ((cr[0] <= 1e-12) & (cr[1] <= 1e-12) & (cr[2] <= 1e-12))
-        else:
-            span = np.ones(len(triples), dtype=bool)
-        rhs = [_dot(nu[k], seg.p[triples[:, k]]) for k in range(3)]
-        M = np.stack([np.stack([nu[k].real, nu[k].imag, -np.ones(len(triples))], axis=1) for k in range(3)], axis=1)
-        det = np.linalg.det(M)
-        good = span & (np.abs(det) > SINGULAR)
-        if not good.any():
-            continue
-        sol = np.linalg.solve(M[good], np.stack(rhs, axis=1)[good][:, :, None])[:, :, 0]
-        c, r = sol[:, 0] + 1j * sol[:, 1], sol[:, 2]
-        tri = triples[good]
-        keep = (r >= r_lo - tol) & (r <= r_hi + tol) & region.contains(c)
-        lo, hi = np.zeros(len(c)), np.zeros(len(c))
-        for k in range(3):
-            lo, hi = _feet(seg, tri[:, k], c, 0 * c, tol, lo, hi)
-        keep &= lo <= hi
+@dataclass
+class _Builder:
+    """The families of tuples of segments (module docstring), chunk by chunk."""
+
+    problem: Problem
+    region: Region
+    seg: _Segments
+    r_lo: float
+    r_hi: float
+
+    def __post_init__(self) -> None:
+        self.parts: list[_Families] = []
+        self.friction = self.problem.has_friction
+        self.mu_of = np.concatenate([np.full(len(ch), self.problem.friction_of(ch.finger)) for ch in self.seg.chains]) \
+            if self.seg.chains else np.zeros(0)
+
+    def _add(self, how: str, keep: np.ndarray, tuples: np.ndarray, c0: np.ndarray, dc: np.ndarray, r0: np.ndarray,
+             dr: float, lo: np.ndarray, hi: np.ndarray, ptol: float) -> None:
         if keep.any():
-            z = np.zeros(int(keep.sum()))
-            parts.append(_Families(np.full(len(z), "point"), c[keep], 0j * z, r[keep], z, z, z.copy(),
-                                   _rows(seg, tri[keep]), np.full(len(z), ptol)))
-    if len(pairs):
-        for sa, sb in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-            A, B = pairs[:, 0], pairs[:, 1]
+            m = int(keep.sum())
+            self.parts.append(_Families(np.full(m, how), c0[keep], np.broadcast_to(dc, keep.shape)[keep].astype(complex),
+                                        np.broadcast_to(r0, keep.shape)[keep].astype(float), np.full(m, dr),
+                                        lo[keep], hi[keep], _rows(self.seg, tuples[keep]), np.full(m, ptol)))
+
+    def points(self, triples: np.ndarray) -> None:
+        """Three contact lines, every choice of sides: a 3x3 solve."""
+        seg, region, tol = self.seg, self.region, self.region.tol
+        for sides in itertools.product((1, -1), repeat=3):
+            nu = [sides[k] * seg.n[triples[:, k]] for k in range(3)]
+            if not self.friction:  # 0 in the normals' positive hull: the three crosses of one sign
+                cr = [_cross(nu[k], nu[(k + 1) % 3]) for k in range(3)]
+                span = ((cr[0] >= -1e-12) & (cr[1] >= -1e-12) & (cr[2] >= -1e-12)) | \
+                    ((cr[0] <= 1e-12) & (cr[1] <= 1e-12) & (cr[2] <= 1e-12))
+            else:
+                span = np.ones(len(triples), dtype=bool)
+            if not span.any():
+                continue
+            tri = triples[span]
+            nu = [x[span] for x in nu]
+            M = np.stack([np.stack([x.real, x.imag, -np.ones(len(tri))], axis=1) for x in nu], axis=1)
+            good = np.abs(np.linalg.det(M)) > SINGULAR
+            if not good.any():
+                continue
+            rhs = np.stack([_dot(nu[k], seg.p[tri[:, k]]) for k in range(3)], axis=1)
+            sol = np.linalg.solve(M[good], rhs[good][:, :, None])[:, :, 0]
+            c, r, tri = sol[:, 0] + 1j * sol[:, 1], sol[:, 2], tri[good]
+            keep = (r >= self.r_lo - tol) & (r <= self.r_hi + tol) & region.contains(c)
+            lo, hi = np.zeros(len(c)), np.zeros(len(c))
+            for k in range(3):
+                lo, hi = _feet(seg, tri[:, k], c, np.zeros(len(c), complex), tol, lo, hi)
+            self._add("point", keep & (lo <= hi), tri, c, 0j, r, 0.0, lo, hi, tol + region.margin)
+
+    def lines(self, pairs: np.ndarray) -> None:
+        """Two contact lines, every choice of sides: antiparallel (``r`` half the gap, the centres
+        on the midline) or, with friction, a pair line ``c = c0 + r w`` whose chord lies in both
+        cones (the forces' line, the same at every ``(c, r)`` of the pair)."""
+        seg, region, tol, ftol = self.seg, self.region, self.region.tol, self.region.family_tol
+        A, B = pairs[:, 0], pairs[:, 1]
+        for sa, sb in itertools.product((1, -1), repeat=2):
             ua, ub = sa * seg.n[A], sb * seg.n[B]
             det = _cross(ua, ub)
             par = np.abs(det) <= PARALLEL_SIN
-            # antiparallel: r is half the gap, the centres on the midline
             anti = par & (_dot(ua, ub) < 0)
             if anti.any():
                 a_, b_, u = A[anti], B[anti], ua[anti]
                 r = 0.5 * _dot(u, seg.p[b_] - seg.p[a_])
-                c0 = seg.p[a_] + r * u
-                d = seg.t[a_]
+                c0, d = seg.p[a_] + r * u, seg.t[a_]
                 lo, hi = _box_intervals(region, c0, d)
                 lo, hi = _feet(seg, a_, c0, d, ftol, lo, hi)
                 lo, hi = _feet(seg, b_, c0, d, ftol, lo, hi)
-                keep = (r >= r_lo - tol) & (r <= r_hi + tol) & (lo <= hi)
-                if keep.any():
-                    z = np.zeros(int(keep.sum()))
-                    parts.append(_Families(np.full(len(z), "antiparallel"), c0[keep], d[keep], r[keep], z,
-                                           lo[keep], hi[keep], _rows(seg, pairs[anti][keep]), np.full(len(z), ftol)))
-            if not friction:
+                keep = (r >= self.r_lo - tol) & (r <= self.r_hi + tol) & (lo <= hi)
+                self._add("antiparallel", keep, pairs[anti], c0, d, r, 0.0, lo, hi, ftol)
+            if not self.friction:
                 continue
-            # a pair line: ua . c = ua . pa + r, ub . c = ub . pb + r, so c = c0 + r w
             ok = ~par
-            chord = ua - ub  # the forces' line: the same at every (c, r) of the pair
-            cl = np.abs(chord)
-            cos_a = _dot(ua, chord) / np.where(cl > 0, cl, 1.0)
-            cos_b = -_dot(ub, chord) / np.where(cl > 0, cl, 1.0)
-            mu_a, mu_b = mu_of[A], mu_of[B]
-            ok &= (cos_a >= 1.0 / np.sqrt(1.0 + mu_a * mu_a) - 1e-9) & (cos_b >= 1.0 / np.sqrt(1.0 + mu_b * mu_b) - 1e-9)
+            chord = ua - ub
+            cl = np.where(np.abs(chord) > 0, np.abs(chord), 1.0)
+            mu_a, mu_b = self.mu_of[A], self.mu_of[B]
+            ok &= (_dot(ua, chord) / cl >= 1.0 / np.sqrt(1.0 + mu_a * mu_a) - 1e-9) & \
+                (-_dot(ub, chord) / cl >= 1.0 / np.sqrt(1.0 + mu_b * mu_b) - 1e-9)
             if not ok.any():
                 continue
             a_, b_, u, v, dt = A[ok], B[ok], ua[ok], ub[ok], det[ok]
@@ -292,24 +304,65 @@ def families(problem: Problem, region: Region, seg: _Segments, r_lo: float, r_hi
             c0 = ((ra * v.imag - rb * u.imag) + 1j * (u.real * rb - v.real * ra)) / dt
             w = ((v.imag - u.imag) + 1j * (u.real - v.real)) / dt
             lo, hi = _box_intervals(region, c0, w)
-            lo, hi = np.maximum(lo, r_lo), np.minimum(hi, r_hi)
+            lo, hi = np.maximum(lo, self.r_lo), np.minimum(hi, self.r_hi)
             lo, hi = _feet(seg, a_, c0, w, ftol, lo, hi)
             lo, hi = _feet(seg, b_, c0, w, ftol, lo, hi)
-            keep = lo <= hi
-            if keep.any():
-                z = np.zeros(int(keep.sum()))
-                parts.append(_Families(np.full(len(z), "pair"), c0[keep], w[keep], z, z + 1.0, lo[keep], hi[keep],
-                                       _rows(seg, pairs[ok][keep]), np.full(len(z), ftol)))
-    if not parts:
-        e = np.zeros(0)
-        return _Families(e.astype(str), e.astype(complex), e.astype(complex), e, e, e, e,
-                         np.zeros((0, 1), np.int64), e), ok2 and ok3
-    width = max(p.rows.shape[1] for p in parts)
-    fields = {k: np.concatenate([getattr(p, k) for p in parts]) for k in
-              ("how", "c0", "dc", "r0", "dr", "lo", "hi", "ptol")}
-    rows = np.concatenate([np.pad(p.rows, ((0, 0), (0, width - p.rows.shape[1])), constant_values=-1)
-                           for p in parts])
-    return _Families(rows=rows, **fields), ok2 and ok3
+            self._add("pair", lo <= hi, pairs[ok], c0, w, 0.0, 1.0, lo, hi, ftol)
+
+    def families(self) -> _Families:
+        if not self.parts:
+            e = np.zeros(0)
+            return _Families(e.astype(str), e.astype(complex), e.astype(complex), e, e, e, e,
+                             np.zeros((0, 1), np.int64), e)
+        width = max(p.rows.shape[1] for p in self.parts)
+        fields = {k: np.concatenate([getattr(p, k) for p in self.parts]) for k in
+                  ("how", "c0", "dc", "r0", "dr", "lo", "hi", "ptol")}
+        rows = np.concatenate([np.pad(p.rows, ((0, 0), (0, width - p.rows.shape[1])), constant_values=-1)
+                               for p in self.parts])
+        return _Families(rows=rows, **fields)
+
+
+def families(problem: Problem, region: Region, seg: _Segments, r_lo: float, r_hi: float, stop: Any,
+             allowance: int | None) -> tuple[_Families, int, str]:
+    """Every candidate line (module docstring) with a non-empty interval, the work done (a
+    tuple of segments 1) and what cut the tuples short ("": nothing; "budget": ``allowance`` or
+    CROSS_CAP; "time_limit")."""
+    build = _Builder(problem, region, seg, r_lo, r_hi)
+    cross2, ok2 = _across(seg, 2)
+    cross3, ok3 = _across(seg, 3)
+    stopped = "" if ok2 and ok3 else "budget"
+    work = 0
+    chunks = itertools.chain(((2, t) for t in _within(seg, 2)), ((2, t) for t in cross2),
+                             ((3, t) for t in _within(seg, 3)), ((3, t) for t in cross3))
+    for size, tuples in chunks:
+        for lo in range(0, len(tuples), TUPLE_CHUNK):
+            part = tuples[lo:lo + TUPLE_CHUNK]
+            if stop.expired():
+                return build.families(), work, "time_limit"
+            if allowance is not None and work + len(part) > allowance:
+                return build.families(), work, "budget"
+            work += len(part)
+            (build.points if size == 3 else build.lines)(part)
+    return build.families(), work, stopped
+
+
+def _lower_bounds(fam: _Families, target: complex, r: float, radius_first: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Each family's preferred point over ``[lo, hi]`` without the penetration cuts (:func:`_choose`
+    on one piece, vectorised): its (primary, secondary) key, a lower bound of the exact one."""
+    c_a, c_b = fam.c0 - target, fam.dc
+    r_a, r_b = fam.r0 - r + 0j, fam.dr + 0j
+    (p_a, p_b), (q_a, q_b) = ((r_a, r_b), (c_a, c_b)) if radius_first else ((c_a, c_b), (r_a, r_b))
+
+    def argmin(a, b):
+        bb = np.abs(b) ** 2
+        flat = bb < 1e-30
+        s = -(a * np.conj(b)).real / np.where(flat, 1.0, bb)
+        return np.clip(s, fam.lo, fam.hi), flat
+
+    s, flat = argmin(p_a, p_b)
+    s2, _ = argmin(q_a, q_b)
+    s = np.where(flat, s2, s)
+    return np.abs(p_a + s * p_b), np.abs(q_a + s * q_b)
 
 
 def _argmin(a: complex, b: complex, x: float, y: float) -> tuple[float, bool]:
@@ -414,13 +467,15 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
         ch.near = _seg_box_distance(region, ch.p, ch.q) <= region.reach
         chains.append(ch)
     seg = _Segments(chains)
-    fam, tuples_complete = families(problem, region, seg, r_lo, r_hi)
-    enumerated = all(ch.complete for ch in chains) and tuples_complete
-    complete = enumerated and not problem.has_load
-    # the lower bounds: each family's preferred point without the penetration cuts
-    bounds = [_choose(fam, k, [(float(fam.lo[k]), float(fam.hi[k]))], target, r_given, radius_first)
-              for k in range(len(fam.c0))]
-    order = sorted(range(len(bounds)), key=lambda k: bounds[k][:2])
+    enumerated = all(ch.complete for ch in chains)
+    stopped_by = "" if enumerated else ("time_limit" if stop.expired() else "budget")
+    fam, used, cut = families(problem, region, seg, r_lo, r_hi, stop, None if budget is None else budget - work)
+    work += used
+    stopped_by = stopped_by or cut
+    complete = not stopped_by and not problem.has_load
+    primary, secondary = _lower_bounds(fam, target, r_given, radius_first)
+    order = np.lexsort((secondary, primary))
+    bounds = primary
     stats: dict[str, Any] = {"prefixes": len(seg.p), "families": dict(Counter(fam.how.tolist())),
                              "enumeration_time": time.monotonic() - t0}
     objective = options.objective
@@ -430,12 +485,13 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
     seen: dict[tuple[int, int, int], list[tuple[complex, float]]] = {}
     found: list[tuple[float, float, Candidate]] = []
     decided = undecided = evaluated = 0
-    stopped_by = "" if enumerated else ("time_limit" if stop.expired() else "budget")
     nxt = 0
     tol = region.tol
     stop_at: float | None = None  # nearest: decide until the primary key passes the first grasp's + tol
     while True:
-        lb = bounds[order[nxt]][0] if nxt < len(order) else math.inf
+        lb = float(bounds[order[nxt]]) if nxt < len(order) else math.inf
+        if stop_at is not None and lb > stop_at and (not heap or heap[0][0] > stop_at):
+            break
         if heap and heap[0][0] <= lb:
             prim, sec, _n, c, r, how = heapq.heappop(heap)
             if stop_at is not None and prim > stop_at:
@@ -472,10 +528,9 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
         if stop.expired():
             stopped_by = "time_limit"
             break
-        batch = order[nxt:nxt + BATCH]
-        nxt += len(batch)
-        ids = np.array(batch)
-        for k, blocked in zip(batch, _blocked(seg, fam, ids), strict=True):
+        ids = order[nxt:nxt + BATCH]
+        nxt += len(ids)
+        for k, blocked in zip(ids.tolist(), _blocked(seg, fam, ids), strict=True):
             evaluated += 1
             pieces = _free_pieces(float(fam.lo[k]), float(fam.hi[k]), blocked)
             got = _choose(fam, k, pieces, target, r_given, radius_first) if pieces else None
@@ -487,7 +542,9 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
         complete = False
     if undecided and not stopped_by:
         stopped_by = "time_limit"
-    found.sort(key=lambda x: (x[0] > found[0][0] + tol, x[1]) if nearest and found else (0, 0))
+    if nearest and found:  # among primary keys equal within tol, the smaller secondary first
+        first = found[0][0]
+        found.sort(key=lambda x: (x[0] > first + tol, x[1]))
     cands = [x[2] for x in found]
     stats.update({"families_evaluated": evaluated, "poses_decided": decided, "poses_undecided": undecided,
                   "work": work, "stopped_by": stopped_by, "wall_time": time.monotonic() - t0})

@@ -121,18 +121,21 @@ def near_miss(problem: Problem, cancel: Callable[[], bool] | None = None) -> dic
 NEAREST_RADIUS_SPAN = 0.05
 
 
-def nearest_radius(problem: Problem, cancel: Callable[[], bool] | None = None) -> dict[str, Any] | None:
+def nearest_radius(problem: Problem, cancel: Callable[[], bool] | None = None,
+                   time_limit: float | None = None) -> dict[str, Any] | None:
     """The nearest radius of an infeasible circle or cylinder (docs/contract.md, nearest radius):
     the graspable radius nearest to ``r`` within ``NEAREST_RADIUS_SPAN r``, the centre in the
     region's box (a fixed pose: the near miss's, half-width ``R``), by ``auto``'s free-radius
-    route with the near miss's budget and time limit. None when no method plans that region."""
+    route with the near miss's budget, within ``time_limit`` (the near miss's cap, which the two
+    share: what the near miss left of it). None when no method plans that region."""
     o, obj = problem.options, problem.object
     r = float(obj.radius)
     half = list(problem.free.half_widths) if problem.free is not None else [r, r]
     data = problem.model_dump(mode="json")
     data["object"]["free"] = {"center": half, "radius": NEAREST_RADIUS_SPAN * r}
     data["options"] = {**data["options"], "method": AUTO, "objective": "nearest", "near_miss": False,
-                       "approach": False, "max_solutions": 1, "time_limit": o.near_miss_time_limit}
+                       "approach": False, "max_solutions": 1,
+                       "time_limit": max(1e-3, o.near_miss_time_limit if time_limit is None else time_limit)}
     free = parse_problem(data)
     if free.auto_refusal() is not None:
         return None
@@ -230,9 +233,11 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
             planned = attach(problem, planned, o.approach_time_limit)
         stats = dict(outcome.stats)
         stats["verifier_runs"] = options.verifier.runs if options.verifier else 0
+        t_miss = time.monotonic()
         miss = near_miss(problem, cancel) if status == Status.INFEASIBLE and o.near_miss and problem.free is None \
             else None
-        radius = nearest_radius(problem, cancel) if status == Status.INFEASIBLE and o.near_miss \
+        left = o.near_miss_time_limit - (time.monotonic() - t_miss)  # the two share the near miss's cap
+        radius = nearest_radius(problem, cancel, left) if status == Status.INFEASIBLE and o.near_miss \
             and problem.object.shape in ("circle", "cylinder") else None
         return PlanResult(
             status=status,
