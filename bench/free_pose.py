@@ -3,6 +3,7 @@
     python -m bench.free_pose              # every row (a few minutes on 2 cores)
     python -m bench.free_pose --count 3    # fewer instances per row
     python -m bench.free_pose --rows one,hull   # without the hands' rows
+    python -m bench.free_pose --rows radius     # the free radius's row only
 
 Each instance is a graspable pose (one finger: a circle row of the catalog of the finger's first
 phalanges, which its longer self grasps with the later ones retracted; hands: the grasp an exact
@@ -10,8 +11,9 @@ method finds at the generated pose), the given pose moved off it by 0.3 R in a r
 the region's half-width R, time limit 30 s, planned in a fresh process (nothing cached from the
 run). Random fingers have rho in [1.3, 3] and omega in [pi/4, 3 pi/4]. The table prints, per
 row, the instances, the share proven (optimal or infeasible), the statuses, the median and the
-worst wall time of ``plan()`` in that process. Rows the planner does not plan yet (a free
-radius, a free angle, polygons and ellipses) are listed with the reason.
+worst wall time of ``plan()`` in that process. The free radius's row: one finger, the given
+radius off the catalog row's by up to 4 %, the range +-5 %, load-free and frictionless. Rows the
+planner does not plan yet (a free angle, polygons and ellipses) are listed with the reason.
 """
 
 from __future__ import annotations
@@ -54,7 +56,8 @@ def _moved(center: complex, r: float, rng: random.Random) -> complex:
     return center + 0.3 * r * complex(math.cos(a), math.sin(a))
 
 
-def one_finger(k: int, rng: random.Random, friction: float, fixed: bool) -> dict | None:
+def one_finger(k: int, rng: random.Random, friction: float, fixed: bool, free_radius: bool = False) -> dict | None:
+    """``free_radius``: the given radius off the row's by up to 4 %, the range +-5 % of it."""
     finger = ({"name": "f", "rho": 2.0, "omega": 2 * math.pi / 3, "phalanges": k} if fixed else
               {"name": "f", "rho": rng.uniform(1.3, 3.0), "omega": rng.uniform(math.pi / 4, 3 * math.pi / 4),
                "phalanges": k})
@@ -65,8 +68,12 @@ def one_finger(k: int, rng: random.Random, friction: float, fixed: bool) -> dict
     row = rng.choice(rows)
     r = row["radius"]
     c = _moved(complex(row["center_x"], row["center_y"]), r, rng)
+    free: dict = {"center": r}
+    if free_radius:
+        r *= 1 + rng.uniform(-0.04, 0.04)
+        free["radius"] = 0.05 * r
     return {"name": f"one-K{k}", "hand": {"fingers": [finger]},
-            "object": {"shape": "circle", "center": [c.real, c.imag], "radius": r, "free": {"center": r}},
+            "object": {"shape": "circle", "center": [c.real, c.imag], "radius": r, "free": free},
             "options": {"time_limit": 30, "friction": friction}}
 
 
@@ -119,7 +126,8 @@ def table(label: str, results: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.free_pose")
     ap.add_argument("--count", type=int, default=10, help="instances per row (default 10)")
-    ap.add_argument("--rows", default="one,hull,hands", help="which rows: one, hull, hands (comma-separated)")
+    ap.add_argument("--rows", default="one,hull,hands,radius",
+                    help="which rows: one, hull, hands, radius (comma-separated)")
     args = ap.parse_args(argv)
     rows = set(args.rows.split(","))
     rng = random.Random(2026)
@@ -150,7 +158,15 @@ def main(argv: list[str] | None = None) -> int:
                 probs.append(p)
         print(table(f"2-5 fingers K=6-10 (circle or cylinder), friction 0.5, {objective}",
                     [run_fresh(p) for p in probs]), flush=True)
-    for what in ("one finger, radius +-5 % (a free radius)", "square, hexagon, triangle hands",
+    if "radius" in rows:
+        probs = []
+        while len(probs) < args.count:
+            p = one_finger(rng.randint(4, 10), rng, 0.0, False, free_radius=True)
+            if p is not None:
+                probs.append(p)
+        print(table("one finger K=4-10 (random rho, omega), radius +-5 % (a free radius), load-free frictionless, "
+                    "nearest", [run_fresh(p) for p in probs]), flush=True)
+    for what in ("square, hexagon, triangle hands",
                  "ellipse and polygon, free angle"):
         print(f"| {what} | not planned yet: a 422 naming options.method | | | | |")
     return 0

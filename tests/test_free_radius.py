@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import json
 import math
 import random
 
@@ -263,3 +264,20 @@ def test_a_free_angle_of_an_ellipse_is_refused_naming_the_method():
          "options": {"method": "enumeration"}}
     with pytest.raises(ValidationError, match="options.method: enumeration plans a free center of elliptic"):
         parse_problem(p)
+
+
+def test_the_nearest_radius_reaches_the_cli_and_the_api_model(tmp_path, capsys):
+    from api.contract.models import NearestRadius
+    from planner.cli import main
+
+    p = problems.load("primary_2pi3_rho2")
+    p["object"]["radius"] *= 1.01
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(p))
+    assert main(["solve", str(path)]) == 0
+    captured = capsys.readouterr()
+    out = json.loads(captured.out)
+    assert out["status"] == "infeasible"
+    assert "nearest radius: graspable at radius 0.0721687836" in captured.err and "(the nearest)" in captured.err
+    model = NearestRadius.model_validate(out["nearest_radius"])
+    assert model.proven and model.radius == pytest.approx(out["nearest_radius"]["radius"])

@@ -392,7 +392,8 @@ class NearestRadius(_Response):
     radius: float | None = Field(description="the graspable radius nearest to the given one within 5 %; null: none")
     object: dict[str, Any] | None = Field(description="the object at that radius, placed where the hand grasps it")
     grasp: PlannedGraspOut | None = Field(description="the grasp there (its object and pose_distance included)")
-    proven: bool = Field(description="no radius nearer to the given one is graspable (with radius null: none within 5 %)")
+    proven: bool = Field(description=(
+        "no radius nearer to the given one is graspable (with radius null: none within 5 %)"))
     stopped_by: Literal["budget", "time_limit", "load"] | None = Field(
         default=None, description="what stopped the search before it was proven (load: a load leaves it no proof)")
     method: str

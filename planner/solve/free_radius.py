@@ -237,7 +237,8 @@ class _Builder:
              dr: float, lo: np.ndarray, hi: np.ndarray, ptol: float) -> None:
         if keep.any():
             m = int(keep.sum())
-            self.parts.append(_Families(np.full(m, how), c0[keep], np.broadcast_to(dc, keep.shape)[keep].astype(complex),
+            dcs = np.broadcast_to(dc, keep.shape)[keep].astype(complex)
+            self.parts.append(_Families(np.full(m, how), c0[keep], dcs,
                                         np.broadcast_to(r0, keep.shape)[keep].astype(float), np.full(m, dr),
                                         lo[keep], hi[keep], _rows(self.seg, tuples[keep]), np.full(m, ptol)))
 
