@@ -23,6 +23,7 @@ import problems
 from planner import plan, verify
 from planner.geometry.kinematics import junctions
 from planner.model.schema import Finger, parse_problem
+from planner.solve.catalog import catalog
 
 from test_free_pose import _catalog_nearest_in, _finger_with_circles
 
@@ -60,6 +61,26 @@ def test_one_finger_nearest_over_a_radius_range_equals_the_catalogs(seed):
     assert res.status == "optimal", res.message
     assert res.grasps[0].candidate.pose_distance == pytest.approx(expected, abs=10 * TOL)
     _check(problem, res)
+
+
+@pytest.mark.parametrize("k", [5, 6])
+def test_one_finger_antiparallel_families_over_a_radius_range_equal_the_catalogs(k):
+    """omega = pi / 2: the catalog's family rows (segments of centres between antiparallel
+    phalanges), the radius off by up to 4 %: the nearest is the catalog's, rows and families alike."""
+    finger = {"name": "f", "rho": 2.0, "omega": math.pi / 2, "phalanges": k}
+    rows = catalog(finger, k)
+    rng = random.Random(k)
+    for row in rng.sample([r for r in rows if r["kind"] == "family"], 2):
+        r = row["radius"] * (1 + rng.uniform(-0.04, 0.04))
+        a = rng.uniform(0, 2 * math.pi)
+        target = complex(row["center_x"], row["center_y"]) + 0.3 * r * complex(math.cos(a), math.sin(a))
+        problem = _problem(finger, target, r, r, 0.05 * r)
+        res = plan(problem)
+        assert res.status == "optimal", res.message
+        assert res.stats["families"].get("antiparallel")
+        expected = _catalog_nearest_in(rows, 0.95 * r, 1.05 * r, target, r)
+        assert res.grasps[0].candidate.pose_distance == pytest.approx(expected, abs=10 * TOL)
+        _check(problem, res)
 
 
 def test_one_finger_proof_over_a_region_and_radius_range_with_no_graspable_pose():
@@ -281,3 +302,12 @@ def test_the_nearest_radius_reaches_the_cli_and_the_api_model(tmp_path, capsys):
     assert "nearest radius: graspable at radius 0.0721687836" in captured.err and "(the nearest)" in captured.err
     model = NearestRadius.model_validate(out["nearest_radius"])
     assert model.proven and model.radius == pytest.approx(out["nearest_radius"]["radius"])
+
+
+def test_a_load_with_a_free_radius_finds_grasps_but_claims_no_proof():
+    p = problems.load("cylinder_weight_friction")
+    r = p["object"]["radius"]
+    p["object"]["free"] = {"center": 0.02 * r, "radius": 0.03 * r}
+    res = plan(p)
+    assert res.status == "feasible" and res.grasps, res.message
+    _check(p, res)
