@@ -71,8 +71,9 @@ def test_answer_is_the_in_process_result_byte_for_byte(client: TestClient, name:
     response = client.post("/v1/plan", content=json.dumps(data), headers={"content-type": "application/json"})
     assert response.status_code == 200, response.text
     assert response.headers["content-type"] == "application/json"
-    # the result's and its stats' (and an infeasible answer's near miss's)
-    near = json.loads(response.content)["near_miss"] is not None
+    # the result's and its stats' (and an infeasible answer's near miss's and nearest radius's)
+    body = json.loads(response.content)
+    near = (body["near_miss"] is not None) + (body["nearest_radius"] is not None)
     assert WALL_TIME.findall(response.content).count(b"wall_time") == 2 + near
     assert without_wall_times(response.content) == without_wall_times(reference_body(data))
     assert PlanResponse.model_validate_json(response.content).status == data["expected"]["status"]
