@@ -1,6 +1,6 @@
 """Free pose (docs/contract.md, free pose): where an object must be for the hand to grasp it,
 within the problem's region, decided with the controls and the forces; every section (disc,
-ellipse, polygon) at its given angle and size.
+ellipse, polygon) at its given angle and size; a disc's free radius is planner.solve.free_radius.
 
 **Structure.** At a fixed angle a contact is one equation linear in the reference point ``c``:
 the phalanx's line ``nu . x = nu . p`` supports the object on its ``nu`` side when
@@ -71,6 +71,7 @@ from .free_chains import (
     _seg_box_distance,
     finger_chains,
 )
+from .free_radius import solve_free_radius
 
 
 @dataclass
@@ -335,9 +336,7 @@ def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> Backend
     decided by ``backend`` (an exact fixed-pose method) at that pose (module docstring)."""
     t0 = time.monotonic()
     obj = problem.object
-    if "radius" in problem.free_keys and problem.free_keys in (("radius",), ("center", "radius")):
-        from .free_radius import solve_free_radius
-
+    if problem.free_keys in (("radius",), ("center", "radius")):  # a free radius: its own search
         return solve_free_radius(problem, backend, options)
     if problem.free_keys != ("center",):
         raise ValueError("object.free: the free-pose search plans a free centre at the given angle and size, "

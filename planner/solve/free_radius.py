@@ -421,9 +421,9 @@ def _blocked(seg: _Segments, fam: _Families, ids: np.ndarray) -> list[list[tuple
         gn = g(np.where(left, nu_, nv_))
         gu, gv = np.where(left, gn, gv), np.where(left, gu, gn)
         u, v = nu_, nv_
-    m = 0.5 * (x + y)
+    mid = 0.5 * (x + y)
     m = np.where(gu < gv, u, v)
-    m = np.where(g(m) < g(0.5 * (x + y)), m, 0.5 * (x + y))
+    m = np.where(g(m) < g(mid), m, mid)  # the bracket's least point seen
 
     def root(inside: np.ndarray, outside: np.ndarray) -> np.ndarray:
         """The end of the bracket [outside, inside] where g >= 0 (outside), bisected."""
