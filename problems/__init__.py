@@ -1,4 +1,4 @@
-"""Bundled problem files (SPEC section 5 format), read through importlib.resources.
+"""Bundled problem files (the problem format of docs/contract.md, "Problem"), read through importlib.resources.
 
 Each ``<name>.json`` is a problem accepted by :class:`planner.model.schema.Problem`, with an optional
 ``description`` and an optional ``expected`` block: ``{"status": "optimal" | "infeasible",

@@ -1,4 +1,4 @@
-"""The approach motion (docs/contract.md, approach; SPEC 11): schedules from rest to a grasp,
+"""The approach motion (docs/contract.md, "Approach"; docs/conventions.md, "The approach"): schedules from rest to a grasp,
 certified along the whole motion (planner.solve.approach), planned with ``options.approach`` and
 checked by the verifier (``/v1/verify``)."""
 

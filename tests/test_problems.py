@@ -124,3 +124,19 @@ def test_cylinder_fingers_distinct_planes():
     assert all(problem.interacting(f) for f in problem.hand.fingers)
     grasp = problems.load("cylinder_five_fingers")["expected"]["grasp"]
     assert all(g["u"] == [1, 1, 1, 1, 1] and g["v"] == [0, 1, 1, 1, 0] for g in grasp["fingers"])
+
+
+def test_descriptions_cite_documents_the_repository_holds():
+    """A description names docs/*.md (the contract, the conventions), never a document that is not here."""
+    import json
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    files = sorted((root / "problems").rglob("*.json"))
+    assert files
+    for path in files:
+        text = json.loads(path.read_text()).get("description", "")
+        assert not re.search(r"\bSPEC\b", text), f"{path.name} cites SPEC (docs/contract.md is the contract)"
+        for doc in re.findall(r"docs/[\w.]+\.md", text):
+            assert (root / doc).is_file(), f"{path.name} cites {doc}"

@@ -32,7 +32,7 @@ from ..geometry import meet_eps, new_segment_meets
 from ..geometry.kinematics import direction_table, phalanx_lengths
 from ..model.schema import Finger
 
-#: the atlas's K limit (4^16 configurations; SPEC: exact for K <= 16)
+#: the atlas's K limit (4^16 configurations; docs/contract.md, "The self-intersection atlas": exact for K <= 16)
 MAX_PHALANGES = 16
 #: rows (children) per vectorised call of the search
 CHUNK = 1 << 16

@@ -212,7 +212,7 @@ def fixed_object(target: dict[str, Any]) -> dict[str, Any]:
 
 
 def free_model_error(problem: Problem, max_k: int = 10**9) -> str | None:
-    """Why a design cannot take free targets (SPEC: the catalog's model), or None."""
+    """Why a design cannot take free targets (docs/contract.md, "Hand design": the catalog's model), or None."""
     from ..solve.catalog import MAX_PHALANGES, TOL
 
     if len(problem.hand.fingers) != 1:
@@ -581,7 +581,7 @@ def design_rows(spec: DesignSpec, designs: list[tuple[int, list[Any]]], evaluati
 
 
 def regime_note(spec: DesignSpec, evaluations: list[dict[str, Any]]) -> str | None:
-    """The note when every fixed-pose target came back uncovered at exact contact (SPEC 10)."""
+    """The note when every fixed-pose target came back uncovered at exact contact (docs/contract.md, "Hand design")."""
     fixed = [r for r in evaluations if r["place"] == "fixed" and not r["error"]]
     if not fixed or any(r["covered"] for r in fixed):
         return None
