@@ -186,3 +186,12 @@ def test_the_summary_line_names_the_method_once():
     res = plan(problems.load("primary_2pi3_rho2"))
     assert str(res).startswith("optimal by enumeration in ")
     assert "master/master" not in str(plan(problems.load("cylinder_five_fingers"))).replace("  ", " ")
+
+
+@pytest.mark.parametrize("name", ["cylinder_five_fingers", "square_flush", "hexagon_five_fingers"])
+def test_the_master_names_itself_and_its_milp_solver_on_every_shape(name):
+    """``solver`` is ``master/highs`` whether the object is round (groups) or not (one MILP over the
+    columns): the CLI's JSON, its summary line and the HTTP answer all carry this one field."""
+    res = plan(problems.load(name))
+    assert (res.method, res.solver) == ("master", "master/highs")
+    assert f"{res.status} by master/highs in " in str(res)

@@ -56,7 +56,7 @@ Anytime (objective ``feasible``, one grasp asked for): the columns come a piece 
 ``J``, then the complete one, every finger by the same number of nodes per round, doubling);
 after a round with a new normal signature a master on the columns so far is run, and a grasp it
 proposes that the verifier accepts is the answer (10 fingers at K = 20-32 in about 0.2-0.7 s,
-README). Its infeasibility on part of the columns proves nothing: only the master on the
+docs/benchmarks.md). Its infeasibility on part of the columns proves nothing: only the master on the
 complete columns, built afresh, can say ``infeasible``.
 
 Why ``infeasible`` is a proof (the full argument, with the tolerance bands, is docs/proofs.md
@@ -490,7 +490,7 @@ class MasterBackend:
 
             out = ShapeMaster().solve(problem, options)
             note = "" if self.solver == "highs" else " (convex objects: the MILP is solved by HiGHS)"
-            return BackendOutcome(status=out.status, candidates=out.candidates, solver="highs",
+            return BackendOutcome(status=out.status, candidates=out.candidates, solver="master/highs",
                                   message=out.message.replace("exhaustive enumeration", "master MILP") + note,
                                   stats=out.stats)
         t0 = time.monotonic()
