@@ -14,7 +14,7 @@ import numpy as np
 
 from planner.geometry import line_intersection, point_line_distance
 from planner.geometry.kinematics import junctions
-from planner.model.schema import Finger
+from planner.model.schema import MAX_COORDINATE, Finger
 
 W = 2 * math.pi / 3
 PRIMARY_C = complex(-0.25, -0.28867513459481287)
@@ -98,6 +98,8 @@ def single_finger(k: int, per_kind: int = 2, seed: int = 0, rho: float = 2.0, om
         if circ is None:
             continue
         c, r = circ
+        if max(abs(c.real), abs(c.imag), r) > MAX_COORDINATE:  # nearly parallel lines: not a problem
+            continue
         out.append(circle_problem(f"K{k}-tangent{made}", [fd], c, r))
         made += 1
         if made <= 1:

@@ -59,3 +59,14 @@ def test_verifier_rejects_non_finite_residuals():
             "options": {"tolerance": 1e-9}}
     rep = verify(data, {"fingers": [{"name": "f", "u": [1], "v": [0], "alpha": [1.0]}]})
     assert not rep.valid
+
+
+def test_the_bench_family_is_made_of_valid_problems():
+    """A circle tangent to three nearly parallel phalanx lines has its centre beyond the schema's
+    +-1e9 (K = 10, seed 0: 1.5e13), and ``python -m bench`` stopped there with a ValidationError."""
+    from planner.instances import single_finger
+    from planner.model.schema import Problem
+
+    for k in (3, 4, 6, 8, 10, 12, 16, 20, 32):
+        for data in single_finger(k):
+            Problem.model_validate(data)
