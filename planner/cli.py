@@ -369,7 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
 
     s = sub.add_parser("solve", help="plan a grasp for a problem file (prints the result JSON)")
-    s.add_argument("file", help='problem JSON file (README, "Problem and result"), or a bundled problem name')
+    s.add_argument("file", help='problem JSON file (docs/contract.md, "Problem"), or a bundled problem name')
     s.add_argument("--method", choices=[AUTO, *method_names()],
                    help="auto (default): the fastest exact method (one finger: enumeration; several: master)")
     s.add_argument("--solver", choices=list(SOLVERS), help=f"MILP solver (default {SOLVERS[0]})")

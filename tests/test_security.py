@@ -1,4 +1,4 @@
-"""What the service promises a careful attacker and a careless user (README, "Security"): bounded
+"""What the service promises a careful attacker and a careless user (docs/security.md): bounded
 work per request, jobs with owners, no unbounded input, safe answers. Real server processes on
 127.0.0.1 where the behaviour is the server's (slow clients, pools); the app in process where it
 is the app's."""

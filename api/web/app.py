@@ -29,7 +29,7 @@ of their own (or on a Dask cluster) and are stored in a database (:mod:`api.work
 with ``Depends`` (:mod:`api.web.deps`). Errors are ``{"detail", "errors"}`` with the field named
 (:mod:`api.contract.errors`): 400 a ``Host`` not served, 401 no/wrong token, 404 unknown (also another
 token name's job), 413 body too large, 415 not JSON, 422 invalid
-input, 503 over capacity (with ``Retry-After``). README, "Security", says what is promised.
+input, 503 over capacity (with ``Retry-After``). docs/security.md says what is promised.
 """
 
 import gc

@@ -7,7 +7,7 @@ a request that is sent slowly, or not at all once the connection is open: 300 su
 held 300 slots. :class:`TimedH11Protocol` closes a connection that has not delivered a whole
 request, headers and body, ``GRASP_PLANNER_REQUEST_TIMEOUT`` seconds after it opened or after its
 previous response. Plain ``uvicorn api.web.app:create_app --factory`` serves the same app without
-this watch (README, "Security").
+this watch (docs/security.md).
 """
 
 from __future__ import annotations

@@ -13,7 +13,7 @@ ties broken by the smallest ``u`` then ``v`` (0/1 strings, phalanx 1 first).
 Algorithm (a depth-first search over configurations, one task per subtree, in batches: the
 nodes of a batch have the same number of extended phalanges and every rule is one vectorised
 call over the batch, as the atlas's search; K = 10 in about 20 s on 2 workers, 15x the
-node-by-node search it replaced, README "Sweeps and the catalog"):
+node-by-node search it replaced, docs/benchmarks.md "Sweeps and the catalog"):
 
 * **Canonical configurations.** Only the orientation counts of extended phalanges change the
   geometry, so among configurations with the same extended segments only the one the
