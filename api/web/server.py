@@ -11,7 +11,7 @@ head ``GRASP_PLANNER_HEADER_TIMEOUT`` seconds (5), or a whole request, head and 
 request; and it counts requests, not connections: beyond ``GRASP_PLANNER_MAX_CONNECTIONS``
 requests being answered at once, the next gets the service's JSON 503 with ``Retry-After``
 (uvicorn's own limit is off). Plain ``uvicorn api.web.app:create_app --factory`` serves the same app
-without these (README, "Security").
+without these (docs/security.md).
 """
 
 from __future__ import annotations
