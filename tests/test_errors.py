@@ -108,6 +108,16 @@ def test_a_number_or_a_string_is_not_a_boolean(client: TestClient, value: Any) -
                                   "message": f"Input should be a boolean (got {json.dumps(value)})"}]
 
 
+def test_a_misspelt_field_gets_a_suggestion(client: TestClient) -> None:
+    response = client.post("/v1/plan", json=problem(object={"shape": "circle", "radis": 0.5, "center": [0.0, 0.0]},
+                                                  expcted=None))
+    assert response.status_code == 422, response.text
+    found = entries(response)
+    assert {"field": "object.radis", "message": "Extra inputs are not permitted (did you mean 'radius'?)"} in found
+    assert {"field": "expcted", "message": "Extra inputs are not permitted (did you mean 'expected'?)"} in found
+    assert {"field": "object.radius", "message": "Field required"} in found
+
+
 def test_a_boolean_is_still_a_boolean(client: TestClient) -> None:
     response = client.post("/v1/reachable", json={"finger": problem()["hand"]["fingers"][0], "depth": 2,
                                                   "hull": False})

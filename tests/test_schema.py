@@ -167,3 +167,23 @@ def test_huge_numbers_and_control_characters_are_422s_naming_the_field(path, val
     with pytest.raises(ValidationError) as info:
         parse_problem(data)
     assert any(line.startswith(field + ":") for line in format_validation_error(info.value).splitlines())
+
+
+def test_a_misspelt_key_is_matched_only_to_a_field_left_out():
+    base = {"hand": {"fingers": [{"name": "f", "rho": 2.0, "omega": 2.0, "phalanges": 3, "phalanx": 3,
+                                  "headng": 0.0, "colour": "red"}]},
+            "object": {"shape": "circle", "center": [0, 0], "radius": 1}}
+    with pytest.raises(ValidationError) as exc:
+        parse_problem(base)
+    lines = format_validation_error(exc.value).splitlines()
+    assert "hand.fingers.0.phalanx: Extra inputs are not permitted" in lines  # phalanges is given: no guess
+    assert "hand.fingers.0.headng: Extra inputs are not permitted (did you mean 'heading'?)" in lines
+    assert "hand.fingers.0.colour: Extra inputs are not permitted" in lines  # nothing close
+
+
+def test_a_misspelt_sweep_key_gets_a_suggestion():
+    from planner.batch.sweep import parse_sweep
+
+    with pytest.raises(ValidationError) as exc:
+        parse_sweep({"problem": "primary_2pi3_rho2", "axis": [{"field": "object.radius", "values": [1]}]})
+    assert "axis: Extra inputs are not permitted (did you mean 'axes'?)" in format_validation_error(exc.value)

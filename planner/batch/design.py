@@ -36,8 +36,9 @@ import math
 from pathlib import Path
 from typing import Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, model_validator
+from pydantic import ConfigDict, Field, ValidationError, ValidationInfo, model_validator
 
+from ..model.messages import KnownFields
 from ..model.schema import MAX_COORDINATE, Finger, Hand, Problem, format_validation_error
 from ..model.status import Status
 from .sweep import (
@@ -70,7 +71,7 @@ SELF_INTERSECTION_MAX_K = 16
 EPSILON_DIGITS = 9
 
 
-class RangeAxis(BaseModel):
+class RangeAxis(KnownFields):
     """A continuous axis, searched (``search``) rather than gridded."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -97,7 +98,7 @@ class RangeAxis(BaseModel):
         return [self.range[0], self.range[1]]
 
 
-class Search(BaseModel):
+class Search(KnownFields):
     """Optuna's multi-objective search over the axes (docs/contract.md, hand design)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -109,14 +110,14 @@ class Search(BaseModel):
                        description="trials asked before the first of them is told (evaluated in parallel)")
 
 
-class TargetGrid(BaseModel):
+class TargetGrid(KnownFields):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     object: dict[str, Any] = Field(description="an object (or a free circle), the grid's base")
     axes: list[Axis] = Field(min_length=1, max_length=MAX_AXES, description="axes over the object's own fields")
 
 
-class FreeCircle(BaseModel):
+class FreeCircle(KnownFields):
     """A circle target whose position is free (the catalog's model)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
@@ -128,7 +129,7 @@ class FreeCircle(BaseModel):
                                     description="covered by a catalog circle whose radius is within this")
 
 
-class DesignSpec(BaseModel):
+class DesignSpec(KnownFields):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     description: str | None = Field(default=None, max_length=4000, description="what the design asks")

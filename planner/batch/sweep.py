@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, model_validator
 
+from ..model.messages import KnownFields
 from ..model.schema import format_validation_error, shown
 
 #: the largest grid a sweep may have (README "Limits")
@@ -36,7 +37,7 @@ MAX_POINTS = 1_000_000
 MAX_AXES = 8
 
 
-class Axis(BaseModel):
+class Axis(KnownFields):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     field: str = Field(min_length=1, max_length=200, description="dotted path: integers index lists, * every element")
@@ -78,7 +79,7 @@ def size_limit(info: ValidationInfo, key: str, default: int, name: str) -> tuple
     return default, f"the limit of {default} ({name})"
 
 
-class SweepSpec(BaseModel):
+class SweepSpec(KnownFields):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     problem: dict[str, Any] | str = Field(description="a problem object or a bundled problem name")

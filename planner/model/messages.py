@@ -4,6 +4,7 @@ The schema (:mod:`planner.model.schema`) builds on this module and re-exports it
 
 from __future__ import annotations
 
+import difflib
 import json
 import re
 from typing import Any, get_args
@@ -15,7 +16,37 @@ from pydantic import BaseModel, ValidationError, model_validator
 DISCRIMINATED: dict[str, tuple[str, ...]] = {}
 
 
-class JsonNumbers(BaseModel):
+class KnownFields(BaseModel):
+    """A base for models that forbid unknown keys: an unknown key close to one of the model's
+    fields that the input left out (``phalanx`` for ``phalanges``, ``radis`` for ``radius``) gets
+    its value swapped for a :class:`Misspelt`, which pydantic still refuses as an extra input,
+    and :func:`validation_problems` adds "did you mean 'phalanges'?" to the error."""
+
+    @model_validator(mode="before")
+    @classmethod
+    def _misspelt(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or cls.model_config.get("extra") != "forbid":
+            return data
+        known = set(cls.model_fields) | {f.alias for f in cls.model_fields.values() if f.alias}
+        absent = [name for name in known if name not in data]
+        out = data
+        for key in data:
+            if isinstance(key, str) and key not in known:
+                close = difflib.get_close_matches(key, absent, n=1, cutoff=0.7)
+                if close:
+                    out = {**out, key: Misspelt(data[key], close[0])}
+        return out
+
+
+class Misspelt:
+    """The value of an unknown key that looks like a misspelt field (:class:`KnownFields`)."""
+
+    def __init__(self, value: Any, meant: str) -> None:
+        self.value = value
+        self.meant = meant
+
+
+class JsonNumbers(KnownFields):
     """A base for input models: a JSON ``true`` or ``false`` is not a number, and a number or a
     string is not a boolean. pydantic's lax mode reads ``true`` as 1 where a number is expected
     (``"radius": true`` was a radius of 1) and ``0`` or ``"yes"`` as a boolean, which the models'
@@ -147,7 +178,9 @@ def _problem(e: Any) -> tuple[str, str]:
     path = _user_path(tuple(e.get("loc", ())), kind)
     msg = e["msg"]
     ctx = e.get("ctx") or {}
-    if isinstance(e.get("input"), Mistyped):
+    if kind == "extra_forbidden" and isinstance(e.get("input"), Misspelt):
+        msg = f"{msg} (did you mean {e['input'].meant!r}?)"
+    elif isinstance(e.get("input"), Mistyped):
         msg = f"Input should be {e['input'].expected} (got {e['input']!r})"
     elif kind in _PYTHON_WORDED:
         msg = f"Input should be {_JSON_TYPE[kind]}"
