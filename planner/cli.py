@@ -197,12 +197,36 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_primary(args: argparse.Namespace) -> int:
     from .theory import primary_report
 
-    data = _read_json(args.finger, "finger")
-    if isinstance(data, dict) and "hand" in data:
-        data = data["hand"]["fingers"][0]
-    finger = _validated(Finger.model_validate, data, "finger")
+    finger = _read_finger(args)
     _print(_validated(primary_report, finger, "finger"))
     return 0
+
+
+def _read_finger(args: argparse.Namespace) -> Finger:
+    """The finger of ``args.finger``: a finger file, or a problem file's finger named by
+    ``--finger`` (or its only one): a hand of several fingers without ``--finger`` is refused,
+    naming the file and its fingers (it was its first finger, silently)."""
+    data = _read_json(args.finger, "finger")
+    if isinstance(data, dict) and "hand" in data:
+        problem = _validated(parse_problem, data, "problem")
+        names = [f.name for f in problem.hand.fingers]
+        if args.finger_name is None and len(names) > 1:
+            raise BadInput(f"finger: {args.finger} is a problem whose hand has {len(names)} fingers "
+                           f"({', '.join(names)}): name one with --finger, or give a file with one finger object")
+        if args.finger_name is not None and args.finger_name not in names:
+            raise BadInput(f"--finger: {args.finger} has no finger {args.finger_name!r} (its fingers: "
+                           f"{', '.join(names)})")
+        return next(f for f in problem.hand.fingers if args.finger_name in (None, f.name))
+    if args.finger_name is not None:
+        raise BadInput(f"--finger: {args.finger} is one finger, not a problem's hand to pick from")
+    return _validated(Finger.model_validate, data, "finger")
+
+
+def _finger_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("finger", help="JSON file with one finger object (rho, omega, phalanges, ...; "
+                                  "docs/conventions.md), or a problem file (its hand's finger: see --finger)")
+    p.add_argument("--finger", dest="finger_name", metavar="NAME",
+                   help="the finger of a problem file's hand to use (needed when it has several)")
 
 
 def cmd_problems(args: argparse.Namespace) -> int:
@@ -224,6 +248,8 @@ def _render_table(args: argparse.Namespace) -> int:
     try:
         rows = read_rows(args.file)
         svg = table_svg(rows, Path(args.file).name)
+    except FileNotFoundError:
+        raise BadInput(f"table: no such file {args.file!r}") from None
     except (OSError, ValueError, KeyError) as exc:
         raise BadInput(f"{args.file}: not a sweep, catalog or atlas table ({exc})") from exc
     return _emit_svg(args, svg)
@@ -291,7 +317,7 @@ def cmd_catalog(args: argparse.Namespace) -> int:
     from .batch.catalog import run_catalog
     from .solve.catalog import MAX_PHALANGES, catalog_k
 
-    finger = _validated(Finger.model_validate, _read_json(args.finger, "finger"), "finger")
+    finger = _read_finger(args)
     if args.phalanges is not None and not 1 <= args.phalanges <= MAX_PHALANGES:
         raise BadInput(f"--phalanges: the catalog takes 1 <= K <= {MAX_PHALANGES} (got {args.phalanges})")
     try:
@@ -327,7 +353,7 @@ def cmd_design(args: argparse.Namespace) -> int:
 def cmd_atlas(args: argparse.Namespace) -> int:
     from .batch.atlas import MAX_PHALANGES, grid_axis, run_atlas, tasks
 
-    finger = _validated(Finger.model_validate, _read_json(args.finger, "finger"), "finger")
+    finger = _read_finger(args)
     if not 1 <= args.phalanges <= MAX_PHALANGES:
         raise BadInput(f"--phalanges: the atlas takes 1 <= K <= {MAX_PHALANGES} (got {args.phalanges})")
     try:
@@ -366,7 +392,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="grasp-planner", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--version", action="version", version=f"grasp-planner {__version__}")
-    sub = p.add_subparsers(dest="command", required=True)
+    sub = p.add_subparsers(dest="command", required=True, metavar="VERB",
+                         help="what to do (`grasp-planner VERB -h` for its arguments)")
 
     s = sub.add_parser("solve", help="plan a grasp for a problem file (prints the result JSON)")
     s.add_argument("file", help='problem JSON file (README, "Problem and result"), or a bundled problem name')
@@ -391,13 +418,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_solve)
 
     v = sub.add_parser("verify", help="check a grasp with the exact verifier (exit 0 valid, 1 not, 2 bad input)")
-    v.add_argument("problem")
+    v.add_argument("problem", help="problem JSON file, or a bundled problem name")
     v.add_argument("grasp", help='one entry of a result\'s "grasps": {"fingers": [{"name","u","v","alpha"}]}')
     _free_args(v)
     v.set_defaults(func=cmd_verify)
 
     pr = sub.add_parser("primary", help="the primary grasped circle of a finger (Theorem 15)")
-    pr.add_argument("finger", help="JSON file with one finger object (rho, omega, phalanges, ...; docs/conventions.md)")
+    _finger_args(pr)
     pr.set_defaults(func=cmd_primary)
 
     ls = sub.add_parser("problems", help="list the bundled problem files")
@@ -420,7 +447,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.set_defaults(func=cmd_sweep)
 
     ca = sub.add_parser("catalog", help="every circle one finger grasps with K phalanges (docs/contract.md), on Dask")
-    ca.add_argument("finger", help="JSON file with one finger object")
+    _finger_args(ca)
     ca.add_argument("--phalanges", "-K", type=int, metavar="K",
                     help="K (default: the finger's phalanges; when given, it must be the same)")
     _batch_args(ca)
@@ -444,8 +471,9 @@ def build_parser() -> argparse.ArgumentParser:
                         description="The self-intersection atlas: for every (rho, omega) of the grid, how many of "
                                     "the finger's 4^K configurations self-intersect (exact counts; K <= 16). "
                                     "`grasp-planner render OUT.parquet` draws its heat map.")
-    at.add_argument("finger", help="JSON file with one finger object (its other fields: lengths, scale, ...)")
-    at.add_argument("--phalanges", "-K", type=int, required=True, metavar="K")
+    _finger_args(at)
+    at.add_argument("--phalanges", "-K", type=int, required=True, metavar="K",
+                    help="the fingers' number of phalanges K (4^K configurations each)")
     at.add_argument("--rho", metavar="A:B:N", help="N values of rho from A to B (default: the finger's)")
     at.add_argument("--omega", metavar="A:B:N", help="N values of omega (rad) from A to B (default: the finger's)")
     _batch_args(at)
@@ -455,8 +483,8 @@ def build_parser() -> argparse.ArgumentParser:
                         description="Run the HTTP service (API under /v1, docs at /docs, viewer at /). "
                                     "Environment: GRASP_PLANNER_TOKEN, GRASP_PLANNER_WORKERS, GRASP_PLANNER_QUEUE, "
                                     "GRASP_PLANNER_MAX_TIME_LIMIT, GRASP_PLANNER_MAX_BODY (see the README).")
-    sv.add_argument("--host", default="127.0.0.1")
-    sv.add_argument("--port", type=int, default=8000)
+    sv.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1: this machine only)")
+    sv.add_argument("--port", type=int, default=8000, help="TCP port (default 8000)")
     sv.add_argument("--workers", type=int, default=1,
                     help="uvicorn processes; each has its own pool of GRASP_PLANNER_WORKERS solver processes")
     sv.set_defaults(func=cmd_serve)

@@ -114,3 +114,49 @@ def test_console_script_stdout_is_pure_json():
 def test_the_stderr_summary_says_things_once(capsys):
     code, _out, err = run(capsys, "solve", "primary_2pi3_rho2")
     assert code == 0 and "1 grasp(s)" in err and "grasp(s): 1 grasp(s)" not in err
+
+
+def _actions(parser, where="grasp-planner"):
+    import argparse
+
+    for action in parser._actions:
+        yield where, action
+        if isinstance(action, argparse._SubParsersAction):
+            for pseudo in action._choices_actions:
+                yield f"{where} {pseudo.dest}", pseudo
+            for name, sub in action.choices.items():
+                yield from _actions(sub, f"{where} {name}")
+
+
+def test_every_verb_and_option_has_help():
+    from planner.cli import build_parser
+
+    missing = [f"{where}: {'/'.join(a.option_strings) or a.dest}" for where, a in _actions(build_parser())
+               if not a.help or a.help == "==SUPPRESS=="]
+    assert missing == []
+
+
+def test_a_missing_table_is_named_as_missing(capsys):
+    code, _, err = run(capsys, "render", "nosuch.parquet")
+    assert code == 2 and "no such file 'nosuch.parquet'" in err and "not a sweep" not in err
+
+
+def test_primary_refuses_a_problem_of_several_fingers_without_a_name(capsys):
+    code, out, err = run(capsys, "primary", "card_outline_pinch")
+    assert code == 2 and out == "" and "card_outline_pinch" in err and "thumb, index" in err and "--finger" in err
+    code, out, _ = run(capsys, "primary", "card_outline_pinch", "--finger", "index")
+    assert code == 0 and json.loads(out)["finger"] == "index"
+    code, _, err = run(capsys, "primary", "card_outline_pinch", "--finger", "pinky")
+    assert code == 2 and "'pinky'" in err
+    code, out, _ = run(capsys, "primary", "primary_2pi3_rho2")  # one finger: that one
+    assert code == 0 and json.loads(out)["exists"] is True
+
+
+def test_a_misspelt_field_gets_a_suggestion(capsys, tmp_path):
+    data = problems.load("card_outline_pinch")
+    finger = data["hand"]["fingers"][0]
+    finger["phalanx"] = finger.pop("phalanges")
+    p = tmp_path / "p.json"
+    p.write_text(json.dumps(data))
+    code, _, err = run(capsys, "solve", str(p))
+    assert code == 2 and "hand.fingers.0.phalanx: Extra inputs are not permitted (did you mean 'phalanges'?)" in err
