@@ -280,3 +280,22 @@ def test_cli_render_bad_input_exits_2(tmp_path, capsys, args):
     assert main(["render", *args, "-o", str(tmp_path / "o.svg")]) == 2
     assert "grasp-planner:" in capsys.readouterr().err
     assert not (tmp_path / "o.svg").exists()
+
+
+def test_a_rest_frame_is_captioned_without_force_not_invalid():
+    # the viewer's approach frames: controls with every alpha 0 (verify: only "trivial")
+    p = parse_problem(problems.load("primary_2pi3_rho2"))
+    rest = parse_grasp({"fingers": [{"name": f.name, "u": [0] * f.phalanges, "v": [0] * f.phalanges,
+                                     "alpha": [0] * f.phalanges} for f in p.hand.fingers]})
+    assert verify(p, rest).kinds() == {"trivial"}
+    titles = [t.text for t in ET.fromstring(render_problem(p, [rest])).iter(f"{NS}text")]
+    assert any(t and "no grasp force (largest alpha 0 < 1)" in t for t in titles)
+    assert not any(t and "INVALID" in t for t in titles)
+
+
+def test_a_centre_zero_up_to_rounding_is_printed_as_0():
+    p = parse_problem(problems.load("hexagon_five_fingers"))
+    assert 0 < abs(p.object.center_c) < 1e-15  # the centroid of its vertices, rounded
+    sub = next(t.text for t in ET.fromstring(render_problem(p, [])).iter(f"{NS}text")
+               if t.get("class") == "subtitle")
+    assert "centre (0, 0)" in sub and "e-1" not in sub

@@ -17,6 +17,7 @@ from ..geometry import segment_phalanges
 from ..geometry.kinematics import junctions
 from ..model.pose import pose_distance
 from ..model.schema import Finger, GraspSpec, Problem, parse_grasp
+from .svg import caption_number
 
 
 def _grasp_list(grasps: Any) -> list[Any]:
@@ -102,4 +103,7 @@ def _verdict(report: Report) -> str:
     if report.valid:
         return f"valid, {len(report.contacts)} contacts"
     kinds = sorted(report.kinds())
+    if kinds == ["trivial"]:  # nothing else wrong: a pose of the fingers (an approach frame), no force yet
+        largest = 1 - report.violations[0].amount
+        return f"fingers placed, no grasp force (largest alpha {caption_number(largest, 1)} < 1)"
     return "INVALID (" + ", ".join(kinds) + ")"

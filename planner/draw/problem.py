@@ -31,6 +31,7 @@ from .svg import (
     _svg_root,
     _text,
     _text_width,
+    caption_number,
 )
 from .views import (
     _draw_contacts,
@@ -80,7 +81,9 @@ def render_problem(problem: Problem | dict[str, Any], grasps: Any = (), title: s
     extended and un-rotated as a dashed outline (class ``finger idle``) for its reach.
 
     A row is a ``top`` view of the plane (every finger; a finger whose plane misses the object is
-    dashed). Its title holds the verifier's verdict: ``valid, n contacts`` or ``INVALID (kinds)``.
+    dashed). Its title holds the verifier's verdict: ``valid, n contacts``, ``INVALID (kinds)``, or,
+    when the only fault is that no force reaches full modulus (``trivial``: an approach frame, the
+    rest pose), ``fingers placed, no grasp force``.
     For a cylinder the row also holds a ``side`` view (elevation on the x-z plane: the cylinder
     as a rectangle, each finger as a segment at its height, contacts as dots) and one small
     ``plane`` panel (half the scale) per distinct finger plane: the circular section at that
@@ -204,7 +207,9 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
     heading = title if title is not None else problem.name
     shape = _shape_words(obj)
     if subtitle is None:
-        subtitle = (f"{problem.name}: {shape}, centre ({obj.center_c.real:g}, {obj.center_c.imag:g}); "
+        size = max(obj.size, abs(obj.center_c))
+        cx, cy = caption_number(obj.center_c.real, size), caption_number(obj.center_c.imag, size)
+        subtitle = (f"{problem.name}: {shape}, centre ({cx}, {cy}); "
                     f"{len(problem.hand.fingers)} finger(s); tolerance {tol:g}")
     total_w = max(width + _LEGEND_W + _GAP, _text_width(heading, 16), _text_width(subtitle or "", 11))
     total_h = max(y, _HEAD_H + legend_h + _GAP)

@@ -57,6 +57,12 @@ def _g(v: float) -> str:
     return f"{v:.12g}"
 
 
+def caption_number(v: float, scale: float) -> str:
+    """A number in a caption (``:g``, 6 significant digits): within ``1e-12 * scale`` of zero it
+    is 0 (a computed centroid's ``-2.6e-17`` is zero up to rounding, not a coordinate)."""
+    return "0" if abs(v) <= 1e-12 * abs(scale) else f"{v:g}"
+
+
 def _el(parent: ET.Element, tag: str, attrs: dict[str, Any] | None = None, text: str | None = None) -> ET.Element:
     e = ET.SubElement(parent, tag, {k: str(v) for k, v in (attrs or {}).items()})
     if text is not None:
