@@ -299,3 +299,37 @@ def test_a_centre_zero_up_to_rounding_is_printed_as_0():
     sub = next(t.text for t in ET.fromstring(render_problem(p, [])).iter(f"{NS}text")
                if t.get("class") == "subtitle")
     assert "centre (0, 0)" in sub and "e-1" not in sub
+
+
+def _sweep_rows(xs, eps):
+    return [{"point": i, "status": "optimal", "method": "milp", "wall_time": 0.1, "margin": 0.0,
+             "epsilon_l1": e, "extended_phalanges": 3, "grasp": None, "error": None, "object.radius": x}
+            for i, (x, e) in enumerate(zip(xs, eps, strict=True))]
+
+
+@pytest.mark.parametrize("eps", [[0.1, 0.4, 0.2, 0.9, 0.3, 0.5, 0.6], [0.25] * 7])
+def test_the_sweep_colour_bar_is_the_cells_colour_scale(eps):
+    from planner.draw.render_batch import sweep_svg
+
+    root = parse(sweep_svg(_sweep_rows([0.0123456789 * (i + 1) for i in range(7)], eps)))
+    cells = {float(c.get("data-point")): c.get("fill") for c in find(root, "cell", "rect")}
+    stops = sorted(find(root, "bar-stop", "rect"), key=lambda r: float(r.get("data-value")))
+    assert len(stops) == 11
+    lo, hi = eps.index(min(eps)), eps.index(max(eps))
+    assert stops[0].get("fill") == cells[lo] and stops[-1].get("fill") == cells[hi]
+    if min(eps) == max(eps):  # one colour everywhere, as the cells are
+        assert {s.get("fill") for s in stops} == set(cells.values())
+
+
+def test_the_sweep_x_ticks_do_not_overlap():
+    from planner.draw.render_batch import sweep_svg
+
+    for n in (3, 7, 14, 40, 120):
+        root = parse(sweep_svg(_sweep_rows([0.0123456789 * (i + 1) for i in range(n)], [0.5] * n)))
+        ticks = find(root, "x-tick", "text")
+        xs = [float(t.get("x")) for t in ticks]
+        widest = max(len(t.text) for t in ticks) * 0.6 * 11  # sans-serif: about 0.6 em a glyph
+        assert all(b - a >= widest for a, b in zip(xs, xs[1:])), (n, xs)
+        cells = find(root, "cell", "rect")
+        grid = float(cells[-1].get("x")) + float(cells[-1].get("width")) - float(cells[0].get("x"))
+        assert 1 <= len(ticks) <= grid / widest + 1

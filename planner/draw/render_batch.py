@@ -60,18 +60,35 @@ def _label(v: Any) -> str:
     return json.dumps(v) if isinstance(v, list) else str(v)
 
 
+def _scale_colour(v: float, lo: float, hi: float) -> str:
+    """A value's colour on a colour bar from ``lo`` to ``hi`` (:func:`_ramp`; its middle when they
+    are equal): the one rule of the cells and of their bar."""
+    return _ramp(0.5 if hi <= lo else (v - lo) / (hi - lo))
+
+
 def _colour_bar(root: ET.Element, x: float, top: float, height: float, label: str, lo: float, hi: float) -> None:
-    """A vertical bar of :func:`_ramp` (``lo`` at the bottom) under its label, its ends numbered."""
+    """A vertical bar of 11 stops ``<rect class="bar-stop" data-value=...>`` from ``lo`` (at the
+    bottom) to ``hi``, each coloured by :func:`_scale_colour` at its value, under its label, its
+    ends numbered (one stop's colour when every value is equal, as the cells are)."""
     step = height / 11
     _text(root, x, top + 4, label)
     for n in range(11):
-        ET.SubElement(root, "rect", {"x": f"{x:.1f}", "y": f"{top + 12 + height - step * (n + 1):.1f}",
-                                     "width": "16", "height": f"{step:.1f}", "fill": _ramp(n / 10)})
+        v = lo + (hi - lo) * n / 10
+        ET.SubElement(root, "rect", {"class": "bar-stop", "data-value": repr(v), "x": f"{x:.1f}",
+                                     "y": f"{top + 12 + height - step * (n + 1):.1f}", "width": "16",
+                                     "height": f"{step:.1f}", "fill": _scale_colour(v, lo, hi)})
     _text(root, x + 22, top + 10 + height, f"{lo:.3g}")
     if f"{hi:.3g}" != f"{lo:.3g}":
         _text(root, x + 22, top + 12 + step + 4, f"{hi:.3g}")
     else:
         _text(root, x + 22, top + 12 + step + 4, "(every one equal)", **{"font-size": "10", "fill": "#555555"})
+
+
+def _tick_step(labels: list[str], spacing: float, font: float = 11.0) -> int:
+    """Every how many'th of evenly spaced labels (``spacing`` apart) to write so that none overlap:
+    the widest label's estimated width (0.6 em a glyph) and a 6 px gap between neighbours."""
+    widest = max((len(t) for t in labels), default=0) * 0.6 * font + 6.0
+    return max(1, math.ceil(widest / spacing))
 
 
 def _hashable(v: Any) -> Any:
@@ -113,7 +130,7 @@ def sweep_svg(rows: list[dict[str, Any]], title: str = "sweep") -> str:
         fill = STATUS_COLOURS.get(status, "#000000")
         if status in ("optimal", "feasible"):
             e = r.get("epsilon_l1")
-            fill = _ramp(0.5 if e is None or e1 <= e0 else (float(e) - e0) / (e1 - e0))
+            fill = _ramp(0.5) if e is None else _scale_colour(float(e), e0, e1)
         ET.SubElement(root, "rect", {"class": "cell", "data-status": status, "data-point": str(r["point"]),
                                      "x": f"{x:.2f}", "y": f"{y:.2f}", "width": f"{cell:.2f}",
                                      "height": f"{cell:.2f}", "fill": fill, "stroke": "#ffffff",
@@ -122,10 +139,10 @@ def sweep_svg(rows: list[dict[str, Any]], title: str = "sweep") -> str:
             ET.SubElement(root, "circle", {"cx": f"{x + cell / 2:.2f}", "cy": f"{y + cell / 2:.2f}",
                                            "r": f"{max(1.0, cell / 8):.2f}", "fill": "#ffffff"})
     # the axes: names and values outside the grid
-    step = max(1, len(xs) // 6)
-    for i in range(0, len(xs), step):
-        _text(root, left + cell * (i + 0.5), top + gh + 16, _label(xs[i])[:10], **{"text-anchor": "middle",
-                                                                                    "font-size": "11"})
+    xlabels = [_label(x)[:10] for x in xs]
+    for i in range(0, len(xs), _tick_step(xlabels, cell)):
+        _text(root, left + cell * (i + 0.5), top + gh + 16, xlabels[i], **{"text-anchor": "middle",
+                                                                            "font-size": "11", "class": "x-tick"})
     _text(root, left + gw / 2, top + gh + 36, axes[-1], **{"text-anchor": "middle"})
     if len(axes) >= 2:
         step = max(1, len(ys) // 8)
@@ -424,7 +441,7 @@ def design_svg(rows: list[dict[str, Any]], title: str = "design") -> str:
     for r in sorted(good, key=lambda r: bool(r["pareto"])):  # the front on top
         x, y = pt(int(r["actuators"]), float(r["coverage"]))
         e = r["epsilon_min"]
-        fill = "#9e9e9e" if e is None else _ramp(0.5 if e1 <= e0 else (float(e) - e0) / (e1 - e0))
+        fill = "#9e9e9e" if e is None else _scale_colour(float(e), e0, e1)
         attrs = {"class": "design-point", "data-design": str(r["design"]),
                  "data-pareto": str(bool(r["pareto"])).lower(), "cx": f"{x:.1f}", "cy": f"{y:.1f}",
                  "r": "6" if r["pareto"] else "4", "fill": fill,
