@@ -333,3 +333,15 @@ def test_the_sweep_x_ticks_do_not_overlap():
         cells = find(root, "cell", "rect")
         grid = float(cells[-1].get("x")) + float(cells[-1].get("width")) - float(cells[0].get("x"))
         assert 1 <= len(ticks) <= grid / widest + 1
+
+
+def test_a_line_contact_is_drawn_under_its_finger():
+    p, g = expected("card_outline_pinch")
+    root = parse(render_problem(p, [parse_grasp(g)]))
+    panel = panels(root, "top")[0]
+    order = list(panel.iter())
+    lines = find(panel, "line-contact", "path")
+    assert lines
+    for line in lines:
+        finger = next(f for f in find(panel, "finger", "path") if f.get("data-finger") == line.get("data-finger"))
+        assert order.index(line) < order.index(finger)  # the finger on top: the band is its halo

@@ -36,6 +36,7 @@ from .svg import (
 from .views import (
     _draw_contacts,
     _draw_fingers,
+    _draw_line_contacts,
     _draw_object,
     _draw_region,
     _draw_side,
@@ -240,6 +241,8 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
                 _draw_object(g, frame, obj, "object")
             if region is not None:
                 _draw_region(g, frame, region)
+            if gm is not None:  # under the fingers
+                _draw_line_contacts(g, frame, gm.report, {fg.finger.name for fg in fingers}, "")
             _draw_fingers(g, frame, fingers, "", idle=gm is None)
             if gm is not None:
                 _draw_contacts(g, frame, gm.report, obj.size, {fg.finger.name for fg in fingers}, "", tol)
@@ -253,6 +256,8 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
                        {**extra, "data-z": _g(z)})
             if meets:
                 _draw_object(g, frame, obj, "section")
+            if gm is not None:  # under the fingers
+                _draw_line_contacts(g, frame, gm.report, {fg.finger.name for fg in fingers}, "plane-")
             _draw_fingers(g, frame, fingers, "plane-", idle=gm is None)
             if gm is not None:
                 _draw_contacts(g, frame, gm.report, obj.size, {fg.finger.name for fg in fingers}, "plane-", tol)

@@ -150,6 +150,19 @@ def _draw_fingers(g: ET.Element, frame: _Frame, fingers: Sequence[_FingerGeom], 
                         "width": "9", "height": "9", "fill": "#ffffff", "stroke": colour, "stroke-width": "2"})
 
 
+def _draw_line_contacts(g: ET.Element, frame: _Frame, report: Report, names: set[str], prefix: str) -> None:
+    """Each line contact's overlap, end to end, as a band wider than a finger: drawn before the
+    fingers, so it is a halo around the phalanx and never hides it."""
+    contacts = [c for c in report.contacts if c.finger in names]
+    for c1, c2 in zip(contacts, contacts[1:], strict=False):
+        if c1.end == 1 and c2.end == 2 and (c1.finger, c1.phalanx) == (c2.finger, c2.phalanx):
+            (ax, ay), (bx, by) = frame.xy(c1.point[0], c1.point[1]), frame.xy(c2.point[0], c2.point[1])
+            _el(g, "path", {"class": f"{prefix}line-contact", "data-finger": c1.finger, "data-phalanx": c1.phalanx,
+                            "d": f"M{_f(ax)},{_f(ay)}L{_f(bx)},{_f(by)}", "stroke": CONTACT_FILL,
+                            "stroke-width": _g(_FINGER_W + 5), "stroke-linecap": "round", "opacity": "0.6",
+                            "fill": "none"})
+
+
 def _draw_contacts(g: ET.Element, frame: _Frame, report: Report, radius: float, names: set[str],
                    prefix: str, tol: float) -> None:
     rs = radius * frame.scale
@@ -182,12 +195,6 @@ def _draw_contacts(g: ET.Element, frame: _Frame, report: Report, radius: float, 
             scale = 0.7 * rs if inside else 32.0
             _arrow(g, px, py, px + tx * scale, py + ty * scale, f"{prefix}tangential", TANGENTIAL_COLOUR,
                    width=1.5, attrs={"data-finger": c.finger, "data-phalanx": c.phalanx, "data-beta": _g(beta)})
-    for c1, c2 in zip(contacts, contacts[1:], strict=False):  # a line contact: the overlap, end to end
-        if c1.end == 1 and c2.end == 2 and (c1.finger, c1.phalanx) == (c2.finger, c2.phalanx):
-            (ax, ay), (bx, by) = frame.xy(c1.point[0], c1.point[1]), frame.xy(c2.point[0], c2.point[1])
-            _el(g, "path", {"class": f"{prefix}line-contact", "data-finger": c1.finger, "data-phalanx": c1.phalanx,
-                            "d": f"M{_f(ax)},{_f(ay)}L{_f(bx)},{_f(by)}", "stroke": CONTACT_FILL,
-                            "stroke-width": "5", "stroke-linecap": "round", "opacity": "0.8", "fill": "none"})
     for c in contacts:
         px, py = frame.xy(c.point[0], c.point[1])
         _el(g, "circle", {"class": f"{prefix}contact", "data-finger": c.finger, "data-phalanx": c.phalanx,
