@@ -313,3 +313,16 @@ def test_what_the_review_found_is_refused_or_a_row(tmp_path, capsys):
     path.write_text(json.dumps(spec))
     assert main(["design", str(path), "-o", str(tmp_path / "o.parquet")]) == 2
     assert "problem.options: an object of options" in capsys.readouterr().err
+
+
+def test_a_finger_set_axis_is_labelled_by_its_fingers_names():
+    from planner.draw.render_batch import _hashable, design_label
+
+    sets = problems.load_design("gripper_ellipses_polygons")["axes"][0]["values"]  # top+bottom, 3 spacings
+    long = {"hand.fingers": [_hashable(v) for v in sets]}
+    labels = [design_label({"hand.fingers": v}, ["hand.fingers"], long) for v in sets]
+    assert labels == ["fingers=top+bottom (1 of 3)", "fingers=top+bottom (2 of 3)", "fingers=top+bottom (3 of 3)"]
+    one = [[{**sets[0][0], "name": "thumb"}], sets[1]]  # the names tell them apart: no place needed
+    long = {"hand.fingers": [_hashable(v) for v in one]}
+    assert [design_label({"hand.fingers": v}, ["hand.fingers"], long) for v in one] == [
+        "fingers=thumb", "fingers=top+bottom"]

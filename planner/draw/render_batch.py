@@ -350,17 +350,32 @@ DESIGN_FIXED = ("design", "fingers", "actuators", "coverage", "proven", "epsilon
 
 def design_label(row: dict[str, Any], axes: list[str], long: dict[str, list[Any]] | None = None,
                  width: int = 24) -> str:
-    """A design's axis values, short: ``rho=2, phalanges=5``; a value longer than ``width`` (a
-    whole finger list) is named by its place among the column's values, ``fingers=#2``
-    (``long``: each such column's distinct values in order)."""
+    """A design's axis values, short: ``rho=2, phalanges=5``. A value longer than ``width`` is
+    named by what it is and its place among the column's values (``long``: each such column's
+    distinct values in order): a finger list by its fingers' names, ``fingers=top+bottom (2 of
+    3)`` (the place only when another value has the same names), another by ``#2 of 3``."""
     parts = []
     for a in axes:
         text = _label(row[a])
         if len(text) > width:
             values, key = (long or {}).get(a, []), _hashable(row[a])
-            text = f"#{values.index(key) + 1}" if key in values else text[:width - 1] + "\u2026"
+            names = _finger_names(_value(row[a]))
+            place = f"{values.index(key) + 1} of {len(values)}" if key in values else None
+            if names is not None:
+                same = sum(1 for v in values if _finger_names(_value(v)) == names)
+                text = "+".join(names) + (f" ({place})" if place and same > 1 else "")
+            else:
+                text = f"#{place}" if place else text[:width - 1] + "\u2026"
         parts.append(f"{a.rsplit('.', 1)[-1]}={text}")
     return ", ".join(parts)
+
+
+def _finger_names(value: Any) -> list[str] | None:
+    """A list of finger objects' names (a ``hand.fingers`` axis value), else None."""
+    if isinstance(value, list) and value and all(isinstance(f, dict) and isinstance(f.get("name"), str)
+                                                 for f in value):
+        return [f["name"] for f in value]
+    return None
 
 
 def _typed_design(row: dict[str, Any]) -> dict[str, Any]:
