@@ -329,7 +329,7 @@ def test_the_sweep_x_ticks_do_not_overlap():
         ticks = find(root, "x-tick", "text")
         xs = [float(t.get("x")) for t in ticks]
         widest = max(len(t.text) for t in ticks) * 0.6 * 11  # sans-serif: about 0.6 em a glyph
-        assert all(b - a >= widest for a, b in zip(xs, xs[1:])), (n, xs)
+        assert all(b - a >= widest for a, b in zip(xs, xs[1:], strict=False)), (n, xs)
         cells = find(root, "cell", "rect")
         grid = float(cells[-1].get("x")) + float(cells[-1].get("width")) - float(cells[0].get("x"))
         assert 1 <= len(ticks) <= grid / widest + 1
