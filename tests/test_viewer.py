@@ -159,6 +159,16 @@ def test_render_needs_the_token_and_the_page_does_not() -> None:
         assert c.get("/static/nothing.js").status_code == 404
 
 
+def test_the_viewer_has_an_icon() -> None:
+    with TestClient(create_app(Settings(token="s3cret", workers=1))) as c:  # open, as the page is
+        href = re.search(r'<link rel="icon" href="([^"]+)"', c.get("/").text)
+        assert href, "index.html links no icon (the browser then asks /favicon.ico)"
+        for path in (href.group(1), "/favicon.ico"):
+            icon = c.get(path)
+            assert icon.status_code == 200 and icon.headers["content-type"].startswith("image/svg+xml"), path
+            assert icon.text.lstrip().startswith("<svg")
+
+
 def test_render_is_documented(client: TestClient) -> None:
     spec = client.get("/openapi.json").json()
     op = spec["paths"]["/v1/render"]["post"]

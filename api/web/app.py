@@ -19,6 +19,7 @@ resource in :mod:`api.web.routers`:
 ``GET /v1/problems[/{name}]``  the bundled problems (404 when unknown)
 ``GET /health``, ``/version``  liveness and pool load; package version (never need the token)
 ``GET /``                      the viewer page (``api/web/static``; never needs the token, its calls do)
+``GET /favicon.ico``           the viewer's icon (``static/favicon.svg``, which the page links)
 ============================== ===================================================================
 
 Plans compute in two bounded pools of worker processes (:mod:`api.core.pool`), a light and a heavy
@@ -81,6 +82,11 @@ def _offline_docs(app: FastAPI) -> None:
                                    swagger_js_url="/docs-assets/swagger-ui-bundle.js",
                                    swagger_css_url="/docs-assets/swagger-ui.css",
                                    swagger_favicon_url="/docs-assets/favicon.png")
+
+
+async def _favicon() -> FileResponse:
+    """The viewer's icon (``index.html`` links it; a browser or a bookmark asks ``/favicon.ico`` anyway)."""
+    return FileResponse(STATIC_DIR / "favicon.svg", media_type="image/svg+xml")
 
 
 async def _index() -> FileResponse:
@@ -177,4 +183,5 @@ def create_app(settings: Settings | None = None) -> FastAPI:
                       dependencies=dependencies)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     app.add_api_route("/", _index, methods=["GET"], include_in_schema=False)
+    app.add_api_route("/favicon.ico", _favicon, methods=["GET"], include_in_schema=False)
     return app
