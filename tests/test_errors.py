@@ -116,6 +116,11 @@ def test_a_misspelt_field_gets_a_suggestion(client: TestClient) -> None:
     assert {"field": "object.radis", "message": "Extra inputs are not permitted (did you mean 'radius'?)"} in found
     assert {"field": "expcted", "message": "Extra inputs are not permitted (did you mean 'expected'?)"} in found
     assert {"field": "object.radius", "message": "Field required"} in found
+    response = client.post("/v1/jobs", json={"kind": "catalog", "spec": {"finger": problem()["hand"]["fingers"][0],
+                                                                        "phalangs": 3}})
+    assert response.status_code == 422, response.text
+    assert entries(response) == [{"field": "spec.phalangs",
+                                  "message": "Extra inputs are not permitted (did you mean 'phalanges'?)"}]
 
 
 def test_a_boolean_is_still_a_boolean(client: TestClient) -> None:

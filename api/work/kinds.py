@@ -8,11 +8,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from planner.batch import runner as batch
 from planner.batch.sweep import PointError, SweepSpec, axis_time_limits, check_ends
-from planner.model.schema import MAX_COORDINATE, Finger, Problem, error_text, shown
+from planner.model.schema import MAX_COORDINATE, Finger, KnownFields, Problem, error_text, shown
 
 if TYPE_CHECKING:
     from ..core.config import Settings
@@ -73,7 +73,7 @@ class JobKind:
         return self.tables(spec, rows)
 
 
-class CatalogSpec(BaseModel):
+class CatalogSpec(KnownFields):
     """The spec of a catalog job."""
 
     model_config = ConfigDict(extra="forbid", allow_inf_nan=False)

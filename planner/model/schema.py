@@ -23,6 +23,7 @@ from .messages import (  # noqa: F401 - re-exported: the schema's error format
     DISCRIMINATED,
     ECHO_LIMIT,
     JsonNumbers,
+    KnownFields,
     Mistyped,
     error_text,
     format_validation_error,
