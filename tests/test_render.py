@@ -280,3 +280,68 @@ def test_cli_render_bad_input_exits_2(tmp_path, capsys, args):
     assert main(["render", *args, "-o", str(tmp_path / "o.svg")]) == 2
     assert "grasp-planner:" in capsys.readouterr().err
     assert not (tmp_path / "o.svg").exists()
+
+
+def test_a_rest_frame_is_captioned_without_force_not_invalid():
+    # the viewer's approach frames: controls with every alpha 0 (verify: only "trivial")
+    p = parse_problem(problems.load("primary_2pi3_rho2"))
+    rest = parse_grasp({"fingers": [{"name": f.name, "u": [0] * f.phalanges, "v": [0] * f.phalanges,
+                                     "alpha": [0] * f.phalanges} for f in p.hand.fingers]})
+    assert verify(p, rest).kinds() == {"trivial"}
+    titles = [t.text for t in ET.fromstring(render_problem(p, [rest])).iter(f"{NS}text")]
+    assert any(t and "no grasp force (largest alpha 0 < 1)" in t for t in titles)
+    assert not any(t and "INVALID" in t for t in titles)
+
+
+def test_a_centre_zero_up_to_rounding_is_printed_as_0():
+    p = parse_problem(problems.load("hexagon_five_fingers"))
+    assert 0 < abs(p.object.center_c) < 1e-15  # the centroid of its vertices, rounded
+    sub = next(t.text for t in ET.fromstring(render_problem(p, [])).iter(f"{NS}text")
+               if t.get("class") == "subtitle")
+    assert "centre (0, 0)" in sub and "e-1" not in sub
+
+
+def _sweep_rows(xs, eps):
+    return [{"point": i, "status": "optimal", "method": "milp", "wall_time": 0.1, "margin": 0.0,
+             "epsilon_l1": e, "extended_phalanges": 3, "grasp": None, "error": None, "object.radius": x}
+            for i, (x, e) in enumerate(zip(xs, eps, strict=True))]
+
+
+@pytest.mark.parametrize("eps", [[0.1, 0.4, 0.2, 0.9, 0.3, 0.5, 0.6], [0.25] * 7])
+def test_the_sweep_colour_bar_is_the_cells_colour_scale(eps):
+    from planner.draw.render_batch import sweep_svg
+
+    root = parse(sweep_svg(_sweep_rows([0.0123456789 * (i + 1) for i in range(7)], eps)))
+    cells = {float(c.get("data-point")): c.get("fill") for c in find(root, "cell", "rect")}
+    stops = sorted(find(root, "bar-stop", "rect"), key=lambda r: float(r.get("data-value")))
+    assert len(stops) == 11
+    lo, hi = eps.index(min(eps)), eps.index(max(eps))
+    assert stops[0].get("fill") == cells[lo] and stops[-1].get("fill") == cells[hi]
+    if min(eps) == max(eps):  # one colour everywhere, as the cells are
+        assert {s.get("fill") for s in stops} == set(cells.values())
+
+
+def test_the_sweep_x_ticks_do_not_overlap():
+    from planner.draw.render_batch import sweep_svg
+
+    for n in (3, 7, 14, 40, 120):
+        root = parse(sweep_svg(_sweep_rows([0.0123456789 * (i + 1) for i in range(n)], [0.5] * n)))
+        ticks = find(root, "x-tick", "text")
+        xs = [float(t.get("x")) for t in ticks]
+        widest = max(len(t.text) for t in ticks) * 0.6 * 11  # sans-serif: about 0.6 em a glyph
+        assert all(b - a >= widest for a, b in zip(xs, xs[1:], strict=False)), (n, xs)
+        cells = find(root, "cell", "rect")
+        grid = float(cells[-1].get("x")) + float(cells[-1].get("width")) - float(cells[0].get("x"))
+        assert 1 <= len(ticks) <= grid / widest + 1
+
+
+def test_a_line_contact_is_drawn_under_its_finger():
+    p, g = expected("card_outline_pinch")
+    root = parse(render_problem(p, [parse_grasp(g)]))
+    panel = panels(root, "top")[0]
+    order = list(panel.iter())
+    lines = find(panel, "line-contact", "path")
+    assert lines
+    for line in lines:
+        finger = next(f for f in find(panel, "finger", "path") if f.get("data-finger") == line.get("data-finger"))
+        assert order.index(line) < order.index(finger)  # the finger on top: the band is its halo
