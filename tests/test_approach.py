@@ -1,6 +1,6 @@
-"""The approach motion (docs/contract.md, "Approach"; docs/conventions.md, "The approach"): schedules from rest to a grasp,
-certified along the whole motion (planner.solve.approach), planned with ``options.approach`` and
-checked by the verifier (``/v1/verify``)."""
+"""The approach motion (docs/contract.md, "Approach"; docs/conventions.md, "The approach"): schedules from
+rest to a grasp, certified along the whole motion (planner.solve.approach), planned with ``options.approach``
+and checked by the verifier (``/v1/verify``)."""
 
 from __future__ import annotations
 

@@ -118,8 +118,9 @@ def test_every_catalog_row_passes_the_verifier():
 
 
 def test_no_family_is_only_the_tolerance_band_of_a_circle():
-    """docs/contract.md, "The graspable-circle catalog": an interval no longer than 2 tol around a circle row's centre is that circle. At
-    omega = pi/2, K = 5, 42 of the 59 intervals the search finds are such bands; 17 families stay."""
+    """docs/contract.md, "The graspable-circle catalog": an interval no longer than 2 tol around a circle
+    row's centre is that circle. At omega = pi/2, K = 5, 42 of the 59 intervals the search finds are such
+    bands; 17 families stay."""
     rows = catalog(Finger.model_validate({"name": "f", "rho": 2.0, "omega": math.pi / 2, "phalanges": 5}), 5)
     circles = [r for r in rows if r["kind"] == "circle"]
     families = [r for r in rows if r["kind"] == "family"]

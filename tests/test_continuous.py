@@ -1,6 +1,6 @@
-"""Continuous fingers (docs/contract.md, continuous controls; docs/conventions.md, "Continuous controls"): real ``u, v`` in [0, 1]
-everywhere a finger goes: kinematics, the verifier (contacts, self-intersection for real
-angles), drawing, the API's requests; every binary-only method refuses them by name."""
+"""Continuous fingers (docs/contract.md, continuous controls; docs/conventions.md, "Continuous controls"):
+real ``u, v`` in [0, 1] everywhere a finger goes: kinematics, the verifier (contacts, self-intersection for
+real angles), drawing, the API's requests; every binary-only method refuses them by name."""
 
 from __future__ import annotations
 
@@ -244,10 +244,10 @@ def test_continuous_refuses_what_it_does_not_plan():
 
 @pytest.mark.parametrize("name", ["square_flush", "triangle_flush", "ellipse_two_fingers", "card_outline_pinch"])
 def test_continuous_plans_polygons_and_ellipses(name):
-    """Convex objects (docs/conventions.md, "Convex objects"): the program's contacts on an ellipse (its line supporting the
-    ellipse, the support point's foot on the segment) and on a polygon (the start's support
-    vertices on the line, a flush phalanx's two ends), its other phalanges behind a separating
-    line; every grasp verified, never worse than its binary start."""
+    """Convex objects (docs/conventions.md, "Convex objects"): the program's contacts on an ellipse (its line
+    supporting the ellipse, the support point's foot on the segment) and on a polygon (the start's support
+    vertices on the line, a flush phalanx's two ends), its other phalanges behind a separating line; every
+    grasp verified, never worse than its binary start."""
     problem = _continuous(problems.load(name))
     for objective in ("feasible", "max_quality", "min_phalanges"):
         res = plan(problem, objective=objective, time_limit=8)

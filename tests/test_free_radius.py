@@ -18,14 +18,13 @@ import random
 import numpy as np
 import pytest
 from pydantic import ValidationError
+from test_free_pose import _catalog_nearest_in, _finger_with_circles
 
 import problems
 from planner import plan, verify
 from planner.geometry.kinematics import junctions
 from planner.model.schema import Finger, parse_problem
 from planner.solve.catalog import catalog
-
-from test_free_pose import _catalog_nearest_in, _finger_with_circles
 
 TOL = 1e-6
 
