@@ -217,6 +217,12 @@ def finger_chains(finger: Finger, region: Region, deadline: Any, max_prefixes: i
             break
         ids = base_id + np.flatnonzero(alive)
         j0, m0, x0 = j_arr[alive], m_arr[alive], end[alive]
+        # the next level's size before it is built: a level past the cap, or the deadline, ends
+        # the enumeration here (without a proof) rather than after building it
+        children = int(sum(int(np.count_nonzero(j0 + jn < K)) * (min(jn, cap) + 1) for jn in range(1, K)))
+        if total + children > max_prefixes or deadline.expired():
+            complete = False
+            break
         SA0 = np.concatenate([SA[alive], start[alive][:, None]], axis=1)
         SB0 = np.concatenate([SB[alive], end[alive][:, None]], axis=1)
         src_l, j_l, c_l = [], [], []
