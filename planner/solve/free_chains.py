@@ -246,6 +246,22 @@ def finger_chains(finger: Finger, region: Region, deadline: Any, max_prefixes: i
     return _chains(finger, P, Q, PAR, complete)
 
 
+def hand_chains(problem: Any, region: Region, stop: Any, budget: int | None) -> tuple[list[Chains], int]:
+    """Every interacting finger's :func:`finger_chains` within what is left of ``budget`` (work:
+    a prefix 1), each with its segments near the region marked: (the chains, the work done)."""
+    chains: list[Chains] = []
+    work = 0
+    for f in problem.hand.fingers:
+        if not problem.interacting(f):
+            continue
+        cap = MAX_PREFIXES if budget is None else max(0, min(MAX_PREFIXES, budget - work))
+        ch = finger_chains(f, region, stop, cap)
+        work += len(ch)
+        ch.near = _seg_box_distance(region, ch.p, ch.q) <= region.reach
+        chains.append(ch)
+    return chains, work
+
+
 def _chains(finger: Finger, P: list, Q: list, PAR: list, complete: bool) -> Chains:
     if not P:
         empty = np.zeros(0, dtype=complex)

@@ -57,7 +57,6 @@ from ..model.schema import POSE_WORK, Problem
 from ..model.status import Status
 from .backends.base import BackendOutcome, SolveOptions
 from .free_chains import (
-    MAX_PREFIXES,
     PAIR_CHUNK,
     PARALLEL_SIN,
     Chains,
@@ -69,8 +68,7 @@ from .free_chains import (
     _frames,
     _nearest_on_family,
     _pair_points,
-    _seg_box_distance,
-    finger_chains,
+    hand_chains,
 )
 from .free_radius import solve_free_radius
 
@@ -420,16 +418,7 @@ def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> Backend
     target = obj.center_c
     stop = options.stop
     budget = options.work_budget
-    chains = []
-    work = 0
-    for f in problem.hand.fingers:
-        if not problem.interacting(f):
-            continue
-        cap = MAX_PREFIXES if budget is None else max(0, min(MAX_PREFIXES, budget - work))
-        ch = finger_chains(f, region, stop, cap)
-        work += len(ch)
-        ch.near = _seg_box_distance(region, ch.p, ch.q) <= region.reach
-        chains.append(ch)
+    chains, work = hand_chains(problem, region, stop, budget)
     search = _Search(problem, region, chains)
     objective = options.objective
     # nearest first: two fingers' pairs (the many) in rings about the given pose, each ring

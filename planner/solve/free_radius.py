@@ -55,15 +55,13 @@ from ..model.schema import POSE_WORK, Problem
 from ..model.status import Status
 from .backends.base import BackendOutcome, SolveOptions
 from .free_chains import (
-    MAX_PREFIXES,
     PARALLEL_SIN,
     Chains,
     Region,
     _box_intervals,
     _frames,
     _free_pieces,
-    _seg_box_distance,
-    finger_chains,
+    hand_chains,
 )
 
 #: the tuples of segments of different fingers tried per kind before the search gives up its proof
@@ -458,15 +456,7 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
     r_lo, r_hi = r_given - wr, r_given + wr
     radius_first = options.radius_first
     stop, budget = options.stop, options.work_budget
-    chains, work = [], 0
-    for f in problem.hand.fingers:
-        if not problem.interacting(f):
-            continue
-        cap = MAX_PREFIXES if budget is None else max(0, min(MAX_PREFIXES, budget - work))
-        ch = finger_chains(f, region, stop, cap)
-        work += len(ch)
-        ch.near = _seg_box_distance(region, ch.p, ch.q) <= region.reach
-        chains.append(ch)
+    chains, work = hand_chains(problem, region, stop, budget)
     seg = _Segments(chains)
     enumerated = all(ch.complete for ch in chains)
     stopped_by = "" if enumerated else ("time_limit" if stop.expired() else "budget")
