@@ -153,7 +153,7 @@ def check_jobs_curl(out, tmp):
 
 def check_jobs_client(out, tmp):
     lines = out.stdout.splitlines()
-    assert lines[-1] == "60 circles" and lines[-2].endswith(" tasks")
+    assert lines[-1] == "60 circles" and lines[-2].endswith(" configurations")  # a catalog's progress unit
 
 
 def check_free_cli(out, tmp):
