@@ -18,7 +18,8 @@ from pydantic import ValidationError
 
 import problems
 from planner import plan
-from planner.check.contact import ContactCandidate, contact_candidates, load_margin, solve_forces
+from planner.check.contact import ContactCandidate, contact_candidates
+from planner.check.forces import load_margin, solve_forces
 from planner.check.quality import quality
 from planner.check.verify import verify
 from planner.cli import main

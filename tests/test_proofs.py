@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from planner import plan
-from planner.check.contact import contact_candidates, contact_widening, load_margin, representative_arm
+from planner.check.contact import contact_candidates, contact_widening, representative_arm
+from planner.check.forces import load_margin
 from planner.geometry import arm_interval, normal_spread, penetrates
 from planner.geometry.kinematics import junctions
 from planner.model.schema import parse_problem
@@ -179,7 +180,8 @@ def test_the_arm_band_and_the_widening_bound_what_members_can_do():
     d, w = representative_arm(p)
     assert d - w == pytest.approx(lo) and d + w == pytest.approx(hi)
     # every arm in the band and every normal within the spread stays within the widening
-    from planner.check.contact import contact_from_angle, wrench_of
+    from planner.check.contact import contact_from_angle
+    from planner.check.forces import wrench_of
 
     rng = np.random.default_rng(3)
     f = p.hand.fingers[0]

@@ -16,7 +16,8 @@ import itertools
 import numpy as np
 import pytest
 
-from planner.check.contact import contact_candidates, forces_excluded, solve_forces
+from planner.check.contact import contact_candidates
+from planner.check.forces import forces_excluded, solve_forces
 from planner.check.result import candidate_with_forces
 from planner.check.verify import verify
 from planner.geometry import balanced, fingers_cross, self_intersections

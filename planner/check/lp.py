@@ -89,7 +89,7 @@ def linprog_highs_csc(c: np.ndarray, start: np.ndarray, index: np.ndarray, value
 
 def box_excluded(cols: Any, rhs: np.ndarray, lim: float, fix: int | None,
                  widen: np.ndarray | None) -> bool:
-    """Whether the LP relaxation of planner.check.contact's conic rule (``_conic_forces``, over
+    """Whether the LP relaxation of planner.check.forces' conic rule (``_conic_forces``, over
     the columns ``cols`` of a contact set) is infeasible (HiGHS's exact
     infeasibility: a proof for the conic rule, which lies inside it): every wrench component
     within ``lim`` (plus its widening; the box around each block's 2-norm ball), each cone in its

@@ -25,7 +25,7 @@ the wedge's two edges ``n +- mu t`` in a plane, a cylinder's 3-D cone by 8 inscr
   :data:`LINF_MAX_POINTS` candidate points (per dimension) it is ``None`` with the reason in ``note`` (qhull in
   6-D is then too slow for a per-grasp measure), likewise if qhull fails (never a guess).
 * ``volume``: the volume of the L1 hull in the subspace (0 when it is not full-dimensional).
-* ``load_margin``: :func:`planner.check.contact.load_margin` (None without a load).
+* ``load_margin``: :func:`planner.check.forces.load_margin` (None without a load).
 
 ``epsilon = 0`` when the origin is not interior (no force closure in the subspace). Quality
 depends on the contacts only (points, normals, mu), not on the forces a grasp carries; it is
@@ -41,7 +41,8 @@ from typing import Any
 import numpy as np
 
 from ..model.schema import Problem
-from .contact import E_Z, ContactCandidate, contact_from_angle, load_margin, units
+from .contact import ContactCandidate, contact_from_angle, units
+from .forces import E_Z, load_margin
 
 #: edges of the inscribed pyramid of a cylinder's 3-D friction cone
 CONE_EDGES = 8

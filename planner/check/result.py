@@ -116,7 +116,7 @@ def _ends(problem: Problem, ends: Mapping[str, Sequence[Any]] | None) -> dict[st
 def candidate_with_forces(problem: Problem, config: Mapping[str, tuple[Sequence[int], Sequence[int]]],
                           contacts: Sequence[Any], forces: Any) -> Candidate:
     """A candidate from a configuration and the forces (alpha, beta, gamma) of its contacts."""
-    from .contact import split_forces
+    from .forces import split_forces
 
     alphas, tang, ends = split_forces(problem, contacts, forces)
     return candidate_from(problem, config, alphas, tang, ends)

@@ -45,7 +45,8 @@ from ..model.schema import (
     parse_grasp,
     parse_problem,
 )
-from .contact import E_Z, contacts_of_touch, wrench_of
+from .contact import contacts_of_touch
+from .forces import E_Z, wrench_of
 
 #: what checking one phalanx against the object's section costs (its depth and contact rule),
 #: in segment pairs: measured on heavy_check's grasps and all-extended ones (bench.verify), a

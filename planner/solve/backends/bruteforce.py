@@ -12,7 +12,7 @@ decides). Survivors get their alphas from contact.solve_alphas and are verified.
 
 With friction or a load (docs/conventions.md, friction) it stays an independent oracle: no half-plane filter
 at all, every pattern with enough contacts (2, or 1 with a load) goes to the exact conic
-problem (contact.solve_forces), and a rejection that contact.forces_excluded cannot prove
+problem (forces.solve_forces), and a rejection that forces.forces_excluded cannot prove
 withdraws the claim of infeasibility.
 
 Only one finger may interact with the object, with K <= 14 (4^14 = 268 million patterns).
@@ -24,7 +24,8 @@ import time
 
 import numpy as np
 
-from ...check.contact import contact_candidates, settle, wrench_key
+from ...check.contact import contact_candidates, wrench_key
+from ...check.forces import settle
 from ...check.result import Candidate, candidate_with_forces
 from ...geometry import (
     balanced,

@@ -49,8 +49,8 @@ residual slack of a load derived from a lower bound of the total force it requir
 cuts what no descendant can balance. The reductions that rely on frictionless normals (a
 group balanced alone dominating every combination that contains it, cone dominance between
 groups, the cylinder's height splits and its leaf LP) are not used then: the exact conic
-problem (contact.solve_forces) decides at the leaves, and a rejection that
-contact.forces_excluded cannot prove withdraws the proof of infeasibility.
+problem (forces.solve_forces) decides at the leaves, and a rejection that
+forces.forces_excluded cannot prove withdraws the proof of infeasibility.
 
 Objectives ``max_margin`` and ``max_quality`` (the ``epsilon_l1`` of planner.check.quality) rank by a
 score of the contact set that only grows with it: one finger, every candidate is scored (once
@@ -60,7 +60,7 @@ its chosen normals plus every normal the remaining fingers can produce. On a cyl
 friction ``epsilon_l1`` is that of the 8-edge inscribed cone, a lower bound of the true one,
 and it is that bound which is maximised.
 
-Every returned candidate has its forces from contact.solve_forces on the verifier's contact
+Every returned candidate has its forces from forces.solve_forces on the verifier's contact
 set (contact.contact_candidates) and has passed planner.check.verify.verify.
 
 Distinct solutions (``max_solutions``) are distinct *canonical, non-dominated* patterns: the
@@ -84,9 +84,9 @@ from ...check.contact import (
     contact_from_angle,
     grasp_margin,
     normal_wrench,
-    settle,
     wrench_key,
 )
+from ...check.forces import settle
 from ...check.quality import epsilon_l1
 from ...check.result import Candidate, candidate_with_forces
 from ...geometry import (
@@ -1132,14 +1132,15 @@ class EnumerationBackend:
         a relaxation of every combination, so infeasible is a proof. Each solution is checked for
         crossing (the first crossing of two fingers adds every crossing pair of their configurations
         as rows, lazily), decided exactly
-        (contact.settle, the verifier) and cut off by a no-good on the whole selection, so
+        (forces.settle, the verifier) and cut off by a no-good on the whole selection, so
         supersets stay possible. min_phalanges minimises the extended phalanges (the first
         verified solution is optimal); the scored objectives score every verified solution.
         """
         from scipy.optimize import Bounds, LinearConstraint, milp
         from scipy.sparse import coo_matrix, csr_matrix, hstack, vstack
 
-        from ...check.contact import _columns, exclusion_limit, load_rows
+        from ...check.contact import exclusion_limit
+        from ...check.forces import _columns, load_rows
         from ...geometry import pad_segments
 
         problem = ctx.problem

@@ -26,7 +26,7 @@ Friction and loads (docs/conventions.md, friction). Each contact column gets tan
 on a cylinder ``gamma``) in ``[-mu, mu]``; the planar wedge ``|beta| <= mu alpha`` is two exact
 rows, the cylinder's cone ``|(beta, gamma)| <= mu alpha`` is relaxed to the circumscribed
 octagon (8 rows), an outer pyramid, so the master stays a relaxation and ``infeasible`` a
-proof; every proposal is then solved on the exact cone (contact.solve_forces, clarabel) and
+proof; every proposal is then solved on the exact cone (forces.solve_forces, clarabel) and
 verified. The balance rows are the object's wrench rows (a circle ``fx, fy, mz``; a cylinder
 all six) plus the load, each within the verifier's bound (a box around its 2-norm balls); with
 a load there is no full-modulus row. ``max_quality``: every group combination that has a
@@ -46,9 +46,9 @@ this row is exactly "a crosses none of the chosen", one row per member instead o
 (written as ``x_a + y_h - sum_{b compatible} x_b <= 1`` when most pairs cross: fewer non-zeros).
 
 Every proposal is checked in full: exact crossing of the chosen members, alphas from
-:func:`planner.check.contact.solve_forces` on the verifier's contact set, then the verifier. A
+:func:`planner.check.forces.solve_forces` on the verifier's contact set, then the verifier. A
 proposal whose contacts do not balance is cut by a no-good on its groups only when that is
-proven for every member at every arm (contact.forces_excluded on the groups' representatives,
+proven for every member at every arm (forces.forces_excluded on the groups' representatives,
 widened), else by a no-good on its members; any other rejection by a no-good on its members.
 
 Anytime (objective ``feasible``, one grasp asked for): the columns come a piece at a time
@@ -77,18 +77,13 @@ from typing import Any
 import numpy as np
 
 from ...check.contact import (
-    component_directions,
     contact_candidates,
     contact_from_angle,
     contact_widening,
-    forces_excluded,
-    load_rows,
     normal_wrench,
     representative_arm,
-    solve_forces,
-    wrench_of,
-    wrench_rows,
 )
+from ...check.forces import component_directions, forces_excluded, load_rows, solve_forces, wrench_of, wrench_rows
 from ...check.result import Candidate, candidate_with_forces
 from ...geometry import (
     crossing_matrix,

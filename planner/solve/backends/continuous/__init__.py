@@ -40,7 +40,7 @@ The program, per start (which phalanges touch, and on which side, is the start's
 
 Every solution is read back as controls only: the contacts are the verifier's
 (:func:`planner.check.contact.contact_candidates`), the forces the exact force solver's
-(:func:`planner.check.contact.solve_forces`), and the grasp is verified; the program's own forces
+(:func:`planner.check.forces.solve_forces`), and the grasp is verified; the program's own forces
 and normals are never returned. Self-intersection and crossing are not in the program: the
 verifier rejects a solution that has them. ``max_quality`` keeps the start when the program
 does not raise its exact epsilon_l1. A local method proves nothing: no grasp is ``timeout``.

@@ -12,7 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from ....check.contact import contact_candidates, solve_forces
+from ....check.contact import contact_candidates
+from ....check.forces import solve_forces
 from ....check.quality import subspace
 from ....check.result import Candidate, candidate_with_forces
 from ....check.verify import Verifier

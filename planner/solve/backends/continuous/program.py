@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from ....check.contact import wrench_rows
+from ....check.forces import wrench_rows
 from ....check.quality import CONE_EDGES
 from ....check.quiet import native_stdout_to_devnull
 from ....geometry.kinematics import junctions, phalanx_directions, phalanx_lengths
