@@ -254,7 +254,7 @@ def test_the_anytime_master_plans_many_fingers_at_large_k():
 def test_the_candidate_stream_ends_with_the_complete_columns():
     """CandidateStream with levels, advanced in small steps, ends with exactly the list the
     complete search gives (the master's proof of infeasibility stands on it)."""
-    from planner.solve.backends.enumeration import CandidateStream, FingerModel, finger_configurations
+    from planner.solve.backends.finger_search import CandidateStream, FingerModel, finger_configurations
 
     for data in (soft_ring_hand(7, 14, seed=1), soft_cylinder_hand(12, seed=0)):
         problem = Problem.model_validate(data)
@@ -279,7 +279,7 @@ def test_partial_columns_never_claim_infeasible(monkeypatch):
     out = solve(problem)
     assert out.status == "infeasible" and not out.candidates
     assert out.stats.get("anytime_rounds", 0) >= 1
-    from planner.solve.backends.enumeration import FingerModel, finger_configurations
+    from planner.solve.backends.finger_search import FingerModel, finger_configurations
 
     fingers = [f for f in problem.hand.fingers if problem.interacting(f)]
     assert out.stats["configs_per_finger"] == [len(finger_configurations(FingerModel(f, problem), lambda: None, {}))

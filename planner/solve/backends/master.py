@@ -1,6 +1,6 @@
 """Many-finger master: candidate configurations by enumeration, one per finger chosen by a MILP.
 
-Columns. For every interacting finger, the search of :func:`.enumeration.finger_configurations` lists its
+Columns. For every interacting finger, the search of :func:`.finger_search.finger_configurations` lists its
 *candidates*: every configuration that is valid alone (no penetration, no self-intersection)
 and ends with a contact phalanx, with its contacts (normal angles; the points follow from the
 normals and the plane). "This finger does not touch" is the implicit null choice. Candidates
@@ -52,7 +52,7 @@ proven for every member at every arm (forces.forces_excluded on the groups' repr
 widened), else by a no-good on its members; any other rejection by a no-good on its members.
 
 Anytime (objective ``feasible``, one grasp asked for): the columns come a piece at a time
-(:class:`.enumeration.CandidateStream`: per finger the search over phalanges ``1..J`` for growing
+(:class:`.finger_search.CandidateStream`: per finger the search over phalanges ``1..J`` for growing
 ``J``, then the complete one, every finger by the same number of nodes per round, doubling);
 after a round with a new normal signature a master on the columns so far is run, and a grasp it
 proposes that the verifier accepts is the answer (10 fingers at K = 20-32 in about 0.2-0.7 s,
@@ -102,7 +102,7 @@ from ...model.schema import Finger, Problem
 from ...model.status import Status, status_of
 from .. import milp_model
 from .base import BackendOutcome, BackendUnavailable, SolveOptions
-from .enumeration import CandidateStream, FingerModel
+from .finger_search import CandidateStream, FingerModel
 
 COUNTERS = ("master_solves", "expanded_groups", "expanded_members", "conflict_rows", "conflict_pairs",
             "conflict_pairs_checked", "no_good_cuts", "equilibrium_cuts", "unproven_cuts", "crossing_rounds",
@@ -118,7 +118,7 @@ OCTAGON = ((1.0, 0.0), (0.0, 1.0), (_S, _S), (_S, -_S))
 MARGIN_GAP = 1e-7
 #: nodes per finger of the first round of the anytime search (``feasible``), doubled each round
 ANYTIME_NODES = 20_000
-#: the anytime search's phalanx levels (enumeration.CandidateStream): phalanges 1..J first
+#: the anytime search's phalanx levels (finger_search.CandidateStream): phalanges 1..J first
 ANYTIME_LEVELS = (8, 12, 16, 20, 24, 28)
 #: the four disturbance corners of the L-inf margin (planner.check.contact.grasp_margin)
 CORNERS = ((1.0, 1.0), (1.0, -1.0), (-1.0, 1.0), (-1.0, -1.0))
@@ -170,7 +170,7 @@ class _Master:
         for ci, c in enumerate(self.configs[i]):
             if ci % 2048 == 2047:
                 self.check()
-            sig = c["sig"]  # the candidate's normal signature (enumeration.finger_configurations)
+            sig = c["sig"]  # the candidate's normal signature (finger_search.finger_configurations)
             g = by_sig.get(sig)
             if g is None:
                 ang = np.asarray(c["ang"], dtype=float)
@@ -481,7 +481,7 @@ class MasterBackend:
         if not ok:
             raise BackendUnavailable(why)
         if not problem.object.round:  # docs/proofs.md, convex objects: one MILP over the columns
-            from .enumeration import ShapeMaster
+            from .shape_master import ShapeMaster
 
             out = ShapeMaster().solve(problem, options)
             note = "" if self.solver == "highs" else " (convex objects: the MILP is solved by HiGHS)"
