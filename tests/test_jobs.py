@@ -25,6 +25,7 @@ from fastapi.testclient import TestClient
 import problems
 from api.client import JobFailed, PlannerClient
 from api.core.config import Settings
+from api.core.pool import HEAVY_WORKER_NICE, JOB_WORKER_NICE, WORKER_NICE
 from api.core.store import NameFull, Store
 from api.testing import DaskCluster, serve
 from api.web.app import create_app
@@ -236,9 +237,12 @@ def test_cancel_stops_a_running_job_within_seconds(client: TestClient) -> None:
     assert planned.status_code == 200 and planned.json()["status"] == "optimal"
     base = os.getpriority(os.PRIO_PROCESS, 0)
     state = client.app.state
-    request_nice = {os.getpriority(os.PRIO_PROCESS, w.process.pid) for w in state.pool._workers}
+    light_nice = {os.getpriority(os.PRIO_PROCESS, w.process.pid) for w in state.light_pool._workers}
+    heavy_nice = {os.getpriority(os.PRIO_PROCESS, w.process.pid) for w in state.pool._workers}
     job_nice = {os.getpriority(os.PRIO_PROCESS, w.process.pid) for w in state.jobs._pool._workers}
-    assert request_nice == {min(19, base + 10)} and job_nice == {min(19, base + 15)}
+    # the light lane above the heavy lane above the jobs (docs/lanes.md)
+    assert light_nice == {min(19, base + WORKER_NICE)} and heavy_nice == {min(19, base + HEAVY_WORKER_NICE)}
+    assert job_nice == {min(19, base + JOB_WORKER_NICE)} and WORKER_NICE < HEAVY_WORKER_NICE < JOB_WORKER_NICE
     t0 = time.monotonic()
     r = client.post(job["links"]["cancel"], headers=JSON)
     assert r.status_code == 202 and r.json()["cancel_requested"]
