@@ -57,7 +57,7 @@ def problem(fingers: list[dict], tol: float, mu: float, force=(0.0, 0.0), mz: fl
 def answers(data: dict, methods=("master", "enumeration")) -> dict[str, str]:
     out = {}
     for m in methods:
-        r = plan(data, method=m)
+        r = plan(data, method=m, near_miss=False)  # the fixed pose's proof is the question, not a near miss
         assert all(g.report.valid for g in r.grasps)
         out[m] = r.status
     return out
