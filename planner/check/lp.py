@@ -19,6 +19,10 @@ class LpResult:
     x: np.ndarray | None
 
 
+MIN_ITERATIONS = 20_000
+ITERATIONS_PER_SIZE = 50
+
+
 def linprog_highs(c: np.ndarray, a_ub: np.ndarray | None = None, b_ub: np.ndarray | None = None,
                   a_eq: np.ndarray | None = None, b_eq: np.ndarray | None = None,
                   bounds: list[tuple[float, float | None]] | None = None) -> LpResult:
@@ -51,7 +55,12 @@ def linprog_highs_csc(c: np.ndarray, start: np.ndarray, index: np.ndarray, value
                       row_lo: np.ndarray, row_hi: np.ndarray, col_lo: np.ndarray, col_hi: np.ndarray) -> LpResult:
     """min c x s.t. row_lo <= A x <= row_hi, col_lo <= x <= col_hi, with A column-wise (CSC:
     column j's rows ``index[start[j]:start[j+1]]``, values ``value[...]``; +-inf = no bound). Large
-    sparse LPs (the catalog's block-diagonal ones) come here directly."""
+    sparse LPs (the catalog's block-diagonal ones) come here directly.
+
+    The simplex may cycle on a degenerate, badly scaled LP (it did: 700,000 iterations in 5 s on
+    a 10 x 4 box LP with two equal columns); its iterations are capped at
+    ``ITERATIONS_PER_SIZE`` per row and column (at least ``MIN_ITERATIONS``), and a capped solve
+    is status 4: no answer, never a proof."""
     import highspy
 
     from .quiet import silence_highs_banner
@@ -63,6 +72,7 @@ def linprog_highs_csc(c: np.ndarray, start: np.ndarray, index: np.ndarray, value
     # one thread, as every HiGHS user in this process: HiGHS's thread pool is global, and a
     # different count on a later solve makes that solve fail (docs/milp.md pitfall 5)
     h.setOptionValue("threads", 1)
+    h.setOptionValue("simplex_iteration_limit", max(MIN_ITERATIONS, ITERATIONS_PER_SIZE * (c.size + len(row_lo))))
     inf = h.getInfinity()
     lp = highspy.HighsLp()
     lp.num_col_ = c.size
@@ -124,6 +134,10 @@ def box_excluded(cols: Any, rhs: np.ndarray, lim: float, fix: int | None,
     bounds: list[tuple[float, float | None]] = [(-np.inf, None)] * nx
     for ci, a in enumerate(cols.alpha):
         bounds[a] = (0.0, None if ci in paired else 1.0)
+        # implied by the cone and alpha <= 1 (a pair's alphas sum to at most 1): stated, the
+        # LP is bounded, and the simplex no longer cycles on two equal contacts' columns
+        for b in cols.tang[ci]:
+            bounds[b] = (-float(cols.mu[ci]), float(cols.mu[ci]))
     a_eq = b_eq = None
     if fix is not None:
         a_eq = np.zeros((1, nx))
