@@ -24,6 +24,12 @@ os.environ.setdefault("GRASP_PLANNER_ALLOWED_HOSTS", "localhost,127.0.0.1,testse
 os.environ.setdefault("GRASP_PLANNER_ANALYSIS_TIME_LIMIT", "120")
 
 
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The long tests (marked ``slow``) first, so that the parallel run's workers share them from
+    the start instead of one of them finishing alone with the last (the order is otherwise kept)."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
 # -- waiting: poll with a deadline, and fail when it passes (never a fixed sleep) -------------------
 
 

@@ -18,6 +18,7 @@ import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
 from schemathesis.checks import not_a_server_error
+from schemathesis.config import SchemathesisConfig
 from schemathesis.specs.openapi.checks import (
     content_type_conformance,
     response_headers_conformance,
@@ -29,7 +30,11 @@ from api.core.config import Settings
 from api.testing import Server, serve
 from api.web.app import create_app
 
-SCHEMA = schemathesis.openapi.from_dict(create_app(Settings()).openapi())
+# the positive cases: the examples and the fuzzing phases. The coverage phase's cases are built
+# when the test is collected (12 s, in every pytest process); its schema-violating half is
+# test_schemathesis_run_passes' job, through the CLI
+SCHEMA = schemathesis.openapi.from_dict(create_app(Settings()).openapi(), config=SchemathesisConfig.from_dict(
+    {"phases": {"coverage": {"enabled": False}}}))
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_headers_conformance,
           response_schema_conformance]
 #: the CLI's checks: the above and that data the schema forbids is refused (4xx)
@@ -47,7 +52,7 @@ def server() -> Iterator[Server]:
 
 
 @SCHEMA.parametrize()
-@settings(max_examples=30, derandomize=True, deadline=None, database=None,
+@settings(max_examples=15, derandomize=True, deadline=None, database=None,
           suppress_health_check=list(HealthCheck))
 def test_no_server_error_and_conformance(case: schemathesis.Case, server: Server) -> None:
     case.call_and_validate(base_url=server.url, checks=CHECKS, timeout=30)

@@ -173,6 +173,7 @@ def _wait_for_parts(out: Path, proc: subprocess.Popen, n: int = 3, timeout: floa
     raise AssertionError("no parts were written")
 
 
+@pytest.mark.slow
 def test_a_killed_worker_and_a_killed_cli_lose_nothing(tmp_path):
     """K = 7 catalog (106 tasks): kill -9 one worker mid-run, the result is complete; kill -9 the
     CLI mid-run, --resume finishes from the saved parts: both tables equal the in-process one."""

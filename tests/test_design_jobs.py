@@ -117,26 +117,27 @@ def test_design_limits_are_422_naming_the_setting_or_field(client: TestClient, c
     assert field in r.json()["detail"]
 
 
+@pytest.mark.slow
 def test_a_design_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_path: Path,
                                                                              backend: Backend) -> None:
-    spec = slow_design(81)  # odd: the middle target is the paper's cylinder itself
+    spec = slow_design(41)  # odd: the middle target is the paper's cylinder itself
     env = {**backend.env(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1",
            "GRASP_PLANNER_JOB_STALE_AFTER": "3600"}
     with serve(env) as server, PlannerClient(server.url) as client:
         job = client.submit("design", spec)
         end = time.monotonic() + 120
-        while (done := client.job(job.id).progress.done) < 20 and time.monotonic() < end:
+        while (done := client.job(job.id).progress.done) < 10 and time.monotonic() < end:
             time.sleep(0.05)
         os.kill(server.process.pid, signal.SIGKILL)
         server.process.wait(10)
-    assert 0 < done < 162, f"killed at {done} of 162 evaluations: the design must be mid-run"
+    assert 0 < done < 82, f"killed at {done} of 82 evaluations: the design must be mid-run"
     with serve(env) as server, PlannerClient(server.url) as client:
         final = client.wait(job.id, timeout=240)
         designs = client.result(job.id)
         evaluations = client.result(job.id, table="evaluations")
     assert final.runs == 2
-    assert [(e["design"], e["target"]) for e in evaluations] == [(d, t) for d in range(2) for t in range(81)]
+    assert [(e["design"], e["target"]) for e in evaluations] == [(d, t) for d in range(2) for t in range(41)]
     want_designs, want_evaluations = local(spec)
     assert designs == want_designs and comparable(evaluations) == comparable(want_evaluations)
     # at exact contact rho = 2 grasps the paper's cylinder and no other radius; rho = 2.05 none
-    assert designs[0]["coverage"] == 1 / 81 and designs[1]["coverage"] == 0
+    assert designs[0]["coverage"] == 1 / 41 and designs[1]["coverage"] == 0

@@ -335,6 +335,7 @@ def _found(result) -> bool:
     return result.status == "optimal"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("chunk", range(4))
 def test_friction_planners_agree_with_the_brute_force(chunk):
     """>= 200 random one-finger instances with friction and loads: the enumeration, the master
@@ -343,7 +344,7 @@ def test_friction_planners_agree_with_the_brute_force(chunk):
     part = ONE[chunk::4]
     feasible = 0
     for data in part:
-        answers = {m: _found(plan(data, method=m)) for m in FRICTION_METHODS}
+        answers = {m: _found(plan(data, method=m, near_miss=False)) for m in FRICTION_METHODS}
         assert len(set(answers.values())) == 1, (data["name"], data["options"], answers)
         feasible += answers["bruteforce"]
     assert 0 < feasible < len(part)  # both outcomes occur
@@ -356,7 +357,7 @@ def test_max_quality_is_the_best_over_every_grasp():
         data["options"]["objective"] = "max_quality"
         best = {}
         for m in FRICTION_METHODS:
-            r = plan(data, method=m)
+            r = plan(data, method=m, near_miss=False)
             if r.status == "optimal":
                 best[m] = r.grasps[0].quality["epsilon_l1"]
         if best:
@@ -372,8 +373,8 @@ def test_two_finger_friction_master_agrees_with_the_combination_search():
         for seed in range(6):
             for inst in two_fingers(k, count=4, seed=seed):
                 data = _variants(inst, rng)
-                a = _found(plan(data, method="enumeration"))
-                b = _found(plan(data, method="master"))
+                a = _found(plan(data, method="enumeration", near_miss=False))
+                b = _found(plan(data, method="master", near_miss=False))
                 assert a == b, (data["name"], data["options"])
                 seen.add(a)
     assert seen == {True, False}

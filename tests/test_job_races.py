@@ -10,6 +10,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import httpx
+import pytest
 
 import problems
 from api.testing import serve
@@ -40,6 +41,7 @@ def _client(url: str, seed: int) -> list[str]:
     return gone
 
 
+@pytest.mark.slow
 def test_submit_then_delete_leaves_no_runner_error(backend, tmp_path: Path) -> None:
     env = {**backend.env(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1",
            "GRASP_PLANNER_MAX_QUEUED_JOBS": "200"}

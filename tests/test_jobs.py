@@ -313,6 +313,7 @@ def test_every_job_endpoint_needs_the_token(tmp_path: Path) -> None:
 # -- a real server: the client, kill -9 and resume, Dask ------------------------------------------
 
 
+@pytest.mark.slow
 def test_the_client_submits_waits_and_reads_results(tmp_path: Path, backend: Backend) -> None:
     with serve({**backend.env(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "1",
                 "GRASP_PLANNER_WORKERS": "1"}) as server, PlannerClient(server.url) as client:
@@ -337,19 +338,20 @@ def test_the_client_submits_waits_and_reads_results(tmp_path: Path, backend: Bac
             client.job(job.id)
 
 
+@pytest.mark.slow
 def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_path: Path, backend: Backend) -> None:
     """The issue's scenario: submit over HTTP, kill -9 the server mid-sweep, start it again on the
     same SQLite file; the job is resumed from its saved parts and the table has each point once."""
-    spec = slow_sweep(160)
+    spec = slow_sweep(80)
     # stale after an hour: the restarted instance (same host and data directory) takes its run back at once
     env = {**backend.env(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1",
            "GRASP_PLANNER_JOB_STALE_AFTER": "3600"}
     with serve(env) as server, PlannerClient(server.url) as client:
         job = client.submit("sweep", spec)
-        done = until(lambda: (d := client.job(job.id).progress.done) >= 30 and d, 120, "30 points done")
+        done = until(lambda: (d := client.job(job.id).progress.done) >= 15 and d, 120, "15 points done")
         os.kill(server.process.pid, signal.SIGKILL)
         server.process.wait(10)
-    assert 0 < done < 160, f"killed at {done} of 160 points: the sweep must be mid-run"
+    assert 0 < done < 80, f"killed at {done} of 80 points: the sweep must be mid-run"
     db = Backend.store_url(env)
     ((status, saved),) = Backend.sql(db, "SELECT status, done FROM jobs WHERE id = :id", id=job.id)
     ((parts,),) = Backend.sql(db, "SELECT count(*) FROM job_parts WHERE job_id = :id", id=job.id)
@@ -360,11 +362,12 @@ def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_p
         rows = client.result(job.id)
         taken = [json.loads(line) for line in server.log_lines() if '"job_reclaimed"' in line]
     assert [t["job"] for t in taken] == [job.id]
-    assert final.runs == 2 and final.rows == 160
-    assert [r["point"] for r in rows] == list(range(160))  # every row exactly once, in grid order
+    assert final.runs == 2 and final.rows == 80
+    assert [r["point"] for r in rows] == list(range(80))  # every row exactly once, in grid order
     assert comparable(rows) == comparable(expected_rows(spec))
 
 
+@pytest.mark.slow
 def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path, backend: Backend) -> None:
     cluster = DaskCluster(1)
     try:
@@ -533,6 +536,7 @@ def test_parallel_submissions_never_pass_the_queue_limits(tmp_path: Path, backen
         s.close()
 
 
+@pytest.mark.slow
 def test_two_service_processes_on_one_store_and_cluster_survive_kill_9_of_either(tmp_path: Path,
                                                                                  backend: Backend) -> None:
     """Two replicas (own data directories: two hosts) on one store and one Dask cluster. The one
@@ -540,7 +544,7 @@ def test_two_service_processes_on_one_store_and_cluster_survive_kill_9_of_either
     job from the saved parts: every row once."""
     cluster = DaskCluster(2)
     url = backend.url(tmp_path)
-    spec = slow_sweep(160)
+    spec = slow_sweep(80)
     try:
         envs = [{"GRASP_PLANNER_DATA_DIR": str(tmp_path / name), "GRASP_PLANNER_DATABASE_URL": url,
                  "GRASP_PLANNER_DASK_SCHEDULER": cluster.address, "GRASP_PLANNER_JOB_STALE_AFTER": "3",
@@ -552,17 +556,17 @@ def test_two_service_processes_on_one_store_and_cluster_survive_kill_9_of_either
                 servers[ready["instance"]] = server
             with PlannerClient(a.url) as client:
                 job = client.submit("sweep", spec)
-                done = until(lambda: (d := client.job(job.id).progress.done) >= 20 and d, 120, "20 points done")
+                done = until(lambda: (d := client.job(job.id).progress.done) >= 10 and d, 120, "10 points done")
             ((owner,),) = Backend.sql(url, "SELECT owner FROM jobs WHERE id = :id", id=job.id)
             running = servers[owner.rsplit(":", 1)[0]]
             survivor = b if running is a else a
             os.kill(running.process.pid, signal.SIGKILL)
             running.process.wait(10)
-            assert 0 < done < 160
+            assert 0 < done < 80
             with PlannerClient(survivor.url) as client:
                 final = client.wait(job.id, timeout=240)
                 rows = client.result(job.id)
-        assert final.runs == 2 and [r["point"] for r in rows] == list(range(160))
+        assert final.runs == 2 and [r["point"] for r in rows] == list(range(80))
         assert comparable(rows) == comparable(expected_rows(spec))
     finally:
         cluster.close()

@@ -172,12 +172,14 @@ CROSS = list(range(240))
 def test_master_agrees_with_the_combination_search(chunk):
     """240 random soft-contact hands (2-4 coplanar fingers, or five on three planes around a
     cylinder; K 6-10), 30 per chunk: grasp / no grasp agree wherever the enumeration decides
-    within 10 s, every grasp is valid, and the master always decides."""
+    within 6 s, every grasp is valid, and the master always decides."""
     decided = 0
     for seed in CROSS[30 * chunk: 30 * (chunk + 1)]:
         problem = Problem.model_validate(random_soft_hand(seed))
         a = solve(problem, time_limit_s=30)
-        b = make_backend("enumeration").solve(problem, SolveOptions(time_limit_s=10))
+        # 6 s: the slowest the enumeration decides takes 5.2 s (idle machine); the rest of the
+        # undecided ones take far longer than 10 s (8 of 240)
+        b = make_backend("enumeration").solve(problem, SolveOptions(time_limit_s=6))
         assert_valid(problem, a)
         assert_valid(problem, b)
         assert a.status != "timeout", seed

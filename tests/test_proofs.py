@@ -270,6 +270,7 @@ FAMILY = 200
 CHUNKS = 4
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("chunk", range(CHUNKS))
 def test_master_and_enumeration_agree_near_the_limits(chunk):
     """200 soft hands with friction and a load within a few per cent of their capacity: both

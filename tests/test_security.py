@@ -46,6 +46,7 @@ def server() -> Iterator[Server]:
         yield s
 
 
+@pytest.mark.slow
 def test_plan_is_answered_while_heavy_verify_and_render_requests_run(server: Server) -> None:
     body = heavy_check()
     answers: dict[str, httpx.Response] = {}

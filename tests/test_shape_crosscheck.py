@@ -58,7 +58,7 @@ def test_one_finger_enumeration_agrees_with_bruteforce(chunk):
     part = SINGLE[chunk * size:(chunk + 1) * size]
     found = 0
     for data in part:
-        res = {m: plan({**data, "options": {**data["options"], "method": m, "time_limit": 120}})
+        res = {m: plan({**data, "options": {**data["options"], "method": m, "time_limit": 120}}, near_miss=False)
                for m in ("enumeration", "bruteforce")}
         for r in res.values():
             assert all(g.report.valid for g in r.grasps)
@@ -131,7 +131,7 @@ def test_several_fingers_master_and_enumeration_agree_with_an_exhaustive_oracle(
     for data in part:
         truth = _oracle(data)
         for method in ("master", "enumeration"):
-            res = plan({**data, "options": {**data["options"], "method": method, "time_limit": 120}})
+            res = plan({**data, "options": {**data["options"], "method": method, "time_limit": 120}}, near_miss=False)
             assert all(g.report.valid for g in res.grasps)
             if truth == "grasp":
                 assert res.grasps, (data["name"], method, res.status, res.message)
