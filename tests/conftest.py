@@ -30,6 +30,10 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     the start instead of one of them finishing alone with the last (the order is otherwise kept)."""
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)
 
+#: GRASP_PLANNER_DEEP_TESTS=1: the random cross-check families whole (tests/test_master.py,
+#: tests/test_backends.py); by default each runs a fixed half of them (the same half every run)
+DEEP = os.environ.get("GRASP_PLANNER_DEEP_TESTS") == "1"
+
 # -- waiting: poll with a deadline, and fail when it passes (never a fixed sleep) -------------------
 
 

@@ -13,6 +13,7 @@ import math
 import time
 
 import pytest
+from conftest import DEEP
 
 import problems
 from planner.conformance import LOCAL_FINDS, assert_all_valid, checks, refusal, solve
@@ -62,9 +63,10 @@ def test_cross_check_set_is_large_and_mixed():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("chunk", range(8))
+@pytest.mark.parametrize("chunk", range(8 if DEEP else 4))
 def test_milp_agrees_with_enumeration_on_random_instances(chunk):
-    """>= 200 single-finger instances, K <= 7: grasp / no grasp agree, grasps all valid."""
+    """>= 200 single-finger instances, K <= 7 (half of them, every K and finger kind, unless
+    GRASP_PLANNER_DEEP_TESTS=1): grasp / no grasp agree, grasps all valid."""
     graspable = compared = 0
     part = CROSS[chunk::8]
     for data in part:

@@ -7,6 +7,7 @@ import math
 import time
 
 import pytest
+from conftest import DEEP
 
 import problems
 from planner.check.verify import verify
@@ -168,11 +169,12 @@ CROSS = list(range(240))
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("chunk", range(8))
+@pytest.mark.parametrize("chunk", range(8 if DEEP else 4))
 def test_master_agrees_with_the_combination_search(chunk):
     """240 random soft-contact hands (2-4 coplanar fingers, or five on three planes around a
-    cylinder; K 6-10), 30 per chunk: grasp / no grasp agree wherever the enumeration decides
-    within 6 s, every grasp is valid, and the master always decides."""
+    cylinder; K 6-10; the first 120 unless GRASP_PLANNER_DEEP_TESTS=1), 30 per chunk: grasp /
+    no grasp agree wherever the enumeration decides within 6 s, every grasp is valid, and the
+    master always decides."""
     decided = 0
     for seed in CROSS[30 * chunk: 30 * (chunk + 1)]:
         problem = Problem.model_validate(random_soft_hand(seed))
@@ -193,10 +195,12 @@ def test_master_agrees_with_the_combination_search(chunk):
 @pytest.mark.slow
 def test_master_agrees_with_the_direct_milp_on_small_hands():
     """48 two-finger hands (opposing fingers sharing a base, K 3-6, circles tangent to two
-    phalanges by construction and -2 % near misses): the direct MILP agrees where it answers."""
+    phalanges by construction and -2 % near misses; the 24 of seed 0 unless
+    GRASP_PLANNER_DEEP_TESTS=1): the direct MILP agrees where it answers."""
     compared = graspable = 0
+    seeds = (0, 1) if DEEP else (0,)
     for k in (3, 4, 5, 6):
-        for seed in (0, 1):
+        for seed in seeds:
             for data in two_fingers(k, count=6, seed=seed):
                 problem = Problem.model_validate(data)
                 a = solve(problem)
@@ -208,7 +212,7 @@ def test_master_agrees_with_the_direct_milp_on_small_hands():
                 assert (a.status == "infeasible") == (b.status == "infeasible"), (data["name"], a.status, b.status)
                 compared += 1
                 graspable += a.status != "infeasible"
-    assert compared >= 40 and graspable >= 5
+    assert compared >= 20 * len(seeds) and graspable >= 3 * len(seeds)
 
 
 @pytest.mark.exclusive  # a wall-clock bound: measured with the machine to itself, after the parallel run
