@@ -226,6 +226,22 @@ class PolygonSection:
         """The largest disc about the centroid inside the polygon (its nearest edge line)."""
         return float(np.min(self.offset - _dot(self.outward, self.center)))
 
+    def flush_turns(self, headings) -> np.ndarray:
+        """The turns (radians in ``(-pi, pi]``, about any point) that lay an edge of the polygon
+        flush with a line of direction ``headings[k]`` (unit complex), the polygon on either side
+        of it: edge ``i`` turned by ``theta`` lies along the line with the polygon on its ``nu``
+        side (``nu = +-i t``) when its outward normal turns into ``-nu``. Every (heading, side,
+        edge) once, sorted, duplicates within 1e-12 dropped."""
+        t = np.asarray(headings, dtype=complex).ravel()
+        nu = np.concatenate([1j * t, -1j * t])
+        turns = np.angle(-nu[:, None] / self.outward[None, :]).ravel()
+        turns = np.where(turns <= -math.pi, turns + 2 * math.pi, turns)
+        turns = np.sort(turns)
+        if not len(turns):
+            return turns
+        keep = np.concatenate([[True], np.diff(turns) > 1e-12])
+        return turns[keep]
+
     def support(self, nu, t, tol: float):
         """For unit directions ``nu`` (arrays): ``s = min over the polygon of nu . x`` and the range
         ``[lo, hi]`` of ``t . x`` over its support set, the vertices within ``tol`` of ``s`` (the

@@ -57,15 +57,29 @@ def free_region_error(obj: Any, bound: float) -> str | None:
     return None
 
 
+def turn_of(given: Any, angle: float) -> float:
+    """How far the angle ``angle`` is turned from the given object's: ``wrap(phi' - phi)`` over
+    the shape's period (0 for a shape without an angle)."""
+    period = angle_period(given)
+    return 0.0 if period is None else wrap(float(angle) - float(given.angle), period)
+
+
+def turn_allowed(given: Any, turn: float, tol: float) -> bool:
+    """Whether a turn (:func:`turn_of`) lies in the given object's free angle range, judged with
+    ``tol`` slack (``wa >= pi``: any angle; no region: only 0)."""
+    free = given.free
+    if free is None:
+        return turn == 0.0
+    return free.any_angle or abs(turn) <= free.angle + tol
+
+
 def pose_distance(given: Any, found: Any) -> float:
     """``sqrt(|C' - C|^2 + (R wrap(phi' - phi))^2)``, R the given object's size; no angle term
     for a shape without one."""
     d = abs(reference_point(found) - reference_point(given))
-    period = angle_period(given)
-    if period is None:
+    if angle_period(given) is None:
         return float(d)
-    turn = wrap(float(found.angle) - float(given.angle), period)
-    return float(math.hypot(d, given.size * turn))
+    return float(math.hypot(d, given.size * turn_of(given, found.angle)))
 
 
 def fixed_fields(obj: Any) -> dict[str, Any]:
@@ -98,10 +112,9 @@ def region_violation(given: Any, found: Any, tol: float) -> str | None:
     if abs(d.real) > wx + tol or abs(d.imag) > wy + tol:
         return (f"the object's reference point moved by ({d.real:.6g}, {d.imag:.6g}), outside the region's box "
                 f"(+-{wx:g}, +-{wy:g})")
-    period = angle_period(given)
-    if period is not None:
-        turn = wrap(float(found.angle) - float(given.angle), period)
-        if not free.any_angle and abs(turn) > free.angle + tol:
+    if angle_period(given) is not None:
+        turn = turn_of(given, found.angle)
+        if not turn_allowed(given, turn, tol):
             return f"the object turned by {turn:.6g} rad, outside the region's +-{free.angle:g}"
     elif getattr(found, "angle", 0.0) != getattr(given, "angle", 0.0):
         return "the object has no angle to turn"

@@ -17,6 +17,7 @@ from ..geometry import meet_eps, new_segment_meets
 from ..geometry.disc import penetration_intervals
 from ..geometry.kinematics import direction_table, orientation_period, phalanx_lengths
 from ..geometry.plane import _dot, point_segment_distance
+from ..model.pose import reference_point
 from ..model.schema import Finger
 
 #: prefixes (configurations ending at an extended phalanx) one finger may have before the
@@ -260,6 +261,16 @@ def hand_chains(problem: Any, region: Region, stop: Any, budget: int | None) -> 
         ch.near = _seg_box_distance(region, ch.p, ch.q) <= region.reach
         chains.append(ch)
     return chains, work
+
+
+def region_of(problem: Any) -> Region:
+    """The problem's free region: its centre box about the object's reference point, the
+    section at the given pose."""
+    obj, free = problem.object, problem.free
+    assert free is not None
+    wx, wy = free.half_widths
+    c = reference_point(obj)
+    return Region(complex(c.real - wx, c.imag - wy), complex(c.real + wx, c.imag + wy), obj.section, problem.tol)
 
 
 def _chains(finger: Finger, P: list, Q: list, PAR: list, complete: bool) -> Chains:

@@ -52,10 +52,11 @@ from ..geometry.kinematics import junctions
 from ..geometry.plane import _dot
 from ..geometry.translate import penetration_spans
 from ..model.methods import Objective
-from ..model.pose import moved, pose_distance, reference_point
+from ..model.pose import moved, pose_distance
 from ..model.schema import POSE_WORK, Problem
 from ..model.status import Status
 from .backends.base import BackendOutcome, SolveOptions
+from .free_angle import solve_free_angle
 from .free_chains import (
     PAIR_CHUNK,
     PARALLEL_SIN,
@@ -69,6 +70,7 @@ from .free_chains import (
     _nearest_on_family,
     _pair_points,
     hand_chains,
+    region_of,
 )
 from .free_radius import solve_free_radius
 
@@ -396,29 +398,38 @@ def _dedupe(poses: list[_Pose], tol: float) -> list[_Pose]:
     return out
 
 
-def region_of(problem: Problem) -> Region:
-    obj, free = problem.object, problem.free
-    assert free is not None
-    wx, wy = free.half_widths
-    c = reference_point(obj)
-    return Region(complex(c.real - wx, c.imag - wy), complex(c.real + wx, c.imag + wy), obj.section, problem.tol)
-
-
 def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> BackendOutcome:
-    """The free-pose answer of ``problem`` (a disc with ``object.free``), each candidate pose
-    decided by ``backend`` (an exact fixed-pose method) at that pose (module docstring)."""
+    """The free-pose answer of ``problem`` (an object with ``object.free``), each candidate pose
+    decided by ``backend`` (an exact fixed-pose method) at that pose (module docstring); a free
+    radius is planner.solve.free_radius's, a polygon's free angle planner.solve.free_angle's."""
+    keys = problem.free_keys
+    if keys in (("radius",), ("center", "radius")):  # a free radius: its own search
+        return solve_free_radius(problem, backend, options)
+    if "angle" in keys and "radius" not in keys and problem.object.kind == "polygon":
+        return solve_free_angle(problem, backend, options, solve_centre)
+    if keys != ("center",):
+        raise ValueError("object.free: the free-pose search plans a free centre (a polygon's: with its angle) "
+                         f"and a disc's radius, not {keys} of a {problem.object.shape}")
+    return solve_centre(problem, backend, options)
+
+
+def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: list[Chains] | None = None,
+                 work: int = 0) -> BackendOutcome:
+    """The free centre at the object's given angle and size (module docstring). ``chains``: the
+    hand's :func:`hand_chains` for this region when the caller has them (they do not depend on
+    the section's angle: planner.solve.free_angle asks at many angles), ``work`` the work done
+    so far (counted against ``options.work_budget``)."""
     t0 = time.monotonic()
     obj = problem.object
-    if problem.free_keys in (("radius",), ("center", "radius")):  # a free radius: its own search
-        return solve_free_radius(problem, backend, options)
-    if problem.free_keys != ("center",):
-        raise ValueError("object.free: the free-pose search plans a free centre at the given angle and size, "
-                         f"not {problem.free_keys}")
     region = region_of(problem)
     target = obj.center_c
     stop = options.stop
     budget = options.work_budget
-    chains, work = hand_chains(problem, region, stop, budget)
+    if chains is None:
+        chains, done = hand_chains(problem, region, stop, None if budget is None else budget - work)
+        work += done
+    else:  # fresh copies: a chain memoises its contact lines, which depend on the angle
+        chains = [replace(ch) for ch in chains]
     search = _Search(problem, region, chains)
     objective = options.objective
     # nearest first: two fingers' pairs (the many) in rings about the given pose, each ring
