@@ -1,0 +1,251 @@
+"""Free angle (docs/contract.md, free pose): a polygon's or prism's angle planned with its centre.
+
+The search solves the given angle and every angle an edge flush with a reachable phalanx fixes,
+each exactly (planner.solve.free_angle); it does not subdivide the rest of the range, so it
+claims no ``nearest`` and no ``infeasible`` over it (``feasible`` / ``timeout``, ``stopped_by:
+"angle"``) but where no phalanx reaches the box. The answers are checked against independent
+constructions from the shape's own numbers (tests/test_free_pose.py's helpers)."""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import math
+import random
+
+import pytest
+from pydantic import ValidationError
+from test_free_pose import _check_grasps, _finger, _graspable, _in_box, _regular, _shape_pair_poses
+
+import problems
+from planner import plan, verify
+from planner.geometry.kinematics import junctions
+from planner.model.pose import moved, pose_distance
+from planner.model.schema import Finger, parse_problem
+
+TOL = 1e-6
+
+
+def _turned(name: str, turn: float, free: dict) -> dict:
+    """A bundled polygon problem with its object turned by ``turn`` (about its centroid) and freed."""
+    p = problems.load(name)
+    p["object"]["angle"] = p["object"].get("angle", 0.0) + turn
+    p["object"]["free"] = free
+    p.setdefault("options", {})["time_limit"] = 30
+    return p
+
+
+@pytest.mark.parametrize(("name", "turn"), [("square_flush", 0.05), ("square_flush", -0.08),
+                                            ("triangle_flush", 0.04), ("triangle_flush", -0.06)])
+def test_a_turned_flush_polygon_is_found_back_at_its_angle(name, turn):
+    """The bundled flush grasps turned by a few degrees, the free angle covering the turn: the
+    grasp is found back at the bundled angle (an edge flush with each phalanx), verified, its
+    pose distance ``R |turn|`` (the centre where it was); the range was not subdivided, so it is
+    ``feasible``, not a proof of the nearest."""
+    base = problems.load(name)
+    p = _turned(name, turn, {"center": 0.02, "angle": 0.2})
+    res = plan(p)
+    assert res.status == "feasible", res.message
+    assert res.stats["stopped_by"] == "angle"
+    g = res.grasps[0].to_dict()
+    assert g["object"]["angle"] == pytest.approx(base["object"].get("angle", 0.0), abs=1e-9)
+    size = parse_problem(p).object.size
+    assert g["pose_distance"] == pytest.approx(size * abs(turn), abs=10 * TOL)
+    _check_grasps(p, res)
+    # the grasp's object turned out of the range fails with pose
+    out = copy.deepcopy(g)
+    out["object"]["angle"] = p["object"]["angle"] + 0.25
+    rep = verify(p, out)
+    assert not rep.valid and rep.violations[0].kind == "pose" and "turned" in rep.violations[0].message
+    # a range that does not reach the bundled angle: not found there, and no proof either
+    narrow = _turned(name, turn, {"center": 0.02, "angle": 0.5 * abs(turn)})
+    res = plan(narrow)
+    assert res.status in ("feasible", "timeout")
+    assert all(abs(gr.to_dict()["object"]["angle"] - narrow["object"]["angle"]) <= 0.5 * abs(turn) + TOL
+               for gr in res.grasps)
+    _check_grasps(narrow, res)
+
+
+def test_feasible_is_optimal_once_found_and_the_prism_turns_too():
+    p = _turned("square_flush", 0.05, {"center": 0.02, "angle": 0.2})
+    res = plan(p, objective="feasible")
+    assert res.status == "optimal" and res.grasps
+    _check_grasps(p, res)
+    # the square extruded: a prism turns about its centroid as its section does
+    q = _turned("square_flush", 0.05, {"center": 0.02, "angle": 0.2})
+    q["object"] = {**q["object"], "shape": "prism", "z_min": -0.5, "z_max": 0.5}
+    res = plan(q)
+    assert res.status == "feasible", res.message
+    g = res.grasps[0].to_dict()
+    assert g["object"]["shape"] == "prism" and g["object"]["angle"] == pytest.approx(0.0, abs=1e-9)
+    assert g["pose_distance"] == pytest.approx(math.sqrt(2) * 0.05, abs=10 * TOL)
+    _check_grasps(q, res)
+
+
+def test_an_all_zero_angle_is_the_fixed_problem_and_a_zero_box_keeps_the_centre():
+    fixed = problems.load("triangle_flush")
+    free = copy.deepcopy(fixed)
+    free["object"]["free"] = {"center": 0.0, "angle": 0.0}
+    assert parse_problem(free).free is None
+    assert parse_problem(free).model_dump() == parse_problem(fixed).model_dump()
+    a, b = plan(fixed), plan(free)
+    assert a.status == b.status and len(a.grasps) == len(b.grasps)
+    centre_only = _turned("triangle_flush", 0.0, {"center": 0.01})
+    with_zero = _turned("triangle_flush", 0.0, {"center": 0.01, "angle": 0.0})
+    assert parse_problem(centre_only).model_dump() == parse_problem(with_zero).model_dump()
+    # the angle free, the centre fixed at the bundled one: the bundled angle is found back
+    turned = _turned("triangle_flush", 0.05, {"angle": 0.1})
+    res = plan(turned)
+    assert res.grasps and res.grasps[0].to_dict()["object"]["angle"] == pytest.approx(0.0, abs=1e-9)
+    _check_grasps(turned, res)
+
+
+def _rotate_scene(p: dict, theta: float, shift: complex) -> dict:
+    """The whole scene turned by ``theta`` about the origin, then moved by ``shift``."""
+    q = copy.deepcopy(p)
+    rot = complex(math.cos(theta), math.sin(theta))
+    for f in q["hand"]["fingers"]:
+        b = rot * complex(f["base"][0], f["base"][1]) + shift
+        f["base"] = [b.real, b.imag, f["base"][2]]
+        f["heading"] = f.get("heading", 0.0) + theta
+    obj = parse_problem(p).object
+    placed = moved(obj, rot * complex(obj.center_c) + shift, angle=float(obj.angle) + theta)
+    q["object"] = {**placed, "free": p["object"]["free"]}
+    return q
+
+
+def test_turning_and_moving_the_scene_moves_the_found_pose_with_it():
+    base = _turned("triangle_flush", 0.04, {"center": 0.02, "angle": 0.2})
+    base["object"]["offset"] = [0.004, -0.003]
+    theta, shift = 0.7, complex(0.37, -0.21)
+    a, b = plan(base), plan(_rotate_scene(base, theta, shift))
+    assert a.status == b.status == "feasible"
+    ga, gb = a.grasps[0].to_dict(), b.grasps[0].to_dict()
+    oa, ob = (parse_problem({**base, "object": g["object"]}).object for g in (ga, gb))
+    rot = complex(math.cos(theta), math.sin(theta))
+    assert abs(complex(ob.center_c) - (rot * complex(oa.center_c) + shift)) <= 10 * TOL
+    assert math.remainder(ob.angle - oa.angle - theta, 2 * math.pi) == pytest.approx(0.0, abs=1e-9)
+    assert gb["pose_distance"] == pytest.approx(ga["pose_distance"], abs=10 * TOL)
+
+
+def test_pose_distance_has_the_angle_term_once():
+    p = parse_problem(_turned("square_flush", 0.0, {"center": 0.1, "angle": 1.0})).object
+    for turn in (0.3, -2.9, 3.5):
+        found = parse_problem({"hand": {"fingers": [{"name": "f", "rho": 2, "omega": 2, "phalanges": 1}]},
+                               "object": moved(p, complex(p.center_c) + 0.01, angle=turn)}).object
+        expected = math.hypot(0.01, p.size * math.remainder(turn, 2 * math.pi))
+        assert pose_distance(p, found) == pytest.approx(expected, abs=1e-12)
+
+
+def _flush_turns(finger: Finger, shape: dict, wa: float) -> list[float]:
+    """Every turn within ``wa`` that lays an edge of ``shape`` flush with a phalanx of one of the
+    4^K patterns, the shape on either side (the edges' outward normals turned into minus the
+    phalanx's normal), from the shape's own vertices; and 0."""
+    v = [complex(*x) for x in shape["vertices"]]
+    outward = [-1j * (v[(i + 1) % len(v)] - v[i]) for i in range(len(v))]
+    heads = set()
+    K = finger.phalanges
+    for bits in itertools.product((0, 1), repeat=2 * K):
+        u, turns = bits[:K], bits[K:]
+        x = junctions(finger, u, turns)
+        for k in range(K):
+            if u[k]:
+                d = complex(x[k + 1]) - complex(x[k])
+                heads.add(round(math.atan2(d.imag, d.real), 10))
+    out = {0.0}
+    for h in heads:
+        t = complex(math.cos(h), math.sin(h))
+        for nu in (1j * t, -1j * t):
+            for n in outward:
+                turn = math.remainder(math.atan2((-nu / n).imag, (-nu / n).real), 2 * math.pi)
+                if abs(turn) <= wa:
+                    out.add(round(turn, 9))
+    return sorted(out)
+
+
+def _turn_shape(shape: dict, turn: float) -> dict:
+    rot = complex(math.cos(turn), math.sin(turn))
+    return {**shape, "vertices": [[(rot * complex(*x)).real, (rot * complex(*x)).imag] for x in shape["vertices"]]}
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_one_finger_with_friction_equals_the_flush_angles_checked_one_by_one(seed):
+    """One finger, friction 0.7, a regular polygon with a free angle and centre: the planner's
+    nearest grasp equals the nearest of the poses built here -- at the given angle and every
+    flush angle in range (every pattern, every edge, each side), every reference point at
+    which the turned shape touches two phalanges, in the box -- at which the brute-force
+    method finds a grasp; the distance is ``hypot(|dC|, R turn)``."""
+    rng = random.Random(500 + seed)
+    wa = 0.35
+    while True:
+        fd = _finger(rng, 3)
+        finger = Finger.model_validate(fd)
+        shape = _regular(rng.choice((3, 4)), rng.uniform(0.1, 0.2), rng.uniform(0, math.pi))
+        size = max(math.hypot(*x) for x in shape["vertices"])
+        turns = _flush_turns(finger, shape, wa)
+        # a flush grasp to start from: a pair pose at a flush angle, graspable
+        pool = [(t, complex(*c)) for t in turns if t != 0.0
+                for c in _shape_pair_poses(finger, _turn_shape(shape, t), complex(-3, -3), complex(3, 3))[0]]
+        rng.shuffle(pool)
+        start = next(((t, c) for t, c in pool[:30] if _graspable(fd, _turn_shape(shape, t), c)), None)
+        if start is not None:
+            break
+    t_s, c_s = start
+    turn0 = rng.uniform(-0.5, 0.5) * wa
+    a = rng.uniform(0, 2 * math.pi)
+    target = c_s + 0.3 * size * complex(math.cos(a), math.sin(a))
+    given_turn = t_s + turn0  # the given angle, so that the start's flush angle is turn0 away
+    lo, hi = target - complex(size, size), target + complex(size, size)
+    poses = []
+    for t in _flush_turns(finger, _turn_shape(shape, given_turn), wa):
+        turned = _turn_shape(shape, given_turn + t)
+        for c in _shape_pair_poses(finger, turned, lo, hi)[0]:
+            poses.append((math.hypot(abs(complex(*c) - target), size * t), t, complex(*c)))
+    poses.sort(key=lambda x: x[0])
+    best, best_turn = next((d, t) for d, t, c in poses if _graspable(fd, _turn_shape(shape, given_turn + t), c))
+    assert best_turn != 0.0  # these seeds' nearest is flush: the angle term is exercised
+    problem = {"hand": {"fingers": [fd]},
+               "object": {**_turn_shape(shape, given_turn), "offset": [target.real, target.imag],
+                          "free": {"center": size, "angle": wa}},
+               "options": {"time_limit": 60, "friction": 0.7}}
+    res = plan(problem)
+    assert res.status == "feasible", res.message
+    assert res.grasps[0].candidate.pose_distance == pytest.approx(best, abs=1e-6)
+    _check_grasps(problem, res)
+
+
+def test_a_region_no_phalanx_reaches_is_infeasible_at_every_angle():
+    """The turned triangle's region moved beyond every phalanx's reach (every configuration's
+    segments, computed here, farther than the size from the box): a proof over the whole angle
+    range; a region the phalanges reach but where nothing was found is no proof (timeout)."""
+    p = _turned("triangle_flush", 0.05, {"center": 0.05, "angle": math.pi})
+    p["object"]["offset"] = [6.0, 6.0]
+    obj = parse_problem(p).object
+    lo, hi = complex(obj.center_c) - complex(0.05, 0.05), complex(obj.center_c) + complex(0.05, 0.05)
+    for fd in p["hand"]["fingers"]:
+        f = Finger.model_validate(fd)
+        for u in itertools.product((0, 1), repeat=f.phalanges):
+            x = junctions(f, u, [0] * f.phalanges)
+            for k in range(f.phalanges):
+                for s in (i / 50 for i in range(51)):  # the segment's points (length 1.6) against the box
+                    q = complex(x[k]) + s * (complex(x[k + 1]) - complex(x[k]))
+                    assert not _in_box(q, lo - obj.size - 0.1, hi + obj.size + 0.1)
+    res = plan(p, near_miss=False)
+    assert res.status == "infeasible" and not res.grasps, res.message
+    # the bundled pose turned by 90 degrees, the angle fixed range not reaching back: nothing flush,
+    # no proof
+    q = _turned("triangle_flush", 0.9, {"center": 0.001, "angle": 0.05})
+    res = plan(q)
+    assert res.status in ("timeout", "feasible") and res.stats["stopped_by"] == "angle", res.message
+    _check_grasps(q, res)
+
+
+def test_a_free_angle_of_a_round_or_elliptic_shape_is_still_a_422():
+    hand = {"fingers": [{"name": "f", "rho": 2, "omega": 2, "phalanges": 3}]}
+    with pytest.raises(ValidationError) as err:
+        parse_problem({"hand": hand, "object": {"shape": "ellipse", "center": [0, 0], "semi_axes": [2.0, 1.0],
+                                                "free": {"angle": 0.3}}, "options": {"method": "enumeration"}})
+    assert "object.free.angle" in str(err.value)
+    ok = parse_problem({"hand": hand, "object": {"shape": "polygon", "vertices": [[0, 0], [1, 0], [0, 1]],
+                                                 "free": {"angle": 0.3}}, "options": {"method": "enumeration"}})
+    assert ok.free_keys == ("angle",)
