@@ -40,13 +40,13 @@ def _turned(name: str, turn: float, free: dict) -> dict:
 def test_a_turned_flush_polygon_is_found_back_at_its_angle(name, turn):
     """The bundled flush grasps turned by a few degrees, the free angle covering the turn: the
     grasp is found back at the bundled angle (an edge flush with each phalanx), verified, its
-    pose distance ``R |turn|`` (the centre where it was); the range was not subdivided, so it is
-    ``feasible``, not a proof of the nearest."""
+    pose distance ``R |turn|`` (the centre where it was); frictionless and load-free the
+    candidates are every determined pose, so it is ``optimal`` (a proof of the nearest)."""
     base = problems.load(name)
     p = _turned(name, turn, {"center": 0.02, "angle": 0.2})
     res = plan(p)
-    assert res.status == "feasible", res.message
-    assert res.stats["stopped_by"] == "angle"
+    assert res.status == "optimal", res.message
+    assert res.stats["stopped_by"] == "" and res.stats["proof"]
     g = res.grasps[0].to_dict()
     assert g["object"]["angle"] == pytest.approx(base["object"].get("angle", 0.0), abs=1e-9)
     size = parse_problem(p).object.size
@@ -57,10 +57,10 @@ def test_a_turned_flush_polygon_is_found_back_at_its_angle(name, turn):
     out["object"]["angle"] = p["object"]["angle"] + 0.25
     rep = verify(p, out)
     assert not rep.valid and rep.violations[0].kind == "pose" and "turned" in rep.violations[0].message
-    # a range that does not reach the bundled angle: not found there, and no proof either
+    # a range that does not reach the bundled angle: not found there; decided either way
     narrow = _turned(name, turn, {"center": 0.02, "angle": 0.5 * abs(turn)})
     res = plan(narrow)
-    assert res.status in ("feasible", "timeout")
+    assert res.status in ("optimal", "infeasible")
     assert all(abs(gr.to_dict()["object"]["angle"] - narrow["object"]["angle"]) <= 0.5 * abs(turn) + TOL
                for gr in res.grasps)
     _check_grasps(narrow, res)
@@ -75,7 +75,7 @@ def test_feasible_is_optimal_once_found_and_the_prism_turns_too():
     q = _turned("square_flush", 0.05, {"center": 0.02, "angle": 0.2})
     q["object"] = {**q["object"], "shape": "prism", "z_min": -0.5, "z_max": 0.5}
     res = plan(q)
-    assert res.status == "feasible", res.message
+    assert res.status == "optimal", res.message
     g = res.grasps[0].to_dict()
     assert g["object"]["shape"] == "prism" and g["object"]["angle"] == pytest.approx(0.0, abs=1e-9)
     assert g["pose_distance"] == pytest.approx(math.sqrt(2) * 0.05, abs=10 * TOL)
@@ -119,7 +119,7 @@ def test_turning_and_moving_the_scene_moves_the_found_pose_with_it():
     base["object"]["offset"] = [0.004, -0.003]
     theta, shift = 0.7, complex(0.37, -0.21)
     a, b = plan(base), plan(_rotate_scene(base, theta, shift))
-    assert a.status == b.status == "feasible"
+    assert a.status == b.status == "optimal"
     ga, gb = a.grasps[0].to_dict(), b.grasps[0].to_dict()
     oa, ob = (parse_problem({**base, "object": g["object"]}).object for g in (ga, gb))
     rot = complex(math.cos(theta), math.sin(theta))
@@ -232,9 +232,10 @@ def test_a_region_no_phalanx_reaches_is_infeasible_at_every_angle():
                     assert not _in_box(q, lo - obj.size - 0.1, hi + obj.size + 0.1)
     res = plan(p, near_miss=False)
     assert res.status == "infeasible" and not res.grasps, res.message
-    # the bundled pose turned by 90 degrees, the angle fixed range not reaching back: nothing flush,
-    # no proof
+    # with friction, where the phalanges reach: the angle between the candidates is not searched,
+    # so nothing found is no proof
     q = _turned("triangle_flush", 0.9, {"center": 0.001, "angle": 0.05})
+    q["options"]["friction"] = 0.3
     res = plan(q)
     assert res.status in ("timeout", "feasible") and res.stats["stopped_by"] == "angle", res.message
     _check_grasps(q, res)

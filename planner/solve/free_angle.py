@@ -1,69 +1,217 @@
 """Free angle (docs/contract.md, free pose; docs/proofs.md, free angle): a polygon's or prism's
 angle planned with its centre, ``|wrap(phi' - phi)| <= wa``.
 
-**Candidate angles.** An edge flush with a phalanx has the phalanx's heading, so every (heading
-of a segment of a reachable configuration near the region, polygon edge, side) gives one angle
-(:meth:`planner.geometry.shapes.PolygonSection.flush_turns`); the given angle is one more. Each
-one in the range is solved exactly by the fixed-angle free-centre search
-(planner.solve.free_pose.solve_centre: its candidate poses decided by the exact fixed-pose
-method) -- nearest turn first, and for ``nearest`` no angle whose turn alone (``R |turn|``) is
-farther than a grasp found. The hand's configurations are enumerated once: they depend on the
-region's box and the section's size and inner radius about its reference point, which a turn
-does not change.
+**Candidates.** A pose ``(c, theta)`` has three unknowns; a grasp's pose solves a determined
+subset of its contacts' equations exactly (the contract's definition, as at a fixed angle):
 
-**What is proven.** Every grasp returned is exact at its angle (flush, or the given one) and is
-verified by the facade at the problem (its ``pose`` check: the angle in range). Grasps with
-vertex contacts only exist at angles no edge fixes, and this search does not subdivide the
-angle range, so it proves nothing over it: ``nearest`` and the best-of objectives are
-``feasible`` at best (``stopped_by: "angle"``), nothing found is ``timeout`` -- except when no
-segment of any configuration comes within the object's reach of the box (then no pose of the
-region, at any angle, has a contact: ``infeasible``). ``feasible`` is ``optimal`` once found.
+* an edge flush with a phalanx fixes the angle to the phalanx's heading: every (heading of a
+  segment of a reachable configuration near the region, edge, side) gives one angle
+  (:meth:`planner.geometry.shapes.PolygonSection.flush_turns`);
+* two vertices on antiparallel lines ``d`` apart fix the angle by the width across them
+  (:func:`planner.geometry.turns.width_turns`), the centre then on a segment between them;
+* three vertex contacts fix the pose (:func:`planner.geometry.turns.vertex_triple_poses`:
+  ``A cos theta + B sin theta = D``, the centre from two of the equations);
+* the given angle is one more candidate angle.
+
+Each candidate angle is solved exactly by the fixed-angle free-centre search
+(planner.solve.free_pose.solve_centre: its pair poses and families, each decided by the exact
+fixed-pose method); each triple pose is decided by the fixed-pose method at that pose. Nearest
+first by a lower bound of the distance (``R |turn|`` for an angle, the distance for a pose); for
+``nearest`` nothing whose bound is farther than the grasps found. The hand's configurations are
+enumerated once: they depend on the region's box and the section's size and inner radius about
+its reference point, which a turn does not change.
+
+**What is proven.** Every grasp returned is exact at its pose and is verified by the facade at
+the problem (its ``pose`` check: the angle in range). Frictionless and load-free, the graspable
+poses' determined subsets are those three kinds (one contact set's normals must span 0: three
+lines not all parallel, or two antiparallel), so when the enumeration and every decision are
+complete ``nearest`` is ``optimal`` and no grasp is ``infeasible``. With friction or a load two
+contacts (or one) leave a curve of poses whose nearest point none of them need be: ``feasible``
+at best (``stopped_by: "angle"``), nothing found ``timeout`` -- unless no segment of any
+configuration comes within the object's reach of the box (no contact at any angle:
+``infeasible``). Triples beyond :data:`MAX_TRIPLES` lines, or a triple that leaves the angle
+free, are not enumerated: no proof either. ``feasible`` is ``optimal`` once found.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from itertools import combinations
 from typing import Any
 
 import numpy as np
 
 from ..check.verify import Verifier
+from ..geometry.turns import vertex_triple_poses, width_turns
 from ..model.methods import Objective
 from ..model.pose import moved, pose_distance, reference_point, turn_allowed
 from ..model.schema import POSE_WORK, FreeRegion, Problem
 from ..model.status import Status
 from .backends.base import BackendOutcome, SolveOptions
-from .free_chains import Chains, hand_chains, region_of
+from .free_chains import PARALLEL_SIN, Chains, Region, _frames, hand_chains, region_of
 
 #: turns this close are one candidate angle
 TURN_EPS = 1e-12
+#: the most line triples (of one configuration) the three-vertex poses are solved for; beyond
+#: it they are not, and the answer is no proof
+MAX_TRIPLES = 200_000
+#: the most antiparallel segment pairs whose widths give candidate angles (beyond: no proof)
+MAX_PAIRS = 1_000_000
 
 
-def candidate_turns(problem: Problem, chains: list[Chains]) -> list[float]:
-    """The turns from the given angle that the search solves: 0 and every flush turn of the
-    chains' segments near the region within the free angle range (with ``tol`` slack), nearest
-    first."""
+@dataclass
+class _Item:
+    bound: float  # a lower bound of the distance of every pose it stands for
+    turn: float
+    center: complex | None = None  # a pose (three vertex contacts); None: an angle (its centre search)
+
+
+def _near(chains: list[Chains]) -> list[np.ndarray]:
+    return [np.flatnonzero(ch.near) if ch.near is not None else np.zeros(0, dtype=np.int64) for ch in chains]
+
+
+def flush_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
+    """The turns that lay an edge flush with a segment near the region (each heading once)."""
+    heads = [ch.q[ids] - ch.p[ids] for ch, ids in zip(chains, _near(chains), strict=True) if len(ids)]
+    if not heads:
+        return np.zeros(0)
+    ang = np.sort(np.angle(np.concatenate(heads)))
+    ang = ang[np.concatenate([[True], np.diff(ang) > TURN_EPS])]  # each heading once, unrounded
+    return problem.object.section.flush_turns(np.exp(1j * ang))
+
+
+def antiparallel_turns(problem: Problem, chains: list[Chains]) -> np.ndarray | None:
+    """The turns at which the polygon's width across two parallel segments near the region equals
+    their lines' distance (None: more pairs than :data:`MAX_PAIRS`)."""
+    sec = problem.object.section
+    w = sec.vertices - sec.center
+    P = np.concatenate([ch.p[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
+    Q = np.concatenate([ch.q[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
+    if len(P) < 2:
+        return np.zeros(0)
+    T, N, _L = _frames(P, Q)
+    ang = np.mod(np.angle(T), math.pi)
+    order = np.argsort(ang)
+    groups = np.split(order, np.flatnonzero(np.diff(ang[order]) > PARALLEL_SIN) + 1)
+    if len(groups) > 1 and abs(ang[order[0]] + math.pi - ang[order[-1]]) <= PARALLEL_SIN:
+        groups[0] = np.concatenate([groups.pop(), groups[0]])
+    w_hi = 2.0 * float(np.max(np.abs(w))) + problem.tol
+    normals, gaps, pairs = [], [], 0
+    for g in groups:
+        n = complex(N[g[0]])
+        off = np.sort((P[g] * np.conj(n)).real)
+        # every pair of lines at most the polygon's diameter apart
+        hi = np.searchsorted(off, off + w_hi, side="right")
+        cnt = hi - np.arange(len(off)) - 1
+        pairs += int(cnt.sum())
+        if pairs > MAX_PAIRS:
+            return None
+        i = np.repeat(np.arange(len(off)), cnt)
+        j = i + 1 + np.arange(len(i)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+        d = np.unique(off[j] - off[i])
+        d = d[np.concatenate([[True], np.diff(d) > TURN_EPS])] if len(d) else d
+        normals.append(np.full(len(d), n))
+        gaps.append(d)
+    if not normals:
+        return np.zeros(0)
+    return width_turns(w, np.concatenate(normals), np.concatenate(gaps), problem.tol)
+
+
+def _line_triples(chains: list[Chains]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Every three segments near the region that one configuration of the hand can hold at once
+    (in one finger's chain, or spread over two or three fingers), as (chain ids, segment ids)
+    arrays of shape ``(M, 3)``; None beyond :data:`MAX_TRIPLES`."""
+    near = _near(chains)
+    singles, pairs, triples = [], [], []
+    for ci, (ch, ids) in enumerate(zip(chains, near, strict=True)):
+        mask = np.zeros(len(ch), dtype=bool)
+        mask[ids] = True
+        table = ch.ancestor_table()[ids] if len(ids) else np.zeros((0, ch.finger.phalanges), dtype=np.int64)
+        ok = (table >= 0) & mask[np.maximum(table, 0)]
+        prs = [(ids[ok[:, a]], table[ok[:, a], a]) for a in range(1, table.shape[1])]
+        pair = (np.concatenate([x for x, _ in prs] or [np.zeros(0, np.int64)]),
+                np.concatenate([y for _, y in prs] or [np.zeros(0, np.int64)]))
+        for a, b in combinations(range(1, table.shape[1]), 2):
+            both = ok[:, a] & ok[:, b]
+            triples.append((np.full((int(both.sum()), 3), ci), np.stack([ids[both], table[both, a], table[both, b]],
+                                                                        axis=1)))
+        singles.append(ids)
+        pairs.append(pair)
+    count = sum(len(t[1]) for t in triples)
+    n = len(chains)
+    for x in range(n):
+        for y in range(n):
+            if x != y:
+                count += len(pairs[x][0]) * len(singles[y])
+    for x, y, z in combinations(range(n), 3):
+        count += len(singles[x]) * len(singles[y]) * len(singles[z])
+    if count > MAX_TRIPLES:
+        return None
+    for x in range(n):
+        for y in range(n):
+            if x == y or not len(pairs[x][0]) or not len(singles[y]):
+                continue
+            a = np.repeat(np.stack(pairs[x], axis=1), len(singles[y]), axis=0)
+            b = np.tile(singles[y], len(pairs[x][0]))
+            triples.append((np.stack([np.full(len(b), x), np.full(len(b), x), np.full(len(b), y)], axis=1),
+                            np.concatenate([a, b[:, None]], axis=1)))
+    for x, y, z in combinations(range(n), 3):
+        grid = np.array(np.meshgrid(singles[x], singles[y], singles[z], indexing="ij")).reshape(3, -1).T
+        triples.append((np.tile([x, y, z], (len(grid), 1)), grid))
+    if not triples:
+        return np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3), dtype=np.int64)
+    return np.concatenate([t[0] for t in triples]), np.concatenate([t[1] for t in triples])
+
+
+def triple_poses(problem: Problem, region: Region, chains: list[Chains]) -> tuple[list[_Item], str]:
+    """The poses in the region (box and angle range) at which three vertices lie on the lines of
+    three segments of one configuration (:func:`planner.geometry.turns.vertex_triple_poses`),
+    and why that list is not every one ("": it is)."""
     obj = problem.object
-    heads = [ch.q[ch.near] - ch.p[ch.near] for ch in chains if ch.near is not None and ch.near.any()]
-    turns = [0.0]
-    if heads:
-        d = np.concatenate(heads)
-        ang = np.sort(np.angle(d))
-        ang = ang[np.concatenate([[True], np.diff(ang) > TURN_EPS])]  # each heading once, unrounded
-        flush = obj.section.flush_turns(np.exp(1j * ang))
-        turns += [float(t) for t in flush if abs(t) > TURN_EPS and turn_allowed(obj, float(t), problem.tol)]
-    return sorted(turns, key=lambda t: (abs(t), t))
+    lines = _line_triples(chains)
+    if lines is None:
+        return [], f"more than {MAX_TRIPLES} line triples: the three-vertex poses were not enumerated"
+    cid, sid = lines
+    if not len(cid):
+        return [], ""
+    P = np.stack([np.array([chains[c].p[s] for c, s in zip(cid[:, k], sid[:, k], strict=True)]) for k in range(3)],
+                 axis=1)
+    Q = np.stack([np.array([chains[c].q[s] for c, s in zip(cid[:, k], sid[:, k], strict=True)]) for k in range(3)],
+                 axis=1)
+    T, _N, L = _frames(P, Q)
+    sec = obj.section
+    w = sec.vertices - sec.center
+    free = obj.free
+
+    def keep(c: np.ndarray, turn: np.ndarray) -> np.ndarray:
+        in_range = np.ones(len(turn), dtype=bool) if free.any_angle else np.abs(turn) <= free.angle + problem.tol
+        return region.contains(c) & in_range
+
+    c, turn, _row, degenerate = vertex_triple_poses(w, P, T, L, problem.tol, keep)
+    target = reference_point(obj)
+    items = [_Item(math.hypot(abs(complex(x) - target), obj.size * float(t)), float(t), complex(x))
+             for x, t in zip(c, turn, strict=True)]
+    # one pose once (within tol in the distance's metric)
+    items.sort(key=lambda it: (it.bound, it.turn))
+    out: list[_Item] = []
+    for it in items:
+        if not any(abs(it.center - o.center) <= problem.tol and obj.size * abs(it.turn - o.turn) <= problem.tol
+                   for o in out[-8:]):
+            out.append(it)
+    return out, "" if degenerate == 0 else f"{degenerate} three-vertex system(s) leave the angle free"
 
 
-def at_turn(problem: Problem, turn: float) -> Problem:
-    """The problem with its object turned by ``turn`` about its reference point, the centre box
-    kept (a zero box: the fixed pose)."""
+def at_turn(problem: Problem, turn: float, center: complex | None = None) -> Problem:
+    """The problem with its object turned by ``turn`` about its reference point (moved to
+    ``center``: a fixed pose), else the centre box kept (a zero box: the fixed pose)."""
     obj = problem.object
-    placed = problem.at(moved(obj, reference_point(obj), angle=float(obj.angle) + turn))
+    placed = problem.at(moved(obj, reference_point(obj) if center is None else center,
+                              angle=float(obj.angle) + turn))
     wx, wy = obj.free.half_widths
-    if (wx, wy) == (0.0, 0.0):
+    if center is not None or (wx, wy) == (0.0, 0.0):
         return placed
     return placed.model_copy(update={"object": placed.object.model_copy(update={"free": FreeRegion(center=(wx, wy))})})
 
@@ -74,62 +222,78 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     angle's centre by ``centre_search`` (planner.solve.free_pose.solve_centre)."""
     t0 = time.monotonic()
     obj = problem.object
+    tol = problem.tol
     stop, budget = options.stop, options.work_budget
-    chains, work = hand_chains(problem, region_of(problem), stop, budget)
+    region = region_of(problem)
+    chains, work = hand_chains(problem, region, stop, budget)
     complete = all(ch.complete for ch in chains)
-    reaches = any(ch.near is not None and ch.near.any() for ch in chains)
-    turns = candidate_turns(problem, chains)
+    reaches = any(len(ids) for ids in _near(chains))
+    provable = problem.frictionless and complete
+    turns = [0.0, *(float(t) for t in flush_turns(problem, chains))]
+    poses: list[_Item] = []
+    gap = "" if problem.frictionless else "with friction or a load the angle is not searched between its candidates"
+    if problem.frictionless:
+        wide = antiparallel_turns(problem, chains)
+        if wide is None:
+            gap = f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
+        turns += [float(t) for t in (wide if wide is not None else ())]
+        poses, why = triple_poses(problem, region, chains)
+        gap = gap or why
+    provable &= not gap
+    turns = sorted({0.0} | {t for t in turns if abs(t) > TURN_EPS and turn_allowed(obj, t, tol)})
+    kept = [t for i, t in enumerate(turns) if i == 0 or t - turns[i - 1] > TURN_EPS]
+    items = sorted([_Item(obj.size * abs(t), t) for t in kept] + poses, key=lambda it: (it.bound, abs(it.turn)))
     objective = options.objective
     sub_objective = Objective.FEASIBLE if objective == Objective.NEAREST else objective
     found: list = []
-    best = float("inf")
     stopped_by = "" if complete else ("time_limit" if stop.expired() else "budget")
-    solved = pruned = left = 0
-    for k, turn in enumerate(turns):
-        if objective == Objective.NEAREST and found and obj.size * abs(turn) > best + problem.tol:
-            pruned = len(turns) - k  # their turn alone is farther than a grasp found
+    decided = undecided = pruned = left = 0
+    for k, item in enumerate(items):
+        dists = sorted(c.pose_distance for c in found)
+        if objective == Objective.NEAREST and len(dists) >= options.max_solutions \
+                and item.bound > dists[options.max_solutions - 1] + tol:
+            pruned = len(items) - k  # farther than the grasps found
             break
         if stop.expired() or (budget is not None and work + POSE_WORK > budget):
             stopped_by = stopped_by or ("time_limit" if stop.expired() else "budget")
-            left = len(turns) - k
+            left = len(items) - k
             break
-        sub = at_turn(problem, turn)
-        if sub.free is None:  # the centre is fixed: the pose itself
+        sub = at_turn(problem, item.turn, item.center)
+        if sub.free is None:  # a pose: its fixed-pose decision
             work += POSE_WORK
             out = backend.solve(sub, replace(options, objective=sub_objective, verifier=Verifier(sub)))
             placed_of = {id(c): moved(sub.object, reference_point(sub.object)) for c in out.candidates}
+            ok = bool(out.candidates) or out.status == Status.INFEASIBLE
         else:
             out = centre_search(sub, backend, options, chains, work)
             work = int(out.stats.get("work", work))
             placed_of = {id(c): c.pose for c in out.candidates}
-        solved += 1
-        if out.status not in (Status.OPTIMAL, Status.INFEASIBLE) and out.stats.get("stopped_by") in (
-                "budget", "time_limit"):
-            stopped_by = stopped_by or out.stats["stopped_by"]
+            ok = out.status in (Status.OPTIMAL, Status.INFEASIBLE)
+            if not ok and out.stats.get("stopped_by") in ("budget", "time_limit"):
+                stopped_by = stopped_by or out.stats["stopped_by"]
+        decided += ok
+        undecided += not ok
         for c in out.candidates:
             placed = placed_of[id(c)]
-            d = pose_distance(obj, problem.at(placed).object)
-            found.append(replace(c, pose=placed, pose_distance=d))
-            best = min(best, d)
+            found.append(replace(c, pose=placed, pose_distance=pose_distance(obj, problem.at(placed).object)))
         if objective == Objective.FEASIBLE and len(found) >= options.max_solutions:
             break
-    stats: dict[str, Any] = {"prefixes": sum(len(c) for c in chains), "candidate_angles": len(turns),
-                             "angles_solved": solved, "angles_pruned": pruned, "angles_left": left, "work": work,
+    proven = provable and not undecided and not left and not stopped_by
+    stats: dict[str, Any] = {"prefixes": sum(len(c) for c in chains), "candidate_angles": len(kept),
+                             "candidate_poses": len(poses), "decided": decided, "undecided": undecided,
+                             "pruned": pruned, "left": left, "work": work, "proof": proven,
                              "wall_time": time.monotonic() - t0}
-    message = (f"{len(turns)} candidate angle(s) (the given one and those edges flush with phalanges fix), "
-               f"{solved} solved")
+    message = (f"{len(kept)} candidate angle(s) (the given one, flush edges, widths) and {len(poses)} three-vertex "
+               f"pose(s), {decided} decided")
+    why = "" if proven else f"; {gap or 'the search was cut short'}: not a proof"
+    stats["not_enumerated"] = gap
+    stats["stopped_by"] = "" if proven else (stopped_by or "angle")
     if found:
         found.sort(key=lambda c: c.pose_distance)
-        if objective == Objective.FEASIBLE:
-            stats["stopped_by"] = ""
-            return BackendOutcome(Status.OPTIMAL, found, "free-pose", message, stats)
-        stats["stopped_by"] = stopped_by or "angle"
-        return BackendOutcome(Status.FEASIBLE, found, "free-pose",
-                              message + "; angles that no edge fixes are not searched: not a proof", stats)
-    if complete and not reaches:
-        stats["stopped_by"] = ""
-        return BackendOutcome(Status.INFEASIBLE, [], "free-pose", "no configuration's phalanx comes within the "
-                              "object's reach of the region's box, at any angle: " + message, stats)
-    stats["stopped_by"] = stopped_by or "angle"
-    return BackendOutcome(Status.TIMEOUT, [], "free-pose",
-                          message + "; angles that no edge fixes are not searched: not a proof", stats)
+        if objective == Objective.FEASIBLE or proven:
+            return BackendOutcome(Status.OPTIMAL, found, "free-pose", message, {**stats, "stopped_by": ""})
+        return BackendOutcome(Status.FEASIBLE, found, "free-pose", message + why, stats)
+    if proven or (complete and not reaches):
+        return BackendOutcome(Status.INFEASIBLE, [], "free-pose", "no pose of the region is graspable at any angle "
+                              "of its range: " + message, {**stats, "stopped_by": ""})
+    return BackendOutcome(Status.TIMEOUT, [], "free-pose", message + why, stats)
