@@ -13,6 +13,7 @@ import itertools
 import math
 import random
 
+import numpy as np
 import pytest
 from pydantic import ValidationError
 from test_free_pose import _check_grasps, _finger, _graspable, _in_box, _regular, _shape_pair_poses
@@ -250,3 +251,159 @@ def test_a_free_angle_of_a_round_or_elliptic_shape_is_still_a_422():
     ok = parse_problem({"hand": hand, "object": {"shape": "polygon", "vertices": [[0, 0], [1, 0], [0, 1]],
                                                  "free": {"angle": 0.3}}, "options": {"method": "enumeration"}})
     assert ok.free_keys == ("angle",)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_three_vertex_poses_are_found_from_lines_through_a_posed_polygon(seed):
+    """planner.geometry.turns against a construction: a random polygon at a random pose, three
+    of its vertices each on a segment through it whose line supports the polygon there (a
+    direction in the vertex's normal cone): the pose is among vertex_triple_poses' answers; the
+    width of a turned square is found at the turns its closed form gives."""
+    from planner.geometry.turns import vertex_triple_poses, width_turns
+
+    rng = random.Random(seed)
+    n = rng.choice((3, 4, 5, 6))
+    shape = _regular(n, rng.uniform(0.5, 2.0), rng.uniform(0, math.pi))
+    w = [complex(*x) for x in shape["vertices"]]
+    c0, th0 = complex(rng.uniform(-1, 1), rng.uniform(-1, 1)), rng.uniform(-3, 3)
+    x = [c0 + complex(math.cos(th0), math.sin(th0)) * v for v in w]
+    P, T, L = [], [], []
+    for j in rng.sample(range(n), 3):
+        o1, o2 = (-1j * (x[j] - x[j - 1]), -1j * (x[(j + 1) % n] - x[j]))
+        a1, a2 = math.atan2(o1.imag, o1.real), math.atan2(o2.imag, o2.real)
+        a = rng.uniform(a1, a2 + (2 * math.pi if a2 < a1 else 0.0))
+        t = 1j * complex(math.cos(a), math.sin(a)) * rng.choice((1, -1))
+        length = rng.uniform(1.0, 3.0)
+        P.append(x[j] - rng.uniform(0.1, length - 0.1) * t)
+        T.append(t)
+        L.append(length)
+    c, turn, _row, degenerate = vertex_triple_poses(np.array(w), np.array([P]), np.array([T]), np.array([L]), 1e-9)
+    assert degenerate == 0
+    err = min(abs(ci - c0) + abs(math.remainder(ti - th0, 2 * math.pi)) for ci, ti in zip(c, turn, strict=True))
+    assert err < 1e-8
+    # a square of half-width 1: its width across x is 2 (|cos t| + |sin t|)
+    d = rng.uniform(2.05, 2.8)
+    got = width_turns(np.array([1 + 1j, -1 + 1j, -1 - 1j, 1 - 1j]), np.array([1 + 0j]), np.array([d]), 1e-9)
+    base = math.acos(d / (2 * math.sqrt(2)))
+    expected = sorted(math.remainder(k * math.pi / 2 + math.pi / 4 + s * base, 2 * math.pi)
+                      for k in range(4) for s in (1, -1))
+    assert got == pytest.approx(expected, abs=1e-9)
+
+
+def _bisect_roots(f, lo: float, hi: float, samples: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """The sign changes of ``f`` (rows: systems; columns: angles; ``f(rows, angles)``) on a grid
+    over [lo, hi], each narrowed by 60 bisections: (the rows, the roots)."""
+    g = np.linspace(lo, hi, samples)
+    n_rows = f(None, None).shape[0]
+    v = f(np.repeat(np.arange(n_rows), samples), np.tile(g, n_rows)).reshape(n_rows, samples)
+    rows, k = np.nonzero(np.sign(v[:, :-1]) * np.sign(v[:, 1:]) <= 0)
+    a, b, fa = g[k], g[k + 1], v[rows, k]
+    for _ in range(60):
+        m = 0.5 * (a + b)
+        fm = f(rows, m)
+        same = np.sign(fm) == np.sign(fa)
+        a, fa, b = np.where(same, m, a), np.where(same, fm, fa), np.where(same, b, m)
+    return rows, 0.5 * (a + b)
+
+
+def _oracle_triple_poses(finger: Finger, shape: dict, wa: float, lo: complex, hi: complex) -> list[tuple]:
+    """Every pose (turn within ``wa``, reference point in the box) at which three vertices of the
+    shape lie on the lines of three extended phalanges of one of the 4^K patterns, each a support
+    vertex of its line (the shape on that side) with its foot on the segment: the third line's
+    residual, with the centre solved from the first two, sampled over the turns and bisected
+    (systems whose equations coincide, or whose first two lines are parallel, are left out)."""
+    v = np.array([complex(*x) for x in shape["vertices"]])
+    J = np.array(list(itertools.product(range(len(v)), repeat=3)))
+    K = finger.phalanges
+    out = set()
+    for bits in itertools.product((0, 1), repeat=2 * K):
+        u, turns = bits[:K], bits[K:]
+        x = junctions(finger, u, turns)
+        segs = [(complex(x[k]), complex(x[k + 1])) for k in range(K) if u[k]]
+        for trio in itertools.combinations(segs, 3):
+            # the centre from the two least parallel lines
+            trio = max((trio[k:] + trio[:k] for k in range(3)),
+                       key=lambda tr: abs(((tr[0][1] - tr[0][0]).conjugate() * (tr[1][1] - tr[1][0])).imag)
+                       / (abs(tr[0][1] - tr[0][0]) * abs(tr[1][1] - tr[1][0])))
+            tt = [(q - p) / abs(q - p) for p, q in trio]
+            for sides in itertools.product((1, -1), repeat=3):
+                nus = [s * 1j * t for s, t in zip(sides, tt, strict=True)]
+                det = (nus[0].conjugate() * nus[1]).imag
+                if abs(det) < 1e-6:
+                    continue
+                h = [(p * nu.conjugate()).real for (p, _q), nu in zip(trio, nus, strict=True)]
+
+                def centre(rows, th, nus=nus, h=h, det=det):
+                    rot = np.exp(1j * th)
+                    r0 = h[0] - ((rot * v[J[rows, 0]]) * nus[0].conjugate()).real
+                    r1 = h[1] - ((rot * v[J[rows, 1]]) * nus[1].conjugate()).real
+                    return -1j * (r0 * nus[1] - r1 * nus[0]) / det
+
+                def third(rows, th, nus=nus, h=h, centre=centre):
+                    if rows is None:
+                        return np.zeros((len(J), 0))
+                    c = centre(rows, th)
+                    return ((c + np.exp(1j * th) * v[J[rows, 2]]) * nus[2].conjugate()).real - h[2]
+
+                rows, roots = _bisect_roots(third, -wa, wa)
+                c = centre(rows, roots)
+                rot = np.exp(1j * roots)
+                # a root, not a sign change across a pole; in the box
+                ok = (np.abs(third(rows, roots)) <= 1e-9) & (c.real >= lo.real - TOL) & (c.real <= hi.real + TOL) \
+                    & (c.imag >= lo.imag - TOL) & (c.imag <= hi.imag + TOL)
+                for i, ((p, q), nu, t) in enumerate(zip(trio, nus, tt, strict=True)):
+                    dots = ((c[:, None] + rot[:, None] * v[None, :]) * nu.conjugate()).real
+                    f = ((c + rot * v[J[rows, i]] - p) * t.conjugate()).real
+                    ok &= (dots[np.arange(len(rows)), J[rows, i]] <= dots.min(axis=1) + TOL) & (f >= -TOL) \
+                        & (f <= abs(q - p) + TOL)
+                for ci, th in zip(c[ok], roots[ok], strict=True):
+                    out.add((round(ci.real, 9), round(ci.imag, 9), round(float(th), 9)))
+    return sorted(out)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_one_finger_frictionless_equals_every_determined_pose_checked_one_by_one(seed):
+    """One finger, frictionless and load-free, a regular polygon with a free angle and centre:
+    the planner's answer (a proof either way) equals the construction here -- the given angle
+    and every flush angle with the turned shape's pair poses, and every three-vertex pose found
+    by sampling and bisection -- each checked by the brute-force method: the nearest graspable
+    one, or ``infeasible`` when none is (a single planar finger of three phalanges rarely holds
+    a polygon without friction: these seeds are proofs of none). Instances with two parallel
+    phalanges (a family) are drawn again."""
+    rng = random.Random(700 + seed)
+    wa = 0.3
+    while True:
+        fd = _finger(rng, 3)
+        finger = Finger.model_validate(fd)
+        shape = _regular(rng.choice((3, 4)), rng.uniform(0.15, 0.3), rng.uniform(0, math.pi))
+        size = max(math.hypot(*x) for x in shape["vertices"])
+        if _shape_pair_poses(finger, shape, complex(-3, -3), complex(3, 3))[1]:
+            continue
+        every = _oracle_triple_poses(finger, shape, math.pi, complex(-3, -3), complex(3, 3))
+        if every:
+            break
+    cx, cy, th = rng.choice(every)
+    given = th + rng.uniform(-0.5, 0.5) * wa
+    target = complex(cx, cy) + 0.3 * size * complex(*(lambda a: (math.cos(a), math.sin(a)))(rng.uniform(0, 6.3)))
+    base = _turn_shape(shape, given)
+    lo, hi = target - complex(0.5 * size, 0.5 * size), target + complex(0.5 * size, 0.5 * size)
+    poses = [(math.hypot(abs(complex(x, y) - target), size * t), t, complex(x, y))
+             for x, y, t in _oracle_triple_poses(finger, base, wa, lo, hi)]
+    for t in _flush_turns(finger, base, wa):
+        poses += [(math.hypot(abs(complex(*c) - target), size * t), t, complex(*c))
+                  for c in _shape_pair_poses(finger, _turn_shape(base, t), lo, hi)[0]]
+    poses.sort(key=lambda p: p[0])
+    assert poses  # the triple pose drawn lies in the region: the proof is not vacuous
+    best = next((d for d, t, c in poses if _graspable(fd, _turn_shape(base, t), c, friction=0.0)), None)
+    problem = {"hand": {"fingers": [fd]},
+               "object": {**base, "offset": [target.real, target.imag],
+                          "free": {"center": 0.5 * size, "angle": wa}},
+               "options": {"time_limit": 60}}
+    res = plan(problem, near_miss=False)
+    assert res.stats["proof"] and res.stats["candidate_poses"] >= 1, res.message
+    if best is None:
+        assert res.status == "infeasible", res.message
+    else:
+        assert res.status == "optimal", res.message
+        assert res.grasps[0].candidate.pose_distance == pytest.approx(best, abs=1e-6)
+        _check_grasps(problem, res)

@@ -459,8 +459,10 @@ def test_convex_nearest_equals_every_tangent_pair_checked_one_by_one(seed, kind)
     assert plan(_shape_problem(fd, shape, target + far, size, friction=0.7)).status == "infeasible"
 
 
-def _graspable(fd: dict, shape: dict, at: complex) -> bool:
-    return bool(plan(_shape_problem(fd, shape, at, 0.0, friction=0.7, method="bruteforce")).grasps)
+def _graspable(fd: dict, shape: dict, at: complex, friction: float = 0.7) -> bool:
+    """Whether the brute-force method finds a grasp of ``shape`` at ``at`` (a fixed pose)."""
+    return bool(plan(_shape_problem(fd, shape, at, 0.0, friction=friction, method="bruteforce",
+                                    near_miss=False)).grasps)
 
 
 def test_a_polygon_scene_translated_moves_the_found_pose_with_it():

@@ -99,7 +99,18 @@ def vertex_triple_poses(w: np.ndarray, P: np.ndarray, T: np.ndarray, L: np.ndarr
             B = -(lam[:, None, :] * b).sum(axis=2)
             D = np.broadcast_to((lam * h).sum(axis=1)[:, None], A.shape)
             flat = (np.hypot(A, B) <= DEGENERATE * scale) & (np.abs(D) <= DEGENERATE * scale)
-            degenerate += int(flat.sum())
+            # one vertex on two segments of one line (collinear phalanges) is one equation, not
+            # two: no determined subset, and no curve of it to enumerate
+            same = np.zeros(A.shape, dtype=bool)
+            for i, k in ((0, 1), (0, 2), (1, 2)):
+                line = (np.abs(_cross(t[:, i], t[:, k])) <= DEGENERATE) & (
+                    np.abs(_cross(t[:, i], p[:, k] - p[:, i])) <= DEGENERATE * scale)
+                same |= line[:, None] & (J[:, i] == J[:, k])[None, :]
+            # three parallel lines: the centre is free along them, the angle fixed by two of them
+            # (a flush edge or a width: the caller's candidate angles), no curve either
+            same |= (np.abs(lam).max(axis=1) <= DEGENERATE)[:, None]
+            flat |= same
+            degenerate += int((flat & ~same).sum())
             # the centre from the two equations whose normals are farthest from parallel
             k = np.argmax(np.abs(lam), axis=1)
             i1, i2 = (k + 1) % 3, (k + 2) % 3
