@@ -94,11 +94,19 @@ def test_an_all_zero_angle_is_the_fixed_problem_and_a_zero_box_keeps_the_centre(
     centre_only = _turned("triangle_flush", 0.0, {"center": 0.01})
     with_zero = _turned("triangle_flush", 0.0, {"center": 0.01, "angle": 0.0})
     assert parse_problem(centre_only).model_dump() == parse_problem(with_zero).model_dump()
-    # the angle free, the centre fixed at the bundled one: the bundled angle is found back
+    # the angle free, the centre fixed at the bundled one: the bundled angle is found back, and
+    # proven nearest (one vertex contact fixes the angle: those angles are candidates too)
     turned = _turned("triangle_flush", 0.05, {"angle": 0.1})
     res = plan(turned)
-    assert res.grasps and res.grasps[0].to_dict()["object"]["angle"] == pytest.approx(0.0, abs=1e-9)
+    assert res.status == "optimal" and res.stats["proof"], res.message
+    assert res.grasps[0].to_dict()["object"]["angle"] == pytest.approx(0.0, abs=1e-9)
     _check_grasps(turned, res)
+    # a box of zero width on one axis only: no proof claimed
+    half = _turned("triangle_flush", 0.05, {"center": [0.0, 0.01], "angle": 0.1})
+    res = plan(half)
+    assert not res.stats["proof"] and "zero width" in res.stats["not_enumerated"]
+    assert res.status == "feasible" and res.grasps
+    _check_grasps(half, res)
 
 
 def _rotate_scene(p: dict, theta: float, shift: complex) -> dict:
@@ -287,6 +295,12 @@ def test_three_vertex_poses_are_found_from_lines_through_a_posed_polygon(seed):
     base = math.acos(d / (2 * math.sqrt(2)))
     expected = sorted(math.remainder(k * math.pi / 2 + math.pi / 4 + s * base, 2 * math.pi)
                       for k in range(4) for s in (1, -1))
+    assert got == pytest.approx(expected, abs=1e-9)
+    # its lowest point touches the line y = -d / 2 (either side of it) at the same turns
+    from planner.geometry.turns import single_contact_turns
+
+    got = single_contact_turns(np.array([1 + 1j, -1 + 1j, -1 - 1j, 1 - 1j]), 0j, np.array([-5 - 0.5j * d]),
+                               np.array([1 + 0j]), 1e-9)
     assert got == pytest.approx(expected, abs=1e-9)
 
 

@@ -172,3 +172,25 @@ def width_turns(w: np.ndarray, normals: np.ndarray, gaps: np.ndarray, tol: float
     if not len(turns):
         return turns
     return turns[np.concatenate([[True], np.diff(turns) > 1e-12])]
+
+
+def single_contact_turns(w: np.ndarray, centre: complex, P: np.ndarray, T: np.ndarray, tol: float) -> np.ndarray:
+    """The turns in ``(-pi, pi]`` at which a vertex of the polygon with its reference point at
+    ``centre`` lies on the line of a segment (starts ``P``, unit directions ``T``), on either
+    side, as a support vertex of it: ``a cos theta - b sin theta = nu . p - nu . centre``. Sorted,
+    each once (within 1e-12)."""
+    out = []
+    for side in (1.0, -1.0):
+        nu = side * 1j * np.asarray(T, dtype=complex)
+        ab = np.conj(nu)[:, None] * w[None, :]  # (m, V)
+        rhs = _dot(nu, np.asarray(P, dtype=complex) - centre)
+        x1, x2, ok = cos_sin_roots(ab.real, -ab.imag, np.broadcast_to(rhs[:, None], ab.shape))
+        for th in (x1, x2):
+            rr, jj = np.nonzero(ok)
+            rot = np.exp(1j * th[rr, jj])
+            j_ok = _support_ok(w, rot, nu[rr], jj, tol)
+            out.append(th[rr, jj][j_ok])
+    turns = np.sort(wrap_pi(np.concatenate(out))) if out else np.zeros(0)
+    if not len(turns):
+        return turns
+    return turns[np.concatenate([[True], np.diff(turns) > 1e-12])]

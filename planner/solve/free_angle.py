@@ -11,7 +11,8 @@ subset of its contacts' equations exactly (the contract's definition, as at a fi
   (:func:`planner.geometry.turns.width_turns`), the centre then on a segment between them;
 * three vertex contacts fix the pose (:func:`planner.geometry.turns.vertex_triple_poses`:
   ``A cos theta + B sin theta = D``, the centre from two of the equations);
-* the given angle is one more candidate angle.
+* the given angle is one more candidate angle; with the centre fixed (a zero box) one vertex
+  contact fixes the angle (:func:`planner.geometry.turns.single_contact_turns`).
 
 Each candidate angle is solved exactly by the fixed-angle free-centre search
 (planner.solve.free_pose.solve_centre: its pair poses and families, each decided by the exact
@@ -45,7 +46,7 @@ from typing import Any
 import numpy as np
 
 from ..check.verify import Verifier
-from ..geometry.turns import vertex_triple_poses, width_turns
+from ..geometry.turns import single_contact_turns, vertex_triple_poses, width_turns
 from ..model.methods import Objective
 from ..model.pose import moved, pose_distance, reference_point, turn_allowed
 from ..model.schema import POSE_WORK, FreeRegion, Problem
@@ -81,6 +82,18 @@ def flush_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
     ang = np.sort(np.angle(np.concatenate(heads)))
     ang = ang[np.concatenate([[True], np.diff(ang) > TURN_EPS])]  # each heading once, unrounded
     return problem.object.section.flush_turns(np.exp(1j * ang))
+
+
+def single_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
+    """The turns at which a vertex touches the line of a segment near the region, the reference
+    point at the given one (a fixed centre: one equation fixes the angle)."""
+    sec = problem.object.section
+    P = np.concatenate([ch.p[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
+    Q = np.concatenate([ch.q[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
+    if not len(P):
+        return np.zeros(0)
+    T, _N, _L = _frames(P, Q)
+    return single_contact_turns(sec.vertices - sec.center, complex(sec.center), P, T, problem.tol)
 
 
 def antiparallel_turns(problem: Problem, chains: list[Chains]) -> np.ndarray | None:
@@ -232,10 +245,15 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     turns = [0.0, *(float(t) for t in flush_turns(problem, chains))]
     poses: list[_Item] = []
     gap = "" if problem.frictionless else "with friction or a load the angle is not searched between its candidates"
+    wx, wy = obj.free.half_widths
+    if problem.frictionless and (wx == 0.0) != (wy == 0.0):
+        gap = "a centre box of zero width on one axis: its two-contact poses are not enumerated"
+    elif problem.frictionless and wx == 0.0:  # the centre fixed: one vertex contact fixes the angle
+        turns += [float(t) for t in single_turns(problem, chains)]
     if problem.frictionless:
         wide = antiparallel_turns(problem, chains)
         if wide is None:
-            gap = f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
+            gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
         turns += [float(t) for t in (wide if wide is not None else ())]
         poses, why = triple_poses(problem, region, chains)
         gap = gap or why
