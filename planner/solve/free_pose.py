@@ -1,6 +1,7 @@
 """Free pose (docs/contract.md, free pose): where an object must be for the hand to grasp it,
 within the problem's region, decided with the controls and the forces; every section (disc,
-ellipse, polygon) at its given angle and size; a disc's free radius is planner.solve.free_radius.
+ellipse, polygon) at its given angle and size; a disc's free radius is planner.solve.free_radius,
+a polygon's free angle planner.solve.free_angle (which calls :func:`solve_centre` per angle).
 
 **Structure.** At a fixed angle a contact is one equation linear in the reference point ``c``:
 the phalanx's line ``nu . x = nu . p`` supports the object on its ``nu`` side when
