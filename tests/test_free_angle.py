@@ -401,8 +401,8 @@ def test_one_finger_frictionless_equals_every_determined_pose_checked_one_by_one
     target = complex(cx, cy) + 0.3 * size * complex(*(lambda a: (math.cos(a), math.sin(a)))(rng.uniform(0, 6.3)))
     base = _turn_shape(shape, given)
     lo, hi = target - complex(0.5 * size, 0.5 * size), target + complex(0.5 * size, 0.5 * size)
-    poses = [(math.hypot(abs(complex(x, y) - target), size * t), t, complex(x, y))
-             for x, y, t in _oracle_triple_poses(finger, base, wa, lo, hi)]
+    triples = _oracle_triple_poses(finger, base, wa, lo, hi)
+    poses = [(math.hypot(abs(complex(x, y) - target), size * t), t, complex(x, y)) for x, y, t in triples]
     for t in _flush_turns(finger, base, wa):
         poses += [(math.hypot(abs(complex(*c) - target), size * t), t, complex(*c))
                   for c in _shape_pair_poses(finger, _turn_shape(base, t), lo, hi)[0]]
@@ -414,7 +414,7 @@ def test_one_finger_frictionless_equals_every_determined_pose_checked_one_by_one
                           "free": {"center": 0.5 * size, "angle": wa}},
                "options": {"time_limit": 60}}
     res = plan(problem, near_miss=False)
-    assert res.stats["proof"] and res.stats["candidate_poses"] >= 1, res.message
+    assert res.stats["proof"] and res.stats["candidate_poses"] == len(triples), res.message
     if best is None:
         assert res.status == "infeasible", res.message
     else:

@@ -71,15 +71,33 @@ def _support_ok(w: np.ndarray, rot: np.ndarray, nu: np.ndarray, j: np.ndarray, t
     return d[np.arange(len(j)), j] <= d.min(axis=1) + tol
 
 
+def _cone_candidates(w: np.ndarray, nu: np.ndarray, spread: float, tol: float) -> np.ndarray:
+    """Per direction ``nu`` (any shape) and vertex ``j`` (last axis): whether ``j`` can be a support
+    vertex of ``nu`` (within ``tol``) with the polygon turned by at most ``spread`` either way:
+    ``-nu`` within the vertex's cone of outward normals widened by ``spread`` and by the angle
+    ``2 tol / e`` that the tolerance allows an edge of length ``e`` (a superset)."""
+    V = len(w)
+    e = np.roll(w, -1) - w  # edge j from vertex j to j + 1 (counter-clockwise)
+    o = -1j * e / np.abs(e)
+    lo = np.angle(np.roll(o, 1))  # the previous edge's outward normal
+    width = np.mod(np.angle(o) - lo, 2 * math.pi)
+    slack = spread + min(math.pi, 2.0 * tol / float(np.min(np.abs(e))))
+    if np.all(width + 2 * slack >= 2 * math.pi):
+        return np.ones((*np.shape(nu), V), dtype=bool)
+    off = np.mod(np.angle(-np.asarray(nu))[..., None] - lo + slack, 2 * math.pi)
+    return off <= width + 2 * slack
+
+
 def vertex_triple_poses(w: np.ndarray, P: np.ndarray, T: np.ndarray, L: np.ndarray, tol: float,
-                        keep=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+                        keep=None, spread: float = math.pi) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Every pose at which three vertices of the polygon (``w``: relative to its reference point
-    at the given pose) lie on the lines of three segments (rows of ``P``, ``T``, ``L``: start,
-    unit direction, length, shape ``(M, 3)``), each on either side, the vertex a support vertex
-    of its line and its foot on the segment within ``tol``; ``keep(c, turn)`` (optional) a mask
-    of the poses to return (the caller's box and range). Returns ``(c, turn, row, degenerate)``:
-    the reference points, the turns in ``(-pi, pi]``, the row of each, and how many (row, sides,
-    vertices) left the angle free (a curve of poses: not enumerated)."""
+    at the given pose, counter-clockwise) lie on the lines of three segments (rows of ``P``,
+    ``T``, ``L``: start, unit direction, length, shape ``(M, 3)``), each on either side, the
+    vertex a support vertex of its line and its foot on the segment within ``tol``, the turn
+    within ``spread`` of 0; ``keep(c, turn)`` (optional) a mask of the poses to return (the
+    caller's box and range). Returns ``(c, turn, row, degenerate)``: the reference points, the
+    turns in ``(-pi, pi]``, the row of each, and how many (row, sides, vertices) left the angle
+    free (a curve of poses: not enumerated)."""
     V = len(w)
     J = np.array(list(itertools.product(range(V), repeat=3)), dtype=np.int64)  # vertex triples
     out_c, out_t, out_r = [], [], []
@@ -87,63 +105,69 @@ def vertex_triple_poses(w: np.ndarray, P: np.ndarray, T: np.ndarray, L: np.ndarr
     scale = 1.0 + float(np.max(np.abs(w)))
     for start in range(0, len(P), ROWS):
         p, t, length = P[start:start + ROWS], T[start:start + ROWS], L[start:start + ROWS]
-        m = len(p)
+        # collinear lines (an equation twice, when the vertex is the same)
+        line = {(i, k): (np.abs(_cross(t[:, i], t[:, k])) <= DEGENERATE)
+                & (np.abs(_cross(t[:, i], p[:, k] - p[:, i])) <= DEGENERATE * scale)
+                for i, k in ((0, 1), (0, 2), (1, 2))}
         for sides in itertools.product((1.0, -1.0), repeat=3):
             nu = np.stack([sides[i] * 1j * t[:, i] for i in range(3)], axis=1)  # (m, 3)
             lam = np.stack([_cross(nu[:, 1], nu[:, 2]), _cross(nu[:, 2], nu[:, 0]), _cross(nu[:, 0], nu[:, 1])],
                            axis=1)
+            cand = _cone_candidates(w, nu, spread, tol)  # (m, 3, V)
+            valid = cand[:, 0, J[:, 0]] & cand[:, 1, J[:, 1]] & cand[:, 2, J[:, 2]]
+            # three parallel lines: the centre is free along them, the angle fixed by two of them
+            # (a flush edge or a width: the caller's candidate angles), no curve either
+            valid &= (np.abs(lam).max(axis=1) > DEGENERATE)[:, None]
+            rr, jj = np.nonzero(valid)
+            if not len(rr):
+                continue
             h = _dot(nu, p)  # (m, 3)
-            ab = np.conj(nu)[:, None, :] * w[J][None, :, :]  # (m, V^3, 3)
+            ab = np.conj(nu[rr]) * w[J[jj]]  # (n, 3)
             a, b = ab.real, ab.imag
-            A = (lam[:, None, :] * a).sum(axis=2)
-            B = -(lam[:, None, :] * b).sum(axis=2)
-            D = np.broadcast_to((lam * h).sum(axis=1)[:, None], A.shape)
+            A = (lam[rr] * a).sum(axis=1)
+            B = -(lam[rr] * b).sum(axis=1)
+            D = (lam[rr] * h[rr]).sum(axis=1)
             flat = (np.hypot(A, B) <= DEGENERATE * scale) & (np.abs(D) <= DEGENERATE * scale)
             # one vertex on two segments of one line (collinear phalanges) is one equation, not
             # two: no determined subset, and no curve of it to enumerate
-            same = np.zeros(A.shape, dtype=bool)
-            for i, k in ((0, 1), (0, 2), (1, 2)):
-                line = (np.abs(_cross(t[:, i], t[:, k])) <= DEGENERATE) & (
-                    np.abs(_cross(t[:, i], p[:, k] - p[:, i])) <= DEGENERATE * scale)
-                same |= line[:, None] & (J[:, i] == J[:, k])[None, :]
-            # three parallel lines: the centre is free along them, the angle fixed by two of them
-            # (a flush edge or a width: the caller's candidate angles), no curve either
-            same |= (np.abs(lam).max(axis=1) <= DEGENERATE)[:, None]
-            flat |= same
+            same = np.zeros(len(rr), dtype=bool)
+            for (i, k), on in line.items():
+                same |= on[rr] & (J[jj, i] == J[jj, k])
             degenerate += int((flat & ~same).sum())
             # the centre from the two equations whose normals are farthest from parallel
-            k = np.argmax(np.abs(lam), axis=1)
+            k = np.argmax(np.abs(lam), axis=1)[rr]
             i1, i2 = (k + 1) % 3, (k + 2) % 3
-            rows = np.arange(m)
-            u, v = nu[rows, i1], nu[rows, i2]
+            u, v = nu[rr, i1], nu[rr, i2]
             det = _cross(u, v)
-            roots = cos_sin_roots(A, B, D)
-            ok = roots[2] & ~flat & (np.abs(det)[:, None] > DEGENERATE)
-            for theta in roots[:2]:
-                rr, jj = np.nonzero(ok)
-                if not len(rr):
+            x1, x2, ok = cos_sin_roots(A, B, D)
+            ok &= ~flat & ~same & (np.abs(det) > DEGENERATE)
+            for theta in (x1, x2):
+                sel = np.flatnonzero(ok)
+                if not len(sel):
                     continue
-                th = theta[rr, jj]
+                th = theta[sel]
                 rot = np.exp(1j * th)
-                r = h[rr] - (a[rr, jj] * np.cos(th)[:, None] - b[rr, jj] * np.sin(th)[:, None])  # (n, 3)
-                r1, r2 = r[np.arange(len(rr)), i1[rr]], r[np.arange(len(rr)), i2[rr]]
-                c = -1j * (r1 * v[rr] - r2 * u[rr]) / det[rr]
+                r = h[rr[sel]] - (a[sel] * np.cos(th)[:, None] - b[sel] * np.sin(th)[:, None])  # (n, 3)
+                r1, r2 = r[np.arange(len(sel)), i1[sel]], r[np.arange(len(sel)), i2[sel]]
+                c = -1j * (r1 * v[sel] - r2 * u[sel]) / det[sel]
                 turn = wrap_pi(th)
-                good = np.ones(len(rr), dtype=bool) if keep is None else np.asarray(keep(c, turn), dtype=bool)
+                good = np.abs(turn) <= spread + 1e-12
+                if keep is not None:
+                    good &= np.asarray(keep(c, turn), dtype=bool)
                 for i in range(3):
-                    x = c + rot * w[J[jj, i]]
-                    nui = nu[rr, i]
-                    good &= np.abs(_dot(nui, x) - h[rr, i]) <= tol  # the third equation too
-                    f = _dot(t[rr, i], x - p[rr, i])
-                    good &= (f >= -tol) & (f <= length[rr, i] + tol)
-                sel = np.flatnonzero(good)
+                    x = c + rot * w[J[jj[sel], i]]
+                    row = rr[sel]
+                    good &= np.abs(_dot(nu[row, i], x) - h[row, i]) <= tol  # the third equation too
+                    f = _dot(t[row, i], x - p[row, i])
+                    good &= (f >= -tol) & (f <= length[row, i] + tol)
+                idx = np.flatnonzero(good)
                 for i in range(3):
-                    if not len(sel):
+                    if not len(idx):
                         break
-                    sel = sel[_support_ok(w, rot[sel], nu[rr[sel], i], J[jj[sel], i], tol)]
-                out_c.append(c[sel])
-                out_t.append(turn[sel])
-                out_r.append(rr[sel] + start)
+                    idx = idx[_support_ok(w, rot[idx], nu[rr[sel[idx]], i], J[jj[sel[idx]], i], tol)]
+                out_c.append(c[idx])
+                out_t.append(turn[idx])
+                out_r.append(rr[sel[idx]] + start)
     if not out_c:
         return np.zeros(0, dtype=complex), np.zeros(0), np.zeros(0, dtype=np.int64), degenerate
     return np.concatenate(out_c), np.concatenate(out_t), np.concatenate(out_r), degenerate

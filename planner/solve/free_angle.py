@@ -46,6 +46,7 @@ from typing import Any
 import numpy as np
 
 from ..check.verify import Verifier
+from ..geometry.plane import segment_segment_distance
 from ..geometry.turns import single_contact_turns, vertex_triple_poses, width_turns
 from ..model.methods import Objective
 from ..model.pose import moved, pose_distance, reference_point, turn_allowed
@@ -96,87 +97,110 @@ def single_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
     return single_contact_turns(sec.vertices - sec.center, complex(sec.center), P, T, problem.tol)
 
 
-def antiparallel_turns(problem: Problem, chains: list[Chains]) -> np.ndarray | None:
-    """The turns at which the polygon's width across two parallel segments near the region equals
-    their lines' distance (None: more pairs than :data:`MAX_PAIRS`)."""
-    sec = problem.object.section
-    w = sec.vertices - sec.center
-    P = np.concatenate([ch.p[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
-    Q = np.concatenate([ch.q[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
-    if len(P) < 2:
-        return np.zeros(0)
-    T, N, _L = _frames(P, Q)
-    ang = np.mod(np.angle(T), math.pi)
-    order = np.argsort(ang)
-    groups = np.split(order, np.flatnonzero(np.diff(ang[order]) > PARALLEL_SIN) + 1)
-    if len(groups) > 1 and abs(ang[order[0]] + math.pi - ang[order[-1]]) <= PARALLEL_SIN:
-        groups[0] = np.concatenate([groups.pop(), groups[0]])
-    w_hi = 2.0 * float(np.max(np.abs(w))) + problem.tol
-    normals, gaps, pairs = [], [], 0
-    for g in groups:
-        n = complex(N[g[0]])
-        off = np.sort((P[g] * np.conj(n)).real)
-        # every pair of lines at most the polygon's diameter apart
-        hi = np.searchsorted(off, off + w_hi, side="right")
-        cnt = hi - np.arange(len(off)) - 1
-        pairs += int(cnt.sum())
-        if pairs > MAX_PAIRS:
-            return None
-        i = np.repeat(np.arange(len(off)), cnt)
-        j = i + 1 + np.arange(len(i)) - np.repeat(np.cumsum(cnt) - cnt, cnt)
-        d = np.unique(off[j] - off[i])
-        d = d[np.concatenate([[True], np.diff(d) > TURN_EPS])] if len(d) else d
-        normals.append(np.full(len(d), n))
-        gaps.append(d)
-    if not normals:
-        return np.zeros(0)
-    return width_turns(w, np.concatenate(normals), np.concatenate(gaps), problem.tol)
-
-
-def _line_triples(chains: list[Chains]) -> tuple[np.ndarray, np.ndarray] | None:
-    """Every three segments near the region that one configuration of the hand can hold at once
-    (in one finger's chain, or spread over two or three fingers), as (chain ids, segment ids)
-    arrays of shape ``(M, 3)``; None beyond :data:`MAX_TRIPLES`."""
+def _chain_pairs(chains: list[Chains]) -> list[tuple[int, np.ndarray, int, np.ndarray]]:
+    """The pairs of near segments one configuration can hold at once, per pair of chains:
+    ``(x, ids_x, y, ids_y)``, row ``m`` a pair; in one chain a segment and an ancestor, of two
+    chains every near segment of one with every near segment of the other."""
     near = _near(chains)
-    singles, pairs, triples = [], [], []
+    out = []
     for ci, (ch, ids) in enumerate(zip(chains, near, strict=True)):
+        if not len(ids):
+            continue
         mask = np.zeros(len(ch), dtype=bool)
         mask[ids] = True
-        table = ch.ancestor_table()[ids] if len(ids) else np.zeros((0, ch.finger.phalanges), dtype=np.int64)
+        table = ch.ancestor_table()[ids]
+        for a in range(1, table.shape[1]):
+            ok = (table[:, a] >= 0) & mask[np.maximum(table[:, a], 0)]
+            out.append((ci, ids[ok], ci, table[ok, a]))
+    for x, y in combinations(range(len(chains)), 2):
+        if len(near[x]) and len(near[y]):
+            out.append((x, np.repeat(near[x], len(near[y])), y, np.tile(near[y], len(near[x]))))
+    return out
+
+
+def _close(region: Region, a: Chains, ia: np.ndarray, b: Chains, ib: np.ndarray) -> np.ndarray:
+    """Two segments that can both touch the object: no farther apart than its diameter and the
+    contact slack on both sides (twice the region's reach)."""
+    return segment_segment_distance(a.p[ia], a.q[ia], b.p[ib], b.q[ib]) <= 2.0 * region.reach
+
+
+def antiparallel_turns(problem: Problem, region: Region, chains: list[Chains]) -> np.ndarray | None:
+    """The turns at which the polygon's width across two parallel segments of one configuration
+    equals their lines' distance (None: more pairs than :data:`MAX_PAIRS`)."""
+    sec = problem.object.section
+    w = sec.vertices - sec.center
+    pairs = _chain_pairs(chains)
+    if sum(len(ia) for _x, ia, _y, _ib in pairs) > MAX_PAIRS:
+        return None
+    normals, gaps = [], []
+    for x, ia, y, ib in pairs:
+        A, B = chains[x], chains[y]
+        ta, na, _la = _frames(A.p[ia], A.q[ia])
+        tb, _nb, _lb = _frames(B.p[ib], B.q[ib])
+        par = np.abs((np.conj(ta) * tb).imag) <= PARALLEL_SIN
+        if not par.any():
+            continue
+        ia, ib, na = ia[par], ib[par], na[par]
+        gap = np.abs((np.conj(na) * (B.p[ib] - A.p[ia])).real)
+        keep = (gap > problem.tol) & _close(region, A, ia, B, ib)
+        normals.append(na[keep])
+        gaps.append(gap[keep])
+    if not normals or not sum(len(g) for g in gaps):
+        return np.zeros(0)
+    n, d = np.concatenate(normals), np.concatenate(gaps)
+    # one (direction, gap) once
+    key = np.round(np.mod(np.angle(n), math.pi), 12) * 1e6 + np.round(d, 12)
+    _u, first = np.unique(key, return_index=True)
+    return width_turns(w, n[first], d[first], problem.tol)
+
+
+def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Every three segments near the region that one configuration of the hand can hold at once
+    (in one finger's chain, or spread over two or three fingers), each two close enough to touch
+    the object together, as (chain ids, segment ids) arrays of shape ``(M, 3)``; None beyond
+    :data:`MAX_TRIPLES` (counted before the closeness filter)."""
+    near = _near(chains)
+    n = len(chains)
+    pairs = [p for p in _chain_pairs(chains) if p[0] == p[2]]
+    within = []
+    for ci, (ch, ids) in enumerate(zip(chains, near, strict=True)):
+        if not len(ids):
+            continue
+        mask = np.zeros(len(ch), dtype=bool)
+        mask[ids] = True
+        table = ch.ancestor_table()[ids]
         ok = (table >= 0) & mask[np.maximum(table, 0)]
-        prs = [(ids[ok[:, a]], table[ok[:, a], a]) for a in range(1, table.shape[1])]
-        pair = (np.concatenate([x for x, _ in prs] or [np.zeros(0, np.int64)]),
-                np.concatenate([y for _, y in prs] or [np.zeros(0, np.int64)]))
         for a, b in combinations(range(1, table.shape[1]), 2):
             both = ok[:, a] & ok[:, b]
-            triples.append((np.full((int(both.sum()), 3), ci), np.stack([ids[both], table[both, a], table[both, b]],
-                                                                        axis=1)))
-        singles.append(ids)
-        pairs.append(pair)
-    count = sum(len(t[1]) for t in triples)
-    n = len(chains)
-    for x in range(n):
-        for y in range(n):
-            if x != y:
-                count += len(pairs[x][0]) * len(singles[y])
-    for x, y, z in combinations(range(n), 3):
-        count += len(singles[x]) * len(singles[y]) * len(singles[z])
+            within.append((np.full((int(both.sum()), 3), ci),
+                           np.stack([ids[both], table[both, a], table[both, b]], axis=1)))
+    count = sum(len(t[1]) for t in within)
+    count += sum(len(ia) * len(near[y]) for x, ia, _x, _ib in pairs for y in range(n) if y != x)
+    count += sum(len(near[x]) * len(near[y]) * len(near[z]) for x, y, z in combinations(range(n), 3))
     if count > MAX_TRIPLES:
         return None
-    for x in range(n):
+    triples = within
+    for x, ia, _x, ib in pairs:
         for y in range(n):
-            if x == y or not len(pairs[x][0]) or not len(singles[y]):
+            if y == x or not len(ia) or not len(near[y]):
                 continue
-            a = np.repeat(np.stack(pairs[x], axis=1), len(singles[y]), axis=0)
-            b = np.tile(singles[y], len(pairs[x][0]))
-            triples.append((np.stack([np.full(len(b), x), np.full(len(b), x), np.full(len(b), y)], axis=1),
-                            np.concatenate([a, b[:, None]], axis=1)))
+            k = len(near[y])
+            triples.append((np.tile([x, x, y], (len(ia) * k, 1)),
+                            np.stack([np.repeat(ia, k), np.repeat(ib, k), np.tile(near[y], len(ia))], axis=1)))
     for x, y, z in combinations(range(n), 3):
-        grid = np.array(np.meshgrid(singles[x], singles[y], singles[z], indexing="ij")).reshape(3, -1).T
+        grid = np.array(np.meshgrid(near[x], near[y], near[z], indexing="ij")).reshape(3, -1).T
         triples.append((np.tile([x, y, z], (len(grid), 1)), grid))
     if not triples:
         return np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3), dtype=np.int64)
-    return np.concatenate([t[0] for t in triples]), np.concatenate([t[1] for t in triples])
+    cid, sid = np.concatenate([t[0] for t in triples]), np.concatenate([t[1] for t in triples])
+    keep = np.ones(len(cid), dtype=bool)
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        for x in range(n):
+            for y in range(n):
+                m = keep & (cid[:, i] == x) & (cid[:, j] == y)
+                if m.any():
+                    keep[m] = _close(region, chains[x], sid[m, i], chains[y], sid[m, j])
+    return cid[keep], sid[keep]
 
 
 def triple_poses(problem: Problem, region: Region, chains: list[Chains]) -> tuple[list[_Item], str]:
@@ -184,16 +208,17 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains]) -> tupl
     three segments of one configuration (:func:`planner.geometry.turns.vertex_triple_poses`),
     and why that list is not every one ("": it is)."""
     obj = problem.object
-    lines = _line_triples(chains)
+    lines = _line_triples(region, chains)
     if lines is None:
         return [], f"more than {MAX_TRIPLES} line triples: the three-vertex poses were not enumerated"
     cid, sid = lines
     if not len(cid):
         return [], ""
-    P = np.stack([np.array([chains[c].p[s] for c, s in zip(cid[:, k], sid[:, k], strict=True)]) for k in range(3)],
-                 axis=1)
-    Q = np.stack([np.array([chains[c].q[s] for c, s in zip(cid[:, k], sid[:, k], strict=True)]) for k in range(3)],
-                 axis=1)
+    P = np.zeros(cid.shape, dtype=complex)
+    Q = np.zeros(cid.shape, dtype=complex)
+    for ci, ch in enumerate(chains):
+        at = cid == ci
+        P[at], Q[at] = ch.p[sid[at]], ch.q[sid[at]]
     T, _N, L = _frames(P, Q)
     sec = obj.section
     w = sec.vertices - sec.center
@@ -203,7 +228,8 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains]) -> tupl
         in_range = np.ones(len(turn), dtype=bool) if free.any_angle else np.abs(turn) <= free.angle + problem.tol
         return region.contains(c) & in_range
 
-    c, turn, _row, degenerate = vertex_triple_poses(w, P, T, L, problem.tol, keep)
+    spread = math.pi if free.any_angle else min(math.pi, free.angle + problem.tol)
+    c, turn, _row, degenerate = vertex_triple_poses(w, P, T, L, problem.tol, keep, spread)
     target = reference_point(obj)
     items = [_Item(math.hypot(abs(complex(x) - target), obj.size * float(t)), float(t), complex(x))
              for x, t in zip(c, turn, strict=True)]
@@ -251,7 +277,7 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     elif problem.frictionless and wx == 0.0:  # the centre fixed: one vertex contact fixes the angle
         turns += [float(t) for t in single_turns(problem, chains)]
     if problem.frictionless:
-        wide = antiparallel_turns(problem, chains)
+        wide = antiparallel_turns(problem, region, chains)
         if wide is None:
             gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
         turns += [float(t) for t in (wide if wide is not None else ())]
