@@ -421,3 +421,33 @@ def test_one_finger_frictionless_equals_every_determined_pose_checked_one_by_one
         assert res.status == "optimal", res.message
         assert res.grasps[0].candidate.pose_distance == pytest.approx(best, abs=1e-6)
         _check_grasps(problem, res)
+
+
+def test_continuous_fingers_and_the_service_take_a_free_angle():
+    """The routes that plan a free centre plan the free angle too: ``continuous`` at the binary
+    twin's poses (local: ``feasible``), the service's plan and verify."""
+    from fastapi.testclient import TestClient
+
+    from api.core.config import Settings
+    from api.web.app import create_app
+
+    p = _turned("square_flush", 0.05, {"center": 0.02, "angle": 0.2})
+    cont = copy.deepcopy(p)
+    for f in cont["hand"]["fingers"]:
+        f["controls"] = "continuous"
+    res = plan(cont)
+    assert res.method == "continuous" and res.status == "feasible", res.message
+    assert res.grasps[0].to_dict()["object"]["angle"] == pytest.approx(0.0, abs=1e-9)
+    _check_grasps(cont, res)
+    with TestClient(create_app(Settings(workers=1, queue=4, max_time_limit=30))) as c:
+        r = c.post("/v1/plan", json=p)
+        assert r.status_code == 200, r.text
+        body = r.json()
+        g = body["grasps"][0]
+        assert body["status"] == "optimal" and g["object"]["angle"] == pytest.approx(0.0, abs=1e-9)
+        assert g["pose_distance"] == pytest.approx(math.sqrt(2) * 0.05, abs=10 * TOL)
+        v = c.post("/v1/verify", json={"problem": p, "grasps": [g]})
+        assert v.status_code == 200 and v.json()["reports"][0]["valid"]
+        turned = {**g, "object": {**g["object"], "angle": 0.5}}
+        v = c.post("/v1/verify", json={"problem": p, "grasps": [turned]})
+        assert v.json()["reports"][0]["violations"][0]["kind"] == "pose"
