@@ -451,3 +451,18 @@ def test_continuous_fingers_and_the_service_take_a_free_angle():
         turned = {**g, "object": {**g["object"], "angle": 0.5}}
         v = c.post("/v1/verify", json={"problem": p, "grasps": [turned]})
         assert v.json()["reports"][0]["violations"][0]["kind"] == "pose"
+
+
+def test_a_deadline_before_every_candidate_is_decided_is_no_proof():
+    """One frictionless finger of K = 8 near a square with a free angle (about 12 s to prove):
+    with a 1 s limit the answer stops near it and claims nothing (``timeout`` or ``feasible``,
+    ``stopped_by: "time_limit"``), never ``infeasible``."""
+    rng = random.Random(8)
+    fd = _finger(rng, 8)
+    p = {"hand": {"fingers": [fd]},
+         "object": {**_regular(4, 0.3, 0.2), "offset": [0.6, 0.35], "free": {"center": 0.3, "angle": 0.3}},
+         "options": {"time_limit": 1.0}}
+    res = plan(p, near_miss=False)
+    assert res.status in ("timeout", "feasible") and not res.stats["proof"], res.message
+    assert res.stats["stopped_by"] == "time_limit" and res.wall_time < 3.0
+    _check_grasps(p, res)

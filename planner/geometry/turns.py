@@ -89,21 +89,26 @@ def _cone_candidates(w: np.ndarray, nu: np.ndarray, spread: float, tol: float) -
 
 
 def vertex_triple_poses(w: np.ndarray, P: np.ndarray, T: np.ndarray, L: np.ndarray, tol: float,
-                        keep=None, spread: float = math.pi) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+                        keep=None, spread: float = math.pi,
+                        expired=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Every pose at which three vertices of the polygon (``w``: relative to its reference point
     at the given pose, counter-clockwise) lie on the lines of three segments (rows of ``P``,
     ``T``, ``L``: start, unit direction, length, shape ``(M, 3)``), each on either side, the
     vertex a support vertex of its line and its foot on the segment within ``tol``, the turn
     within ``spread`` of 0; ``keep(c, turn)`` (optional) a mask of the poses to return (the
-    caller's box and range). Returns ``(c, turn, row, degenerate)``: the reference points, the
-    turns in ``(-pi, pi]``, the row of each, and how many (row, sides, vertices) left the angle
-    free (a curve of poses: not enumerated)."""
+    caller's box and range); ``expired()`` (optional) True stops it between chunks of rows.
+    Returns ``(c, turn, row, degenerate)``: the reference points, the turns in ``(-pi, pi]``, the
+    row of each, and how many (row, sides, vertices) left the angle free (a curve of poses: not
+    enumerated), -1 when ``expired`` stopped it (what was found is returned, but not all)."""
     V = len(w)
     J = np.array(list(itertools.product(range(V), repeat=3)), dtype=np.int64)  # vertex triples
     out_c, out_t, out_r = [], [], []
     degenerate = 0
     scale = 1.0 + float(np.max(np.abs(w)))
     for start in range(0, len(P), ROWS):
+        if expired is not None and expired():
+            degenerate = -1
+            break
         p, t, length = P[start:start + ROWS], T[start:start + ROWS], L[start:start + ROWS]
         # collinear lines (an equation twice, when the vertex is the same)
         line = {(i, k): (np.abs(_cross(t[:, i], t[:, k])) <= DEGENERATE)

@@ -203,7 +203,7 @@ def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.
     return cid[keep], sid[keep]
 
 
-def triple_poses(problem: Problem, region: Region, chains: list[Chains]) -> tuple[list[_Item], str]:
+def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: Any) -> tuple[list[_Item], str]:
     """The poses in the region (box and angle range) at which three vertices lie on the lines of
     three segments of one configuration (:func:`planner.geometry.turns.vertex_triple_poses`),
     and why that list is not every one ("": it is)."""
@@ -229,7 +229,7 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains]) -> tupl
         return region.contains(c) & in_range
 
     spread = math.pi if free.any_angle else min(math.pi, free.angle + problem.tol)
-    c, turn, _row, degenerate = vertex_triple_poses(w, P, T, L, problem.tol, keep, spread)
+    c, turn, _row, degenerate = vertex_triple_poses(w, P, T, L, problem.tol, keep, spread, stop.expired)
     target = reference_point(obj)
     items = [_Item(math.hypot(abs(complex(x) - target), obj.size * float(t)), float(t), complex(x))
              for x, t in zip(c, turn, strict=True)]
@@ -240,6 +240,8 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains]) -> tupl
         if not any(abs(it.center - o.center) <= problem.tol and obj.size * abs(it.turn - o.turn) <= problem.tol
                    for o in out[-8:]):
             out.append(it)
+    if degenerate < 0:
+        return out, "the deadline came before every three-vertex pose was solved"
     return out, "" if degenerate == 0 else f"{degenerate} three-vertex system(s) leave the angle free"
 
 
@@ -281,7 +283,7 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
         if wide is None:
             gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
         turns += [float(t) for t in (wide if wide is not None else ())]
-        poses, why = triple_poses(problem, region, chains)
+        poses, why = triple_poses(problem, region, chains, stop)
         gap = gap or why
     provable &= not gap
     turns = sorted({0.0} | {t for t in turns if abs(t) > TURN_EPS and turn_allowed(obj, t, tol)})
