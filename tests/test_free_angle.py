@@ -178,12 +178,13 @@ def _turn_shape(shape: dict, turn: float) -> dict:
 
 
 @pytest.mark.parametrize("seed", range(3))
-def test_one_finger_with_friction_equals_the_flush_angles_checked_one_by_one(seed):
+def test_one_finger_with_friction_equals_the_determined_poses_checked_one_by_one(seed):
     """One finger, friction 0.7, a regular polygon with a free angle and centre: the planner's
     nearest grasp equals the nearest of the poses built here -- at the given angle and every
     flush angle in range (every pattern, every edge, each side), every reference point at
-    which the turned shape touches two phalanges, in the box -- at which the brute-force
-    method finds a grasp; the distance is ``hypot(|dC|, R turn)``."""
+    which the turned shape touches two phalanges, in the box, and every three-vertex pose
+    (sampled and bisected) -- at which the brute-force method finds a grasp; the distance is
+    ``hypot(|dC|, R turn)``. With friction that is not a proof (``feasible``)."""
     rng = random.Random(500 + seed)
     wa = 0.35
     while True:
@@ -205,7 +206,8 @@ def test_one_finger_with_friction_equals_the_flush_angles_checked_one_by_one(see
     target = c_s + 0.3 * size * complex(math.cos(a), math.sin(a))
     given_turn = t_s + turn0  # the given angle, so that the start's flush angle is turn0 away
     lo, hi = target - complex(size, size), target + complex(size, size)
-    poses = []
+    poses = [(math.hypot(abs(complex(x, y) - target), size * t), t, complex(x, y))
+             for x, y, t in _oracle_triple_poses(finger, _turn_shape(shape, given_turn), wa, lo, hi)]
     for t in _flush_turns(finger, _turn_shape(shape, given_turn), wa):
         turned = _turn_shape(shape, given_turn + t)
         for c in _shape_pair_poses(finger, turned, lo, hi)[0]:

@@ -14,7 +14,8 @@ subset of its contacts' equations exactly (the contract's definition, as at a fi
 * the given angle is one more candidate angle; with the centre fixed (a zero box) one vertex
   contact fixes the angle (:func:`planner.geometry.turns.single_contact_turns`).
 
-Each candidate angle is solved exactly by the fixed-angle free-centre search
+With friction or a load the same candidates are searched. Each candidate angle is solved
+exactly by the fixed-angle free-centre search
 (planner.solve.free_pose.solve_centre: its pair poses and families, each decided by the exact
 fixed-pose method); each triple pose is decided by the fixed-pose method at that pose. Nearest
 first by a lower bound of the distance (``R |turn|`` for an angle, the distance for a pose); for
@@ -274,17 +275,17 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     poses: list[_Item] = []
     gap = "" if problem.frictionless else "with friction or a load the angle is not searched between its candidates"
     wx, wy = obj.free.half_widths
-    if problem.frictionless and (wx == 0.0) != (wy == 0.0):
-        gap = "a centre box of zero width on one axis: its two-contact poses are not enumerated"
-    elif problem.frictionless and wx == 0.0:  # the centre fixed: one vertex contact fixes the angle
+    if (wx == 0.0) != (wy == 0.0):
+        gap = gap or "a centre box of zero width on one axis: its two-contact poses are not enumerated"
+    elif wx == 0.0:  # the centre fixed: one vertex contact fixes the angle
         turns += [float(t) for t in single_turns(problem, chains)]
-    if problem.frictionless:
-        wide = antiparallel_turns(problem, region, chains)
-        if wide is None:
-            gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
-        turns += [float(t) for t in (wide if wide is not None else ())]
-        poses, why = triple_poses(problem, region, chains, stop)
-        gap = gap or why
+    # with friction or a load too: these poses can hold grasps, though they are not all of them
+    wide = antiparallel_turns(problem, region, chains)
+    if wide is None:
+        gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
+    turns += [float(t) for t in (wide if wide is not None else ())]
+    poses, why = triple_poses(problem, region, chains, stop)
+    gap = gap or why
     provable &= not gap
     turns = sorted({0.0} | {t for t in turns if abs(t) > TURN_EPS and turn_allowed(obj, t, tol)})
     kept = [t for i, t in enumerate(turns) if i == 0 or t - turns[i - 1] > TURN_EPS]
