@@ -468,3 +468,16 @@ def test_a_deadline_before_every_candidate_is_decided_is_no_proof():
     assert res.status in ("timeout", "feasible") and not res.stats["proof"], res.message
     assert res.stats["stopped_by"] == "time_limit" and res.wall_time < 3.0
     _check_grasps(p, res)
+
+
+def test_a_sweep_over_the_free_angle_finds_the_flush_angle_once_the_range_reaches_it():
+    from planner.batch.sweep import SweepSpec, run_point
+
+    p = _turned("triangle_flush", 0.04, {"center": 0.02, "angle": 0.2})
+    spec = SweepSpec.model_validate({"problem": p, "axes": [
+        {"field": "object.free.angle", "values": [0.0, 0.02, 0.039, 0.2]}]})
+    rows = [run_point(spec, i) for i in range(4)]
+    # a range short of the flush angle by more than tol: proven empty; reaching it: found there
+    assert [r["status"] for r in rows] == ["infeasible", "infeasible", "infeasible", "optimal"]
+    assert rows[3]["found_object"]["angle"] == pytest.approx(0.0, abs=1e-9)
+    assert rows[3]["pose_distance"] == pytest.approx(parse_problem(p).object.size * 0.04, abs=10 * TOL)
