@@ -98,11 +98,18 @@ def single_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
     return single_contact_turns(sec.vertices - sec.center, complex(sec.center), P, T, problem.tol)
 
 
-def _chain_pairs(chains: list[Chains]) -> list[tuple[int, np.ndarray, int, np.ndarray]]:
+def _chain_pairs(chains: list[Chains], across: bool = True,
+                 cap: int | None = None) -> list[tuple[int, np.ndarray, int, np.ndarray]] | None:
     """The pairs of near segments one configuration can hold at once, per pair of chains:
     ``(x, ids_x, y, ids_y)``, row ``m`` a pair; in one chain a segment and an ancestor, of two
-    chains every near segment of one with every near segment of the other."""
+    chains (``across``) every near segment of one with every near segment of the other. None
+    when there are more than ``cap`` (counted before any is built)."""
     near = _near(chains)
+    if cap is not None:
+        count = sum(int(((ch.ancestor_table()[ids][:, 1:] >= 0)).sum()) for ch, ids in zip(chains, near, strict=True))
+        count += sum(len(near[x]) * len(near[y]) for x, y in combinations(range(len(chains)), 2)) if across else 0
+        if count > cap:
+            return None
     out = []
     for ci, (ch, ids) in enumerate(zip(chains, near, strict=True)):
         if not len(ids):
@@ -113,7 +120,7 @@ def _chain_pairs(chains: list[Chains]) -> list[tuple[int, np.ndarray, int, np.nd
         for a in range(1, table.shape[1]):
             ok = (table[:, a] >= 0) & mask[np.maximum(table[:, a], 0)]
             out.append((ci, ids[ok], ci, table[ok, a]))
-    for x, y in combinations(range(len(chains)), 2):
+    for x, y in combinations(range(len(chains)) if across else (), 2):
         if len(near[x]) and len(near[y]):
             out.append((x, np.repeat(near[x], len(near[y])), y, np.tile(near[y], len(near[x]))))
     return out
@@ -130,8 +137,8 @@ def antiparallel_turns(problem: Problem, region: Region, chains: list[Chains]) -
     equals their lines' distance (None: more pairs than :data:`MAX_PAIRS`)."""
     sec = problem.object.section
     w = sec.vertices - sec.center
-    pairs = _chain_pairs(chains)
-    if sum(len(ia) for _x, ia, _y, _ib in pairs) > MAX_PAIRS:
+    pairs = _chain_pairs(chains, cap=MAX_PAIRS)
+    if pairs is None:
         return None
     normals, gaps = [], []
     for x, ia, y, ib in pairs:
@@ -162,7 +169,7 @@ def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.
     :data:`MAX_TRIPLES` (counted before the closeness filter)."""
     near = _near(chains)
     n = len(chains)
-    pairs = [p for p in _chain_pairs(chains) if p[0] == p[2]]
+    pairs = _chain_pairs(chains, across=False)
     within = []
     for ci, (ch, ids) in enumerate(zip(chains, near, strict=True)):
         if not len(ids):
