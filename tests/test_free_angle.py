@@ -481,3 +481,14 @@ def test_a_sweep_over_the_free_angle_finds_the_flush_angle_once_the_range_reache
     assert [r["status"] for r in rows] == ["infeasible", "infeasible", "infeasible", "optimal"]
     assert rows[3]["found_object"]["angle"] == pytest.approx(0.0, abs=1e-9)
     assert rows[3]["pose_distance"] == pytest.approx(parse_problem(p).object.size * 0.04, abs=10 * TOL)
+
+
+@pytest.mark.parametrize("objective", ["min_phalanges", "max_margin", "max_quality", "feasible"])
+def test_every_objective_plans_a_free_angle(objective):
+    """The best-of objectives over the region: every candidate decided (a pose's best proven
+    there), so frictionless they are proven too; the one flush grasp is the answer."""
+    p = _turned("triangle_flush", 0.04, {"center": 0.02, "angle": 0.2})
+    res = plan(p, objective=objective)
+    assert res.status == "optimal" and res.stats["proof"], res.message
+    assert res.grasps[0].to_dict()["object"]["angle"] == pytest.approx(0.0, abs=1e-9)
+    _check_grasps(p, res)

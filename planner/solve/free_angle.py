@@ -317,7 +317,9 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
             work += POSE_WORK
             out = backend.solve(sub, replace(options, objective=sub_objective, verifier=Verifier(sub)))
             placed_of = {id(c): moved(sub.object, reference_point(sub.object)) for c in out.candidates}
-            ok = bool(out.candidates) or out.status == Status.INFEASIBLE
+            # decided: none there, or a grasp (for the best-of objectives: the proven best there)
+            ok = out.status == Status.INFEASIBLE or (bool(out.candidates) and (
+                sub_objective == Objective.FEASIBLE or out.status == Status.OPTIMAL))
         else:
             out = centre_search(sub, backend, options, chains, work)
             work = int(out.stats.get("work", work))
