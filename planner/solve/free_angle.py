@@ -31,8 +31,10 @@ complete ``nearest`` is ``optimal`` and no grasp is ``infeasible``. With frictio
 contacts (or one) leave a curve of poses whose nearest point none of them need be: ``feasible``
 at best (``stopped_by: "angle"``), nothing found ``timeout`` -- unless no segment of any
 configuration comes within the object's reach of the box (no contact at any angle:
-``infeasible``). Triples beyond :data:`MAX_TRIPLES` lines, or a triple that leaves the angle
-free, are not enumerated: no proof either. ``feasible`` is ``optimal`` once found.
+``infeasible``). Triples beyond :data:`MAX_TRIPLES` lines, antiparallel pairs beyond
+:data:`MAX_PAIRS`, a triple that leaves the angle free, a box of zero width on one axis only, a
+deadline or the work budget: no proof either (``stats.not_enumerated``, ``stats.stopped_by``).
+``feasible`` is ``optimal`` once found.
 """
 
 from __future__ import annotations
