@@ -492,3 +492,22 @@ def test_every_objective_plans_a_free_angle(objective):
     assert res.status == "optimal" and res.stats["proof"], res.message
     assert res.grasps[0].to_dict()["object"]["angle"] == pytest.approx(0.0, abs=1e-9)
     _check_grasps(p, res)
+
+
+def test_the_vertex_prefilter_keeps_every_support_vertex_of_the_range():
+    """planner.geometry.turns._cone_candidates against the support rule sampled: whenever a vertex
+    is within tol of the least ``nu . x`` at some turn within the spread, it is a candidate (with
+    a tolerance as large as a short edge too)."""
+    from planner.geometry.turns import _cone_candidates
+
+    rng = random.Random(3)
+    for _ in range(40):
+        w = np.array([complex(*x) for x in _regular(rng.choice((3, 4, 6)), rng.uniform(0.1, 1.0),
+                                                   rng.uniform(0, 6.3))["vertices"]])
+        spread, tol = rng.choice((0.0, 0.05, 0.4)), rng.choice((1e-6, 1e-2, 0.5))
+        nu = np.exp(1j * np.array([rng.uniform(-math.pi, math.pi) for _ in range(50)]))
+        cand = _cone_candidates(w, nu, spread, tol)
+        for th in np.linspace(-spread, spread, 41):
+            d = ((np.exp(1j * th) * w)[None, :] * np.conj(nu)[:, None]).real
+            support = d <= d.min(axis=1, keepdims=True) + tol
+            assert not (support & ~cand).any()

@@ -75,13 +75,16 @@ def _cone_candidates(w: np.ndarray, nu: np.ndarray, spread: float, tol: float) -
     """Per direction ``nu`` (any shape) and vertex ``j`` (last axis): whether ``j`` can be a support
     vertex of ``nu`` (within ``tol``) with the polygon turned by at most ``spread`` either way:
     ``-nu`` within the vertex's cone of outward normals widened by ``spread`` and by the angle
-    ``2 tol / e`` that the tolerance allows an edge of length ``e`` (a superset)."""
+    ``asin(tol / e)`` that the tolerance allows past an edge of length ``e`` (a superset)."""
     V = len(w)
     e = np.roll(w, -1) - w  # edge j from vertex j to j + 1 (counter-clockwise)
     o = -1j * e / np.abs(e)
     lo = np.angle(np.roll(o, 1))  # the previous edge's outward normal
     width = np.mod(np.angle(o) - lo, 2 * math.pi)
-    slack = spread + min(math.pi, 2.0 * tol / float(np.min(np.abs(e))))
+    # past its cone by delta, the vertex is e sin(delta) above its neighbour across an edge of
+    # length e: within tol while sin(delta) <= tol / e
+    ratio = tol / float(np.min(np.abs(e)))
+    slack = spread + (math.pi if ratio >= 1.0 else math.asin(ratio) * (1.0 + 1e-9) + 1e-12)
     if np.all(width + 2 * slack >= 2 * math.pi):
         return np.ones((*np.shape(nu), V), dtype=bool)
     off = np.mod(np.angle(-np.asarray(nu))[..., None] - lo + slack, 2 * math.pi)
