@@ -71,6 +71,20 @@ def _support_ok(w: np.ndarray, rot: np.ndarray, nu: np.ndarray, j: np.ndarray, t
     return d[np.arange(len(j)), j] <= d.min(axis=1) + tol
 
 
+def _feet_ok(w: np.ndarray, rot: np.ndarray, c: np.ndarray, nu: np.ndarray, t: np.ndarray, p: np.ndarray,
+             length: np.ndarray, tol: float) -> np.ndarray:
+    """The contact rule's feet: the support set (the vertices within ``tol`` of the least
+    ``nu . x``) of the polygon turned by ``rot`` at ``c`` projects on the segment from ``p``
+    (direction ``t``, ``length``) within ``tol``."""
+    x = c[:, None] + rot[:, None] * w[None, :]
+    d = _dot(nu[:, None], x)
+    near = d <= d.min(axis=1, keepdims=True) + tol
+    f = _dot(t[:, None], x - p[:, None])
+    lo = np.where(near, f, np.inf).min(axis=1)
+    hi = np.where(near, f, -np.inf).max(axis=1)
+    return (hi >= -tol) & (lo <= length + tol)
+
+
 def _cone_candidates(w: np.ndarray, nu: np.ndarray, spread: float, tol: float) -> np.ndarray:
     """Per direction ``nu`` (any shape) and vertex ``j`` (last axis): whether ``j`` can be a support
     vertex of ``nu`` (within ``tol``) with the polygon turned by at most ``spread`` either way:
@@ -166,13 +180,13 @@ def vertex_triple_poses(w: np.ndarray, P: np.ndarray, T: np.ndarray, L: np.ndarr
                     x = c + rot * w[J[jj[sel], i]]
                     row = rr[sel]
                     good &= np.abs(_dot(nu[row, i], x) - h[row, i]) <= tol  # the third equation too
-                    f = _dot(t[row, i], x - p[row, i])
-                    good &= (f >= -tol) & (f <= length[row, i] + tol)
                 idx = np.flatnonzero(good)
                 for i in range(3):
                     if not len(idx):
                         break
-                    idx = idx[_support_ok(w, rot[idx], nu[rr[sel[idx]], i], J[jj[sel[idx]], i], tol)]
+                    row, rot_i = rr[sel[idx]], rot[idx]
+                    idx = idx[_support_ok(w, rot_i, nu[row, i], J[jj[sel[idx]], i], tol)
+                              & _feet_ok(w, rot_i, c[idx], nu[row, i], t[row, i], p[row, i], length[row, i], tol)]
                 out_c.append(c[idx])
                 out_t.append(turn[idx])
                 out_r.append(rr[sel[idx]] + start)
