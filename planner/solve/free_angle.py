@@ -1,0 +1,357 @@
+"""Free angle (docs/contract.md, free pose; docs/proofs.md, free angle): a polygon's or prism's
+angle planned with its centre, ``|wrap(phi' - phi)| <= wa``.
+
+**Candidates.** A pose ``(c, theta)`` has three unknowns; a grasp's pose solves a determined
+subset of its contacts' equations exactly (the contract's definition, as at a fixed angle):
+
+* an edge flush with a phalanx fixes the angle to the phalanx's heading: every (heading of a
+  segment of a reachable configuration near the region, edge, side) gives one angle
+  (:meth:`planner.geometry.shapes.PolygonSection.flush_turns`);
+* two vertices on antiparallel lines ``d`` apart fix the angle by the width across them
+  (:func:`planner.geometry.turns.width_turns`), the centre then on a segment between them;
+* three vertex contacts fix the pose (:func:`planner.geometry.turns.vertex_triple_poses`:
+  ``A cos theta + B sin theta = D``, the centre from two of the equations);
+* the given angle is one more candidate angle; with the centre fixed (a zero box) one vertex
+  contact fixes the angle (:func:`planner.geometry.turns.single_contact_turns`).
+
+With friction or a load the same candidates are searched. Each candidate angle is solved
+exactly by the fixed-angle free-centre search
+(planner.solve.free_pose.solve_centre: its pair poses and families, each decided by the exact
+fixed-pose method); each triple pose is decided by the fixed-pose method at that pose. Nearest
+first by a lower bound of the distance (``R |turn|`` for an angle, the distance for a pose); for
+``nearest`` nothing whose bound is farther than the grasps found. The hand's configurations are
+enumerated once: they depend on the region's box and the section's size and inner radius about
+its reference point, which a turn does not change.
+
+**What is proven.** Every grasp returned is exact at its pose and is verified by the facade at
+the problem (its ``pose`` check: the angle in range). Frictionless and load-free, the graspable
+poses' determined subsets are those three kinds (one contact set's normals must span 0: three
+lines not all parallel, or two antiparallel), so when the enumeration and every decision are
+complete ``nearest`` is ``optimal`` and no grasp is ``infeasible``. With friction or a load two
+contacts (or one) leave a curve of poses whose nearest point none of them need be: ``feasible``
+at best (``stopped_by: "angle"``), nothing found ``timeout`` -- unless no segment of any
+configuration comes within the object's reach of the box (no contact at any angle:
+``infeasible``). Triples beyond :data:`MAX_TRIPLES` lines, antiparallel pairs beyond
+:data:`MAX_PAIRS`, a triple that leaves the angle free, a box of zero width on one axis only, a
+deadline or the work budget: no proof either (``stats.not_enumerated``, ``stats.stopped_by``).
+``feasible`` is ``optimal`` once found.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+
+from ..check.verify import Verifier
+from ..geometry.plane import segment_segment_distance
+from ..geometry.turns import single_contact_turns, vertex_triple_poses, width_turns
+from ..model.methods import Objective
+from ..model.pose import moved, pose_distance, reference_point, turn_allowed
+from ..model.schema import POSE_WORK, FreeRegion, Problem
+from ..model.status import Status
+from .backends.base import BackendOutcome, SolveOptions
+from .free_chains import PARALLEL_SIN, Chains, Region, _frames, hand_chains, region_of
+
+#: turns this close are one candidate angle
+TURN_EPS = 1e-12
+#: the most line triples (of one configuration) the three-vertex poses are solved for; beyond
+#: it they are not, and the answer is no proof
+MAX_TRIPLES = 200_000
+#: the most antiparallel segment pairs whose widths give candidate angles (beyond: no proof)
+MAX_PAIRS = 1_000_000
+
+
+@dataclass
+class _Item:
+    bound: float  # a lower bound of the distance of every pose it stands for
+    turn: float
+    center: complex | None = None  # a pose (three vertex contacts); None: an angle (its centre search)
+
+
+def _near(chains: list[Chains]) -> list[np.ndarray]:
+    return [np.flatnonzero(ch.near) if ch.near is not None else np.zeros(0, dtype=np.int64) for ch in chains]
+
+
+def flush_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
+    """The turns that lay an edge flush with a segment near the region (each heading once)."""
+    heads = [ch.q[ids] - ch.p[ids] for ch, ids in zip(chains, _near(chains), strict=True) if len(ids)]
+    if not heads:
+        return np.zeros(0)
+    ang = np.sort(np.angle(np.concatenate(heads)))
+    ang = ang[np.concatenate([[True], np.diff(ang) > TURN_EPS])]  # each heading once, unrounded
+    return problem.object.section.flush_turns(np.exp(1j * ang))
+
+
+def single_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
+    """The turns at which a vertex touches the line of a segment near the region, the reference
+    point at the given one (a fixed centre: one equation fixes the angle)."""
+    sec = problem.object.section
+    P = np.concatenate([ch.p[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
+    Q = np.concatenate([ch.q[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
+    if not len(P):
+        return np.zeros(0)
+    T, _N, _L = _frames(P, Q)
+    return single_contact_turns(sec.vertices - sec.center, complex(sec.center), P, T, problem.tol)
+
+
+def _chain_pairs(chains: list[Chains], across: bool = True,
+                 cap: int | None = None) -> list[tuple[int, np.ndarray, int, np.ndarray]] | None:
+    """The pairs of near segments one configuration can hold at once, per pair of chains:
+    ``(x, ids_x, y, ids_y)``, row ``m`` a pair; in one chain a segment and an ancestor, of two
+    chains (``across``) every near segment of one with every near segment of the other. None
+    when there are more than ``cap`` (counted before any is built)."""
+    near = _near(chains)
+    if cap is not None:
+        count = sum(int(((ch.ancestor_table()[ids][:, 1:] >= 0)).sum()) for ch, ids in zip(chains, near, strict=True))
+        count += sum(len(near[x]) * len(near[y]) for x, y in combinations(range(len(chains)), 2)) if across else 0
+        if count > cap:
+            return None
+    out = []
+    for ci, (ch, ids) in enumerate(zip(chains, near, strict=True)):
+        if not len(ids):
+            continue
+        mask = np.zeros(len(ch), dtype=bool)
+        mask[ids] = True
+        table = ch.ancestor_table()[ids]
+        for a in range(1, table.shape[1]):
+            ok = (table[:, a] >= 0) & mask[np.maximum(table[:, a], 0)]
+            out.append((ci, ids[ok], ci, table[ok, a]))
+    for x, y in combinations(range(len(chains)) if across else (), 2):
+        if len(near[x]) and len(near[y]):
+            out.append((x, np.repeat(near[x], len(near[y])), y, np.tile(near[y], len(near[x]))))
+    return out
+
+
+def _close(region: Region, a: Chains, ia: np.ndarray, b: Chains, ib: np.ndarray) -> np.ndarray:
+    """Two segments that can both touch the object: no farther apart than its diameter and the
+    contact slack on both sides (twice the region's reach)."""
+    return segment_segment_distance(a.p[ia], a.q[ia], b.p[ib], b.q[ib]) <= 2.0 * region.reach
+
+
+def antiparallel_turns(problem: Problem, region: Region, chains: list[Chains]) -> np.ndarray | None:
+    """The turns at which the polygon's width across two parallel segments of one configuration
+    equals their lines' distance (None: more pairs than :data:`MAX_PAIRS`)."""
+    sec = problem.object.section
+    w = sec.vertices - sec.center
+    pairs = _chain_pairs(chains, cap=MAX_PAIRS)
+    if pairs is None:
+        return None
+    normals, gaps = [], []
+    for x, ia, y, ib in pairs:
+        A, B = chains[x], chains[y]
+        ta, na, _la = _frames(A.p[ia], A.q[ia])
+        tb, _nb, _lb = _frames(B.p[ib], B.q[ib])
+        par = np.abs((np.conj(ta) * tb).imag) <= PARALLEL_SIN
+        if not par.any():
+            continue
+        ia, ib, na = ia[par], ib[par], na[par]
+        gap = np.abs((np.conj(na) * (B.p[ib] - A.p[ia])).real)
+        keep = (gap > problem.tol) & _close(region, A, ia, B, ib)
+        normals.append(na[keep])
+        gaps.append(gap[keep])
+    if not normals or not sum(len(g) for g in gaps):
+        return np.zeros(0)
+    n, d = np.concatenate(normals), np.concatenate(gaps)
+    # one (direction, gap) once
+    key = np.round(np.mod(np.angle(n), math.pi), 12) * 1e6 + np.round(d, 12)
+    _u, first = np.unique(key, return_index=True)
+    return width_turns(w, n[first], d[first], problem.tol)
+
+
+def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.ndarray] | None:
+    """Every three segments near the region that one configuration of the hand can hold at once
+    (in one finger's chain, or spread over two or three fingers), each two close enough to touch
+    the object together, as (chain ids, segment ids) arrays of shape ``(M, 3)``; None beyond
+    :data:`MAX_TRIPLES` (counted before the closeness filter)."""
+    near = _near(chains)
+    n = len(chains)
+    pairs = _chain_pairs(chains, across=False)
+    within = []
+    for ci, (ch, ids) in enumerate(zip(chains, near, strict=True)):
+        if not len(ids):
+            continue
+        mask = np.zeros(len(ch), dtype=bool)
+        mask[ids] = True
+        table = ch.ancestor_table()[ids]
+        ok = (table >= 0) & mask[np.maximum(table, 0)]
+        for a, b in combinations(range(1, table.shape[1]), 2):
+            both = ok[:, a] & ok[:, b]
+            within.append((np.full((int(both.sum()), 3), ci),
+                           np.stack([ids[both], table[both, a], table[both, b]], axis=1)))
+    count = sum(len(t[1]) for t in within)
+    count += sum(len(ia) * len(near[y]) for x, ia, _x, _ib in pairs for y in range(n) if y != x)
+    count += sum(len(near[x]) * len(near[y]) * len(near[z]) for x, y, z in combinations(range(n), 3))
+    if count > MAX_TRIPLES:
+        return None
+    triples = within
+    for x, ia, _x, ib in pairs:
+        for y in range(n):
+            if y == x or not len(ia) or not len(near[y]):
+                continue
+            k = len(near[y])
+            triples.append((np.tile([x, x, y], (len(ia) * k, 1)),
+                            np.stack([np.repeat(ia, k), np.repeat(ib, k), np.tile(near[y], len(ia))], axis=1)))
+    for x, y, z in combinations(range(n), 3):
+        grid = np.array(np.meshgrid(near[x], near[y], near[z], indexing="ij")).reshape(3, -1).T
+        triples.append((np.tile([x, y, z], (len(grid), 1)), grid))
+    if not triples:
+        return np.zeros((0, 3), dtype=np.int64), np.zeros((0, 3), dtype=np.int64)
+    cid, sid = np.concatenate([t[0] for t in triples]), np.concatenate([t[1] for t in triples])
+    keep = np.ones(len(cid), dtype=bool)
+    for i, j in ((0, 1), (0, 2), (1, 2)):
+        for x in range(n):
+            for y in range(n):
+                m = keep & (cid[:, i] == x) & (cid[:, j] == y)
+                if m.any():
+                    keep[m] = _close(region, chains[x], sid[m, i], chains[y], sid[m, j])
+    return cid[keep], sid[keep]
+
+
+def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: Any) -> tuple[list[_Item], str]:
+    """The poses in the region (box and angle range) at which three vertices lie on the lines of
+    three segments of one configuration (:func:`planner.geometry.turns.vertex_triple_poses`),
+    and why that list is not every one ("": it is)."""
+    obj = problem.object
+    lines = _line_triples(region, chains)
+    if lines is None:
+        return [], f"more than {MAX_TRIPLES} line triples: the three-vertex poses were not enumerated"
+    cid, sid = lines
+    if not len(cid):
+        return [], ""
+    P = np.zeros(cid.shape, dtype=complex)
+    Q = np.zeros(cid.shape, dtype=complex)
+    for ci, ch in enumerate(chains):
+        at = cid == ci
+        P[at], Q[at] = ch.p[sid[at]], ch.q[sid[at]]
+    T, _N, L = _frames(P, Q)
+    sec = obj.section
+    w = sec.vertices - sec.center
+    free = obj.free
+
+    def keep(c: np.ndarray, turn: np.ndarray) -> np.ndarray:
+        in_range = np.ones(len(turn), dtype=bool) if free.any_angle else np.abs(turn) <= free.angle + problem.tol
+        return region.contains(c) & in_range
+
+    spread = math.pi if free.any_angle else min(math.pi, free.angle + problem.tol)
+    c, turn, _row, degenerate = vertex_triple_poses(w, P, T, L, problem.tol, keep, spread, stop.expired)
+    target = reference_point(obj)
+    items = [_Item(math.hypot(abs(complex(x) - target), obj.size * float(t)), float(t), complex(x))
+             for x, t in zip(c, turn, strict=True)]
+    # one pose once (within tol in the distance's metric)
+    items.sort(key=lambda it: (it.bound, it.turn))
+    out: list[_Item] = []
+    for it in items:
+        if not any(abs(it.center - o.center) <= problem.tol and obj.size * abs(it.turn - o.turn) <= problem.tol
+                   for o in out[-8:]):
+            out.append(it)
+    if degenerate < 0:
+        return out, "the deadline came before every three-vertex pose was solved"
+    return out, "" if degenerate == 0 else f"{degenerate} three-vertex system(s) leave the angle free"
+
+
+def at_turn(problem: Problem, turn: float, center: complex | None = None) -> Problem:
+    """The problem with its object turned by ``turn`` about its reference point (moved to
+    ``center``: a fixed pose), else the centre box kept (a zero box: the fixed pose)."""
+    obj = problem.object
+    placed = problem.at(moved(obj, reference_point(obj) if center is None else center,
+                              angle=float(obj.angle) + turn))
+    wx, wy = obj.free.half_widths
+    if center is not None or (wx, wy) == (0.0, 0.0):
+        return placed
+    return placed.model_copy(update={"object": placed.object.model_copy(update={"free": FreeRegion(center=(wx, wy))})})
+
+
+def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
+                     centre_search: Callable[..., BackendOutcome]) -> BackendOutcome:
+    """The free pose of a polygon or prism with a free angle (module docstring); each candidate
+    angle's centre by ``centre_search`` (planner.solve.free_pose.solve_centre)."""
+    t0 = time.monotonic()
+    obj = problem.object
+    tol = problem.tol
+    stop, budget = options.stop, options.work_budget
+    region = region_of(problem)
+    chains, work = hand_chains(problem, region, stop, budget)
+    complete = all(ch.complete for ch in chains)
+    reaches = any(len(ids) for ids in _near(chains))
+    provable = problem.frictionless and complete
+    turns = [0.0, *(float(t) for t in flush_turns(problem, chains))]
+    poses: list[_Item] = []
+    gap = "" if problem.frictionless else "with friction or a load the angle is not searched between its candidates"
+    wx, wy = obj.free.half_widths
+    if (wx == 0.0) != (wy == 0.0):
+        gap = gap or "a centre box of zero width on one axis: its two-contact poses are not enumerated"
+    elif wx == 0.0:  # the centre fixed: one vertex contact fixes the angle
+        turns += [float(t) for t in single_turns(problem, chains)]
+    # with friction or a load too: these poses can hold grasps, though they are not all of them
+    wide = antiparallel_turns(problem, region, chains)
+    if wide is None:
+        gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
+    turns += [float(t) for t in (wide if wide is not None else ())]
+    poses, why = triple_poses(problem, region, chains, stop)
+    gap = gap or why
+    provable &= not gap
+    turns = sorted({0.0} | {t for t in turns if abs(t) > TURN_EPS and turn_allowed(obj, t, tol)})
+    kept = [t for i, t in enumerate(turns) if i == 0 or t - turns[i - 1] > TURN_EPS]
+    items = sorted([_Item(obj.size * abs(t), t) for t in kept] + poses, key=lambda it: (it.bound, abs(it.turn)))
+    objective = options.objective
+    sub_objective = Objective.FEASIBLE if objective == Objective.NEAREST else objective
+    found: list = []
+    stopped_by = "" if complete else ("time_limit" if stop.expired() else "budget")
+    decided = undecided = pruned = left = 0
+    for k, item in enumerate(items):
+        dists = sorted(c.pose_distance for c in found)
+        if objective == Objective.NEAREST and len(dists) >= options.max_solutions \
+                and item.bound > dists[options.max_solutions - 1] + tol:
+            pruned = len(items) - k  # farther than the grasps found
+            break
+        if stop.expired() or (budget is not None and work + POSE_WORK > budget):
+            stopped_by = stopped_by or ("time_limit" if stop.expired() else "budget")
+            left = len(items) - k
+            break
+        sub = at_turn(problem, item.turn, item.center)
+        if sub.free is None:  # a pose: its fixed-pose decision
+            work += POSE_WORK
+            out = backend.solve(sub, replace(options, objective=sub_objective, verifier=Verifier(sub)))
+            placed_of = {id(c): moved(sub.object, reference_point(sub.object)) for c in out.candidates}
+            # decided: none there, or a grasp (for the best-of objectives: the proven best there)
+            ok = out.status == Status.INFEASIBLE or (bool(out.candidates) and (
+                sub_objective == Objective.FEASIBLE or out.status == Status.OPTIMAL))
+        else:
+            out = centre_search(sub, backend, options, chains, work)
+            work = int(out.stats.get("work", work))
+            placed_of = {id(c): c.pose for c in out.candidates}
+            ok = out.status in (Status.OPTIMAL, Status.INFEASIBLE)
+            if not ok and out.stats.get("stopped_by") in ("budget", "time_limit"):
+                stopped_by = stopped_by or out.stats["stopped_by"]
+        decided += ok
+        undecided += not ok
+        for c in out.candidates:
+            placed = placed_of[id(c)]
+            found.append(replace(c, pose=placed, pose_distance=pose_distance(obj, problem.at(placed).object)))
+        if objective == Objective.FEASIBLE and len(found) >= options.max_solutions:
+            break
+    proven = provable and not undecided and not left and not stopped_by
+    stats: dict[str, Any] = {"prefixes": sum(len(c) for c in chains), "candidate_angles": len(kept),
+                             "candidate_poses": len(poses), "decided": decided, "undecided": undecided,
+                             "pruned": pruned, "left": left, "work": work, "proof": proven,
+                             "wall_time": time.monotonic() - t0}
+    message = (f"{len(kept)} candidate angle(s) (the given one, flush edges, widths) and {len(poses)} three-vertex "
+               f"pose(s), {decided} decided")
+    why = "" if proven else f"; {gap or 'the search was cut short'}: not a proof"
+    stats["not_enumerated"] = gap
+    stats["stopped_by"] = "" if proven else (stopped_by or "angle")
+    if found:
+        found.sort(key=lambda c: c.pose_distance)
+        if objective == Objective.FEASIBLE or proven:
+            return BackendOutcome(Status.OPTIMAL, found, "free-pose", message, {**stats, "stopped_by": ""})
+        return BackendOutcome(Status.FEASIBLE, found, "free-pose", message + why, stats)
+    if proven or (complete and not reaches):
+        return BackendOutcome(Status.INFEASIBLE, [], "free-pose", "no pose of the region is graspable at any angle "
+                              "of its range: " + message, {**stats, "stopped_by": ""})
+    return BackendOutcome(Status.TIMEOUT, [], "free-pose", message + why, stats)
