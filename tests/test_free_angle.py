@@ -511,3 +511,69 @@ def test_the_vertex_prefilter_keeps_every_support_vertex_of_the_range():
             d = ((np.exp(1j * th) * w)[None, :] * np.conj(nu)[:, None]).real
             support = d <= d.min(axis=1, keepdims=True) + tol
             assert not (support & ~cand).any()
+
+
+# -- what a review found (frictionless, load-free, a square between single-phalanx fingers) ------
+
+_SQUARE = [[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]]
+
+
+def _bar(name: str, base: tuple[float, float], heading: float) -> dict:
+    return {"name": name, "rho": 2.0, "omega": 2.0943951023931953, "phalanges": 1, "lengths": [3.0],
+            "base": [base[0], base[1], 0.0], "heading": heading, "curl": "cw"}
+
+
+def _square_between(fingers: list[dict], angle: float, free: dict) -> dict:
+    return {"hand": {"fingers": fingers},
+            "object": {"shape": "polygon", "vertices": _SQUARE, "offset": [0.0, 0.0], "angle": angle, "free": free},
+            "options": {"time_limit": 30.0, "objective": "nearest"}}
+
+
+#: x = -sqrt 2 and a line through (sqrt 2, 0) turned by 1e-6: the square pinched corner to corner
+#: at angle pi/4 holds within the verifier's band (force residual 3.5e-6 < 1e-5) on a curve of
+#: poses no three equations fix
+_TILTED = [_bar("left", (-1.4142135623730951, -1.5), 1.5707963267948966),
+           _bar("right", (1.4142120623730952, 1.49999999999925), -1.5707953267948966)]
+
+
+def test_a_nearly_antiparallel_pair_is_no_proof_of_none():
+    """It was ``infeasible`` with a proof; the fixed-angle search at pi/4 finds the grasp."""
+    data = _square_between(_TILTED, 0.0, {"center": 0.1, "angle": 0.9})
+    res = plan(data)
+    assert res.status != "infeasible" and not res.stats.get("proof")
+    assert "nearly antiparallel" in res.stats["not_enumerated"]
+    pinned = _square_between(_TILTED, math.pi / 4, {"center": 0.1})
+    held = plan(pinned)
+    assert held.status == "optimal"
+    grasp = held.to_dict()["grasps"][0]  # a grasp of the free problem, its distance from angle 0
+    found = parse_problem({**data, "object": grasp["object"]}).object
+    grasp["pose_distance"] = pose_distance(parse_problem(data).object, found)
+    assert grasp["pose_distance"] > 1.0 and verify(data, grasp).valid
+
+
+def test_a_nearly_antiparallel_pair_is_no_proof_of_the_nearest():
+    """Two flush fingers at 0.85 beside the tilted pair: the answer was ``optimal`` at 0.7778
+    while the pinch at pi/4 is 0.6865 away."""
+    flush = [_bar("c", (1.7869037535954213, -0.23869431368718053), 2.4207963267948966),
+             _bar("d", (-1.7869037535954213, 0.23869431368718053), -0.7207963267948966)]
+    res = plan(_square_between(_TILTED + flush, 0.3, {"center": 0.1, "angle": 0.6}))
+    assert res.status == "feasible" and not res.stats.get("proof")
+
+
+def test_two_antiparallel_pairs_keep_their_own_widths():
+    """A pair at normal 0.5 and gap 2 sqrt 2 (the square corner to corner) and a decoy pair at
+    0.5 + 1e-6, gap 2 sqrt 2 - 1: one number made of angle and gap merged them and the grasp's
+    width angle was lost (``infeasible``); now it is found, verified (no proof: the pairs are
+    nearly antiparallel to each other)."""
+    fingers = [_bar("d1", (-0.08315781760478635, -1.7546712555342423), 2.0707973267948967),
+               _bar("d2", (0.08315781760478635, 1.7546712555342423), -1.0707953267948966),
+               _bar("left", (-0.5219508532211867, -1.9943839416776488), 2.0707963267948966),
+               _bar("right", (0.5219508532211867, 1.9943839416776488), -1.0707963267948966)]
+    data = _square_between(fingers, 0.0, {"center": 0.1, "angle": 0.4})
+    res = plan(data)
+    assert res.status == "feasible"
+    grasp = res.to_dict()["grasps"][0]
+    assert grasp["pose_distance"] == pytest.approx(0.403614, abs=1e-5) and verify(data, grasp).valid
+    alone = plan(_square_between(fingers[2:], 0.0, {"center": 0.1, "angle": 0.4}))
+    assert alone.status == "optimal" and alone.stats["proof"]
+    assert alone.to_dict()["grasps"][0]["pose_distance"] == pytest.approx(0.403614, abs=1e-5)

@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from ..check.verify import Verifier
+from ..geometry.bounds import residual_limit
 from ..geometry.plane import segment_segment_distance
 from ..geometry.turns import single_contact_turns, vertex_triple_poses, width_turns
 from ..model.methods import Objective
@@ -65,6 +66,8 @@ TURN_EPS = 1e-12
 MAX_TRIPLES = 200_000
 #: the most antiparallel segment pairs whose widths give candidate angles (beyond: no proof)
 MAX_PAIRS = 1_000_000
+#: three-vertex poses this close (relative to the object's size) are one pose
+SAME_POSE = 1e-9
 
 
 @dataclass
@@ -134,20 +137,30 @@ def _close(region: Region, a: Chains, ia: np.ndarray, b: Chains, ib: np.ndarray)
     return segment_segment_distance(a.p[ia], a.q[ia], b.p[ib], b.q[ib]) <= 2.0 * region.reach
 
 
-def antiparallel_turns(problem: Problem, region: Region, chains: list[Chains]) -> np.ndarray | None:
+def antiparallel_turns(problem: Problem, region: Region, chains: list[Chains]) -> tuple[np.ndarray | None, int]:
     """The turns at which the polygon's width across two parallel segments of one configuration
-    equals their lines' distance (None: more pairs than :data:`MAX_PAIRS`)."""
+    equals their lines' distance (None: more pairs than :data:`MAX_PAIRS`), and how many pairs
+    that can touch the object together are nearly but not exactly parallel: two contacts on lines
+    off antiparallel by ``|sin| <= 2 residual_limit`` can balance within the verifier's band (their
+    force residual is at least ``|sin|``) on a curve of poses that no three equations fix, so
+    such a pair leaves the proof incomplete."""
     sec = problem.object.section
     w = sec.vertices - sec.center
     pairs = _chain_pairs(chains, cap=MAX_PAIRS)
     if pairs is None:
-        return None
+        return None, 0
+    near_limit = 2.0 * residual_limit(problem)  # 2: several contacts on a line, one alpha 1
     normals, gaps = [], []
+    near = 0
     for x, ia, y, ib in pairs:
         A, B = chains[x], chains[y]
         ta, na, _la = _frames(A.p[ia], A.q[ia])
         tb, _nb, _lb = _frames(B.p[ib], B.q[ib])
-        par = np.abs((np.conj(ta) * tb).imag) <= PARALLEL_SIN
+        sin = np.abs((np.conj(ta) * tb).imag)
+        almost = (sin > PARALLEL_SIN) & (sin <= near_limit)
+        if almost.any():
+            near += int(np.count_nonzero(_close(region, A, ia[almost], B, ib[almost])))
+        par = sin <= PARALLEL_SIN
         if not par.any():
             continue
         ia, ib, na = ia[par], ib[par], na[par]
@@ -156,12 +169,13 @@ def antiparallel_turns(problem: Problem, region: Region, chains: list[Chains]) -
         normals.append(na[keep])
         gaps.append(gap[keep])
     if not normals or not sum(len(g) for g in gaps):
-        return np.zeros(0)
+        return np.zeros(0), near
     n, d = np.concatenate(normals), np.concatenate(gaps)
-    # one (direction, gap) once
-    key = np.round(np.mod(np.angle(n), math.pi), 12) * 1e6 + np.round(d, 12)
-    _u, first = np.unique(key, return_index=True)
-    return width_turns(w, n[first], d[first], problem.tol)
+    # one (direction, gap) once: the two rounded numbers as a pair (one number made of both
+    # merged different pairs and lost their widths' angles)
+    key = np.stack([np.round(np.mod(np.angle(n), math.pi), 12), np.round(d, 12)], axis=1)
+    _u, first = np.unique(key, axis=0, return_index=True)
+    return width_turns(w, n[first], d[first], problem.tol), near
 
 
 def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.ndarray] | None:
@@ -243,11 +257,14 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: A
     target = reference_point(obj)
     items = [_Item(math.hypot(abs(complex(x) - target), obj.size * float(t)), float(t), complex(x))
              for x, t in zip(c, turn, strict=True)]
-    # one pose once (within tol in the distance's metric)
+    # one pose once: the same three vertices on the same three lines, reached by several
+    # configurations (equal to round-off; poses merely within tol of each other can differ in
+    # which contacts, feet and depths the verifier sees, so both are decided)
     items.sort(key=lambda it: (it.bound, it.turn))
+    same = SAME_POSE * max(1.0, obj.size)
     out: list[_Item] = []
     for it in items:
-        if not any(abs(it.center - o.center) <= problem.tol and obj.size * abs(it.turn - o.turn) <= problem.tol
+        if not any(abs(it.center - o.center) <= same and obj.size * abs(it.turn - o.turn) <= same
                    for o in out[-8:]):
             out.append(it)
     if degenerate < 0:
@@ -289,9 +306,12 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     elif wx == 0.0:  # the centre fixed: one vertex contact fixes the angle
         turns += [float(t) for t in single_turns(problem, chains)]
     # with friction or a load too: these poses can hold grasps, though they are not all of them
-    wide = antiparallel_turns(problem, region, chains)
+    wide, near = antiparallel_turns(problem, region, chains)
     if wide is None:
         gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
+    elif near:
+        gap = gap or (f"{near} pair(s) of segments nearly antiparallel (within the residual bound): "
+                      "their two-contact poses form curves that were not enumerated")
     turns += [float(t) for t in (wide if wide is not None else ())]
     poses, why = triple_poses(problem, region, chains, stop)
     gap = gap or why
