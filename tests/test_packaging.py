@@ -76,9 +76,10 @@ def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
     _run([sys.executable, "-m", "venv", str(venv)], cwd=tmp_path)
     bindir = venv / "bin"
     # runtime dependencies only, from the lock, as the image's 'pip install -c constraints.txt ".[postgres]"'
-    # (pip's cache keeps this quick)
-    _run([str(bindir / "python"), "-m", "pip", "install", "--quiet", "-c", str(ROOT / "constraints.txt"),
-          f"grasp-planner[postgres] @ {wheel.as_uri()}"], cwd=tmp_path)
+    # (pip's cache keeps this quick; --no-compile: byte-compiling scipy and the rest took half of
+    # this test's time, and Python compiles what it imports anyway)
+    _run([str(bindir / "python"), "-m", "pip", "install", "--quiet", "--no-compile",
+          "-c", str(ROOT / "constraints.txt"), f"grasp-planner[postgres] @ {wheel.as_uri()}"], cwd=tmp_path)
     listed = _run([str(bindir / "python"), "-m", "pip", "list", "--format=json"], cwd=tmp_path)
     installed = {p["name"].lower() for p in json.loads(listed.stdout)}
     assert "grasp-planner" in installed and "psycopg" in installed
