@@ -103,6 +103,15 @@ def single_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
     return single_contact_turns(sec.vertices - sec.center, complex(sec.center), P, T, problem.tol)
 
 
+def _near_ancestors(ch: Chains, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ancestor table of the near segments ``ids`` of one chain (row ``m``: segment
+    ``ids[m]``'s ancestors, -1 past the root), and which of its entries are near segments too."""
+    mask = np.zeros(len(ch), dtype=bool)
+    mask[ids] = True
+    table = ch.ancestor_table()[ids]
+    return table, (table >= 0) & mask[np.maximum(table, 0)]
+
+
 def _chain_pairs(chains: list[Chains], across: bool = True,
                  cap: int | None = None) -> list[tuple[int, np.ndarray, int, np.ndarray]] | None:
     """The pairs of near segments one configuration can hold at once, per pair of chains:
@@ -119,12 +128,9 @@ def _chain_pairs(chains: list[Chains], across: bool = True,
     for ci, (ch, ids) in enumerate(zip(chains, near, strict=True)):
         if not len(ids):
             continue
-        mask = np.zeros(len(ch), dtype=bool)
-        mask[ids] = True
-        table = ch.ancestor_table()[ids]
+        table, ok = _near_ancestors(ch, ids)
         for a in range(1, table.shape[1]):
-            ok = (table[:, a] >= 0) & mask[np.maximum(table[:, a], 0)]
-            out.append((ci, ids[ok], ci, table[ok, a]))
+            out.append((ci, ids[ok[:, a]], ci, table[ok[:, a], a]))
     for x, y in combinations(range(len(chains)) if across else (), 2):
         if len(near[x]) and len(near[y]):
             out.append((x, np.repeat(near[x], len(near[y])), y, np.tile(near[y], len(near[x]))))
@@ -190,10 +196,7 @@ def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.
     for ci, (ch, ids) in enumerate(zip(chains, near, strict=True)):
         if not len(ids):
             continue
-        mask = np.zeros(len(ch), dtype=bool)
-        mask[ids] = True
-        table = ch.ancestor_table()[ids]
-        ok = (table >= 0) & mask[np.maximum(table, 0)]
+        table, ok = _near_ancestors(ch, ids)
         for a, b in combinations(range(1, table.shape[1]), 2):
             both = ok[:, a] & ok[:, b]
             within.append((np.full((int(both.sum()), 3), ci),
