@@ -16,7 +16,7 @@ import random
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from test_free_pose import _check_grasps, _finger, _graspable, _in_box, _regular, _shape_pair_poses
+from test_free_pose import _assert_nearest, _check_grasps, _finger, _graspable, _in_box, _regular, _shape_pair_poses
 
 import problems
 from planner import plan, verify
@@ -417,12 +417,7 @@ def test_one_finger_frictionless_equals_every_determined_pose_checked_one_by_one
                "options": {"time_limit": 60}}
     res = plan(problem, near_miss=False)
     assert res.stats["proof"] and res.stats["candidate_poses"] == len(triples), res.message
-    if best is None:
-        assert res.status == "infeasible", res.message
-    else:
-        assert res.status == "optimal", res.message
-        assert res.grasps[0].candidate.pose_distance == pytest.approx(best, abs=1e-6)
-        _check_grasps(problem, res)
+    _assert_nearest(problem, res, best)
 
 
 def test_continuous_fingers_and_the_service_take_a_free_angle():

@@ -100,6 +100,17 @@ def _check_grasps(problem: dict, result) -> None:
         assert verify(problem, gd).valid
 
 
+def _assert_nearest(problem: dict, res, best: float | None) -> None:
+    """The answer is the oracle's: ``infeasible`` when no pose of the region holds a grasp, else
+    ``optimal`` at the nearest one's distance, its grasps verified."""
+    if best is None:
+        assert res.status == "infeasible", res.message
+    else:
+        assert res.status == "optimal", res.message
+        assert res.grasps[0].candidate.pose_distance == pytest.approx(best, abs=1e-6)
+        _check_grasps(problem, res)
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_one_finger_nearest_centre_equals_the_catalogs(seed):
     """A circle row of a random finger's catalog, the given centre moved off it by 0.3 R, the
@@ -163,12 +174,7 @@ def test_friction_nearest_equals_every_tangent_pair_checked_one_by_one(seed):
         if plan(fixed).grasps:
             best = abs(complex(cx, cy) - target)
             break
-    if best is None:
-        assert res.status == "infeasible", res.message
-    else:
-        assert res.status == "optimal", res.message
-        assert res.grasps[0].candidate.pose_distance == pytest.approx(best, abs=1e-6)
-        _check_grasps(problem, res)
+    _assert_nearest(problem, res, best)
 
 
 def test_an_all_zero_region_is_the_fixed_problem():
