@@ -195,3 +195,42 @@ def test_the_master_names_itself_and_its_milp_solver_on_every_shape(name):
     res = plan(problems.load(name))
     assert (res.method, res.solver) == ("master", "master/highs")
     assert f"{res.status} by master/highs in " in str(res)
+
+
+# -- max_solutions counts solutions: contact sets (docs/contract.md, "Solutions") ---------------
+
+
+def test_a_rotation_past_the_last_extended_phalanx_is_the_same_solution():
+    from planner.check.result import candidate_from, solution_key
+    from planner.solve.plan import certify
+
+    data = problems.load("primary_2pi3_rho2")
+    problem = parse_problem(data)
+    (grasp,) = plan(data, method="enumeration", near_miss=False).grasps
+    ((name, (u, v, alpha)),) = grasp.candidate.fingers.items()
+    assert u[-1] == 0  # the primary grasp leaves the fourth phalanx retracted
+    turned = certify(problem, candidate_from(problem, {name: (u, (*v[:-1], 1 - v[-1]))}, {name: alpha}))
+    assert turned is not None and turned.candidate.fingers[name][1] != v
+    assert solution_key(turned) == solution_key(grasp)
+    longer = candidate_from(problem, {name: ((1, 1, 1, 1), (1, 1, 1, 0))}, {name: (1.0, 1.0, 1.0, 0.0)})
+    other = certify(problem, longer)
+    assert other is not None and solution_key(other) != solution_key(grasp)  # one more segment
+
+
+@pytest.mark.parametrize("name", ["primary_2pi3_rho2", "cylinder_five_fingers"])
+def test_max_solutions_are_distinct_contact_sets_and_the_methods_agree(name):
+    """The brute force returned the primary grasp twice (its fourth phalanx's rotation, which
+    moves nothing, either way); every method now returns each contact set once, the same ones."""
+    from planner.check.result import solution_key
+
+    data = problems.load(name)
+    found = {}
+    for method in ("enumeration", "master", "bruteforce"):
+        if method == "bruteforce" and len(data["hand"]["fingers"]) > 1:
+            continue  # one finger only
+        res = plan(data, method=method, max_solutions=8, near_miss=False)
+        keys = [solution_key(g) for g in res.grasps]
+        assert len(set(keys)) == len(keys) and all(g.report.valid for g in res.grasps), method
+        found[method] = set(keys)
+    if name == "primary_2pi3_rho2":  # fewer than 8 exist: each method lists them all
+        assert found["enumeration"] == found["master"] == found["bruteforce"] and len(found["master"]) == 2

@@ -220,3 +220,42 @@ class PlanResult:
         # the solver names its method already ("master/highs", "enumeration"): once, not twice
         by = self.solver if self.solver.split("/")[0] == self.method else f"{self.method}/{self.solver}"
         return f"{self.status} by {by} in {self.wall_time:.3f} s, {count}{extra}"
+
+
+#: a solution's segments and contact sides are compared rounded to this many decimals
+SOLUTION_DIGITS = 9
+
+
+def solution_key(grasp: PlannedGrasp) -> tuple[Any, ...]:
+    """What one solution is (docs/contract.md, "Solutions"): the set of (finger, phalanx, side)
+    in contact and every finger's extended segments. Controls that change neither (a rotation
+    past the last extended phalanx) give the same key, and so do the poses of one contact set:
+    the key holds no pose and no forces."""
+    rep = grasp.report
+    segments = []
+    for name, (u, _v, _a) in grasp.candidate.fingers.items():
+        x = rep.junctions.get(name, [])
+        segments.append((name, tuple(
+            tuple(round(float(c), SOLUTION_DIGITS) for c in (*x[k][:2], *x[k + 1][:2]))
+            for k in range(min(len(u), len(x) - 1)) if u[k])))
+    sides = set()
+    for c in rep.contacts:
+        x = rep.junctions.get(c.finger, [])
+        if not 1 <= c.phalanx < len(x):
+            continue
+        tx, ty = x[c.phalanx][0] - x[c.phalanx - 1][0], x[c.phalanx][1] - x[c.phalanx - 1][1]
+        cross = tx * c.normal[1] - ty * c.normal[0]
+        sides.add((c.finger, c.phalanx, 1 if cross > 0 else -1))
+    return tuple(segments), tuple(sorted(sides))
+
+
+def distinct_solutions(grasps: Sequence[PlannedGrasp]) -> list[PlannedGrasp]:
+    """The first grasp of each solution (:func:`solution_key`), in the given (ranked) order."""
+    seen: set[tuple[Any, ...]] = set()
+    out = []
+    for g in grasps:
+        key = solution_key(g)
+        if key not in seen:
+            seen.add(key)
+            out.append(g)
+    return out

@@ -18,7 +18,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from ..check.result import Candidate, PlannedGrasp, PlanResult
+from ..check.result import Candidate, PlannedGrasp, PlanResult, distinct_solutions
 from ..check.verify import Verifier
 from ..model.deadline import Deadline
 from ..model.methods import AUTO, make_backend, method_info, route_for
@@ -227,7 +227,8 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
             status = Status.FEASIBLE
         if status == Status.INFEASIBLE and not method_info(method).proves_infeasibility:
             status = Status.TIMEOUT
-        planned = _score(problem, planned, o.objective)[: o.max_solutions]
+        # max_solutions counts solutions: contact sets, not controls (docs/contract.md)
+        planned = distinct_solutions(_score(problem, planned, o.objective))[: o.max_solutions]
         if o.approach and planned:
             from .approach import attach
 
