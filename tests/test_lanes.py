@@ -126,7 +126,9 @@ def test_requests_beyond_the_limit_get_a_json_503_with_retry_after(server: Serve
 
 def test_a_light_plan_is_answered_while_two_heavy_plans_run_and_a_third_gets_503(server: Server) -> None:
     _wait(server, lambda h: h["busy"] == 0 and h["light"]["idle"] == 1)
-    heavy = heavy_plan(time_limit=30.0)
+    # 8 s: they must still run while the light plan is answered and the third is refused (a few
+    # seconds on a busy machine); the module's server waits for them at its end
+    heavy = heavy_plan(time_limit=8.0)
     answers: list[int] = []
 
     def post() -> None:
