@@ -368,10 +368,12 @@ def test_a_sweep_survives_kill_9_of_the_server_and_every_row_is_there_once(tmp_p
 
 
 @pytest.mark.slow
-def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path, backend: Backend) -> None:
+def test_jobs_run_on_a_dask_cluster_when_a_scheduler_is_set(tmp_path: Path) -> None:
+    """On the SQLite store: the cluster's part does not depend on the store, and the two
+    replicas' test below runs a cluster on both stores."""
     cluster = DaskCluster(1)
     try:
-        env = {**backend.env(tmp_path), "GRASP_PLANNER_DASK_SCHEDULER": cluster.address,
+        env = {**Backend("sqlite").env(tmp_path), "GRASP_PLANNER_DASK_SCHEDULER": cluster.address,
                "GRASP_PLANNER_WORKERS": "1"}
         with serve(env) as server, PlannerClient(server.url) as client:
             assert client.health().jobs == "dask"
