@@ -23,6 +23,9 @@ os.environ.setdefault("GRASP_PLANNER_ALLOWED_HOSTS", "localhost,127.0.0.1,testse
 # tests set theirs)
 os.environ.setdefault("GRASP_PLANNER_ANALYSIS_TIME_LIMIT", "120")
 
+#: GRASP_PLANNER_DEEP_TESTS=1: the random cross-check families whole (tests/test_master.py,
+#: tests/test_backends.py); by default each runs a fixed half of them (the same half every run)
+DEEP = os.environ.get("GRASP_PLANNER_DEEP_TESTS") == "1"
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -30,9 +33,6 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     the start instead of one of them finishing alone with the last (the order is otherwise kept)."""
     items.sort(key=lambda item: item.get_closest_marker("slow") is None)
 
-#: GRASP_PLANNER_DEEP_TESTS=1: the random cross-check families whole (tests/test_master.py,
-#: tests/test_backends.py); by default each runs a fixed half of them (the same half every run)
-DEEP = os.environ.get("GRASP_PLANNER_DEEP_TESTS") == "1"
 
 # -- waiting: poll with a deadline, and fail when it passes (never a fixed sleep) -------------------
 
