@@ -100,15 +100,16 @@ def _check_grasps(problem: dict, result) -> None:
         assert verify(problem, gd).valid
 
 
-def _assert_nearest(problem: dict, res, best: float | None) -> None:
+def _assert_nearest(problem: dict, res, best: float | None, check=None) -> None:
     """The answer is the oracle's: ``infeasible`` when no pose of the region holds a grasp, else
-    ``optimal`` at the nearest one's distance, its grasps verified."""
+    ``optimal`` at the nearest one's distance, its grasps checked (``check``, by default
+    :func:`_check_grasps`)."""
     if best is None:
         assert res.status == "infeasible", res.message
     else:
         assert res.status == "optimal", res.message
         assert res.grasps[0].candidate.pose_distance == pytest.approx(best, abs=1e-6)
-        _check_grasps(problem, res)
+        (check or _check_grasps)(problem, res)
 
 
 @pytest.mark.parametrize("seed", range(6))

@@ -18,7 +18,7 @@ import random
 import numpy as np
 import pytest
 from pydantic import ValidationError
-from test_free_pose import _catalog_nearest_in, _finger_with_circles
+from test_free_pose import _assert_nearest, _catalog_nearest_in, _finger_with_circles
 
 import problems
 from planner import plan, verify
@@ -219,12 +219,7 @@ def test_friction_nearest_equals_every_tangent_pair_and_triple_checked_one_by_on
         if plan(fixed).grasps:
             best = dist
             break
-    if best is None:
-        assert res.status == "infeasible", res.message
-    else:
-        assert res.status == "optimal", res.message
-        assert res.grasps[0].candidate.pose_distance == pytest.approx(best, abs=1e-6)
-        _check(problem, res)
+    _assert_nearest(problem, res, best, check=_check)
 
 
 def test_an_all_zero_radius_is_the_fixed_radius_problem():
