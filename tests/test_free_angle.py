@@ -572,3 +572,53 @@ def test_two_antiparallel_pairs_keep_their_own_widths():
     alone = plan(_square_between(fingers[2:], 0.0, {"center": 0.1, "angle": 0.4}))
     assert alone.status == "optimal" and alone.stats["proof"]
     assert alone.to_dict()["grasps"][0]["pose_distance"] == pytest.approx(0.403614, abs=1e-5)
+
+
+@pytest.mark.parametrize(("name", "turn"), [("square_flush", 0.05), ("triangle_flush", -0.04)])
+def test_the_near_miss_searches_every_angle(name, turn):
+    """A fixed pose turned off a flush grasp and moved by 1e-3 is infeasible; its near miss is
+    over the box of half-width R and every angle (the contract's near miss), so it finds the
+    bundled grasp back at its angle, proven nearest, and equals the free problem over that
+    region planned directly."""
+    base = problems.load(name)
+    p = _turned(name, turn, {})
+    del p["object"]["free"]
+    p["object"]["offset"] = [base["object"].get("offset", [0, 0])[0] + 1e-3, base["object"].get("offset", [0, 0])[1]]
+    res = plan(p)
+    assert res.status == "infeasible"
+    miss = res.near_miss
+    assert miss["proven"] and "stopped_by" not in miss, miss
+    size = parse_problem(p).object.size
+    assert miss["object"]["angle"] == pytest.approx(base["object"].get("angle", 0.0), abs=1e-9)
+    assert miss["pose_distance"] <= math.hypot(1e-3, size * turn) + TOL
+    free = copy.deepcopy(p)
+    free["object"]["free"] = {"center": size, "angle": math.pi}
+    direct = plan(free, near_miss=False)
+    assert direct.status == "optimal"
+    assert direct.grasps[0].to_dict()["pose_distance"] == pytest.approx(miss["pose_distance"], abs=TOL)
+    rep = verify(free, miss["grasp"])
+    assert rep.valid, rep.violations
+
+
+def test_the_near_miss_of_an_ellipse_is_never_proven_over_its_angle():
+    """No method plans an ellipse's angle: its near miss searches the centre at the given angle
+    and says that it did not search the others (``stopped_by: "angle"``), found or not."""
+    p = problems.load("ellipse_two_fingers")
+    p["object"]["angle"] = p["object"].get("angle", 0.0) + 0.05
+    res = plan(p)
+    assert res.status == "infeasible"
+    assert res.near_miss["proven"] is False and res.near_miss["stopped_by"] == "angle", res.near_miss
+
+
+def test_the_three_vertex_poses_of_a_many_vertex_polygon_stop_on_the_work_budget():
+    """The bundled card (16 vertices, 4,096 vertex triples a line triple) with any angle: the
+    three-vertex poses count their work, so a small budget stops them (no proof, the same on
+    every machine) and the candidate angles are still decided in the time left."""
+    p = problems.load("card_outline_pinch")
+    p["object"]["free"] = {"center": 0.5, "angle": math.pi}
+    p["options"] = {**p.get("options", {}), "time_limit": 30}
+    res = plan(p, near_miss=False, work_budget=20_000)
+    assert res.stats["stopped_by"] == "budget", res.stats
+    assert "work budget" in res.stats["not_enumerated"]
+    assert res.grasps and res.status == "feasible"
+    _check_grasps(p, res)

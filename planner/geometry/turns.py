@@ -28,6 +28,9 @@ import numpy as np
 
 #: rows per numpy call
 ROWS = 256
+#: (row, vertex triple) cells per numpy call: 256 rows of a square, fewer of a polygon with more
+#: vertices (the deadline is looked at between calls)
+CELLS = 256 * 4 ** 3
 #: a combination this small (relative to the lines' scale) leaves the angle free: a curve of
 #: poses, not isolated ones (the caller proves nothing then)
 DEGENERATE = 1e-12
@@ -106,8 +109,8 @@ def _cone_candidates(w: np.ndarray, nu: np.ndarray, spread: float, tol: float) -
 
 
 def vertex_triple_poses(w: np.ndarray, P: np.ndarray, T: np.ndarray, L: np.ndarray, tol: float,
-                        keep=None, spread: float = math.pi,
-                        expired=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+                        keep=None, spread: float = math.pi, expired=None,
+                        max_rows: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """Every pose at which three vertices of the polygon (``w``: relative to its reference point
     at the given pose, counter-clockwise) lie on the lines of three segments (rows of ``P``,
     ``T``, ``L``: start, unit direction, length, shape ``(M, 3)``), each on either side, the
@@ -116,17 +119,19 @@ def vertex_triple_poses(w: np.ndarray, P: np.ndarray, T: np.ndarray, L: np.ndarr
     caller's box and range); ``expired()`` (optional) True stops it between chunks of rows.
     Returns ``(c, turn, row, degenerate)``: the reference points, the turns in ``(-pi, pi]``, the
     row of each, and how many (row, sides, vertices) left the angle free (a curve of poses: not
-    enumerated), -1 when ``expired`` stopped it (what was found is returned, but not all)."""
+    enumerated), -1 when ``expired`` (or ``max_rows``, the most rows solved) stopped it (what was
+    found is returned, but not all)."""
     V = len(w)
     J = np.array(list(itertools.product(range(V), repeat=3)), dtype=np.int64)  # vertex triples
     out_c, out_t, out_r = [], [], []
     degenerate = 0
     scale = 1.0 + float(np.max(np.abs(w)))
-    for start in range(0, len(P), ROWS):
-        if expired is not None and expired():
+    rows = max(1, CELLS // len(J))
+    for start in range(0, len(P), rows):
+        if (expired is not None and expired()) or (max_rows is not None and start + rows > max_rows):
             degenerate = -1
             break
-        p, t, length = P[start:start + ROWS], T[start:start + ROWS], L[start:start + ROWS]
+        p, t, length = P[start:start + rows], T[start:start + rows], L[start:start + rows]
         # collinear lines (an equation twice, when the vertex is the same)
         line = {(i, k): (np.abs(_cross(t[:, i], t[:, k])) <= DEGENERATE)
                 & (np.abs(_cross(t[:, i], p[:, k] - p[:, i])) <= DEGENERATE * scale)

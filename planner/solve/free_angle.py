@@ -66,6 +66,10 @@ TURN_EPS = 1e-12
 MAX_TRIPLES = 200_000
 #: the most antiparallel segment pairs whose widths give candidate angles (beyond: no proof)
 MAX_PAIRS = 1_000_000
+#: a line triple's three-vertex poses count one unit of work per this many vertex triples
+TRIPLE_CELLS = 64
+#: the three-vertex poses take at most this share of the time left (the candidate angles the rest)
+TRIPLE_SHARE = 0.5
 #: three-vertex poses this close (relative to the object's size) are one pose
 SAME_POSE = 1e-9
 
@@ -230,17 +234,19 @@ def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.
     return cid[keep], sid[keep]
 
 
-def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: Any) -> tuple[list[_Item], str]:
+def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: Any, work: int,
+                 budget: int | None) -> tuple[list[_Item], str, int, str]:
     """The poses in the region (box and angle range) at which three vertices lie on the lines of
     three segments of one configuration (:func:`planner.geometry.turns.vertex_triple_poses`),
-    and why that list is not every one ("": it is)."""
+    why that list is not every one ("": it is), the work counted so far, and what cut it short
+    ("budget", "time_limit"; "": nothing)."""
     obj = problem.object
     lines = _line_triples(region, chains)
     if lines is None:
-        return [], f"more than {MAX_TRIPLES} line triples: the three-vertex poses were not enumerated"
+        return [], f"more than {MAX_TRIPLES} line triples: the three-vertex poses were not enumerated", work, ""
     cid, sid = lines
     if not len(cid):
-        return [], ""
+        return [], "", work, ""
     P = np.zeros(cid.shape, dtype=complex)
     Q = np.zeros(cid.shape, dtype=complex)
     for ci, ch in enumerate(chains):
@@ -256,7 +262,15 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: A
         return region.contains(c) & in_range
 
     spread = math.pi if free.any_angle else min(math.pi, free.angle + problem.tol)
-    c, turn, _row, degenerate = vertex_triple_poses(w, P, T, L, problem.tol, keep, spread, stop.expired)
+    # the work: a line triple counts one per TRIPLE_CELLS of its vertex triples; at most
+    # TRIPLE_SHARE of the work and the time left, so that the candidate angles are still decided
+    weight = max(1, len(w) ** 3 // TRIPLE_CELLS)
+    max_rows = None if budget is None else int(TRIPLE_SHARE * max(0, budget - work)) // weight
+    share = time.monotonic() + TRIPLE_SHARE * max(0.0, stop.remaining())
+    c, turn, _row, degenerate = vertex_triple_poses(w, P, T, L, problem.tol, keep, spread,
+                                                    lambda: stop.expired() or time.monotonic() > share, max_rows)
+    work += weight * (len(P) if degenerate >= 0 or max_rows is None else min(len(P), max_rows))
+    cut = "" if degenerate >= 0 else ("budget" if max_rows is not None and time.monotonic() <= share else "time_limit")
     target = reference_point(obj)
     items = [_Item(math.hypot(abs(complex(x) - target), obj.size * float(t)), float(t), complex(x))
              for x, t in zip(c, turn, strict=True)]
@@ -270,9 +284,10 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: A
         if not any(abs(it.center - o.center) <= same and obj.size * abs(it.turn - o.turn) <= same
                    for o in out[-8:]):
             out.append(it)
-    if degenerate < 0:
-        return out, "the deadline came before every three-vertex pose was solved"
-    return out, "" if degenerate == 0 else f"{degenerate} three-vertex system(s) leave the angle free"
+    if cut:
+        return out, f"the {'work budget' if cut == 'budget' else 'deadline'} came before every three-vertex pose " \
+            "was solved", work, cut
+    return out, "" if degenerate == 0 else f"{degenerate} three-vertex system(s) leave the angle free", work, ""
 
 
 def at_turn(problem: Problem, turn: float, center: complex | None = None) -> Problem:
@@ -316,7 +331,7 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
         gap = gap or (f"{near} pair(s) of segments nearly antiparallel (within the residual bound): "
                       "their two-contact poses form curves that were not enumerated")
     turns += [float(t) for t in (wide if wide is not None else ())]
-    poses, why = triple_poses(problem, region, chains, stop)
+    poses, why, work, cut = triple_poses(problem, region, chains, stop, work, budget)
     gap = gap or why
     provable &= not gap
     turns = sorted({0.0} | {t for t in turns if abs(t) > TURN_EPS and turn_allowed(obj, t, tol)})
@@ -326,6 +341,7 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     sub_objective = Objective.FEASIBLE if objective == Objective.NEAREST else objective
     found: list = []
     stopped_by = "" if complete else ("time_limit" if stop.expired() else "budget")
+    stopped_by = stopped_by or cut
     decided = undecided = pruned = left = 0
     for k, item in enumerate(items):
         dists = sorted(c.pose_distance for c in found)

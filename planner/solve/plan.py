@@ -14,6 +14,7 @@ returned. Answers are deterministic: the route depends only on the problem.
 from __future__ import annotations
 
 import logging
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -22,6 +23,7 @@ from ..check.result import Candidate, PlannedGrasp, PlanResult, distinct_solutio
 from ..check.verify import Verifier
 from ..model.deadline import Deadline
 from ..model.methods import AUTO, make_backend, method_info, route_for
+from ..model.pose import angle_period
 from ..model.schema import Problem, parse_problem
 from ..model.status import Status
 from .backends.base import Backend, BackendOutcome, BackendUnavailable, SolveOptions
@@ -91,27 +93,38 @@ def _run(problem: Problem, backend: Backend, options: SolveOptions) -> tuple[Bac
 def near_miss(problem: Problem, cancel: Callable[[], bool] | None = None) -> dict[str, Any] | None:
     """The near miss of an infeasible fixed-pose answer (docs/contract.md, near miss): the
     nearest graspable pose of the same size with its reference point within the object's size
-    ``R`` of the given one (any angle where the shape has one), by ``auto``'s free-pose route
+    ``R`` of the given one (any angle where the shape has one; an ellipse's centre at its given
+    angle, never proven: ``stopped_by: "angle"``), by ``auto``'s free-pose route
     whatever the problem's method, within ``options.near_miss_budget`` and
     ``options.near_miss_time_limit``. None when no method plans that free pose."""
     o = problem.options
     data = problem.model_dump(mode="json")
-    data["object"]["free"] = {"center": float(problem.object.size)}
     data["options"] = {**data["options"], "method": AUTO, "objective": "nearest", "near_miss": False,
                        "approach": False, "max_solutions": 1, "time_limit": o.near_miss_time_limit}
-    free = parse_problem(data)
-    if free.auto_refusal() is not None:
+    # any angle where the shape has one; where no method plans its angle (an ellipse) the centre
+    # at the given angle, which proves nothing about the poses at other angles
+    regions = [{"center": float(problem.object.size)}]
+    if angle_period(problem.object) is not None:
+        regions.insert(0, {**regions[0], "angle": math.pi})
+    for region in regions:
+        data["object"]["free"] = region
+        free = parse_problem(data)
+        if free.auto_refusal() is None:
+            break
+    else:
         return None
     res = plan(free, cancel=cancel, work_budget=o.near_miss_budget)
     stopped_by = res.stats.get("stopped_by") or ("time_limit" if res.status == Status.TIMEOUT else "")
+    whole = angle_period(problem.object) is None or "angle" in region  # the region SPEC names
     if res.grasps:
         g = res.grasps[0].to_dict()
         out = {"object": g["object"], "grasp": g, "pose_distance": g["pose_distance"],
-               "proven": res.status == Status.OPTIMAL}
+               "proven": whole and res.status == Status.OPTIMAL}
     else:
-        out = {"object": None, "grasp": None, "pose_distance": None, "proven": res.status == Status.INFEASIBLE}
+        out = {"object": None, "grasp": None, "pose_distance": None,
+               "proven": whole and res.status == Status.INFEASIBLE}
     if not out["proven"]:
-        out["stopped_by"] = stopped_by or "time_limit"
+        out["stopped_by"] = stopped_by or ("time_limit" if whole or res.status == Status.TIMEOUT else "angle")
     out["method"] = res.method
     out["wall_time"] = res.wall_time
     return out
