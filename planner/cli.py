@@ -146,15 +146,26 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+#: why a search stopped short of a proof (``stopped_by``), in words
+STOPPED_BY_WORDS = {"budget": "the work budget ran out", "time_limit": "the time cap ran out",
+                    "angle": "the angle was searched at its candidates only",
+                    "load": "a load leaves the search without a proof",
+                    "family": "a segment of poses was not decided along its length"}
+
+
+def _why(found: dict[str, Any]) -> str:
+    return STOPPED_BY_WORDS.get(found["stopped_by"], found["stopped_by"])
+
+
 def nearest_radius_line(near: dict[str, Any]) -> str:
     """A nearest radius in words (the CLI's stderr)."""
     if near["radius"] is None:
         if near["proven"]:
             return "no graspable radius within 5 % of the given one with the centre in the box (proven)"
-        return f"none found before the {near['stopped_by'].replace('_', ' ')} ran out (not a proof)"
+        return f"none found: {_why(near)} (not a proof)"
     c = near["object"]["center"]
     return (f"graspable at radius {near['radius']:.9g}, centre ({c[0]:.6g}, {c[1]:.6g})"
-            + (" (the nearest)" if near["proven"] else f" (not proven nearest: {near['stopped_by']})"))
+            + (" (the nearest)" if near["proven"] else f" (not proven nearest: {_why(near)})"))
 
 
 def near_miss_line(miss: dict[str, Any]) -> str:
@@ -162,11 +173,11 @@ def near_miss_line(miss: dict[str, Any]) -> str:
     if miss["object"] is None:
         if miss["proven"]:
             return "no graspable pose of this size within its size of the given one (proven)"
-        return f"none found before the {miss['stopped_by'].replace('_', ' ')} ran out (not a proof)"
+        return f"none found: {_why(miss)} (not a proof)"
     c = miss["object"].get("center") or miss["object"].get("offset")
     where = f"at ({c[0]:.6g}, {c[1]:.6g})" if c else ""
     return (f"graspable {where}, {miss['pose_distance']:.3g} from the given pose"
-            + (" (the nearest)" if miss["proven"] else f" (not proven nearest: {miss['stopped_by']})"))
+            + (" (the nearest)" if miss["proven"] else f" (not proven nearest: {_why(miss)})"))
 
 
 def _with_free(data: Any, args: argparse.Namespace) -> Any:

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 import problems
-from planner.cli import main
+from planner.cli import STOPPED_BY_WORDS, main, near_miss_line, nearest_radius_line
 
 
 def run(capsys, *argv):
@@ -160,3 +160,14 @@ def test_a_misspelt_field_gets_a_suggestion(capsys, tmp_path):
     p.write_text(json.dumps(data))
     code, _, err = run(capsys, "solve", str(p))
     assert code == 2 and "hand.fingers.0.phalanx: Extra inputs are not permitted (did you mean 'phalanges'?)" in err
+
+
+@pytest.mark.parametrize("why", sorted(STOPPED_BY_WORDS))
+def test_an_unproven_near_miss_says_why_in_words(why):
+    """Every reason a free-pose search gives for stopping short of a proof reads as words, found
+    or not (an ellipse's near miss never searches its angle: ``angle``)."""
+    none = {"object": None, "proven": False, "stopped_by": why}
+    assert near_miss_line(none) == f"none found: {STOPPED_BY_WORDS[why]} (not a proof)"
+    assert nearest_radius_line({**none, "radius": None}).endswith(f"{STOPPED_BY_WORDS[why]} (not a proof)")
+    found = {"object": {"center": [0.1, 0.2]}, "pose_distance": 0.01, "proven": False, "stopped_by": why}
+    assert near_miss_line(found).endswith(f"(not proven nearest: {STOPPED_BY_WORDS[why]})")

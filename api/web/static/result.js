@@ -50,7 +50,7 @@ function showPose(r) {
       miss.proven ? "the nearest graspable pose" : "not proven nearest (" + miss.stopped_by + ")");
   } else if (miss) {
     setValue("summary-pose", miss.proven ? "no near miss" : "near miss not found",
-      miss.proven ? "no graspable pose within the object's size" : "stopped by the " + miss.stopped_by);
+      miss.proven ? "no graspable pose within the object's size" : "not a proof (" + miss.stopped_by + ")");
   } else {
     setValue("summary-pose", first ? "as given" : "—");
   }
