@@ -4,6 +4,7 @@
     python -m bench.free_pose --count 3    # fewer instances per row
     python -m bench.free_pose --rows one,hull   # without the hands' rows
     python -m bench.free_pose --rows radius     # the free radius's row only
+    python -m bench.free_pose --rows angle,near # the free angle's and the near miss's rows
 
 Each instance is a graspable pose (one finger: a circle row of the catalog of the finger's first
 phalanges, which its longer self grasps with the later ones retracted; hands: the grasp an exact
@@ -12,8 +13,11 @@ the region's half-width R, time limit 30 s, planned in a fresh process (nothing 
 run). Random fingers have rho in [1.3, 3] and omega in [pi/4, 3 pi/4]. The table prints, per
 row, the instances, the share proven (optimal or infeasible), the statuses, the median and the
 worst wall time of ``plan()`` in that process. The free radius's row: one finger, the given
-radius off the catalog row's by up to 4 %, the range +-5 %, load-free and frictionless. Rows the
-planner does not plan yet (a free angle, polygons and ellipses) are listed with the reason.
+radius off the catalog row's by up to 4 %, the range +-5 %, load-free and frictionless. The free
+angle's rows: each bundled polygon or prism moved off its pose by 0.3 R and turned by up to 0.5
+rad, the centre +-R, any angle. The near miss's row: the primary circle moved by 1e-3 (its time
+includes the near miss). What the planner does not plan (an ellipse's free angle) is listed
+with the reason.
 """
 
 from __future__ import annotations
@@ -29,7 +33,9 @@ import sys
 import time
 from collections import Counter
 
+import problems
 from planner.instances import regular_polygon, soft_cylinder_hand, soft_ring_hand
+from planner.model.schema import parse_problem
 from planner.solve.catalog import catalog
 from planner.solve.plan import plan
 
@@ -41,7 +47,8 @@ t = time.perf_counter()
 r = plan(data)
 dt = time.perf_counter() - t
 print(json.dumps({"status": str(r.status), "time": dt, "method": r.method, "stats": r.stats,
-                  "distance": r.grasps[0].candidate.pose_distance if r.grasps else None}))
+                  "distance": r.grasps[0].candidate.pose_distance if r.grasps else None,
+                  "near_miss": r.near_miss}))
 """
 
 
@@ -138,8 +145,8 @@ def table(label: str, results: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m bench.free_pose")
     ap.add_argument("--count", type=int, default=10, help="instances per row (default 10)")
-    ap.add_argument("--rows", default="one,hull,hands,radius",
-                    help="which rows: one, hull, hands, radius (comma-separated)")
+    ap.add_argument("--rows", default="one,hull,hands,radius,angle,near",
+                    help="which rows: one, hull, hands, radius, angle, near (comma-separated)")
     args = ap.parse_args(argv)
     rows = set(args.rows.split(","))
     rng = random.Random(2026)
@@ -178,9 +185,46 @@ def main(argv: list[str] | None = None) -> int:
                 probs.append(p)
         print(table("one finger K=4-10 (random rho, omega), radius +-5 % (a free radius), load-free frictionless, "
                     "nearest", [run_fresh(p) for p in probs]), flush=True)
-    for what in ("ellipse and polygon, free angle",):
-        print(f"| {what} | not planned yet: a 422 naming options.method | | | | |")
+    if "angle" in rows:
+        for name in ANGLE_PROBLEMS:
+            print(table(f"{name}: moved 0.3 R and turned up to 0.5 rad, centre +-R, any angle, nearest",
+                        [run_fresh(angle_instance(name, rng)) for _ in range(args.count)]), flush=True)
+        print("| an ellipse's free angle | not planned: a 422 naming options.method | | | | |")
+    if "near" in rows:
+        res = [run_fresh(near_miss_instance()) for _ in range(args.count)]
+        found = [r["near_miss"] for r in res]
+        dist = sorted({round(m["pose_distance"], 9) for m in found if m and m["object"]})
+        print(table(f"near miss: primary circle moved by 1e-3 (found at {dist}, proven "
+                    f"{sum(bool(m and m['proven']) for m in found)}/{len(found)}; time includes the near miss)", res),
+              flush=True)
     return 0
+
+
+#: the bundled polygons and prisms of the free-angle row
+ANGLE_PROBLEMS = ("square_flush", "triangle_flush", "hexagon_five_fingers", "prism_three_planes", "card_outline_pinch")
+
+
+def angle_instance(name: str, rng: random.Random) -> dict:
+    """A bundled polygon or prism problem (graspable at its pose) moved off it by 0.3 R in a
+    random direction and turned by up to 0.5 rad, freed over the box of half-width R and every
+    angle."""
+    data = problems.load(name)
+    obj = data["object"]
+    size = parse_problem(data).object.size
+    dx = _moved(0j, size, rng)
+    obj["offset"] = [obj.get("offset", [0.0, 0.0])[0] + dx.real, obj.get("offset", [0.0, 0.0])[1] + dx.imag]
+    obj["angle"] = obj.get("angle", 0.0) + rng.uniform(-0.5, 0.5)
+    obj["free"] = {"center": size, "angle": math.pi}
+    data["options"] = {**data.get("options", {}), "time_limit": 30.0, "near_miss": False}
+    return data
+
+
+def near_miss_instance() -> dict:
+    """The bundled primary circle moved by 1e-3: infeasible, its near miss the primary circle."""
+    data = problems.load("primary_2pi3_rho2")
+    c = data["object"]["center"]
+    data["object"]["center"] = [c[0] + 1e-3, c[1]]
+    return data
 
 
 if __name__ == "__main__":
