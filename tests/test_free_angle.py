@@ -622,3 +622,20 @@ def test_the_three_vertex_poses_of_a_many_vertex_polygon_stop_on_the_work_budget
     assert "work budget" in res.stats["not_enumerated"]
     assert res.grasps and res.status == "feasible"
     _check_grasps(p, res)
+
+
+def test_the_costly_candidates_are_searched_within_the_distance_of_the_grasps_found():
+    """The bundled card (16 vertices) moved 0.3 R and turned 0.3 rad, any angle: the flush
+    angles give a grasp first, and the widths and the three-vertex poses are then searched only
+    within its pose distance (the box cut to it, the angle range to it over R), so the proof of
+    the nearest is complete: ``optimal``, no farther than the bundled pose, verified."""
+    p = problems.load("card_outline_pinch")
+    size = parse_problem(p).object.size
+    p["object"]["offset"] = [0.3 * size * 0.6, 0.3 * size * 0.8]
+    p["object"]["angle"] = 0.3
+    p["object"]["free"] = {"center": size, "angle": math.pi}
+    p["options"] = {**p.get("options", {}), "time_limit": 60}
+    res = plan(p, near_miss=False)
+    assert res.status == "optimal" and res.stats["proof"], (res.message, res.stats)
+    assert res.grasps[0].to_dict()["pose_distance"] <= math.hypot(0.3 * size, 0.3 * size) + TOL
+    _check_grasps(p, res)

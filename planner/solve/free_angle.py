@@ -57,7 +57,7 @@ from ..model.pose import moved, pose_distance, reference_point, turn_allowed
 from ..model.schema import POSE_WORK, FreeRegion, Problem
 from ..model.status import Status
 from .backends.base import BackendOutcome, SolveOptions
-from .free_chains import PARALLEL_SIN, Chains, Region, _frames, hand_chains, region_of
+from .free_chains import PARALLEL_SIN, Chains, Region, _frames, hand_chains, region_of, seg_box_distance
 
 #: turns this close are one candidate angle
 TURN_EPS = 1e-12
@@ -116,16 +116,22 @@ def _near_ancestors(ch: Chains, ids: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return table, (table >= 0) & mask[np.maximum(table, 0)]
 
 
-def _chain_pairs(chains: list[Chains], across: bool = True,
-                 cap: int | None = None) -> list[tuple[int, np.ndarray, int, np.ndarray]] | None:
+def _chain_pairs(chains: list[Chains], across: bool = True, cap: int | None = None,
+                 max_sin: float | None = None) -> list[tuple[int, np.ndarray, int, np.ndarray]] | None:
     """The pairs of near segments one configuration can hold at once, per pair of chains:
     ``(x, ids_x, y, ids_y)``, row ``m`` a pair; in one chain a segment and an ancestor, of two
-    chains (``across``) every near segment of one with every near segment of the other. None
-    when there are more than ``cap`` (counted before any is built)."""
+    chains (``across``) every near segment of one with every near segment of the other -- with
+    ``max_sin`` only those whose directions are that close to parallel or antiparallel (``|sin|
+    <= max_sin``; a superset: the caller's exact test follows). None when there are more than
+    ``cap`` (counted before any is built)."""
     near = _near(chains)
+    across_pairs = []
+    for x, y in combinations(range(len(chains)) if across else (), 2):
+        if len(near[x]) and len(near[y]):
+            across_pairs.append((x, y, None if max_sin is None else _direction_window(chains, near, x, y, max_sin)))
     if cap is not None:
         count = sum(int(((ch.ancestor_table()[ids][:, 1:] >= 0)).sum()) for ch, ids in zip(chains, near, strict=True))
-        count += sum(len(near[x]) * len(near[y]) for x, y in combinations(range(len(chains)), 2)) if across else 0
+        count += sum(len(near[x]) * len(near[y]) if win is None else len(win[0]) for x, y, win in across_pairs)
         if count > cap:
             return None
     out = []
@@ -135,10 +141,35 @@ def _chain_pairs(chains: list[Chains], across: bool = True,
         table, ok = _near_ancestors(ch, ids)
         for a in range(1, table.shape[1]):
             out.append((ci, ids[ok[:, a]], ci, table[ok[:, a], a]))
-    for x, y in combinations(range(len(chains)) if across else (), 2):
-        if len(near[x]) and len(near[y]):
+    for x, y, win in across_pairs:
+        if win is None:
             out.append((x, np.repeat(near[x], len(near[y])), y, np.tile(near[y], len(near[x]))))
+        else:
+            out.append((x, win[0], y, win[1]))
     return out
+
+
+def _direction_window(chains: list[Chains], near: list[np.ndarray], x: int, y: int,
+                      max_sin: float) -> tuple[np.ndarray, np.ndarray]:
+    """The near segments of chains ``x`` and ``y`` whose directions (mod pi) are within
+    ``asin(max_sin)`` (widened for rounding) of each other, as two id arrays."""
+    def heading(ch: Chains, ids: np.ndarray) -> np.ndarray:
+        return np.mod(np.angle(ch.q[ids] - ch.p[ids]), math.pi)
+
+    delta = math.asin(min(1.0, max_sin)) * (1.0 + 1e-6) + 1e-12
+    if delta >= 0.25 * math.pi:
+        return np.repeat(near[x], len(near[y])), np.tile(near[y], len(near[x]))
+    ax, ay = heading(chains[x], near[x]), heading(chains[y], near[y])
+    order = np.argsort(ay, kind="stable")
+    ays = ay[order]
+    ext = np.concatenate([ays - math.pi, ays, ays + math.pi])  # a window of width < pi meets each once
+    idx = np.concatenate([order, order, order])
+    lo = np.searchsorted(ext, ax - delta, side="left")
+    hi = np.searchsorted(ext, ax + delta, side="right")
+    counts = hi - lo
+    total = int(counts.sum())
+    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+    return np.repeat(near[x], counts), near[y][idx[np.repeat(lo, counts) + offsets]]
 
 
 def _close(region: Region, a: Chains, ia: np.ndarray, b: Chains, ib: np.ndarray) -> np.ndarray:
@@ -156,10 +187,10 @@ def antiparallel_turns(problem: Problem, region: Region, chains: list[Chains]) -
     such a pair leaves the proof incomplete."""
     sec = problem.object.section
     w = sec.vertices - sec.center
-    pairs = _chain_pairs(chains, cap=MAX_PAIRS)
+    near_limit = 2.0 * residual_limit(problem)  # 2: several contacts on a line, one alpha 1
+    pairs = _chain_pairs(chains, cap=MAX_PAIRS, max_sin=near_limit)
     if pairs is None:
         return None, 0
-    near_limit = 2.0 * residual_limit(problem)  # 2: several contacts on a line, one alpha 1
     normals, gaps = [], []
     near = 0
     for x, ia, y, ib in pairs:
@@ -235,11 +266,11 @@ def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.
 
 
 def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: Any, work: int,
-                 budget: int | None) -> tuple[list[_Item], str, int, str]:
+                 budget: int | None, limit: float | None = None) -> tuple[list[_Item], str, int, str]:
     """The poses in the region (box and angle range) at which three vertices lie on the lines of
     three segments of one configuration (:func:`planner.geometry.turns.vertex_triple_poses`),
     why that list is not every one ("": it is), the work counted so far, and what cut it short
-    ("budget", "time_limit"; "": nothing)."""
+    ("budget", "time_limit"; "": nothing). ``limit``: only the poses within that pose distance."""
     obj = problem.object
     lines = _line_triples(region, chains)
     if lines is None:
@@ -257,11 +288,17 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: A
     w = sec.vertices - sec.center
     free = obj.free
 
+    target = reference_point(obj)
+
     def keep(c: np.ndarray, turn: np.ndarray) -> np.ndarray:
         in_range = np.ones(len(turn), dtype=bool) if free.any_angle else np.abs(turn) <= free.angle + problem.tol
+        if limit is not None:
+            in_range &= np.hypot(np.abs(c - target), obj.size * turn) <= limit
         return region.contains(c) & in_range
 
     spread = math.pi if free.any_angle else min(math.pi, free.angle + problem.tol)
+    if limit is not None:
+        spread = min(spread, limit / obj.size + problem.tol)
     # the work: a line triple counts one per TRIPLE_CELLS of its vertex triples; at most
     # TRIPLE_SHARE of the work and the time left, so that the candidate angles are still decided
     weight = max(1, len(w) ** 3 // TRIPLE_CELLS)
@@ -271,7 +308,6 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: A
                                                     lambda: stop.expired() or time.monotonic() > share, max_rows)
     work += weight * (len(P) if degenerate >= 0 or max_rows is None else min(len(P), max_rows))
     cut = "" if degenerate >= 0 else ("budget" if max_rows is not None and time.monotonic() <= share else "time_limit")
-    target = reference_point(obj)
     items = [_Item(math.hypot(abs(complex(x) - target), obj.size * float(t)), float(t), complex(x))
              for x, t in zip(c, turn, strict=True)]
     # one pose once: the same three vertices on the same three lines, reached by several
@@ -305,7 +341,13 @@ def at_turn(problem: Problem, turn: float, center: complex | None = None) -> Pro
 def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
                      centre_search: Callable[..., BackendOutcome]) -> BackendOutcome:
     """The free pose of a polygon or prism with a free angle (module docstring); each candidate
-    angle's centre by ``centre_search`` (planner.solve.free_pose.solve_centre)."""
+    angle's centre by ``centre_search`` (planner.solve.free_pose.solve_centre).
+
+    In two rounds: the given angle and the flush angles first; then the width angles and the
+    three-vertex poses, which cost the most, for ``nearest`` only within the pose distance of
+    the grasps found (the box cut to that distance about the given reference point, the angle
+    range to that distance over ``R``: a pose farther cannot be the answer), for ``feasible``
+    only when the first round found none."""
     t0 = time.monotonic()
     obj = problem.object
     tol = problem.tol
@@ -316,72 +358,93 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     reaches = any(len(ids) for ids in _near(chains))
     provable = problem.frictionless and complete
     turns = [0.0, *(float(t) for t in flush_turns(problem, chains))]
-    poses: list[_Item] = []
     gap = "" if problem.frictionless else "with friction or a load the angle is not searched between its candidates"
     wx, wy = obj.free.half_widths
     if (wx == 0.0) != (wy == 0.0):
         gap = gap or "a centre box of zero width on one axis: its two-contact poses are not enumerated"
     elif wx == 0.0:  # the centre fixed: one vertex contact fixes the angle
         turns += [float(t) for t in single_turns(problem, chains)]
-    # with friction or a load too: these poses can hold grasps, though they are not all of them
-    wide, near = antiparallel_turns(problem, region, chains)
-    if wide is None:
-        gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
-    elif near:
-        gap = gap or (f"{near} pair(s) of segments nearly antiparallel (within the residual bound): "
-                      "their two-contact poses form curves that were not enumerated")
-    turns += [float(t) for t in (wide if wide is not None else ())]
-    poses, why, work, cut = triple_poses(problem, region, chains, stop, work, budget)
-    gap = gap or why
-    provable &= not gap
-    turns = sorted({0.0} | {t for t in turns if abs(t) > TURN_EPS and turn_allowed(obj, t, tol)})
-    kept = [t for i, t in enumerate(turns) if i == 0 or t - turns[i - 1] > TURN_EPS]
-    items = sorted([_Item(obj.size * abs(t), t) for t in kept] + poses, key=lambda it: (it.bound, abs(it.turn)))
     objective = options.objective
     sub_objective = Objective.FEASIBLE if objective == Objective.NEAREST else objective
     found: list = []
     stopped_by = "" if complete else ("time_limit" if stop.expired() else "budget")
-    stopped_by = stopped_by or cut
-    decided = undecided = pruned = left = 0
-    for k, item in enumerate(items):
-        dists = sorted(c.pose_distance for c in found)
-        if objective == Objective.NEAREST and len(dists) >= options.max_solutions \
-                and item.bound > dists[options.max_solutions - 1] + tol:
-            pruned = len(items) - k  # farther than the grasps found
-            break
-        if stop.expired() or (budget is not None and work + POSE_WORK > budget):
-            stopped_by = stopped_by or ("time_limit" if stop.expired() else "budget")
-            left = len(items) - k
-            break
-        sub = at_turn(problem, item.turn, item.center)
-        if sub.free is None:  # a pose: its fixed-pose decision
-            work += POSE_WORK
-            out = backend.solve(sub, replace(options, objective=sub_objective, verifier=Verifier(sub)))
-            placed_of = {id(c): moved(sub.object, reference_point(sub.object)) for c in out.candidates}
-            # decided: none there, or a grasp (for the best-of objectives: the proven best there)
-            ok = out.status == Status.INFEASIBLE or (bool(out.candidates) and (
-                sub_objective == Objective.FEASIBLE or out.status == Status.OPTIMAL))
-        else:
-            out = centre_search(sub, backend, options, chains, work)
-            work = int(out.stats.get("work", work))
-            placed_of = {id(c): c.pose for c in out.candidates}
-            ok = out.status in (Status.OPTIMAL, Status.INFEASIBLE)
-            if not ok and out.stats.get("stopped_by") in ("budget", "time_limit"):
-                stopped_by = stopped_by or out.stats["stopped_by"]
-        decided += ok
-        undecided += not ok
-        for c in out.candidates:
-            placed = placed_of[id(c)]
-            found.append(replace(c, pose=placed, pose_distance=pose_distance(obj, problem.at(placed).object)))
-        if objective == Objective.FEASIBLE and len(found) >= options.max_solutions:
-            break
-    proven = provable and not undecided and not left and not stopped_by
-    stats: dict[str, Any] = {"prefixes": sum(len(c) for c in chains), "candidate_angles": len(kept),
-                             "candidate_poses": len(poses), "decided": decided, "undecided": undecided,
-                             "pruned": pruned, "left": left, "work": work, "proof": proven,
+    n = {"decided": 0, "undecided": 0, "pruned": 0, "left": 0, "angles": 0, "poses": 0}
+    seen: list[float] = []  # the angles decided (each once, over both rounds)
+
+    def enough() -> bool:
+        return objective == Objective.FEASIBLE and len(found) >= options.max_solutions
+
+    def limit() -> float | None:
+        """The pose distance beyond which nothing can enter the answer (None: no such bound)."""
+        if objective != Objective.NEAREST or len(found) < options.max_solutions:
+            return None
+        return sorted(c.pose_distance for c in found)[options.max_solutions - 1] + tol
+
+    def decide(angles: list[float], poses: list[_Item]) -> None:
+        nonlocal work, stopped_by
+        angles = sorted({t for t in angles if abs(t) > TURN_EPS and turn_allowed(obj, t, tol)} | {0.0})
+        kept = [t for i, t in enumerate(angles) if (i == 0 or t - angles[i - 1] > TURN_EPS)
+                and not any(abs(t - u) <= TURN_EPS for u in seen)]
+        seen.extend(kept)
+        n["angles"] += len(kept)
+        n["poses"] += len(poses)
+        items = sorted([_Item(obj.size * abs(t), t) for t in kept] + poses, key=lambda it: (it.bound, abs(it.turn)))
+        for k, item in enumerate(items):
+            bound = limit()
+            if bound is not None and item.bound > bound:
+                n["pruned"] += len(items) - k  # farther than the grasps found
+                return
+            if stop.expired() or (budget is not None and work + POSE_WORK > budget):
+                stopped_by = stopped_by or ("time_limit" if stop.expired() else "budget")
+                n["left"] += len(items) - k
+                return
+            sub = at_turn(problem, item.turn, item.center)
+            if sub.free is None:  # a pose: its fixed-pose decision
+                work += POSE_WORK
+                out = backend.solve(sub, replace(options, objective=sub_objective, verifier=Verifier(sub)))
+                placed_of = {id(c): moved(sub.object, reference_point(sub.object)) for c in out.candidates}
+                # decided: none there, or a grasp (for the best-of objectives: the proven best there)
+                ok = out.status == Status.INFEASIBLE or (bool(out.candidates) and (
+                    sub_objective == Objective.FEASIBLE or out.status == Status.OPTIMAL))
+            else:
+                out = centre_search(sub, backend, options, chains, work)
+                work = int(out.stats.get("work", work))
+                placed_of = {id(c): c.pose for c in out.candidates}
+                ok = out.status in (Status.OPTIMAL, Status.INFEASIBLE)
+                if not ok and out.stats.get("stopped_by") in ("budget", "time_limit"):
+                    stopped_by = stopped_by or out.stats["stopped_by"]
+            n["decided"] += ok
+            n["undecided"] += not ok
+            for c in out.candidates:
+                placed = placed_of[id(c)]
+                found.append(replace(c, pose=placed, pose_distance=pose_distance(obj, problem.at(placed).object)))
+            if enough():
+                return
+
+    decide(turns, [])
+    if not enough() and not n["left"]:
+        # the second round: within the distance of the grasps found (nearest), else everywhere
+        bound = limit()
+        inner = region if bound is None else _cut(region, reference_point(obj), bound)
+        inner_chains = chains if bound is None else _near_to(inner, chains)
+        wide, near = antiparallel_turns(problem, inner, inner_chains)
+        if wide is None:
+            gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
+        elif near:
+            gap = gap or (f"{near} pair(s) of segments nearly antiparallel (within the residual bound): "
+                          "their two-contact poses form curves that were not enumerated")
+        poses, why, work, cut = triple_poses(problem, inner, inner_chains, stop, work, budget, bound)
+        gap = gap or why
+        stopped_by = stopped_by or cut
+        decide([float(t) for t in (wide if wide is not None else ())], poses)
+    provable &= not gap
+    proven = provable and not n["undecided"] and not n["left"] and not stopped_by
+    stats: dict[str, Any] = {"prefixes": sum(len(c) for c in chains), "candidate_angles": n["angles"],
+                             "candidate_poses": n["poses"], "decided": n["decided"], "undecided": n["undecided"],
+                             "pruned": n["pruned"], "left": n["left"], "work": work, "proof": proven,
                              "wall_time": time.monotonic() - t0}
-    message = (f"{len(kept)} candidate angle(s) (the given one, flush edges, widths) and {len(poses)} three-vertex "
-               f"pose(s), {decided} decided")
+    message = (f"{n['angles']} candidate angle(s) (the given one, flush edges, widths) and {n['poses']} "
+               f"three-vertex pose(s), {n['decided']} decided")
     why = "" if proven else f"; {gap or 'the search was cut short'}: not a proof"
     stats["not_enumerated"] = gap
     stats["stopped_by"] = "" if proven else (stopped_by or "angle")
@@ -394,3 +457,19 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
         return BackendOutcome(Status.INFEASIBLE, [], "free-pose", "no pose of the region is graspable at any angle "
                               "of its range: " + message, {**stats, "stopped_by": ""})
     return BackendOutcome(Status.TIMEOUT, [], "free-pose", message + why, stats)
+
+
+def _cut(region: Region, target: complex, bound: float) -> Region:
+    """The region's box cut to the square of half-width ``bound`` about ``target``."""
+    lo = complex(max(region.lo.real, target.real - bound), max(region.lo.imag, target.imag - bound))
+    hi = complex(min(region.hi.real, target.real + bound), min(region.hi.imag, target.imag + bound))
+    return replace(region, lo=lo, hi=complex(max(hi.real, lo.real), max(hi.imag, lo.imag)))
+
+
+def _near_to(region: Region, chains: list[Chains]) -> list[Chains]:
+    """The chains with only their segments near ``region`` marked near (a smaller box than theirs)."""
+    out = []
+    for ch in chains:
+        near = None if ch.near is None else ch.near & (seg_box_distance(region, ch.p, ch.q) <= region.reach)
+        out.append(replace(ch, near=near))
+    return out

@@ -152,7 +152,7 @@ class Region:
         return np.hypot(dx, dy)
 
 
-def _seg_box_distance(region: Region, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+def seg_box_distance(region: Region, p: np.ndarray, q: np.ndarray) -> np.ndarray:
     """A lower bound of the distance from segments to the box (exact when an end is nearest; a
     segment crossing the box gets 0 through its sampled points)."""
     best = np.minimum(region.box_distance(p), region.box_distance(q))
@@ -258,7 +258,7 @@ def hand_chains(problem: Any, region: Region, stop: Any, budget: int | None) -> 
         cap = MAX_PREFIXES if budget is None else max(0, min(MAX_PREFIXES, budget - work))
         ch = finger_chains(f, region, stop, cap)
         work += len(ch)
-        ch.near = _seg_box_distance(region, ch.p, ch.q) <= region.reach
+        ch.near = seg_box_distance(region, ch.p, ch.q) <= region.reach
         chains.append(ch)
     return chains, work
 
