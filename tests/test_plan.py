@@ -234,3 +234,15 @@ def test_max_solutions_are_distinct_contact_sets_and_the_methods_agree(name):
         found[method] = set(keys)
     if name == "primary_2pi3_rho2":  # fewer than 8 exist: each method lists them all
         assert found["enumeration"] == found["master"] == found["bruteforce"] and len(found["master"]) == 2
+
+
+def test_a_method_is_asked_again_when_its_configurations_are_fewer_solutions():
+    """The brute force's first two configurations of the primary circle are one solution (the
+    fourth phalanx's rotation either way): asked for two solutions it is asked again for more
+    configurations, so both solutions come back, as every method gives them."""
+    from planner.check.result import solution_key
+
+    data = problems.load("primary_2pi3_rho2")
+    keys = {m: {solution_key(g) for g in plan(data, method=m, max_solutions=2, near_miss=False).grasps}
+            for m in ("bruteforce", "enumeration", "master")}
+    assert len(keys["bruteforce"]) == 2 and keys["bruteforce"] == keys["enumeration"] == keys["master"]

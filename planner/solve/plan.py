@@ -17,6 +17,7 @@ import logging
 import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 from ..check.result import Candidate, PlannedGrasp, PlanResult, distinct_solutions
@@ -64,6 +65,27 @@ def certify(problem: Problem, cand: Candidate, verifier: Verifier | None = None)
 
 class _Garbage(RuntimeError):
     pass
+
+
+#: a method asked again for more configurations when they were fewer solutions than asked:
+#: this many times at most, each time asking ASK_FACTOR times as many
+ASK_ROUNDS = 2
+ASK_FACTOR = 4
+
+
+def _run_solutions(problem: Problem, backend: Backend,
+                   options: SolveOptions) -> tuple[BackendOutcome, list[PlannedGrasp]]:
+    """:func:`_run` until its grasps hold ``max_solutions`` solutions (docs/contract.md,
+    ``max_solutions``): a method's search counts configurations, so when it returned as many as
+    asked and they are fewer solutions (controls that change nothing), it is asked again for more."""
+    want = asked = options.max_solutions
+    outcome, planned = _run(problem, backend, options)
+    for _ in range(ASK_ROUNDS):
+        if len(outcome.candidates) < asked or len(distinct_solutions(planned)) >= want or options.expired():
+            break
+        asked *= ASK_FACTOR
+        outcome, planned = _run(problem, backend, replace(options, max_solutions=asked))
+    return outcome, planned
 
 
 def _run(problem: Problem, backend: Backend, options: SolveOptions) -> tuple[BackendOutcome, list[PlannedGrasp]]:
@@ -216,7 +238,7 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
         solver = o.solver if method_info(method).solvers else None
         try:
             backend = make_backend(method, solver)
-            outcome, planned = _run(problem, backend, options)
+            outcome, planned = _run_solutions(problem, backend, options)
         except Exception as exc:  # noqa: BLE001 - the chain must go on, whatever the backend raised
             reason = f"{type(exc).__name__}: {exc}"
             log.warning("backend %s failed: %s", method, reason)
