@@ -3,7 +3,8 @@
 
 import { $, el } from "./page.js";
 
-// inputs holding a field of the problem: the server's error field -> the element showing it
+// inputs holding a field of the problem: the server's error field -> the element showing it (a
+// field before the fields it is part of: the first that names the error's field or its parent wins)
 const FIELD_INPUTS = {
   "options.method": "method",
   "options.objective": "objective",
@@ -20,8 +21,10 @@ const FIELD_INPUTS = {
   "object.z_min": "object-heights",
   "object.z_max": "object-heights",
   "object.z": "object-z",
-  "object.free": "object-free",
   "object.free.center": "object-free",
+  "object.free.angle": "object-free-angle",
+  "object.free.radius": "object-free-radius",
+  "object.free": "object-free",
 };
 
 // the errors shown in some parts of the page (default: the problem form and the plan result)
@@ -122,9 +125,11 @@ export function showServerError(result, prefix, what) {
   setStatus(what + " failed: HTTP " + result.status, "error");
 }
 
-// the form input showing a field or one of its parts: {input, rest} ("options.load.force.2" -> load, "force.2")
+// the form input showing a field or one of its parts: {input, rest} ("options.load.force.2" -> load, "force.2");
+// null when there is none or it is hidden (a key the object's shape has no input for: under the JSON)
 function inputFor(field) {
   for (const [key, input] of Object.entries(FIELD_INPUTS)) {
+    if ($(input).closest("[hidden]")) continue;
     if (field === key) return { input, rest: "" };
     if (field.startsWith(key + ".")) return { input, rest: field.slice(key.length + 1) };
   }

@@ -5,8 +5,19 @@ import { $, el } from "./page.js";
 import { showAt } from "./errors.js";
 
 export const OBJECT_INPUTS = ["object-shape", "object-center", "object-radius", "object-semi-axes", "object-vertices",
-  "object-offset", "object-angle", "object-z", "object-heights", "object-free"];
+  "object-offset", "object-angle", "object-z", "object-heights", "object-free", "object-free-angle",
+  "object-free-radius"];
 export let objectDirty = false;
+
+// object.free (docs/contract.md, free pose): its keys, their inputs and what a value is; a key is
+// the shape's when its input is (index.html's data-shapes: the angle for an ellipse, a polygon
+// and their extrusions, the radius for a circle and a cylinder, the centre for every shape)
+const FREE_FIELDS = [["center", "object-free", "a half-width"], ["angle", "object-free-angle", "the angle's half-width"],
+  ["radius", "object-free-radius", "the radius's half-width"]];
+// the optional keys and their defaults: a key the JSON leaves out stays out while the form says its default
+const DEFAULTS = { offset: [0, 0], angle: 0, z: 0 };
+
+const usedBy = (id, shape) => $(id).closest("[data-shapes]").dataset.shapes.split(" ").includes(shape);
 
 function showShapeFields(shape) {
   document.querySelectorAll("#object-fieldset [data-shapes]").forEach((node) => {
@@ -15,6 +26,8 @@ function showShapeFields(shape) {
 }
 
 const joined = (v) => (Array.isArray(v) ? v.map(String).join(", ") : "");
+const numberText = (v) => (typeof v === "number" ? String(v) : "");
+const isObject = (v) => typeof v === "object" && v !== null && !Array.isArray(v);
 
 export function fillObjectForm(obj) {
   if (typeof obj !== "object" || obj === null) return;
@@ -29,8 +42,10 @@ export function fillObjectForm(obj) {
   $("object-angle").value = String(typeof obj.angle === "number" ? obj.angle : 0);
   $("object-z").value = String(typeof obj.z === "number" ? obj.z : 0);
   $("object-heights").value = typeof obj.z_min === "number" ? obj.z_min + ", " + obj.z_max : "0, 1";
-  const free = obj.free && typeof obj.free === "object" ? obj.free.center : undefined;
-  $("object-free").value = typeof free === "number" ? String(free) : Array.isArray(free) ? joined(free) : "";
+  const free = isObject(obj.free) ? obj.free : {};
+  $("object-free").value = typeof free.center === "number" ? String(free.center) : joined(free.center);
+  $("object-free-angle").value = numberText(free.angle);
+  $("object-free-radius").value = numberText(free.radius);
   objectDirty = false;
 }
 
@@ -44,16 +59,21 @@ function numbersOf(raw, count, names) {
   return { value: values };
 }
 
-// the object the form describes: {value} or {errors: [[input id, message], ...]}
-function objectFromForm() {
+// the object the form describes, over base (the JSON's object: the keys the form does not show
+// stay as they are): {value} or {errors: [[input id, message], ...]}
+function objectFromForm(base) {
   const shape = $("object-shape").value;
-  const out = { shape };
+  if (!isObject(base) || base.shape !== shape) base = { shape };
+  const out = { ...base };
   const errors = [];
   const take = (id, count, names, key, single) => {
     const got = numbersOf($(id).value, count, names);
     if (got.error) errors.push([id, got.error]);
-    else if (single) out[key] = got.value[0];
-    else out[key] = got.value;
+    else {
+      const value = single ? got.value[0] : got.value;
+      if (!(key in base) && key in DEFAULTS && JSON.stringify(value) === JSON.stringify(DEFAULTS[key])) return got;
+      out[key] = value;
+    }
     return got;
   };
   const extruded = ["cylinder", "elliptic_cylinder", "prism"].includes(shape);
@@ -79,12 +99,24 @@ function objectFromForm() {
   } else {
     take("object-z", 1, "the plane's z", "z", true);
   }
-  const free = $("object-free").value.trim();
-  if (free !== "") {  // object.free.center: one half-width, or "wx, wy"
-    const got = numbersOf(free, free.includes(",") ? 2 : 1, free.includes(",") ? "wx, wy" : "a half-width");
-    if (got.error) errors.push(["object-free", got.error]);
-    else out.free = { center: got.value.length === 1 ? got.value[0] : got.value };
+  // object.free: each key the shape has from its input (empty: no such key; the centre one
+  // half-width or "wx, wy"), the keys of other shapes as the JSON has them
+  const free = isObject(base.free) ? { ...base.free } : {};
+  for (const [key, id, names] of FREE_FIELDS) {
+    if (!usedBy(id, shape)) continue;
+    const raw = $(id).value.trim();
+    if (raw === "") {
+      delete free[key];
+      continue;
+    }
+    const pair = key === "center" && raw.includes(",");
+    const got = numbersOf(raw, pair ? 2 : 1, pair ? "wx, wy" : names);
+    if (got.error) errors.push([id, got.error]);
+    else if (got.value.some((w) => w < 0)) errors.push([id, "a half-width is >= 0 (got " + raw + ")"]);
+    else free[key] = pair ? got.value : got.value[0];
   }
+  if (Object.keys(free).length) out.free = free;
+  else if (isObject(base.free)) delete out.free; // its last key emptied (a null free stays as it was)
   return errors.length ? { errors } : { value: out };
 }
 
@@ -99,19 +131,24 @@ function clearObjectErrors() {
 
 // the form -> the JSON's object; false (the reasons shown next to their inputs) when it does not parse
 export function syncObject() {
+  return writeObject(null);
+}
+
+// the form over base (null: the JSON's own object) -> the JSON's object
+function writeObject(base) {
   clearObjectErrors();
-  const got = objectFromForm();
-  if (got.errors) {
-    for (const [id, message] of got.errors) showAt(id + "-error", id, message);
-    return false;
-  }
   let problem;
   try {
     problem = JSON.parse(el.json.value);
   } catch (err) {
-    return true; // the JSON itself is broken: planning says so next to it
+    problem = null; // the JSON itself is broken: planning says so next to it
   }
-  if (typeof problem !== "object" || problem === null) return true;
+  const got = objectFromForm(base || (isObject(problem) ? problem.object : null));
+  if (got.errors) {
+    for (const [id, message] of got.errors) showAt(id + "-error", id, message);
+    return false;
+  }
+  if (!isObject(problem)) return true;
   problem.object = got.value;
   el.json.value = JSON.stringify(problem, null, 2);
   objectDirty = false;
@@ -119,7 +156,7 @@ export function syncObject() {
 }
 
 // a new shape keeps the object's place and size: a circle's radius, the larger semi-axis, the
-// polygon's largest distance from its vertices' mean
+// polygon's largest distance from its vertices' mean; and the keys of its free region it has
 export function changeShape() {
   let old = {};
   try {
@@ -157,8 +194,13 @@ export function changeShape() {
   } else {
     obj.z = typeof old.z === "number" ? old.z : 0;
   }
+  if (isObject(old.free)) {
+    const free = {};
+    for (const [key, id] of FREE_FIELDS) if (key in old.free && usedBy(id, shape)) free[key] = old.free[key];
+    if (Object.keys(free).length) obj.free = free;
+  }
   fillObjectForm(obj);
-  syncObject();
+  writeObject(obj);
 }
 
 // an input of the form was edited: the JSON takes the form at its next change, or before planning
