@@ -188,10 +188,13 @@ class PlannerClient:
         return self._call(VerifyResponse, "POST", "/v1/verify", body).reports
 
     def render(self, problem: Problem | Mapping[str, Any],
-               grasps: Sequence[GraspSpec | Mapping[str, Any]] = ()) -> str:
+               grasps: Sequence[GraspSpec | Mapping[str, Any]] = (), frame: tuple[int, int] | None = None) -> str:
         """``POST /v1/render``: the SVG document of the problem and its grasps (a result's
-        ``grasps`` entries work as they are; none: the problem alone)."""
-        body = {"problem": _json(problem), "grasps": [_json(g) for g in grasps]}
+        ``grasps`` entries work as they are; none: the problem alone); ``frame`` ``(stage, stages)``:
+        the one grasp is a state of an approach (docs/contract.md, approach)."""
+        body: dict[str, Any] = {"problem": _json(problem), "grasps": [_json(g) for g in grasps]}
+        if frame is not None:
+            body["frame"] = {"stage": frame[0], "stages": frame[1]}
         response = self._request("POST", "/v1/render", json=body)
         if response.status_code >= 400:
             raise self._error(response)

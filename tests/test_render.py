@@ -345,3 +345,65 @@ def test_a_line_contact_is_drawn_under_its_finger():
     for line in lines:
         finger = next(f for f in find(panel, "finger", "path") if f.get("data-finger") == line.get("data-finger"))
         assert order.index(line) < order.index(finger)  # the finger on top: the band is its halo
+
+
+def _frame_titles(svg: str) -> list[str]:
+    return [next(e for e in p.iter() if "title" in classes(e)).text for p in panels(parse(svg), "top")]
+
+
+def _state(approach_problem, grasp, stage: int, s: float):
+    """The hand at ``s`` along stage ``stage`` (1-based) of the grasp's approach, as the viewer
+    draws it: every control interpolated, every alpha 0 (motion.js)."""
+    before = ({f["name"]: (f["u"], f["v"]) for f in grasp["approach"][stage - 2]["fingers"]} if stage > 1
+              else {f["name"]: ([0] * len(f["u"]), [0] * len(f["v"])) for f in grasp["fingers"]})
+    after = {f["name"]: (f["u"], f["v"]) for f in grasp["approach"][stage - 1]["fingers"]}
+    lerp = lambda a, b: [x + s * (y - x) for x, y in zip(a, b, strict=True)]  # noqa: E731
+    return {"fingers": [{"name": n, "u": lerp(before[n][0], after[n][0]), "v": lerp(before[n][1], after[n][1]),
+                         "alpha": [0] * len(after[n][0])} for n in after]}
+
+
+@pytest.mark.parametrize("name", ["primary_2pi3_rho2", "circle_push_sideways", "hexagon_five_fingers"])
+def test_an_approach_frame_says_where_the_hand_is_and_the_grasp_keeps_its_verdict(name):
+    """A state of the approach drawn as a ``frame`` is captioned by the rules every state keeps
+    (planner.check.verify.MOTION_KINDS), not as a grasp: under a load the verifier rejects it
+    (force_balance), its caption says it is clear; the last frame, the grasp, keeps its verdict."""
+    from planner import plan
+
+    data = problems.load(name)
+    del data["expected"]
+    grasp = plan(data, approach=True).to_dict()["grasps"][0]
+    n = len(grasp["approach"])
+    assert n >= 1
+    moving = json.loads(json.dumps(data))
+    for f in moving["hand"]["fingers"]:
+        f["controls"] = "continuous"
+    middle = _state(moving, grasp, n, 0.5)
+    assert not verify(parse_problem(moving), middle).valid  # no force (with a load: out of balance too)
+    assert _frame_titles(render_problem(moving, [middle], frame=(n, n))) == [f"stage {n} of {n}: clear"]
+    rest = _state(moving, grasp, 1, 0.0)
+    assert _frame_titles(render_problem(moving, [rest], frame=(0, n))) == ["rest: clear"]
+    # without frame the same state is judged as a grasp
+    assert "stage" not in _frame_titles(render_problem(moving, [middle]))[0]
+    (final,) = _frame_titles(render_problem(data, [grasp]))
+    assert final.startswith("grasp 1: valid, ") and final.endswith(" contacts")
+
+
+def test_a_frame_that_enters_the_object_says_so():
+    """The grasp's controls on a circle 1.5 times as large: the phalanges are inside it."""
+    p, grasp = expected("primary_2pi3_rho2")
+    data = p.model_dump(mode="json")
+    data["object"]["radius"] *= 1.5
+    state = {"fingers": [{**f, "alpha": [0] * len(f["u"])} for f in grasp["fingers"]]}
+    assert "penetration" in verify(parse_problem(data), state).kinds()
+    svg = render_problem(data, [state], frame=(2, 3))
+    assert _frame_titles(svg) == ["stage 2 of 3: penetrates the object"]
+    assert panels(parse(svg), "top")[0].get("data-stage") == "2"
+
+
+@pytest.mark.parametrize("frame", [(3, 2), (0, 0), (-1, 2), (1, 65), (True, 2), (1.0, 2), (1,), "1/2"])
+def test_a_bad_frame_is_refused(frame):
+    p, grasp = expected("primary_2pi3_rho2")
+    with pytest.raises(ValueError, match="frame"):
+        render_problem(p, [grasp], frame=frame)
+    with pytest.raises(ValueError, match="one grasp"):
+        render_problem(p, [grasp, grasp], frame=(1, 2))

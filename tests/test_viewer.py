@@ -129,6 +129,42 @@ def test_render_rejects_with_the_field(client: TestClient, body: dict[str, Any],
     assert field in [e["field"] for e in data["errors"]], data
 
 
+def _rest(data: dict[str, Any]) -> dict[str, Any]:
+    return {"fingers": [{"name": f["name"], "u": [0] * f["phalanges"], "v": [0] * f["phalanges"],
+                         "alpha": [0] * f["phalanges"]} for f in data["hand"]["fingers"]]}
+
+
+def test_render_draws_a_frame_of_an_approach(client: TestClient) -> None:
+    """``frame`` (docs/contract.md, approach): the one grasp is a state of the motion, captioned by
+    whether it keeps clear (planner.check.verify.MOTION_KINDS), not as a grasp."""
+    data = load()
+    body = {"problem": data, "grasps": [_rest(data)], "frame": {"stage": 0, "stages": 2}}
+    drawn = client.post("/v1/render", json=body)
+    assert drawn.status_code == 200, drawn.text
+    (top,) = [p for p in with_class(parse_svg(drawn.text), "panel", "g") if p.get("data-view") == "top"]
+    assert next(t.text for t in top.iter(f"{NS}text") if "title" in (t.get("class") or "")) == "rest: clear"
+    assert top.get("data-stage") == "0"
+
+
+@pytest.mark.parametrize(("frame", "grasps", "field"), [
+    ({"stage": 3, "stages": 2}, 1, "frame"),
+    ({"stage": 0, "stages": 0}, 1, "frame.stages"),
+    ({"stage": -1, "stages": 2}, 1, "frame.stage"),
+    ({"stage": 1, "stages": 65}, 1, "frame.stages"),
+    ({"stage": True, "stages": 2}, 1, "frame.stage"),
+    ({"stage": 1}, 1, "frame.stages"),
+    ({"stage": 1, "stages": 2, "s": 0.5}, 1, "frame.s"),
+    ("1/2", 1, "frame"),
+    ({"stage": 1, "stages": 2}, 2, "frame"),
+    ({"stage": 1, "stages": 2}, 0, "frame"),
+])
+def test_render_rejects_a_bad_frame(client: TestClient, frame: Any, grasps: int, field: str) -> None:
+    data = load()
+    response = client.post("/v1/render", json={"problem": data, "grasps": [_rest(data)] * grasps, "frame": frame})
+    assert response.status_code == 422, response.text
+    assert field in [e["field"] for e in response.json()["errors"]], response.json()
+
+
 def test_render_needs_the_token_and_the_page_does_not() -> None:
     body = {"problem": load(), "grasps": [load()["expected"]["grasp"]]}
     with TestClient(create_app(Settings(token="s3cret", workers=1))) as c:
@@ -701,9 +737,13 @@ def test_page_design_shows_the_front_and_draws_a_designs_grasp(page: Any, server
     assert "not valid JSON" in page.inner_text("#design-json-error")
 
 
+PANEL_TITLE = "#drawing svg g.panel[data-view='top'] text.title"
+
+
 def test_page_plays_the_approach_stage_by_stage(page: Any) -> None:
     """options.approach from the page: the schedule's panel steps back and forth between the
-    stages' ends and plays the motion from rest (each frame drawn by /v1/render)."""
+    stages' ends and plays the motion from rest (each frame drawn by /v1/render, a state of the
+    motion captioned by whether it keeps clear, the last one the grasp with its verdict)."""
     _enter_token(page)
     page.check("#approach")
     _plan(page, PRIMARY)
@@ -715,6 +755,7 @@ def test_page_plays_the_approach_stage_by_stage(page: Any) -> None:
     page.wait_for_function(f"document.getElementById('approach-status').textContent.startsWith("
                            f"'approach: stage {n - 1} of {n}, s = 1')")
     page.wait_for_function(f"document.getElementById('drawing-caption').textContent.includes('stage {n - 1} of')")
+    assert page.text_content(PANEL_TITLE) == f"stage {n - 1} of {n}: clear"
     for _ in range(n):
         page.click("#approach-back")
     page.wait_for_function("document.getElementById('approach-status').textContent.startsWith('approach: rest')")
@@ -724,6 +765,8 @@ def test_page_plays_the_approach_stage_by_stage(page: Any) -> None:
                            f"'approach: stage {n} of {n}, s = 1')", timeout=60_000)
     page.wait_for_function("!document.getElementById('approach-play').disabled")
     assert page.locator("#drawing svg path.finger").count() == 1
+    assert page.text_content(PANEL_TITLE).startswith("grasp 1: valid, ")  # the grasp: its forces drawn
+    assert page.locator("#drawing svg path.force").count() > 0
     # a plan without the option hides the panel
     page.uncheck("#approach")
     page.click("#plan-button")

@@ -15,6 +15,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validat
 from planner.model.schema import (
     MAX_COORDINATE,
     MAX_NAME_LENGTH,
+    MAX_STAGES,
     Bit,
     Control,
     Coordinate,
@@ -76,6 +77,20 @@ class VerifyRequest(_Request):
         return _controls_fit(self, self.problem, self.grasps)
 
 
+class RenderFrame(_Request):
+    """A state of an approach (docs/contract.md, approach): the one grasp drawn is the hand at or
+    in stage ``stage`` of a schedule of ``stages`` (0: rest), captioned by where it is."""
+
+    stage: int = Field(ge=0, le=MAX_STAGES, description="the stage the state is at the end of or in; 0: rest")
+    stages: int = Field(ge=1, le=MAX_STAGES, description="the schedule's number of stages")
+
+    @model_validator(mode="after")
+    def _stage_in_schedule(self) -> RenderFrame:
+        if self.stage > self.stages:
+            raise ValueError(f"stage: at most stages, {self.stages} (got {self.stage})")
+        return self
+
+
 class RenderRequest(_Request):
     """``POST /v1/render``: a problem and zero or more grasps to draw (entries of a result's
     ``grasps`` work as they are; the drawing recomputes junctions, contacts and forces)."""
@@ -83,6 +98,17 @@ class RenderRequest(_Request):
     problem: Problem
     grasps: list[GraspSpec] = Field(default_factory=list, max_length=MAX_GRASPS,
                                     description="the grasps to draw, one panel each; none: the problem alone")
+    frame: RenderFrame | None = Field(default=None, description=(
+        "the one grasp is a state of an approach, not a grasp: its caption says whether it keeps clear of the "
+        "object and of itself (planner.check.verify.MOTION_KINDS), not the verifier's verdict on a grasp"))
+
+    @field_validator("frame")
+    @classmethod
+    def _one_state(cls, frame: RenderFrame | None, info: ValidationInfo) -> RenderFrame | None:
+        grasps = info.data.get("grasps")
+        if frame is not None and grasps is not None and len(grasps) != 1:
+            raise ValueError(f"a frame draws one state of the hand: needs exactly one grasp (got {len(grasps)})")
+        return frame
 
     @model_validator(mode="after")
     def _controls(self) -> RenderRequest:

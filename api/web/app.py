@@ -6,7 +6,7 @@ resource in :mod:`api.web.routers`:
 ============================== ===================================================================
 ``POST /v1/plan``              problem -> result (status, method, grasps with certificates)
 ``POST /v1/verify``            ``{"problem", "grasps": [...]}`` -> ``{"reports": [...]}``, one per grasp
-``POST /v1/render``            ``{"problem", "grasps": [...]}`` -> the drawing, ``image/svg+xml``
+``POST /v1/render``            ``{"problem", "grasps": [...], "frame"?}`` -> the drawing, ``image/svg+xml``
 ``POST /v1/kinematics``        ``{"finger", "u", "v"}`` -> junctions and self-intersecting pairs
 ``POST /v1/primary``           ``{"finger"}`` -> the primary grasped circle (Theorem 15, Prop. 17)
 ``POST /v1/family``            ``{"finger", "depth", "base"?}`` -> self-similar circles and grasps

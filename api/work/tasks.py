@@ -169,9 +169,10 @@ def verify_task(problem: dict[str, Any], grasps: list[dict[str, Any]]) -> list[d
     return [json_ready(verify(parsed, grasp).to_dict()) for grasp in grasps]
 
 
-def render_task(problem: dict[str, Any], grasps: list[dict[str, Any]]) -> str:
-    """The SVG document of :func:`planner.draw.render.render_problem` (every grasp verified anew)."""
-    return render_problem(problem, grasps)
+def render_task(problem: dict[str, Any], grasps: list[dict[str, Any]], frame: tuple[int, int] | None = None) -> str:
+    """The SVG document of :func:`planner.draw.render.render_problem` (every grasp verified anew;
+    ``frame``: the one grasp is a state of an approach)."""
+    return render_problem(problem, grasps, frame=frame)
 
 
 def kinematics_task(finger: dict[str, Any], u: Sequence[int], v: Sequence[int]) -> dict[str, Any]:

@@ -54,6 +54,12 @@ from .forces import E_Z, wrench_of
 #: search), a polygon's about 40
 CONTACT_PAIRS = {"disc": 200, "ellipse": 200, "polygon": 50}
 
+#: the kinds about where the hand is, whatever its forces: a phalanx in the object, a finger meeting
+#: itself, two coplanar fingers meeting. What every state of an approach avoids
+#: (:mod:`planner.check.certificate`), and all that a drawn state of one reports (``/v1/render``'s
+#: ``frame``, :func:`planner.draw.render.render_problem`)
+MOTION_KINDS = ("penetration", "self_intersection", "finger_crossing")
+
 #: the default bound of :func:`work` per request (GRASP_PLANNER_MAX_ANALYSIS_WORK): the largest
 #: request the schema allows, 50 grasps of 10 coplanar fingers of 40 phalanges around the object
 #: (159,800 segment pairs a grasp), is within it

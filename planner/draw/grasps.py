@@ -12,12 +12,16 @@ from typing import Any
 
 import numpy as np
 
-from ..check.verify import Report, placed_problem, verify
+from ..check.verify import MOTION_KINDS, Report, placed_problem, verify
 from ..geometry import segment_phalanges
 from ..geometry.kinematics import junctions
 from ..model.pose import pose_distance
 from ..model.schema import Finger, GraspSpec, Problem, parse_grasp
 from .svg import caption_number
+
+#: a motion frame's words for each of :data:`planner.check.verify.MOTION_KINDS`
+_MOTION_WORDS = {"penetration": "penetrates the object", "self_intersection": "a finger meets itself",
+                 "finger_crossing": "fingers cross"}
 
 
 def _grasp_list(grasps: Any) -> list[Any]:
@@ -107,3 +111,14 @@ def _verdict(report: Report) -> str:
         largest = 1 - report.violations[0].amount
         return f"fingers placed, no grasp force (largest alpha {caption_number(largest, 1)} < 1)"
     return "INVALID (" + ", ".join(kinds) + ")"
+
+
+def _frame_verdict(report: Report, stage: int, stages: int) -> str:
+    """A state of an approach (stage 0: rest): where the hand is, the rules every state keeps
+    (:data:`planner.check.verify.MOTION_KINDS`), not whether it grasps (it has no forces yet)."""
+    kinds = report.kinds()
+    found = [_MOTION_WORDS[k] for k in MOTION_KINDS if k in kinds]
+    if "structure" in kinds:  # a finger missing or the wrong number of controls: nothing to judge
+        found.insert(0, "not the hand's state (structure)")
+    where = "rest" if stage == 0 else f"stage {stage} of {stages}"
+    return f"{where}: {', '.join(found) if found else 'clear'}"

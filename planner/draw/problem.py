@@ -7,8 +7,17 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from typing import Any
 
-from ..model.schema import Problem, parse_problem
-from .grasps import _FingerGeom, _grasp_geometry, _grasp_list, _GraspGeom, _idle_fingers, _to_spec, _verdict
+from ..model.schema import MAX_STAGES, Problem, parse_problem
+from .grasps import (
+    _FingerGeom,
+    _frame_verdict,
+    _grasp_geometry,
+    _grasp_list,
+    _GraspGeom,
+    _idle_fingers,
+    _to_spec,
+    _verdict,
+)
 from .svg import (
     _GAP,
     _HEAD_H,
@@ -50,7 +59,8 @@ _PER_ROW = 3  # circle problems: grasp panels per row
 _SMALL = 0.5  # scale of the cylinder plane panels relative to the main view
 
 
-def render_problem(problem: Problem | dict[str, Any], grasps: Any = (), title: str | None = None) -> str:
+def render_problem(problem: Problem | dict[str, Any], grasps: Any = (), title: str | None = None,
+                   frame: tuple[int, int] | None = None) -> str:
     """Draw a problem and zero or more grasps as an SVG document.
 
     Parameters
@@ -67,6 +77,11 @@ def render_problem(problem: Problem | dict[str, Any], grasps: Any = (), title: s
         coordinates.
     title : str, optional
         The document's heading (default: the problem's name).
+    frame : (int, int), optional
+        ``(stage, stages)``: the one grasp is a state of an approach of ``stages`` stages, at or
+        in ``stage`` (0: rest, ``0 <= stage <= stages <= 64``), not a grasp: its panel's title says
+        where the hand is (below) instead of the verifier's verdict. A ``ValueError`` otherwise,
+        or with other than one grasp.
 
     Returns
     -------
@@ -84,7 +99,10 @@ def render_problem(problem: Problem | dict[str, Any], grasps: Any = (), title: s
     A row is a ``top`` view of the plane (every finger; a finger whose plane misses the object is
     dashed). Its title holds the verifier's verdict: ``valid, n contacts``, ``INVALID (kinds)``, or,
     when the only fault is that no force reaches full modulus (``trivial``: an approach frame, the
-    rest pose), ``fingers placed, no grasp force``.
+    rest pose), ``fingers placed, no grasp force``. A ``frame``'s title is ``stage s of n: clear``
+    (``rest: clear`` at stage 0), or in place of ``clear`` what of
+    :data:`planner.check.verify.MOTION_KINDS` the state breaks (``penetrates the object``, ``a finger
+    meets itself``, ``fingers cross``); the forces are not judged (a state has none), nor the pose.
     For a cylinder the row also holds a ``side`` view (elevation on the x-z plane: the cylinder
     as a rectangle, each finger as a segment at its height, contacts as dots) and one small
     ``plane`` panel (half the scale) per distinct finger plane: the circular section at that
@@ -102,13 +120,27 @@ def render_problem(problem: Problem | dict[str, Any], grasps: Any = (), title: s
     ``<circle class="object" r="radius * data-scale">``. One legend and, per panel, a scale
     bar (``data-length`` in problem units).
     """
-    root, _views = _problem_tree(problem, grasps, title)
+    root, _views = _problem_tree(problem, grasps, title, state_of=frame)
     return _serialise(root)
 
 
-def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | None, subtitle: str | None = None
-                  ) -> tuple[ET.Element, list[tuple[ET.Element, _Frame, str]]]:
-    """The SVG tree of :func:`render_problem` and its panels (group, frame, view)."""
+def _check_frame(frame: Any, grasps: int) -> tuple[int, int]:
+    """``(stage, stages)`` of :func:`render_problem`'s ``frame``, or a ``ValueError`` saying why not."""
+    if not (isinstance(frame, tuple | list) and len(frame) == 2
+            and all(isinstance(n, int) and not isinstance(n, bool) for n in frame)):
+        raise ValueError(f"frame: (stage, stages), two integers (got {frame!r})")
+    stage, stages = frame
+    if not 1 <= stages <= MAX_STAGES or not 0 <= stage <= stages:
+        raise ValueError(f"frame: needs 0 <= stage <= stages and 1 <= stages <= {MAX_STAGES} (got {stage}, {stages})")
+    if grasps != 1:
+        raise ValueError(f"frame: a frame draws one state of the hand, one grasp (got {grasps})")
+    return stage, stages
+
+
+def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | None, subtitle: str | None = None,
+                  state_of: Any = None) -> tuple[ET.Element, list[tuple[ET.Element, _Frame, str]]]:
+    """The SVG tree of :func:`render_problem` and its panels (group, frame, view); ``state_of``:
+    :func:`render_problem`'s ``frame``."""
     problem = parse_problem(problem)
     miss = grasps.get("near_miss") if isinstance(grasps, dict) and not grasps.get("grasps") else None
     if miss and miss.get("grasp") is not None:  # a near miss is drawn as a free pose of its box
@@ -118,6 +150,7 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
         if subtitle is None:
             subtitle = f"{problem.name}: no grasp at the given pose; its near miss"
     specs = [_to_spec(problem, g) for g in _grasp_list(grasps)]
+    stage_of = _check_frame(state_of, len(specs)) if state_of is not None else None
     geoms = [_grasp_geometry(problem, s) for s in specs]
     obj = problem.object
     cyl = obj.extruded
@@ -227,11 +260,15 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
         fingers: list[_FingerGeom] = spec[3]
         frame: _Frame = spec[4]
         label = f"grasp {gi + 1}: {_verdict(gm.report)}" if gm is not None else "problem (no grasp)"
-        if gm is not None and gm.pose_distance is not None:
+        if gm is not None and stage_of is not None:
+            label = _frame_verdict(gm.report, *stage_of)
+        elif gm is not None and gm.pose_distance is not None:
             label += f", pose distance {gm.pose_distance:.3g}"
         extra = {"data-grasp": gi} if gm is not None else {}
         if gm is not None:
             extra["data-valid"] = "true" if gm.report.valid else "false"
+        if gm is not None and stage_of is not None:
+            extra["data-stage"] = stage_of[0]
         if view == "top":
             g = _panel(root, px, py, frame, "top", label if not cyl else f"{label} \u2014 top view", extra)
             if gm is not None and gm.placed is not None:  # the given pose dashed, the found one solid

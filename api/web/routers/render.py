@@ -23,8 +23,10 @@ async def post_render(body: Annotated[RenderRequest, Body(openapi_examples=examp
     """The object, each finger's extended phalanges and junctions, contacts, force arrows
     scaled by alpha, bases, headings, a legend and a scale bar (:func:`planner.draw.render.render_problem`):
     one panel per grasp, or the problem alone without grasps. Every grasp is checked by the
-    exact verifier: contacts and forces are its, the panel title its verdict."""
+    exact verifier: contacts and forces are its, the panel title its verdict (with ``frame``, a
+    state of an approach: whether it keeps clear of the object and of itself)."""
     check_work(body.problem, len(body.grasps), settings)
     grasps = [g.model_dump(mode="json") for g in body.grasps]
-    svg = await analysis(tasks.render_task, (body.problem.model_dump(mode="json"), grasps))
+    frame = (body.frame.stage, body.frame.stages) if body.frame is not None else None
+    svg = await analysis(tasks.render_task, (body.problem.model_dump(mode="json"), grasps, frame))
     return Response(content=svg, media_type="image/svg+xml")

@@ -1,5 +1,7 @@
 // The approach motion (options.approach): frames along the schedule, drawn by /v1/render with
-// every finger continuous (the states between stages have real controls).
+// every finger continuous (the states between stages have real controls) as a "frame" (captioned
+// by whether the state keeps clear of the object and of itself, not as a grasp); the last frame is
+// the grasp itself, with its forces and the verifier's verdict.
 
 import { el, fmt } from "./page.js";
 import { api } from "./http.js";
@@ -8,7 +10,8 @@ import { showDrawing } from "./result.js";
 
 const APPROACH_STEPS = 4; // frames per stage after its start
 const APPROACH_FRAME_MS = 350;
-const motion = { problem: null, grasp: null, frames: [], index: 0, timer: null, svgs: new Map(), token: 0 };
+const motion = { given: null, problem: null, grasp: null, frames: [], index: 0, timer: null, svgs: new Map(),
+  token: 0 };
 
 function approachFrames(grasp) {
   const names = grasp.fingers.map((f) => f.name);
@@ -49,9 +52,20 @@ async function showFrame(index) {
   el.approachStatus.textContent = approachCaption();
   let svg = motion.svgs.get(motion.index);
   if (svg === undefined) {
-    const grasp = { fingers: motion.grasp.fingers.map((g) => ({
-      name: g.name, u: f.controls[g.name].u, v: f.controls[g.name].v, alpha: g.u.map(() => 0) })) };
-    const drawn = await api("POST", "/v1/render", { problem: motion.problem, grasps: [grasp] });
+    let body;
+    if (motion.index === motion.frames.length - 1) {
+      body = { problem: motion.given, grasps: [motion.grasp] };
+    } else {
+      const grasp = { fingers: motion.grasp.fingers.map((g) => ({
+        name: g.name, u: f.controls[g.name].u, v: f.controls[g.name].v, alpha: g.u.map(() => 0) })) };
+      if (motion.grasp.object) { // a free pose: the motion is the one to the object as placed
+        grasp.object = motion.grasp.object;
+        grasp.pose_distance = motion.grasp.pose_distance;
+      }
+      const frame = { stage: f.stage, stages: motion.grasp.approach.length };
+      body = { problem: motion.problem, grasps: [grasp], frame };
+    }
+    const drawn = await api("POST", "/v1/render", body);
     if (token !== motion.token) return; // a newer plan replaced this motion
     if (!drawn.ok) {
       stopMotion();
@@ -119,6 +133,7 @@ export function setupMotion(problem, grasp) {
   }
   const continuous = JSON.parse(JSON.stringify(problem));
   continuous.hand.fingers.forEach((f) => { f.controls = "continuous"; });
+  motion.given = problem;
   motion.problem = continuous;
   motion.grasp = grasp;
   motion.frames = approachFrames(grasp);
