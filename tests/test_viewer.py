@@ -388,6 +388,7 @@ def test_page_plans_a_bundled_problem_and_draws_it(page: Any, server: Server) ->
         result = planner.plan(load(), time_limit=10)
         svg = planner.render(load(), [g.model_dump(by_alias=True) for g in result.grasps])
         assert len(with_class(parse_svg(svg), "contact", "circle")) == expected_contacts
+        assert "rest: clear" in planner.render(load(), [_rest(load())], frame=(0, 2))  # a state of an approach
     with PlannerClient(server.url) as anonymous, pytest.raises(PlannerError) as err:
         anonymous.render(load())
     assert err.value.status_code == 401
