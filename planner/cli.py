@@ -146,8 +146,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     return 0
 
 
-#: why a search stopped short of a proof (``stopped_by``), in words
-STOPPED_BY_WORDS = {"budget": "the work budget ran out", "time_limit": "the time cap ran out",
+#: why a search stopped short of a proof (planner.model.status.StoppedBy), in words
+STOPPED_BY_WORDS: dict[str, str] = {"budget": "the work budget ran out", "time_limit": "the time cap ran out",
                     "angle": "the angle was searched at its candidates only",
                     "load": "a load leaves the search without a proof",
                     "family": "a segment of poses was not decided along its length"}

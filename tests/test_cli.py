@@ -171,3 +171,11 @@ def test_an_unproven_near_miss_says_why_in_words(why):
     assert nearest_radius_line({**none, "radius": None}).endswith(f"{STOPPED_BY_WORDS[why]} (not a proof)")
     found = {"object": {"center": [0.1, 0.2]}, "pose_distance": 0.01, "proven": False, "stopped_by": why}
     assert near_miss_line(found).endswith(f"(not proven nearest: {STOPPED_BY_WORDS[why]})")
+
+
+def test_every_reason_has_its_words():
+    from typing import get_args
+
+    from planner.model.status import StoppedBy
+
+    assert set(STOPPED_BY_WORDS) == set(get_args(StoppedBy))

@@ -639,3 +639,31 @@ def test_the_costly_candidates_are_searched_within_the_distance_of_the_grasps_fo
     assert res.status == "optimal" and res.stats["proof"], (res.message, res.stats)
     assert res.grasps[0].to_dict()["pose_distance"] <= math.hypot(0.3 * size, 0.3 * size) + TOL
     _check_grasps(p, res)
+
+
+def test_the_service_answers_every_near_miss_and_draws_it_at_its_region():
+    """Over HTTP: a polygon's near miss carries the region it searched (the box and every
+    angle) and is drawn as a free pose of it (the verdict valid, not a ``pose`` fault at the
+    given angle); an ellipse's (``stopped_by: "angle"``, the box alone) is a valid response."""
+    from fastapi.testclient import TestClient
+
+    from api.core.config import Settings
+    from api.web.app import create_app
+    from planner.draw.problem import render_problem
+
+    square = _turned("square_flush", 0.05, {})
+    del square["object"]["free"]
+    square["object"]["offset"] = [1e-3, 0.0]
+    ellipse = problems.load("ellipse_two_fingers")
+    ellipse["object"]["angle"] = ellipse["object"].get("angle", 0.0) + 0.05
+    with TestClient(create_app(Settings(workers=1, queue=4, max_time_limit=30))) as c:
+        body = c.post("/v1/plan", json=square).json()
+        miss = body["near_miss"]
+        assert body["status"] == "infeasible" and miss["proven"], miss
+        assert miss["region"] == {"center": pytest.approx(parse_problem(square).object.size), "angle": math.pi}
+        svg = render_problem(square, body)
+        assert "valid, " in svg and "INVALID" not in svg
+        r = c.post("/v1/plan", json=ellipse)
+        assert r.status_code == 200, r.text
+        miss = r.json()["near_miss"]
+        assert miss["stopped_by"] == "angle" and "angle" not in miss["region"], miss

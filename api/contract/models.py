@@ -28,6 +28,7 @@ from planner.model.schema import (
     controls_errors,
     grasp_controls_errors,
 )
+from planner.model.status import StoppedBy
 
 from .limits import DEFAULT_MAX_POINTS, MAX_FAMILY_DEPTH, MAX_GRASPS, MAX_POINTS, MAX_REACHABLE_DEPTH
 
@@ -408,8 +409,11 @@ class NearMiss(_Response):
     grasp: PlannedGraspOut | None = Field(description="the grasp there (its object and pose_distance included)")
     pose_distance: float | None
     proven: bool = Field(description="nothing nearer exists (with object null: no pose within the box grasps)")
-    stopped_by: Literal["budget", "time_limit"] | None = Field(
-        default=None, description="what stopped the search before it was proven")
+    stopped_by: StoppedBy | None = Field(
+        default=None, description="what stopped the search before it was proven (docs/contract.md, near miss)")
+    region: dict[str, float] = Field(description=(
+        "the object.free region it searched about the given pose: center (the object's size), angle (pi where "
+        "the shape has an angle a method plans)"))
     method: str
     wall_time: float
 
@@ -422,7 +426,7 @@ class NearestRadius(_Response):
     grasp: PlannedGraspOut | None = Field(description="the grasp there (its object and pose_distance included)")
     proven: bool = Field(description=(
         "no radius nearer to the given one is graspable (with radius null: none within 5 %)"))
-    stopped_by: Literal["budget", "time_limit", "load"] | None = Field(
+    stopped_by: StoppedBy | None = Field(
         default=None, description="what stopped the search before it was proven (load: a load leaves it no proof)")
     method: str
     wall_time: float

@@ -7,6 +7,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from typing import Any
 
+from ..model.pose import near_miss_regions
 from ..model.schema import MAX_STAGES, Problem, parse_problem
 from .grasps import (
     _FingerGeom,
@@ -145,7 +146,7 @@ def _problem_tree(problem: Problem | dict[str, Any], grasps: Any, title: str | N
     miss = grasps.get("near_miss") if isinstance(grasps, dict) and not grasps.get("grasps") else None
     if miss and miss.get("grasp") is not None:  # a near miss is drawn as a free pose of its box
         data = problem.model_dump(mode="json")
-        data["object"]["free"] = {"center": float(problem.object.size)}
+        data["object"]["free"] = miss.get("region") or near_miss_regions(problem.object)[0]
         problem, grasps = parse_problem(data), [miss["grasp"]]
         if subtitle is None:
             subtitle = f"{problem.name}: no grasp at the given pose; its near miss"

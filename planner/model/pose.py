@@ -30,6 +30,14 @@ def angle_period(obj: Any) -> float | None:
     return 2.0 * math.pi
 
 
+def near_miss_regions(obj: Any) -> list[dict[str, float]]:
+    """The regions a fixed pose's near miss searches, the first a method plans (docs/contract.md,
+    near miss): the box of half-width the object's size about its reference point, at any angle
+    where the shape has one; then the box alone (an ellipse, whose angle no method plans)."""
+    box = {"center": float(obj.size)}
+    return [{**box, "angle": math.pi}, box] if angle_period(obj) is not None else [box]
+
+
 def reference_point(obj: Any) -> complex:
     """A circle's, cylinder's or ellipse's centre; a polygon's or prism's area centroid as placed."""
     return complex(obj.center_c)

@@ -15,6 +15,13 @@ meanings (docs/contract.md):
 from __future__ import annotations
 
 from enum import StrEnum
+from typing import Literal
+
+#: why a free-pose search (a near miss, a nearest radius) stopped short of a proof
+#: (``stats.stopped_by``; docs/contract.md, free pose): its work budget, its time, an angle it
+#: searched at its candidates only (friction, a load, an ellipse), a load, a segment of poses not
+#: decided along its length
+StoppedBy = Literal["budget", "time_limit", "angle", "load", "family"]
 
 
 class Status(StrEnum):

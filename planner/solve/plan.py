@@ -14,7 +14,6 @@ returned. Answers are deterministic: the route depends only on the problem.
 from __future__ import annotations
 
 import logging
-import math
 import time
 from collections.abc import Callable
 from dataclasses import replace
@@ -24,7 +23,7 @@ from ..check.result import Candidate, PlannedGrasp, PlanResult, distinct_solutio
 from ..check.verify import Verifier
 from ..model.deadline import Deadline
 from ..model.methods import AUTO, make_backend, method_info, route_for
-from ..model.pose import angle_period
+from ..model.pose import angle_period, near_miss_regions
 from ..model.schema import Problem, parse_problem
 from ..model.status import Status
 from .backends.base import Backend, BackendOutcome, BackendUnavailable, SolveOptions
@@ -125,10 +124,7 @@ def near_miss(problem: Problem, cancel: Callable[[], bool] | None = None) -> dic
                        "approach": False, "max_solutions": 1, "time_limit": o.near_miss_time_limit}
     # any angle where the shape has one; where no method plans its angle (an ellipse) the centre
     # at the given angle, which proves nothing about the poses at other angles
-    regions = [{"center": float(problem.object.size)}]
-    if angle_period(problem.object) is not None:
-        regions.insert(0, {**regions[0], "angle": math.pi})
-    for region in regions:
+    for region in near_miss_regions(problem.object):
         data["object"]["free"] = region
         free = parse_problem(data)
         if free.auto_refusal() is None:
@@ -147,6 +143,7 @@ def near_miss(problem: Problem, cancel: Callable[[], bool] | None = None) -> dic
                "proven": whole and res.status == Status.INFEASIBLE}
     if not out["proven"]:
         out["stopped_by"] = stopped_by or ("time_limit" if whole or res.status == Status.TIMEOUT else "angle")
+    out["region"] = region
     out["method"] = res.method
     out["wall_time"] = res.wall_time
     return out

@@ -123,11 +123,10 @@ export async function plan(event) {
     setStatus(r.status + " — " + n + " grasp" + (n === 1 ? "" : "s") + " by " + r.method + " in "
       + fmt(r.wall_time, 3) + " s", r.status);
     showContacts(r.grasps);
-    // no grasp at a fixed pose: its near miss is drawn as a free pose within the object's size
+    // no grasp at a fixed pose: its near miss is drawn as a free pose of the region it searched
     const miss = !n && r.near_miss && r.near_miss.grasp ? r.near_miss : null;
-    const size = problem.object.radius || (problem.object.semi_axes ? Math.max(...problem.object.semi_axes) : 0);
     const drawnProblem = miss ? Object.assign({}, problem, { object: Object.assign({}, problem.object,
-      { free: { center: size } }) }) : problem;
+      { free: miss.region }) }) : problem;
     const drawn = await api("POST", "/v1/render", { problem: drawnProblem, grasps: miss ? [miss.grasp] : r.grasps });
     if (!drawn.ok) {
       showServerError(drawn, "problem.", "Drawing");
