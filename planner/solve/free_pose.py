@@ -75,6 +75,9 @@ from .free_chains import (
 )
 from .free_radius import solve_free_radius
 
+#: pair poses this close (relative to the coordinates' size) are one before the deduplication
+#: within tol (far below it, so that what it keeps is what that keeps)
+SAME_PAIR_POSE = 1e-12
 #: the first ring of two fingers' pair poses (nearest first) spans this fraction of the
 #: region's width about the given pose; each next ring is twice as wide
 RING_SPLIT = 16
@@ -176,9 +179,11 @@ class _Search:
                     b_l.append(ch.q[a])
         return _blocked_segments(self.region, c0, d, a_l, b_l, t_lo, t_hi)
 
-    def family_poses(self, target: complex, with_singles: bool, stop: Any) -> list[_Pose]:
+    def family_poses(self, target: complex, with_singles: bool, stop: Any,
+                     band: tuple[float, float] = (-math.inf, math.inf)) -> list[_Pose]:
         """The nearest graspable point of every antiparallel pair's and (with a load) every
-        single segment's segment of centres (module docstring)."""
+        single segment's segment of centres (module docstring); of the pairs only those whose
+        segment of centres comes within ``band`` (``(lo, hi]``) of ``target``: a ring's."""
         region = self.region
         ftol = region.family_tol
         out: list[_Pose] = []
@@ -240,6 +245,12 @@ class _Search:
             lo_j = np.searchsorted(os_, os_ + w - tol, side="left")
             hi_j = np.searchsorted(os_, os_ + w + tol, side="right")
             cnt = np.maximum(hi_j - lo_j, 0)
+            if band[1] < math.inf:
+                # a pair's centres lie on the line n_ref . c = off_a + h_a: no nearer to the target
+                # than that line (a lower bound of the band's test in _antiparallel)
+                zero = np.zeros(1, dtype=complex)
+                h_a = float(_contact_line(region, zero, zero + t_ref, zero + n_ref)[0][0])
+                cnt[np.abs(os_ + h_a - float((target * np.conj(n_ref)).real)) > band[1] + tol] = 0
             if not cnt.any():
                 continue
             # the pairs in chunks of about PAIR_CHUNK, the deadline looked at between them
@@ -257,14 +268,16 @@ class _Search:
                 starts = np.repeat(lo_j[rows] - np.concatenate([[0], np.cumsum(cnt[rows])[:-1]]), cnt[rows])
                 b_idx = starts + np.arange(len(a_idx))
                 out += self._antiparallel(target, gs[a_idx], gs[b_idx], P, Q, owner, chain_of, seg_of, anc,
-                                          t_ref, stop)
+                                          t_ref, stop, band)
         return out
 
     def _antiparallel(self, target: complex, A: np.ndarray, B: np.ndarray, P: np.ndarray, Q: np.ndarray,
                       owner: list[tuple[int, int]], chain_of: np.ndarray, seg_of: np.ndarray, anc: np.ndarray,
-                      t_ref: complex, stop: Any) -> list[_Pose]:
+                      t_ref: complex, stop: Any, band: tuple[float, float]) -> list[_Pose]:
         """The families of the pairs (A, B) of parallel lines the section's width apart (B's offset
-        the larger; A touches it on the side ``n_ref``, B on ``-n_ref``)."""
+        the larger; A touches it on the side ``n_ref``, B on ``-n_ref``) whose segments of centres
+        come within ``band`` of ``target`` (a lower bound of their nearest free point's distance:
+        the blocked parts only push it farther)."""
         region = self.region
         ftol = region.family_tol
         n_ref = 1j * t_ref
@@ -289,6 +302,10 @@ class _Search:
         blo, bhi = _box_intervals(self.region, c0s, t_ref)
         lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
         keep &= lo <= hi
+        if band != (-math.inf, math.inf):
+            t_near = np.clip(((target - c0s) * np.conj(t_ref)).real, lo, hi)
+            bound = np.abs(c0s + t_near * t_ref - target)
+            keep &= (bound > band[0]) & (bound <= band[1])
         for m, (a, b, t_lo, t_hi) in enumerate(zip(A[keep], B[keep], lo[keep], hi[keep], strict=True)):
             if m % 256 == 255 and stop.expired():
                 self.complete = False
@@ -369,6 +386,11 @@ class _Search:
         if not found:
             return []
         c = np.concatenate(found)
+        # one pose once: the same two lines through many configurations' segments give it many
+        # times, equal to round-off (:func:`_dedupe` drops what lies within tol of a nearer one)
+        scale = SAME_PAIR_POSE * (1.0 + float(np.max(np.abs(c), initial=0.0)))
+        _keys, first = np.unique(np.round(np.stack([c.real, c.imag], axis=1) / scale), axis=0, return_index=True)
+        c = c[np.sort(first)]
         return [_Pose(complex(x), float(abs(x - target)), "pair") for x in c]
 
 
@@ -436,7 +458,10 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
     # nearest first: two fingers' pairs (the many) in rings about the given pose, each ring
     # decided before the next is solved; the other objectives need every candidate at once
     rings = objective in (Objective.NEAREST, Objective.FEASIBLE) and len(chains) > 1
-    poses = search.pair_poses(target, stop, across=not rings) + search.family_poses(target, problem.has_load, stop)
+    poses = search.pair_poses(target, stop, across=not rings)
+    if not rings:
+        poses += search.family_poses(target, problem.has_load, stop)
+    families_within = -math.inf  # the antiparallel families nearer than this are in poses (rings)
     stats: dict[str, Any] = {"prefixes": sum(len(c) for c in chains), "rings": 0,
                              "enumeration_time": time.monotonic() - t0}
     sub_objective = Objective.FEASIBLE if objective == Objective.NEAREST else objective
@@ -457,6 +482,11 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
                                       min(region.hi.imag, target.imag + reach)))
             whole = ring.lo == region.lo and ring.hi == region.hi
             stats["rings"] += 1
+            # the families that can reach into this ring (a lower bound of their distance), once
+            upto = math.inf if whole else reach
+            poses += search.family_poses(target, problem.has_load and families_within == -math.inf, stop,
+                                         (families_within, upto))
+            families_within = upto
             batch = poses + search.pair_poses(target, stop, ring, within=False)
             batch = [p for p in _dedupe(batch, region.tol) if p.distance <= reach or whole]
         else:
