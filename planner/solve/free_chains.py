@@ -389,7 +389,8 @@ def _contact_spans(region: Region, ch: Chains) -> dict[int, tuple[np.ndarray, np
     ends moved out of the open intervals where one of the chain's own earlier segments comes
     nearer than the penetration radius (:meth:`Chains.clear` rejects those poses; the
     intervals a hair narrower than its rule, so that the spans are a superset of what it
-    accepts). Memoised on the chain: the region's box does not enter."""
+    accepts), the latter for the segments near the region only. Memoised on the chain: the
+    region's box does not enter."""
     if getattr(ch, "_spans", None) is not None:
         return ch._spans
     t, _n, L = _frames(ch.p, ch.q)
@@ -401,14 +402,17 @@ def _contact_spans(region: Region, ch: Chains) -> dict[int, tuple[np.ndarray, np
     safe = np.where(has, anc, 0)
     band = tol + region.margin + 1e-12 * (1.0 + float(region.section.size))
     rho_r = float(region.section.inner_radius)
+    # the penetration cut only where it is used: the segments near the region (the others'
+    # spans are the feet rule's alone, a superset)
+    rows = np.flatnonzero(ch.near) if ch.near is not None else np.arange(len(ch))
     out = {}
     for sg in (1, -1):
         rhs, lo, hi = lines[sg]
         nu = sg * n
         c0 = ch.p + (rhs - _dot(nu, ch.p)) * nu
         t0, t1 = -tol - hi, L + tol - lo
-        for start in range(0, len(ch), CHUNK) if anc.shape[1] and rho_r > band else ():
-            sl = slice(start, start + CHUNK)
+        for start in range(0, len(rows), CHUNK) if anc.shape[1] and rho_r > band else ():
+            sl = rows[start:start + CHUNK]
             k_lo, k_hi, cut = penetration_intervals(c0[sl, None], t[sl, None], ch.p[safe[sl]], ch.q[safe[sl]],
                                                     rho_r, band)
             cut &= has[sl]
