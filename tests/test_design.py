@@ -212,7 +212,7 @@ def test_a_bad_target_or_axis_is_named_where_the_user_wrote_it(tmp_path, capsys,
 
 def test_an_invalid_first_or_last_design_or_target_is_an_error_row(tmp_path):
     """A design that is not a hand (rho 0.5, the grid's first) and a target that is not an object
-    (radius < 0, the last) are error rows, as inside the grid: the design runs (SPEC section 8)."""
+    (radius < 0, the last) are error rows, as inside the grid: the design runs (docs/contract.md, sweeps)."""
     spec = _soft_design()
     spec["axes"] = [{"field": "hand.fingers.0.rho", "values": [0.5, 2.0]}, {"field": "hand.fingers.0.phalanges",
                                                                            "values": [3]}]

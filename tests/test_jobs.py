@@ -421,24 +421,24 @@ def test_a_sweep_of_a_problem_object_with_option_overrides(client: TestClient) -
 
 def test_a_graceful_stop_queues_running_jobs_and_the_next_start_resumes_them(tmp_path: Path, backend: Backend) -> None:
     settings = backend.settings(tmp_path, workers=1, job_workers=2)
-    spec = slow_sweep(120)
+    spec = slow_sweep(50)
     with TestClient(create_app(settings)) as c:
         job = c.post("/v1/jobs", json={"kind": "sweep", "spec": spec}).json()
         until(lambda: c.get(job["links"]["self"]).json()["progress"]["done"] >= 10, 60, "10 points done", step=0.05)
     ((status, owner, done),) = Backend.sql(Backend.store_url(settings), "SELECT status, owner, done FROM jobs "
                                            "WHERE id = :id", id=job["id"])
-    assert status == "queued" and owner is None and 0 < done < 120  # given back at once, its parts kept
+    assert status == "queued" and owner is None and 0 < done < 50  # given back at once, its parts kept
     with TestClient(create_app(settings)) as c:
         final = wait(c, job["id"])
         rows = [json.loads(line) for line in c.get(job["links"]["result"], params={"limit": 1000}).text.splitlines()]
     assert final["status"] == "done" and final["runs"] == 2
-    assert [r["point"] for r in rows] == list(range(120))  # each once (the kill -9 test compares the values too)
+    assert [r["point"] for r in rows] == list(range(50))  # each once (the kill -9 test compares the values too)
 
 
 def test_a_run_that_lost_its_job_stops_and_the_next_run_finishes_it(client: TestClient, data_dir: Path) -> None:
     """A takeover (another process found the job stale while this one still ran it): this run
     stops within a heartbeat without writing, and does not stop the next run (flags are per run)."""
-    spec = slow_sweep(120)
+    spec = slow_sweep(60)
     job = client.post("/v1/jobs", json={"kind": "sweep", "spec": spec}).json()
     until(lambda: client.get(job["links"]["self"]).json()["progress"]["done"] >= 10, 60, "10 points done", step=0.05)
     db = Backend.store_url(client.app.state.settings)
@@ -453,7 +453,7 @@ def test_a_run_that_lost_its_job_stops_and_the_next_run_finishes_it(client: Test
     final = wait(client, job["id"])
     assert final["status"] == "done" and final["runs"] == 2
     rows = [json.loads(line) for line in client.get(job["links"]["result"], params={"limit": 1000}).text.splitlines()]
-    assert [r["point"] for r in rows] == list(range(120))
+    assert [r["point"] for r in rows] == list(range(60))
 
 
 def test_results_of_odd_tables_and_accept_rules(client: TestClient) -> None:

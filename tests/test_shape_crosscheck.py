@@ -8,8 +8,8 @@ tangent to the fingers, with near misses, friction and loads in part.
   rules as tests/test_problems.py is: numpy, scipy's ``linprog``, the forward kinematics
   (``junctions``) and the parsed problem's plain data only (its fingers, the object's vertices,
   offset, angle, semi-axes, ``tol``, friction, load). It tries every combination of every
-  finger's configurations (each finger's 4^K patterns), reading SPEC's text (sections 1-3, 7, 9,
-  which docs/conventions.md states in the project's words; planar objects only:
+  finger's configurations (each finger's 4^K patterns), by the rules of docs/conventions.md
+  (fingers, what a grasp is, friction, convex objects; planar objects only:
   shape_multi_finger makes polygons and ellipses, no prisms or elliptic cylinders):
   * contact: an extended phalanx with unit normal ``nu`` (either side) touches when the support
     ``h = min over O of nu . (x - x_{k-1})`` is within ``tol`` of 0 and the support set (a
@@ -35,7 +35,7 @@ tangent to the fingers, with near misses, friction and loads in part.
   still penetrates, the fingers certainly meet, or the LP is infeasible (cones that all miss a
   half plane by a margin are excluded first, a sound filter); 'unknown' otherwise (a case close
   to a band's edge either way);
-* the oracle itself on SPEC 9's known answer: a square held by two frictionless fingers flush on
+* the oracle itself on the conventions' known answer: a square held by two frictionless fingers flush on
   opposite edges carries a load moment exactly up to 2 w (the planner agrees).
 """
 
@@ -97,12 +97,12 @@ def test_one_finger_enumeration_agrees_with_bruteforce(chunk):
 
 
 # ---------------------------------------------------------------------------------------------
-# The exhaustive oracle, written from SPEC's text (sections 1-3, 7, 9) with numpy, scipy's linprog
+# The exhaustive oracle, written from docs/conventions.md with numpy, scipy's linprog
 # and the forward kinematics only: every rule below is this module's own reading of the text.
 
 WIDEN = 2.0  # a 'none' claim holds with the contact band, the depth bound and the residual bound this much wider
 NOISE = 1e-9  # the verifier's float noise on alphas and cones (docs/conventions.md, what a grasp is)
-MEET = 1e-12  # "meet": closer than this times the finger's length scale (SPEC 3.4)
+MEET = 1e-12  # "meet": closer than this times the finger's length scale (conventions)
 LP_OPTS = {"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10}
 
 
@@ -115,7 +115,7 @@ def _dot(a: complex, b: complex) -> float:
 
 
 class _Shape:
-    """The object's section from its plain data (SPEC 9): a placed polygon or an ellipse, with its
+    """The object's section from its plain data (conventions): a placed polygon or an ellipse, with its
     reference point ``c`` (the area centroid, the ellipse's centre)."""
 
     def __init__(self, obj) -> None:
@@ -141,7 +141,7 @@ class _Shape:
             self.polygon = False
 
     def support(self, nu: complex, a: complex, band: float) -> tuple[float, np.ndarray]:
-        """``h = min over O of nu . (x - a)`` and the support set ``sigma`` (SPEC 9: for a polygon
+        """``h = min over O of nu . (x - a)`` and the support set ``sigma`` (conventions: for a polygon
         every vertex within ``band`` of the minimum)."""
         if self.polygon:
             vals = (nu.conjugate() * (self.v - a)).real
@@ -154,7 +154,7 @@ class _Shape:
 
     def depth(self, a: complex, b: complex, marks: tuple[float, ...]) -> tuple[float, float]:
         """Bounds (low, high) on depth([a, b]), the largest distance from a point of the segment
-        to the outside of the section (SPEC 9), that no value of ``marks`` separates: exact for a
+        to the outside of the section (conventions), that no value of ``marks`` separates: exact for a
         polygon, refined for an ellipse where a mark lies between them."""
         if self.polygon:  # max over t in [0, 1] of min_i (h_i - n_i . x(t)): a concave piecewise-linear function
             c = self.h_out - (self.n_out.conjugate() * a).real
@@ -212,7 +212,7 @@ def _golden(f, x0: float, x1: float, lower: bool) -> float:
 
 
 def _touch(shape: _Shape, a: complex, b: complex, band: float):
-    """SPEC 9's contact rule with tolerance ``band``: ``(nu, points)`` (the inward normal, one point
+    """The contact rule with tolerance ``band``: ``(nu, points)`` (the inward normal, one point
     contact at its projection or the two ends of a line contact, p1 nearer a, where the projection
     of sigma clipped to the segment is longer than a point) or None."""
     length = abs(b - a)
@@ -247,7 +247,7 @@ def _antiparallel(d1: complex, d2: complex) -> bool:
 
 
 def _self_meets(segs: list[tuple[int, complex, complex]], meet: float) -> tuple[bool, bool]:
-    """SPEC 3.4 for one finger: (certainly, possibly) two extended phalanges meet (consecutive
+    """The meet rule for one finger: (certainly, possibly) two extended phalanges meet (consecutive
     ones fold back over each other, or other ones come within the meet distance)."""
     sure = maybe = False
     for i, j in itertools.combinations(range(len(segs)), 2):
@@ -261,7 +261,7 @@ def _self_meets(segs: list[tuple[int, complex, complex]], meet: float) -> tuple[
 
 
 def _cross_meets(fa, sa, fb, sb, meet: float) -> tuple[bool, bool]:
-    """SPEC 3.4 for two coplanar fingers: (certainly, possibly) they meet; a shared base may be
+    """The meet rule for two coplanar fingers: (certainly, possibly) they meet; a shared base may be
     shared, but not by first phalanges leaving it in the same direction."""
     shared = abs(complex(*fa.base[:2]) - complex(*fb.base[:2])) <= meet
     sure = maybe = False
@@ -323,7 +323,7 @@ def _alone(shape: _Shape, f, tol: float) -> list[_Config]:
 
 
 def _lp(ends: list, c: complex, load: tuple, eps: float, fix: int | None, relaxed: bool):
-    """The planar equilibrium LP (SPEC 3.5, 7, 9) over point contacts ``ends`` = (phalanx id,
+    """The planar equilibrium LP (conventions) over point contacts ``ends`` = (phalanx id,
     nu, point, mu): variables alpha_j >= 0 and beta_j, cones |beta_j| <= mu_j alpha_j, each
     phalanx's alphas summing to at most 1, ``sum F + force`` and ``sum M + mz`` in [-eps, eps]
     (a box around the verifier's 2-norm balls); without a load the largest alpha is 1: phalanx
@@ -460,8 +460,8 @@ def test_several_fingers_master_and_enumeration_agree_with_an_exhaustive_oracle(
 
 
 @pytest.mark.parametrize("share", [0.9, 1.1])
-def test_the_oracle_holds_a_square_as_spec_says(share):
-    """SPEC 9's known answer: two frictionless fingers flush on opposite edges of a square, each
+def test_the_oracle_holds_a_square_as_the_conventions_say(share):
+    """The conventions' known answer: two frictionless fingers flush on opposite edges of a square, each
     overlap of length 2 w, hold a load moment mz exactly when |mz| <= 2 w."""
     s, w = 0.5, 0.3
     fingers = [{"name": name, "rho": 2.0, "omega": math.pi / 2, "phalanges": 1, "lengths": [2 * w],

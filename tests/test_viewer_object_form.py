@@ -1,4 +1,4 @@
-"""The viewer's object form over ``object.free`` (docs/contract.md, free pose; SPEC section 12):
+"""The viewer's object form over ``object.free`` (docs/contract.md, free pose):
 every key of the region shown and edited, the keys the form does not show kept as they are.
 
 Driven in headless Chromium against a real server, with the harness of :mod:`test_viewer`
@@ -34,7 +34,7 @@ def _edit(page: Any, selector: str, value: str) -> dict[str, Any]:
 
 
 def test_page_object_form_keeps_a_free_angle(page: Any) -> None:
-    """object.free's every key is in the form (SPEC section 12): a polygon with a free centre and
+    """object.free's every key is in the form (docs/contract.md, free pose): a polygon with a free centre and
     angle fills both, an edit of the centre keeps the angle and every other key of the object as
     the JSON had it, an emptied field removes its key, a negative half-width is refused next to it."""
     _enter_token(page)
@@ -96,7 +96,7 @@ def test_page_object_form_asks_for_a_free_radius(page: Any) -> None:
 
 
 def test_page_shows_the_servers_refusal_of_a_free_ellipse_angle(page: Any) -> None:
-    """A non-round ellipse has an angle (SPEC section 12) but no method plans it free yet: the
+    """A non-round ellipse has an angle (docs/contract.md, free pose) but no method plans it free yet: the
     form offers it, and the server's 422 (naming options.method) is shown next to the method."""
     _enter_token(page)
     _plan(page, "ellipse_two_fingers")

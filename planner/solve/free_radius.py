@@ -17,7 +17,7 @@ radius range clip ``s`` to an interval; another segment penetrating the disc,
 ``dist(c(s), seg) < r(s) - tol``, is a convex function below 0: one open interval of ``s``,
 found by a golden-section search for its minimum and two bisections. The candidate's pose is
 the point of what is left that the order prefers: the nearest centre, then the smaller radius
-change (``nearest``, SPEC 12), or the smaller radius change, then the nearest centre
+change (``nearest``, docs/contract.md), or the smaller radius change, then the nearest centre
 (``nearest_radius``).
 
 **Which candidates.** Load-free and frictionless, a disc balances only on normals whose

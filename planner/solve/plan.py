@@ -133,7 +133,7 @@ def near_miss(problem: Problem, cancel: Callable[[], bool] | None = None) -> dic
         return None
     res = plan(free, cancel=cancel, work_budget=o.near_miss_budget)
     stopped_by = res.stats.get("stopped_by") or ("time_limit" if res.status == Status.TIMEOUT else "")
-    whole = angle_period(problem.object) is None or "angle" in region  # the region SPEC names
+    whole = angle_period(problem.object) is None or "angle" in region  # the near miss's whole region (docs/contract.md)
     if res.grasps:
         g = res.grasps[0].to_dict()
         out = {"object": g["object"], "grasp": g, "pose_distance": g["pose_distance"],
