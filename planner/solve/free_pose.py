@@ -383,13 +383,14 @@ class _Search:
                     keep = A.clear(aa[i], c, rho)
                     keep[keep] = B.clear(bb[i][keep], c[keep], rho)
                     found.append(c[keep])
-        if not found:
+        if not found or stop.expired():
+            self.complete = self.complete and not stop.expired()
             return []
         c = np.concatenate(found)
         # one pose once: the same two lines through many configurations' segments give it many
         # times, equal to round-off (:func:`_dedupe` drops what lies within tol of a nearer one)
         scale = SAME_PAIR_POSE * (1.0 + float(np.max(np.abs(c), initial=0.0)))
-        _keys, first = np.unique(np.round(np.stack([c.real, c.imag], axis=1) / scale), axis=0, return_index=True)
+        _keys, first = np.unique(np.round(c.real / scale) + 1j * np.round(c.imag / scale), return_index=True)
         c = c[np.sort(first)]
         return [_Pose(complex(x), float(abs(x - target)), "pair") for x in c]
 
@@ -474,6 +475,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
     span = max(region.hi.real - region.lo.real, region.hi.imag - region.lo.imag)
     reach = span / RING_SPLIT if rings else math.inf
     decided_within = -1.0
+    candidates = 0
     while True:
         if rings:
             ring = replace(region, lo=complex(max(region.lo.real, target.real - reach),
@@ -492,6 +494,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
         else:
             whole = True
             batch = _dedupe(poses, region.tol)
+            candidates = len(batch)
         # what an earlier ring decided (every candidate within its reach) is not decided again
         batch = [p for p in batch if p.distance > decided_within]
         complete = all(ch.complete for ch in chains) and search.complete
@@ -529,7 +532,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             break
         decided_within = reach
         reach *= 2.0
-    stats["candidate_poses"] = len(seen) if rings else len(_dedupe(poses, region.tol))
+    stats["candidate_poses"] = len(seen) if rings else candidates
     stats["candidates"] = dict(Counter(p.how for p in (seen if rings else poses)))
     if undecided and not stopped_by:
         stopped_by = "family" if families_rejected == undecided else "time_limit"
