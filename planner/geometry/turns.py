@@ -128,7 +128,7 @@ def vertex_triple_poses(w: np.ndarray, P: np.ndarray, T: np.ndarray, L: np.ndarr
     scale = 1.0 + float(np.max(np.abs(w)))
     rows = max(1, CELLS // len(J))
     for start in range(0, len(P), rows):
-        if (expired is not None and expired()) or (max_rows is not None and start + rows > max_rows):
+        if (expired is not None and expired()) or (max_rows is not None and min(start + rows, len(P)) > max_rows):
             degenerate = -1
             break
         p, t, length = P[start:start + rows], T[start:start + rows], L[start:start + rows]

@@ -70,6 +70,9 @@ MAX_PAIRS = 1_000_000
 TRIPLE_CELLS = 64
 #: the three-vertex poses take at most this share of the time left (the candidate angles the rest)
 TRIPLE_SHARE = 0.5
+#: the first ring of the nearest-first search is this fraction of the region's farthest pose
+#: distance; each next ring is twice as wide
+RING_SPLIT = 8
 #: three-vertex poses this close (relative to the object's size) are one pose
 SAME_POSE = 1e-9
 
@@ -343,11 +346,11 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     """The free pose of a polygon or prism with a free angle (module docstring); each candidate
     angle's centre by ``centre_search`` (planner.solve.free_pose.solve_centre).
 
-    In two rounds: the given angle and the flush angles first; then the width angles and the
-    three-vertex poses, which cost the most, for ``nearest`` only within the pose distance of
-    the grasps found (the box cut to that distance about the given reference point, the angle
-    range to that distance over ``R``: a pose farther cannot be the answer), for ``feasible``
-    only when the first round found none."""
+    For ``nearest`` and ``feasible``, in rings of pose distance about the given pose, each twice
+    as wide: a ring's candidates (the box cut to its distance about the given reference point,
+    the angle range to it over ``R``) are every candidate within that distance, decided nearest
+    first; the search ends once the grasps found are no farther than the ring (nothing outside
+    it can be nearer) or the region is whole. The other objectives: the whole region at once."""
     t0 = time.monotonic()
     obj = problem.object
     tol = problem.tol
@@ -369,23 +372,30 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     found: list = []
     stopped_by = "" if complete else ("time_limit" if stop.expired() else "budget")
     n = {"decided": 0, "undecided": 0, "pruned": 0, "left": 0, "angles": 0, "poses": 0}
-    seen: list[float] = []  # the angles decided (each once, over both rounds)
+    seen: list[float] = []  # the angles decided (each once, over every ring)
 
     def enough() -> bool:
         return objective == Objective.FEASIBLE and len(found) >= options.max_solutions
 
     def limit() -> float | None:
         """The pose distance beyond which nothing can enter the answer (None: no such bound)."""
-        if objective != Objective.NEAREST or len(found) < options.max_solutions:
+        # grasps at one pose (several controls, perhaps one solution) count once: a bound no
+        # nearer than the max_solutions-th solution's
+        dists = sorted({c.pose_distance for c in found})
+        if objective != Objective.NEAREST or len(dists) < options.max_solutions:
             return None
-        return sorted(c.pose_distance for c in found)[options.max_solutions - 1] + tol
+        return dists[options.max_solutions - 1] + tol
 
-    def decide(angles: list[float], poses: list[_Item]) -> None:
+    def decide(angles: list[float], poses: list[_Item], after: float, within: float) -> None:
+        """The candidates not decided yet whose bound is at most ``within``, nearest first: the
+        angles not decided in an earlier ring (a width angle can first appear in a wider one), the
+        poses farther than ``after`` (a pose's bound is its distance: the earlier rings had it)."""
         nonlocal work, stopped_by
         angles = sorted({t for t in angles if abs(t) > TURN_EPS and turn_allowed(obj, t, tol)} | {0.0})
         kept = [t for i, t in enumerate(angles) if (i == 0 or t - angles[i - 1] > TURN_EPS)
-                and not any(abs(t - u) <= TURN_EPS for u in seen)]
+                and obj.size * abs(t) <= within and not any(abs(t - u) <= TURN_EPS for u in seen)]
         seen.extend(kept)
+        poses = [it for it in poses if after < it.bound <= within]
         n["angles"] += len(kept)
         n["poses"] += len(poses)
         items = sorted([_Item(obj.size * abs(t), t) for t in kept] + poses, key=lambda it: (it.bound, abs(it.turn)))
@@ -421,22 +431,31 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
             if enough():
                 return
 
-    decide(turns, [])
-    if not enough() and not n["left"]:
-        # the second round: within the distance of the grasps found (nearest), else everywhere
-        bound = limit()
-        inner = region if bound is None else _cut(region, reference_point(obj), bound)
-        inner_chains = chains if bound is None else _near_to(inner, chains)
+    # rings of pose distance about the given pose, each twice as wide, the first RING_SPLIT-th
+    # of the farthest (nearest and feasible; the other objectives: the whole region at once)
+    farthest = math.hypot(wx, wy, obj.size * (math.pi if obj.free.any_angle else min(math.pi, obj.free.angle)))
+    reach = farthest / RING_SPLIT if objective in (Objective.NEAREST, Objective.FEASIBLE) else math.inf
+    after = -math.inf
+    while True:
+        whole = reach >= farthest
+        bound = math.inf if whole else reach
+        inner = region if whole else _cut(region, reference_point(obj), bound)
+        inner_chains = chains if whole else _near_to(inner, chains)
         wide, near = antiparallel_turns(problem, inner, inner_chains)
         if wide is None:
             gap = gap or f"more than {MAX_PAIRS} antiparallel pairs: their widths' angles were not enumerated"
         elif near:
             gap = gap or (f"{near} pair(s) of segments nearly antiparallel (within the residual bound): "
                           "their two-contact poses form curves that were not enumerated")
-        poses, why, work, cut = triple_poses(problem, inner, inner_chains, stop, work, budget, bound)
+        poses, why, work, cut = triple_poses(problem, inner, inner_chains, stop, work, budget,
+                                             None if whole else bound)
         gap = gap or why
         stopped_by = stopped_by or cut
-        decide([float(t) for t in (wide if wide is not None else ())], poses)
+        decide([*turns, *(float(t) for t in (wide if wide is not None else ()))], poses, after, bound)
+        best = limit()
+        if whole or enough() or n["left"] or cut or (best is not None and best <= bound):
+            break  # the answer, or every candidate farther than the grasps found (or no time left)
+        after, reach = bound, 2.0 * reach
     provable &= not gap
     proven = provable and not n["undecided"] and not n["left"] and not stopped_by
     stats: dict[str, Any] = {"prefixes": sum(len(c) for c in chains), "candidate_angles": n["angles"],

@@ -366,9 +366,12 @@ def _free_pieces(t_lo: float, t_hi: float, blocked: list[tuple[float, float]]) -
     return free
 
 
-def _box_intervals(region: Region, c0: np.ndarray, d) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`_box_interval` of many lines (directions ``d``: one, or one per line)."""
-    t = region.tol
+def _box_intervals(region: Region, c0: np.ndarray, d, slack: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_box_interval` of many lines (directions ``d``: one, or one per line); ``slack``
+    the box's (default the tolerance; a family's point picked at an end of its interval takes
+    :attr:`Region.family_tol`, so that the verifier's closed rule ``<= w + tol`` holds it after
+    the rounding of the object's placement)."""
+    t = region.tol if slack is None else slack
     d = np.broadcast_to(np.asarray(d, dtype=complex), np.shape(c0))
     a = np.full(len(c0), -np.inf)
     b = np.full(len(c0), np.inf)
@@ -499,7 +502,7 @@ def _cross_pairs(region: Region, A: Chains, ia: np.ndarray, B: Chains, ib: np.nd
             yield np.stack([code // len(ib), code % len(ib)], axis=1)
 
 
-def _box_interval(region: Region, c0: complex, d: complex) -> tuple[float, float]:
-    """The ``t`` range where ``c0 + t d`` lies in the box (with the tolerance)."""
-    a, b = _box_intervals(region, np.array([c0]), d)
+def _box_interval(region: Region, c0: complex, d: complex, slack: float | None = None) -> tuple[float, float]:
+    """The ``t`` range where ``c0 + t d`` lies in the box (with the tolerance, or ``slack``)."""
+    a, b = _box_intervals(region, np.array([c0]), d, slack)
     return float(a[0]), float(b[0])

@@ -207,7 +207,7 @@ class _Search:
                                                                            np.array([nu])))
                     # the line nu . c = rhs through c0; along it t . (c - p) = t
                     c0 = complex(P[k]) + (rhs - float(_dot(nu, P[k]))) * nu
-                    lo, hi = _box_interval(region, c0, t_)
+                    lo, hi = _box_interval(region, c0, t_, ftol)
                     lo, hi = max(lo, -ftol - s_hi), min(hi, float(L[k]) + ftol - s_lo)
                     if lo > hi:
                         continue
@@ -299,7 +299,7 @@ class _Search:
         # the reference points' line (h_a from a's line towards b's) must cross the box where
         # both feet are; h_a is rhs of a's contact line through the origin: n_ref . c = off_a + h_a
         c0s = ((P[A] * np.conj(n_ref)).real + h_a) * n_ref
-        blo, bhi = _box_intervals(self.region, c0s, t_ref)
+        blo, bhi = _box_intervals(self.region, c0s, t_ref, ftol)
         lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
         keep &= lo <= hi
         if band != (-math.inf, math.inf):
