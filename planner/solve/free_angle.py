@@ -128,13 +128,11 @@ def _chain_pairs(chains: list[Chains], across: bool = True, cap: int | None = No
     <= max_sin``; a superset: the caller's exact test follows). None when there are more than
     ``cap`` (counted before any is built)."""
     near = _near(chains)
-    across_pairs = []
-    for x, y in combinations(range(len(chains)) if across else (), 2):
-        if len(near[x]) and len(near[y]):
-            across_pairs.append((x, y, None if max_sin is None else _direction_window(chains, near, x, y, max_sin)))
+    windows = [(x, y, _Window(chains, near, x, y, max_sin)) for x, y in
+               (combinations(range(len(chains)), 2) if across else ()) if len(near[x]) and len(near[y])]
     if cap is not None:
         count = sum(int(((ch.ancestor_table()[ids][:, 1:] >= 0)).sum()) for ch, ids in zip(chains, near, strict=True))
-        count += sum(len(near[x]) * len(near[y]) if win is None else len(win[0]) for x, y, win in across_pairs)
+        count += sum(win.count for _x, _y, win in windows)
         if count > cap:
             return None
     out = []
@@ -144,35 +142,43 @@ def _chain_pairs(chains: list[Chains], across: bool = True, cap: int | None = No
         table, ok = _near_ancestors(ch, ids)
         for a in range(1, table.shape[1]):
             out.append((ci, ids[ok[:, a]], ci, table[ok[:, a], a]))
-    for x, y, win in across_pairs:
-        if win is None:
-            out.append((x, np.repeat(near[x], len(near[y])), y, np.tile(near[y], len(near[x]))))
-        else:
-            out.append((x, win[0], y, win[1]))
+    for x, y, win in windows:
+        ia, ib = win.pairs()
+        out.append((x, ia, y, ib))
     return out
 
 
-def _direction_window(chains: list[Chains], near: list[np.ndarray], x: int, y: int,
-                      max_sin: float) -> tuple[np.ndarray, np.ndarray]:
+class _Window:
     """The near segments of chains ``x`` and ``y`` whose directions (mod pi) are within
-    ``asin(max_sin)`` (widened for rounding) of each other, as two id arrays."""
-    def heading(ch: Chains, ids: np.ndarray) -> np.ndarray:
-        return np.mod(np.angle(ch.q[ids] - ch.p[ids]), math.pi)
+    ``asin(max_sin)`` (widened for rounding) of each other (``max_sin`` None, or a window of a
+    quarter turn or more: every pair): counted first, built on :meth:`pairs`."""
 
-    delta = math.asin(min(1.0, max_sin)) * (1.0 + 1e-6) + 1e-12
-    if delta >= 0.25 * math.pi:
-        return np.repeat(near[x], len(near[y])), np.tile(near[y], len(near[x]))
-    ax, ay = heading(chains[x], near[x]), heading(chains[y], near[y])
-    order = np.argsort(ay, kind="stable")
-    ays = ay[order]
-    ext = np.concatenate([ays - math.pi, ays, ays + math.pi])  # a window of width < pi meets each once
-    idx = np.concatenate([order, order, order])
-    lo = np.searchsorted(ext, ax - delta, side="left")
-    hi = np.searchsorted(ext, ax + delta, side="right")
-    counts = hi - lo
-    total = int(counts.sum())
-    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-    return np.repeat(near[x], counts), near[y][idx[np.repeat(lo, counts) + offsets]]
+    def __init__(self, chains: list[Chains], near: list[np.ndarray], x: int, y: int, max_sin: float | None) -> None:
+        self.ix, self.iy = near[x], near[y]
+        delta = math.inf if max_sin is None else math.asin(min(1.0, max_sin)) * (1.0 + 1e-6) + 1e-12
+        self.every = delta >= 0.25 * math.pi
+        if self.every:
+            self.count = len(self.ix) * len(self.iy)
+            return
+
+        def heading(ch: Chains, ids: np.ndarray) -> np.ndarray:
+            return np.mod(np.angle(ch.q[ids] - ch.p[ids]), math.pi)
+
+        ax, ay = heading(chains[x], self.ix), heading(chains[y], self.iy)
+        order = np.argsort(ay, kind="stable")
+        ays = ay[order]
+        ext = np.concatenate([ays - math.pi, ays, ays + math.pi])  # a window of width < pi meets each once
+        self.idx = np.concatenate([order, order, order])
+        self.lo = np.searchsorted(ext, ax - delta, side="left")
+        self.counts = np.searchsorted(ext, ax + delta, side="right") - self.lo
+        self.count = int(self.counts.sum())
+
+    def pairs(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.every:
+            return np.repeat(self.ix, len(self.iy)), np.tile(self.iy, len(self.ix))
+        counts = self.counts
+        offsets = np.arange(self.count) - np.repeat(np.cumsum(counts) - counts, counts)
+        return np.repeat(self.ix, counts), self.iy[self.idx[np.repeat(self.lo, counts) + offsets]]
 
 
 def _close(region: Region, a: Chains, ia: np.ndarray, b: Chains, ib: np.ndarray) -> np.ndarray:
