@@ -252,12 +252,17 @@ def test_a_region_no_phalanx_reaches_is_infeasible_at_every_angle():
     _check_grasps(q, res)
 
 
-def test_a_free_angle_of_a_round_or_elliptic_shape_is_still_a_422():
+def test_a_free_angle_of_a_round_ellipse_is_still_a_422_and_of_an_elliptic_one_is_planned():
+    """A round ellipse (a = b) has no angle: a 422 naming ``object.free.angle``; an ellipse with
+    a != b takes one (tests/test_free_angle_ellipse.py)."""
     hand = {"fingers": [{"name": "f", "rho": 2, "omega": 2, "phalanges": 3}]}
     with pytest.raises(ValidationError) as err:
-        parse_problem({"hand": hand, "object": {"shape": "ellipse", "center": [0, 0], "semi_axes": [2.0, 1.0],
+        parse_problem({"hand": hand, "object": {"shape": "ellipse", "center": [0, 0], "semi_axes": [1.0, 1.0],
                                                 "free": {"angle": 0.3}}, "options": {"method": "enumeration"}})
     assert "object.free.angle" in str(err.value)
+    ok = parse_problem({"hand": hand, "object": {"shape": "ellipse", "center": [0, 0], "semi_axes": [2.0, 1.0],
+                                                 "free": {"angle": 0.3}}, "options": {"method": "enumeration"}})
+    assert ok.free_keys == ("angle",)
     ok = parse_problem({"hand": hand, "object": {"shape": "polygon", "vertices": [[0, 0], [1, 0], [0, 1]],
                                                  "free": {"angle": 0.3}}, "options": {"method": "enumeration"}})
     assert ok.free_keys == ("angle",)
@@ -600,14 +605,15 @@ def test_the_near_miss_searches_every_angle(name, turn):
     assert rep.valid, rep.violations
 
 
-def test_the_near_miss_of_an_ellipse_is_never_proven_over_its_angle():
-    """No method plans an ellipse's angle: its near miss searches the centre at the given angle
-    and says that it did not search the others (``stopped_by: "angle"``), found or not."""
+def test_the_near_miss_of_an_ellipse_searches_its_angle_too():
+    """An ellipse's angle is planned: its near miss searches the box and every angle, and finds
+    the bundled grasp back at its angle, proven nearest."""
     p = problems.load("ellipse_two_fingers")
     p["object"]["angle"] = p["object"].get("angle", 0.0) + 0.05
     res = plan(p)
     assert res.status == "infeasible"
-    assert res.near_miss["proven"] is False and res.near_miss["stopped_by"] == "angle", res.near_miss
+    assert res.near_miss["proven"] is True and "stopped_by" not in res.near_miss, res.near_miss
+    assert res.near_miss["region"]["angle"] == math.pi
 
 
 def test_the_three_vertex_poses_of_a_many_vertex_polygon_stop_on_the_work_budget():
@@ -644,7 +650,7 @@ def test_the_costly_candidates_are_searched_within_the_distance_of_the_grasps_fo
 def test_the_service_answers_every_near_miss_and_draws_it_at_its_region():
     """Over HTTP: a polygon's near miss carries the region it searched (the box and every
     angle) and is drawn as a free pose of it (the verdict valid, not a ``pose`` fault at the
-    given angle); an ellipse's (``stopped_by: "angle"``, the box alone) is a valid response."""
+    given angle); an ellipse's too (its box and every angle, proven)."""
     from fastapi.testclient import TestClient
 
     from api.core.config import Settings
@@ -666,4 +672,6 @@ def test_the_service_answers_every_near_miss_and_draws_it_at_its_region():
         r = c.post("/v1/plan", json=ellipse)
         assert r.status_code == 200, r.text
         miss = r.json()["near_miss"]
-        assert miss["stopped_by"] == "angle" and "angle" not in miss["region"], miss
+        assert miss["proven"] and miss["region"]["angle"] == math.pi, miss
+        svg = render_problem(ellipse, r.json())
+        assert "valid, " in svg and "INVALID" not in svg

@@ -95,9 +95,9 @@ def test_page_object_form_asks_for_a_free_radius(page: Any) -> None:
     assert page.input_value("#object-free") == "0.05" and page.input_value("#object-free-angle") == ""
 
 
-def test_page_shows_the_servers_refusal_of_a_free_ellipse_angle(page: Any) -> None:
-    """A non-round ellipse has an angle (docs/contract.md, free pose) but no method plans it free yet: the
-    form offers it, and the server's 422 (naming options.method) is shown next to the method."""
+def test_page_plans_a_free_ellipse_angle(page: Any) -> None:
+    """A non-round ellipse has an angle (docs/contract.md, free pose) and the methods plan it free:
+    the form offers it, and the plan with it is answered (the bundled pose itself, optimal)."""
     _enter_token(page)
     _plan(page, "ellipse_two_fingers")
     page.wait_for_selector('#drawing svg path.object[data-shape="ellipse"]', state="attached")
@@ -105,7 +105,6 @@ def test_page_shows_the_servers_refusal_of_a_free_ellipse_angle(page: Any) -> No
     obj = _edit(page, "#object-free-angle", "0.1")
     assert obj["free"] == {"angle": 0.1}
     page.click("#plan-button")
-    err = page.locator("#method-error")
-    err.wait_for(state="visible")
-    assert "free angle" in err.inner_text() and "object.free.angle" in err.inner_text()
+    page.wait_for_function("document.getElementById('summary-status').textContent === 'optimal'")
+    assert page.locator("#method-error").is_hidden()
     assert json.loads(page.input_value("#problem-json"))["object"]["free"] == {"angle": 0.1}

@@ -195,9 +195,14 @@ def vertex_triple_poses(w: np.ndarray, P: np.ndarray, T: np.ndarray, L: np.ndarr
                 out_c.append(c[idx])
                 out_t.append(turn[idx])
                 out_r.append(rr[sel[idx]] + start)
+    return poses_found(out_c, out_t, out_r, degenerate)
+
+
+def poses_found(out_c: list, out_t: list, out_r: list, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """The chunks of poses a triple solver found, as ``(c, turn, row, count)`` arrays."""
     if not out_c:
-        return np.zeros(0, dtype=complex), np.zeros(0), np.zeros(0, dtype=np.int64), degenerate
-    return np.concatenate(out_c), np.concatenate(out_t), np.concatenate(out_r), degenerate
+        return np.zeros(0, dtype=complex), np.zeros(0), np.zeros(0, dtype=np.int64), count
+    return np.concatenate(out_c), np.concatenate(out_t), np.concatenate(out_r), count
 
 
 def width_turns(w: np.ndarray, normals: np.ndarray, gaps: np.ndarray, tol: float) -> np.ndarray:

@@ -44,8 +44,8 @@ _SECTION_WORDS = {"disc": "circular sections", "ellipse": "elliptic sections", "
 #: the sections on which the exact methods plan a free pose (planner.solve.free_pose), and the
 #: keys of object.free they plan
 FREE_SECTIONS: tuple[str, ...] = ("disc", "ellipse", "polygon")
-#: (a disc's radius too: planner.solve.free_radius; a polygon's angle: planner.solve.free_angle)
-FREE_KEYS_PLANNED: dict[str, tuple[str, ...]] = {"disc": ("center", "radius"), "ellipse": ("center",),
+#: (a disc's radius too: planner.solve.free_radius; a polygon's or ellipse's angle: planner.solve.free_angle)
+FREE_KEYS_PLANNED: dict[str, tuple[str, ...]] = {"disc": ("center", "radius"), "ellipse": ("center", "angle"),
                                                  "polygon": ("center", "angle")}
 #: the MILP solvers, the first the default
 SOLVERS: tuple[str, ...] = ("highs", "scip")

@@ -33,7 +33,8 @@ def angle_period(obj: Any) -> float | None:
 def near_miss_regions(obj: Any) -> list[dict[str, float]]:
     """The regions a fixed pose's near miss searches, the first a method plans (docs/contract.md,
     near miss): the box of half-width the object's size about its reference point, at any angle
-    where the shape has one; then the box alone (an ellipse, whose angle no method plans)."""
+    where the shape has one (a polygon, a non-round ellipse, their extrusions); then the box alone
+    (a fallback for a shape with an angle that no method plans: today none)."""
     box = {"center": float(obj.size)}
     return [{**box, "angle": math.pi}, box] if angle_period(obj) is not None else [box]
 

@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from ..check.verify import Verifier
+from ..geometry import ellipse_turns
 from ..geometry.bounds import residual_limit
 from ..geometry.plane import segment_segment_distance
 from ..geometry.turns import single_contact_turns, vertex_triple_poses, width_turns
@@ -72,6 +73,9 @@ TRIPLE_CELLS = 64
 TRIPLE_SHARE = 0.5
 #: three-vertex poses this close (relative to the object's size) are one pose
 SAME_POSE = 1e-9
+#: an ellipse's line triple (its eight choices of sides, each a certified root isolation:
+#: planner.geometry.ellipse_turns) counts this much work
+ELLIPSE_TRIPLE_WORK = 2
 
 
 @dataclass
@@ -86,7 +90,10 @@ def _near(chains: list[Chains]) -> list[np.ndarray]:
 
 
 def flush_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
-    """The turns that lay an edge flush with a segment near the region (each heading once)."""
+    """The turns that lay an edge flush with a segment near the region (each heading once); an
+    ellipse has no edge."""
+    if problem.object.section.kind != "polygon":
+        return np.zeros(0)
     heads = [ch.q[ids] - ch.p[ids] for ch, ids in zip(chains, _near(chains), strict=True) if len(ids)]
     if not heads:
         return np.zeros(0)
@@ -96,14 +103,17 @@ def flush_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
 
 
 def single_turns(problem: Problem, chains: list[Chains]) -> np.ndarray:
-    """The turns at which a vertex touches the line of a segment near the region, the reference
-    point at the given one (a fixed centre: one equation fixes the angle)."""
+    """The turns at which a vertex (an ellipse: the ellipse) touches the line of a segment near
+    the region, the reference point at the given one (a fixed centre: one equation fixes the
+    angle)."""
     sec = problem.object.section
     P = np.concatenate([ch.p[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
     Q = np.concatenate([ch.q[ids] for ch, ids in zip(chains, _near(chains), strict=True)] or [np.zeros(0, complex)])
     if not len(P):
         return np.zeros(0)
     T, _N, _L = _frames(P, Q)
+    if sec.kind == "ellipse":
+        return ellipse_turns.single_contact_turns(sec.a, sec.b, sec.angle, complex(sec.center), P, T, problem.tol)
     return single_contact_turns(sec.vertices - sec.center, complex(sec.center), P, T, problem.tol)
 
 
@@ -179,14 +189,13 @@ def _close(region: Region, a: Chains, ia: np.ndarray, b: Chains, ib: np.ndarray)
 
 
 def antiparallel_turns(problem: Problem, region: Region, chains: list[Chains]) -> tuple[np.ndarray | None, int]:
-    """The turns at which the polygon's width across two parallel segments of one configuration
+    """The turns at which the section's width across two parallel segments of one configuration
     equals their lines' distance (None: more pairs than :data:`MAX_PAIRS`), and how many pairs
     that can touch the object together are nearly but not exactly parallel: two contacts on lines
     off antiparallel by ``|sin| <= 2 residual_limit`` can balance within the verifier's band (their
     force residual is at least ``|sin|``) on a curve of poses that no three equations fix, so
     such a pair leaves the proof incomplete."""
     sec = problem.object.section
-    w = sec.vertices - sec.center
     near_limit = 2.0 * residual_limit(problem)  # 2: several contacts on a line, one alpha 1
     pairs = _chain_pairs(chains, cap=MAX_PAIRS, max_sin=near_limit)
     if pairs is None:
@@ -216,7 +225,9 @@ def antiparallel_turns(problem: Problem, region: Region, chains: list[Chains]) -
     # merged different pairs and lost their widths' angles)
     key = np.stack([np.round(np.mod(np.angle(n), math.pi), 12), np.round(d, 12)], axis=1)
     _u, first = np.unique(key, axis=0, return_index=True)
-    return width_turns(w, n[first], d[first], problem.tol), near
+    if sec.kind == "ellipse":
+        return ellipse_turns.width_turns(sec.a, sec.b, sec.angle, n[first], d[first], problem.tol), near
+    return width_turns(sec.vertices - sec.center, n[first], d[first], problem.tol), near
 
 
 def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.ndarray] | None:
@@ -267,14 +278,18 @@ def _line_triples(region: Region, chains: list[Chains]) -> tuple[np.ndarray, np.
 
 def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: Any, work: int,
                  budget: int | None, limit: float | None = None) -> tuple[list[_Item], str, int, str]:
-    """The poses in the region (box and angle range) at which three vertices lie on the lines of
-    three segments of one configuration (:func:`planner.geometry.turns.vertex_triple_poses`),
-    why that list is not every one ("": it is), the work counted so far, and what cut it short
-    ("budget", "time_limit"; "": nothing). ``limit``: only the poses within that pose distance."""
+    """The poses in the region (box and angle range) at which three vertices (an ellipse: the
+    ellipse) lie on the lines of three segments of one configuration
+    (:func:`planner.geometry.turns.vertex_triple_poses`,
+    :func:`planner.geometry.ellipse_turns.ellipse_triple_poses`), why that list is not every one
+    ("": it is), the work counted so far, and what cut it short ("budget", "time_limit"; "":
+    nothing). ``limit``: only the poses within that pose distance."""
     obj = problem.object
+    sec = obj.section
+    what = "three-contact" if sec.kind == "ellipse" else "three-vertex"
     lines = _line_triples(region, chains)
     if lines is None:
-        return [], f"more than {MAX_TRIPLES} line triples: the three-vertex poses were not enumerated", work, ""
+        return [], f"more than {MAX_TRIPLES} line triples: the {what} poses were not enumerated", work, ""
     cid, sid = lines
     if not len(cid):
         return [], "", work, ""
@@ -284,8 +299,6 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: A
         at = cid == ci
         P[at], Q[at] = ch.p[sid[at]], ch.q[sid[at]]
     T, _N, L = _frames(P, Q)
-    sec = obj.section
-    w = sec.vertices - sec.center
     free = obj.free
 
     target = reference_point(obj)
@@ -299,13 +312,24 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: A
     spread = math.pi if free.any_angle else min(math.pi, free.angle + problem.tol)
     if limit is not None:
         spread = min(spread, limit / obj.size + problem.tol)
-    # the work: a line triple counts one per TRIPLE_CELLS of its vertex triples; at most
-    # TRIPLE_SHARE of the work and the time left, so that the candidate angles are still decided
-    weight = max(1, len(w) ** 3 // TRIPLE_CELLS)
+    # the work: a line triple counts one per TRIPLE_CELLS of its vertex triples (an ellipse's
+    # ELLIPSE_TRIPLE_WORK); at most TRIPLE_SHARE of the work and the time left, so that the
+    # candidate angles are still decided
+    if sec.kind == "ellipse":
+        weight = ELLIPSE_TRIPLE_WORK
+
+        def solve(*args: Any) -> tuple:
+            return ellipse_turns.ellipse_triple_poses(sec.a, sec.b, sec.angle, *args, box=(region.lo, region.hi))
+    else:
+        w = sec.vertices - sec.center
+        weight = max(1, len(w) ** 3 // TRIPLE_CELLS)
+
+        def solve(*args: Any) -> tuple:
+            return vertex_triple_poses(w, *args)
     max_rows = None if budget is None else int(TRIPLE_SHARE * max(0, budget - work)) // weight
     share = time.monotonic() + TRIPLE_SHARE * max(0.0, stop.remaining())
-    c, turn, _row, degenerate = vertex_triple_poses(w, P, T, L, problem.tol, keep, spread,
-                                                    lambda: stop.expired() or time.monotonic() > share, max_rows)
+    c, turn, _row, degenerate = solve(P, T, L, problem.tol, keep, spread,
+                                      lambda: stop.expired() or time.monotonic() > share, max_rows)
     work += weight * (len(P) if degenerate >= 0 or max_rows is None else min(len(P), max_rows))
     cut = "" if degenerate >= 0 else ("budget" if max_rows is not None and time.monotonic() <= share else "time_limit")
     items = [_Item(math.hypot(abs(complex(x) - target), obj.size * float(t)), float(t), complex(x))
@@ -321,9 +345,12 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: A
                    for o in out[-8:]):
             out.append(it)
     if cut:
-        return out, f"the {'work budget' if cut == 'budget' else 'deadline'} came before every three-vertex pose " \
+        return out, f"the {'work budget' if cut == 'budget' else 'deadline'} came before every {what} pose " \
             "was solved", work, cut
-    return out, "" if degenerate == 0 else f"{degenerate} three-vertex system(s) leave the angle free", work, ""
+    if degenerate and sec.kind == "ellipse":
+        return out, f"{degenerate} three-contact system(s) with a root that the certified isolation did not " \
+            "resolve (a possible double root)", work, ""
+    return out, "" if degenerate == 0 else f"{degenerate} {what} system(s) leave the angle free", work, ""
 
 
 def at_turn(problem: Problem, turn: float, center: complex | None = None) -> Problem:
@@ -443,8 +470,9 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
                              "candidate_poses": n["poses"], "decided": n["decided"], "undecided": n["undecided"],
                              "pruned": n["pruned"], "left": n["left"], "work": work, "proof": proven,
                              "wall_time": time.monotonic() - t0}
-    message = (f"{n['angles']} candidate angle(s) (the given one, flush edges, widths) and {n['poses']} "
-               f"three-vertex pose(s), {n['decided']} decided")
+    ellipse = obj.section.kind == "ellipse"
+    message = (f"{n['angles']} candidate angle(s) (the given one, {'' if ellipse else 'flush edges, '}widths) and "
+               f"{n['poses']} {'three-contact' if ellipse else 'three-vertex'} pose(s), {n['decided']} decided")
     why = "" if proven else f"; {gap or 'the search was cut short'}: not a proof"
     stats["not_enumerated"] = gap
     stats["stopped_by"] = "" if proven else (stopped_by or "angle")

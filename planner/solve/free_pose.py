@@ -428,10 +428,11 @@ def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> Backend
     keys = problem.free_keys
     if keys in (("radius",), ("center", "radius")):  # a free radius: its own search
         return solve_free_radius(problem, backend, options)
-    if "angle" in keys and "radius" not in keys and problem.object.kind == "polygon":
+    if "angle" in keys and "radius" not in keys and problem.object.kind in ("polygon", "ellipse"):
         return solve_free_angle(problem, backend, options, solve_centre)
     if keys != ("center",):
-        raise ValueError("object.free: the free-pose search plans a free centre (a polygon's: with its angle) "
+        raise ValueError("object.free: the free-pose search plans a free centre (a polygon's or ellipse's: with "
+                         "its angle) "
                          f"and a disc's radius, not {keys} of a {problem.object.shape}")
     return solve_centre(problem, backend, options)
 

@@ -114,16 +114,15 @@ def _run(problem: Problem, backend: Backend, options: SolveOptions) -> tuple[Bac
 def near_miss(problem: Problem, cancel: Callable[[], bool] | None = None) -> dict[str, Any] | None:
     """The near miss of an infeasible fixed-pose answer (docs/contract.md, near miss): the
     nearest graspable pose of the same size with its reference point within the object's size
-    ``R`` of the given one (any angle where the shape has one; an ellipse's centre at its given
-    angle, never proven: ``stopped_by: "angle"``), by ``auto``'s free-pose route
+    ``R`` of the given one (any angle where the shape has one), by ``auto``'s free-pose route
     whatever the problem's method, within ``options.near_miss_budget`` and
     ``options.near_miss_time_limit``. None when no method plans that free pose."""
     o = problem.options
     data = problem.model_dump(mode="json")
     data["options"] = {**data["options"], "method": AUTO, "objective": "nearest", "near_miss": False,
                        "approach": False, "max_solutions": 1, "time_limit": o.near_miss_time_limit}
-    # any angle where the shape has one; where no method plans its angle (an ellipse) the centre
-    # at the given angle, which proves nothing about the poses at other angles
+    # any angle where the shape has one; where no method planned its angle, the centre at the
+    # given angle, which proves nothing about the poses at other angles (near_miss_regions)
     for region in near_miss_regions(problem.object):
         data["object"]["free"] = region
         free = parse_problem(data)
