@@ -19,8 +19,10 @@ linear in ``c``, not in ``theta``.
   nu_i = 0`` (``lambda_1 = nu_2 x nu_3`` and its turns) removes ``c``, leaving
   ``G(theta) = sum lambda_i (s_theta(nu_i) + nu_i . p_i) = 0``, of period ``pi``, without a closed
   form: its roots by the certified isolation :func:`isolate_roots`, with the bounds
-  ``|s'| <= |A - B|`` and ``|s''| <= |A^2 - B^2| / min(A, B)`` (docs/proofs.md, free angle of
-  an ellipse), the centre then from two of the equations.
+  ``|s'| <= |A - B|``, ``|s''| <= |A^2 - B^2| / min(A, B)`` and ``|s'''| <= |A - B| (1 + 3
+  max^2 / min^2)`` (docs/proofs.md, free angle of an ellipse), the centre then from two of the
+  equations. ``G'`` is the moment of the balanced forces ``lambda_i nu_i``, so a frictionless
+  grasp on three contacts is a double root of ``G``: the isolation resolves those too.
 
 The contact rule's other conditions (the support point's foot on the segment, the third
 equation, within ``tol``) are the verifier's (planner.geometry.shapes.EllipseSection.arrays),
