@@ -273,11 +273,14 @@ def test_nearest_radius_of_a_far_circle_is_none_proven_and_the_budget_stops_it()
     assert near["radius"] is None and not near["proven"] and near["stopped_by"] == "budget"
 
 
-def test_a_free_angle_of_an_ellipse_is_refused_naming_the_method():
+def test_a_free_angle_of_an_ellipse_is_planned_and_its_radius_refused():
+    """An ellipse's angle is planned (tests/test_free_angle_ellipse.py); it has no radius to free."""
     p = {"name": "e", "hand": {"fingers": [{"name": "f", "rho": 2.0, "omega": 2.0, "phalanges": 4}]},
          "object": {"shape": "ellipse", "center": [0.2, 0.1], "semi_axes": [0.1, 0.05], "free": {"angle": 0.1}},
          "options": {"method": "enumeration"}}
-    with pytest.raises(ValidationError, match="options.method: enumeration plans a free center of elliptic"):
+    assert parse_problem(p).free_keys == ("angle",)
+    p["object"]["free"] = {"radius": 0.01}
+    with pytest.raises(ValidationError, match="object.free.radius"):
         parse_problem(p)
 
 

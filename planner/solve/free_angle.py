@@ -1,5 +1,8 @@
 """Free angle (docs/contract.md, free pose; docs/proofs.md, free angle): a polygon's or prism's
-angle planned with its centre, ``|wrap(phi' - phi)| <= wa``.
+angle planned with its centre, ``|wrap(phi' - phi)| <= wa``; an ellipse's or elliptic cylinder's
+(``a != b``) by the same search, its candidates from planner.geometry.ellipse_turns (no flush
+angle; the width and single-contact angles in closed form; the three-contact poses by a
+certified root isolation: docs/proofs.md, free angle of an ellipse).
 
 **Candidates.** A pose ``(c, theta)`` has three unknowns; a grasp's pose solves a determined
 subset of its contacts' equations exactly (the contract's definition, as at a fixed angle):
