@@ -366,7 +366,7 @@ def _draw(rng: random.Random, fingers: int) -> tuple[list[dict], float, float, f
             return fds, A, B, phi, th, c
 
 
-@pytest.mark.parametrize(("fingers", "seed"), [(1, s) for s in range(5)] + [(2, s) for s in range(4)])
+@pytest.mark.parametrize(("fingers", "seed"), [(1, s) for s in range(6)] + [(2, s) for s in range(4)])
 def test_frictionless_nearest_equals_a_brute_force_over_every_configuration(fingers, seed):
     """Random one- and two-finger hands, frictionless and load-free, an ellipse posed where three
     lines of a configuration touch it, then given turned and moved off that pose with a free angle
@@ -394,6 +394,8 @@ def test_frictionless_nearest_equals_a_brute_force_over_every_configuration(fing
     print(f"oracle: {len(poses)} pose(s), nearest graspable {best}; planner {res.status} {res.message}")
     assert res.stats["proof"], (res.message, res.stats)
     _assert_nearest(problem, res, best)
+    if best is None:  # every pose of the region was a candidate (none cut by a distance found)
+        assert res.stats["candidate_poses"] == len(poses), res.stats
 
 
 # -- what is not proven ------------------------------------------------------------------------
