@@ -48,3 +48,24 @@ def test_grasps_at_one_pose_count_once_in_the_nearest_bound():
     assert res.status == "optimal"
     assert [round(g.to_dict()["pose_distance"], 4) for g in res.grasps] == [0.0392, 0.0837, 0.2567]
     _check_grasps(CASES["three_solutions"], res)
+
+
+@pytest.mark.parametrize("name", ["ring_edge", "ring_edge_feasible"])
+def test_a_pose_on_a_rings_edge_is_decided(name):
+    """A three-vertex pose exactly at the first ring's distance: the ring's filter and the pose's
+    bound, two computations of one distance, disagreed in the last bit and the pose was in no
+    ring (``infeasible`` with a proof; the one-round search: optimal 0.43831887558358223)."""
+    res = plan(CASES[name], near_miss=False)
+    assert res.status == "optimal", (res.message, res.stats)
+    assert res.grasps[0].to_dict()["pose_distance"] == pytest.approx(0.43831887558358223, abs=TOL)
+    _check_grasps(CASES[name], res)
+
+
+@pytest.mark.parametrize("name", ["sliver_angle", "sliver_centre"])
+def test_a_family_only_in_the_boxs_rounding_sliver_is_no_proof_of_none(name):
+    """A width family whose line of centres runs outside the box by between the band less its
+    rounding margin and the band: the verifier accepts a grasp there (0.300000999 away), so the
+    search, which picks its points inside the margin, must not claim ``infeasible``."""
+    res = plan(CASES[name], near_miss=False)
+    assert res.status != "infeasible" and not res.stats.get("proof"), (res.status, res.stats)
+    assert res.stats["stopped_by"] in ("family", "angle")

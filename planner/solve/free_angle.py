@@ -318,7 +318,9 @@ def triple_poses(problem: Problem, region: Region, chains: list[Chains], stop: A
     def keep(c: np.ndarray, turn: np.ndarray) -> np.ndarray:
         in_range = np.ones(len(turn), dtype=bool) if free.any_angle else np.abs(turn) <= free.angle + problem.tol
         if limit is not None:
-            in_range &= np.hypot(np.abs(c - target), obj.size * turn) <= limit
+            # a superset (1e-9 relative): a pose's bound is its distance computed once more, in
+            # _Item, and one on the ring's edge must be in this ring's list or in the next's
+            in_range &= np.hypot(np.abs(c - target), obj.size * turn) <= limit * (1.0 + 1e-9)
         return region.contains(c) & in_range
 
     spread = math.pi if free.any_angle else min(math.pi, free.angle + problem.tol)
@@ -489,6 +491,9 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
         stopped_by = stopped_by or cut
         decide([*turns, *(float(t) for t in (wide if wide is not None else ()))], poses, after, bound)
         best = limit()
+        if cut and not n["left"] and not enough():
+            # the three-vertex poses cut short (no proof): the farther angles still get what is left
+            decide([*turns, *(float(t) for t in (wide if wide is not None else ()))], [], bound, math.inf)
         if whole or enough() or n["left"] or cut or (best is not None and best <= bound):
             break  # the answer, or every candidate farther than the grasps found (or no time left)
         after, reach = bound, 2.0 * reach

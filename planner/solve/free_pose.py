@@ -164,6 +164,8 @@ class _Search:
     chains: list[Chains]
     #: False when the deadline cut the candidates short
     complete: bool = True
+    #: families that reach the box only within its rounding margin of the tolerance: not decided
+    slivers: int = 0
 
     def _blocked(self, c0: complex, d: complex, owners: list[tuple[int, int]],
                  skip: set[tuple[int, int]], t_lo: float, t_hi: float) -> list[tuple[float, float]]:
@@ -207,10 +209,15 @@ class _Search:
                                                                            np.array([nu])))
                     # the line nu . c = rhs through c0; along it t . (c - p) = t
                     c0 = complex(P[k]) + (rhs - float(_dot(nu, P[k]))) * nu
-                    lo, hi = _box_interval(region, c0, t_, ftol)
+                    lo, hi = _box_interval(region, c0, t_)
+                    flo, fhi = _box_interval(region, c0, t_, ftol)
                     lo, hi = max(lo, -ftol - s_hi), min(hi, float(L[k]) + ftol - s_lo)
                     if lo > hi:
                         continue
+                    if max(lo, flo) > min(hi, fhi):  # it reaches the box only in the rounding sliver
+                        self.slivers += 1
+                        continue
+                    lo, hi = max(lo, flo), min(hi, fhi)
                     t = _nearest_on_family(target, c0, t_, lo, hi,
                                            self._blocked(c0, t_, [(ci, i)], {(ci, i)}, lo, hi))
                     if t is not None:
@@ -299,13 +306,23 @@ class _Search:
         # the reference points' line (h_a from a's line towards b's) must cross the box where
         # both feet are; h_a is rhs of a's contact line through the origin: n_ref . c = off_a + h_a
         c0s = ((P[A] * np.conj(n_ref)).real + h_a) * n_ref
-        blo, bhi = _box_intervals(self.region, c0s, t_ref, ftol)
+        # the box with the tolerance decides whether the family reaches the region; its point is
+        # picked in the box less the rounding margin (the verifier's closed rule after rounding),
+        # and a family that reaches it only in that sliver is not decided (no proof)
+        blo, bhi = _box_intervals(self.region, c0s, t_ref)
+        flo, fhi = _box_intervals(self.region, c0s, t_ref, ftol)
         lo, hi = np.maximum(lo, blo), np.minimum(hi, bhi)
         keep &= lo <= hi
+        sliver = keep & (np.maximum(lo, flo) > np.minimum(hi, fhi))
+        lo, hi = np.maximum(lo, flo), np.minimum(hi, fhi)
         if band != (-math.inf, math.inf):
-            t_near = np.clip(((target - c0s) * np.conj(t_ref)).real, lo, hi)
+            t_near = np.clip(((target - c0s) * np.conj(t_ref)).real, np.minimum(lo, hi), np.maximum(lo, hi))
             bound = np.abs(c0s + t_near * t_ref - target)
-            keep &= (bound > band[0]) & (bound <= band[1])
+            inside = (bound > band[0]) & (bound <= band[1] * (1.0 + 1e-9))
+            keep &= inside
+            sliver &= inside
+        self.slivers += int(np.count_nonzero(sliver))
+        keep &= ~sliver
         for m, (a, b, t_lo, t_hi) in enumerate(zip(A[keep], B[keep], lo[keep], hi[keep], strict=True)):
             if m % 256 == 255 and stop.expired():
                 self.complete = False
@@ -535,6 +552,9 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
         reach *= 2.0
     stats["candidate_poses"] = len(seen) if rings else candidates
     stats["candidates"] = dict(Counter(p.how for p in (seen if rings else poses)))
+    # a family that reaches the box only in the sliver of its rounding margin is not decided
+    undecided += search.slivers
+    families_rejected += search.slivers
     if undecided and not stopped_by:
         stopped_by = "family" if families_rejected == undecided else "time_limit"
     stats.update({"poses_decided": decided, "poses_undecided": undecided, "families_rejected": families_rejected,

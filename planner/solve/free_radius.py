@@ -283,7 +283,7 @@ class _Builder:
                 a_, b_, u = A[anti], B[anti], ua[anti]
                 r = 0.5 * _dot(u, seg.p[b_] - seg.p[a_])
                 c0, d = seg.p[a_] + r * u, seg.t[a_]
-                lo, hi = _box_intervals(region, c0, d, ftol)
+                lo, hi = _box_intervals(region, c0, d)
                 lo, hi = _feet(seg, a_, c0, d, ftol, lo, hi)
                 lo, hi = _feet(seg, b_, c0, d, ftol, lo, hi)
                 keep = (r >= self.r_lo - tol) & (r <= self.r_hi + tol) & (lo <= hi)
@@ -302,7 +302,7 @@ class _Builder:
             ra, rb = _dot(u, seg.p[a_]), _dot(v, seg.p[b_])
             c0 = ((ra * v.imag - rb * u.imag) + 1j * (u.real * rb - v.real * ra)) / dt
             w = ((v.imag - u.imag) + 1j * (u.real - v.real)) / dt
-            lo, hi = _box_intervals(region, c0, w, ftol)
+            lo, hi = _box_intervals(region, c0, w)
             lo, hi = np.maximum(lo, self.r_lo), np.minimum(hi, self.r_hi)
             lo, hi = _feet(seg, a_, c0, w, ftol, lo, hi)
             lo, hi = _feet(seg, b_, c0, w, ftol, lo, hi)
