@@ -14,10 +14,9 @@ run). Random fingers have rho in [1.3, 3] and omega in [pi/4, 3 pi/4]. The table
 row, the instances, the share proven (optimal or infeasible), the statuses, the median and the
 worst wall time of ``plan()`` in that process. The free radius's row: one finger, the given
 radius off the catalog row's by up to 4 %, the range +-5 %, load-free and frictionless. The free
-angle's rows: each bundled polygon or prism moved off its pose by 0.3 R and turned by up to 0.5
-rad, the centre +-R, any angle. The near miss's row: the primary circle moved by 1e-3 (its time
-includes the near miss). What the planner does not plan (an ellipse's free angle) is listed
-with the reason.
+angle's rows: each bundled polygon, prism or ellipse moved off its pose by 0.3 R and turned by
+up to 0.5 rad, the centre +-R, any angle. The near miss's row: the primary circle moved by 1e-3
+(its time includes the near miss).
 """
 
 from __future__ import annotations
@@ -189,7 +188,6 @@ def main(argv: list[str] | None = None) -> int:
         for name in ANGLE_PROBLEMS:
             print(table(f"{name}: moved 0.3 R and turned up to 0.5 rad, centre +-R, any angle, nearest",
                         [run_fresh(angle_instance(name, rng)) for _ in range(args.count)]), flush=True)
-        print("| an ellipse's free angle | not planned: a 422 naming options.method | | | | |")
     if "near" in rows:
         res = [run_fresh(near_miss_instance()) for _ in range(args.count)]
         found = [r["near_miss"] for r in res]
@@ -201,18 +199,20 @@ def main(argv: list[str] | None = None) -> int:
 
 
 #: the bundled polygons and prisms of the free-angle row
-ANGLE_PROBLEMS = ("square_flush", "triangle_flush", "hexagon_five_fingers", "prism_three_planes", "card_outline_pinch")
+ANGLE_PROBLEMS = ("square_flush", "triangle_flush", "hexagon_five_fingers", "prism_three_planes", "card_outline_pinch",
+                  "ellipse_two_fingers")
 
 
 def angle_instance(name: str, rng: random.Random) -> dict:
-    """A bundled polygon or prism problem (graspable at its pose) moved off it by 0.3 R in a
-    random direction and turned by up to 0.5 rad, freed over the box of half-width R and every
-    angle."""
+    """A bundled polygon, prism or ellipse problem (graspable at its pose) moved off it by 0.3 R
+    in a random direction and turned by up to 0.5 rad, freed over the box of half-width R and
+    every angle."""
     data = problems.load(name)
     obj = data["object"]
     size = parse_problem(data).object.size
     dx = _moved(0j, size, rng)
-    obj["offset"] = [obj.get("offset", [0.0, 0.0])[0] + dx.real, obj.get("offset", [0.0, 0.0])[1] + dx.imag]
+    key = "center" if obj["shape"] in ("ellipse", "elliptic_cylinder") else "offset"
+    obj[key] = [obj.get(key, [0.0, 0.0])[0] + dx.real, obj.get(key, [0.0, 0.0])[1] + dx.imag]
     obj["angle"] = obj.get("angle", 0.0) + rng.uniform(-0.5, 0.5)
     obj["free"] = {"center": size, "angle": math.pi}
     data["options"] = {**data.get("options", {}), "time_limit": 30.0, "near_miss": False}
