@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -249,13 +249,18 @@ def solution_key(grasp: PlannedGrasp) -> tuple[Any, ...]:
     return tuple(segments), tuple(sorted(sides))
 
 
+def first_of_each(items: Sequence[Any], key: Callable[[Any], Any]) -> list[Any]:
+    """The first item of each ``key``, in the given order."""
+    seen: set[Any] = set()
+    out = []
+    for item in items:
+        k = key(item)
+        if k not in seen:
+            seen.add(k)
+            out.append(item)
+    return out
+
+
 def distinct_solutions(grasps: Sequence[PlannedGrasp]) -> list[PlannedGrasp]:
     """The first grasp of each solution (:func:`solution_key`), in the given (ranked) order."""
-    seen: set[tuple[Any, ...]] = set()
-    out = []
-    for g in grasps:
-        key = solution_key(g)
-        if key not in seen:
-            seen.add(key)
-            out.append(g)
-    return out
+    return first_of_each(grasps, solution_key)

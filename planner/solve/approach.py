@@ -35,6 +35,7 @@ from ..check.certificate import (
     moves_between,
     rest,
 )
+from ..check.result import first_of_each
 from ..geometry import (
     MEET_RTOL,
     self_intersecting_batch,
@@ -116,14 +117,7 @@ def candidates(problem: Problem, goal: State) -> list[list[State]]:
         out.append([_state(problem, goal, r, True) for r in range(2, depth)] + [goal])
     out.append([_state(problem, goal, r, True) for r in range(1, depth)] + [goal])
     out.append(prefix_schedule(problem, goal))
-    seen: set[tuple] = set()
-    unique = []
-    for sched in out:
-        k = _key(sched)
-        if k not in seen:
-            seen.add(k)
-            unique.append(sched)
-    return unique
+    return first_of_each(out, _key)
 
 
 def _key(sched: list[State]) -> tuple:
