@@ -4,6 +4,7 @@ process (not the user's ``~/.local/share/grasp-planner``); a test that needs its
 
 import asyncio
 import os
+import sys
 import tempfile
 import time
 from collections.abc import Callable, Iterator
@@ -12,6 +13,13 @@ from pathlib import Path
 from typing import Any
 
 import pytest
+
+# This machine's environment sets PYTHONDONTWRITEBYTECODE=1, so every process the suite starts
+# (servers, CLIs, Dask workers, pool workers' forkservers) would compile the project's sources
+# afresh, about 0.8 s each: let them and this process keep bytecode in the clone's __pycache__
+# folders (ignored by git).
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 
 if "GRASP_PLANNER_DATA_DIR" not in os.environ or os.environ.get("PYTEST_XDIST_WORKER"):
     os.environ["GRASP_PLANNER_DATA_DIR"] = tempfile.mkdtemp(prefix="grasp-planner-test-data-")

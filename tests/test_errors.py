@@ -146,21 +146,34 @@ def test_401_404_405_name_what_was_wrong(client: TestClient) -> None:
     assert not_json.status_code == 415 and [e["field"] for e in entries(not_json)] == ["Content-Type"]
 
 
+@pytest.fixture(scope="module")
+def host_clients() -> Iterator[dict[str, TestClient]]:
+    """One app per allowed-hosts setting, shared by the host tests (the rule is the request's)."""
+    settings = ("localhost, 127.0.0.1", "*", "localhost, 127.0.0.1, ::1")
+    clients = [TestClient(create_app(Settings(workers=1, allowed_hosts=hosts))) for hosts in settings]
+    for c in clients:
+        c.__enter__()
+    try:
+        yield dict(zip(settings, clients, strict=True))
+    finally:
+        for c in clients:
+            c.__exit__(None, None, None)
+
+
 @pytest.mark.parametrize("host", ["127.0.0.1:1@evil.com", "127.0.0.1:8000/x", "a b", "[::1", "127.0.0.1:80:80",
                                   "localhost:http"])
 @pytest.mark.parametrize("path", ["/health", "/v1/methods", "/"])
-def test_a_malformed_host_is_a_400_everywhere(host: str, path: str) -> None:
+def test_a_malformed_host_is_a_400_everywhere(host_clients: dict[str, TestClient], host: str, path: str) -> None:
     for hosts in ("localhost, 127.0.0.1", "*"):
-        with TestClient(create_app(Settings(workers=1, allowed_hosts=hosts))) as c:
-            response = c.get(path, headers={"Host": host})
-            assert response.status_code == 400, (host, path, hosts)
-            assert entries(response) == [{"field": "Host", "message": "not a host name with an optional port"}]
+        response = host_clients[hosts].get(path, headers={"Host": host})
+        assert response.status_code == 400, (host, path, hosts)
+        assert entries(response) == [{"field": "Host", "message": "not a host name with an optional port"}]
 
 
 @pytest.mark.parametrize("host", ["127.0.0.1:8000", "localhost", "LOCALHOST:1", "[::1]:8000", "localhost."])
-def test_a_well_formed_host_is_served(host: str) -> None:
-    with TestClient(create_app(Settings(workers=1, allowed_hosts="localhost, 127.0.0.1, ::1"))) as c:
-        assert c.get("/v1/methods", headers={"Host": host}).status_code == 200, host
+def test_a_well_formed_host_is_served(host_clients: dict[str, TestClient], host: str) -> None:
+    response = host_clients["localhost, 127.0.0.1, ::1"].get("/v1/methods", headers={"Host": host})
+    assert response.status_code == 200, host
 
 
 @pytest.mark.parametrize("error", [BrokenPipeError, ConnectionResetError])

@@ -589,6 +589,8 @@ def test_the_near_miss_searches_every_angle(name, turn):
     p = _turned(name, turn, {})
     del p["object"]["free"]
     p["object"]["offset"] = [base["object"].get("offset", [0, 0])[0] + 1e-3, base["object"].get("offset", [0, 0])[1]]
+    # the near miss decided by its work budget alone: its time cap (a safety net) must not cut it on a busy machine
+    p["options"] = {**p.get("options", {}), "near_miss_time_limit": 60}
     res = plan(p)
     assert res.status == "infeasible"
     miss = res.near_miss
@@ -610,6 +612,8 @@ def test_the_near_miss_of_an_ellipse_searches_its_angle_too():
     the bundled grasp back at its angle, proven nearest."""
     p = problems.load("ellipse_two_fingers")
     p["object"]["angle"] = p["object"].get("angle", 0.0) + 0.05
+    # the near miss decided by its work budget alone: its time cap (a safety net) must not cut it on a busy machine
+    p["options"] = {**p.get("options", {}), "near_miss_time_limit": 60}
     res = plan(p)
     assert res.status == "infeasible"
     assert res.near_miss["proven"] is True and "stopped_by" not in res.near_miss, res.near_miss
@@ -662,6 +666,9 @@ def test_the_service_answers_every_near_miss_and_draws_it_at_its_region():
     square["object"]["offset"] = [1e-3, 0.0]
     ellipse = problems.load("ellipse_two_fingers")
     ellipse["object"]["angle"] = ellipse["object"].get("angle", 0.0) + 0.05
+    # the near miss decided by its work budget alone: its time cap (a safety net) must not cut it on a busy machine
+    for p in (square, ellipse):
+        p["options"] = {**p.get("options", {}), "near_miss_time_limit": 60}
     with TestClient(create_app(Settings(workers=1, queue=4, max_time_limit=30))) as c:
         body = c.post("/v1/plan", json=square).json()
         miss = body["near_miss"]

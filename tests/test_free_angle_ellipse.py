@@ -443,6 +443,8 @@ def test_the_near_miss_of_an_ellipse_searches_its_angle():
     searches every angle too and finds the bundled grasp back, proven nearest."""
     p = problems.load("ellipse_two_fingers")
     p["object"]["angle"] = 0.05
+    # the near miss decided by its work budget alone: its time cap (a safety net) must not cut it on a busy machine
+    p["options"] = {**p.get("options", {}), "near_miss_time_limit": 60}
     res = plan(p)
     assert res.status == "infeasible"
     miss = res.near_miss

@@ -250,6 +250,8 @@ def test_nearest_radius_of_a_primary_circle_a_little_too_big_is_the_bundled_one(
     p = problems.load("primary_2pi3_rho2")
     r = p["object"]["radius"]
     p["object"]["radius"] = 1.01 * r
+    # the nearest radius decided by its work budget alone: the time cap (a safety net) must not cut it on a busy machine
+    p["options"] = {**p.get("options", {}), "near_miss_time_limit": 60}
     res = plan(p)
     assert res.status == "infeasible"
     near = res.nearest_radius

@@ -6,6 +6,7 @@ same SQLite file, and finishes with every row exactly once."""
 from __future__ import annotations
 
 import copy
+import functools
 import io
 import json
 import os
@@ -52,9 +53,15 @@ def slow_sweep(points: int) -> dict[str, Any]:
             "axes": [{"field": "object.radius", "linspace": [r * 0.995, r * 1.005, points]}]}
 
 
+@functools.cache
+def _expected_rows(spec_json: str) -> str:
+    s = SweepSpec.model_validate_json(spec_json)
+    return json.dumps(run_points(s.model_dump_json(), 0, s.size))
+
+
 def expected_rows(spec: dict[str, Any]) -> list[dict[str, Any]]:
-    s = SweepSpec.model_validate(spec)
-    return run_points(s.model_dump_json(), 0, s.size)
+    """The sweep's rows computed in this process (once per spec: the kill -9 scenarios share theirs)."""
+    return json.loads(_expected_rows(json.dumps(spec, sort_keys=True)))
 
 
 def comparable(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:

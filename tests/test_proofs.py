@@ -13,6 +13,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import DEEP
 
 from planner import plan
 from planner.check.contact import contact_candidates, contact_widening, representative_arm
@@ -273,15 +274,16 @@ CHUNKS = 4
 @pytest.mark.slow
 @pytest.mark.parametrize("chunk", range(CHUNKS))
 def test_master_and_enumeration_agree_near_the_limits(chunk):
-    """200 soft hands with friction and a load within a few per cent of their capacity: both
+    """200 soft hands with friction and a load within a few per cent of their capacity (every
+    other one unless GRASP_PLANNER_DEEP_TESTS=1; hand 107, whose LP once cycled, is always in): both
     exact methods give the exhaustive truth, a grasp below the capacity, a proof above."""
     held = 0
     count = 0
-    for i in range(chunk, FAMILY, CHUNKS):
+    for i in range(chunk, FAMILY, CHUNKS if DEEP else 2 * CHUNKS):  # by default every other one (hand 107 in)
         data, truth = _instance(i)
         got = answers(data)
         want = "optimal" if truth else "infeasible"
         assert got == {"master": want, "enumeration": want}, (i, data, got, truth)
         held += truth
         count += 1
-    assert count == FAMILY // CHUNKS and 0 < held < count
+    assert count == FAMILY // (CHUNKS if DEEP else 2 * CHUNKS) and 0 < held < count

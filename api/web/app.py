@@ -34,6 +34,7 @@ another token name's job), 405 a method the path does not take, 413 body too lar
 input, 503 over capacity (with ``Retry-After``). docs/security.md says what is promised.
 """
 
+import asyncio
 import gc
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
@@ -103,9 +104,8 @@ async def _metrics(request: Request) -> Response:
 @asynccontextmanager
 async def _lifespan(app: FastAPI) -> AsyncIterator[None]:
     settings: Settings = app.state.settings
-    await app.state.pool.start()
-    await app.state.light_pool.start()
-    await app.state.analysis_pool.start()
+    # the pools' workers start side by side (each one's fork and warm-up are independent)
+    await asyncio.gather(app.state.pool.start(), app.state.light_pool.start(), app.state.analysis_pool.start())
     await app.state.jobs.start()
     # the modules loaded so far live as long as the process: keep them out of the garbage
     # collector's full passes, which would otherwise stall the event loop for tens of ms
