@@ -32,7 +32,7 @@ os.environ.setdefault("GRASP_PLANNER_ALLOWED_HOSTS", "localhost,127.0.0.1,testse
 os.environ.setdefault("GRASP_PLANNER_ANALYSIS_TIME_LIMIT", "120")
 
 #: GRASP_PLANNER_DEEP_TESTS=1: the random cross-check families whole (tests/test_master.py,
-#: tests/test_backends.py); by default each runs a fixed half of them (the same half every run)
+#: tests/test_backends.py, tests/test_proofs.py); by default each runs a fixed half of them (the same half every run)
 DEEP = os.environ.get("GRASP_PLANNER_DEEP_TESTS") == "1"
 
 
