@@ -14,6 +14,9 @@ from typing import Any
 
 import pytest
 
+#: the viewer tests' server, browser and page fixtures (one server and browser per test process)
+pytest_plugins = ("browser_harness",)
+
 # This machine's environment sets PYTHONDONTWRITEBYTECODE=1, so every process the suite starts
 # (servers, CLIs, Dask workers, pool workers' forkservers) would compile the project's sources
 # afresh, about 0.8 s each: let them and this process keep bytecode in the clone's __pycache__

@@ -162,7 +162,7 @@ def test_an_optuna_search_reproduces_for_a_seed(tmp_path):
     a, b, c = tmp_path / "a.parquet", tmp_path / "b.parquet", tmp_path / "c.parquet"
     run_design(spec, str(a), workers=1)
     run_design(spec, str(b), workers=2)
-    run_design({**spec, "search": {**spec["search"], "seed": 8}}, str(c), workers=2)
+    run_design({**spec, "search": {**spec["search"], "seed": 8}}, str(c), workers=1)  # another seed: another search
     ra, rb, rc = read_rows(a), read_rows(b), read_rows(c)
     assert len(ra) == 10 and ra == rb and ra != rc
     assert all(isinstance(r["hand.fingers.0.phalanges"], int) and 1.4 <= r["hand.fingers.0.rho"] <= 2.4 for r in ra)

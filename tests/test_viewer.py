@@ -3,9 +3,9 @@
 ``POST /v1/render`` through the app (in-process, real worker pool), then the page at ``/`` driven
 end to end in headless Chromium (Debian's ``chromium`` with the Python ``playwright`` package as
 the driver; its own browser download is never used) against the real server of
-:func:`api.testing.serve`. What the browser test needs is installed when missing: Chromium with
-``apt-get`` (as root), the ``playwright`` package with pip; if that fails the test fails and says
-why, it never skips.
+:func:`api.testing.serve` (the harness: tests/browser_harness.py). What the browser test needs is
+installed when missing: Chromium with ``apt-get`` (as root), the ``playwright`` package with pip;
+if that fails the test fails and says why, it never skips.
 
 ``GRASP_PLANNER_SCREENSHOT=docs/screenshot.png python -m pytest tests/test_viewer.py`` regenerates
 the README's screenshot (otherwise the screenshot goes to a temporary directory).
@@ -13,29 +13,24 @@ the README's screenshot (otherwise the screenshot goes to a temporary directory)
 
 from __future__ import annotations
 
-import contextlib
 import copy
-import fcntl
-import importlib
 import json
 import os
 import re
-import shutil
-import subprocess
-import sys
-import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, get_args
 
+import browser_harness
 import pytest
+from browser_harness import TOKEN  # the server, browser and page fixtures: tests/browser_harness.py
 from fastapi.testclient import TestClient
 
 import problems
 from api.client import PlannerClient, PlannerError
 from api.core.config import Settings
-from api.testing import Server, serve
+from api.testing import Server
 from api.web.app import create_app
 from planner import plan
 from planner.check.verify import verify
@@ -48,11 +43,7 @@ PRIMARY = "primary_2pi3_rho2"  # one finger, optimal in a few ms
 SHOWN = "primary_2pi5"  # the screenshot: three contacts with unequal forces
 CYLINDER = "cylinder_five_fingers"
 FRICTION = "pinch_friction"  # infeasible at mu = 0, optimal at mu = 0.3 (docs/conventions.md, friction)
-TOKEN = "viewer-token"
 STATIC = Path(__file__).resolve().parents[1] / "api" / "web" / "static"
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-INSTALL_LOCK = Path(tempfile.gettempdir()) / "grasp-planner-browser-install.lock"
 
 
 def load(name: str = PRIMARY) -> dict[str, Any]:
@@ -228,112 +219,6 @@ def test_static_files_are_in_the_package_data() -> None:
     files = {p.name for p in (root / "api" / "web" / "static").iterdir() if p.is_file()}
     assert files >= {"index.html", "app.js", "style.css"}
     assert all(any(fnmatch.fnmatch(name, pat) for pat in patterns) for name in files), (files, patterns)
-
-
-# --------------------------------------------------------------------------------------------
-# the browser: install what is missing, or fail saying so
-# --------------------------------------------------------------------------------------------
-
-
-@contextlib.contextmanager
-def _install_lock() -> Iterator[None]:
-    """One installer at a time (pytest-xdist workers may get here together)."""
-    with open(INSTALL_LOCK, "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(lock, fcntl.LOCK_UN)
-
-
-def _run(cmd: list[str], timeout: float) -> str:
-    env = {**os.environ, "DEBIAN_FRONTEND": "noninteractive", "PIP_DISABLE_PIP_VERSION_CHECK": "1"}
-    try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env, stdin=subprocess.DEVNULL)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        return f"{' '.join(cmd)}: {exc}"
-    if done.returncode != 0:
-        return f"{' '.join(cmd)} exited {done.returncode}:\n{(done.stdout + done.stderr)[-2000:]}"
-    return ""
-
-
-def _find_chromium() -> str | None:
-    for name in ("chromium", "chromium-browser"):
-        found = shutil.which(name)
-        if found:
-            return found
-    return "/usr/bin/chromium" if os.access("/usr/bin/chromium", os.X_OK) else None
-
-
-def ensure_chromium() -> str:
-    """Debian's Chromium: found, or installed with apt-get when root; else the test fails."""
-    found = _find_chromium()
-    if found:
-        return found
-    with _install_lock():
-        found = _find_chromium()
-        if found:
-            return found
-        if os.geteuid() != 0 or shutil.which("apt-get") is None:
-            pytest.fail("the browser test needs Chromium and cannot install it: not root or no apt-get "
-                        "(install it: apt-get install -y chromium)")
-        problems_seen = _run(["apt-get", "update", "-qq"], 600)
-        problems_seen += _run(["apt-get", "install", "-y", "-qq", "--no-install-recommends", "chromium"], 900)
-        found = _find_chromium()
-    if not found:
-        pytest.fail(f"the browser test needs Chromium, and installing it failed:\n{problems_seen}")
-    return found
-
-
-def ensure_playwright() -> Any:
-    """``playwright.sync_api`` (the test extra has it; pip-installed here if missing)."""
-    try:
-        return importlib.import_module("playwright.sync_api")
-    except ImportError:
-        pass
-    with _install_lock():
-        error = _run([sys.executable, "-m", "pip", "install", "--quiet", "playwright>=1.40"], 600)
-    importlib.invalidate_caches()
-    try:
-        return importlib.import_module("playwright.sync_api")
-    except ImportError as exc:
-        pytest.fail(f"the browser test needs the Python package playwright, and installing it failed: {exc}\n{error}")
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[Server]:
-    with serve({"GRASP_PLANNER_TOKEN": TOKEN, "GRASP_PLANNER_WORKERS": "1",
-                "GRASP_PLANNER_MAX_TIME_LIMIT": "20"}) as s:
-        yield s
-
-
-@pytest.fixture(scope="module")
-def browser() -> Iterator[Any]:
-    executable = ensure_chromium()
-    sync_api = ensure_playwright()
-    with sync_api.sync_playwright() as pw:
-        try:
-            chromium = pw.chromium.launch(executable_path=executable, headless=True, args=CHROMIUM_FLAGS,
-                                          timeout=60_000)
-        except Exception as exc:  # noqa: BLE001 - any launch failure is the message we want
-            pytest.fail(f"Chromium ({executable}) is installed but did not start under Playwright: {exc}")
-        try:
-            yield chromium
-        finally:
-            chromium.close()
-
-
-@pytest.fixture()
-def page(browser: Any, server: Server) -> Iterator[Any]:
-    context = browser.new_context(viewport={"width": 1360, "height": 1000}, device_scale_factor=1)
-    pg = context.new_page()
-    pg.set_default_timeout(30_000)
-    crashes: list[str] = []
-    pg.on("pageerror", lambda exc: crashes.append(str(exc)))
-    pg.goto(server.url + "/")
-    yield pg
-    context.close()
-    assert not crashes, f"the page's script threw: {crashes}"
 
 
 def _enter_token(page: Any) -> None:
@@ -652,10 +537,10 @@ def test_page_screenshot(page: Any, tmp_path: Path) -> None:
 
 def test_missing_browser_fails_and_says_so(monkeypatch: pytest.MonkeyPatch) -> None:
     """No Chromium and no way to install it: a failure naming the browser, never a skip."""
-    monkeypatch.setattr(sys.modules[__name__], "_find_chromium", lambda: None)
+    monkeypatch.setattr(browser_harness, "_find_chromium", lambda: None)
     monkeypatch.setattr(os, "geteuid", lambda: 1000)
     with pytest.raises(pytest.fail.Exception, match="needs Chromium and cannot install it"):
-        ensure_chromium()
+        browser_harness.ensure_chromium()
 
 
 def test_page_edits_the_object_shape_and_its_vertices(page: Any) -> None:

@@ -1,8 +1,9 @@
 """The viewer's object form over ``object.free`` (docs/contract.md, free pose):
 every key of the region shown and edited, the keys the form does not show kept as they are.
 
-Driven in headless Chromium against a real server, with the harness of :mod:`test_viewer`
-(its fixtures and helpers; what the browser needs is installed there, never skipped).
+Driven in headless Chromium against a real server, with the harness of tests/browser_harness.py
+(its server, browser and page fixtures; what the browser needs is installed there, never
+skipped) and test_viewer's helpers.
 """
 
 from __future__ import annotations
@@ -11,13 +12,9 @@ import copy
 import json
 from typing import Any
 
-import test_viewer
 from test_viewer import PRIMARY, _enter_token, _plan
 
 import problems
-
-# test_viewer's fixtures: the server, the browser and a page of it
-server, browser, page = test_viewer.server, test_viewer.browser, test_viewer.page
 
 
 def _show_json(page: Any, problem: dict[str, Any]) -> None:
