@@ -58,8 +58,12 @@ def test_dockerfile_lints_clean_and_matches_compose() -> None:
 
 @pytest.mark.slow
 def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
+    # uv (the test extra's, the tool that writes the lock) builds and installs: the same wheel and
+    # the same pins as pip, in a tenth of the time; pip's install from the lock is what the
+    # README's set-up commands (and so .ci/run) run
+    uv = str(Path(sys.executable).parent / "uv")
     dist = tmp_path / "dist"
-    _run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "-w", str(dist)], cwd=tmp_path)
+    _run([uv, "build", "--quiet", "--wheel", "-o", str(dist), str(ROOT)], cwd=tmp_path)
     (wheel,) = dist.glob("grasp_planner-*.whl")
     names = zipfile.ZipFile(wheel).namelist()
     bundled = sorted(p.name for p in (ROOT / "problems").glob("*.json"))
@@ -73,14 +77,12 @@ def test_wheel_in_a_fresh_venv_runs_cli_and_server(tmp_path: Path) -> None:
     assert not any(n.startswith("tests/") for n in names)
 
     venv = tmp_path / "venv"
-    _run([sys.executable, "-m", "venv", str(venv)], cwd=tmp_path)
+    _run([uv, "venv", "--quiet", "--python", sys.executable, str(venv)], cwd=tmp_path)
     bindir = venv / "bin"
     # runtime dependencies only, from the lock, as the image's 'pip install -c constraints.txt ".[postgres]"'
-    # (pip's cache keeps this quick; --no-compile: byte-compiling scipy and the rest took half of
-    # this test's time, and Python compiles what it imports anyway)
-    _run([str(bindir / "python"), "-m", "pip", "install", "--quiet", "--no-compile",
-          "-c", str(ROOT / "constraints.txt"), f"grasp-planner[postgres] @ {wheel.as_uri()}"], cwd=tmp_path)
-    listed = _run([str(bindir / "python"), "-m", "pip", "list", "--format=json"], cwd=tmp_path)
+    _run([uv, "pip", "install", "--quiet", "--python", str(bindir / "python"), "-c", str(ROOT / "constraints.txt"),
+          f"grasp-planner[postgres] @ {wheel.as_uri()}"], cwd=tmp_path)
+    listed = _run([uv, "pip", "list", "--python", str(bindir / "python"), "--format=json"], cwd=tmp_path)
     installed = {p["name"].lower() for p in json.loads(listed.stdout)}
     assert "grasp-planner" in installed and "psycopg" in installed
     assert not {"pytest", "schemathesis", "hypothesis"} & installed
