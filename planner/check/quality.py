@@ -189,13 +189,14 @@ def _minkowski_vertices(parts: list[np.ndarray], d: int) -> tuple[np.ndarray | N
     return acc, ""
 
 
-def epsilon_l1(problem: Problem, contacts: Sequence[ContactCandidate]) -> float:
-    """The ``epsilon_l1`` of :func:`quality` alone (the ``max_quality`` objective's score)."""
+def epsilon_l1(problem: Problem, contacts: Sequence[ContactCandidate], failed: float = 0.0) -> float:
+    """The ``epsilon_l1`` of :func:`quality` alone (the ``max_quality`` objective's score);
+    ``failed`` when qhull fails (a grasp's score: 0; an upper bound's: inf)."""
     if not contacts:
         return 0.0
     basis = subspace(problem)
     got = _hull_radius(np.vstack([primitive_wrenches(problem, c) @ basis for c in contacts]))
-    return 0.0 if got is None else got[0]
+    return failed if got is None else got[0]
 
 
 def quality(problem: Problem, contacts: Sequence[ContactCandidate]) -> dict[str, Any]:

@@ -73,6 +73,7 @@ from .free_chains import (
     hand_chains,
     region_of,
 )
+from .free_quality import SCORE_SLACK, QualityBound
 from .free_radius import solve_free_radius
 
 #: pair poses this close (relative to the coordinates' size) are one before the deduplication
@@ -81,6 +82,8 @@ SAME_PAIR_POSE = 1e-12
 #: the first ring of two fingers' pair poses (nearest first) spans this fraction of the
 #: region's width about the given pose; each next ring is twice as wide
 RING_SPLIT = 16
+#: max_quality: the share of the time left that bounding the candidate poses may take
+BOUND_SHARE = 0.5
 
 
 @dataclass
@@ -439,6 +442,33 @@ def _dedupe(poses: list[_Pose], tol: float) -> list[_Pose]:
     return out
 
 
+def _floor(scores: list[float], nsol: int) -> float:
+    """The score a pose must beat to matter: the ``nsol``-th best found (-inf before)."""
+    if len(scores) < max(1, nsol):
+        return -math.inf
+    return sorted(scores, reverse=True)[max(1, nsol) - 1]
+
+
+def _bounded(problem: Problem, region: Region, chains: list[Chains], poses: list[_Pose],
+             stop: Any) -> tuple[list[_Pose], list[float], float]:
+    """max_quality: the poses, best bound first (nearer first among equal bounds), with their
+    bounds (planner.solve.free_quality: a family's over its whole segment of centres, the
+    segments extended by the box's diagonal; inf for those not bounded in time), and the time
+    taken."""
+    t0 = time.monotonic()
+    if not poses:
+        return poses, [], 0.0
+    qb = QualityBound(problem, region, chains)
+    centres = np.array([p.center for p in poses], dtype=complex)
+    reach = 2.0 * (abs(region.hi - region.lo) + region.reach)
+    extend = np.array([reach if p.direction is not None else 0.0 for p in poses])
+    # at most a share of the time left: the poses not bounded by then are decided unbounded,
+    # after the bounded ones (the order is a heuristic; the proof needs each decided or bounded)
+    got = qb.bounds(centres, extend if extend.any() else None, stop, BOUND_SHARE * stop.remaining())
+    order = sorted(range(len(poses)), key=lambda i: (bool(np.isinf(got[i])), -got[i], poses[i].distance))
+    return [poses[i] for i in order], [float(got[i]) for i in order], time.monotonic() - t0
+
+
 def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> BackendOutcome:
     """The free-pose answer of ``problem`` (an object with ``object.free``), each candidate pose
     decided by ``backend`` (an exact fixed-pose method) at that pose (module docstring); a free
@@ -494,6 +524,10 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
     reach = span / RING_SPLIT if rings else math.inf
     decided_within = -1.0
     candidates = 0
+    scored = objective == Objective.MAX_QUALITY
+    scores: list[float] = []  # the found grasps' epsilon_l1 (max_quality)
+    open_families: list[float] = []  # the bounds of families whose point did not reach them
+    cut_by_bound = 0
     while True:
         if rings:
             ring = replace(region, lo=complex(max(region.lo.real, target.real - reach),
@@ -511,14 +545,22 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             batch = [p for p in _dedupe(batch, region.tol) if p.distance <= reach or whole]
         else:
             whole = True
-            batch = _dedupe(poses, region.tol)
+            # max_quality: every candidate pose is its own (poses within tol of each other can
+            # differ in their contacts), decided best bound first (planner.solve.free_quality)
+            batch = list(poses) if scored else _dedupe(poses, region.tol)
             candidates = len(batch)
         # what an earlier ring decided (every candidate within its reach) is not decided again
         batch = [p for p in batch if p.distance > decided_within]
         complete = all(ch.complete for ch in chains) and search.complete
         if not complete:
             stopped_by = "time_limit" if stop.expired() else "budget"
-        for pose in batch:
+        bounds: list[float] = [math.inf] * len(batch)
+        if scored:
+            batch, bounds, stats["bound_time"] = _bounded(problem, region, chains, batch, stop)
+        for pose, ceiling in zip(batch, bounds, strict=True):
+            if scored and ceiling <= _floor(scores, options.max_solutions) + SCORE_SLACK:
+                cut_by_bound += 1  # bounded below the answer: not decided, and none is lost
+                continue
             if stop.expired() or (budget is not None and work + POSE_WORK > budget):
                 undecided += 1
                 complete = False
@@ -528,16 +570,32 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             seen.append(pose)
             placed = moved(obj, pose.center)
             sub = problem.at(placed)
+            verifier = Verifier(sub)
             sub_opts = replace(options, objective=sub_objective, max_solutions=1 if objective == Objective.NEAREST
-                               else options.max_solutions, verifier=Verifier(sub))
+                               else options.max_solutions, verifier=verifier,
+                               score_ceiling=ceiling if scored and math.isfinite(ceiling) else None)
             out = backend.solve(sub, sub_opts)
             decided += 1
             dist = pose_distance(obj, sub.object)
             if out.candidates:
                 found += [replace(c, pose=placed, pose_distance=dist,
                                   pose_interval=_interval_objects(problem, region, c, pose)) for c in out.candidates]
+                if scored:
+                    scores += [float(verifier.quality(c)["epsilon_l1"]) for c in out.candidates]
                 if objective in (Objective.NEAREST, Objective.FEASIBLE) and len(found) >= options.max_solutions:
                     break
+            if scored:
+                if out.status not in (Status.OPTIMAL, Status.INFEASIBLE):
+                    undecided += 1  # this pose's best is not proven
+                elif pose.direction is not None:
+                    # a family: the grasps farther along it are bounded by its bound, which its
+                    # point's answer must reach, or the final answer must (checked at the end)
+                    best = max((float(verifier.quality(c)["epsilon_l1"]) for c in out.candidates),
+                               default=-math.inf)
+                    if best < ceiling - SCORE_SLACK:
+                        open_families.append(ceiling)
+            elif out.candidates:
+                pass
             elif out.status != Status.INFEASIBLE:
                 undecided += 1
             elif pose.direction is not None:
@@ -550,6 +608,12 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             break
         decided_within = reach
         reach *= 2.0
+    if scored:
+        # a family whose point did not reach its bound is bounded only by the answer
+        still_open = sum(1 for b in open_families if b > _floor(scores, options.max_solutions) + SCORE_SLACK)
+        undecided += still_open
+        families_rejected += still_open
+        stats["poses_bounded_out"] = cut_by_bound
     stats["candidate_poses"] = len(seen) if rings else candidates
     stats["candidates"] = dict(Counter(p.how for p in (seen if rings else poses)))
     # a family that reaches the box only in the sliver of its rounding margin is not decided

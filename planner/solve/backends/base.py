@@ -16,6 +16,20 @@ from ...model.deadline import Deadline
 from ...model.methods import OBJECTIVES, Objective
 from ...model.schema import Problem
 
+#: a search holding grasps this close to its ``score_ceiling`` has nothing better to find (the
+#: contract proves scores within 1e-6 absolute)
+CEILING_SLACK = 1e-9
+
+
+def at_ceiling(options: SolveOptions, scores: list[float]) -> bool:
+    """Whether ``max_solutions`` of these scores reach the options' ``score_ceiling`` (within
+    :data:`CEILING_SLACK`): then no grasp of the problem scores higher, and the search is complete."""
+    ceiling = options.score_ceiling
+    nsol = max(1, int(options.max_solutions))
+    if ceiling is None or len(scores) < nsol:
+        return False
+    return sorted(scores, reverse=True)[nsol - 1] >= ceiling - CEILING_SLACK
+
 
 def casadi_plugin(plugin: str) -> tuple[bool, str]:
     """Whether casadi's NLP plugin ``plugin`` (``ipopt``, ``bonmin``) runs here, and why not."""
@@ -67,6 +81,10 @@ class SolveOptions:
     #: a free radius's search prefers the smaller radius change, then the nearer centre (the
     #: nearest radius, planner.solve.plan.nearest_radius); else the nearer centre first
     radius_first: bool = False
+    #: a scored objective's upper bound of the score of every grasp of this problem, known to the
+    #: caller (the free pose's bound at a pose, planner.solve.free_quality): a search that holds
+    #: ``max_solutions`` grasps scoring at least ``score_ceiling - CEILING_SLACK`` is complete
+    score_ceiling: float | None = None
 
     def __post_init__(self) -> None:
         if self.objective not in OBJECTIVES:

@@ -81,7 +81,7 @@ from ...model.deadline import DeadlineReached
 from ...model.methods import Objective, method_info
 from ...model.schema import Finger, Problem
 from ...model.status import Status, status_of
-from .base import BackendOutcome, SolveOptions
+from .base import BackendOutcome, SolveOptions, at_ceiling
 from .finger_search import DEFAULT_CHUNK, FingerModel, _Frontier, _Records, finger_configurations
 
 DEFAULT_NODE_LIMIT = 200_000_000
@@ -663,7 +663,7 @@ class EnumerationBackend:
             self._assign_members(ctx, models, configs, chosen, coplanar)
 
         def rec(i: int, nph: int, nonnull: int) -> None:
-            if done():
+            if done() or self._at_ceiling(ctx):
                 return
             if margin_mode and margin_threshold() >= global_ub - 1e-12:
                 return  # the incumbent attains the margin of every normal at once: optimal
@@ -714,6 +714,12 @@ class EnumerationBackend:
         return m
 
     @staticmethod
+    def _at_ceiling(ctx: _Ctx) -> bool:
+        """A scored objective holding ``max_solutions`` grasps at the caller's known bound of
+        every grasp's score (``SolveOptions.score_ceiling``): nothing better remains."""
+        return ctx.objective in SCORED and at_ceiling(ctx.options, [f.margin for f in ctx.found])
+
+    @staticmethod
     def _bound(ctx: _Ctx) -> float:
         """Phalanges a new grasp must beat (min_phalanges with enough grasps held), else inf."""
         if ctx.objective != Objective.MIN_PHALANGES or len(ctx.found) < ctx.nsol:
@@ -746,6 +752,8 @@ class EnumerationBackend:
         def enough() -> bool:
             if ctx.objective == Objective.FEASIBLE:
                 return len(ctx.found) >= nsol
+            if self._at_ceiling(ctx):
+                return True
             if ctx.objective in SCORED and _points_matter(ctx.problem):
                 return False  # members' arms change their scores: every member is scored
             return accepted[0] >= nsol

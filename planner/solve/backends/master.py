@@ -101,7 +101,7 @@ from ...model.methods import Objective, method_info
 from ...model.schema import Finger, Problem
 from ...model.status import Status, status_of
 from .. import milp_model
-from .base import BackendOutcome, BackendUnavailable, SolveOptions
+from .base import BackendOutcome, BackendUnavailable, SolveOptions, at_ceiling
 from .finger_search import CandidateStream, FingerModel
 
 COUNTERS = ("master_solves", "expanded_groups", "expanded_members", "conflict_rows", "conflict_pairs",
@@ -639,6 +639,8 @@ class MasterBackend:
                 # moments, so every member with a grasp is visited. Infeasibility after the last
                 # one proves the best
                 found.append((cand, verifier.quality(cand)["epsilon_l1"]))
+                if at_ceiling(options, [q for _c, q in found]):
+                    return True  # the caller's bound of every grasp's score is reached
                 if problem.has_friction:
                     for g, _p in chosen:
                         master.expand(g)

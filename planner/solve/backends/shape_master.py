@@ -227,6 +227,8 @@ class ShapeMaster(EnumerationBackend):
             if self._accept(ctx, self._full_config(ctx, part)) is not None:
                 if ctx.objective in (Objective.FEASIBLE, Objective.MIN_PHALANGES) and len(ctx.found) >= ctx.nsol:
                     return True
+                if self._at_ceiling(ctx):
+                    return True
             else:
                 rejected += 1
             # no-good: sum over the picked of (1 - y) + sum over the others of y >= 1
