@@ -85,6 +85,8 @@ def test_free_max_quality_is_the_best_candidate_pose(shape, friction, half_width
         got, contacts = _best_at(problem, p.center)
         if got is not None:
             assert got <= b + 1e-9  # the bound holds at every pose
+            if p.direction is None:  # and the tighter one, of one clear path per finger, at a point pose
+                assert got <= bound.refined(p.center) + 1e-9
             best = max(best, got)
     res = plan(data)
     if best == -math.inf:

@@ -33,7 +33,8 @@ some configuration's contacts' equations holds exactly (the contract's definitio
 pose's answer); every one is decided exactly, so when the enumeration and every decision are
 complete, ``nearest`` is optimal and no grasp is ``infeasible``. The fixed-pose method's own
 tolerance band applies at each pose; poses graspable only inside the band of every contact at
-once are not candidates (docs/proofs.md, free pose).
+once are not candidates (docs/proofs.md, free pose). ``max_quality`` decides the poses best
+bound first and stops when no bound is above the answer (planner.solve.free_quality).
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ from .free_chains import (
     hand_chains,
     region_of,
 )
-from .free_quality import SCORE_SLACK, QualityBound
+from .free_quality import SCORE_SLACK, BestFirst, QualityBound
 from .free_radius import solve_free_radius
 
 #: pair poses this close (relative to the coordinates' size) are one before the deduplication
@@ -449,24 +450,16 @@ def _floor(scores: list[float], nsol: int) -> float:
     return sorted(scores, reverse=True)[max(1, nsol) - 1]
 
 
-def _bounded(problem: Problem, region: Region, chains: list[Chains], poses: list[_Pose],
-             stop: Any) -> tuple[list[_Pose], list[float], float]:
-    """max_quality: the poses, best bound first (nearer first among equal bounds), with their
-    bounds (planner.solve.free_quality: a family's over its whole segment of centres, the
-    segments extended by the box's diagonal; inf for those not bounded in time), and the time
-    taken."""
-    t0 = time.monotonic()
-    if not poses:
-        return poses, [], 0.0
+def _bounded(problem: Problem, region: Region, chains: list[Chains], poses: list[_Pose], stop: Any) -> BestFirst:
+    """max_quality: the poses best bound first (planner.solve.free_quality: a family's bound over
+    its whole segment of centres, the segments extended by twice the box's diagonal and reach;
+    inf for the poses not bounded within :data:`BOUND_SHARE` of the time left)."""
     qb = QualityBound(problem, region, chains)
     centres = np.array([p.center for p in poses], dtype=complex)
     reach = 2.0 * (abs(region.hi - region.lo) + region.reach)
     extend = np.array([reach if p.direction is not None else 0.0 for p in poses])
-    # at most a share of the time left: the poses not bounded by then are decided unbounded,
-    # after the bounded ones (the order is a heuristic; the proof needs each decided or bounded)
     got = qb.bounds(centres, extend if extend.any() else None, stop, BOUND_SHARE * stop.remaining())
-    order = sorted(range(len(poses)), key=lambda i: (bool(np.isinf(got[i])), -got[i], poses[i].distance))
-    return [poses[i] for i in order], [float(got[i]) for i in order], time.monotonic() - t0
+    return BestFirst(qb, centres, [p.distance for p in poses], got, [p.direction is not None for p in poses], stop)
 
 
 def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> BackendOutcome:
@@ -528,6 +521,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
     scores: list[float] = []  # the found grasps' epsilon_l1 (max_quality)
     open_families: list[float] = []  # the bounds of families whose point did not reach them
     cut_by_bound = 0
+    best_first: BestFirst | None = None
     while True:
         if rings:
             ring = replace(region, lo=complex(max(region.lo.real, target.real - reach),
@@ -554,13 +548,15 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
         complete = all(ch.complete for ch in chains) and search.complete
         if not complete:
             stopped_by = "time_limit" if stop.expired() else "budget"
-        bounds: list[float] = [math.inf] * len(batch)
+        items: Any = ((p, math.inf) for p in batch)
         if scored:
-            batch, bounds, stats["bound_time"] = _bounded(problem, region, chains, batch, stop)
-        for pose, ceiling in zip(batch, bounds, strict=True):
-            if scored and ceiling <= _floor(scores, options.max_solutions) + SCORE_SLACK:
-                cut_by_bound += 1  # bounded below the answer: not decided, and none is lost
-                continue
+            t_bound = time.monotonic()
+            best_first = _bounded(problem, region, chains, batch, stop)
+            stats["bound_time"] = time.monotonic() - t_bound
+            # best bound first, until no pose's bound is above the max_solutions-th best found
+            items = ((batch[j], u) for j, u in best_first.items(
+                lambda: _floor(scores, options.max_solutions) + SCORE_SLACK))
+        for pose, ceiling in items:
             if stop.expired() or (budget is not None and work + POSE_WORK > budget):
                 undecided += 1
                 complete = False
@@ -608,6 +604,13 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             break
         decided_within = reach
         reach *= 2.0
+    if scored and best_first is not None:
+        if best_first.stopped:  # the deadline while refining: the poses left are not bounded
+            undecided += 1
+            complete = False
+            stopped_by = "time_limit"
+        cut_by_bound = best_first.cut
+        stats["bound_refinements"] = best_first.refinements
     if scored:
         # a family whose point did not reach its bound is bounded only by the answer
         still_open = sum(1 for b in open_families if b > _floor(scores, options.max_solutions) + SCORE_SLACK)

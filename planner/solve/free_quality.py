@@ -19,6 +19,13 @@ them by the family's span, so that every foot of a point of it is inside (a cont
 normal there do not depend on where along the line the object is; a line contact's ends cover
 every overlap).
 
+**Tighter, lazily** (:meth:`QualityBound.refined`, :class:`BestFirst`). A configuration's
+contacts lie on one path of its finger's chain (its last touching segment and the ancestors),
+none of which penetrates the object there; the best over one clear path per finger of their
+union's score bounds every grasp at a point pose. It costs a hull per choice, so it is computed
+only for the pose at the top of the order, which then goes back with it; a refined pose at the
+top is decided, with its bound as the fixed-pose method's ``score_ceiling``.
+
 **Finding the segments.** A segment touches the object with its reference point at ``c`` on
 its ``nu`` side only if ``|nu . c - rhs| <= tol`` (``rhs`` its contact line's,
 free_chains._contact_line). The segments are grouped by normal direction (a finger has few:
@@ -28,6 +35,8 @@ its rotations), sorted by ``rhs`` within a group, and each pose looks up the win
 
 from __future__ import annotations
 
+import heapq
+import itertools
 import math
 import time
 from typing import Any
@@ -44,6 +53,8 @@ GROUP_GAP = 1e-9
 #: a pose's or a branch's bound must exceed the incumbent by this to be decided (the contract's
 #: proof is within 1e-6 absolute; this covers qhull's rounding of the scores, about 1e-12)
 SCORE_SLACK = 1e-9
+#: a pose's choices of one path per finger scored one by one up to this many (else their union)
+COMBO_CAP = 256
 #: poses looked up per numpy call
 QUERY_CHUNK = 64
 
@@ -68,7 +79,7 @@ class QualityBound:
                 nu = side * n
                 rhs = _contact_line(region, p, t, nu)[0]
                 fingers.append(np.full(len(ids), ci))
-                segs.append(ids)
+                segs.append(ids.astype(np.int64))
                 P.append(p)
                 Q.append(q)
                 NU.append(nu)
@@ -78,6 +89,7 @@ class QualityBound:
             self.finger = np.zeros(0, dtype=np.int64)
             return
         self.finger = np.concatenate(fingers)
+        self.seg = np.concatenate(segs)
         self.p, self.q = np.concatenate(P), np.concatenate(Q)
         nu_all = np.concatenate(NU)
         rhs_all = np.concatenate(RHS)
@@ -115,13 +127,15 @@ class QualityBound:
             return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
         return np.concatenate(pose_l), np.concatenate(row_l)
 
-    def contacts(self, centres: np.ndarray, extend: np.ndarray | None = None) -> list[list[ContactCandidate]]:
+    def contacts(self, centres: np.ndarray, extend: np.ndarray | None = None,
+                 rows: bool = False) -> list[list[Any]]:
         """Per pose (reference point ``centres[j]``), the contacts every chain segment near the
         region makes there by the contact rule over its band widened by the rounding margin, at
         the given pose (the segments moved back by the pose's offset); ``extend[j] > 0``: each
-        segment extended along itself by that much at both ends (a family's whole span)."""
+        segment extended along itself by that much at both ends (a family's whole span).
+        ``rows``: per pose a list of (row, its contacts) instead."""
         problem, region = self.problem, self.region
-        out: list[list[ContactCandidate]] = [[] for _ in range(len(centres))]
+        out: list[list[Any]] = [[] for _ in range(len(centres))]
         if not len(self.groups) or not len(centres):
             return out
         pose, row = self._touching(centres)
@@ -138,11 +152,42 @@ class QualityBound:
         for m in np.flatnonzero(ok).tolist():
             f = self.chains[int(self.finger[row[m]])].finger
             if round_:
-                out[int(pose[m])].append(contact_from_foot(problem, f, 0, complex(p1[m])))
+                cs = [contact_from_foot(problem, f, 0, complex(p1[m]))]
             else:
                 pts = (complex(p1[m]), complex(p2[m])) if line[m] else (complex(p1[m]),)
-                out[int(pose[m])].extend(contacts_on_section(problem, f, 0, complex(normal[m]), pts))
+                cs = contacts_on_section(problem, f, 0, complex(normal[m]), pts)
+            if rows:
+                out[int(pose[m])].append((int(row[m]), cs))
+            else:
+                out[int(pose[m])].extend(cs)
         return out
+
+    def refined(self, centre: complex) -> float:
+        """A tighter bound at a point pose: a configuration's contacts lie on one path of its
+        finger's chain (its last touching segment and that one's ancestors), none of whose
+        segments penetrates the object there (Chains.clear, the penetration radius: a sufficient
+        test); so the bound is the best, over one such path per finger, of the score of the
+        union of their touching segments' contacts (the maximal paths suffice: the score grows
+        with the contacts). Past :data:`COMBO_CAP` choices: the union of every clear path's."""
+        per = self.contacts(np.array([centre], dtype=complex), rows=True)[0]
+        touch: dict[int, dict[int, list[ContactCandidate]]] = {}
+        for row, cs in per:
+            touch.setdefault(int(self.finger[row]), {}).setdefault(int(self.seg[row]), []).extend(cs)
+        options: list[list[list[ContactCandidate]]] = []
+        for ci, by_seg in touch.items():
+            ch = self.chains[ci]
+            sids = np.array(sorted(by_seg), dtype=np.int64)
+            clear = ch.clear(sids, np.full(len(sids), centre, dtype=complex), self.region.penetration)
+            paths = {frozenset(int(x) for x in ch.ancestor_table()[s] if x >= 0 and int(x) in by_seg)
+                     for s, ok in zip(sids.tolist(), clear.tolist(), strict=True) if ok}
+            maximal = [m for m in paths if not any(m < o for o in paths)]
+            if maximal:
+                options.append([[c for sid in sorted(m) for c in by_seg[sid]] for m in maximal])
+        if not options:
+            return 0.0
+        if math.prod(len(o) for o in options) > COMBO_CAP:
+            return self.score([c for o in options for cs in o for c in cs])
+        return max(self.score([c for cs in pick for c in cs]) for pick in itertools.product(*options))
 
     def score(self, contacts: list[ContactCandidate]) -> float:
         """``epsilon_l1`` of a pose's contacts on the given problem, memoised by the contacts'
@@ -185,3 +230,45 @@ def _distinct(contacts: list[ContactCandidate]) -> list[ContactCandidate]:
             seen.add(key)
             out.append(c)
     return out
+
+
+class BestFirst:
+    """The candidate poses in decreasing bound, each refined (:meth:`QualityBound.refined`) when
+    it comes to the top, until no bound is above the floor (docs/proofs.md, free pose, max_quality
+    over a region). ``cut`` counts the poses left bounded, ``stopped`` a deadline inside."""
+
+    def __init__(self, qb: QualityBound, centres: np.ndarray, distances: list[float], bounds: np.ndarray,
+                 family: list[bool], stop: Any) -> None:
+        self.qb, self.centres, self.bounds, self.family, self.stop = qb, centres, bounds, family, stop
+        self.order = sorted(range(len(bounds)), key=lambda i: (-bounds[i], distances[i]))
+        self.distances = distances
+        self.cut = 0
+        self.refinements = 0
+        self.stopped = False
+
+    def items(self, floor: Any):
+        """Yield (pose index, its bound) best first while a bound is above ``floor()``."""
+        heap: list[tuple[float, float, int]] = []
+        i, n = 0, len(self.order)
+        while True:
+            limit = floor()
+            top0 = float(self.bounds[self.order[i]]) if i < n else -math.inf
+            top1 = -heap[0][0] if heap else -math.inf
+            if max(top0, top1) <= limit:
+                self.cut = (n - i) + len(heap)
+                return
+            if i < n and top0 >= top1:
+                if self.stop.expired():
+                    self.stopped = True
+                    return
+                j = self.order[i]
+                i += 1
+                if self.family[j]:
+                    u = float(self.bounds[j])
+                else:
+                    self.refinements += 1
+                    u = min(float(self.bounds[j]), self.qb.refined(complex(self.centres[j])))
+                heapq.heappush(heap, (-u, self.distances[j], j))
+                continue
+            neg, _d, j = heapq.heappop(heap)
+            yield j, -neg
