@@ -100,3 +100,39 @@ def test_free_max_quality_is_the_best_candidate_pose(shape, friction, half_width
         gd = g.to_dict()
         assert gd["object"] is not None
         assert verify(data, gd).valid  # the grasp at its object, which lies in the region
+
+
+def test_unbounded_poses_are_decided_and_the_answer_stands(monkeypatch):
+    """With no time to bound (the bounds' share 0), every pose is decided: the same answer."""
+    import planner.solve.free_pose as free_pose
+
+    data = _instance("circle", 0.5, 0.1)
+    want = plan(data)
+    monkeypatch.setattr(free_pose, "BOUND_SHARE", 0.0)
+    got = plan(data)
+    assert got.status == want.status == Status.OPTIMAL
+    assert got.stats["poses_bounded_out"] == 0
+    assert abs(got.grasps[0].quality["epsilon_l1"] - want.grasps[0].quality["epsilon_l1"]) <= 1e-9
+
+
+def test_max_solutions_floor_is_the_kth_best():
+    """max_solutions 2: the two best over the region, by the one-by-one construction."""
+    data = _instance("circle", 0.5, 0.1)
+    data["options"]["max_solutions"] = 2
+    problem = parse_problem(data)
+    _region, _chains, poses = _every_pose(problem)
+    scores = []
+    for p in poses:
+        sub = problem.at(moved(problem.object, p.center))
+        verifier = Verifier(sub)
+        out = make_backend("master", None).solve(sub, SolveOptions(objective="max_quality", max_solutions=2,
+                                                                   verifier=verifier, time_limit_s=60))
+        assert out.status in (Status.OPTIMAL, Status.INFEASIBLE)
+        scores += [verifier.quality(c)["epsilon_l1"] for c in out.candidates]
+    scores.sort(reverse=True)
+    res = plan(data)
+    assert res.status == Status.OPTIMAL
+    got = [g.quality["epsilon_l1"] for g in res.grasps]
+    assert len(got) == min(2, len(scores))
+    for a, b in zip(got, scores, strict=False):
+        assert abs(a - b) <= 1e-6

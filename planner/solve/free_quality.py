@@ -240,14 +240,24 @@ class BestFirst:
     def __init__(self, qb: QualityBound, centres: np.ndarray, distances: list[float], bounds: np.ndarray,
                  family: list[bool], stop: Any) -> None:
         self.qb, self.centres, self.bounds, self.family, self.stop = qb, centres, bounds, family, stop
-        self.order = sorted(range(len(bounds)), key=lambda i: (-bounds[i], distances[i]))
+        self.order = sorted(range(len(bounds)), key=lambda i: (bool(np.isinf(bounds[i])), -bounds[i], distances[i]))
         self.distances = distances
         self.cut = 0
         self.refinements = 0
         self.stopped = False
+        #: with a pose left unbounded (inf: the time box) no proof can follow, and refining (a
+        #: hull per choice of paths) would only take the time the decisions need
+        self.refine = bool(np.all(np.isfinite(bounds)))
 
     def items(self, floor: Any):
         """Yield (pose index, its bound) best first while a bound is above ``floor()``."""
+        if not self.refine:  # no proof can follow: the bounded poses best first, then the others
+            for j in self.order:
+                if float(self.bounds[j]) <= floor():
+                    self.cut += 1
+                    continue
+                yield j, float(self.bounds[j])
+            return
         heap: list[tuple[float, float, int]] = []
         i, n = 0, len(self.order)
         while True:
@@ -263,7 +273,7 @@ class BestFirst:
                     return
                 j = self.order[i]
                 i += 1
-                if self.family[j]:
+                if self.family[j] or not self.refine:
                     u = float(self.bounds[j])
                 else:
                     self.refinements += 1
