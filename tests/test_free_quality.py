@@ -102,13 +102,15 @@ def test_free_max_quality_is_the_best_candidate_pose(shape, friction, half_width
         assert verify(data, gd).valid  # the grasp at its object, which lies in the region
 
 
-def test_unbounded_poses_are_decided_and_the_answer_stands(monkeypatch):
-    """With no time to bound (the bounds' share 0), every pose is decided: the same answer."""
+@pytest.mark.parametrize("knob,value", [("BOUND_SHARE", 0.0), ("INDEX_SECONDS_PER_ROW", 1e9)])
+def test_unbounded_poses_are_decided_and_the_answer_stands(monkeypatch, knob, value):
+    """With no time to bound (the bounds' share 0, or no time for their index), every pose is
+    decided: the same answer."""
     import planner.solve.free_pose as free_pose
 
     data = _instance("circle", 0.5, 0.1)
     want = plan(data)
-    monkeypatch.setattr(free_pose, "BOUND_SHARE", 0.0)
+    monkeypatch.setattr(free_pose, knob, value)
     got = plan(data)
     assert got.status == want.status == Status.OPTIMAL
     assert got.stats["poses_bounded_out"] == 0
@@ -136,3 +138,24 @@ def test_max_solutions_floor_is_the_kth_best():
     assert len(got) == min(2, len(scores))
     for a, b in zip(got, scores, strict=False):
         assert abs(a - b) <= 1e-6
+
+
+def test_score_ceiling_stops_a_fixed_pose_search_at_its_bound():
+    """A fixed-pose search given the best score as its ceiling stops there, proven; a ceiling
+    above every grasp changes nothing."""
+    data = _instance("circle", 0.5, 0.1)
+    res = plan(data)
+    fixed = {**data, "object": res.grasps[0].to_dict()["object"]}
+    problem = parse_problem(fixed)
+    backend = make_backend("master", None)
+
+    def solve(ceiling):
+        verifier = Verifier(problem)
+        out = backend.solve(problem, SolveOptions(objective="max_quality", verifier=verifier, time_limit_s=60,
+                                                  score_ceiling=ceiling))
+        return out.status, max(verifier.quality(c)["epsilon_l1"] for c in out.candidates)
+
+    status, best = solve(None)
+    assert status == Status.OPTIMAL
+    assert solve(best) == (Status.OPTIMAL, best)
+    assert solve(best + 1.0) == (Status.OPTIMAL, best)

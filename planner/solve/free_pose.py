@@ -85,6 +85,9 @@ SAME_PAIR_POSE = 1e-12
 RING_SPLIT = 16
 #: max_quality: the share of the time left that bounding the candidate poses may take
 BOUND_SHARE = 0.5
+#: max_quality: the bounds' index is built only with at least this much time left per row (a
+#: segment's side; about 1e-5 s here): else the poses are decided unbounded
+INDEX_SECONDS_PER_ROW = 2e-5
 
 
 @dataclass
@@ -454,8 +457,12 @@ def _bounded(problem: Problem, region: Region, chains: list[Chains], poses: list
     """max_quality: the poses best bound first (planner.solve.free_quality: a family's bound over
     its whole segment of centres, the segments extended by twice the box's diagonal and reach;
     inf for the poses not bounded within :data:`BOUND_SHARE` of the time left)."""
-    qb = QualityBound(problem, region, chains)
     centres = np.array([p.center for p in poses], dtype=complex)
+    rows = 2 * sum(int(np.count_nonzero(ch.near)) for ch in chains if ch.near is not None)
+    if stop.remaining() < INDEX_SECONDS_PER_ROW * rows:  # no time to build the index: every pose unbounded
+        return BestFirst(None, centres, [p.distance for p in poses], np.full(len(poses), math.inf),
+                         [p.direction is not None for p in poses], stop)
+    qb = QualityBound(problem, region, chains)
     reach = 2.0 * (abs(region.hi - region.lo) + region.reach)
     extend = np.array([reach if p.direction is not None else 0.0 for p in poses])
     got = qb.bounds(centres, extend if extend.any() else None, stop, BOUND_SHARE * stop.remaining())

@@ -54,7 +54,7 @@ GROUP_GAP = 1e-9
 #: proof is within 1e-6 absolute; this covers qhull's rounding of the scores, about 1e-12)
 SCORE_SLACK = 1e-9
 #: a pose's choices of one path per finger scored one by one up to this many (else their union)
-COMBO_CAP = 256
+COMBO_CAP = 64
 #: poses looked up per numpy call
 QUERY_CHUNK = 64
 
@@ -162,13 +162,14 @@ class QualityBound:
                 out[int(pose[m])].extend(cs)
         return out
 
-    def refined(self, centre: complex) -> float:
+    def refined(self, centre: complex, stop: Any = None) -> float:
         """A tighter bound at a point pose: a configuration's contacts lie on one path of its
         finger's chain (its last touching segment and that one's ancestors), none of whose
         segments penetrates the object there (Chains.clear, the penetration radius: a sufficient
         test); so the bound is the best, over one such path per finger, of the score of the
         union of their touching segments' contacts (the maximal paths suffice: the score grows
-        with the contacts). Past :data:`COMBO_CAP` choices: the union of every clear path's."""
+        with the contacts). Past :data:`COMBO_CAP` choices: the union of every clear path's;
+        inf (no bound) when ``stop`` expires inside."""
         per = self.contacts(np.array([centre], dtype=complex), rows=True)[0]
         touch: dict[int, dict[int, list[ContactCandidate]]] = {}
         for row, cs in per:
@@ -187,7 +188,12 @@ class QualityBound:
             return 0.0
         if math.prod(len(o) for o in options) > COMBO_CAP:
             return self.score([c for o in options for cs in o for c in cs])
-        return max(self.score([c for cs in pick for c in cs]) for pick in itertools.product(*options))
+        best = 0.0
+        for pick in itertools.product(*options):
+            if stop is not None and stop.expired():
+                return math.inf
+            best = max(best, self.score([c for cs in pick for c in cs]))
+        return best
 
     def score(self, contacts: list[ContactCandidate]) -> float:
         """``epsilon_l1`` of a pose's contacts on the given problem, memoised by the contacts'
@@ -209,12 +215,18 @@ class QualityBound:
         when ``stop`` expired or ``seconds`` passed first (they are decided unbounded)."""
         t0 = time.monotonic()
         out = np.full(len(centres), math.inf)
+
+        def late() -> bool:
+            return (stop is not None and stop.expired()) or time.monotonic() - t0 > seconds
+
         for lo in range(0, len(centres), QUERY_CHUNK):
-            if (stop is not None and stop.expired()) or time.monotonic() - t0 > seconds:
+            if late():
                 break
             sl = slice(lo, lo + QUERY_CHUNK)
             ext = None if extend is None else extend[sl]
             for j, cs in enumerate(self.contacts(centres[sl], ext)):
+                if late():  # a hull in 6-D can take 0.1 s: the clock is looked at every pose
+                    return out
                 out[lo + j] = self.score(cs)
         return out
 
@@ -237,7 +249,7 @@ class BestFirst:
     it comes to the top, until no bound is above the floor (docs/proofs.md, free pose, max_quality
     over a region). ``cut`` counts the poses left bounded, ``stopped`` a deadline inside."""
 
-    def __init__(self, qb: QualityBound, centres: np.ndarray, distances: list[float], bounds: np.ndarray,
+    def __init__(self, qb: QualityBound | None, centres: np.ndarray, distances: list[float], bounds: np.ndarray,
                  family: list[bool], stop: Any) -> None:
         self.qb, self.centres, self.bounds, self.family, self.stop = qb, centres, bounds, family, stop
         self.order = sorted(range(len(bounds)), key=lambda i: (bool(np.isinf(bounds[i])), -bounds[i], distances[i]))
@@ -247,7 +259,7 @@ class BestFirst:
         self.stopped = False
         #: with a pose left unbounded (inf: the time box) no proof can follow, and refining (a
         #: hull per choice of paths) would only take the time the decisions need
-        self.refine = bool(np.all(np.isfinite(bounds)))
+        self.refine = qb is not None and bool(np.all(np.isfinite(bounds)))
 
     def items(self, floor: Any):
         """Yield (pose index, its bound) best first while a bound is above ``floor()``."""
@@ -277,7 +289,8 @@ class BestFirst:
                     u = float(self.bounds[j])
                 else:
                     self.refinements += 1
-                    u = min(float(self.bounds[j]), self.qb.refined(complex(self.centres[j])))
+                    assert self.qb is not None
+                    u = min(float(self.bounds[j]), self.qb.refined(complex(self.centres[j]), self.stop))
                 heapq.heappush(heap, (-u, self.distances[j], j))
                 continue
             neg, _d, j = heapq.heappop(heap)
