@@ -457,7 +457,7 @@ def _bounded(problem: Problem, region: Region, chains: list[Chains], poses: list
     """max_quality: the poses best bound first (planner.solve.free_quality: a family's bound over
     its whole segment of centres, the segments extended by twice the box's diagonal and reach;
     inf for the poses not bounded within :data:`BOUND_SHARE` of the time left)."""
-    centres = np.array([p.center for p in poses], dtype=complex)
+    centres = np.fromiter((p.center for p in poses), dtype=complex, count=len(poses))
     rows = 2 * sum(int(np.count_nonzero(ch.near)) for ch in chains if ch.near is not None)
     if stop.remaining() < INDEX_SECONDS_PER_ROW * rows:  # no time to build the index: every pose unbounded
         return BestFirst(None, centres, [p.distance for p in poses], np.full(len(poses), math.inf),

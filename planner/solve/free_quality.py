@@ -252,7 +252,8 @@ class BestFirst:
     def __init__(self, qb: QualityBound | None, centres: np.ndarray, distances: list[float], bounds: np.ndarray,
                  family: list[bool], stop: Any) -> None:
         self.qb, self.centres, self.bounds, self.family, self.stop = qb, centres, bounds, family, stop
-        self.order = sorted(range(len(bounds)), key=lambda i: (bool(np.isinf(bounds[i])), -bounds[i], distances[i]))
+        b = np.asarray(bounds, dtype=float)
+        self.order = np.lexsort((np.asarray(distances, dtype=float), -b, np.isinf(b))).tolist()
         self.distances = distances
         self.cut = 0
         self.refinements = 0
