@@ -562,7 +562,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             stats["bound_time"] = time.monotonic() - t_bound
             # best bound first, until no pose's bound is above the max_solutions-th best found
             items = ((batch[j], u) for j, u in best_first.items(
-                lambda: _floor(scores, options.max_solutions) + SCORE_SLACK))
+                lambda held=scores: _floor(held, options.max_solutions) + SCORE_SLACK))  # grows in place
         for pose, ceiling in items:
             if stop.expired() or (budget is not None and work + POSE_WORK > budget):
                 undecided += 1
@@ -584,7 +584,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
                 found += [replace(c, pose=placed, pose_distance=dist,
                                   pose_interval=_interval_objects(problem, region, c, pose)) for c in out.candidates]
                 if scored:
-                    scores += [float(verifier.quality(c)["epsilon_l1"]) for c in out.candidates]
+                    scores.extend(float(verifier.quality(c)["epsilon_l1"]) for c in out.candidates)
                 if objective in (Objective.NEAREST, Objective.FEASIBLE) and len(found) >= options.max_solutions:
                     break
             if scored:
