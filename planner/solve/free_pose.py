@@ -33,7 +33,8 @@ some configuration's contacts' equations holds exactly (the contract's definitio
 pose's answer); every one is decided exactly, so when the enumeration and every decision are
 complete, ``nearest`` is optimal and no grasp is ``infeasible``. The fixed-pose method's own
 tolerance band applies at each pose; poses graspable only inside the band of every contact at
-once are not candidates (docs/proofs.md, free pose).
+once are not candidates (docs/proofs.md, free pose). ``max_quality`` decides the poses best
+bound first and stops when no bound is above the answer (planner.solve.free_quality).
 """
 
 from __future__ import annotations
@@ -73,6 +74,7 @@ from .free_chains import (
     hand_chains,
     region_of,
 )
+from .free_quality import SCORE_SLACK, BestFirst, QualityBound
 from .free_radius import solve_free_radius
 
 #: pair poses this close (relative to the coordinates' size) are one before the deduplication
@@ -81,6 +83,11 @@ SAME_PAIR_POSE = 1e-12
 #: the first ring of two fingers' pair poses (nearest first) spans this fraction of the
 #: region's width about the given pose; each next ring is twice as wide
 RING_SPLIT = 16
+#: max_quality: the share of the time left that bounding the candidate poses may take
+BOUND_SHARE = 0.5
+#: max_quality: the bounds' index is built only with at least this much time left per row (a
+#: segment's side; about 1e-5 s here): else the poses are decided unbounded
+INDEX_SECONDS_PER_ROW = 2e-5
 
 
 @dataclass
@@ -439,6 +446,29 @@ def _dedupe(poses: list[_Pose], tol: float) -> list[_Pose]:
     return out
 
 
+def _floor(scores: list[float], nsol: int) -> float:
+    """The score a pose must beat to matter: the ``nsol``-th best found (-inf before)."""
+    if len(scores) < max(1, nsol):
+        return -math.inf
+    return sorted(scores, reverse=True)[max(1, nsol) - 1]
+
+
+def _bounded(problem: Problem, region: Region, chains: list[Chains], poses: list[_Pose], stop: Any) -> BestFirst:
+    """max_quality: the poses best bound first (planner.solve.free_quality: a family's bound over
+    its whole segment of centres, the segments extended by twice the box's diagonal and reach;
+    inf for the poses not bounded within :data:`BOUND_SHARE` of the time left)."""
+    centres = np.fromiter((p.center for p in poses), dtype=complex, count=len(poses))
+    rows = 2 * sum(int(np.count_nonzero(ch.near)) for ch in chains if ch.near is not None)
+    if stop.remaining() < INDEX_SECONDS_PER_ROW * rows:  # no time to build the index: every pose unbounded
+        return BestFirst(None, centres, [p.distance for p in poses], np.full(len(poses), math.inf),
+                         [p.direction is not None for p in poses], stop)
+    qb = QualityBound(problem, region, chains)
+    reach = 2.0 * (abs(region.hi - region.lo) + region.reach)
+    extend = np.array([reach if p.direction is not None else 0.0 for p in poses])
+    got = qb.bounds(centres, extend if extend.any() else None, stop, BOUND_SHARE * stop.remaining())
+    return BestFirst(qb, centres, [p.distance for p in poses], got, [p.direction is not None for p in poses], stop)
+
+
 def solve_free(problem: Problem, backend: Any, options: SolveOptions) -> BackendOutcome:
     """The free-pose answer of ``problem`` (an object with ``object.free``), each candidate pose
     decided by ``backend`` (an exact fixed-pose method) at that pose (module docstring); a free
@@ -494,6 +524,11 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
     reach = span / RING_SPLIT if rings else math.inf
     decided_within = -1.0
     candidates = 0
+    scored = objective == Objective.MAX_QUALITY
+    scores: list[float] = []  # the found grasps' epsilon_l1 (max_quality)
+    open_families: list[float] = []  # the bounds of families whose point did not reach them
+    cut_by_bound = 0
+    best_first: BestFirst | None = None
     while True:
         if rings:
             ring = replace(region, lo=complex(max(region.lo.real, target.real - reach),
@@ -511,14 +546,24 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             batch = [p for p in _dedupe(batch, region.tol) if p.distance <= reach or whole]
         else:
             whole = True
-            batch = _dedupe(poses, region.tol)
+            # max_quality: every candidate pose is its own (poses within tol of each other can
+            # differ in their contacts), decided best bound first (planner.solve.free_quality)
+            batch = list(poses) if scored else _dedupe(poses, region.tol)
             candidates = len(batch)
         # what an earlier ring decided (every candidate within its reach) is not decided again
         batch = [p for p in batch if p.distance > decided_within]
         complete = all(ch.complete for ch in chains) and search.complete
         if not complete:
             stopped_by = "time_limit" if stop.expired() else "budget"
-        for pose in batch:
+        items: Any = ((p, math.inf) for p in batch)
+        if scored:
+            t_bound = time.monotonic()
+            best_first = _bounded(problem, region, chains, batch, stop)
+            stats["bound_time"] = time.monotonic() - t_bound
+            # best bound first, until no pose's bound is above the max_solutions-th best found
+            items = ((batch[j], u) for j, u in best_first.items(
+                lambda held=scores: _floor(held, options.max_solutions) + SCORE_SLACK))  # grows in place
+        for pose, ceiling in items:
             if stop.expired() or (budget is not None and work + POSE_WORK > budget):
                 undecided += 1
                 complete = False
@@ -528,16 +573,32 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             seen.append(pose)
             placed = moved(obj, pose.center)
             sub = problem.at(placed)
+            verifier = Verifier(sub)
             sub_opts = replace(options, objective=sub_objective, max_solutions=1 if objective == Objective.NEAREST
-                               else options.max_solutions, verifier=Verifier(sub))
+                               else options.max_solutions, verifier=verifier,
+                               score_ceiling=ceiling if scored and math.isfinite(ceiling) else None)
             out = backend.solve(sub, sub_opts)
             decided += 1
             dist = pose_distance(obj, sub.object)
             if out.candidates:
                 found += [replace(c, pose=placed, pose_distance=dist,
                                   pose_interval=_interval_objects(problem, region, c, pose)) for c in out.candidates]
+                if scored:
+                    scores.extend(float(verifier.quality(c)["epsilon_l1"]) for c in out.candidates)
                 if objective in (Objective.NEAREST, Objective.FEASIBLE) and len(found) >= options.max_solutions:
                     break
+            if scored:
+                if out.status not in (Status.OPTIMAL, Status.INFEASIBLE):
+                    undecided += 1  # this pose's best is not proven
+                elif pose.direction is not None:
+                    # a family: the grasps farther along it are bounded by its bound, which its
+                    # point's answer must reach, or the final answer must (checked at the end)
+                    best = max((float(verifier.quality(c)["epsilon_l1"]) for c in out.candidates),
+                               default=-math.inf)
+                    if best < ceiling - SCORE_SLACK:
+                        open_families.append(ceiling)
+            elif out.candidates:
+                pass
             elif out.status != Status.INFEASIBLE:
                 undecided += 1
             elif pose.direction is not None:
@@ -550,6 +611,19 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             break
         decided_within = reach
         reach *= 2.0
+    if scored and best_first is not None:
+        if best_first.stopped:  # the deadline while refining: the poses left are not bounded
+            undecided += 1
+            complete = False
+            stopped_by = "time_limit"
+        cut_by_bound = best_first.cut
+        stats["bound_refinements"] = best_first.refinements
+    if scored:
+        # a family whose point did not reach its bound is bounded only by the answer
+        still_open = sum(1 for b in open_families if b > _floor(scores, options.max_solutions) + SCORE_SLACK)
+        undecided += still_open
+        families_rejected += still_open
+        stats["poses_bounded_out"] = cut_by_bound
     stats["candidate_poses"] = len(seen) if rings else candidates
     stats["candidates"] = dict(Counter(p.how for p in (seen if rings else poses)))
     # a family that reaches the box only in the sliver of its rounding margin is not decided
