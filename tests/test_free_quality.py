@@ -159,3 +159,29 @@ def test_score_ceiling_stops_a_fixed_pose_search_at_its_bound():
     assert status == Status.OPTIMAL
     assert solve(best) == (Status.OPTIMAL, best)
     assert solve(best + 1.0) == (Status.OPTIMAL, best)
+
+
+@pytest.mark.parametrize("shape,friction", [("triangle", 0.5), ("circle", 0.0)])
+def test_free_min_phalanges_is_the_fewest_over_every_candidate_pose(shape, friction):
+    """min_phalanges over a free centre: every candidate pose is decided on its own (poses within
+    tol of each other can differ in their contacts, so none is merged into a nearer one), and the
+    answer's count equals the fewest of every pose decided one by one at a fixed pose."""
+    data = _instance(shape, friction, 0.1)
+    data["options"]["objective"] = "min_phalanges"
+    problem = parse_problem(data)
+    _region, _chains, poses = _every_pose(problem)
+    fewest = math.inf
+    for p in poses:
+        sub = problem.at(moved(problem.object, p.center))
+        out = make_backend("master", None).solve(sub, SolveOptions(objective="min_phalanges", verifier=Verifier(sub),
+                                                                   time_limit_s=60))
+        assert out.status in (Status.OPTIMAL, Status.INFEASIBLE)
+        for c in out.candidates:
+            fewest = min(fewest, sum(int(x > 0) for u, _v, _a in c.fingers.values() for x in u))
+    res = plan(data)
+    if fewest == math.inf:
+        assert res.status == Status.INFEASIBLE
+        return
+    assert res.status == Status.OPTIMAL, res.message
+    assert res.grasps[0].to_dict()["extended_phalanges"] == fewest
+    assert verify(data, res.grasps[0].to_dict()).valid

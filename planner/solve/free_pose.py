@@ -546,9 +546,11 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             batch = [p for p in _dedupe(batch, region.tol) if p.distance <= reach or whole]
         else:
             whole = True
-            # max_quality: every candidate pose is its own (poses within tol of each other can
-            # differ in their contacts), decided best bound first (planner.solve.free_quality)
-            batch = list(poses) if scored else _dedupe(poses, region.tol)
+            # min_phalanges, max_margin, max_quality: every candidate pose is its own (poses
+            # within tol of each other can differ in their contacts, hence in their scores),
+            # nearest first (max_quality: best bound first, planner.solve.free_quality)
+            batch = (_dedupe(poses, region.tol) if objective in (Objective.NEAREST, Objective.FEASIBLE)
+                     else sorted(poses, key=lambda p: (p.distance, p.center.real, p.center.imag)))
             candidates = len(batch)
         # what an earlier ring decided (every candidate within its reach) is not decided again
         batch = [p for p in batch if p.distance > decided_within]
