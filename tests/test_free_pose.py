@@ -737,10 +737,12 @@ def test_continuous_fingers_take_a_free_pose_locally():
     _check_grasps(p, res)
 
 
-@pytest.mark.parametrize("name", ["triangle_flush", "cylinder_five_fingers", "prism_three_planes"])
-def test_rings_about_the_given_pose_find_what_the_whole_region_finds(name, monkeypatch):
+@pytest.mark.parametrize(("name", "least_rings"), [("triangle_flush", 2), ("cylinder_five_fingers", 2),
+                                                   ("prism_three_planes", 1)])
+def test_rings_about_the_given_pose_find_what_the_whole_region_finds(name, least_rings, monkeypatch):
     """Several fingers' pair poses are solved in rings about the given pose, nearest first; the
-    answer equals the one over the whole region at once (one ring)."""
+    answer equals the one over the whole region at once (one ring). (The prism's nearest grasp
+    is in the first ring: the test below.)"""
     import planner.solve.free_pose as fp
 
     p = _moved_off(problems.load(name), 0.004, -0.003, 0.02)
@@ -748,7 +750,21 @@ def test_rings_about_the_given_pose_find_what_the_whole_region_finds(name, monke
     monkeypatch.setattr(fp, "RING_SPLIT", 1)
     whole = plan(p)
     assert rings.status == whole.status == "optimal"
-    assert rings.stats["rings"] >= 2 and whole.stats["rings"] == 1
+    assert rings.stats["rings"] >= least_rings and whole.stats["rings"] == 1
     assert rings.grasps[0].candidate.pose_distance == pytest.approx(whole.grasps[0].candidate.pose_distance,
                                                                       abs=10 * TOL)
     _check_grasps(p, rings)
+
+
+def test_a_pose_within_tol_of_a_nearer_one_without_a_grasp_is_decided_too():
+    """The prism moved off its grasp: a candidate pose within tol of a nearer one holds a grasp
+    the nearer one does not (its contacts and depths differ by up to tol). It used to be merged
+    into the nearer one and never decided: ``optimal`` at pose distance 0.00256 while the verifier
+    accepts a grasp 0.00101 away. Now a pose within tol of another is decided unless that one
+    holds a grasp."""
+    p = _moved_off(problems.load("prism_three_planes"), 0.004, -0.003, 0.02)
+    res = plan(p)
+    assert res.status == "optimal"
+    g = res.grasps[0].to_dict()
+    assert g["pose_distance"] <= 0.00102
+    assert verify(p, g).valid

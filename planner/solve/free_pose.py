@@ -97,6 +97,10 @@ class _Pose:
     how: str  # "pair", "antiparallel", "single"
     #: a family's direction (the pose moves along it without changing the contacts' frames)
     direction: complex | None = None
+    #: the nearer pose within tol that this one follows (:func:`_dedupe`): decided only when that
+    #: one holds no grasp (a pose within tol of another can differ in its contacts, depths and
+    #: forces by up to tol, so the nearer one's answer does not decide it)
+    follows: complex | None = None
 
 
 def _blocked_segments(region: Region, c0: complex, d: complex, a: list, b: list, t_lo: float,
@@ -432,18 +436,23 @@ def _interval_objects(problem: Problem, region: Region, candidate: Candidate, po
 
 
 def _dedupe(poses: list[_Pose], tol: float) -> list[_Pose]:
-    """Poses sorted by distance, those within ``tol`` of an earlier one dropped."""
+    """Poses sorted by distance, each within ``tol`` of an earlier kept one placed right after
+    it as its follower (``follows``: decided only when the kept one holds no grasp)."""
     poses = sorted(poses, key=lambda p: (p.distance, p.center.real, p.center.imag))
-    out: list[_Pose] = []
+    kept: list[_Pose] = []
+    followers: dict[complex, list[_Pose]] = {}
     cells: dict[tuple[int, int], list[complex]] = {}
     for p in poses:
         key = (math.floor(p.center.real / tol), math.floor(p.center.imag / tol))
         near = [c for dx in (-1, 0, 1) for dy in (-1, 0, 1) for c in cells.get((key[0] + dx, key[1] + dy), [])]
-        if any(abs(c - p.center) <= tol for c in near):
+        lead = next((c for c in near if abs(c - p.center) <= tol), None)
+        if lead is not None:
+            followers[lead].append(replace(p, follows=lead))
             continue
         cells.setdefault(key, []).append(p.center)
-        out.append(p)
-    return out
+        followers[p.center] = []
+        kept.append(p)
+    return [q for p in kept for q in (p, *followers[p.center])]
 
 
 def _floor(scores: list[float], nsol: int) -> float:
@@ -529,6 +538,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
     open_families: list[float] = []  # the bounds of families whose point did not reach them
     cut_by_bound = 0
     best_first: BestFirst | None = None
+    held_at: set[complex] = set()  # the poses decided with a grasp (their followers are not decided)
     while True:
         if rings:
             ring = replace(region, lo=complex(max(region.lo.real, target.real - reach),
@@ -566,6 +576,8 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             items = ((batch[j], u) for j, u in best_first.items(
                 lambda held=scores: _floor(held, options.max_solutions) + SCORE_SLACK))  # grows in place
         for pose, ceiling in items:
+            if pose.follows is not None and pose.follows in held_at:
+                continue  # within tol of a nearer pose that holds a grasp
             if stop.expired() or (budget is not None and work + POSE_WORK > budget):
                 undecided += 1
                 complete = False
@@ -583,6 +595,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             decided += 1
             dist = pose_distance(obj, sub.object)
             if out.candidates:
+                held_at.add(pose.center)
                 found += [replace(c, pose=placed, pose_distance=dist,
                                   pose_interval=_interval_objects(problem, region, c, pose)) for c in out.candidates]
                 if scored:
