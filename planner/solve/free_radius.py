@@ -473,7 +473,7 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
     nearest = objective == Objective.NEAREST
     sub_objective = Objective.FEASIBLE if nearest else objective
     heap: list[tuple[float, float, int, complex, float, str]] = []
-    seen: dict[tuple[int, int, int], list[tuple[complex, float]]] = {}
+    seen: dict[tuple[int, int, int], list[tuple[complex, float]]] = {}  # the poses decided with a grasp, by tol cell
     found: list[tuple[float, float, Candidate]] = []
     decided = undecided = evaluated = 0
     nxt = 0
@@ -487,12 +487,15 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
             prim, sec, _n, c, r, how = heapq.heappop(heap)
             if stop_at is not None and prim > stop_at:
                 break
+            # a candidate within tol of one decided with a grasp adds nothing to nearest or
+            # feasible; within tol of one without a grasp it is decided (their contacts, depths
+            # and forces can differ by up to tol), and for the scored objectives always
             key = (math.floor(c.real / tol), math.floor(c.imag / tol), math.floor(r / tol))
             near = [x for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
                     for x in seen.get((key[0] + dx, key[1] + dy, key[2] + dz), [])]
-            if any(abs(x[0] - c) <= tol and abs(x[1] - r) <= tol for x in near):
+            if objective in (Objective.NEAREST, Objective.FEASIBLE) and any(
+                    abs(x[0] - c) <= tol and abs(x[1] - r) <= tol for x in near):
                 continue
-            seen.setdefault(key, []).append((c, r))
             if stop.expired() or (budget is not None and work + POSE_WORK > budget):
                 undecided += 1
                 stopped_by = "time_limit" if stop.expired() else "budget"
@@ -505,6 +508,7 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
             out = backend.solve(sub, sub_opts)
             decided += 1
             if out.candidates:
+                seen.setdefault(key, []).append((c, r))
                 dist = pose_distance(obj, sub.object)
                 found += [(prim, sec, replace(x, pose=placed, pose_distance=dist)) for x in out.candidates]
                 if objective == Objective.FEASIBLE and len(found) >= options.max_solutions:
