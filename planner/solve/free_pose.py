@@ -57,7 +57,7 @@ from ..model.methods import Objective
 from ..model.pose import moved, pose_distance
 from ..model.schema import POSE_WORK, Problem
 from ..model.status import Status
-from .backends.base import BackendOutcome, SolveOptions
+from .backends.base import BackendOutcome, SolveOptions, kth_best
 from .free_angle import solve_free_angle
 from .free_chains import (
     PAIR_CHUNK,
@@ -435,10 +435,15 @@ def _interval_objects(problem: Problem, region: Region, candidate: Candidate, po
             moved(problem.object, pose.center + span[1] * pose.direction))
 
 
+def _nearest_first(poses: list[_Pose]) -> list[_Pose]:
+    """Poses by distance (ties by position: the same order on every run)."""
+    return sorted(poses, key=lambda p: (p.distance, p.center.real, p.center.imag))
+
+
 def _dedupe(poses: list[_Pose], tol: float) -> list[_Pose]:
     """Poses sorted by distance, each within ``tol`` of an earlier kept one placed right after
     it as its follower (``follows``: decided only when the kept one holds no grasp)."""
-    poses = sorted(poses, key=lambda p: (p.distance, p.center.real, p.center.imag))
+    poses = _nearest_first(poses)
     kept: list[_Pose] = []
     followers: dict[complex, list[_Pose]] = {}
     cells: dict[tuple[int, int], list[complex]] = {}
@@ -453,13 +458,6 @@ def _dedupe(poses: list[_Pose], tol: float) -> list[_Pose]:
         followers[p.center] = []
         kept.append(p)
     return [q for p in kept for q in (p, *followers[p.center])]
-
-
-def _floor(scores: list[float], nsol: int) -> float:
-    """The score a pose must beat to matter: the ``nsol``-th best found (-inf before)."""
-    if len(scores) < max(1, nsol):
-        return -math.inf
-    return sorted(scores, reverse=True)[max(1, nsol) - 1]
 
 
 def _bounded(problem: Problem, region: Region, chains: list[Chains], poses: list[_Pose], stop: Any) -> BestFirst:
@@ -560,7 +558,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             # within tol of each other can differ in their contacts, hence in their scores),
             # nearest first (max_quality: best bound first, planner.solve.free_quality)
             batch = (_dedupe(poses, region.tol) if objective in (Objective.NEAREST, Objective.FEASIBLE)
-                     else sorted(poses, key=lambda p: (p.distance, p.center.real, p.center.imag)))
+                     else _nearest_first(poses))
             candidates = len(batch)
         # what an earlier ring decided (every candidate within its reach) is not decided again
         batch = [p for p in batch if p.distance > decided_within]
@@ -574,7 +572,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             stats["bound_time"] = time.monotonic() - t_bound
             # best bound first, until no pose's bound is above the max_solutions-th best found
             items = ((batch[j], u) for j, u in best_first.items(
-                lambda held=scores: _floor(held, options.max_solutions) + SCORE_SLACK))  # grows in place
+                lambda held=scores: kth_best(held, options.max_solutions) + SCORE_SLACK))  # grows in place
         for pose, ceiling in items:
             if pose.follows is not None and pose.follows in held_at:
                 continue  # within tol of a nearer pose that holds a grasp
@@ -594,26 +592,23 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             out = backend.solve(sub, sub_opts)
             decided += 1
             dist = pose_distance(obj, sub.object)
+            here = [float(verifier.quality(c)["epsilon_l1"]) for c in out.candidates] if scored else []
             if out.candidates:
                 held_at.add(pose.center)
                 found += [replace(c, pose=placed, pose_distance=dist,
                                   pose_interval=_interval_objects(problem, region, c, pose)) for c in out.candidates]
-                if scored:
-                    scores.extend(float(verifier.quality(c)["epsilon_l1"]) for c in out.candidates)
+                scores.extend(here)
                 if objective in (Objective.NEAREST, Objective.FEASIBLE) and len(found) >= options.max_solutions:
                     break
             if scored:
                 if out.status not in (Status.OPTIMAL, Status.INFEASIBLE):
                     undecided += 1  # this pose's best is not proven
-                elif pose.direction is not None:
+                elif pose.direction is not None and max(here, default=-math.inf) < ceiling - SCORE_SLACK:
                     # a family: the grasps farther along it are bounded by its bound, which its
                     # point's answer must reach, or the final answer must (checked at the end)
-                    best = max((float(verifier.quality(c)["epsilon_l1"]) for c in out.candidates),
-                               default=-math.inf)
-                    if best < ceiling - SCORE_SLACK:
-                        open_families.append(ceiling)
+                    open_families.append(ceiling)
             elif out.candidates:
-                pass
+                pass  # a grasp at this pose: decided
             elif out.status != Status.INFEASIBLE:
                 undecided += 1
             elif pose.direction is not None:
@@ -635,7 +630,7 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
         stats["bound_refinements"] = best_first.refinements
     if scored:
         # a family whose point did not reach its bound is bounded only by the answer
-        still_open = sum(1 for b in open_families if b > _floor(scores, options.max_solutions) + SCORE_SLACK)
+        still_open = sum(1 for b in open_families if b > kth_best(scores, options.max_solutions) + SCORE_SLACK)
         undecided += still_open
         families_rejected += still_open
         stats["poses_bounded_out"] = cut_by_bound

@@ -473,7 +473,7 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
     nearest = objective == Objective.NEAREST
     sub_objective = Objective.FEASIBLE if nearest else objective
     heap: list[tuple[float, float, int, complex, float, str]] = []
-    seen: dict[tuple[int, int, int], list[tuple[complex, float]]] = {}  # the poses decided with a grasp, by tol cell
+    held: dict[tuple[int, int, int], list[tuple[complex, float]]] = {}  # the poses decided with a grasp, by tol cell
     found: list[tuple[float, float, Candidate]] = []
     decided = undecided = evaluated = 0
     nxt = 0
@@ -492,7 +492,7 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
             # and forces can differ by up to tol), and for the scored objectives always
             key = (math.floor(c.real / tol), math.floor(c.imag / tol), math.floor(r / tol))
             near = [x for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
-                    for x in seen.get((key[0] + dx, key[1] + dy, key[2] + dz), [])]
+                    for x in held.get((key[0] + dx, key[1] + dy, key[2] + dz), [])]
             if objective in (Objective.NEAREST, Objective.FEASIBLE) and any(
                     abs(x[0] - c) <= tol and abs(x[1] - r) <= tol for x in near):
                 continue
@@ -508,7 +508,7 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
             out = backend.solve(sub, sub_opts)
             decided += 1
             if out.candidates:
-                seen.setdefault(key, []).append((c, r))
+                held.setdefault(key, []).append((c, r))
                 dist = pose_distance(obj, sub.object)
                 found += [(prim, sec, replace(x, pose=placed, pose_distance=dist)) for x in out.candidates]
                 if objective == Objective.FEASIBLE and len(found) >= options.max_solutions:

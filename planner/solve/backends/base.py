@@ -6,6 +6,7 @@ re-verifies every candidate with the exact verifier and decides what to return.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -21,14 +22,18 @@ from ...model.schema import Problem
 CEILING_SLACK = 1e-9
 
 
+def kth_best(scores: list[float], nsol: int) -> float:
+    """The ``nsol``-th best of these scores (-inf while fewer are held): what a new grasp must
+    beat to be among the ``max_solutions`` best."""
+    nsol = max(1, int(nsol))
+    return -math.inf if len(scores) < nsol else sorted(scores, reverse=True)[nsol - 1]
+
+
 def at_ceiling(options: SolveOptions, scores: list[float]) -> bool:
     """Whether ``max_solutions`` of these scores reach the options' ``score_ceiling`` (within
     :data:`CEILING_SLACK`): then no grasp of the problem scores higher, and the search is complete."""
     ceiling = options.score_ceiling
-    nsol = max(1, int(options.max_solutions))
-    if ceiling is None or len(scores) < nsol:
-        return False
-    return sorted(scores, reverse=True)[nsol - 1] >= ceiling - CEILING_SLACK
+    return ceiling is not None and kth_best(scores, options.max_solutions) >= ceiling - CEILING_SLACK
 
 
 def casadi_plugin(plugin: str) -> tuple[bool, str]:
