@@ -35,10 +35,16 @@ from typing import Any
 
 log = logging.getLogger("grasp_planner.api")
 
-#: modules the fork server imports once (every worker inherits them): the tasks, the solvers and
-#: the service's own modules (a worker re-runs the server's main module, whose imports are then
-#: already loaded: 0.8 s less a worker)
-PRELOAD = ["api.work.tasks", "planner.solve.backends.milp", "api.web.app"]
+#: modules the fork server imports once (every worker inherits them): the tasks and the solvers;
+#: the service adds its own (:func:`preload`)
+PRELOAD = ["api.work.tasks", "planner.solve.backends.milp"]
+
+
+def preload(*modules: str) -> None:
+    """Have the fork server import ``modules`` too (before it starts; later calls change
+    nothing): a worker re-runs its parent's main module, whose imports are then already loaded
+    (the service's: 0.8 s less a worker)."""
+    PRELOAD.extend(m for m in modules if m not in PRELOAD)
 #: one numerical thread per worker: the pool is the parallelism (spinning BLAS threads of several
 #: workers would starve each other and the event loop)
 THREAD_LIMITS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS")

@@ -53,7 +53,7 @@ from ..contract.errors import ErrorResponse
 from ..contract.limits import KILL_GRACE_S
 from ..core.config import Settings
 from ..core.logging import RequestLog, configure
-from ..core.pool import ANALYSIS_WORKER_NICE, HEAVY_WORKER_NICE, WorkerPool
+from ..core.pool import ANALYSIS_WORKER_NICE, HEAVY_WORKER_NICE, WorkerPool, preload
 from ..work import tasks
 from ..work.jobs import JobService
 from .deps import Compute, Lanes
@@ -142,6 +142,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         redoc_url=None,
     )
     _offline_docs(app)
+    preload(__name__)  # the workers' fork server loads the service's modules once
     pool = WorkerPool(settings.workers, settings.heavy_queue, warmup=tasks.warmup, nice=HEAVY_WORKER_NICE)
     light = WorkerPool(settings.light_workers, settings.queue, warmup=tasks.warmup, name="light-worker")
     analysis = WorkerPool(settings.analysis_workers, settings.queue, warmup=tasks.warmup, nice=ANALYSIS_WORKER_NICE,
