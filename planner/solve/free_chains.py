@@ -386,35 +386,44 @@ def _box_intervals(region: Region, c0: np.ndarray, d, slack: float | None = None
     return a, b
 
 
-def _contact_spans(region: Region, ch: Chains) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
+def _contact_spans(region: Region, ch: Chains, ids: np.ndarray | None = None
+                   ) -> dict[int, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]:
     """Per side, every segment's contact line ``c0 + t d`` (``d`` the segment's direction) and
     the range ``[t0, t1]`` of it where the segment can be a contact: the feet rule, then the
     ends moved out of the open intervals where one of the chain's own earlier segments comes
     nearer than the penetration radius (:meth:`Chains.clear` rejects those poses; the
     intervals a hair narrower than its rule, so that the spans are a superset of what it
-    accepts), the latter for the segments near the region only. Memoised on the chain: the
-    region's box does not enter."""
-    if getattr(ch, "_spans", None) is not None:
-        return ch._spans
-    t, _n, L = _frames(ch.p, ch.q)
-    n = 1j * t
-    lines = ch.contact_lines(region)
-    tol = region.tol
+    accepts), the latter for the segments near the region among ``ids`` (default: all of them;
+    the others' spans are the feet rule's alone, a superset). Memoised on the chain, the cut
+    made once per segment when it is first asked for: the region's box does not enter."""
+    memo = getattr(ch, "_spans", None)
+    if memo is None:
+        t, _n, L = _frames(ch.p, ch.q)
+        n = 1j * t
+        lines = ch.contact_lines(region)
+        tol = region.tol
+        memo = {}
+        for sg in (1, -1):
+            rhs, lo, hi = lines[sg]
+            nu = sg * n
+            c0 = ch.p + (rhs - _dot(nu, ch.p)) * nu
+            memo[sg] = (c0, t, -tol - hi, L + tol - lo)
+        ch._spans = memo
+        ch._cut = np.zeros(len(ch), dtype=bool)  # the segments whose spans are cut
     anc = ch.ancestor_table()[:, 1:]  # the chain's earlier segments (-1: none)
+    band = region.tol + region.margin + 1e-12 * (1.0 + float(region.section.size))
+    rho_r = float(region.section.inner_radius)
+    near = ch.near if ch.near is not None else np.ones(len(ch), dtype=bool)
+    ask = np.arange(len(ch)) if ids is None else np.asarray(ids, dtype=np.int64)
+    rows = np.unique(ask[near[ask] & ~ch._cut[ask]])
+    if not len(rows) or not anc.shape[1] or not rho_r > band:
+        ch._cut[rows] = True
+        return memo
     has = anc >= 0
     safe = np.where(has, anc, 0)
-    band = tol + region.margin + 1e-12 * (1.0 + float(region.section.size))
-    rho_r = float(region.section.inner_radius)
-    # the penetration cut only where it is used: the segments near the region (the others'
-    # spans are the feet rule's alone, a superset)
-    rows = np.flatnonzero(ch.near) if ch.near is not None else np.arange(len(ch))
-    out = {}
     for sg in (1, -1):
-        rhs, lo, hi = lines[sg]
-        nu = sg * n
-        c0 = ch.p + (rhs - _dot(nu, ch.p)) * nu
-        t0, t1 = -tol - hi, L + tol - lo
-        for start in range(0, len(rows), CHUNK) if anc.shape[1] and rho_r > band else ():
+        c0, t, t0, t1 = memo[sg]
+        for start in range(0, len(rows), CHUNK):
             sl = rows[start:start + CHUNK]
             k_lo, k_hi, cut = penetration_intervals(c0[sl, None], t[sl, None], ch.p[safe[sl]], ch.q[safe[sl]],
                                                     rho_r, band)
@@ -428,8 +437,20 @@ def _contact_spans(region: Region, ch: Chains) -> dict[int, tuple[np.ndarray, np
                 a = np.maximum(a, np.where(in_lo, k_hi, -np.inf).max(axis=1))
                 b = np.minimum(b, np.where(in_hi, k_lo, np.inf).min(axis=1))
             t0[sl], t1[sl] = a, b
-        out[sg] = (c0, t, t0, t1)
-    ch._spans = out
+    ch._cut[rows] = True
+    return memo
+
+
+def _in_box(box: Region, ch: Chains, ids: np.ndarray) -> np.ndarray:
+    """Per segment ``ids[m]``: whether its contact line, either side, within the feet rule
+    (:func:`_contact_spans`, a superset of where it can be a contact), meets the box (with the
+    tolerance): the segments that can take part in a pose there."""
+    spans = _contact_spans(box, ch, ids[:0])
+    out = np.zeros(len(ids), dtype=bool)
+    for sg in (1, -1):
+        c0, t, t0, t1 = (x[ids] for x in spans[sg])
+        b_lo, b_hi = _box_intervals(box, c0, t)
+        out |= np.maximum(t0, b_lo) <= np.minimum(t1, b_hi)
     return out
 
 
@@ -438,10 +459,17 @@ def _contact_pieces(region: Region, ch: Chains, ids: np.ndarray, h: float) -> tu
     :func:`_contact_spans` clipped by the region's box, cut in pieces no longer than ``h``:
     (the pieces' midpoints, the index ``m`` of each)."""
     mids, owners = [], []
-    spans = _contact_spans(region, ch)
+    spans = _contact_spans(region, ch, ids[:0])
+    clip = {}
+    for sg in (1, -1):  # the feet rule clipped by the box first: only what is left is cut
+        c0, t, t0, t1 = (x[ids] for x in spans[sg])
+        clip[sg] = _box_intervals(region, c0, t)
+        b_lo, b_hi = clip[sg]
+        clip[sg] += (np.flatnonzero(np.maximum(t0, b_lo) <= np.minimum(t1, b_hi)),)
+    spans = _contact_spans(region, ch, ids[np.union1d(clip[1][2], clip[-1][2])])
     for sg in (1, -1):
         c0, t, t0, t1 = (x[ids] for x in spans[sg])
-        b_lo, b_hi = _box_intervals(region, c0, t)
+        b_lo, b_hi, _live = clip[sg]
         t0, t1 = np.maximum(t0, b_lo), np.minimum(t1, b_hi)
         live = np.flatnonzero(t0 <= t1)
         if not len(live):

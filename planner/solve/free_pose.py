@@ -42,6 +42,7 @@ from __future__ import annotations
 import math
 import time
 from collections import Counter
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -69,6 +70,7 @@ from .free_chains import (
     _contact_line,
     _cross_pairs,
     _frames,
+    _in_box,
     _nearest_on_family,
     _pair_points,
     hand_chains,
@@ -193,47 +195,77 @@ class _Search:
         return _blocked_segments(self.region, c0, d, a_l, b_l, t_lo, t_hi)
 
     def family_poses(self, target: complex, with_singles: bool, stop: Any,
-                     band: tuple[float, float] = (-math.inf, math.inf)) -> list[_Pose]:
+                     band: tuple[float, float] = (-math.inf, math.inf), box: Region | None = None) -> list[_Pose]:
         """The nearest graspable point of every antiparallel pair's and (with a load) every
         single segment's segment of centres (module docstring); of the pairs only those whose
-        segment of centres comes within ``band`` (``(lo, hi]``) of ``target``: a ring's."""
+        segment of centres comes within ``band`` (``(lo, hi]``) of ``target``: a ring's, whose
+        ``box`` (the points within ``band[1]`` of ``target`` in the region) both segments'
+        contact lines must then meet."""
+        out: list[_Pose] = []
+        if with_singles:
+            out += self._singles(target, stop)
+        near_ids = [np.flatnonzero(ch.near) for ch in self.chains]
+        if box is not None:
+            near_ids = [ids[_in_box(box, ch, ids)] for ch, ids in zip(self.chains, near_ids, strict=True)]
+        owner, P, Q = self._rows(near_ids)
+        if not owner:
+            return out
+        T, _N, _L = _frames(P, Q)
+        out += self._antiparallel_groups(target, near_ids, owner, P, Q, T, stop, band)
+        return out
+
+    def _rows(self, near_ids: list[np.ndarray]) -> tuple[list[tuple[int, int]], np.ndarray, np.ndarray]:
+        """The segments ``near_ids`` (per chain) as one list: (chain, segment), their ends."""
+        owner = [(ci, int(i)) for ci, ids in enumerate(near_ids) for i in ids]
+        if not owner:
+            return owner, np.zeros(0, dtype=complex), np.zeros(0, dtype=complex)
+        return (owner, np.concatenate([ch.p[ids] for ch, ids in zip(self.chains, near_ids, strict=True)]),
+                np.concatenate([ch.q[ids] for ch, ids in zip(self.chains, near_ids, strict=True)]))
+
+    def _singles(self, target: complex, stop: Any) -> list[_Pose]:
+        """With a load: the nearest graspable point of every single segment's segment of centres."""
         region = self.region
         ftol = region.family_tol
         out: list[_Pose] = []
         near_ids = [np.flatnonzero(ch.near) for ch in self.chains]
-        owner = [(ci, int(i)) for ci, ids in enumerate(near_ids) for i in ids]
-        n = len(owner)
-        if not n:
+        owner, P, Q = self._rows(near_ids)
+        if not owner:
             return out
-        P = np.concatenate([ch.p[ids] for ch, ids in zip(self.chains, near_ids, strict=True)])
-        Q = np.concatenate([ch.q[ids] for ch, ids in zip(self.chains, near_ids, strict=True)])
         T, N, L = _frames(P, Q)
-        if with_singles:
-            for k, (ci, i) in enumerate(owner):
-                if stop.expired():
-                    self.complete = False
-                    break
-                t_ = complex(T[k])
-                for side in (1, -1):
-                    nu = side * complex(N[k])
-                    rhs, s_lo, s_hi = (float(x[0]) for x in _contact_line(region, np.array([P[k]]), np.array([t_]),
-                                                                           np.array([nu])))
-                    # the line nu . c = rhs through c0; along it t . (c - p) = t
-                    c0 = complex(P[k]) + (rhs - float(_dot(nu, P[k]))) * nu
-                    lo, hi = _box_interval(region, c0, t_)
-                    flo, fhi = _box_interval(region, c0, t_, ftol)
-                    lo, hi = max(lo, -ftol - s_hi), min(hi, float(L[k]) + ftol - s_lo)
-                    if lo > hi:
-                        continue
-                    if max(lo, flo) > min(hi, fhi):  # it reaches the box only in the rounding sliver
-                        self.slivers += 1
-                        continue
-                    lo, hi = max(lo, flo), min(hi, fhi)
-                    t = _nearest_on_family(target, c0, t_, lo, hi,
-                                           self._blocked(c0, t_, [(ci, i)], {(ci, i)}, lo, hi))
-                    if t is not None:
-                        c = c0 + t * t_
-                        out.append(_Pose(c, abs(c - target), "single", t_))
+        for k, (ci, i) in enumerate(owner):
+            if stop.expired():
+                self.complete = False
+                break
+            t_ = complex(T[k])
+            for side in (1, -1):
+                nu = side * complex(N[k])
+                rhs, s_lo, s_hi = (float(x[0]) for x in _contact_line(region, np.array([P[k]]), np.array([t_]),
+                                                                       np.array([nu])))
+                # the line nu . c = rhs through c0; along it t . (c - p) = t
+                c0 = complex(P[k]) + (rhs - float(_dot(nu, P[k]))) * nu
+                lo, hi = _box_interval(region, c0, t_)
+                flo, fhi = _box_interval(region, c0, t_, ftol)
+                lo, hi = max(lo, -ftol - s_hi), min(hi, float(L[k]) + ftol - s_lo)
+                if lo > hi:
+                    continue
+                if max(lo, flo) > min(hi, fhi):  # it reaches the box only in the rounding sliver
+                    self.slivers += 1
+                    continue
+                lo, hi = max(lo, flo), min(hi, fhi)
+                t = _nearest_on_family(target, c0, t_, lo, hi,
+                                       self._blocked(c0, t_, [(ci, i)], {(ci, i)}, lo, hi))
+                if t is not None:
+                    c = c0 + t * t_
+                    out.append(_Pose(c, abs(c - target), "single", t_))
+        return out
+
+    def _antiparallel_groups(self, target: complex, near_ids: list[np.ndarray], owner: list[tuple[int, int]],
+                             P: np.ndarray, Q: np.ndarray, T: np.ndarray, stop: Any,
+                             band: tuple[float, float]) -> list[_Pose]:
+        """The antiparallel pairs' families among the segments ``near_ids`` (``owner``, ``P``,
+        ``Q``, ``T`` their concatenation) within ``band`` of ``target``."""
+        region = self.region
+        out: list[_Pose] = []
         # antiparallel pairs: parallel lines the section's width apart (within tol), grouped by direction mod pi
         ang = np.mod(np.angle(T), math.pi)
         order = np.argsort(ang)
@@ -373,6 +405,12 @@ class _Search:
                 self.complete = False
                 break
             near = np.flatnonzero(ch.near)
+            if box is not self.region:  # only the segments whose contact lines meet the box
+                ok = np.zeros(len(ch), dtype=bool)
+                ok[near] = _in_box(box, ch, near)
+                near = np.flatnonzero(ok)
+            else:
+                ok = ch.near
             if len(near) < 2:
                 continue
             b = near
@@ -385,10 +423,10 @@ class _Search:
                 if not live.any():
                     break
                 bb, aa = b[live], a[live]
-                use = ch.near[aa]
+                use = ok[aa]
                 if use.any():
                     b_use = bb[use]
-                    c, i, _code = _pair_points(self.region, ch, aa[use], ch, b_use)
+                    c, i, _code = _pair_points(box, ch, aa[use], ch, b_use)
                     found.append(c[ch.clear(b_use[i], c, rho)])
                 b, a = bb, ch.parent[aa]
         # across fingers: the near segments of one with those of another whose contact lines
@@ -437,27 +475,26 @@ def _interval_objects(problem: Problem, region: Region, candidate: Candidate, po
 
 def _nearest_first(poses: list[_Pose]) -> list[_Pose]:
     """Poses by distance (ties by position: the same order on every run)."""
-    return sorted(poses, key=lambda p: (p.distance, p.center.real, p.center.imag))
+    if not poses:
+        return []
+    key = np.array([(p.distance, p.center.real, p.center.imag) for p in poses])
+    return [poses[j] for j in np.lexsort((key[:, 2], key[:, 1], key[:, 0])).tolist()]
 
 
-def _dedupe(poses: list[_Pose], tol: float) -> list[_Pose]:
-    """Poses sorted by distance, each within ``tol`` of an earlier kept one placed right after
-    it as its follower (``follows``: decided only when the kept one holds no grasp)."""
-    poses = _nearest_first(poses)
-    kept: list[_Pose] = []
-    followers: dict[complex, list[_Pose]] = {}
+def _dedupe(poses: list[_Pose], tol: float) -> Iterator[_Pose]:
+    """Poses nearest first (lazily), each within ``tol`` of an earlier kept one marked as its
+    follower (``follows``: decided only when the kept one holds no grasp; the kept one is
+    nearer, so it is decided first)."""
     cells: dict[tuple[int, int], list[complex]] = {}
-    for p in poses:
+    for p in _nearest_first(poses):
         key = (math.floor(p.center.real / tol), math.floor(p.center.imag / tol))
-        near = [c for dx in (-1, 0, 1) for dy in (-1, 0, 1) for c in cells.get((key[0] + dx, key[1] + dy), [])]
-        lead = next((c for c in near if abs(c - p.center) <= tol), None)
+        lead = next((c for dx in (-1, 0, 1) for dy in (-1, 0, 1) for c in cells.get((key[0] + dx, key[1] + dy), ())
+                     if abs(c - p.center) <= tol), None)
         if lead is not None:
-            followers[lead].append(replace(p, follows=lead))
+            yield replace(p, follows=lead)
             continue
         cells.setdefault(key, []).append(p.center)
-        followers[p.center] = []
-        kept.append(p)
-    return [q for p in kept for q in (p, *followers[p.center])]
+        yield p
 
 
 def _bounded(problem: Problem, region: Region, chains: list[Chains], poses: list[_Pose], stop: Any) -> BestFirst:
@@ -514,7 +551,8 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
     # nearest first: two fingers' pairs (the many) in rings about the given pose, each ring
     # decided before the next is solved; the other objectives need every candidate at once
     rings = objective in (Objective.NEAREST, Objective.FEASIBLE) and len(chains) > 1
-    poses = search.pair_poses(target, stop, across=not rings)
+    # (rings: each ring's pairs, within one finger and across, are solved in its box)
+    poses = [] if rings else search.pair_poses(target, stop)
     if not rings:
         poses += search.family_poses(target, problem.has_load, stop)
     families_within = -math.inf  # the antiparallel families nearer than this are in poses (rings)
@@ -548,20 +586,23 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             # the families that can reach into this ring (a lower bound of their distance), once
             upto = math.inf if whole else reach
             poses += search.family_poses(target, problem.has_load and families_within == -math.inf, stop,
-                                         (families_within, upto))
+                                         (families_within, upto), None if whole else ring)
             families_within = upto
-            batch = poses + search.pair_poses(target, stop, ring, within=False)
-            batch = [p for p in _dedupe(batch, region.tol) if p.distance <= reach or whole]
+            batch = poses + search.pair_poses(target, stop, ring)
+            # this ring's reach first: a pose's lead is nearer than it, so the poses within
+            # reach are deduplicated as in the whole list
+            batch = _dedupe([p for p in batch if p.distance <= reach or whole], region.tol)
         else:
             whole = True
             # min_phalanges, max_margin, max_quality: every candidate pose is its own (poses
             # within tol of each other can differ in their contacts, hence in their scores),
             # nearest first (max_quality: best bound first, planner.solve.free_quality)
-            batch = (_dedupe(poses, region.tol) if objective in (Objective.NEAREST, Objective.FEASIBLE)
+            batch = (list(_dedupe(poses, region.tol)) if objective in (Objective.NEAREST, Objective.FEASIBLE)
                      else _nearest_first(poses))
             candidates = len(batch)
         # what an earlier ring decided (every candidate within its reach) is not decided again
-        batch = [p for p in batch if p.distance > decided_within]
+        batch = [p for p in batch if p.distance > decided_within] if not rings else (
+            p for p in batch if p.distance > decided_within)  # a ring's lazily: nearest stops at its first grasp
         complete = all(ch.complete for ch in chains) and search.complete
         if not complete:
             stopped_by = "time_limit" if stop.expired() else "budget"
