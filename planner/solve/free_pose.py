@@ -82,6 +82,8 @@ from .free_radius import solve_free_radius
 #: pair poses this close (relative to the coordinates' size) are one before the deduplication
 #: within tol (far below it, so that what it keeps is what that keeps)
 SAME_PAIR_POSE = 1e-12
+#: two fingers' segment pairs solved per numpy call (the deadline is looked at between them)
+PAIR_SLICE = 1 << 18
 #: the first ring of two fingers' pair poses (nearest first) spans this fraction of the
 #: region's width about the given pose; each next ring is twice as wide
 RING_SPLIT = 16
@@ -440,15 +442,19 @@ class _Search:
                 ia, ib = np.flatnonzero(A.near), np.flatnonzero(B.near)
                 if not len(ia) or not len(ib):
                     continue
-                for pairs in _cross_pairs(box, A, ia, B, ib):
+                for chunk in _cross_pairs(box, A, ia, B, ib):
+                    for lo in range(0, len(chunk), PAIR_SLICE):  # the deadline looked at every slice
+                        if stop.expired():
+                            self.complete = False
+                            break
+                        pairs = chunk[lo:lo + PAIR_SLICE]
+                        aa, bb = ia[pairs[:, 0]], ib[pairs[:, 1]]
+                        c, i, _code = _pair_points(box, A, aa, B, bb)
+                        keep = A.clear(aa[i], c, rho)
+                        keep[keep] = B.clear(bb[i][keep], c[keep], rho)
+                        found.append(c[keep])
                     if stop.expired():
-                        self.complete = False
                         break
-                    aa, bb = ia[pairs[:, 0]], ib[pairs[:, 1]]
-                    c, i, _code = _pair_points(box, A, aa, B, bb)
-                    keep = A.clear(aa[i], c, rho)
-                    keep[keep] = B.clear(bb[i][keep], c[keep], rho)
-                    found.append(c[keep])
         if not found or stop.expired():
             self.complete = self.complete and not stop.expired()
             return []
@@ -458,6 +464,9 @@ class _Search:
         scale = SAME_PAIR_POSE * (1.0 + float(np.max(np.abs(c), initial=0.0)))
         _keys, first = np.unique(np.round(c.real / scale) + 1j * np.round(c.imag / scale), return_index=True)
         c = c[np.sort(first)]
+        if stop.expired():  # a million poses take seconds to list: not past the deadline
+            self.complete = False
+            return []
         return [_Pose(complex(x), float(abs(x - target)), "pair") for x in c]
 
 
