@@ -56,17 +56,34 @@ _FACET_EPS = 1e-12
 
 def primitive_wrenches(problem: Problem, c: ContactCandidate) -> np.ndarray:
     """Rows: the 6-D scaled wrenches ``(F, M / r)`` of the contact's primitive forces."""
-    n = np.asarray(c.normal, dtype=float)
-    if c.mu <= 0:
-        forces = [n]
-    elif not problem.object.extruded:
-        forces = [n + c.mu * c.tangent, n - c.mu * c.tangent]
+    return primitive_wrench_rows(problem, [c])
+
+
+def primitive_wrench_rows(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray:
+    """:func:`primitive_wrenches` of every contact, stacked in order (one array computation:
+    a bound scores thousands of contact sets)."""
+    n = len(contacts)
+    if not n:
+        return np.zeros((0, 6))
+    N = np.array([c.normal for c in contacts], dtype=float)
+    T = np.array([c.tangent for c in contacts], dtype=float)
+    P = np.array([c.point for c in contacts], dtype=float)
+    mu = np.array([c.mu for c in contacts], dtype=float)
+    rough = mu > 0
+    if not problem.object.extruded:
+        ks = [(1.0, 0.0), (-1.0, 0.0)]
     else:
-        forces = [n + c.mu * (math.cos(k * 2 * math.pi / CONE_EDGES) * c.tangent
-                              + math.sin(k * 2 * math.pi / CONE_EDGES) * E_Z) for k in range(CONE_EDGES)]
-    f = np.array(forces)
-    arm = np.asarray(c.point, dtype=float) - np.array(problem.object.center_3d)
-    return np.hstack([f, np.cross(arm[None, :], f) / problem.object.size])
+        ks = [(math.cos(k * 2 * math.pi / CONE_EDGES), math.sin(k * 2 * math.pi / CONE_EDGES))
+              for k in range(CONE_EDGES)]
+    count = np.where(rough, len(ks), 1)
+    idx = np.repeat(np.arange(n), count)
+    k = np.arange(len(idx)) - np.repeat(np.cumsum(count) - count, count)
+    cos_k = np.array([a for a, _b in ks])[np.where(rough[idx], k, 0)]
+    sin_k = np.array([b for _a, b in ks])[np.where(rough[idx], k, 0)]
+    G = cos_k[:, None] * T[idx] + sin_k[:, None] * E_Z[None, :]
+    F = np.where(rough[idx][:, None], N[idx] + mu[idx][:, None] * G, N[idx])
+    arm = P[idx] - np.array(problem.object.center_3d)
+    return np.hstack([F, np.cross(arm, F) / problem.object.size])
 
 
 def subspace(problem: Problem) -> np.ndarray:
@@ -189,13 +206,15 @@ def _minkowski_vertices(parts: list[np.ndarray], d: int) -> tuple[np.ndarray | N
     return acc, ""
 
 
-def epsilon_l1(problem: Problem, contacts: Sequence[ContactCandidate], failed: float = 0.0) -> float:
+def epsilon_l1(problem: Problem, contacts: Sequence[ContactCandidate], failed: float = 0.0,
+               basis: np.ndarray | None = None) -> float:
     """The ``epsilon_l1`` of :func:`quality` alone (the ``max_quality`` objective's score);
-    ``failed`` when qhull fails (a grasp's score: 0; an upper bound's: inf)."""
+    ``failed`` when qhull fails (a grasp's score: 0; an upper bound's: inf). ``basis``: the
+    problem's :func:`subspace` when the caller has it."""
     if not contacts:
         return 0.0
-    basis = subspace(problem)
-    got = _hull_radius(np.vstack([primitive_wrenches(problem, c) @ basis for c in contacts]))
+    basis = subspace(problem) if basis is None else basis
+    got = _hull_radius(primitive_wrench_rows(problem, contacts) @ basis)
     return failed if got is None else got[0]
 
 
@@ -204,7 +223,9 @@ def quality(problem: Problem, contacts: Sequence[ContactCandidate]) -> dict[str,
     basis = subspace(problem)
     d = basis.shape[1]
     # a line contact's two ends share their phalanx's modulus: one summand of the Minkowski sum
-    parts = [np.vstack([primitive_wrenches(problem, contacts[i]) @ basis for i in g]) for g in units(contacts)]
+    rows = primitive_wrench_rows(problem, contacts) @ basis
+    per = np.cumsum([0] + [1 if c.mu <= 0 else (CONE_EDGES if problem.object.extruded else 2) for c in contacts])
+    parts = [np.vstack([rows[per[i]:per[i + 1]] for i in g]) for g in units(contacts)]
     note = ""
     eps1: float | None = 0.0
     vol: float | None = 0.0

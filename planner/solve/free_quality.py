@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from ..check.contact import ContactCandidate, contact_from_foot, contacts_on_section
-from ..check.quality import epsilon_l1
+from ..check.quality import epsilon_l1, subspace
 from ..model.schema import Problem
 from .free_chains import Chains, Region, _contact_line, _frames
 
@@ -68,6 +68,7 @@ class QualityBound:
         self.chains = chains
         self.cache: dict[tuple, float] = {}
         self.evaluations = 0
+        self.basis = subspace(problem)
         fingers, segs, P, Q, NU, RHS = [], [], [], [], [], []
         for ci, ch in enumerate(chains):
             ids = np.flatnonzero(ch.near) if ch.near is not None else np.arange(len(ch))
@@ -205,7 +206,7 @@ class QualityBound:
         got = self.cache.get(key)
         if got is None:
             self.evaluations += 1
-            got = epsilon_l1(self.problem, _distinct(contacts), failed=math.inf)
+            got = epsilon_l1(self.problem, _distinct(contacts), failed=math.inf, basis=self.basis)
             self.cache[key] = got
         return got
 
@@ -234,14 +235,12 @@ class QualityBound:
 def _distinct(contacts: list[ContactCandidate]) -> list[ContactCandidate]:
     """One contact per frame (the same contact made by many configurations' segments adds
     nothing to a hull)."""
-    seen: set = set()
-    out = []
-    for c in contacts:
-        key = (float(c.point[2]), c.mu, *np.round(c.normal[:2], 13).tolist(), *np.round(c.point[:2], 13).tolist())
-        if key not in seen:
-            seen.add(key)
-            out.append(c)
-    return out
+    if len(contacts) < 2:
+        return list(contacts)
+    frame = np.array([(float(c.point[2]), c.mu, *c.normal[:2], *c.point[:2]) for c in contacts], dtype=float)
+    frame[:, 2:] = np.round(frame[:, 2:], 13)
+    _keys, first = np.unique(frame, axis=0, return_index=True)
+    return [contacts[j] for j in np.sort(first).tolist()]
 
 
 class BestFirst:
