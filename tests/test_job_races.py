@@ -41,6 +41,21 @@ def _client(url: str, seed: int) -> list[str]:
     return gone
 
 
+def _wait_idle(c: httpx.Client, limit: float = 60.0) -> None:
+    """Until no pool computes or queues a call (``/metrics``: ``grasp_planner_pool_busy`` and
+    ``_pool_waiting`` zero for every pool) and no job is running."""
+    end = time.monotonic() + limit
+    while time.monotonic() < end:
+        text = c.get("/metrics").text
+        load = [float(line.rsplit(" ", 1)[1]) for line in text.splitlines()
+                if line.startswith(("grasp_planner_pool_busy{", "grasp_planner_pool_waiting{",
+                                    'grasp_planner_jobs{state="running"}'))]
+        if load and not any(load):
+            return
+        time.sleep(0.05)
+    raise AssertionError("the server's pools did not become idle:\n" + text)
+
+
 @pytest.mark.slow
 def test_submit_then_delete_leaves_no_runner_error(backend, tmp_path: Path) -> None:
     env = {**backend.env(tmp_path), "GRASP_PLANNER_JOB_WORKERS": "2", "GRASP_PLANNER_WORKERS": "1",
@@ -48,8 +63,8 @@ def test_submit_then_delete_leaves_no_runner_error(backend, tmp_path: Path) -> N
     with serve(env) as server:
         with ThreadPoolExecutor(CLIENTS) as pool:
             deleted = [j for ids in pool.map(lambda s: _client(server.url, s), range(CLIENTS)) for j in ids]
-        time.sleep(1.5)  # the runners of the last ones end
         with httpx.Client(base_url=server.url, timeout=30) as c:
+            _wait_idle(c)  # the runners of the last ones end
             assert all(c.get(f"/v1/jobs/{j}").status_code == 404 for j in deleted)  # a deleted job stays deleted
             assert c.get("/health").status_code == 200
         log = "\n".join(server.log_lines())

@@ -657,11 +657,9 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
                     # a family: the grasps farther along it are bounded by its bound, which its
                     # point's answer must reach, or the final answer must (checked at the end)
                     open_families.append(ceiling)
-            elif out.candidates:
-                pass  # a grasp at this pose: decided
-            elif out.status != Status.INFEASIBLE:
-                undecided += 1
-            elif pose.direction is not None:
+            elif not out.candidates and out.status != Status.INFEASIBLE:
+                undecided += 1  # neither a grasp nor a proof at this pose
+            elif not out.candidates and pose.direction is not None:
                 # a family's nearest free point holds no grasp: one that needs other contacts (a
                 # load, moments at flush edges) may hold farther along it, so this is no proof
                 undecided += 1
