@@ -91,6 +91,28 @@ def pose_distance(given: Any, found: Any) -> float:
     return float(math.hypot(d, given.size * turn_of(given, found.angle)))
 
 
+def radius_change(given: Any, found: Any) -> float:
+    """``|r' - r|`` of a circle's or cylinder's found radius (0 for the other shapes)."""
+    if getattr(given, "shape", None) not in ("circle", "cylinder") or found is None:
+        return 0.0
+    r = found.get("radius") if isinstance(found, dict) else getattr(found, "radius", None)
+    return 0.0 if r is None else abs(float(r) - float(given.radius))
+
+
+def nearest_order(keys: list[tuple[float, float]], tol: float) -> list[int]:
+    """The order of ``nearest`` answers by their (primary, secondary) keys: the pose distance
+    and the radius change (a nearest radius: the other way round). Those whose primary is
+    within ``tol`` of the least come first, the smaller secondary first (docs/contract.md, free
+    pose: among distances equal within tol the smaller radius change first); then the others
+    by primary, then secondary."""
+    if not keys:
+        return []
+    least = min(k[0] for k in keys)
+    return sorted(range(len(keys)), key=lambda i: (keys[i][0] > least + tol,
+                                                   keys[i][1] if keys[i][0] <= least + tol else keys[i][0],
+                                                   keys[i][0], keys[i][1]))
+
+
 def fixed_fields(obj: Any) -> dict[str, Any]:
     """What a move leaves as it is: everything but the pose (centre or offset, angle, radius) and ``free``."""
     data = obj.model_dump(mode="json")

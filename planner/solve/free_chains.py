@@ -138,7 +138,11 @@ class Region:
 
     @property
     def corners(self) -> list[complex]:
-        return [complex(x, y) for x in (self.lo.real, self.hi.real) for y in (self.lo.imag, self.hi.imag)]
+        """The corners of the box with the tolerance: every point :meth:`contains` accepts (the
+        verifier's membership rule) lies in their hull."""
+        t = self.tol
+        return [complex(x, y) for x in (self.lo.real - t, self.hi.real + t)
+                for y in (self.lo.imag - t, self.hi.imag + t)]
 
     def contains(self, c: np.ndarray) -> np.ndarray:
         t = self.tol
@@ -146,9 +150,10 @@ class Region:
                 & (c.imag >= self.lo.imag - t) & (c.imag <= self.hi.imag + t))
 
     def box_distance(self, x: np.ndarray) -> np.ndarray:
-        """Distance from points to the box."""
-        dx = np.maximum(np.maximum(self.lo.real - x.real, 0.0), x.real - self.hi.real)
-        dy = np.maximum(np.maximum(self.lo.imag - x.imag, 0.0), x.imag - self.hi.imag)
+        """Distance from points to the box with the tolerance (what :meth:`contains` accepts)."""
+        t = self.tol
+        dx = np.maximum(np.maximum(self.lo.real - t - x.real, 0.0), x.real - self.hi.real - t)
+        dy = np.maximum(np.maximum(self.lo.imag - t - x.imag, 0.0), x.imag - self.hi.imag - t)
         return np.hypot(dx, dy)
 
 

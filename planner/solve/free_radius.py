@@ -50,7 +50,7 @@ from ..check.result import Candidate
 from ..check.verify import Verifier
 from ..geometry.plane import _cross, _dot, point_segment_distance
 from ..model.methods import Objective
-from ..model.pose import moved, pose_distance, reference_point
+from ..model.pose import moved, nearest_order, pose_distance, reference_point
 from ..model.schema import POSE_WORK, Problem
 from ..model.status import Status
 from .backends.base import BackendOutcome, SolveOptions
@@ -227,6 +227,8 @@ class _Builder:
 
     def __post_init__(self) -> None:
         self.parts: list[_Families] = []
+        #: lines that reach the box only within its rounding margin of the tolerance: not decided
+        self.slivers = 0
         self.friction = self.problem.has_friction
         self.mu_of = np.concatenate([np.full(len(ch), self.problem.friction_of(ch.finger)) for ch in self.seg.chains]) \
             if self.seg.chains else np.zeros(0)
@@ -268,11 +270,27 @@ class _Builder:
                 lo, hi = _feet(seg, tri[:, k], c, np.zeros(len(c), complex), tol, lo, hi)
             self._add("point", keep & (lo <= hi), tri, c, 0j, r, 0.0, lo, hi, tol + region.margin)
 
+    def _boxed(self, c0: np.ndarray, d: np.ndarray, a_: np.ndarray, b_: np.ndarray, s_lo: float, s_hi: float,
+               valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The ``s`` interval of the lines ``c0 + s d`` (``s`` also within ``[s_lo, s_hi]``) in the
+        box and on both segments' feet, over :attr:`Region.family_tol` (a point picked at an end
+        passes the verifier's closed rules after rounding); a ``valid`` line that reaches the
+        box with the tolerance but not with ``family_tol`` is counted in :attr:`slivers`."""
+        seg, region, ftol = self.seg, self.region, self.region.family_tol
+        feet = _feet(seg, b_, c0, d, ftol, *_feet(seg, a_, c0, d, ftol, np.full(len(c0), s_lo),
+                                                  np.full(len(c0), s_hi)))
+        lo_t, hi_t = _box_intervals(region, c0, d)
+        lo, hi = _box_intervals(region, c0, d, ftol)
+        lo, hi = np.maximum(lo, feet[0]), np.minimum(hi, feet[1])
+        reach = valid & (np.maximum(lo_t, feet[0]) <= np.minimum(hi_t, feet[1]))
+        self.slivers += int(np.count_nonzero(reach & ~(lo <= hi)))
+        return lo, hi
+
     def lines(self, pairs: np.ndarray) -> None:
         """Two contact lines, every choice of sides: antiparallel (``r`` half the gap, the centres
         on the midline) or, with friction, a pair line ``c = c0 + r w`` whose chord lies in both
         cones (the forces' line, the same at every ``(c, r)`` of the pair)."""
-        seg, region, tol, ftol = self.seg, self.region, self.region.tol, self.region.family_tol
+        seg, tol, ftol = self.seg, self.region.tol, self.region.family_tol
         A, B = pairs[:, 0], pairs[:, 1]
         for sa, sb in itertools.product((1, -1), repeat=2):
             ua, ub = sa * seg.n[A], sb * seg.n[B]
@@ -283,9 +301,7 @@ class _Builder:
                 a_, b_, u = A[anti], B[anti], ua[anti]
                 r = 0.5 * _dot(u, seg.p[b_] - seg.p[a_])
                 c0, d = seg.p[a_] + r * u, seg.t[a_]
-                lo, hi = _box_intervals(region, c0, d)
-                lo, hi = _feet(seg, a_, c0, d, ftol, lo, hi)
-                lo, hi = _feet(seg, b_, c0, d, ftol, lo, hi)
+                lo, hi = self._boxed(c0, d, a_, b_, -np.inf, np.inf, (r >= self.r_lo - tol) & (r <= self.r_hi + tol))
                 keep = (r >= self.r_lo - tol) & (r <= self.r_hi + tol) & (lo <= hi)
                 self._add("antiparallel", keep, pairs[anti], c0, d, r, 0.0, lo, hi, ftol)
             if not self.friction:
@@ -302,10 +318,7 @@ class _Builder:
             ra, rb = _dot(u, seg.p[a_]), _dot(v, seg.p[b_])
             c0 = ((ra * v.imag - rb * u.imag) + 1j * (u.real * rb - v.real * ra)) / dt
             w = ((v.imag - u.imag) + 1j * (u.real - v.real)) / dt
-            lo, hi = _box_intervals(region, c0, w)
-            lo, hi = np.maximum(lo, self.r_lo), np.minimum(hi, self.r_hi)
-            lo, hi = _feet(seg, a_, c0, w, ftol, lo, hi)
-            lo, hi = _feet(seg, b_, c0, w, ftol, lo, hi)
+            lo, hi = self._boxed(c0, w, a_, b_, self.r_lo, self.r_hi, np.ones(len(a_), dtype=bool))
             self._add("pair", lo <= hi, pairs[ok], c0, w, 0.0, 1.0, lo, hi, ftol)
 
     def families(self) -> _Families:
@@ -342,7 +355,7 @@ def families(problem: Problem, region: Region, seg: _Segments, r_lo: float, r_hi
                 return build.families(), work, "budget"
             work += len(part)
             (build.points if size == 3 else build.lines)(part)
-    return build.families(), work, stopped
+    return build.families(), work, stopped or ("family" if build.slivers else "")
 
 
 def _lower_bounds(fam: _Families, target: complex, r: float, radius_first: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -538,8 +551,7 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
     if undecided and not stopped_by:
         stopped_by = "time_limit"
     if nearest and found:  # among primary keys equal within tol, the smaller secondary first
-        first = found[0][0]
-        found.sort(key=lambda x: (x[0] > first + tol, x[1]))
+        found = [found[i] for i in nearest_order([(x[0], x[1]) for x in found], tol)]
     cands = [x[2] for x in found]
     stats.update({"families_evaluated": evaluated, "poses_decided": decided, "poses_undecided": undecided,
                   "work": work, "stopped_by": stopped_by, "wall_time": time.monotonic() - t0})

@@ -23,7 +23,7 @@ from ..check.result import Candidate, PlannedGrasp, PlanResult, distinct_solutio
 from ..check.verify import Verifier
 from ..model.deadline import Deadline
 from ..model.methods import AUTO, make_backend, method_info, route_for
-from ..model.pose import angle_period, near_miss_regions
+from ..model.pose import angle_period, near_miss_regions, nearest_order, radius_change
 from ..model.schema import Problem, parse_problem
 from ..model.status import Status
 from .backends.base import Backend, BackendOutcome, BackendUnavailable, SolveOptions
@@ -41,15 +41,17 @@ def route(problem: Problem) -> list[str]:
                      bool(problem.continuous), problem.free is not None, problem.free_keys)
 
 
-def _score(problem: Problem, grasps: list[PlannedGrasp], objective: str) -> list[PlannedGrasp]:
+def _score(problem: Problem, grasps: list[PlannedGrasp], objective: str, radius_first: bool = False
+           ) -> list[PlannedGrasp]:
     if objective == "min_phalanges":
         return sorted(grasps, key=lambda g: (g.phalanges, -g.margin))
     if objective == "max_margin":
         return sorted(grasps, key=lambda g: (-g.margin, g.phalanges))
     if objective == "max_quality":
         return sorted(grasps, key=lambda g: (-g.quality["epsilon_l1"], g.phalanges))
-    if objective == "nearest":
-        return sorted(grasps, key=lambda g: g.candidate.pose_distance or 0.0)
+    if objective == "nearest":  # the distance, a radius change within tol of it second (or the other way)
+        keys = [(g.candidate.pose_distance or 0.0, radius_change(problem.object, g.candidate.pose)) for g in grasps]
+        return [grasps[i] for i in nearest_order([k[::-1] if radius_first else k for k in keys], problem.tol)]
     return grasps
 
 
@@ -259,7 +261,7 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
         if status == Status.INFEASIBLE and not method_info(method).proves_infeasibility:
             status = Status.TIMEOUT
         # max_solutions counts solutions: contact sets, not controls (docs/contract.md)
-        planned = distinct_solutions(_score(problem, planned, o.objective))[: o.max_solutions]
+        planned = distinct_solutions(_score(problem, planned, o.objective, radius_first))[: o.max_solutions]
         if o.approach and planned:
             from .approach import attach
 
