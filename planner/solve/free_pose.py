@@ -83,7 +83,7 @@ from .free_radius import solve_free_radius
 #: within tol (far below it, so that what it keeps is what that keeps)
 SAME_PAIR_POSE = 1e-12
 #: two fingers' segment pairs solved per numpy call (the deadline is looked at between them)
-PAIR_SLICE = 1 << 18
+PAIR_SLICE = 1 << 16
 #: the first ring of two fingers' pair poses (nearest first) spans this fraction of the
 #: region's width about the given pose; each next ring is twice as wide
 RING_SPLIT = 16
@@ -464,10 +464,11 @@ class _Search:
         scale = SAME_PAIR_POSE * (1.0 + float(np.max(np.abs(c), initial=0.0)))
         _keys, first = np.unique(np.round(c.real / scale) + 1j * np.round(c.imag / scale), return_index=True)
         c = c[np.sort(first)]
+        out = [_Pose(complex(x), float(abs(x - target)), "pair") for x in c] if not stop.expired() else []
         if stop.expired():  # a million poses take seconds to list: not past the deadline
             self.complete = False
             return []
-        return [_Pose(complex(x), float(abs(x - target)), "pair") for x in c]
+        return out
 
 
 def _interval_objects(problem: Problem, region: Region, candidate: Candidate, pose: _Pose) -> tuple | None:
@@ -606,6 +607,8 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             # min_phalanges, max_margin, max_quality: every candidate pose is its own (poses
             # within tol of each other can differ in their contacts, hence in their scores),
             # nearest first (max_quality: best bound first, planner.solve.free_quality)
+            if stop.expired():  # sorting a million poses takes seconds: none is decided now anyway
+                poses, search.complete = [], False
             batch = (list(_dedupe(poses, region.tol)) if objective in (Objective.NEAREST, Objective.FEASIBLE)
                      else _nearest_first(poses))
             candidates = len(batch)
