@@ -411,6 +411,7 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     stopped_by = "" if complete else ("time_limit" if stop.expired() else "budget")
     n = {"decided": 0, "undecided": 0, "pruned": 0, "left": 0, "angles": 0, "poses": 0}
     seen: list[float] = []  # the angles decided (each once, over every ring)
+    undecided_by: set[str] = set()  # why an angle's centre search gave no proof (its stopped_by)
 
     def enough() -> bool:
         return objective == Objective.FEASIBLE and len(found) >= options.max_solutions
@@ -461,6 +462,8 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
                 ok = out.status in (Status.OPTIMAL, Status.INFEASIBLE)
                 if not ok and out.stats.get("stopped_by") in ("budget", "time_limit"):
                     stopped_by = stopped_by or out.stats["stopped_by"]
+                elif not ok and out.stats.get("stopped_by") == "family":
+                    undecided_by.add("family")  # the angle's families: not a proof (free_pose)
             n["decided"] += ok
             n["undecided"] += not ok
             for c in out.candidates:
@@ -506,9 +509,11 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     ellipse = obj.section.kind == "ellipse"
     message = (f"{n['angles']} candidate angle(s) (the given one, {'' if ellipse else 'flush edges, '}widths) and "
                f"{n['poses']} {'three-contact' if ellipse else 'three-vertex'} pose(s), {n['decided']} decided")
-    why = "" if proven else f"; {gap or 'the search was cut short'}: not a proof"
+    inner = ("an angle's segment of centres whose nearest free point holds no grasp (one farther along it "
+             "may)") if "family" in undecided_by else ""
+    why = "" if proven else f"; {gap or inner or 'the search was cut short'}: not a proof"
     stats["not_enumerated"] = gap
-    stats["stopped_by"] = "" if proven else (stopped_by or "angle")
+    stats["stopped_by"] = "" if proven else (stopped_by or ("family" if inner else "angle"))
     if found:
         found.sort(key=lambda c: c.pose_distance)
         if objective == Objective.FEASIBLE or proven:

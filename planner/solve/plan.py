@@ -248,9 +248,10 @@ def plan(problem: Problem | dict[str, Any], *, cancel: Callable[[], bool] | None
                 continue
             return PlanResult(Status.TIMEOUT, method, solver or method, time.monotonic() - t0,
                               (), fallback, f"{method} failed: {reason}", {})
-        # a free pose's search stopped by its work budget, or by angles it does not search
-        # (planner.solve.free_angle), would stop the same way in the next method
-        budget_spent = outcome.stats.get("stopped_by") in ("budget", "angle")
+        # a free pose's search stopped by its work budget, by angles it does not search
+        # (planner.solve.free_angle) or by families it cannot decide would stop the same way in
+        # the next method
+        budget_spent = outcome.stats.get("stopped_by") in ("budget", "angle", "family")
         if auto and outcome.status == Status.TIMEOUT and not planned and i + 1 < len(chain) and not options.expired() \
                 and not budget_spent:
             fallback = {"from": method, "reason": f"stopped at its limit with nothing: {outcome.message}"}
