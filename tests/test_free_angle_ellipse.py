@@ -401,6 +401,20 @@ def test_frictionless_nearest_equals_a_brute_force_over_every_configuration(fing
 # -- what is not proven ------------------------------------------------------------------------
 
 
+def test_a_width_angles_undecided_family_is_named():
+    """Frictionless, any angle: at a width angle the two antiparallel contacts make a couple, so
+    a family's nearest free point holds no grasp and one farther along it may: no proof, and
+    the answer says so (``stopped_by: "family"``, not the friction's ``"angle"``)."""
+    p = problems.load("ellipse_two_fingers")
+    p["object"].update({"center": [0.1436780107959107, 0.33008579068740623], "angle": 0.011908639041805502,
+                        "free": {"center": 1.2, "angle": math.pi}})
+    p["options"] = {**p.get("options", {}), "near_miss": False}
+    res = plan(p)
+    assert res.status == "feasible" and not res.stats["proof"], res.message
+    assert res.stats["stopped_by"] == "family" and "segment of centres" in res.message, res.message
+    _check_grasps(p, res)
+
+
 def test_with_friction_the_angle_is_feasible_at_best():
     """With friction two contacts hold on a curve of poses: ``feasible`` at best, ``stopped_by:
     "angle"``, every grasp verified."""
