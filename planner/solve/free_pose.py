@@ -464,7 +464,7 @@ class _Search:
         scale = SAME_PAIR_POSE * (1.0 + float(np.max(np.abs(c), initial=0.0)))
         _keys, first = np.unique(np.round(c.real / scale) + 1j * np.round(c.imag / scale), return_index=True)
         c = c[np.sort(first)]
-        out = [_Pose(complex(x), float(abs(x - target)), "pair") for x in c] if not stop.expired() else []
+        out = [_Pose(complex(x), float(abs(x - target)), "pair") for x in c]
         if stop.expired():  # a million poses take seconds to list: not past the deadline
             self.complete = False
             return []
