@@ -117,3 +117,41 @@ def test_the_nearest_radius_of_an_infeasible_circle_keeps_its_grasp_inside_the_b
     region = copy.deepcopy(problem)
     region["object"]["free"] = {"center": 0.00012217599658013095, "radius": 0.05 * problem["object"]["radius"]}
     assert verify(region, nr["grasp"]).valid
+
+
+def _ring(seed: int, objective: str, solutions: int) -> dict:
+    from planner.instances import soft_ring_hand
+
+    d = soft_ring_hand(2, 5, seed=seed)
+    d["options"].update(friction=0.3, objective=objective, near_miss=False, max_solutions=solutions)
+    d["object"]["free"] = {"center": 0.1}
+    return d
+
+
+def test_nearest_counts_every_contact_set_at_the_nearest_pose():
+    """max_solutions counts contact sets: the nearest pose holds three, so nearest with three
+    asked returns three there (each pose was asked for one), as many as the fixed problem at
+    that pose lists."""
+    problem = _ring(0, "nearest", 3)
+    res = plan(problem)
+    assert res.status == "optimal", res.message
+    dists = {round(g.candidate.pose_distance, 12) for g in res.grasps}
+    assert len(res.grasps) == 3 and len(dists) == 1, [(g.candidate.pose_distance, g.phalanges) for g in res.grasps]
+    fixed = copy.deepcopy(problem)
+    del fixed["object"]["free"]
+    fixed["object"]["center"] = res.grasps[0].candidate.pose["center"]
+    fixed["options"]["objective"] = "feasible"
+    assert len(plan(fixed).grasps) == 3
+    for g in res.grasps:
+        assert verify(problem, g.to_dict()).valid
+
+
+def test_equal_scores_are_ordered_by_pose_distance():
+    """Three max_quality answers whose epsilons agree to 1e-16: the nearer first (the contract:
+    by the objective, then by pose distance), not by float noise."""
+    res = plan(_ring(3, "max_quality", 3))
+    assert res.status == "optimal" and len(res.grasps) == 3
+    eps = [g.quality["epsilon_l1"] for g in res.grasps]
+    assert max(eps) - min(eps) < 1e-12, eps
+    dists = [g.candidate.pose_distance for g in res.grasps]
+    assert dists == sorted(dists), dists

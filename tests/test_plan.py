@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import sys
 
@@ -171,7 +172,8 @@ def test_objective_and_max_solutions_rank_grasps():
     assert counts == sorted(counts) and counts[0] == 3
     res = plan(problems.load("primary_2pi3_rho2"), objective="max_margin", max_solutions=3)
     margins = [g.margin for g in res.grasps]
-    assert margins == sorted(margins, reverse=True)
+    # by margin (equal to 1e-9: equal, then by pose distance and phalanges, not by float noise)
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(margins)), margins
 
 
 @pytest.mark.parametrize("name", problems.names())

@@ -639,8 +639,9 @@ def solve_centre(problem: Problem, backend: Any, options: SolveOptions, chains: 
             placed = moved(obj, pose.center)
             sub = problem.at(placed)
             verifier = Verifier(sub)
-            sub_opts = replace(options, objective=sub_objective, max_solutions=1 if objective == Objective.NEAREST
-                               else options.max_solutions, verifier=verifier,
+            # every objective asks a pose for as many solutions as the problem (nearest: a pose
+            # can hold several contact sets, and max_solutions counts those)
+            sub_opts = replace(options, objective=sub_objective, verifier=verifier,
                                score_ceiling=ceiling if scored and math.isfinite(ceiling) else None)
             out = backend.solve(sub, sub_opts)
             decided += 1

@@ -516,8 +516,7 @@ def solve_free_radius(problem: Problem, backend: Any, options: SolveOptions) -> 
             work += POSE_WORK
             placed = moved(obj, c, radius=r)
             sub = problem.at(placed)
-            sub_opts = replace(options, objective=sub_objective, max_solutions=1 if nearest
-                               else options.max_solutions, verifier=Verifier(sub))
+            sub_opts = replace(options, objective=sub_objective, verifier=Verifier(sub))  # max_solutions: as asked
             out = backend.solve(sub, sub_opts)
             decided += 1
             if out.candidates:

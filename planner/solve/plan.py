@@ -41,14 +41,24 @@ def route(problem: Problem) -> list[str]:
                      bool(problem.continuous), problem.free is not None, problem.free_keys)
 
 
+#: scores (margin, epsilon_l1) rounded to this many digits when answers are ordered (the
+#: contract's proof of a best score is within 1e-6)
+SCORE_DIGITS = 9
+
+
 def _score(problem: Problem, grasps: list[PlannedGrasp], objective: str, radius_first: bool = False
            ) -> list[PlannedGrasp]:
+    # by the objective, then by pose distance (docs/contract.md, free pose: among equals the
+    # nearer first; scores equal to SCORE_DIGITS digits are equal, float noise does not order)
+    def near(g: PlannedGrasp) -> float:
+        return g.candidate.pose_distance or 0.0
+
     if objective == "min_phalanges":
-        return sorted(grasps, key=lambda g: (g.phalanges, -g.margin))
+        return sorted(grasps, key=lambda g: (g.phalanges, near(g), -g.margin))
     if objective == "max_margin":
-        return sorted(grasps, key=lambda g: (-g.margin, g.phalanges))
+        return sorted(grasps, key=lambda g: (-round(g.margin, SCORE_DIGITS), near(g), g.phalanges))
     if objective == "max_quality":
-        return sorted(grasps, key=lambda g: (-g.quality["epsilon_l1"], g.phalanges))
+        return sorted(grasps, key=lambda g: (-round(g.quality["epsilon_l1"], SCORE_DIGITS), near(g), g.phalanges))
     if objective == "nearest":  # the distance, a radius change within tol of it second (or the other way)
         keys = [(g.candidate.pose_distance or 0.0, radius_change(problem.object, g.candidate.pose)) for g in grasps]
         return [grasps[i] for i in nearest_order([k[::-1] if radius_first else k for k in keys], problem.tol)]
