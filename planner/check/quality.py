@@ -59,9 +59,17 @@ def primitive_wrenches(problem: Problem, c: ContactCandidate) -> np.ndarray:
     return primitive_wrench_rows(problem, [c])
 
 
+def primitive_counts(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray:
+    """How many primitive wrenches each contact has: 1 frictionless, the wedge's 2 in a plane,
+    the cone's :data:`CONE_EDGES` on an extruded object."""
+    rough = np.array([c.mu > 0 for c in contacts], dtype=bool)
+    return np.where(rough, CONE_EDGES if problem.object.extruded else 2, 1).astype(np.int64)
+
+
 def primitive_wrench_rows(problem: Problem, contacts: Sequence[ContactCandidate]) -> np.ndarray:
     """:func:`primitive_wrenches` of every contact, stacked in order (one array computation:
-    a bound scores thousands of contact sets)."""
+    a bound scores thousands of contact sets); contact ``i``'s rows are the
+    :func:`primitive_counts` ``[i]`` after the earlier contacts'."""
     n = len(contacts)
     if not n:
         return np.zeros((0, 6))
@@ -75,7 +83,7 @@ def primitive_wrench_rows(problem: Problem, contacts: Sequence[ContactCandidate]
     else:
         ks = [(math.cos(k * 2 * math.pi / CONE_EDGES), math.sin(k * 2 * math.pi / CONE_EDGES))
               for k in range(CONE_EDGES)]
-    count = np.where(rough, len(ks), 1)
+    count = primitive_counts(problem, contacts)
     idx = np.repeat(np.arange(n), count)
     k = np.arange(len(idx)) - np.repeat(np.cumsum(count) - count, count)
     cos_k = np.array([a for a, _b in ks])[np.where(rough[idx], k, 0)]
@@ -224,7 +232,7 @@ def quality(problem: Problem, contacts: Sequence[ContactCandidate]) -> dict[str,
     d = basis.shape[1]
     # a line contact's two ends share their phalanx's modulus: one summand of the Minkowski sum
     rows = primitive_wrench_rows(problem, contacts) @ basis
-    per = np.cumsum([0] + [1 if c.mu <= 0 else (CONE_EDGES if problem.object.extruded else 2) for c in contacts])
+    per = np.concatenate([[0], np.cumsum(primitive_counts(problem, contacts))])
     parts = [np.vstack([rows[per[i]:per[i + 1]] for i in g]) for g in units(contacts)]
     note = ""
     eps1: float | None = 0.0
