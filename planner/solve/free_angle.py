@@ -411,7 +411,7 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     stopped_by = "" if complete else ("time_limit" if stop.expired() else "budget")
     n = {"decided": 0, "undecided": 0, "pruned": 0, "left": 0, "angles": 0, "poses": 0}
     seen: list[float] = []  # the angles decided (each once, over every ring)
-    undecided_by: set[str] = set()  # why an angle's centre search gave no proof (its stopped_by)
+    family_left = False  # an angle's centre search left a family undecided (its stopped_by "family")
 
     def enough() -> bool:
         return objective == Objective.FEASIBLE and len(found) >= options.max_solutions
@@ -429,7 +429,7 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
         """The candidates not decided yet whose bound is at most ``within``, nearest first: the
         angles not decided in an earlier ring (a width angle can first appear in a wider one), the
         poses farther than ``after`` (a pose's bound is its distance: the earlier rings had it)."""
-        nonlocal work, stopped_by
+        nonlocal work, stopped_by, family_left
         angles = sorted({t for t in angles if abs(t) > TURN_EPS and turn_allowed(obj, t, tol)} | {0.0})
         kept = [t for i, t in enumerate(angles) if (i == 0 or t - angles[i - 1] > TURN_EPS)
                 and obj.size * abs(t) <= within and not any(abs(t - u) <= TURN_EPS for u in seen)]
@@ -463,7 +463,7 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
                 if not ok and out.stats.get("stopped_by") in ("budget", "time_limit"):
                     stopped_by = stopped_by or out.stats["stopped_by"]
                 elif not ok and out.stats.get("stopped_by") == "family":
-                    undecided_by.add("family")  # the angle's families: not a proof (free_pose)
+                    family_left = True  # the angle's families: not a proof (free_pose)
             n["decided"] += ok
             n["undecided"] += not ok
             for c in out.candidates:
@@ -510,7 +510,7 @@ def solve_free_angle(problem: Problem, backend: Any, options: SolveOptions,
     message = (f"{n['angles']} candidate angle(s) (the given one, {'' if ellipse else 'flush edges, '}widths) and "
                f"{n['poses']} {'three-contact' if ellipse else 'three-vertex'} pose(s), {n['decided']} decided")
     inner = ("an angle's segment of centres whose nearest free point holds no grasp (one farther along it "
-             "may)") if "family" in undecided_by else ""
+             "may)") if family_left else ""
     why = "" if proven else f"; {gap or inner or 'the search was cut short'}: not a proof"
     stats["not_enumerated"] = gap
     stats["stopped_by"] = "" if proven else (stopped_by or ("family" if inner else "angle"))
